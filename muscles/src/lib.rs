@@ -1,0 +1,123 @@
+//! Muscle models for trilimb, and the antagonist pair that turns two of them
+//! into a joint torque. Nothing here knows about skeletons.
+//!
+//! # Conventions (SPEC §1–2)
+//! * A muscle works in its **own** length coordinate `x` (rad) and its own
+//!   lengthening velocity `v` (rad/s). Its force `F` (N) is a tension: it
+//!   pulls to shorten the muscle.
+//! * At a joint of angle `θ` (rad) and opening velocity `ω` (rad/s) the flexor
+//!   A has `x_A = θ, v_A = ω` and the extensor B has `x_B = 2π − θ, v_B = −ω`.
+//!   The net opening torque is `τ = r (F_B − F_A)` ([`AntagonistPair`]).
+//!
+//! # Extending
+//! A new muscle model implements [`Muscle`]. A model with internal state (a
+//! series-elastic muscle's fibre length, say) reports [`Muscle::state_dim`] and
+//! its [`Muscle::state_rate`]; the backends integrate that state alongside the
+//! skeleton without any change to their API.
+//!
+//! ```
+//! use trilimb_muscles::{Muscle, MuscleInput, Voigt, VoigtParams};
+//! let m = Voigt::new(VoigtParams::default()).unwrap();
+//! let at_rest = MuscleInput { length: std::f64::consts::PI, velocity: 0.0, activation: 0.5, state: &[] };
+//! // a·fl·fv + fpe = 0.5·1·1 + 0.1 at the optimum of the default muscle.
+//! assert!((m.force(&at_rest) - 0.6).abs() < 1e-12);
+//! ```
+
+pub mod curves;
+mod pair;
+mod voigt;
+
+pub use pair::{AntagonistPair, TorquePartials};
+pub use voigt::{Voigt, VoigtParams};
+
+use std::fmt::Debug;
+
+/// Errors in setting up a muscle: a parameter outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MuscleError {
+    /// `name` got `value`, which is outside `allowed`.
+    #[error("{name} = {value} is out of range: must be {allowed}")]
+    InvalidParameter {
+        /// The parameter's name as SPEC writes it (`Fmax`, `kl`, `xmin`, …).
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The allowed range, in words (`> 0`, `< xmax`, `in [0, 1]`).
+        allowed: &'static str,
+    },
+}
+
+/// What a muscle sees at one instant, in its own coordinates.
+#[derive(Debug, Clone, Copy)]
+pub struct MuscleInput<'s> {
+    /// Own length `x` (rad).
+    pub length: f64,
+    /// Own lengthening velocity `v = dx/dt` (rad/s); positive when lengthening.
+    pub velocity: f64,
+    /// Activation `a ∈ [0, 1]` (dimensionless). Callers validate it.
+    pub activation: f64,
+    /// The muscle's internal state, `state_dim()` values (empty for Voigt).
+    pub state: &'s [f64],
+}
+
+/// A muscle's force and its analytic partial derivatives at one input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForcePartials {
+    /// Force `F` (N), a tension.
+    pub force: f64,
+    /// `∂F/∂x` (N/rad).
+    pub d_length: f64,
+    /// `∂F/∂v` (N·s/rad).
+    pub d_velocity: f64,
+    /// `∂F/∂a` (N).
+    pub d_activation: f64,
+}
+
+/// One muscle model: tension from own length, lengthening velocity and
+/// activation, with its partial derivatives.
+///
+/// Contract:
+/// * [`force`](Muscle::force) and [`partials`](Muscle::partials) are defined
+///   for `length` strictly inside [`length_range`](Muscle::length_range) and
+///   `activation ∈ [0, 1]`; callers check the range first (a state outside it
+///   is a joint-limit violation) and then get finite values.
+/// * `partials(..).force == force(..)`, and the partials are analytic.
+/// * [`passive_energy`](Muscle::passive_energy) `E(x)` is the energy (N·rad)
+///   stored in the muscle's conservative elements, with `∂E/∂x` equal to the
+///   force at zero activation. A passive limb conserves the sum of these
+///   (times moment arms) plus its mechanical energy.
+/// * A muscle with internal state has `state_dim() > 0` and its state obeys
+///   `ds/dt = state_rate(input)`; the backends integrate it.
+pub trait Muscle: Send + Sync + Debug {
+    /// Tension `F` (N).
+    fn force(&self, input: &MuscleInput) -> f64;
+    /// Tension and its analytic partials.
+    fn partials(&self, input: &MuscleInput) -> ForcePartials;
+    /// The open interval `(xmin, xmax)` (rad) of own lengths where the muscle
+    /// is defined.
+    fn length_range(&self) -> (f64, f64);
+    /// Energy stored in the conservative (passive elastic) elements, N·rad.
+    fn passive_energy(&self, length: f64, state: &[f64]) -> f64;
+    /// Number of internal state variables (0 for a Voigt muscle).
+    fn state_dim(&self) -> usize {
+        0
+    }
+    /// Time derivative of the internal state; writes `state_dim()` values.
+    fn state_rate(&self, _input: &MuscleInput, _rate: &mut [f64]) {}
+    /// The internal state in equilibrium at rest at `length` and `activation`;
+    /// writes `state_dim()` values.
+    fn initial_state(&self, _length: f64, _activation: f64, _state: &mut [f64]) {}
+}
+
+/// Checks that an activation lies in `[0, 1]` (and is not NaN).
+pub fn check_activation(a: f64) -> Result<(), MuscleError> {
+    if (0.0..=1.0).contains(&a) {
+        Ok(())
+    } else {
+        Err(MuscleError::InvalidParameter {
+            name: "activation",
+            value: a,
+            allowed: "in [0, 1]",
+        })
+    }
+}
