@@ -1,1 +1,415 @@
+//! The limb model and its physics backends.
+//!
+//! A [`Backend`] simulates a [`LimbModel`] from an initial [`LimbState`]
+//! under an [`ActivationSchedule`], and returns a [`Trajectory`] with a
+//! [`RunStatus`]. Setup mistakes are [`BackendError`]s; numerical outcomes
+//! (a joint limit reached, the step size underflowing) are statuses.
+//!
+//! Backends (their CLI names): [`NewtonEuler`] (`newton-euler`, SPEC §4a, the
+//! paper's method with joint-springs) and [`Reduced`] (`reduced`, SPEC §4b,
+//! the reference).
+//!
+//! # Conventions
+//! Joint angle `θ_i = π + ψ_i − ψ_{i−1}` (rad) in `(0, 2π)`, `ψ₀ = −π/2`:
+//! a hanging straight limb has `θ = π` everywhere. Joint rates `ω_i = dθ_i/dt`
+//! (rad/s). Link 1 is pinned at the origin; gravity `(0, −9.81)` m/s².
+//!
+//! ```
+//! use trilimb_backends::{scenario::Scenario, Backend, Reduced};
+//! let sc = Scenario::builtin("exp1").unwrap();
+//! let mut run = sc.run("medium").unwrap();
+//! run.duration = 0.5;
+//! let traj = Reduced.simulate(sc.model(), &run).unwrap();
+//! assert!(traj.status.is_finished());
+//! assert_eq!(traj.final_state.theta.len(), 3);
+//! ```
 
+mod dynamics;
+mod integrate;
+pub mod model;
+mod newton_euler;
+mod reduced;
+pub mod scenario;
+pub mod schedule;
+
+pub use model::{BaseAnchor, LimbModel, Link};
+pub use newton_euler::{BodyState, LinearSolve, NewtonEuler};
+pub use reduced::Reduced;
+pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
+
+/// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes
+/// are [`RunStatus`] values instead.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BackendError {
+    /// `field` got `value`, outside `allowed`.
+    #[error("{field} = {value} is out of range: must be {allowed}")]
+    InvalidParameter {
+        /// Dotted path of the field (`links[1].mass`, `initial.theta[0]`).
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// A muscle parameter is out of range.
+    #[error("{field}: {source}")]
+    Muscle {
+        /// Where the muscle sits (`joints[0].A`).
+        field: String,
+        /// What is wrong with it.
+        source: trilimb_muscles::MuscleError,
+    },
+    /// A scenario file is malformed or out of range: `location` is the file
+    /// (with `:line:col` for syntax errors), `message` names the field and the
+    /// allowed range.
+    #[error("{location}: {message}")]
+    Scenario {
+        /// The file, and line and column where known.
+        location: String,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+    /// Anything else inconsistent in the set-up (sizes that do not match, an
+    /// unknown name).
+    #[error("{0}")]
+    Setup(String),
+}
+
+/// The state of a limb in joint coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimbState {
+    /// Joint angles `θ` (rad), in SPEC's convention.
+    pub theta: Vec<f64>,
+    /// Joint opening rates `ω = dθ/dt` (rad/s).
+    pub omega: Vec<f64>,
+    /// The muscles' internal states, joint by joint, flexor then extensor
+    /// (empty for Voigt muscles); see [`LimbModel::muscle_state_layout`].
+    pub muscle_state: Vec<f64>,
+}
+
+impl LimbState {
+    /// At rest at joint angles `theta`, muscles in their rest state (none for
+    /// Voigt muscles; a model with state fills it at the start of a run).
+    pub fn at_rest(theta: Vec<f64>) -> Self {
+        let n = theta.len();
+        Self {
+            theta,
+            omega: vec![0.0; n],
+            muscle_state: Vec::new(),
+        }
+    }
+}
+
+/// The integration method of the adaptive backends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Dormand–Prince 5(4) with 4th-order dense output (`ode_solvers`).
+    #[default]
+    Dopri5,
+}
+
+/// Numerical settings of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Integration method (adaptive backends).
+    pub method: Method,
+    /// Relative tolerance, default `1e-6`.
+    pub rtol: f64,
+    /// Absolute tolerance, default `1e-8`.
+    pub atol: f64,
+    /// Maximum steps per smooth piece of the schedule, default `1e7`.
+    pub max_steps: u32,
+    /// Time step (s) of fixed-step backends, default `1/240`.
+    pub dt: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            method: Method::Dopri5,
+            rtol: 1e-6,
+            atol: 1e-8,
+            max_steps: 10_000_000,
+            dt: 1.0 / 240.0,
+        }
+    }
+}
+
+/// One simulation request.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// Initial state.
+    pub initial: LimbState,
+    /// Activations over time.
+    pub activation: ActivationSchedule,
+    /// Simulated time (s), `> 0`.
+    pub duration: f64,
+    /// Sampling interval (s), `> 0`: diagnostics (gaps, energy) see every
+    /// sample.
+    pub sample_interval: f64,
+    /// Keep every `store_every`-th sample in the trajectory (and always the
+    /// last): long runs compute their statistics over all samples without
+    /// storing them all. Default 1.
+    pub store_every: usize,
+    /// Numerical settings.
+    pub solver: SolverSettings,
+}
+
+impl Run {
+    /// Checks the request against a model: sizes, ranges, an initial posture
+    /// inside every muscle's range.
+    pub fn validate(&self, model: &LimbModel) -> Result<(), BackendError> {
+        let n = model.n();
+        let bad = |field: String, value: f64, allowed: &'static str| {
+            Err(BackendError::InvalidParameter {
+                field,
+                value,
+                allowed,
+            })
+        };
+        if self.initial.theta.len() != n || self.initial.omega.len() != n {
+            return Err(BackendError::Setup(format!(
+                "the initial state has {} angles and {} rates; the limb has {n} joints",
+                self.initial.theta.len(),
+                self.initial.omega.len()
+            )));
+        }
+        if self.activation.n_joints() != n {
+            return Err(BackendError::Setup(format!(
+                "the activation schedule drives {} joints; the limb has {n}",
+                self.activation.n_joints()
+            )));
+        }
+        let (n_states, _) = model.muscle_state_layout();
+        if !self.initial.muscle_state.is_empty() && self.initial.muscle_state.len() != n_states {
+            return Err(BackendError::Setup(format!(
+                "the initial muscle state has {} values; the muscles have {n_states}",
+                self.initial.muscle_state.len()
+            )));
+        }
+        for (j, (&t, p)) in self.initial.theta.iter().zip(model.joints()).enumerate() {
+            if !p.admits(t) {
+                let (lo, hi) = p.joint_range();
+                return Err(BackendError::Setup(format!(
+                    "initial.theta[{j}] = {:.4}° is outside joint {}'s range ({:.4}°, {:.4}°)",
+                    t.to_degrees(),
+                    j + 1,
+                    lo.to_degrees(),
+                    hi.to_degrees()
+                )));
+            }
+        }
+        for (j, &w) in self.initial.omega.iter().enumerate() {
+            if !w.is_finite() {
+                return bad(format!("initial.omega[{j}]"), w, "finite");
+            }
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return bad("duration".into(), self.duration, "> 0 and finite");
+        }
+        if !(self.sample_interval.is_finite() && self.sample_interval > 0.0) {
+            return bad(
+                "sample_interval".into(),
+                self.sample_interval,
+                "> 0 and finite",
+            );
+        }
+        if self.store_every == 0 {
+            return bad("store_every".into(), 0.0, ">= 1");
+        }
+        let s = &self.solver;
+        if !(s.rtol > 0.0 && s.rtol < 1.0) {
+            return bad("rtol".into(), s.rtol, "in (0, 1)");
+        }
+        if !(s.atol > 0.0 && s.atol.is_finite()) {
+            return bad("atol".into(), s.atol, "> 0 and finite");
+        }
+        if !(s.dt > 0.0 && s.dt.is_finite()) {
+            return bad("dt".into(), s.dt, "> 0 and finite");
+        }
+        if s.max_steps == 0 {
+            return bad("max_steps".into(), 0.0, ">= 1");
+        }
+        Ok(())
+    }
+}
+
+/// How a run ended. Not an error: the trajectory up to the end is valid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunStatus {
+    /// Reached the requested duration.
+    Finished,
+    /// A joint reached the edge of its muscles' range at time `t` (s); the
+    /// model is undefined beyond it. `joint` counts from 0.
+    JointLimit {
+        /// Time (s).
+        t: f64,
+        /// Joint index, from 0.
+        joint: usize,
+    },
+    /// The adaptive step size fell below round-off at `t` (s), with no joint
+    /// at its limit.
+    StepSizeUnderflow {
+        /// Time (s).
+        t: f64,
+    },
+    /// The step budget ([`SolverSettings::max_steps`]) ran out at `t` (s).
+    MaxSteps {
+        /// Time (s).
+        t: f64,
+    },
+}
+
+impl RunStatus {
+    /// Whether the run reached its duration.
+    pub fn is_finished(&self) -> bool {
+        matches!(self, RunStatus::Finished)
+    }
+    /// Machine name: `finished`, `joint_limit`, `step_size_underflow`, `max_steps`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RunStatus::Finished => "finished",
+            RunStatus::JointLimit { .. } => "joint_limit",
+            RunStatus::StepSizeUnderflow { .. } => "step_size_underflow",
+            RunStatus::MaxSteps { .. } => "max_steps",
+        }
+    }
+}
+
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunStatus::Finished => write!(f, "finished"),
+            RunStatus::JointLimit { t, joint } => {
+                write!(f, "joint {} reached its limit at t = {t:.6} s", joint + 1)
+            }
+            RunStatus::StepSizeUnderflow { t } => write!(f, "step size underflow at t = {t:.6} s"),
+            RunStatus::MaxSteps { t } => write!(f, "step budget exhausted at t = {t:.6} s"),
+        }
+    }
+}
+
+/// Statistics over every sample of a run (stored or not).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Number of samples seen.
+    pub samples: usize,
+    /// Largest joint gap `|g_j|` (m) over all joints and samples; `None` for
+    /// backends with exact joints.
+    pub max_gap: Option<f64>,
+    /// Fraction of (sample, joint) gaps below 1 mm; `None` as above.
+    pub gap_fraction_below_1mm: Option<f64>,
+    /// Total energy at the first sample (J).
+    pub initial_energy: f64,
+    /// Largest `|E(t) − E(0)|` (J) over samples.
+    pub max_energy_error: f64,
+}
+
+/// What a run cost.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Cost {
+    /// Right-hand-side evaluations (adaptive backends) or steps (fixed-step).
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+/// A sampled trajectory. Per-sample arrays are row-major, `n` values per
+/// sample (`n` joints or links).
+#[derive(Debug, Clone)]
+pub struct Trajectory {
+    /// Number of joints `n`.
+    pub n: usize,
+    /// Sample times (s).
+    pub time: Vec<f64>,
+    /// Joint angles (rad), `n` per sample.
+    pub theta: Vec<f64>,
+    /// Joint rates (rad/s), `n` per sample.
+    pub omega: Vec<f64>,
+    /// Distal tip of every link (m), `n` per sample.
+    pub tips: Vec<[f64; 2]>,
+    /// Joint gaps `|g_j|` (m), `n` per sample; empty for exact joints.
+    pub gaps: Vec<f64>,
+    /// Total energy (J): kinetic + gravitational + passive muscle.
+    pub energy: Vec<f64>,
+    /// The state at the end of the run (from the integrator, not interpolated).
+    pub final_state: LimbState,
+    /// How the run ended.
+    pub status: RunStatus,
+    /// Statistics over all samples.
+    pub diagnostics: Diagnostics,
+    /// Cost.
+    pub cost: Cost,
+}
+
+impl Trajectory {
+    /// Number of stored samples.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+    /// Whether nothing was stored.
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+    /// Joint angles of stored sample `k`.
+    pub fn theta_at(&self, k: usize) -> &[f64] {
+        &self.theta[k * self.n..(k + 1) * self.n]
+    }
+    /// Joint rates of stored sample `k`.
+    pub fn omega_at(&self, k: usize) -> &[f64] {
+        &self.omega[k * self.n..(k + 1) * self.n]
+    }
+    /// Link tips of stored sample `k`.
+    pub fn tips_at(&self, k: usize) -> &[[f64; 2]] {
+        &self.tips[k * self.n..(k + 1) * self.n]
+    }
+    /// Joint gaps of stored sample `k` (empty for exact joints).
+    pub fn gaps_at(&self, k: usize) -> &[f64] {
+        if self.gaps.is_empty() {
+            &[]
+        } else {
+            &self.gaps[k * self.n..(k + 1) * self.n]
+        }
+    }
+}
+
+/// A physics backend: simulates a limb model.
+///
+/// Contract: the returned trajectory's joint angles follow SPEC's convention;
+/// samples are at multiples of `run.sample_interval` from 0 (and at the end);
+/// the run never steps across a breakpoint of the schedule; a numerical
+/// failure is a [`RunStatus`], with the samples up to it, never a NaN.
+///
+/// ```
+/// use trilimb_backends::{Backend, LimbModel, Run, Trajectory, BackendError};
+/// /// A backend that holds the limb still (for illustration only).
+/// struct Frozen;
+/// impl Backend for Frozen {
+///     fn name(&self) -> &'static str { "frozen" }
+///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+///         run.validate(model)?;
+///         Err(BackendError::Setup("frozen limbs do not move".into()))
+///     }
+/// }
+/// assert_eq!(Frozen.name(), "frozen");
+/// ```
+pub trait Backend: Send + Sync {
+    /// The name the CLI shows (`reduced`, `newton-euler`, …).
+    fn name(&self) -> &'static str;
+    /// Simulates `model` as `run` asks.
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError>;
+}
+
+/// Every backend, in the order reports list them (the reference first).
+pub fn all_backends() -> Vec<Box<dyn Backend>> {
+    vec![Box::new(Reduced), Box::new(NewtonEuler::default())]
+}
+
+/// The backend with CLI name `name`.
+pub fn backend_by_name(name: &str) -> Option<Box<dyn Backend>> {
+    all_backends().into_iter().find(|b| b.name() == name)
+}

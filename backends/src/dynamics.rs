@@ -1,0 +1,118 @@
+//! What every backend shares: muscle torques from joint state, the muscles'
+//! internal state, and the passive energy.
+
+use crate::LimbModel;
+
+/// Drives a limb's joints from its muscles.
+#[derive(Debug, Clone)]
+pub(crate) struct MuscleDrive<'m> {
+    model: &'m LimbModel,
+    layout: Vec<[usize; 2]>,
+    n_states: usize,
+}
+
+impl<'m> MuscleDrive<'m> {
+    pub(crate) fn new(model: &'m LimbModel) -> Self {
+        let (n_states, layout) = model.muscle_state_layout();
+        Self {
+            model,
+            layout,
+            n_states,
+        }
+    }
+
+    /// Number of muscle state variables.
+    pub(crate) fn n_states(&self) -> usize {
+        self.n_states
+    }
+
+    fn slices<'s>(&self, j: usize, states: &'s [f64]) -> [&'s [f64]; 2] {
+        let p = &self.model.joints()[j];
+        let [a, b] = self.layout[j];
+        [
+            &states[a..a + p.flexor().state_dim()],
+            &states[b..b + p.extensor().state_dim()],
+        ]
+    }
+
+    /// Opening torque of every joint into `tau`, and the muscles' state rates
+    /// into `state_rate`. `Err(j)` if joint `j` is outside its range.
+    #[inline]
+    pub(crate) fn torques(
+        &self,
+        theta: &[f64],
+        omega: &[f64],
+        act: &[[f64; 2]],
+        states: &[f64],
+        tau: &mut [f64],
+        state_rate: &mut [f64],
+    ) -> Result<(), usize> {
+        for (j, pair) in self.model.joints().iter().enumerate() {
+            if !pair.admits(theta[j]) {
+                return Err(j);
+            }
+            let s = self.slices(j, states);
+            tau[j] = pair.torque(theta[j], omega[j], act[j], s);
+        }
+        if self.n_states > 0 {
+            self.state_rates(theta, omega, act, states, state_rate);
+        }
+        Ok(())
+    }
+
+    fn state_rates(
+        &self,
+        theta: &[f64],
+        omega: &[f64],
+        act: &[[f64; 2]],
+        states: &[f64],
+        rate: &mut [f64],
+    ) {
+        use std::f64::consts::PI;
+        use trilimb_muscles::MuscleInput;
+        for (j, pair) in self.model.joints().iter().enumerate() {
+            let s = self.slices(j, states);
+            let [a, b] = self.layout[j];
+            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
+            let ua = MuscleInput {
+                length: theta[j],
+                velocity: omega[j],
+                activation: act[j][0],
+                state: s[0],
+            };
+            pair.flexor().state_rate(&ua, &mut rate[a..a + da]);
+            let ub = MuscleInput {
+                length: 2.0 * PI - theta[j],
+                velocity: -omega[j],
+                activation: act[j][1],
+                state: s[1],
+            };
+            pair.extensor().state_rate(&ub, &mut rate[b..b + db]);
+        }
+    }
+
+    /// Energy (J) in the muscles' passive elements.
+    pub(crate) fn passive_energy(&self, theta: &[f64], states: &[f64]) -> f64 {
+        self.model
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(j, p)| p.passive_energy(theta[j], self.slices(j, states)))
+            .sum()
+    }
+
+    /// The muscles' rest states at `theta` under `act`.
+    pub(crate) fn initial_states(&self, theta: &[f64], act: &[[f64; 2]]) -> Vec<f64> {
+        use std::f64::consts::PI;
+        let mut s = vec![0.0; self.n_states];
+        for (j, pair) in self.model.joints().iter().enumerate() {
+            let [a, b] = self.layout[j];
+            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
+            pair.flexor()
+                .initial_state(theta[j], act[j][0], &mut s[a..a + da]);
+            pair.extensor()
+                .initial_state(2.0 * PI - theta[j], act[j][1], &mut s[b..b + db]);
+        }
+        s
+    }
+}

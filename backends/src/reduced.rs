@@ -1,0 +1,321 @@
+//! `reduced`: the exact equations of motion of the chain in joint
+//! coordinates (SPEC §4b). No constraint can drift, so this is the reference.
+//!
+//! With absolute orientations `ψ` (rad) the equations are
+//! `Σ_j [δ_ij I_i + μ_ij cos(ψ_i − ψ_j)] ψ̈_j + Σ_j μ_ij sin(ψ_i − ψ_j) ψ̇_j² = Q_i`,
+//! where `μ_ij = Σ_{k ≥ max(i,j)} m_k ρ_ki ρ_kj`, `ρ_ki` the lever of link `i`
+//! in the position of link `k`'s centre (`l_i`, the pivot-to-distal-tip
+//! length, for `i < k`; `h_i`, the pivot-to-centre length, for `i = k`), and
+//! `Q_i = τ_i − τ_{i+1} + (gravity) + (damping)`. Then `θ̈_i = ψ̈_i − ψ̈_{i−1}`.
+
+use crate::dynamics::MuscleDrive;
+use crate::integrate::{Dynamics, Observation, integrate};
+use crate::model::BASE_ORIENTATION;
+use crate::{Backend, BackendError, LimbModel, LimbState, Run, Trajectory};
+use std::cell::RefCell;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// The reduced-coordinate reference backend (`reduced`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Reduced;
+
+impl Backend for Reduced {
+    fn name(&self) -> &'static str {
+        "reduced"
+    }
+
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        run.validate(model)?;
+        let start = Instant::now();
+        let eq = ReducedEquations::new(model);
+        let mut y = Vec::with_capacity(eq.dim());
+        y.extend_from_slice(&run.initial.theta);
+        y.extend_from_slice(&run.initial.omega);
+        y.extend(initial_muscle_state(&eq.drive, run));
+        let mut traj = integrate(&eq, y, run);
+        traj.cost.wall_s = start.elapsed().as_secs_f64();
+        Ok(traj)
+    }
+}
+
+/// The run's initial muscle state, or the muscles' rest state if none given.
+pub(crate) fn initial_muscle_state(drive: &MuscleDrive, run: &Run) -> Vec<f64> {
+    if drive.n_states() == 0 || !run.initial.muscle_state.is_empty() {
+        run.initial.muscle_state.clone()
+    } else {
+        drive.initial_states(&run.initial.theta, &run.activation.at(0.0))
+    }
+}
+
+/// Scratch space so that a right-hand side allocates nothing.
+#[derive(Debug, Clone)]
+struct Scratch {
+    psi: Vec<f64>,
+    psi_dot: Vec<f64>,
+    sin: Vec<f64>,
+    cos: Vec<f64>,
+    mass: Vec<f64>,
+    rhs: Vec<f64>,
+    tau: Vec<f64>,
+}
+
+/// The chain's equations of motion, with constant geometry precomputed.
+#[derive(Debug, Clone)]
+pub(crate) struct ReducedEquations<'m> {
+    model: &'m LimbModel,
+    drive: MuscleDrive<'m>,
+    n: usize,
+    /// `I_i` (kg·m²).
+    inertia: Vec<f64>,
+    /// `μ_ij`, row-major `n × n` (kg·m²).
+    mu: Vec<f64>,
+    /// `μ_ij` with every mass 1 (m²): the translational-damping coupling.
+    nu: Vec<f64>,
+    /// `Σ_k m_k ρ_ki` (kg·m): the gravity lever of orientation `i`.
+    lever: Vec<f64>,
+    /// Pivot-to-distal-tip length `l_i` (m).
+    reach: Vec<f64>,
+    scratch: RefCell<Scratch>,
+}
+
+impl<'m> ReducedEquations<'m> {
+    pub(crate) fn new(model: &'m LimbModel) -> Self {
+        let n = model.n();
+        let links = model.links();
+        let b = model.base_offset();
+        // h_i: proximal pivot → centre; l_i: proximal pivot → distal tip.
+        let h: Vec<f64> = (0..n)
+            .map(|i| if i == 0 { -b } else { 0.5 * links[i].length })
+            .collect();
+        let l: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 0 {
+                    0.5 * links[0].length - b
+                } else {
+                    links[i].length
+                }
+            })
+            .collect();
+        let coupling = |mass: &dyn Fn(usize) -> f64| {
+            // tail[i] = Σ_{k ≥ i} m_k
+            let mut tail = vec![0.0; n + 1];
+            for i in (0..n).rev() {
+                tail[i] = tail[i + 1] + mass(i);
+            }
+            let mut mu = vec![0.0; n * n];
+            for i in 0..n {
+                for j in i..n {
+                    let v = if i == j {
+                        mass(i) * h[i] * h[i] + l[i] * l[i] * tail[i + 1]
+                    } else {
+                        l[i] * (mass(j) * h[j] + l[j] * tail[j + 1])
+                    };
+                    mu[i * n + j] = v;
+                    mu[j * n + i] = v;
+                }
+            }
+            (mu, tail)
+        };
+        let (mu, tail) = coupling(&|i| links[i].mass);
+        let (nu, _) = coupling(&|_| 1.0);
+        let lever = (0..n)
+            .map(|i| links[i].mass * h[i] + l[i] * tail[i + 1])
+            .collect();
+        Self {
+            model,
+            drive: MuscleDrive::new(model),
+            n,
+            inertia: links.iter().map(|k| k.inertia()).collect(),
+            mu,
+            nu,
+            lever,
+            reach: l,
+            scratch: RefCell::new(Scratch {
+                psi: vec![0.0; n],
+                psi_dot: vec![0.0; n],
+                sin: vec![0.0; n],
+                cos: vec![0.0; n],
+                mass: vec![0.0; n * n],
+                rhs: vec![0.0; n],
+                tau: vec![0.0; n + 1],
+            }),
+        }
+    }
+
+    fn dim(&self) -> usize {
+        2 * self.n + self.drive.n_states()
+    }
+
+    /// Centre of link `k` and its distal tip, from orientations.
+    fn positions(&self, psi: &[f64], centres: &mut [[f64; 2]], tips: &mut [[f64; 2]]) {
+        let links = self.model.links();
+        let b = self.model.base_offset();
+        let mut q = [0.0, 0.0];
+        for k in 0..self.n {
+            let e = [psi[k].cos(), psi[k].sin()];
+            let h = if k == 0 { -b } else { 0.5 * links[k].length };
+            centres[k] = [q[0] + h * e[0], q[1] + h * e[1]];
+            q = [q[0] + self.reach[k] * e[0], q[1] + self.reach[k] * e[1]];
+            tips[k] = q;
+        }
+    }
+}
+
+/// Solves `A x = b` in place for a symmetric positive-definite `n × n` row-major
+/// `A` (overwritten by its Cholesky factor); `b` becomes `x`.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i * n + k] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[k * n + i] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
+}
+
+impl Dynamics for ReducedEquations<'_> {
+    fn n(&self) -> usize {
+        self.n
+    }
+
+    fn has_gaps(&self) -> bool {
+        false
+    }
+
+    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+        let n = self.n;
+        let (theta, rest) = y.split_at(n);
+        let (omega, states) = rest.split_at(n);
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        let (dtheta, drest) = dy.split_at_mut(n);
+        let (domega, dstates) = drest.split_at_mut(n);
+        self.drive
+            .torques(theta, omega, act, states, &mut s.tau[..n], dstates)?;
+        s.tau[n] = 0.0;
+
+        let mut psi = BASE_ORIENTATION;
+        let mut psi_dot = 0.0;
+        for i in 0..n {
+            psi += theta[i] - PI;
+            psi_dot += omega[i];
+            s.psi[i] = psi;
+            s.psi_dot[i] = psi_dot;
+            let (sn, cs) = psi.sin_cos();
+            s.sin[i] = sn;
+            s.cos[i] = cs;
+        }
+        let [gx, gy] = self.model.gravity();
+        let (kf, ktau) = (self.model.kf(), self.model.ktau());
+        for i in 0..n {
+            // g · e'(ψ_i), e'(ψ) = (−sin ψ, cos ψ)
+            let g_dot = -gx * s.sin[i] + gy * s.cos[i];
+            let mut q = s.tau[i] - s.tau[i + 1] + self.lever[i] * g_dot - ktau * s.psi_dot[i];
+            for j in 0..n {
+                // cos(ψ_i − ψ_j), sin(ψ_i − ψ_j)
+                let c = s.cos[i] * s.cos[j] + s.sin[i] * s.sin[j];
+                let sn = s.sin[i] * s.cos[j] - s.cos[i] * s.sin[j];
+                let mu = self.mu[i * n + j];
+                s.mass[i * n + j] = mu * c + if i == j { self.inertia[i] } else { 0.0 };
+                q -= mu * sn * s.psi_dot[j] * s.psi_dot[j];
+                if kf != 0.0 {
+                    q -= kf * self.nu[i * n + j] * c * s.psi_dot[j];
+                }
+            }
+            s.rhs[i] = q;
+        }
+        cholesky_solve(&mut s.mass, &mut s.rhs, n);
+        dtheta.copy_from_slice(omega);
+        let mut prev = 0.0;
+        for i in 0..n {
+            domega[i] = s.rhs[i] - prev;
+            prev = s.rhs[i];
+        }
+        Ok(())
+    }
+
+    fn observe(&self, y: &[f64], obs: &mut Observation) {
+        let n = self.n;
+        let (theta, rest) = y.split_at(n);
+        let (omega, states) = rest.split_at(n);
+        obs.theta.copy_from_slice(theta);
+        obs.omega.copy_from_slice(omega);
+        let mut psi = vec![0.0; n];
+        self.model.orientations(theta, &mut psi);
+        let mut psi_dot = vec![0.0; n];
+        let mut acc = 0.0;
+        for i in 0..n {
+            acc += omega[i];
+            psi_dot[i] = acc;
+        }
+        let mut centres = vec![[0.0; 2]; n];
+        self.positions(&psi, &mut centres, &mut obs.tips);
+        let mut kinetic = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let m = self.mu[i * n + j] * (psi[i] - psi[j]).cos()
+                    + if i == j { self.inertia[i] } else { 0.0 };
+                kinetic += 0.5 * psi_dot[i] * m * psi_dot[j];
+            }
+        }
+        let [gx, gy] = self.model.gravity();
+        let gravity: f64 = self
+            .model
+            .links()
+            .iter()
+            .zip(&centres)
+            .map(|(l, c)| -l.mass * (gx * c[0] + gy * c[1]))
+            .sum();
+        obs.energy = kinetic + gravity + self.drive.passive_energy(theta, states);
+    }
+
+    fn limb_state(&self, y: &[f64]) -> LimbState {
+        let n = self.n;
+        LimbState {
+            theta: y[..n].to_vec(),
+            omega: y[n..2 * n].to_vec(),
+            muscle_state: y[2 * n..].to_vec(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cholesky_solve;
+
+    #[test]
+    fn cholesky_solves_a_spd_system() {
+        let mut a = vec![4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
+        let x = [1.0, -2.0, 0.5];
+        let mut b: Vec<f64> = (0..3)
+            .map(|i| (0..3).map(|j| a[i * 3 + j] * x[j]).sum())
+            .collect();
+        cholesky_solve(&mut a, &mut b, 3);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,943 @@
+//! Scenario files: one TOML file per paper figure or experiment, embedded in
+//! the binary as defaults; a user may load their own by path.
+//!
+//! A file names a limb (`[model]`), its muscles (`[muscles]`), the initial
+//! postures (`[initial]`), numerical settings (`[simulation]`) and the
+//! activation conditions (`[[conditions]]`). Every number may be written as
+//! an expression string (`"0.95*pi"`, `"pi - 1"`, `"76*deg"`); every per-link
+//! or per-joint value may be one number for all or an array with one per
+//! link. Angles are radians. Unknown keys are errors. The README lists every
+//! field with its default.
+
+mod expr;
+
+use crate::schedule::{ActivationSchedule, Interpolation, Keyframe};
+use crate::{
+    BackendError, BaseAnchor, LimbModel, LimbState, Link, Method, Run, SolverSettings,
+};
+use serde::Deserialize;
+use std::f64::consts::PI;
+use std::path::Path;
+use std::sync::Arc;
+use toml::Value;
+use trilimb_muscles::{AntagonistPair, Voigt, VoigtParams, curves::default_kl};
+
+/// The scenarios built into trilimb, by name, with their TOML text.
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("fig3", include_str!("../../../scenarios/fig3.toml")),
+    ("fig4", include_str!("../../../scenarios/fig4.toml")),
+    ("exp1", include_str!("../../../scenarios/exp1.toml")),
+    ("exp2", include_str!("../../../scenarios/exp2.toml")),
+    ("drift", include_str!("../../../scenarios/drift.toml")),
+];
+
+/// One named activation condition of a scenario.
+#[derive(Debug, Clone)]
+pub struct Condition {
+    /// Name (`medium`, `a0.25`, …).
+    pub name: String,
+    /// Activations over time.
+    pub schedule: ActivationSchedule,
+}
+
+/// Numerical settings of a scenario's runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Simulation {
+    /// Simulated time (s). Default 10.
+    pub duration: f64,
+    /// Sampling interval (s). Default 0.01.
+    pub sample_interval: f64,
+    /// Store every k-th sample. Default 1.
+    pub store_every: usize,
+    /// Solver settings (defaults of [`SolverSettings`]).
+    pub solver: SolverSettings,
+}
+
+/// A loaded, validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    name: String,
+    title: String,
+    description: String,
+    origin: String,
+    text: String,
+    model: LimbModel,
+    initial: Vec<LimbState>,
+    simulation: Simulation,
+    conditions: Vec<Condition>,
+}
+
+impl Scenario {
+    /// The built-in scenario `name`.
+    pub fn builtin(name: &str) -> Result<Self, BackendError> {
+        let (n, text) = BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            BackendError::Setup(format!(
+                "no built-in scenario `{name}` (built-in: {})",
+                builtin_names().join(", ")
+            ))
+        })?;
+        Self::from_toml(text, &format!("{n}.toml"))
+    }
+
+    /// A built-in scenario by name, or else a scenario file by path.
+    pub fn load(name_or_path: &str) -> Result<Self, BackendError> {
+        if BUILTIN.iter().any(|(n, _)| *n == name_or_path) {
+            return Self::builtin(name_or_path);
+        }
+        let path = Path::new(name_or_path);
+        if !path.exists() {
+            return Err(BackendError::Setup(format!(
+                "{name_or_path}: no such file, and no built-in scenario of that name (built-in: {})",
+                builtin_names().join(", ")
+            )));
+        }
+        Self::from_path(path)
+    }
+
+    /// A scenario file.
+    pub fn from_path(path: &Path) -> Result<Self, BackendError> {
+        let origin = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| BackendError::Scenario {
+            location: origin.clone(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| BackendError::Scenario {
+            location: origin.clone(),
+            message: format!(
+                "the file is not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        })?;
+        Self::from_toml(&text, &origin)
+    }
+
+    /// A scenario from TOML text; `origin` names it in error messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, BackendError> {
+        let raw: RawScenario = toml::from_str(text).map_err(|e| {
+            let location = match e.span() {
+                Some(span) => {
+                    let before = &text[..span.start.min(text.len())];
+                    let line = before.matches('\n').count() + 1;
+                    let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                    format!("{origin}:{line}:{col}")
+                }
+                None => origin.to_string(),
+            };
+            BackendError::Scenario {
+                location,
+                message: e.message().trim().replace('\n', "; "),
+            }
+        })?;
+        raw.build(text, origin).map_err(|message| BackendError::Scenario {
+            location: origin.to_string(),
+            message,
+        })
+    }
+
+    /// Name (`exp1`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// One-line title.
+    pub fn title(&self) -> &str {
+        &self.title
+    }
+    /// Longer description.
+    pub fn description(&self) -> &str {
+        &self.description
+    }
+    /// Where it came from (`exp1.toml` or a path).
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+    /// The TOML text it was loaded from.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+    /// The limb.
+    pub fn model(&self) -> &LimbModel {
+        &self.model
+    }
+    /// The initial postures (one, or the random set of `[initial.random]`).
+    pub fn initial_states(&self) -> &[LimbState] {
+        &self.initial
+    }
+    /// Numerical settings.
+    pub fn simulation(&self) -> &Simulation {
+        &self.simulation
+    }
+    /// The conditions, in file order.
+    pub fn conditions(&self) -> &[Condition] {
+        &self.conditions
+    }
+
+    /// The condition `name`, or an error listing the known ones.
+    pub fn condition(&self, name: &str) -> Result<&Condition, BackendError> {
+        self.conditions
+            .iter()
+            .find(|c| c.name == name)
+            .ok_or_else(|| {
+                BackendError::Setup(format!(
+                    "scenario `{}` has no condition `{name}` (conditions: {})",
+                    self.name,
+                    self.conditions
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })
+    }
+
+    /// The run of condition `name` from the first initial posture.
+    pub fn run(&self, condition: &str) -> Result<Run, BackendError> {
+        let c = self.condition(condition)?;
+        Ok(self.run_from(c, &self.initial[0]))
+    }
+
+    /// The runs of condition `name`, one per initial posture.
+    pub fn runs(&self, condition: &str) -> Result<Vec<Run>, BackendError> {
+        let c = self.condition(condition)?;
+        Ok(self.initial.iter().map(|s| self.run_from(c, s)).collect())
+    }
+
+    fn run_from(&self, c: &Condition, initial: &LimbState) -> Run {
+        let s = &self.simulation;
+        Run {
+            initial: initial.clone(),
+            activation: c.schedule.clone(),
+            duration: s.duration,
+            sample_interval: s.sample_interval,
+            store_every: s.store_every,
+            solver: s.solver,
+        }
+    }
+
+    /// A copy with another duration (s), which must be `> 0`.
+    pub fn with_duration(mut self, duration: f64) -> Result<Self, BackendError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(BackendError::InvalidParameter {
+                field: "duration".into(),
+                value: duration,
+                allowed: "> 0 and finite",
+            });
+        }
+        self.simulation.duration = duration;
+        Ok(self)
+    }
+
+    /// A copy with another model (same joint count), e.g. other joint-springs.
+    pub fn with_model(mut self, model: LimbModel) -> Result<Self, BackendError> {
+        if model.n() != self.model.n() {
+            return Err(BackendError::Setup(format!(
+                "the new model has {} joints, the scenario {}",
+                model.n(),
+                self.model.n()
+            )));
+        }
+        self.model = model;
+        Ok(self)
+    }
+}
+
+/// Names of the built-in scenarios.
+pub fn builtin_names() -> Vec<&'static str> {
+    BUILTIN.iter().map(|(n, _)| *n).collect()
+}
+
+/// Deterministic uniform numbers in `[0, 1)`: SplitMix64 (Steele, Lea &
+/// Flood 2014), top 53 bits. Fixed here so that seeded postures never change
+/// with a dependency's version.
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator from `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    /// The next number in `[0, 1)`.
+    pub fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
+
+// ---------------------------------------------------------------- raw file
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: String,
+    #[serde(default)]
+    title: String,
+    #[serde(default)]
+    description: String,
+    model: RawModel,
+    muscles: RawMuscles,
+    #[serde(default)]
+    initial: RawInitial,
+    #[serde(default)]
+    simulation: RawSimulation,
+    conditions: Vec<RawCondition>,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawBase {
+    #[default]
+    ProximalTip,
+    Centre,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    links: i64,
+    mass: Option<Value>,
+    length: Option<Value>,
+    #[serde(default)]
+    base: RawBase,
+    gravity: Option<Value>,
+    kf: Option<Value>,
+    ktau: Option<Value>,
+    ks: Option<Value>,
+    kd: Option<Value>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+enum RawMuscleModel {
+    #[default]
+    Voigt,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawPair {
+    /// Given once in joint angles; the extensor is the flexor reflected.
+    Identical,
+    /// Given per muscle, each in its own coordinate.
+    PerMuscle,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMuscles {
+    #[serde(default)]
+    model: RawMuscleModel,
+    pair: RawPair,
+    phi: Option<Value>,
+    #[serde(rename = "Fmax")]
+    fmax: Option<Value>,
+    kpe: Option<Value>,
+    kv: Option<Value>,
+    kl: Option<Value>,
+    theta0: Option<Value>,
+    theta_min: Option<Value>,
+    theta_max: Option<Value>,
+    #[serde(rename = "A")]
+    a: Option<RawMuscle>,
+    #[serde(rename = "B")]
+    b: Option<RawMuscle>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMuscle {
+    x0: Value,
+    xmin: Value,
+    xmax: Value,
+    #[serde(rename = "Fmax")]
+    fmax: Option<Value>,
+    kpe: Option<Value>,
+    kv: Option<Value>,
+    kl: Option<Value>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawInitial {
+    theta: Option<Value>,
+    omega: Option<Value>,
+    random: Option<RawRandom>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRandom {
+    count: i64,
+    seed: i64,
+    low: Value,
+    high: Value,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSimulation {
+    duration: Option<Value>,
+    sample_interval: Option<Value>,
+    store_every: Option<i64>,
+    rtol: Option<Value>,
+    atol: Option<Value>,
+    #[serde(default)]
+    method: RawMethod,
+    dt: Option<Value>,
+    max_steps: Option<i64>,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum RawMethod {
+    #[default]
+    Dopri5,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCondition {
+    name: String,
+    #[serde(rename = "aA")]
+    a_a: Option<Value>,
+    #[serde(rename = "aB")]
+    a_b: Option<Value>,
+    keyframes: Option<Vec<RawKeyframe>>,
+    period: Option<Value>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawKeyframe {
+    t: Value,
+    #[serde(rename = "aA")]
+    a_a: Value,
+    #[serde(rename = "aB")]
+    a_b: Value,
+    #[serde(default)]
+    interpolation: RawInterpolation,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum RawInterpolation {
+    #[default]
+    Hold,
+    Linear,
+}
+
+// ---------------------------------------------------------------- values
+
+type Res<T> = Result<T, String>;
+
+/// A number: TOML float or integer, or an expression string.
+fn number(v: &Value, field: &str) -> Res<f64> {
+    let x = match v {
+        Value::Float(f) => *f,
+        Value::Integer(i) => *i as f64,
+        Value::String(s) => expr::eval(s).map_err(|e| format!("{field}: {e}"))?,
+        other => {
+            return Err(format!(
+                "{field}: expected a number or an expression string, found a {}",
+                other.type_str()
+            ));
+        }
+    };
+    if x.is_nan() {
+        return Err(format!("{field} is NaN: must be a number"));
+    }
+    Ok(x)
+}
+
+fn number_or(v: Option<&Value>, field: &str, default: f64) -> Res<f64> {
+    v.map_or(Ok(default), |v| number(v, field))
+}
+
+/// One value for all `n` items, or an array of exactly `n`.
+fn per_item(v: Option<&Value>, field: &str, n: usize, default: f64) -> Res<Vec<f64>> {
+    match v {
+        None => Ok(vec![default; n]),
+        Some(Value::Array(items)) => {
+            if items.len() != n {
+                return Err(format!(
+                    "{field} has {} values; the limb has {n} joints (give one value for all, or {n})",
+                    items.len()
+                ));
+            }
+            items
+                .iter()
+                .enumerate()
+                .map(|(i, x)| number(x, &format!("{field}[{i}]")))
+                .collect()
+        }
+        Some(x) => Ok(vec![number(x, field)?; n]),
+    }
+}
+
+/// Checks `pred` on every value, naming the failing one.
+fn check(field: &str, values: &[f64], pred: impl Fn(f64) -> bool, allowed: &str) -> Res<()> {
+    for (i, &x) in values.iter().enumerate() {
+        if !pred(x) {
+            let name = if values.len() > 1 {
+                format!("{field}[{i}]")
+            } else {
+                field.to_string()
+            };
+            return Err(format!("{name} = {x} is out of range: must be {allowed}"));
+        }
+    }
+    Ok(())
+}
+
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+fn non_negative(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
+}
+
+fn count(v: i64, field: &str, lo: i64, hi: i64) -> Res<usize> {
+    if v < lo || v > hi {
+        return Err(format!("{field} = {v} is out of range: must be in [{lo}, {hi}]"));
+    }
+    Ok(v as usize)
+}
+
+// ---------------------------------------------------------------- build
+
+impl RawScenario {
+    fn build(self, text: &str, origin: &str) -> Res<Scenario> {
+        if self.name.trim().is_empty() {
+            return Err("name must not be empty".into());
+        }
+        let n = count(self.model.links, "model.links", 1, 1000)?;
+        let model = self.build_model(n)?;
+        let initial = self.initial.build(&model)?;
+        let simulation = self.simulation.build()?;
+        if self.conditions.is_empty() {
+            return Err("conditions: a scenario needs at least one [[conditions]]".into());
+        }
+        let mut conditions = Vec::with_capacity(self.conditions.len());
+        for (k, c) in self.conditions.iter().enumerate() {
+            let field = format!("conditions[{k}]");
+            if conditions.iter().any(|d: &Condition| d.name == c.name) {
+                return Err(format!("{field}.name: `{}` appears twice", c.name));
+            }
+            conditions.push(c.build(&field, n)?);
+        }
+        Ok(Scenario {
+            name: self.name,
+            title: self.title,
+            description: self.description,
+            origin: origin.to_string(),
+            text: text.to_string(),
+            model,
+            initial,
+            simulation,
+            conditions,
+        })
+    }
+
+    fn build_model(&self, n: usize) -> Res<LimbModel> {
+        let m = &self.model;
+        let mass = per_item(m.mass.as_ref(), "model.mass", n, 1.0)?;
+        check("model.mass", &mass, positive, "> 0 and finite")?;
+        let length = per_item(m.length.as_ref(), "model.length", n, 1.0)?;
+        check("model.length", &length, positive, "> 0 and finite")?;
+        let gravity = match &m.gravity {
+            None => [0.0, -9.81],
+            Some(Value::Array(g)) if g.len() == 2 => [
+                number(&g[0], "model.gravity[0]")?,
+                number(&g[1], "model.gravity[1]")?,
+            ],
+            Some(_) => return Err("model.gravity: expected [gx, gy] (m/s²)".into()),
+        };
+        check("model.gravity", &gravity, f64::is_finite, "finite")?;
+        let mut damping = [0.0; 4];
+        for (k, (name, v, default)) in [
+            ("model.kf", &m.kf, 0.0),
+            ("model.ktau", &m.ktau, 0.0),
+            ("model.ks", &m.ks, 1.0),
+            ("model.kd", &m.kd, 1.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            damping[k] = number_or(v.as_ref(), name, default)?;
+            check(name, &[damping[k]], non_negative, ">= 0 and finite")?;
+        }
+        let pairs = self.muscles.build(n, &length)?;
+        let mut b = LimbModel::builder()
+            .gravity(gravity)
+            .damping(damping[0], damping[1])
+            .joint_springs(damping[2], damping[3])
+            .base(match m.base {
+                RawBase::ProximalTip => BaseAnchor::ProximalTip,
+                RawBase::Centre => BaseAnchor::Centre,
+            });
+        for (i, pair) in pairs.into_iter().enumerate() {
+            b = b.link(
+                Link {
+                    mass: mass[i],
+                    length: length[i],
+                },
+                pair,
+            );
+        }
+        b.build().map_err(|e| e.to_string())
+    }
+}
+
+/// Per-joint muscle parameters shared by both muscles unless overridden.
+struct Common {
+    fmax: Vec<f64>,
+    kpe: Vec<f64>,
+    kv: Vec<f64>,
+    kl: Vec<f64>,
+}
+
+fn common(
+    prefix: &str,
+    n: usize,
+    fmax: Option<&Value>,
+    kpe: Option<&Value>,
+    kv: Option<&Value>,
+    kl: Option<&Value>,
+    defaults: Option<&Common>,
+) -> Res<Common> {
+    let get = |v: Option<&Value>, name: &str, d: Option<&Vec<f64>>, dflt: f64| match (v, d) {
+        (None, Some(d)) => Ok(d.clone()),
+        _ => per_item(v, &format!("{prefix}{name}"), n, dflt),
+    };
+    let c = Common {
+        fmax: get(fmax, "Fmax", defaults.map(|d| &d.fmax), 1.0)?,
+        kpe: get(kpe, "kpe", defaults.map(|d| &d.kpe), 0.1)?,
+        kv: get(kv, "kv", defaults.map(|d| &d.kv), 0.2)?,
+        kl: get(kl, "kl", defaults.map(|d| &d.kl), default_kl())?,
+    };
+    check(&format!("{prefix}Fmax"), &c.fmax, positive, "> 0 and finite")?;
+    check(&format!("{prefix}kpe"), &c.kpe, non_negative, ">= 0 and finite")?;
+    check(&format!("{prefix}kv"), &c.kv, non_negative, ">= 0 and finite")?;
+    check(&format!("{prefix}kl"), &c.kl, positive, "> 0 and finite")?;
+    Ok(c)
+}
+
+impl RawMuscles {
+    fn build(&self, n: usize, length: &[f64]) -> Res<Vec<AntagonistPair>> {
+        let RawMuscleModel::Voigt = self.model;
+        let phi = per_item(self.phi.as_ref(), "muscles.phi", n, 0.2)?;
+        check("muscles.phi", &phi, |p| p > 0.0 && p < PI, "in (0, π) rad")?;
+        let shared = common(
+            "muscles.",
+            n,
+            self.fmax.as_ref(),
+            self.kpe.as_ref(),
+            self.kv.as_ref(),
+            self.kl.as_ref(),
+            None,
+        )?;
+        // (flexor, extensor) parameters per joint, with the field prefix of each.
+        let mut params: Vec<[VoigtParams; 2]> = Vec::with_capacity(n);
+        let prefixes: [&str; 2];
+        match self.pair {
+            RawPair::Identical => {
+                if self.a.is_some() || self.b.is_some() {
+                    return Err(
+                        "muscles: pair = \"identical\" takes theta0, theta_min, theta_max; [muscles.A] and [muscles.B] belong to pair = \"per_muscle\"".into(),
+                    );
+                }
+                fn req<'v>(v: &'v Option<Value>, name: &str) -> Res<&'v Value> {
+                    v.as_ref().ok_or_else(|| {
+                        format!("muscles.{name} is missing: pair = \"identical\" needs theta0, theta_min and theta_max (joint angles, rad)")
+                    })
+                }
+                let t0 = per_item(Some(req(&self.theta0, "theta0")?), "muscles.theta0", n, 0.0)?;
+                let lo = per_item(Some(req(&self.theta_min, "theta_min")?), "muscles.theta_min", n, 0.0)?;
+                let hi = per_item(Some(req(&self.theta_max, "theta_max")?), "muscles.theta_max", n, 0.0)?;
+                for j in 0..n {
+                    let a = VoigtParams {
+                        fmax: shared.fmax[j],
+                        x0: t0[j],
+                        xmin: lo[j],
+                        xmax: hi[j],
+                        kl: shared.kl[j],
+                        kpe: shared.kpe[j],
+                        kv: shared.kv[j],
+                    };
+                    params.push([a, a.reflected()]);
+                }
+                prefixes = ["muscles.", "muscles."];
+            }
+            RawPair::PerMuscle => {
+                if self.theta0.is_some() || self.theta_min.is_some() || self.theta_max.is_some() {
+                    return Err("muscles: pair = \"per_muscle\" takes [muscles.A] and [muscles.B] in own coordinates; theta0, theta_min, theta_max belong to pair = \"identical\"".into());
+                }
+                let (Some(ra), Some(rb)) = (&self.a, &self.b) else {
+                    return Err("muscles: pair = \"per_muscle\" needs both [muscles.A] and [muscles.B]".into());
+                };
+                let one = |r: &RawMuscle, name: &str| -> Res<Vec<VoigtParams>> {
+                    let prefix = format!("muscles.{name}.");
+                    let c = common(
+                        &prefix,
+                        n,
+                        r.fmax.as_ref(),
+                        r.kpe.as_ref(),
+                        r.kv.as_ref(),
+                        r.kl.as_ref(),
+                        Some(&shared),
+                    )?;
+                    let x0 = per_item(Some(&r.x0), &format!("{prefix}x0"), n, 0.0)?;
+                    let xmin = per_item(Some(&r.xmin), &format!("{prefix}xmin"), n, 0.0)?;
+                    let xmax = per_item(Some(&r.xmax), &format!("{prefix}xmax"), n, 0.0)?;
+                    Ok((0..n)
+                        .map(|j| VoigtParams {
+                            fmax: c.fmax[j],
+                            x0: x0[j],
+                            xmin: xmin[j],
+                            xmax: xmax[j],
+                            kl: c.kl[j],
+                            kpe: c.kpe[j],
+                            kv: c.kv[j],
+                        })
+                        .collect())
+                };
+                let (pa, pb) = (one(ra, "A")?, one(rb, "B")?);
+                params.extend(pa.into_iter().zip(pb).map(|(a, b)| [a, b]));
+                prefixes = ["muscles.A.", "muscles.B."];
+            }
+        }
+        let mut pairs = Vec::with_capacity(n);
+        for (j, [pa, pb]) in params.into_iter().enumerate() {
+            let field = |m: usize, name: &str| {
+                let name = match (self.pair, name) {
+                    (RawPair::Identical, "x0") => "theta0",
+                    (RawPair::Identical, "xmin") => "theta_min",
+                    (RawPair::Identical, "xmax") => "theta_max",
+                    (_, other) => other,
+                };
+                let idx = if n > 1 { format!("[{j}]") } else { String::new() };
+                format!("{}{name}{idx}", prefixes[m])
+            };
+            let fa = Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
+            let fb = Voigt::new(pb).map_err(|e| describe(&e, &field(1, name_of(&e))))?;
+            let r = 0.5 * length[j] * phi[j].sin();
+            let pair = AntagonistPair::new(Arc::new(fa), Arc::new(fb), r).map_err(|_| {
+                format!(
+                    "joint {}: the flexor's range ({:.4}, {:.4}) and the extensor's range reflected to joint angles ({:.4}, {:.4}) do not overlap",
+                    j + 1,
+                    pa.xmin,
+                    pa.xmax,
+                    2.0 * PI - pb.xmax,
+                    2.0 * PI - pb.xmin
+                )
+            })?;
+            pairs.push(pair);
+        }
+        Ok(pairs)
+    }
+}
+
+fn name_of(e: &trilimb_muscles::MuscleError) -> &'static str {
+    match e {
+        trilimb_muscles::MuscleError::InvalidParameter { name, .. } => name,
+    }
+}
+
+fn describe(e: &trilimb_muscles::MuscleError, field: &str) -> String {
+    match e {
+        trilimb_muscles::MuscleError::InvalidParameter { value, allowed, .. } => {
+            // The extensor of an identical pair is derived: say so.
+            format!("{field} = {value} is out of range: must be {allowed}")
+        }
+    }
+}
+
+impl RawInitial {
+    fn build(&self, model: &LimbModel) -> Res<Vec<LimbState>> {
+        let n = model.n();
+        let postures: Vec<Vec<f64>> = match &self.random {
+            Some(r) => {
+                if self.theta.is_some() {
+                    return Err("initial: give either theta or [initial.random], not both".into());
+                }
+                let count = count(r.count, "initial.random.count", 1, 10_000_000)?;
+                let (lo, hi) = (
+                    number(&r.low, "initial.random.low")?,
+                    number(&r.high, "initial.random.high")?,
+                );
+                check("initial.random.low", &[lo], f64::is_finite, "finite")?;
+                if !(hi.is_finite() && hi > lo) {
+                    return Err(format!(
+                        "initial.random.high = {hi} is out of range: must be finite and > low = {lo}"
+                    ));
+                }
+                let mut rng = SplitMix64::new(r.seed as u64);
+                (0..count)
+                    .map(|_| (0..n).map(|_| lo + (hi - lo) * rng.next_f64()).collect())
+                    .collect()
+            }
+            None => vec![per_item(self.theta.as_ref(), "initial.theta", n, PI)?],
+        };
+        let omega = per_item(self.omega.as_ref(), "initial.omega", n, 0.0)?;
+        check("initial.omega", &omega, f64::is_finite, "finite")?;
+        let mut out = Vec::with_capacity(postures.len());
+        for (k, theta) in postures.into_iter().enumerate() {
+            if let Some(j) = model.first_joint_out_of_range(&theta) {
+                let (lo, hi) = model.joints()[j].joint_range();
+                let which = if self.random.is_some() {
+                    format!("initial.random (posture {k}), joint {}", j + 1)
+                } else if n > 1 {
+                    format!("initial.theta[{j}]")
+                } else {
+                    "initial.theta".to_string()
+                };
+                return Err(format!(
+                    "{which} = {:.6} rad is out of range: must be inside the joint's muscle range ({:.6}, {:.6}) rad",
+                    theta[j], lo, hi
+                ));
+            }
+            out.push(LimbState {
+                theta,
+                omega: omega.clone(),
+                muscle_state: Vec::new(),
+            });
+        }
+        Ok(out)
+    }
+}
+
+impl RawSimulation {
+    fn build(&self) -> Res<Simulation> {
+        let d = SolverSettings::default();
+        let duration = number_or(self.duration.as_ref(), "simulation.duration", 10.0)?;
+        check("simulation.duration", &[duration], positive, "> 0 and finite")?;
+        let sample_interval =
+            number_or(self.sample_interval.as_ref(), "simulation.sample_interval", 0.01)?;
+        check(
+            "simulation.sample_interval",
+            &[sample_interval],
+            positive,
+            "> 0 and finite",
+        )?;
+        let store_every = count(
+            self.store_every.unwrap_or(1),
+            "simulation.store_every",
+            1,
+            i64::from(u32::MAX),
+        )?;
+        let rtol = number_or(self.rtol.as_ref(), "simulation.rtol", d.rtol)?;
+        check("simulation.rtol", &[rtol], |x| x >= 1e-14 && x < 1.0, "in [1e-14, 1)")?;
+        let atol = number_or(self.atol.as_ref(), "simulation.atol", d.atol)?;
+        check("simulation.atol", &[atol], |x| x >= 1e-300 && x.is_finite(), "> 0 and finite")?;
+        let dt = number_or(self.dt.as_ref(), "simulation.dt", d.dt)?;
+        check("simulation.dt", &[dt], positive, "> 0 and finite")?;
+        let max_steps = count(
+            self.max_steps.unwrap_or(i64::from(d.max_steps)),
+            "simulation.max_steps",
+            1,
+            i64::from(u32::MAX - 1),
+        )? as u32;
+        let RawMethod::Dopri5 = self.method;
+        Ok(Simulation {
+            duration,
+            sample_interval,
+            store_every,
+            solver: SolverSettings {
+                method: Method::Dopri5,
+                rtol,
+                atol,
+                max_steps,
+                dt,
+            },
+        })
+    }
+}
+
+fn activations(a: &Value, b: &Value, field: &str, n: usize) -> Res<Vec<[f64; 2]>> {
+    let aa = per_item(Some(a), &format!("{field}.aA"), n, 0.0)?;
+    let ab = per_item(Some(b), &format!("{field}.aB"), n, 0.0)?;
+    check(&format!("{field}.aA"), &aa, |x| (0.0..=1.0).contains(&x), "in [0, 1]")?;
+    check(&format!("{field}.aB"), &ab, |x| (0.0..=1.0).contains(&x), "in [0, 1]")?;
+    Ok(aa.into_iter().zip(ab).map(|(x, y)| [x, y]).collect())
+}
+
+impl RawCondition {
+    fn build(&self, field: &str, n: usize) -> Res<Condition> {
+        if self.name.trim().is_empty() {
+            return Err(format!("{field}.name must not be empty"));
+        }
+        let field = format!("conditions.{}", self.name);
+        let schedule = match (&self.a_a, &self.a_b, &self.keyframes) {
+            (Some(a), Some(b), None) => {
+                if self.period.is_some() {
+                    return Err(format!("{field}.period applies to keyframes only"));
+                }
+                ActivationSchedule::constant(activations(a, b, &field, n)?)
+            }
+            (None, None, Some(kfs)) => {
+                let mut frames = Vec::with_capacity(kfs.len());
+                for (k, kf) in kfs.iter().enumerate() {
+                    let f = format!("{field}.keyframes[{k}]");
+                    frames.push(Keyframe {
+                        t: number(&kf.t, &format!("{f}.t"))?,
+                        activation: activations(&kf.a_a, &kf.a_b, &f, n)?,
+                        interpolation: match kf.interpolation {
+                            RawInterpolation::Hold => Interpolation::Hold,
+                            RawInterpolation::Linear => Interpolation::Linear,
+                        },
+                    });
+                }
+                let period = self
+                    .period
+                    .as_ref()
+                    .map(|p| number(p, &format!("{field}.period")))
+                    .transpose()?;
+                ActivationSchedule::new(frames, period)
+            }
+            _ => {
+                return Err(format!(
+                    "{field}: give either aA and aB (constant activations) or [[keyframes]], not both or neither"
+                ));
+            }
+        }
+        .map_err(|e| format!("{field}.{e}"))?;
+        Ok(Condition {
+            name: self.name.clone(),
+            schedule,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_scenario_loads() {
+        for name in builtin_names() {
+            let s = Scenario::builtin(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(s.name(), name);
+            assert!(!s.conditions().is_empty());
+        }
+    }
+
+    #[test]
+    fn splitmix_is_the_published_sequence() {
+        // First output of SplitMix64 seeded with 0 is 0xE220A8397B1DCDAF.
+        let mut r = SplitMix64::new(0);
+        let expected = (0xE220_A839_7B1D_CDAFu64 >> 11) as f64 / (1u64 << 53) as f64;
+        assert_eq!(r.next_f64(), expected);
+    }
+
+    #[test]
+    fn exp1_in_own_coordinates_matches_spec() {
+        let s = Scenario::builtin("exp1").unwrap();
+        let p = &s.model().joints()[0];
+        let (lo, hi) = p.extensor().length_range();
+        assert!((lo - 0.4 * PI).abs() < 1e-12 && (hi - 1.7 * PI).abs() < 1e-12);
+        assert!((p.moment_arm() - 0.5 * 0.2_f64.sin()).abs() < 1e-15);
+    }
+}
