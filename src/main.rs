@@ -1,1 +1,125 @@
-fn main(){}
+//! `trilimb`: run the muscle-driven limb's scenarios on every backend.
+//!
+//! Exit codes: 0 success, 1 a failure while running, 2 bad input (a
+//! malformed scenario, an unknown backend or condition, an out-of-range
+//! option).
+
+mod batch;
+mod output;
+mod report;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// A muscle-driven limb (Heitmann, Ferns & Breakspear 2012), cross-checked on
+/// several physics backends.
+#[derive(Debug, Parser)]
+#[command(name = "trilimb", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List the built-in scenarios with their conditions, and the backends.
+    List {
+        /// Print JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Simulate a scenario (a built-in name or a TOML file's path).
+    Simulate {
+        /// Built-in scenario name (see `list`) or path to a scenario file.
+        scenario: String,
+        /// Backend name, or `all`.
+        #[arg(long, default_value = "all")]
+        backend: String,
+        /// Only this condition (default: every condition).
+        #[arg(long)]
+        condition: Option<String>,
+        /// Simulated time in seconds, overriding the scenario's.
+        #[arg(long, allow_negative_numbers = true)]
+        duration: Option<f64>,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run every built-in scenario on every backend and write the report.
+    Report {
+        /// Output directory.
+        #[arg(long, default_value = "reports/out")]
+        out: PathBuf,
+        /// A reduced version: fewer postures, shorter runs.
+        #[arg(long)]
+        quick: bool,
+        /// Print the summary as JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Bad input: reported with exit code 2.
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+impl From<trilimb_backends::BackendError> for InputError {
+    fn from(e: trilimb_backends::BackendError) -> Self {
+        InputError(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let code = if e.downcast_ref::<InputError>().is_some() {
+                2
+            } else {
+                1
+            };
+            eprintln!("error: {e:#}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::List { json } => output::list(json),
+        Command::Simulate {
+            scenario,
+            backend,
+            condition,
+            duration,
+            json,
+        } => {
+            let plan = batch::Plan::new(&scenario, &backend, condition.as_deref(), duration)?;
+            let results = plan.execute();
+            if json {
+                output::print_json(&output::simulation_json(&plan, &results))
+            } else {
+                print!("{}", output::simulation_table(&plan, &results));
+                Ok(())
+            }
+        }
+        Command::Report { out, quick, json } => report::report(&out, quick, json),
+    }
+}

@@ -65,10 +65,7 @@ impl<D: Dynamics> System<f64, DVector<f64>> for Piece<'_, D> {
         self.evals.set(self.evals.get() + 1);
         let mut act = self.act.borrow_mut();
         self.segment.at(t, &mut act);
-        if let Err(j) = self
-            .dynamics
-            .rhs(&act, y.as_slice(), dy.as_mut_slice())
-        {
+        if let Err(j) = self.dynamics.rhs(&act, y.as_slice(), dy.as_mut_slice()) {
             // A NaN error estimate makes Dopri5 reject the step and shrink it,
             // so no accepted state ever leaves the range; a limit that the
             // true solution reaches ends in step-size underflow there.

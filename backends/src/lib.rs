@@ -33,8 +33,8 @@ pub mod scenario;
 pub mod schedule;
 
 pub use model::{BaseAnchor, LimbModel, Link};
-pub use newton_euler::{BodyState, LinearSolve, NewtonEuler};
-pub use reduced::Reduced;
+pub use newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
+pub use reduced::{Reduced, ReducedEquations};
 pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
 
 /// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes

@@ -124,16 +124,7 @@ impl NewtonEuler {
         }
         let start = Instant::now();
         let eq = NewtonEulerEquations::new(model, self.solve);
-        let n = model.n();
-        let mut y = vec![0.0; 6 * n];
-        for (i, s) in bodies.iter().enumerate() {
-            y[2 * i] = s.centre[0];
-            y[2 * i + 1] = s.centre[1];
-            y[2 * n + i] = s.orientation;
-            y[3 * n + 2 * i] = s.velocity[0];
-            y[3 * n + 2 * i + 1] = s.velocity[1];
-            y[5 * n + i] = s.angular_velocity;
-        }
+        let mut y = NewtonEulerEquations::state_of(bodies);
         y.extend(initial_muscle_state(&eq.drive, run));
         let mut traj = integrate(&eq, y, run);
         traj.cost.wall_s = start.elapsed().as_secs_f64();
@@ -165,8 +156,10 @@ struct Scratch {
     dense_rhs: DVector<f64>,
 }
 
+/// The free-body equations in first-order form. State
+/// `y = [c (2n), ψ (n), v (2n), ω (n), muscle states]`.
 #[derive(Debug, Clone)]
-struct NewtonEulerEquations<'m> {
+pub struct NewtonEulerEquations<'m> {
     model: &'m LimbModel,
     drive: MuscleDrive<'m>,
     solve: LinearSolve,
@@ -177,7 +170,8 @@ struct NewtonEulerEquations<'m> {
 }
 
 impl<'m> NewtonEulerEquations<'m> {
-    fn new(model: &'m LimbModel, solve: LinearSolve) -> Self {
+    /// The equations of `model`, solved with `solve`.
+    pub fn new(model: &'m LimbModel, solve: LinearSolve) -> Self {
         let n = model.n();
         let (z2, zm) = (Vector2::zeros(), Matrix2::zeros());
         let dense_n = if solve == LinearSolve::DenseLu {
@@ -208,6 +202,33 @@ impl<'m> NewtonEulerEquations<'m> {
                 dense_rhs: DVector::zeros(dense_n),
             }),
         }
+    }
+
+    /// Length of the state vector.
+    pub fn dim(&self) -> usize {
+        6 * self.n + self.drive.n_states()
+    }
+
+    /// The state vector of free bodies (muscle states appended by the caller).
+    pub fn state_of(bodies: &[BodyState]) -> Vec<f64> {
+        let n = bodies.len();
+        let mut y = vec![0.0; 6 * n];
+        for (i, s) in bodies.iter().enumerate() {
+            y[2 * i] = s.centre[0];
+            y[2 * i + 1] = s.centre[1];
+            y[2 * n + i] = s.orientation;
+            y[3 * n + 2 * i] = s.velocity[0];
+            y[3 * n + 2 * i + 1] = s.velocity[1];
+            y[5 * n + i] = s.angular_velocity;
+        }
+        y
+    }
+
+    /// `dy = dy/dt` at state `y` under activations `[a_A, a_B]` per joint.
+    /// Allocates nothing with [`LinearSolve::BlockSchur`]. `Err(j)` if joint
+    /// `j` is outside its muscles' range.
+    pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+        Dynamics::rhs(self, act, y, dy)
     }
 
     /// Lever vectors `rp_i = P_i − c_i` (or the base pivot for link 1) and
@@ -431,8 +452,7 @@ impl Dynamics for NewtonEulerEquations<'_> {
             obs.tips[i] = [tip.x, tip.y];
             obs.gaps[i] = Self::gap(c, v, w, s, i).0.norm();
             let vi = Vector2::new(v[2 * i], v[2 * i + 1]);
-            energy += 0.5 * self.mass[i] * vi.norm_squared()
-                + 0.5 * self.inertia[i] * w[i] * w[i]
+            energy += 0.5 * self.mass[i] * vi.norm_squared() + 0.5 * self.inertia[i] * w[i] * w[i]
                 - self.mass[i] * (gx * ci.x + gy * ci.y);
         }
         obs.energy = energy;

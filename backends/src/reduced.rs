@@ -60,9 +60,10 @@ struct Scratch {
     tau: Vec<f64>,
 }
 
-/// The chain's equations of motion, with constant geometry precomputed.
+/// The chain's equations of motion in first-order form, with constant
+/// geometry precomputed. State `y = [θ (n), ω (n), muscle states]`.
 #[derive(Debug, Clone)]
-pub(crate) struct ReducedEquations<'m> {
+pub struct ReducedEquations<'m> {
     model: &'m LimbModel,
     drive: MuscleDrive<'m>,
     n: usize,
@@ -80,7 +81,8 @@ pub(crate) struct ReducedEquations<'m> {
 }
 
 impl<'m> ReducedEquations<'m> {
-    pub(crate) fn new(model: &'m LimbModel) -> Self {
+    /// The equations of `model`.
+    pub fn new(model: &'m LimbModel) -> Self {
         let n = model.n();
         let links = model.links();
         let b = model.base_offset();
@@ -143,8 +145,16 @@ impl<'m> ReducedEquations<'m> {
         }
     }
 
-    fn dim(&self) -> usize {
+    /// Length of the state vector.
+    pub fn dim(&self) -> usize {
         2 * self.n + self.drive.n_states()
+    }
+
+    /// `dy = dy/dt` at state `y` under activations `[a_A, a_B]` per joint.
+    /// Allocates nothing. `Err(j)` if joint `j` is outside its muscles'
+    /// range (then `dy` is unspecified).
+    pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+        Dynamics::rhs(self, act, y, dy)
     }
 
     /// Centre of link `k` and its distal tip, from orientations.
@@ -250,9 +260,9 @@ impl Dynamics for ReducedEquations<'_> {
         cholesky_solve(&mut s.mass, &mut s.rhs, n);
         dtheta.copy_from_slice(omega);
         let mut prev = 0.0;
-        for i in 0..n {
-            domega[i] = s.rhs[i] - prev;
-            prev = s.rhs[i];
+        for (d, &psi_ddot) in domega.iter_mut().zip(&s.rhs) {
+            *d = psi_ddot - prev;
+            prev = psi_ddot;
         }
         Ok(())
     }

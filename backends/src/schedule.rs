@@ -197,9 +197,7 @@ impl Iterator for Segments<'_> {
         let next = if self.index + 1 < kfs.len() {
             Some((&kfs[self.index + 1], offset + kfs[self.index + 1].t))
         } else {
-            self.schedule
-                .period
-                .map(|p| (&kfs[0], offset + p))
+            self.schedule.period.map(|p| (&kfs[0], offset + p))
         };
         let seg = match next {
             None => {

@@ -29,10 +29,7 @@ pub fn force_length(x: f64, x0: f64, kl: f64) -> (f64, f64) {
 #[inline]
 pub fn parallel_elastic(x: f64, kpe: f64, xmin: f64, xmax: f64) -> (f64, f64) {
     let den = x - xmax;
-    (
-        -kpe * (x - xmin) / den,
-        kpe * (xmax - xmin) / (den * den),
-    )
+    (-kpe * (x - xmin) / den, kpe * (xmax - xmin) / (den * den))
 }
 
 /// Energy stored in the parallel element per unit `Fmax`:

@@ -12,9 +12,7 @@
 mod expr;
 
 use crate::schedule::{ActivationSchedule, Interpolation, Keyframe};
-use crate::{
-    BackendError, BaseAnchor, LimbModel, LimbState, Link, Method, Run, SolverSettings,
-};
+use crate::{BackendError, BaseAnchor, LimbModel, LimbState, Link, Method, Run, SolverSettings};
 use serde::Deserialize;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -128,10 +126,11 @@ impl Scenario {
                 message: e.message().trim().replace('\n', "; "),
             }
         })?;
-        raw.build(text, origin).map_err(|message| BackendError::Scenario {
-            location: origin.to_string(),
-            message,
-        })
+        raw.build(text, origin)
+            .map_err(|message| BackendError::Scenario {
+                location: origin.to_string(),
+                message,
+            })
     }
 
     /// Name (`exp1`).
@@ -224,6 +223,12 @@ impl Scenario {
         }
         self.simulation.duration = duration;
         Ok(self)
+    }
+
+    /// A copy with only the first `count` initial postures (at least one).
+    pub fn with_postures(mut self, count: usize) -> Self {
+        self.initial.truncate(count.max(1));
+        self
     }
 
     /// A copy with another model (same joint count), e.g. other joint-springs.
@@ -501,7 +506,9 @@ fn non_negative(x: f64) -> bool {
 
 fn count(v: i64, field: &str, lo: i64, hi: i64) -> Res<usize> {
     if v < lo || v > hi {
-        return Err(format!("{field} = {v} is out of range: must be in [{lo}, {hi}]"));
+        return Err(format!(
+            "{field} = {v} is out of range: must be in [{lo}, {hi}]"
+        ));
     }
     Ok(v as usize)
 }
@@ -618,9 +625,24 @@ fn common(
         kv: get(kv, "kv", defaults.map(|d| &d.kv), 0.2)?,
         kl: get(kl, "kl", defaults.map(|d| &d.kl), default_kl())?,
     };
-    check(&format!("{prefix}Fmax"), &c.fmax, positive, "> 0 and finite")?;
-    check(&format!("{prefix}kpe"), &c.kpe, non_negative, ">= 0 and finite")?;
-    check(&format!("{prefix}kv"), &c.kv, non_negative, ">= 0 and finite")?;
+    check(
+        &format!("{prefix}Fmax"),
+        &c.fmax,
+        positive,
+        "> 0 and finite",
+    )?;
+    check(
+        &format!("{prefix}kpe"),
+        &c.kpe,
+        non_negative,
+        ">= 0 and finite",
+    )?;
+    check(
+        &format!("{prefix}kv"),
+        &c.kv,
+        non_negative,
+        ">= 0 and finite",
+    )?;
     check(&format!("{prefix}kl"), &c.kl, positive, "> 0 and finite")?;
     Ok(c)
 }
@@ -641,8 +663,7 @@ impl RawMuscles {
         )?;
         // (flexor, extensor) parameters per joint, with the field prefix of each.
         let mut params: Vec<[VoigtParams; 2]> = Vec::with_capacity(n);
-        let prefixes: [&str; 2];
-        match self.pair {
+        let prefixes: [&str; 2] = match self.pair {
             RawPair::Identical => {
                 if self.a.is_some() || self.b.is_some() {
                     return Err(
@@ -655,8 +676,18 @@ impl RawMuscles {
                     })
                 }
                 let t0 = per_item(Some(req(&self.theta0, "theta0")?), "muscles.theta0", n, 0.0)?;
-                let lo = per_item(Some(req(&self.theta_min, "theta_min")?), "muscles.theta_min", n, 0.0)?;
-                let hi = per_item(Some(req(&self.theta_max, "theta_max")?), "muscles.theta_max", n, 0.0)?;
+                let lo = per_item(
+                    Some(req(&self.theta_min, "theta_min")?),
+                    "muscles.theta_min",
+                    n,
+                    0.0,
+                )?;
+                let hi = per_item(
+                    Some(req(&self.theta_max, "theta_max")?),
+                    "muscles.theta_max",
+                    n,
+                    0.0,
+                )?;
                 for j in 0..n {
                     let a = VoigtParams {
                         fmax: shared.fmax[j],
@@ -669,14 +700,17 @@ impl RawMuscles {
                     };
                     params.push([a, a.reflected()]);
                 }
-                prefixes = ["muscles.", "muscles."];
+                ["muscles.", "muscles."]
             }
             RawPair::PerMuscle => {
                 if self.theta0.is_some() || self.theta_min.is_some() || self.theta_max.is_some() {
                     return Err("muscles: pair = \"per_muscle\" takes [muscles.A] and [muscles.B] in own coordinates; theta0, theta_min, theta_max belong to pair = \"identical\"".into());
                 }
                 let (Some(ra), Some(rb)) = (&self.a, &self.b) else {
-                    return Err("muscles: pair = \"per_muscle\" needs both [muscles.A] and [muscles.B]".into());
+                    return Err(
+                        "muscles: pair = \"per_muscle\" needs both [muscles.A] and [muscles.B]"
+                            .into(),
+                    );
                 };
                 let one = |r: &RawMuscle, name: &str| -> Res<Vec<VoigtParams>> {
                     let prefix = format!("muscles.{name}.");
@@ -706,9 +740,9 @@ impl RawMuscles {
                 };
                 let (pa, pb) = (one(ra, "A")?, one(rb, "B")?);
                 params.extend(pa.into_iter().zip(pb).map(|(a, b)| [a, b]));
-                prefixes = ["muscles.A.", "muscles.B."];
+                ["muscles.A.", "muscles.B."]
             }
-        }
+        };
         let mut pairs = Vec::with_capacity(n);
         for (j, [pa, pb]) in params.into_iter().enumerate() {
             let field = |m: usize, name: &str| {
@@ -718,7 +752,11 @@ impl RawMuscles {
                     (RawPair::Identical, "xmax") => "theta_max",
                     (_, other) => other,
                 };
-                let idx = if n > 1 { format!("[{j}]") } else { String::new() };
+                let idx = if n > 1 {
+                    format!("[{j}]")
+                } else {
+                    String::new()
+                };
                 format!("{}{name}{idx}", prefixes[m])
             };
             let fa = Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
@@ -813,9 +851,17 @@ impl RawSimulation {
     fn build(&self) -> Res<Simulation> {
         let d = SolverSettings::default();
         let duration = number_or(self.duration.as_ref(), "simulation.duration", 10.0)?;
-        check("simulation.duration", &[duration], positive, "> 0 and finite")?;
-        let sample_interval =
-            number_or(self.sample_interval.as_ref(), "simulation.sample_interval", 0.01)?;
+        check(
+            "simulation.duration",
+            &[duration],
+            positive,
+            "> 0 and finite",
+        )?;
+        let sample_interval = number_or(
+            self.sample_interval.as_ref(),
+            "simulation.sample_interval",
+            0.01,
+        )?;
         check(
             "simulation.sample_interval",
             &[sample_interval],
@@ -829,9 +875,19 @@ impl RawSimulation {
             i64::from(u32::MAX),
         )?;
         let rtol = number_or(self.rtol.as_ref(), "simulation.rtol", d.rtol)?;
-        check("simulation.rtol", &[rtol], |x| x >= 1e-14 && x < 1.0, "in [1e-14, 1)")?;
+        check(
+            "simulation.rtol",
+            &[rtol],
+            |x| (1e-14..1.0).contains(&x),
+            "in [1e-14, 1)",
+        )?;
         let atol = number_or(self.atol.as_ref(), "simulation.atol", d.atol)?;
-        check("simulation.atol", &[atol], |x| x >= 1e-300 && x.is_finite(), "> 0 and finite")?;
+        check(
+            "simulation.atol",
+            &[atol],
+            |x| x >= 1e-300 && x.is_finite(),
+            "> 0 and finite",
+        )?;
         let dt = number_or(self.dt.as_ref(), "simulation.dt", d.dt)?;
         check("simulation.dt", &[dt], positive, "> 0 and finite")?;
         let max_steps = count(
@@ -859,8 +915,18 @@ impl RawSimulation {
 fn activations(a: &Value, b: &Value, field: &str, n: usize) -> Res<Vec<[f64; 2]>> {
     let aa = per_item(Some(a), &format!("{field}.aA"), n, 0.0)?;
     let ab = per_item(Some(b), &format!("{field}.aB"), n, 0.0)?;
-    check(&format!("{field}.aA"), &aa, |x| (0.0..=1.0).contains(&x), "in [0, 1]")?;
-    check(&format!("{field}.aB"), &ab, |x| (0.0..=1.0).contains(&x), "in [0, 1]")?;
+    check(
+        &format!("{field}.aA"),
+        &aa,
+        |x| (0.0..=1.0).contains(&x),
+        "in [0, 1]",
+    )?;
+    check(
+        &format!("{field}.aB"),
+        &ab,
+        |x| (0.0..=1.0).contains(&x),
+        "in [0, 1]",
+    )?;
     Ok(aa.into_iter().zip(ab).map(|(x, y)| [x, y]).collect())
 }
 

@@ -1,0 +1,142 @@
+//! Planning and running a batch of simulations: every (backend, condition,
+//! initial posture) of a scenario, in parallel with rayon, in a fixed order.
+
+use crate::InputError;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{Backend, Run, Trajectory, all_backends, backend_by_name};
+
+/// One simulation of a batch.
+pub struct Job {
+    /// Index into [`Plan::backends`].
+    pub backend: usize,
+    /// Condition name.
+    pub condition: String,
+    /// Index of the initial posture.
+    pub posture: usize,
+    /// The run.
+    pub run: Run,
+}
+
+/// A scenario with the backends and conditions to run it on.
+pub struct Plan {
+    pub scenario: Scenario,
+    pub backends: Vec<Box<dyn Backend>>,
+    pub conditions: Vec<String>,
+    pub jobs: Vec<Job>,
+}
+
+/// The outcome of one job: its trajectory, or the setup error that stopped it.
+pub type Outcome = Result<Trajectory, String>;
+
+impl Plan {
+    /// Loads `scenario` and selects backends (`all` or a name) and conditions.
+    pub fn new(
+        scenario: &str,
+        backend: &str,
+        condition: Option<&str>,
+        duration: Option<f64>,
+    ) -> Result<Self, InputError> {
+        let mut sc = Scenario::load(scenario)?;
+        if let Some(d) = duration {
+            sc = sc.with_duration(d).map_err(|_| {
+                InputError(format!(
+                    "--duration = {d} is out of range: must be > 0 and finite (seconds)"
+                ))
+            })?;
+        }
+        let backends = if backend == "all" {
+            all_backends()
+        } else {
+            vec![backend_by_name(backend).ok_or_else(|| {
+                InputError(format!(
+                    "--backend: unknown backend `{backend}` (known: all, {})",
+                    all_backends()
+                        .iter()
+                        .map(|b| b.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })?]
+        };
+        Self::with_backends(sc, backends, condition)
+    }
+
+    /// A plan over given backends.
+    pub fn with_backends(
+        scenario: Scenario,
+        backends: Vec<Box<dyn Backend>>,
+        condition: Option<&str>,
+    ) -> Result<Self, InputError> {
+        let conditions: Vec<String> = match condition {
+            Some(c) => {
+                scenario
+                    .condition(c)
+                    .map_err(|e| InputError(format!("--condition: {e}")))?;
+                vec![c.to_string()]
+            }
+            None => scenario
+                .conditions()
+                .iter()
+                .map(|c| c.name.clone())
+                .collect(),
+        };
+        let mut jobs = Vec::new();
+        for b in 0..backends.len() {
+            for c in &conditions {
+                for (posture, run) in scenario.runs(c)?.into_iter().enumerate() {
+                    jobs.push(Job {
+                        backend: b,
+                        condition: c.clone(),
+                        posture,
+                        run,
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            scenario,
+            backends,
+            conditions,
+            jobs,
+        })
+    }
+
+    /// Runs every job in parallel; results come back in job order. Shows a
+    /// progress bar on a terminal.
+    pub fn execute(&self) -> Vec<Outcome> {
+        let bar = progress(self.jobs.len() as u64, self.scenario.name());
+        let out = self
+            .jobs
+            .par_iter()
+            .map(|job| {
+                let r = self.backends[job.backend]
+                    .simulate(self.scenario.model(), &job.run)
+                    .map_err(|e| e.to_string());
+                bar.inc(1);
+                r
+            })
+            .collect();
+        bar.finish_and_clear();
+        out
+    }
+}
+
+/// A progress bar on stderr when it is a terminal, hidden otherwise.
+pub fn progress(len: u64, label: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>8} [{bar:40}] {pos}/{len} runs, {elapsed} (eta {eta})",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(label.to_string());
+    bar
+}

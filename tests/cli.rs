@@ -1,0 +1,149 @@
+//! The CLI's `simulate --json` schema (README) and `list`.
+
+use serde_json::Value;
+use std::process::Command;
+
+fn json(args: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+#[test]
+fn simulate_exp1_on_all_backends_prints_the_documented_schema() {
+    let v = json(&["simulate", "exp1", "--backend", "all", "--json"]);
+    assert_eq!(v["scenario"], "exp1");
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2 * 3, "2 backends × 3 conditions");
+    for r in runs {
+        for key in [
+            "backend",
+            "condition",
+            "initial_deg",
+            "final_deg",
+            "max_gap_m",
+            "energy_drift",
+            "status",
+            "wall_s",
+            "rhs_evals",
+        ] {
+            assert!(r.get(key).is_some(), "missing {key} in {r}");
+        }
+        assert_eq!(r["status"], "finished");
+        assert_eq!(r["initial_deg"].as_array().unwrap().len(), 3);
+        let fin: Vec<f64> = r["final_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!(fin.iter().all(|x| (0.0..360.0).contains(x)));
+        assert!(r["rhs_evals"].as_u64().unwrap() > 100);
+        match r["backend"].as_str().unwrap() {
+            "reduced" => assert!(r["max_gap_m"].is_null()),
+            "newton-euler" => assert!(r["max_gap_m"].as_f64().unwrap() < 1e-6),
+            other => panic!("unexpected backend {other}"),
+        }
+        // Active runs do not conserve energy: no drift figure.
+        assert!(r["energy_drift"].is_null());
+    }
+    // One common posture across conditions and backends (to 0.1°: medium is
+    // still settling at 10 s).
+    let first: Vec<f64> = runs[0]["final_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for r in runs {
+        for (a, b) in r["final_deg"].as_array().unwrap().iter().zip(&first) {
+            assert!((a.as_f64().unwrap() - b).abs() < 0.1, "{r}");
+        }
+    }
+}
+
+#[test]
+fn simulate_exp2_runs_every_posture_and_counts_distinct_finals() {
+    let v = json(&["simulate", "exp2", "--json"]);
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2 * 3 * 200);
+    let summary = v["summary"].as_array().unwrap();
+    assert_eq!(summary.len(), 6);
+    for s in summary {
+        assert_eq!(s["runs"], 200);
+        assert_eq!(s["finished"], 200, "{s}");
+        let total: u64 = s["postures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["count"].as_u64().unwrap())
+            .sum();
+        assert_eq!(total, 200);
+    }
+    // Both backends find the same number of distinct postures per condition.
+    for c in ["medium", "strong", "extreme"] {
+        let counts: Vec<_> = summary
+            .iter()
+            .filter(|s| s["condition"] == c)
+            .map(|s| s["distinct_final_postures"].clone())
+            .collect();
+        assert_eq!(counts[0], counts[1], "{c}");
+    }
+}
+
+#[test]
+fn passive_runs_report_their_energy_drift() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("passive.toml");
+    let text = include_str!("../scenarios/fig3.toml");
+    std::fs::write(&path, text).unwrap();
+    let v = json(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--condition",
+        "a0",
+        "--json",
+    ]);
+    for r in v["runs"].as_array().unwrap() {
+        let drift = r["energy_drift"]
+            .as_f64()
+            .expect("a passive run has a drift figure");
+        assert!(drift < 1e-4, "{r}");
+    }
+}
+
+#[test]
+fn list_names_every_scenario_condition_and_backend() {
+    let v = json(&["list", "--json"]);
+    let names: Vec<_> = v["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(names, ["fig3", "fig4", "exp1", "exp2", "drift"]);
+    let conds = |i: usize| {
+        v["scenarios"][i]["conditions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(conds(0), ["a0", "a0.25", "a0.5"]);
+    assert_eq!(conds(1), ["balanced", "imbalanced"]);
+    for i in 2..5 {
+        assert_eq!(conds(i), ["medium", "strong", "extreme"]);
+    }
+    assert_eq!(
+        v["backends"],
+        serde_json::json!(["reduced", "newton-euler"])
+    );
+}
