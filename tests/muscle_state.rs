@@ -1,0 +1,127 @@
+//! A muscle with internal state runs on every backend unchanged: the
+//! backends integrate its state beside the skeleton.
+
+mod common;
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+use trilimb_backends::{ActivationSchedule, LimbModel, LimbState, Link, Run, SolverSettings};
+use trilimb_muscles::{AntagonistPair, ForcePartials, Muscle, MuscleInput, Voigt, VoigtParams};
+
+/// A Voigt muscle driven through first-order activation dynamics:
+/// state `s` obeys `ds/dt = (a − s)/τ` and replaces `a` in the force.
+#[derive(Debug)]
+struct Lagged {
+    voigt: Voigt,
+    tau: f64,
+}
+
+impl Lagged {
+    fn input<'a>(u: &MuscleInput<'a>) -> MuscleInput<'a> {
+        MuscleInput {
+            activation: u.state[0],
+            state: &[],
+            ..*u
+        }
+    }
+}
+
+impl Muscle for Lagged {
+    fn force(&self, u: &MuscleInput) -> f64 {
+        self.voigt.force(&Self::input(u))
+    }
+    fn partials(&self, u: &MuscleInput) -> ForcePartials {
+        ForcePartials {
+            d_activation: 0.0,
+            ..self.voigt.partials(&Self::input(u))
+        }
+    }
+    fn length_range(&self) -> (f64, f64) {
+        self.voigt.length_range()
+    }
+    fn passive_energy(&self, x: f64, _state: &[f64]) -> f64 {
+        self.voigt.passive_energy(x, &[])
+    }
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn state_rate(&self, u: &MuscleInput, rate: &mut [f64]) {
+        rate[0] = (u.activation - u.state[0]) / self.tau;
+    }
+    fn initial_state(&self, _x: f64, _a: f64, state: &mut [f64]) {
+        state[0] = 0.0; // at rest, fully relaxed
+    }
+}
+
+#[test]
+fn every_backend_integrates_a_muscles_internal_state() {
+    let p = VoigtParams {
+        fmax: 1000.0,
+        x0: 0.95 * PI,
+        xmin: 0.3 * PI,
+        xmax: 1.6 * PI,
+        kv: 0.2,
+        ..Default::default()
+    };
+    let tau = 0.05;
+    let lagged = |q: VoigtParams| -> Arc<dyn Muscle> {
+        Arc::new(Lagged {
+            voigt: Voigt::new(q).unwrap(),
+            tau,
+        })
+    };
+    let mut b = LimbModel::builder();
+    for _ in 0..2 {
+        let pair =
+            AntagonistPair::new(lagged(p), lagged(p.reflected()), 0.5 * 0.2_f64.sin()).unwrap();
+        b = b.link(
+            Link {
+                mass: 1.0,
+                length: 1.0,
+            },
+            pair,
+        );
+    }
+    let model = b.build().unwrap();
+    assert_eq!(model.muscle_state_layout().0, 4);
+    let act = vec![[0.6, 0.2], [0.1, 0.5]];
+    let run = Run {
+        initial: LimbState::at_rest(vec![PI, PI]),
+        activation: ActivationSchedule::constant(act.clone()).unwrap(),
+        duration: 0.3,
+        sample_interval: 0.01,
+        store_every: 1,
+        solver: SolverSettings {
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..Default::default()
+        },
+    };
+    let mut finals = Vec::new();
+    for backend in common::backends() {
+        let t = backend.simulate(&model, &run).unwrap();
+        assert!(t.status.is_finished(), "{}", t.status);
+        let s = &t.final_state.muscle_state;
+        assert_eq!(s.len(), 4);
+        let lag = 1.0 - (-0.3 / tau).exp();
+        let expected = [
+            act[0][0] * lag,
+            act[0][1] * lag,
+            act[1][0] * lag,
+            act[1][1] * lag,
+        ];
+        for (got, want) in s.iter().zip(expected) {
+            assert!(
+                (got - want).abs() < 1e-8,
+                "{}: {s:?} vs {expected:?}",
+                backend.name()
+            );
+        }
+        finals.push(t.final_state.theta);
+    }
+    // The lagged activation moves the limb, the same way on both backends.
+    assert!((finals[0][0] - PI).abs() > 1e-3);
+    for (a, b) in finals[0].iter().zip(&finals[1]) {
+        assert!((a - b).abs() < 1e-7);
+    }
+}
