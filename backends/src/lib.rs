@@ -34,7 +34,7 @@ pub mod schedule;
 
 pub use model::{BaseAnchor, LimbModel, Link};
 pub use newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
-pub use reduced::{Reduced, ReducedEquations};
+pub use reduced::{Linearization, Reduced, ReducedEquations};
 pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
 
 /// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes
@@ -73,6 +73,21 @@ pub enum BackendError {
     /// unknown name).
     #[error("{0}")]
     Setup(String),
+}
+
+/// Why a model's equations could not be evaluated at a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum EvalError {
+    /// Joint `0` (counting from 0) is outside its muscles' range.
+    #[error("joint {} is outside its muscles' range", .0 + 1)]
+    OutOfRange(usize),
+    /// The operation does not support this model (e.g. the analytic
+    /// linearisation of muscles with internal state).
+    #[error("unsupported: {0}")]
+    Unsupported(&'static str),
+    /// A matrix that must be positive definite is not.
+    #[error("the mass matrix is not positive definite")]
+    Singular,
 }
 
 /// The state of a limb in joint coordinates.

@@ -1,0 +1,101 @@
+//! The analytic linearisation `A = ∂f/∂x`, `B = ∂f/∂a` and the static
+//! Jacobian, each against central differences of the equations themselves.
+
+use proptest::prelude::*;
+use std::f64::consts::PI;
+use trilimb_backends::ReducedEquations;
+use trilimb_backends::scenario::Scenario;
+
+fn derivative(eq: &ReducedEquations, act: &[[f64; 2]], x: &[f64]) -> Vec<f64> {
+    let mut dy = vec![0.0; x.len()];
+    eq.derivative(act, x, &mut dy).unwrap();
+    dy
+}
+
+fn close(a: f64, b: f64, scale: f64) -> bool {
+    (a - b).abs() <= 1e-5 * (scale + b.abs())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn analytic_jacobians_match_central_differences(
+        theta in prop::array::uniform3(0.55 * PI..1.45 * PI),
+        omega in prop::array::uniform3(-2.0f64..2.0),
+        act in prop::array::uniform3(prop::array::uniform2(0.0f64..1.0)),
+        damped in any::<bool>(),
+        name in prop::sample::select(vec!["exp1", "exp2"]),
+    ) {
+        let sc = Scenario::builtin(name).unwrap();
+        let model = if damped {
+            // Exercise the damping terms too.
+            let mut b = trilimb_backends::LimbModel::builder().damping(0.7, 0.3);
+            for (l, p) in sc.model().links().iter().zip(sc.model().joints()) {
+                b = b.link(*l, p.clone());
+            }
+            b.build().unwrap()
+        } else {
+            sc.model().clone()
+        };
+        let eq = ReducedEquations::new(&model);
+        let lin = eq.linearize(&act, &theta, &omega).unwrap();
+        let mut x = theta.to_vec();
+        x.extend(omega);
+        let f0 = derivative(&eq, &act, &x);
+        let scale = f0.iter().map(|v| v.abs()).fold(1.0, f64::max);
+        let h = 1e-6;
+        for k in 0..6 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[k] += h;
+            xm[k] -= h;
+            let (fp, fm) = (derivative(&eq, &act, &xp), derivative(&eq, &act, &xm));
+            for i in 0..6 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                prop_assert!(close(lin.a[(i, k)], fd, scale), "A[{i},{k}] = {} vs {fd}", lin.a[(i, k)]);
+            }
+        }
+        for k in 0..6 {
+            let (mut ap, mut am) = (act, act);
+            ap[k / 2][k % 2] += h;
+            am[k / 2][k % 2] -= h;
+            let (fp, fm) = (derivative(&eq, &ap, &x), derivative(&eq, &am, &x));
+            for i in 0..6 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                prop_assert!(close(lin.b[(i, k)], fd, scale), "B[{i},{k}] = {} vs {fd}", lin.b[(i, k)]);
+            }
+        }
+        // The static torque balance: its Jacobian, and r = 0 ⇔ θ̈ = 0 at rest.
+        let (jac, d_act) = eq.static_jacobian(&act, &theta).unwrap();
+        let res = |th: &[f64], a: &[[f64; 2]]| {
+            let mut r = vec![0.0; 3];
+            eq.static_residual(a, th, &mut r).unwrap();
+            r
+        };
+        for k in 0..3 {
+            let (mut tp, mut tm) = (theta, theta);
+            tp[k] += h;
+            tm[k] -= h;
+            let (rp, rm) = (res(&tp, &act), res(&tm, &act));
+            for i in 0..3 {
+                let fd = (rp[i] - rm[i]) / (2.0 * h);
+                prop_assert!(close(jac[(i, k)], fd, 100.0), "∂r/∂θ[{i},{k}] = {} vs {fd}", jac[(i, k)]);
+            }
+            let (mut ap, mut am) = (act, act);
+            ap[k][0] += h;
+            am[k][0] -= h;
+            let fd = (res(&theta, &ap)[k] - res(&theta, &am)[k]) / (2.0 * h);
+            prop_assert!(close(d_act[(k, 2 * k)], fd, 100.0));
+        }
+        // Static residual = M_θ θ̈ at rest.
+        let mut rest = theta.to_vec();
+        rest.extend([0.0; 3]);
+        let f = derivative(&eq, &act, &rest);
+        let m = eq.joint_mass_matrix(&theta);
+        let r = res(&theta, &act);
+        let rs = r.iter().map(|v| v.abs()).fold(1.0, f64::max);
+        for i in 0..3 {
+            let mq: f64 = (0..3).map(|j| m[(i, j)] * f[3 + j]).sum();
+            prop_assert!((mq - r[i]).abs() < 1e-9 * rs, "row {i}: M θ̈ = {mq} vs r = {}", r[i]);
+        }
+    }
+}
