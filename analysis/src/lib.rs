@@ -1,76 +1,43 @@
-//! Analysis on top of the forward model. So far: grouping final postures into
-//! distinct ones (SPEC §5, Exp 2).
+//! Analysis on top of the forward model: linear stability, equilibria of the
+//! isolated joint and of the full limb, numerical continuation with folds,
+//! branch points and cusps (the paper's MATCONT analyses), and grouping of
+//! final postures.
 //!
 //! ```
-//! use trilimb_analysis::distinct_postures;
-//! let finals = vec![vec![1.0, 2.0], vec![1.0 + 1e-4, 2.0], vec![3.0, 2.0]];
-//! let groups = distinct_postures(&finals, 1f64.to_radians());
-//! assert_eq!(groups.len(), 2);
-//! assert_eq!(groups[0].members, vec![0, 1]);
+//! use trilimb_analysis::equilibria::joint_equilibria;
+//! use trilimb_backends::scenario::Scenario;
+//! // Fig 4: asymmetric muscles under balanced co-contraction are bistable.
+//! let sc = Scenario::builtin("fig4").unwrap();
+//! let eq = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
+//! let deg: Vec<i64> = eq.iter().map(|e| e.theta[0].to_degrees().round() as i64).collect();
+//! assert_eq!(deg, vec![76, 180, 284]);
+//! assert!(eq[0].is_stable() && !eq[1].is_stable() && eq[2].is_stable());
 //! ```
 
-/// A group of postures that are all the same posture.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PostureGroup {
-    /// The first member's joint angles (rad).
-    pub representative: Vec<f64>,
-    /// Indices of the members in the input, ascending.
-    pub members: Vec<usize>,
-}
+pub mod bifurcation;
+pub mod continuation;
+pub mod equilibria;
+mod postures;
+pub mod problems;
+pub mod stability;
 
-/// Groups postures (joint angles, rad): two postures are the same when every
-/// joint differs by less than `tol` (rad; SPEC §5 uses 1°). Groups are
-/// formed greedily in input order against each group's first member, so the
-/// result is deterministic; they are returned largest first (ties by first
-/// member).
-pub fn distinct_postures(postures: &[Vec<f64>], tol: f64) -> Vec<PostureGroup> {
-    let mut groups: Vec<PostureGroup> = Vec::new();
-    for (i, p) in postures.iter().enumerate() {
-        let same = |g: &&mut PostureGroup| {
-            g.representative.len() == p.len()
-                && g.representative
-                    .iter()
-                    .zip(p)
-                    .all(|(a, b)| (a - b).abs() < tol)
-        };
-        match groups.iter_mut().find(|g| same(g)) {
-            Some(g) => g.members.push(i),
-            None => groups.push(PostureGroup {
-                representative: p.clone(),
-                members: vec![i],
-            }),
-        }
-    }
-    groups.sort_by(|a, b| {
-        b.members
-            .len()
-            .cmp(&a.members.len())
-            .then(a.members[0].cmp(&b.members[0]))
-    });
-    groups
-}
+pub use postures::{PostureGroup, distinct_postures};
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+use trilimb_backends::{BackendError, EvalError};
 
-    #[test]
-    fn postures_within_tolerance_on_every_joint_are_one() {
-        let t = 1f64.to_radians();
-        let finals = vec![
-            vec![0.0, 0.0],
-            vec![0.5 * t, -0.5 * t],
-            vec![0.5 * t, 1.5 * t],
-            vec![0.0, 1.4 * t],
-        ];
-        let g = distinct_postures(&finals, t);
-        assert_eq!(g.len(), 2);
-        assert_eq!(g[0].members, vec![0, 1]);
-        assert_eq!(g[1].members, vec![2, 3]);
-    }
-
-    #[test]
-    fn no_postures_no_groups() {
-        assert!(distinct_postures(&[], 0.1).is_empty());
-    }
+/// Errors that stop an analysis before it gives an answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisError {
+    /// Inconsistent inputs.
+    #[error("{0}")]
+    Setup(String),
+    /// The model could not be evaluated.
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+    /// A scenario or model error.
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    /// Continuation could not start.
+    #[error(transparent)]
+    Continuation(#[from] continuation::ContinuationError),
 }

@@ -24,6 +24,7 @@ use trilimb_muscles::{AntagonistPair, Voigt, VoigtParams, curves::default_kl};
 pub const BUILTIN: &[(&str, &str)] = &[
     ("fig3", include_str!("../../../scenarios/fig3.toml")),
     ("fig4", include_str!("../../../scenarios/fig4.toml")),
+    ("fig5", include_str!("../../../scenarios/fig5.toml")),
     ("exp1", include_str!("../../../scenarios/exp1.toml")),
     ("exp2", include_str!("../../../scenarios/exp2.toml")),
     ("drift", include_str!("../../../scenarios/drift.toml")),
@@ -51,6 +52,32 @@ pub struct Simulation {
     pub solver: SolverSettings,
 }
 
+/// Which continuation analysis a scenario asks for (`[continuation]`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ContinuationSpec {
+    /// One-joint scenarios (the default there): equilibrium branches along
+    /// the balanced path `aA = aB = a` and, for every condition with
+    /// `aA ≠ aB`, along `aA` with `aB` held; the fold curve in `(aA, aB)`
+    /// with its cusp.
+    Joint,
+    /// The cusp point as the muscles' optimum `x0` varies over `range`
+    /// (rad); `parameters` are the scenario fields set to `x0`.
+    CuspVsX0 {
+        /// The `x0` interval (rad).
+        range: (f64, f64),
+        /// Scenario fields set to `x0` (default both muscles' `x0`).
+        parameters: Vec<String>,
+    },
+    /// Many-joint scenarios (the default there): the equilibria along the
+    /// straight path in activation space from condition `from` to `to`.
+    CoContractionPath {
+        /// Start condition.
+        from: String,
+        /// End condition.
+        to: String,
+    },
+}
+
 /// A loaded, validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -63,6 +90,7 @@ pub struct Scenario {
     initial: Vec<LimbState>,
     simulation: Simulation,
     conditions: Vec<Condition>,
+    continuation: ContinuationSpec,
 }
 
 impl Scenario {
@@ -170,6 +198,66 @@ impl Scenario {
         &self.conditions
     }
 
+    /// The continuation analysis the scenario asks for.
+    pub fn continuation(&self) -> &ContinuationSpec {
+        &self.continuation
+    }
+
+    /// The value of a numeric field (`muscles.A.x0`), as the file gives it
+    /// (expressions evaluated).
+    pub fn field_value(&self, path: &str) -> Result<f64, BackendError> {
+        let err = |message: String| BackendError::Scenario {
+            location: self.origin.clone(),
+            message: format!("{path}: {message}"),
+        };
+        let root: toml::Table = toml::from_str(&self.text).map_err(|e| err(e.to_string()))?;
+        let mut v = Value::Table(root);
+        for part in path.split('.') {
+            let (key, index) = match part.find('[') {
+                Some(i) if part.ends_with(']') => (
+                    &part[..i],
+                    Some(
+                        part[i + 1..part.len() - 1]
+                            .parse::<usize>()
+                            .map_err(|_| err("bad index".into()))?,
+                    ),
+                ),
+                _ => (part, None),
+            };
+            v = v
+                .get(key)
+                .cloned()
+                .ok_or_else(|| err(format!("no field `{key}`")))?;
+            if let Some(i) = index {
+                v = v
+                    .get(i)
+                    .cloned()
+                    .ok_or_else(|| err(format!("no item [{i}]")))?;
+            }
+        }
+        number(&v, path).map_err(err)
+    }
+
+    /// The scenario with fields set to values, e.g.
+    /// `[("muscles.A.x0", 2.0), ("model.mass[1]", 0.5)]`: dotted paths into
+    /// the TOML file, `[k]` indexing an array. The result is validated like a
+    /// file. This is how analyses vary any scenario parameter.
+    pub fn with_overrides(&self, overrides: &[(&str, f64)]) -> Result<Scenario, BackendError> {
+        let err = |message: String| BackendError::Scenario {
+            location: self.origin.clone(),
+            message,
+        };
+        let mut root: toml::Table = toml::from_str(&self.text).map_err(|e| err(e.to_string()))?;
+        for (path, value) in overrides {
+            set_path(&mut root, path, *value).map_err(|m| err(format!("{path}: {m}")))?;
+        }
+        let text = toml::to_string(&root).map_err(|e| err(e.to_string()))?;
+        let raw: RawScenario = Value::Table(root)
+            .try_into()
+            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        raw.build(&text, &self.origin).map_err(err)
+    }
+
     /// The condition `name`, or an error listing the known ones.
     pub fn condition(&self, name: &str) -> Result<&Condition, BackendError> {
         self.conditions
@@ -272,6 +360,52 @@ impl SplitMix64 {
     }
 }
 
+/// Sets `path` (`a.b[2].c`) in a TOML table to `value`. Intermediate tables
+/// must exist; the leaf may be new.
+fn set_path(root: &mut toml::Table, path: &str, value: f64) -> Result<(), String> {
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut table = root;
+    for (k, part) in parts.iter().enumerate() {
+        let (key, index) = match part.find('[') {
+            Some(i) if part.ends_with(']') => {
+                let idx: usize = part[i + 1..part.len() - 1]
+                    .parse()
+                    .map_err(|_| format!("bad index in `{part}`"))?;
+                (&part[..i], Some(idx))
+            }
+            _ => (*part, None),
+        };
+        let last = k + 1 == parts.len();
+        if last && index.is_none() {
+            table.insert(key.to_string(), Value::Float(value));
+            return Ok(());
+        }
+        let entry = table
+            .get_mut(key)
+            .ok_or_else(|| format!("no field `{key}`"))?;
+        let entry = match index {
+            Some(i) => match entry {
+                Value::Array(items) => {
+                    let len = items.len();
+                    items
+                        .get_mut(i)
+                        .ok_or_else(|| format!("`{key}` has {len} items, no [{i}]"))?
+                }
+                _ => return Err(format!("`{key}` is not an array")),
+            },
+            None => entry,
+        };
+        if last {
+            *entry = Value::Float(value);
+            return Ok(());
+        }
+        table = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{key}` is not a table"))?;
+    }
+    Err("empty path".into())
+}
+
 // ---------------------------------------------------------------- raw file
 
 #[derive(Debug, Deserialize)]
@@ -289,6 +423,25 @@ struct RawScenario {
     #[serde(default)]
     simulation: RawSimulation,
     conditions: Vec<RawCondition>,
+    continuation: Option<RawContinuation>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawAnalysis {
+    Joint,
+    CuspVsX0,
+    CocontractionPath,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawContinuation {
+    analysis: RawAnalysis,
+    x0_range: Option<[Value; 2]>,
+    parameters: Option<Vec<String>>,
+    from: Option<String>,
+    to: Option<String>,
 }
 
 #[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
@@ -535,6 +688,7 @@ impl RawScenario {
             }
             conditions.push(c.build(&field, n)?);
         }
+        let continuation = self.build_continuation(n, &conditions)?;
         Ok(Scenario {
             name: self.name,
             title: self.title,
@@ -545,6 +699,77 @@ impl RawScenario {
             initial,
             simulation,
             conditions,
+            continuation,
+        })
+    }
+
+    fn build_continuation(&self, n: usize, conditions: &[Condition]) -> Res<ContinuationSpec> {
+        let known = |name: &str, field: &str| {
+            if conditions.iter().any(|c| c.name == name) {
+                Ok(name.to_string())
+            } else {
+                Err(format!("{field}: no condition `{name}`"))
+            }
+        };
+        let Some(c) = &self.continuation else {
+            return Ok(if n == 1 {
+                ContinuationSpec::Joint
+            } else {
+                ContinuationSpec::CoContractionPath {
+                    from: conditions[0].name.clone(),
+                    to: conditions[conditions.len() - 1].name.clone(),
+                }
+            });
+        };
+        let only_joint = |what: &str| {
+            if n == 1 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "continuation.analysis = \"{what}\" needs a one-joint scenario; this one has {n}"
+                ))
+            }
+        };
+        Ok(match c.analysis {
+            RawAnalysis::Joint => {
+                only_joint("joint")?;
+                ContinuationSpec::Joint
+            }
+            RawAnalysis::CuspVsX0 => {
+                only_joint("cusp_vs_x0")?;
+                let Some([lo, hi]) = &c.x0_range else {
+                    return Err(
+                        "continuation.x0_range is missing: cusp_vs_x0 needs [lo, hi] (rad)".into(),
+                    );
+                };
+                let (lo, hi) = (
+                    number(lo, "continuation.x0_range[0]")?,
+                    number(hi, "continuation.x0_range[1]")?,
+                );
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return Err(format!(
+                        "continuation.x0_range = [{lo}, {hi}] is out of range: must be finite with lo < hi"
+                    ));
+                }
+                ContinuationSpec::CuspVsX0 {
+                    range: (lo, hi),
+                    parameters: c
+                        .parameters
+                        .clone()
+                        .unwrap_or_else(|| vec!["muscles.A.x0".into(), "muscles.B.x0".into()]),
+                }
+            }
+            RawAnalysis::CocontractionPath => ContinuationSpec::CoContractionPath {
+                from: known(
+                    c.from.as_deref().unwrap_or(&conditions[0].name),
+                    "continuation.from",
+                )?,
+                to: known(
+                    c.to.as_deref()
+                        .unwrap_or(&conditions[conditions.len() - 1].name),
+                    "continuation.to",
+                )?,
+            },
         })
     }
 

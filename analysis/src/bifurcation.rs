@@ -1,0 +1,452 @@
+//! The paper's bifurcation analyses, built on [`continuation`](crate::continuation):
+//! equilibrium branches along activation paths with their folds and branch
+//! points, the fold curve in `(aA, aB)` with its cusp (Fig 5A), the cusp as
+//! the muscles' optimum moves (Fig 5B), and the limb's equilibria along the
+//! co-contraction path.
+
+use crate::AnalysisError;
+use crate::continuation::{
+    Branch, Problem, Settings, SpecialKind, StopReason, continue_branch, solve_fixed,
+};
+use crate::equilibria::{SearchSettings, equilibrium_at, joint_equilibria, limb_equilibria};
+use crate::problems::{ActivationPath, CuspCurve, FoldCurve, ScenarioFamily};
+use trilimb_backends::LimbModel;
+use trilimb_backends::scenario::{ContinuationSpec, Scenario};
+
+/// A point on an equilibrium branch of an activation path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathPoint {
+    /// Path parameter `λ`.
+    pub lambda: f64,
+    /// Activations `[aA, aB]` per joint at `λ`.
+    pub activation: Vec<[f64; 2]>,
+    /// Joint angles (rad).
+    pub theta: Vec<f64>,
+    /// Asymptotically stable.
+    pub stable: bool,
+}
+
+/// One branch of equilibria along a path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathBranch {
+    /// Points in order.
+    pub points: Vec<PathPoint>,
+    /// Why the branch ended.
+    pub stop: StopReason,
+}
+
+/// The equilibria along `a(λ) = a0 + λ da`, `λ ∈ [0, 1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathReport {
+    /// A name for the path (`balanced`, `aA with aB = 0.5`, `medium → extreme`).
+    pub name: String,
+    /// Every branch through an equilibrium at either end of the path.
+    pub branches: Vec<PathBranch>,
+    /// Folds: where a branch turns back in `λ` (two equilibria merge).
+    pub limit_points: Vec<PathPoint>,
+    /// Where branches cross (pitchforks on a symmetric branch).
+    pub branch_points: Vec<PathPoint>,
+}
+
+fn settings_for(model: &LimbModel, dim: usize, bounds_last: (f64, f64)) -> Settings {
+    let mut bounds: Vec<(f64, f64)> = model.joints().iter().map(|p| p.joint_range()).collect();
+    bounds.truncate(dim - 1);
+    bounds.push(bounds_last);
+    Settings {
+        bounds,
+        max_step: 0.02,
+        ..Settings::default()
+    }
+}
+
+fn same(a: &[f64], b: &[f64], tol: f64) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < tol)
+}
+
+/// Equilibria along the straight activation path from `a0` by `da`.
+pub fn path_branches(
+    model: &LimbModel,
+    name: &str,
+    a0: Vec<[f64; 2]>,
+    da: Vec<[f64; 2]>,
+) -> Result<PathReport, AnalysisError> {
+    let n = model.n();
+    let path = ActivationPath::new(model, a0, da);
+    let eq = path.equations_ref();
+    let settings = settings_for(model, n + 1, (0.0, 1.0));
+    let ends = |lambda: f64| -> Result<Vec<Vec<f64>>, AnalysisError> {
+        let act = path.activation(lambda);
+        let found: Vec<Vec<f64>> = if n == 1 {
+            joint_equilibria(model, &act)?
+                .into_iter()
+                .map(|e| e.theta)
+                .collect()
+        } else {
+            limb_equilibria(model, &act, &SearchSettings::default())?
+                .all()
+                .map(|e| e.theta.clone())
+                .collect()
+        };
+        Ok(found
+            .into_iter()
+            .map(|mut t| {
+                t.push(lambda);
+                t
+            })
+            .collect())
+    };
+    let mut starts: Vec<(Vec<f64>, f64)> = ends(0.0)?.into_iter().map(|x| (x, 1.0)).collect();
+    starts.extend(ends(1.0)?.into_iter().map(|x| (x, -1.0)));
+    let mut branches: Vec<Branch> = Vec::new();
+    for (x, dir) in starts {
+        if branches
+            .iter()
+            .any(|b| b.points.iter().any(|p| same(p, &x, 1e-6)))
+        {
+            continue;
+        }
+        branches.push(continue_branch(&path, &x, dir, &settings)?);
+    }
+    let point = |x: &[f64]| -> Result<PathPoint, AnalysisError> {
+        let act = path.activation(x[n]);
+        Ok(PathPoint {
+            lambda: x[n],
+            stable: equilibrium_at(eq, &act, &x[..n])?.is_stable(),
+            activation: act,
+            theta: x[..n].to_vec(),
+        })
+    };
+    let mut limit_points: Vec<PathPoint> = Vec::new();
+    let mut branch_points: Vec<PathPoint> = Vec::new();
+    for b in &branches {
+        for sp in &b.special {
+            let list = match sp.kind {
+                SpecialKind::LimitPoint => &mut limit_points,
+                SpecialKind::BranchPoint => &mut branch_points,
+                SpecialKind::WatchZero => continue,
+            };
+            let mut x = sp.x.clone();
+            x.truncate(n + 1);
+            // The same point met from two branches: at a pitchfork the side
+            // branch locates it less sharply in θ than the symmetric one.
+            if !list
+                .iter()
+                .any(|q| (q.lambda - x[n]).abs() < 1e-6 && same(&q.theta, &x[..n], 1e-3))
+            {
+                list.push(point(&x)?);
+            }
+        }
+    }
+    // Seen from a side branch a pitchfork looks like a fold: it is not one.
+    limit_points.retain(|l| {
+        !branch_points
+            .iter()
+            .any(|b| (b.lambda - l.lambda).abs() < 1e-6 && same(&b.theta, &l.theta, 1e-4))
+    });
+    let key = |p: &PathPoint| p.lambda;
+    limit_points.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    branch_points.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    let branches = branches
+        .iter()
+        .map(|b| {
+            Ok(PathBranch {
+                points: b
+                    .points
+                    .iter()
+                    .map(|x| point(x))
+                    .collect::<Result<_, AnalysisError>>()?,
+                stop: b.stop,
+            })
+        })
+        .collect::<Result<_, AnalysisError>>()?;
+    Ok(PathReport {
+        name: name.to_string(),
+        branches,
+        limit_points,
+        branch_points,
+    })
+}
+
+/// A point of a one-joint model at `(aA, aB)` and angle `θ`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointPoint {
+    /// Flexor activation.
+    pub a_a: f64,
+    /// Extensor activation.
+    pub a_b: f64,
+    /// Joint angle (rad).
+    pub theta: f64,
+}
+
+/// The joint analyses of Figs 4 and 5A.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointReport {
+    /// Branches along `aA = aB = a`.
+    pub balanced: PathReport,
+    /// Branches along `aA ∈ [0, 1]` with `aB` held, one per held value.
+    pub imbalanced: Vec<PathReport>,
+    /// The fold curves in `(aA, aB)`: the bistability map (Fig 5A).
+    pub fold_curves: Vec<Vec<JointPoint>>,
+    /// Cusp points on the fold curves.
+    pub cusps: Vec<JointPoint>,
+}
+
+/// The joint analyses of a one-joint scenario: the balanced path, one
+/// imbalanced path per condition with `aA ≠ aB` (its `aB` held), the fold
+/// curve through every fold found, and its cusps.
+pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
+    let model = scenario.model();
+    if model.n() != 1 {
+        return Err(AnalysisError::Setup(format!(
+            "the joint analysis needs a one-joint scenario; `{}` has {} joints",
+            scenario.name(),
+            model.n()
+        )));
+    }
+    let balanced = path_branches(model, "balanced", vec![[0.0, 0.0]], vec![[1.0, 1.0]])?;
+    let mut held: Vec<f64> = Vec::new();
+    for c in scenario.conditions() {
+        for k in c.schedule.keyframes() {
+            let [a, b] = k.activation[0];
+            if a != b && !held.contains(&b) {
+                held.push(b);
+            }
+        }
+    }
+    let imbalanced = held
+        .iter()
+        .map(|&b| {
+            path_branches(
+                model,
+                &format!("aA with aB = {b}"),
+                vec![[0.0, b]],
+                vec![[1.0, 0.0]],
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // Fold curves through every fold found.
+    let fold = FoldCurve::new(model);
+    let (lo, hi) = model.joints()[0].joint_range();
+    let settings = Settings {
+        bounds: vec![(lo, hi), (0.0, 1.0), (0.0, 1.0)],
+        max_step: 0.02,
+        branch_points: false,
+        ..Settings::default()
+    };
+    let mut curves: Vec<Vec<Vec<f64>>> = Vec::new();
+    let mut cusps: Vec<JointPoint> = Vec::new();
+    let folds = balanced
+        .limit_points
+        .iter()
+        .chain(imbalanced.iter().flat_map(|r| &r.limit_points));
+    for lp in folds {
+        let x = vec![lp.theta[0], lp.activation[0][0], lp.activation[0][1]];
+        if curves.iter().any(|c| c.iter().any(|p| same(p, &x, 1e-5))) {
+            continue;
+        }
+        let mut curve = Vec::new();
+        for dir in [-1.0, 1.0] {
+            let b = continue_branch(&fold, &x, dir, &settings)?;
+            for sp in b
+                .special
+                .iter()
+                .filter(|s| s.kind == SpecialKind::WatchZero)
+            {
+                let c = JointPoint {
+                    theta: sp.x[0],
+                    a_a: sp.x[1],
+                    a_b: sp.x[2],
+                };
+                if !cusps
+                    .iter()
+                    .any(|q| same(&[q.theta, q.a_a, q.a_b], &sp.x, 1e-6))
+                {
+                    cusps.push(c);
+                }
+            }
+            let mut pts = b.points;
+            if dir < 0.0 {
+                pts.reverse();
+                pts.pop(); // the start, added again by the other direction
+            }
+            curve.extend(pts);
+        }
+        curves.push(curve);
+    }
+    Ok(JointReport {
+        balanced,
+        imbalanced,
+        fold_curves: curves
+            .into_iter()
+            .map(|c| {
+                c.into_iter()
+                    .map(|p| JointPoint {
+                        theta: p[0],
+                        a_a: p[1],
+                        a_b: p[2],
+                    })
+                    .collect()
+            })
+            .collect(),
+        cusps,
+    })
+}
+
+/// A cusp point at parameter value `x0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CuspPoint {
+    /// The varied parameter (rad).
+    pub x0: f64,
+    /// The cusp.
+    pub cusp: JointPoint,
+}
+
+/// The cusp's migration as a parameter varies (Fig 5B).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CuspReport {
+    /// The cusp curve, in increasing `x0`.
+    pub curve: Vec<CuspPoint>,
+    /// The cusp of lowest flexor activation on the curve, if inside the range.
+    pub minimum: Option<CuspPoint>,
+    /// Why each end of the curve stopped (low `x0` end, high `x0` end).
+    pub stops: [StopReason; 2],
+}
+
+/// The cusp as the scenario fields `parameters` (all set to one value `x0`)
+/// vary over `range`: starts from the base scenario's cusp, then continues
+/// the cusp curve both ways.
+pub fn cusp_vs_parameter(
+    scenario: &Scenario,
+    parameters: &[String],
+    range: (f64, f64),
+) -> Result<CuspReport, AnalysisError> {
+    let first = parameters
+        .first()
+        .ok_or_else(|| AnalysisError::Setup("no parameter to vary".into()))?;
+    let p0 = scenario.field_value(first)?;
+    let base = joint_report(scenario)?;
+    let cusp = base.cusps.first().ok_or_else(|| {
+        AnalysisError::Setup(format!(
+            "`{}` has no cusp at {first} = {p0} to start from",
+            scenario.name()
+        ))
+    })?;
+    let problem = CuspCurve::new(ScenarioFamily::new(scenario.clone(), parameters.to_vec()));
+    let (lo, hi) = scenario.model().joints()[0].joint_range();
+    let settings = Settings {
+        bounds: vec![(lo, hi), (0.0, 1.0), (0.0, 1.0), range],
+        limit_index: Some(1),
+        branch_points: false,
+        max_step: 0.02,
+        ..Settings::default()
+    };
+    let x = vec![cusp.theta, cusp.a_a, cusp.a_b, p0];
+    let down = continue_branch(&problem, &x, -1.0, &settings)?;
+    let up = continue_branch(&problem, &x, 1.0, &settings)?;
+    let to_point = |p: &[f64]| CuspPoint {
+        x0: p[3],
+        cusp: JointPoint {
+            theta: p[0],
+            a_a: p[1],
+            a_b: p[2],
+        },
+    };
+    let mut curve: Vec<CuspPoint> = down.points.iter().rev().map(|p| to_point(p)).collect();
+    curve.pop();
+    curve.extend(up.points.iter().map(|p| to_point(p)));
+    let minimum = down
+        .special
+        .iter()
+        .chain(&up.special)
+        .filter(|s| s.kind == SpecialKind::LimitPoint)
+        .map(|s| to_point(&s.x))
+        .min_by(|a, b| a.cusp.a_a.total_cmp(&b.cusp.a_a));
+    Ok(CuspReport {
+        curve,
+        minimum,
+        stops: [down.stop, up.stop],
+    })
+}
+
+/// The cusp at one parameter value, corrected from the nearest point of a
+/// computed cusp curve.
+pub fn cusp_at(
+    scenario: &Scenario,
+    parameters: &[String],
+    report: &CuspReport,
+    x0: f64,
+) -> Result<Option<JointPoint>, AnalysisError> {
+    let Some(near) = report
+        .curve
+        .iter()
+        .min_by(|a, b| (a.x0 - x0).abs().total_cmp(&(b.x0 - x0).abs()))
+    else {
+        return Ok(None);
+    };
+    let problem = CuspCurve::new(ScenarioFamily::new(scenario.clone(), parameters.to_vec()));
+    let guess = [near.cusp.theta, near.cusp.a_a, near.cusp.a_b, x0];
+    // ∂²r/∂θ² comes from differences of the analytic ∂r/∂θ: its round-off
+    // (~1e-11) bounds the attainable tolerance.
+    Ok(solve_fixed(&problem, &guess, 3, 1e-10).map(|x| JointPoint {
+        theta: x[0],
+        a_a: x[1],
+        a_b: x[2],
+    }))
+}
+
+/// What `trilimb continuation` computes for a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ContinuationReport {
+    /// A one-joint scenario's joint analysis.
+    Joint(JointReport),
+    /// The cusp against a parameter.
+    Cusp {
+        /// The fields varied.
+        parameters: Vec<String>,
+        /// The result.
+        report: CuspReport,
+    },
+    /// A limb's equilibria along its co-contraction path.
+    Path {
+        /// Start condition.
+        from: String,
+        /// End condition.
+        to: String,
+        /// The result.
+        report: PathReport,
+    },
+}
+
+/// The continuation analysis the scenario asks for.
+pub fn continuation_report(scenario: &Scenario) -> Result<ContinuationReport, AnalysisError> {
+    match scenario.continuation() {
+        ContinuationSpec::Joint => Ok(ContinuationReport::Joint(joint_report(scenario)?)),
+        ContinuationSpec::CuspVsX0 { range, parameters } => Ok(ContinuationReport::Cusp {
+            parameters: parameters.clone(),
+            report: cusp_vs_parameter(scenario, parameters, *range)?,
+        }),
+        ContinuationSpec::CoContractionPath { from, to } => {
+            let a = scenario.condition(from)?.schedule.at(0.0);
+            let b = scenario.condition(to)?.schedule.at(0.0);
+            let da = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| [y[0] - x[0], y[1] - x[1]])
+                .collect();
+            let report = path_branches(scenario.model(), &format!("{from} → {to}"), a, da)?;
+            Ok(ContinuationReport::Path {
+                from: from.clone(),
+                to: to.clone(),
+                report,
+            })
+        }
+    }
+}
+
+/// The joint torque balance's residual at a fold curve point (for checks).
+pub fn fold_residual(model: &LimbModel, p: &JointPoint) -> Result<[f64; 2], AnalysisError> {
+    let f = FoldCurve::new(model);
+    let mut r = [0.0; 2];
+    f.residual(&[p.theta, p.a_a, p.a_b], &mut r)?;
+    Ok(r)
+}

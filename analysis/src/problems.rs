@@ -1,0 +1,187 @@
+//! Continuation problems over a limb's static torque balance `r(θ; a) = 0`.
+
+use crate::continuation::Problem;
+use nalgebra::DMatrix;
+use std::cell::RefCell;
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{EvalError, LimbModel, ReducedEquations};
+
+/// Equilibria along a straight path in activation space,
+/// `a(λ) = a0 + λ · da`; unknowns `(θ_1, …, θ_n, λ)`. Analytic Jacobian.
+pub struct ActivationPath<'m> {
+    eq: ReducedEquations<'m>,
+    a0: Vec<[f64; 2]>,
+    da: Vec<[f64; 2]>,
+}
+
+impl<'m> ActivationPath<'m> {
+    /// The path from `a0` in direction `da` (per joint `[A, B]`).
+    pub fn new(model: &'m LimbModel, a0: Vec<[f64; 2]>, da: Vec<[f64; 2]>) -> Self {
+        Self {
+            eq: ReducedEquations::new(model),
+            a0,
+            da,
+        }
+    }
+
+    /// Activations at `λ`.
+    pub fn activation(&self, lambda: f64) -> Vec<[f64; 2]> {
+        self.a0
+            .iter()
+            .zip(&self.da)
+            .map(|(a, d)| [a[0] + lambda * d[0], a[1] + lambda * d[1]])
+            .collect()
+    }
+
+    /// The equations.
+    pub fn equations_ref(&self) -> &ReducedEquations<'m> {
+        &self.eq
+    }
+}
+
+impl Problem for ActivationPath<'_> {
+    fn equations(&self) -> usize {
+        self.a0.len()
+    }
+
+    fn residual(&self, x: &[f64], r: &mut [f64]) -> Result<(), EvalError> {
+        let n = self.a0.len();
+        self.eq.static_residual(&self.activation(x[n]), &x[..n], r)
+    }
+
+    fn jacobian(&self, x: &[f64]) -> Result<DMatrix<f64>, EvalError> {
+        let n = self.a0.len();
+        let (jac, d_act) = self.eq.static_jacobian(&self.activation(x[n]), &x[..n])?;
+        let mut j = DMatrix::zeros(n, n + 1);
+        j.view_mut((0, 0), (n, n)).copy_from(&jac);
+        for i in 0..n {
+            j[(i, n)] = (0..n)
+                .map(|k| d_act[(i, 2 * k)] * self.da[k][0] + d_act[(i, 2 * k + 1)] * self.da[k][1])
+                .sum();
+        }
+        Ok(j)
+    }
+}
+
+/// Step for the second derivative of the torque balance in `θ` (rad).
+const H_THETA: f64 = 1e-5;
+
+/// `(r, ∂r/∂θ, ∂²r/∂θ²)` of a one-joint model at `θ` under `[aA, aB]`; the
+/// first two analytic, the third by central differences of the second.
+fn joint_terms(eq: &ReducedEquations, theta: f64, a: [f64; 2]) -> Result<[f64; 3], EvalError> {
+    let act = [a];
+    let mut r = [0.0];
+    eq.static_residual(&act, &[theta], &mut r)?;
+    let d = |t: f64| eq.static_jacobian(&act, &[t]).map(|(j, _)| j[(0, 0)]);
+    let dp = d(theta + H_THETA)?;
+    let dm = d(theta - H_THETA)?;
+    Ok([r[0], d(theta)?, (dp - dm) / (2.0 * H_THETA)])
+}
+
+/// The fold curve of a one-joint model in `(aA, aB)`: unknowns
+/// `(θ, aA, aB)`, equations `r = 0`, `∂r/∂θ = 0`. Its watch function
+/// `∂²r/∂θ²` is zero at a cusp.
+pub struct FoldCurve<'m> {
+    eq: ReducedEquations<'m>,
+}
+
+impl<'m> FoldCurve<'m> {
+    /// The fold curve of `model` (one joint).
+    pub fn new(model: &'m LimbModel) -> Self {
+        Self {
+            eq: ReducedEquations::new(model),
+        }
+    }
+}
+
+impl Problem for FoldCurve<'_> {
+    fn equations(&self) -> usize {
+        2
+    }
+    fn residual(&self, x: &[f64], r: &mut [f64]) -> Result<(), EvalError> {
+        let t = joint_terms(&self.eq, x[0], [x[1], x[2]])?;
+        r[0] = t[0];
+        r[1] = t[1];
+        Ok(())
+    }
+    fn watch(&self, x: &[f64]) -> Result<Option<f64>, EvalError> {
+        Ok(Some(joint_terms(&self.eq, x[0], [x[1], x[2]])?[2]))
+    }
+}
+
+/// A one-joint scenario whose fields `parameters` are all set to one value
+/// `p`: its model at `p`, built through [`Scenario::with_overrides`] and
+/// cached for the last value.
+pub struct ScenarioFamily {
+    base: Scenario,
+    parameters: Vec<String>,
+    cache: RefCell<Vec<(f64, LimbModel)>>,
+}
+
+impl ScenarioFamily {
+    /// The family of `base` in `parameters`.
+    pub fn new(base: Scenario, parameters: Vec<String>) -> Self {
+        Self {
+            base,
+            parameters,
+            cache: RefCell::new(Vec::new()),
+        }
+    }
+
+    /// Runs `f` on the model at `p`.
+    pub fn with_model<T>(
+        &self,
+        p: f64,
+        f: impl FnOnce(&LimbModel) -> Result<T, EvalError>,
+    ) -> Result<T, EvalError> {
+        let hit = self.cache.borrow().iter().position(|(v, _)| *v == p);
+        let idx = match hit {
+            Some(i) => i,
+            None => {
+                let overrides: Vec<(&str, f64)> =
+                    self.parameters.iter().map(|s| (s.as_str(), p)).collect();
+                let model = self
+                    .base
+                    .with_overrides(&overrides)
+                    .map_err(|_| EvalError::Unsupported("a parameter value the scenario rejects"))?
+                    .model()
+                    .clone();
+                let mut c = self.cache.borrow_mut();
+                // Keep the few values a Jacobian needs (p, p ± h).
+                if c.len() >= 4 {
+                    c.remove(0);
+                }
+                c.push((p, model));
+                c.len() - 1
+            }
+        };
+        let cache = self.cache.borrow();
+        f(&cache[idx].1)
+    }
+}
+
+/// The cusp curve of a one-joint family: unknowns `(θ, aA, aB, p)`,
+/// equations `r = ∂r/∂θ = ∂²r/∂θ² = 0`.
+pub struct CuspCurve {
+    family: ScenarioFamily,
+}
+
+impl CuspCurve {
+    /// The cusp curve of `family`.
+    pub fn new(family: ScenarioFamily) -> Self {
+        Self { family }
+    }
+}
+
+impl Problem for CuspCurve {
+    fn equations(&self) -> usize {
+        3
+    }
+    fn residual(&self, x: &[f64], r: &mut [f64]) -> Result<(), EvalError> {
+        let t = self.family.with_model(x[3], |m| {
+            joint_terms(&ReducedEquations::new(m), x[0], [x[1], x[2]])
+        })?;
+        r.copy_from_slice(&t);
+        Ok(())
+    }
+}

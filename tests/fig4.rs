@@ -1,0 +1,91 @@
+//! Paper Fig 4 (SPEC §3): asymmetric muscles make the joint bistable.
+
+use trilimb_analysis::bifurcation::{fold_residual, joint_report};
+use trilimb_analysis::equilibria::joint_equilibria;
+use trilimb_backends::scenario::Scenario;
+
+fn degrees(eq: &[trilimb_analysis::equilibria::Equilibrium]) -> Vec<f64> {
+    eq.iter().map(|e| e.theta[0].to_degrees()).collect()
+}
+
+#[test]
+fn fig4_equilibria_are_76_180_284_and_292_degrees() {
+    let sc = Scenario::builtin("fig4").unwrap();
+    let bal = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
+    let d = degrees(&bal);
+    assert_eq!(
+        d.iter().map(|x| x.round()).collect::<Vec<_>>(),
+        vec![76.0, 180.0, 284.0],
+        "{d:?}"
+    );
+    assert_eq!(
+        bal.iter().map(|e| e.is_stable()).collect::<Vec<_>>(),
+        vec![true, false, true]
+    );
+    assert_eq!(
+        bal[1].stability,
+        trilimb_analysis::stability::Stability::Saddle
+    );
+    let imb = joint_equilibria(sc.model(), &[[0.0, 0.5]]).unwrap();
+    assert_eq!(
+        degrees(&imb).iter().map(|x| x.round()).collect::<Vec<_>>(),
+        vec![292.0]
+    );
+    assert!(imb[0].is_stable());
+}
+
+#[test]
+fn fig4_branch_point_and_limit_points_match_the_paper() {
+    let sc = Scenario::builtin("fig4").unwrap();
+    let r = joint_report(&sc).unwrap();
+    // Pitchfork on aA = aB at a ≈ 0.17 (paper), on the symmetric branch θ = π.
+    assert_eq!(r.balanced.branch_points.len(), 1);
+    let bp = &r.balanced.branch_points[0];
+    assert_eq!((bp.lambda * 100.0).round() / 100.0, 0.17, "{}", bp.lambda);
+    assert!((bp.theta[0] - std::f64::consts::PI).abs() < 1e-6);
+    // Closed form on the symmetric branch: ∂τ/∂θ(π) = 0 gives
+    // a = fpe'(π) / (−fl'(π)) = (0.2/π) / (2 e^{−1/kl} / kl).
+    let kl = trilimb_muscles::curves::default_kl();
+    let exact = (0.2 / std::f64::consts::PI) / (2.0 / kl * (-1.0 / kl).exp());
+    assert!((bp.lambda - exact).abs() < 1e-8, "{} vs {exact}", bp.lambda);
+    // No folds on the balanced path: the pitchfork is not a fold.
+    assert!(r.balanced.limit_points.is_empty());
+    // Folds with aB = 0.5: aA ≈ 0.338 and ≈ 0.998.
+    let lps = &r.imbalanced[0].limit_points;
+    let at: Vec<f64> = lps.iter().map(|p| p.activation[0][0]).collect();
+    assert_eq!(at.len(), 2, "{at:?}");
+    assert_eq!((at[0] * 1000.0).round() / 1000.0, 0.338, "{at:?}");
+    assert_eq!((at[1] * 1000.0).round() / 1000.0, 0.998, "{at:?}");
+    // Located to 1e-8: the fold conditions r = ∂r/∂θ = 0 hold there.
+    for p in lps {
+        let pt = trilimb_analysis::bifurcation::JointPoint {
+            a_a: p.activation[0][0],
+            a_b: p.activation[0][1],
+            theta: p.theta[0],
+        };
+        let res = fold_residual(sc.model(), &pt).unwrap();
+        assert!(res[0].abs() < 1e-10 && res[1].abs() < 1e-8, "{res:?}");
+    }
+}
+
+#[test]
+fn the_fold_curve_has_one_cusp_on_the_balanced_line() {
+    // Fig 5A: the two fold branches meet at the cusp, which is the pitchfork.
+    let sc = Scenario::builtin("fig4").unwrap();
+    let r = joint_report(&sc).unwrap();
+    assert_eq!(r.cusps.len(), 1, "{:?}", r.cusps);
+    let c = r.cusps[0];
+    assert!((c.a_a - c.a_b).abs() < 1e-9);
+    assert!((c.a_a - r.balanced.branch_points[0].lambda).abs() < 1e-8);
+    // The fold curve passes through both folds of the aB = 0.5 path.
+    let curve = &r.fold_curves[0];
+    for lp in &r.imbalanced[0].limit_points {
+        assert!(
+            curve
+                .iter()
+                .any(|p| (p.a_a - lp.activation[0][0]).abs() < 1e-6 && (p.a_b - 0.5).abs() < 1e-6),
+            "fold at aA = {} not on the curve",
+            lp.activation[0][0]
+        );
+    }
+}
