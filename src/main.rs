@@ -4,6 +4,7 @@
 //! malformed scenario, an unknown backend or condition, an out-of-range
 //! option).
 
+mod analyze;
 mod batch;
 mod output;
 mod report;
@@ -43,6 +44,25 @@ enum Command {
         /// Simulated time in seconds, overriding the scenario's.
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Equilibria at rest of a scenario's conditions, with their stability.
+    Equilibria {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: String,
+        /// Only this condition (default: every condition).
+        #[arg(long)]
+        condition: Option<String>,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Numerical continuation: branches, folds, branch points and cusps.
+    Continuation {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: String,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -120,6 +140,12 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(())
             }
         }
+        Command::Equilibria {
+            scenario,
+            condition,
+            json,
+        } => analyze::equilibria(&scenario, condition.as_deref(), json),
+        Command::Continuation { scenario, json } => analyze::continuation(&scenario, json),
         Command::Report { out, quick, json } => report::report(&out, quick, json),
     }
 }

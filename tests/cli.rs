@@ -128,7 +128,7 @@ fn list_names_every_scenario_condition_and_backend() {
         .iter()
         .map(|s| s["name"].as_str().unwrap().to_string())
         .collect();
-    assert_eq!(names, ["fig3", "fig4", "exp1", "exp2", "drift"]);
+    assert_eq!(names, ["fig3", "fig4", "fig5", "exp1", "exp2", "drift"]);
     let conds = |i: usize| {
         v["scenarios"][i]["conditions"]
             .as_array()
@@ -139,11 +139,72 @@ fn list_names_every_scenario_condition_and_backend() {
     };
     assert_eq!(conds(0), ["a0", "a0.25", "a0.5"]);
     assert_eq!(conds(1), ["balanced", "imbalanced"]);
-    for i in 2..5 {
+    assert_eq!(conds(2), ["balanced", "imbalanced"]);
+    for i in 3..6 {
         assert_eq!(conds(i), ["medium", "strong", "extreme"]);
     }
     assert_eq!(
         v["backends"],
         serde_json::json!(["reduced", "newton-euler"])
     );
+}
+
+#[test]
+fn equilibria_of_exp2_extreme_lists_every_stable_posture() {
+    let v = json(&["equilibria", "exp2", "--condition", "extreme", "--json"]);
+    assert_eq!(v["scenario"], "exp2");
+    assert_eq!(v["condition"], "extreme");
+    let eq = v["equilibria"].as_array().unwrap();
+    let stable: Vec<_> = eq.iter().filter(|e| e["stable"] == true).collect();
+    assert_eq!(stable.len(), 6);
+    assert_eq!(v["stable_count"], 6);
+    for e in eq {
+        assert_eq!(e["angles_deg"].as_array().unwrap().len(), 3);
+        let eigs = e["eigenvalues"].as_array().unwrap();
+        assert_eq!(eigs.len(), 6);
+        let stable = eigs.iter().all(|l| l[0].as_f64().unwrap() < 0.0);
+        assert_eq!(e["stable"].as_bool().unwrap(), stable, "{e}");
+    }
+    // Without --condition: every condition.
+    let all = json(&["equilibria", "exp2", "--json"]);
+    let counts: Vec<u64> = all["conditions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["stable_count"].as_u64().unwrap())
+        .collect();
+    assert_eq!(counts, [1, 1, 6]);
+}
+
+#[test]
+fn continuation_prints_the_documented_special_points() {
+    let v = json(&["continuation", "fig4", "--json"]);
+    assert_eq!(v["analysis"], "joint");
+    let a = v["branch_points"][0]["a"].as_f64().unwrap();
+    assert!((a - 0.1723).abs() < 1e-4, "{a}");
+    let lps: Vec<f64> = v["limit_points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["aA"].as_f64().unwrap())
+        .collect();
+    assert_eq!(lps.len(), 2);
+    assert!(
+        (lps[0] - 0.338).abs() < 1e-3 && (lps[1] - 0.998).abs() < 1e-3,
+        "{lps:?}"
+    );
+    assert!((v["cusp"]["aA"].as_f64().unwrap() - a).abs() < 1e-8);
+    let v = json(&["continuation", "fig5", "--json"]);
+    assert_eq!(v["analysis"], "cusp_vs_x0");
+    assert!(v["cusp_vs_x0"].as_array().unwrap().len() > 20);
+    assert!((v["cusp_min"]["a"].as_f64().unwrap() - 0.1537).abs() < 1e-4);
+    assert!((v["cusp_min"]["x0"].as_f64().unwrap() - 1.678).abs() < 1e-3);
+    let v = json(&["continuation", "exp2", "--json"]);
+    assert_eq!(v["analysis"], "cocontraction_path");
+    assert_eq!(
+        (v["from"].as_str().unwrap(), v["to"].as_str().unwrap()),
+        ("medium", "extreme")
+    );
+    assert!((v["first_fold_s"].as_f64().unwrap() - 0.6609).abs() < 1e-3);
+    assert_eq!(v["limit_points"].as_array().unwrap().len(), 7);
 }

@@ -77,15 +77,26 @@ fn the_fold_curve_has_one_cusp_on_the_balanced_line() {
     let c = r.cusps[0];
     assert!((c.a_a - c.a_b).abs() < 1e-9);
     assert!((c.a_a - r.balanced.branch_points[0].lambda).abs() < 1e-8);
-    // The fold curve passes through both folds of the aB = 0.5 path.
+    // One fold curve, from aB = 1 down through the cusp and out to aA = 1,
+    // passing through both folds of the aB = 0.5 path.
+    assert_eq!(r.fold_curves.len(), 1);
     let curve = &r.fold_curves[0];
     for lp in &r.imbalanced[0].limit_points {
+        let a = lp.activation[0][0];
+        let crossing = curve
+            .windows(2)
+            .find(|w| (w[0].a_b - 0.5) * (w[1].a_b - 0.5) <= 0.0 && (w[0].a_a - a).abs() < 0.05);
+        let w = crossing
+            .unwrap_or_else(|| panic!("the fold curve does not cross aB = 0.5 near aA = {a}"));
+        let f = (0.5 - w[0].a_b) / (w[1].a_b - w[0].a_b);
+        let at = w[0].a_a + f * (w[1].a_a - w[0].a_a);
+        assert!((at - a).abs() < 1e-3, "crosses at {at}, fold at {a}");
+    }
+    // Its ends lie on the unit square's edges.
+    for end in [curve.first().unwrap(), curve.last().unwrap()] {
         assert!(
-            curve
-                .iter()
-                .any(|p| (p.a_a - lp.activation[0][0]).abs() < 1e-6 && (p.a_b - 0.5).abs() < 1e-6),
-            "fold at aA = {} not on the curve",
-            lp.activation[0][0]
+            (end.a_a - 1.0).abs() < 1e-9 || (end.a_b - 1.0).abs() < 1e-9,
+            "{end:?}"
         );
     }
 }

@@ -28,7 +28,7 @@ fn quick_report_covers_every_scenario_and_replaces_the_previous_one() {
         .iter()
         .map(|s| s["scenario"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["fig3", "fig4", "exp1", "exp2", "drift"]);
+    assert_eq!(names, ["fig3", "fig4", "fig5", "exp1", "exp2", "drift"]);
     for n in &names {
         assert!(text.contains(n), "{n} missing from summary.txt");
     }

@@ -63,6 +63,36 @@ fn same(a: &[f64], b: &[f64], tol: f64) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < tol)
 }
 
+/// Whether `x` lies within `tol` (Euclidean) of the polyline through `points`.
+fn near_polyline(points: &[Vec<f64>], x: &[f64], tol: f64) -> bool {
+    let seg = |a: &[f64], b: &[f64]| {
+        let ab: Vec<f64> = a.iter().zip(b).map(|(p, q)| q - p).collect();
+        let len2: f64 = ab.iter().map(|v| v * v).sum();
+        let t = if len2 > 0.0 {
+            (x.iter()
+                .zip(a)
+                .zip(&ab)
+                .map(|((xi, ai), d)| (xi - ai) * d)
+                .sum::<f64>()
+                / len2)
+                .clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        x.iter()
+            .zip(a)
+            .zip(&ab)
+            .map(|((xi, ai), d)| (xi - ai - t * d).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    match points {
+        [] => false,
+        [p] => seg(p, p) < tol,
+        _ => points.windows(2).any(|w| seg(&w[0], &w[1]) < tol),
+    }
+}
+
 /// Equilibria along the straight activation path from `a0` by `da`.
 pub fn path_branches(
     model: &LimbModel,
@@ -241,7 +271,9 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
         .chain(imbalanced.iter().flat_map(|r| &r.limit_points));
     for lp in folds {
         let x = vec![lp.theta[0], lp.activation[0][0], lp.activation[0][1]];
-        if curves.iter().any(|c| c.iter().any(|p| same(p, &x, 1e-5))) {
+        // A fold already on a traced curve (between its points: chords of
+        // 0.02 stray from the curve by well under 1e-3).
+        if curves.iter().any(|c| near_polyline(c, &x, 1e-3)) {
             continue;
         }
         let mut curve = Vec::new();
@@ -338,6 +370,8 @@ pub fn cusp_vs_parameter(
         limit_index: Some(1),
         branch_points: false,
         max_step: 0.02,
+        // ∂²r/∂θ² is a difference of analytic slopes: ~1e-11 of round-off.
+        tol: 1e-10,
         ..Settings::default()
     };
     let x = vec![cusp.theta, cusp.a_a, cusp.a_b, p0];

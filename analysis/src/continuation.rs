@@ -167,6 +167,21 @@ pub struct Branch {
     pub stop: StopReason,
 }
 
+/// Why a corrector step failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Failure {
+    /// The model could not be evaluated at a point the step needed.
+    Eval,
+    /// Newton did not converge (or jumped away from the prediction).
+    NoConvergence,
+}
+
+impl From<EvalError> for Failure {
+    fn from(_: EvalError) -> Self {
+        Failure::Eval
+    }
+}
+
 /// A point with its unit tangent.
 #[derive(Debug, Clone)]
 struct Node {
@@ -209,7 +224,7 @@ pub fn continue_branch<P: Problem + ?Sized>(
     let mut guess = vec![0.0; n + 1];
     guess[n] = direction.signum();
     // Correct the start at fixed parameter.
-    let x0 = correct(p, start, &guess_plane(n), s.tol).ok_or(ContinuationError::NoStart)?;
+    let x0 = correct(p, start, &guess_plane(n), s.tol).map_err(|_| ContinuationError::NoStart)?;
     let t0 = tangent(p, &x0, &guess)?;
     let mut nodes = vec![Node { x: x0, t: t0 }];
     let mut special = Vec::new();
@@ -221,17 +236,13 @@ pub fn continue_branch<P: Problem + ?Sized>(
         }
         let prev = nodes.last().expect("a start node").clone();
         let next = match step(p, &prev, h, s.tol) {
-            Some(Ok(node)) => node,
-            Some(Err(_)) | None => {
+            Ok(node) => node,
+            Err(why) => {
                 h *= 0.5;
                 if h < s.min_step {
-                    // Distinguish running out of the domain from a stall.
-                    let probe = predict(&prev, 2.0 * s.min_step);
-                    let mut r = vec![0.0; n];
-                    break if p.residual(&probe, &mut r).is_err() {
-                        StopReason::LeftDomain
-                    } else {
-                        StopReason::StepTooSmall
+                    break match why {
+                        Failure::Eval => StopReason::LeftDomain,
+                        Failure::NoConvergence => StopReason::StepTooSmall,
                     };
                 }
                 continue;
@@ -312,13 +323,18 @@ fn predict(prev: &Node, h: f64) -> Vec<f64> {
 }
 
 /// Newton on `[F(x); nᵀ(x − x_p)] = 0` from `x_p`, with `n` the plane's normal.
-fn correct<P: Problem + ?Sized>(p: &P, xp: &[f64], normal: &[f64], tol: f64) -> Option<Vec<f64>> {
+fn correct<P: Problem + ?Sized>(
+    p: &P,
+    xp: &[f64],
+    normal: &[f64],
+    tol: f64,
+) -> Result<Vec<f64>, Failure> {
     let n = p.equations();
     let mut x = xp.to_vec();
     let mut r = vec![0.0; n];
     for _ in 0..12 {
-        p.residual(&x, &mut r).ok()?;
-        let j = p.jacobian(&x).ok()?;
+        p.residual(&x, &mut r)?;
+        let j = p.jacobian(&x)?;
         let mut a = DMatrix::zeros(n + 1, n + 1);
         a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
         let mut b = DVector::zeros(n + 1);
@@ -331,20 +347,20 @@ fn correct<P: Problem + ?Sized>(p: &P, xp: &[f64], normal: &[f64], tol: f64) -> 
             b[i] = -r[i];
         }
         b[n] = -plane;
-        let dx = a.lu().solve(&b)?;
+        let dx = a.lu().solve(&b).ok_or(Failure::NoConvergence)?;
         let size = dx.iter().map(|v| v.abs()).fold(0.0, f64::max);
         if !size.is_finite() {
-            return None;
+            return Err(Failure::NoConvergence);
         }
         for k in 0..=n {
             x[k] += dx[k];
         }
         if size < tol * (1.0 + x.iter().map(|v| v.abs()).fold(0.0, f64::max)) {
-            p.residual(&x, &mut r).ok()?;
-            return Some(x);
+            p.residual(&x, &mut r)?;
+            return Ok(x);
         }
     }
-    None
+    Err(Failure::NoConvergence)
 }
 
 /// Solves `F(x) = 0` with unknown `index` held at `guess[index]`, by Newton
@@ -357,7 +373,7 @@ pub fn solve_fixed<P: Problem + ?Sized>(
 ) -> Option<Vec<f64>> {
     let mut normal = vec![0.0; guess.len()];
     normal[index] = 1.0;
-    correct(p, guess, &normal, tol)
+    correct(p, guess, &normal, tol).ok()
 }
 
 /// Unit tangent at `x`, oriented along `along`.
@@ -397,20 +413,16 @@ fn tangent<P: Problem + ?Sized>(p: &P, x: &[f64], along: &[f64]) -> Result<Vec<f
     Ok(t.iter().map(|v| v / norm).collect())
 }
 
-/// One predictor-corrector step of length `h`; `None` if the corrector fails.
-fn step<P: Problem + ?Sized>(
-    p: &P,
-    prev: &Node,
-    h: f64,
-    tol: f64,
-) -> Option<Result<Node, EvalError>> {
+/// One predictor-corrector step of length `h`.
+fn step<P: Problem + ?Sized>(p: &P, prev: &Node, h: f64, tol: f64) -> Result<Node, Failure> {
     let xp = predict(prev, h);
     let x = correct(p, &xp, &prev.t, tol)?;
     // Reject steps that jump: the new point must lie near the prediction.
     if dist(&x, &xp) > 0.5 * h.abs().max(1e-12) + 1e-9 {
-        return None;
+        return Err(Failure::NoConvergence);
     }
-    Some(tangent(p, &x, &prev.t).map(|t| Node { x, t }))
+    let t = tangent(p, &x, &prev.t)?;
+    Ok(Node { x, t })
 }
 
 /// `det [F_x; tᵀ]`, the branch-point test function.
@@ -503,9 +515,8 @@ fn locate<P: Problem + ?Sized>(
     let mut best = prev.clone();
     for _ in 0..80 {
         let mid = 0.5 * (lo + hi);
-        let node = match step(p, prev, mid, tol) {
-            Some(Ok(n)) => n,
-            _ => break,
+        let Ok(node) = step(p, prev, mid, tol) else {
+            break;
         };
         let v = f(&node)?;
         best = node;
