@@ -174,3 +174,50 @@ fn the_co_contraction_fold_agrees_with_the_equilibrium_search() {
         .sum();
     assert_eq!(ends, 15);
 }
+
+#[test]
+fn equilibria_continue_in_any_scenario_field() {
+    // Fig 4's joint at aA = aB = 0.5, both muscles' x0 varied from π − 1 up
+    // to π: the two stable postures merge into the centre at a pitchfork
+    // where the cusp curve crosses a = 0.5, i.e. where
+    // fpe'(π) kl e^{d²/kl} / (2d) = 0.5 with d = π − x0.
+    use trilimb_analysis::problems::{FieldPath, ScenarioFamily};
+    let pi = std::f64::consts::PI;
+    let sc = Scenario::builtin("fig4").unwrap();
+    let family = ScenarioFamily::new(
+        sc.clone(),
+        vec!["muscles.A.x0".into(), "muscles.B.x0".into()],
+    );
+    let path = FieldPath::new(family, vec![[0.5, 0.5]]);
+    let settings = Settings {
+        bounds: vec![(0.1, 2.0 * pi - 0.1), (pi - 1.0, pi - 0.05)],
+        ..Settings::default()
+    };
+    let b = continue_branch(&path, &[pi, pi - 1.0], 1.0, &settings).unwrap();
+    let bp = b
+        .special
+        .iter()
+        .find(|s| s.kind == SpecialKind::BranchPoint)
+        .expect("a pitchfork in x0");
+    let kl = trilimb_muscles::curves::default_kl();
+    let a_cusp = |x0: f64| {
+        let d = pi - x0;
+        (0.2 / pi) / (2.0 * d / kl * (-d * d / kl).exp())
+    };
+    // Solve a_cusp(x0) = 0.5 by bisection for the exact answer.
+    let (mut lo, mut hi) = (pi - 1.0, pi - 0.05);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if a_cusp(mid) < 0.5 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    assert!(
+        (bp.x[1] - lo).abs() < 1e-7,
+        "pitchfork at x0 = {} vs {lo}",
+        bp.x[1]
+    );
+    assert!((bp.x[0] - pi).abs() < 1e-7);
+}

@@ -185,3 +185,53 @@ impl Problem for CuspCurve {
         Ok(())
     }
 }
+
+/// Equilibria as scenario fields vary (all set to one value `p`) under fixed
+/// activations: unknowns `(θ_1, …, θ_n, p)`. The `θ` columns of the Jacobian
+/// are analytic, the `p` column central differences.
+pub struct FieldPath {
+    family: ScenarioFamily,
+    act: Vec<[f64; 2]>,
+    n: usize,
+}
+
+impl FieldPath {
+    /// Equilibria of `family` under activations `act` (per joint `[A, B]`).
+    pub fn new(family: ScenarioFamily, act: Vec<[f64; 2]>) -> Self {
+        let n = act.len();
+        Self { family, act, n }
+    }
+}
+
+impl Problem for FieldPath {
+    fn equations(&self) -> usize {
+        self.n
+    }
+
+    fn residual(&self, x: &[f64], r: &mut [f64]) -> Result<(), EvalError> {
+        let n = self.n;
+        self.family.with_model(x[n], |m| {
+            ReducedEquations::new(m).static_residual(&self.act, &x[..n], r)
+        })
+    }
+
+    fn jacobian(&self, x: &[f64]) -> Result<DMatrix<f64>, EvalError> {
+        let n = self.n;
+        let (jac, _) = self.family.with_model(x[n], |m| {
+            ReducedEquations::new(m).static_jacobian(&self.act, &x[..n])
+        })?;
+        let mut j = DMatrix::zeros(n, n + 1);
+        j.view_mut((0, 0), (n, n)).copy_from(&jac);
+        let h = 1e-6 * x[n].abs().max(1.0);
+        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        let mut xp = x.to_vec();
+        xp[n] = x[n] + h;
+        self.residual(&xp, &mut rp)?;
+        xp[n] = x[n] - h;
+        self.residual(&xp, &mut rm)?;
+        for i in 0..n {
+            j[(i, n)] = (rp[i] - rm[i]) / (2.0 * h);
+        }
+        Ok(j)
+    }
+}
