@@ -6,6 +6,7 @@
 
 mod analyze;
 mod batch;
+mod compare;
 mod output;
 mod report;
 
@@ -41,6 +42,22 @@ enum Command {
         /// Only this condition (default: every condition).
         #[arg(long)]
         condition: Option<String>,
+        /// Simulated time in seconds, overriding the scenario's.
+        #[arg(long, allow_negative_numbers = true)]
+        duration: Option<f64>,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a scenario on every backend and measure each against `reduced`.
+    Compare {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: String,
+        /// Comma-separated backend variants, `name[@key=value,…]` with keys
+        /// rtol, atol, dt, substeps, ks, kd (default: the scenario's
+        /// `[compare] backends`, else every backend).
+        #[arg(long)]
+        backends: Option<String>,
         /// Simulated time in seconds, overriding the scenario's.
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
@@ -140,6 +157,12 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(())
             }
         }
+        Command::Compare {
+            scenario,
+            backends,
+            duration,
+            json,
+        } => compare::run(&scenario, backends.as_deref(), duration, json),
         Command::Equilibria {
             scenario,
             condition,

@@ -199,7 +199,7 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
     if many {
         let _ = writeln!(
             s,
-            "{:<14} {:<10} {:>5} {:>8} {:>9} {:>9}  distinct final postures (deg) × count",
+            "{:<16} {:<10} {:>5} {:>8} {:>9} {:>9}  distinct final postures (deg) × count",
             "backend", "condition", "runs", "finished", "wall s", "rhs"
         );
         for r in &rec.summary {
@@ -211,7 +211,7 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
                 .join(", ");
             let _ = writeln!(
                 s,
-                "{:<14} {:<10} {:>5} {:>8} {:>9.3} {:>9}  {} : {}",
+                "{:<16} {:<10} {:>5} {:>8} {:>9.3} {:>9}  {} : {}",
                 r.backend,
                 r.condition,
                 r.runs,
@@ -225,7 +225,7 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
     } else {
         let _ = writeln!(
             s,
-            "{:<14} {:<10} {:<22} {:>28} {:>14} {:>14} {:>8} {:>8}",
+            "{:<16} {:<10} {:<22} {:>28} {:>14} {:>14} {:>8} {:>8}",
             "backend",
             "condition",
             "status",
@@ -238,7 +238,7 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
         for r in &rec.runs {
             let _ = writeln!(
                 s,
-                "{:<14} {:<10} {:<22} {:>28} {:>14} {:>14} {:>8.4} {:>8}",
+                "{:<16} {:<10} {:<22} {:>28} {:>14} {:>14} {:>8.4} {:>8}",
                 r.backend,
                 r.condition,
                 r.status,

@@ -10,9 +10,11 @@ use std::path::{Path, PathBuf};
 use trilimb_backends::all_backends;
 use trilimb_backends::scenario::{BUILTIN, Scenario};
 
-/// The drift scenario's simulated time in a full report (s). The scenario
-/// file's 24 h stays available to `simulate drift`.
-const DRIFT_REPORT_DURATION: f64 = 86_400.0;
+/// The drift scenario's simulated time in a full report (s): 1 h on every
+/// backend (24 h on the rapier backends takes about 12 minutes on 2 cores).
+/// The scenario file's 24 h stays available to `simulate drift` and
+/// `compare drift`.
+const DRIFT_REPORT_DURATION: f64 = 3_600.0;
 
 #[derive(Serialize)]
 struct Summary {

@@ -21,7 +21,7 @@ fn simulate_exp1_on_all_backends_prints_the_documented_schema() {
     let v = json(&["simulate", "exp1", "--backend", "all", "--json"]);
     assert_eq!(v["scenario"], "exp1");
     let runs = v["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 2 * 3, "2 backends × 3 conditions");
+    assert_eq!(runs.len(), 4 * 3, "4 backends × 3 conditions");
     for r in runs {
         for key in [
             "backend",
@@ -47,8 +47,9 @@ fn simulate_exp1_on_all_backends_prints_the_documented_schema() {
         assert!(fin.iter().all(|x| (0.0..360.0).contains(x)));
         assert!(r["rhs_evals"].as_u64().unwrap() > 100);
         match r["backend"].as_str().unwrap() {
-            "reduced" => assert!(r["max_gap_m"].is_null()),
+            "reduced" | "rapier-multibody" => assert!(r["max_gap_m"].is_null()),
             "newton-euler" => assert!(r["max_gap_m"].as_f64().unwrap() < 1e-6),
+            "rapier-impulse" => assert!(r["max_gap_m"].as_f64().unwrap() < 1e-3),
             other => panic!("unexpected backend {other}"),
         }
         // Active runs do not conserve energy: no drift figure.
@@ -71,31 +72,35 @@ fn simulate_exp1_on_all_backends_prints_the_documented_schema() {
 
 #[test]
 fn simulate_exp2_runs_every_posture_and_counts_distinct_finals() {
-    let v = json(&["simulate", "exp2", "--json"]);
-    let runs = v["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 2 * 3 * 200);
-    let summary = v["summary"].as_array().unwrap();
-    assert_eq!(summary.len(), 6);
-    for s in summary {
-        assert_eq!(s["runs"], 200);
-        assert_eq!(s["finished"], 200, "{s}");
-        let total: u64 = s["postures"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|p| p["count"].as_u64().unwrap())
-            .sum();
-        assert_eq!(total, 200);
+    // The adaptive backends here; `compare exp2` covers rapier.
+    let mut counts = Vec::new();
+    for backend in ["reduced", "newton-euler"] {
+        let v = json(&["simulate", "exp2", "--backend", backend, "--json"]);
+        let runs = v["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 3 * 200);
+        let summary = v["summary"].as_array().unwrap();
+        assert_eq!(summary.len(), 3);
+        for s in summary {
+            assert_eq!(s["runs"], 200);
+            assert_eq!(s["finished"], 200, "{s}");
+            let total: u64 = s["postures"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["count"].as_u64().unwrap())
+                .sum();
+            assert_eq!(total, 200);
+        }
+        counts.push(
+            summary
+                .iter()
+                .map(|s| s["distinct_final_postures"].as_u64().unwrap())
+                .collect::<Vec<_>>(),
+        );
     }
-    // Both backends find the same number of distinct postures per condition.
-    for c in ["medium", "strong", "extreme"] {
-        let counts: Vec<_> = summary
-            .iter()
-            .filter(|s| s["condition"] == c)
-            .map(|s| s["distinct_final_postures"].clone())
-            .collect();
-        assert_eq!(counts[0], counts[1], "{c}");
-    }
+    // Both backends find the same distinct postures per condition: 1, 1, 6.
+    assert_eq!(counts[0], vec![1, 1, 6]);
+    assert_eq!(counts[0], counts[1]);
 }
 
 #[test]
@@ -115,7 +120,11 @@ fn passive_runs_report_their_energy_drift() {
         let drift = r["energy_drift"]
             .as_f64()
             .expect("a passive run has a drift figure");
-        assert!(drift < 1e-4, "{r}");
+        // Adaptive backends to their tolerance; rapier's first-order step
+        // loses ~1e-4 J of the swing's 0.04 J in 100 s (0.27 %).
+        let rapier = r["backend"].as_str().unwrap().starts_with("rapier");
+        let bound = if rapier { 1e-3 } else { 1e-4 };
+        assert!(drift < bound, "{r}");
     }
 }
 
@@ -145,7 +154,12 @@ fn list_names_every_scenario_condition_and_backend() {
     }
     assert_eq!(
         v["backends"],
-        serde_json::json!(["reduced", "newton-euler"])
+        serde_json::json!([
+            "reduced",
+            "newton-euler",
+            "rapier-multibody",
+            "rapier-impulse"
+        ])
     );
 }
 

@@ -41,30 +41,35 @@ aB = 0.0
 fn reaching_a_joint_limit_is_a_status_with_its_time() {
     let sc = Scenario::from_toml(PULLED_THROUGH, "limit.toml").unwrap();
     let run = sc.run("flex").unwrap();
+    let lo = 0.3 * std::f64::consts::PI;
     let mut times = Vec::new();
-    for backend in common::backends() {
+    for (backend, slack) in common::every_backend() {
+        let name = backend.name();
         let t = backend.simulate(sc.model(), &run).unwrap();
         let RunStatus::JointLimit { t: at, joint } = t.status else {
-            panic!(
-                "{}: expected a joint limit, got {}",
-                backend.name(),
-                t.status
-            );
+            panic!("{name}: expected a joint limit, got {}", t.status);
         };
         assert_eq!(joint, 0);
         assert!(at > 0.0 && at < 60.0);
         assert!(t.theta.iter().chain(&t.omega).all(|x| x.is_finite()));
         assert!(t.final_state.theta.iter().all(|x| x.is_finite()));
-        // The last state is at the limit, inside the range.
+        // The run ends on its last state inside the range, at the limit; a
+        // fixed-step backend's is at most a step before the crossing.
         let last = t.final_state.theta[0];
         assert!(
-            last > 0.3 * std::f64::consts::PI && last < 0.3 * std::f64::consts::PI + 1e-3,
-            "{last}"
+            last > lo && last < lo + 1e-3 * slack.sqrt(),
+            "{name}: {last}"
         );
-        assert_eq!(*t.time.last().unwrap(), at);
-        times.push(at);
+        let end = *t.time.last().unwrap();
+        assert!(
+            end <= at && at - end <= run.solver.dt * (slack > 1.0) as u8 as f64 + 1e-9,
+            "{name}: ends {end}, limit {at}"
+        );
+        times.push((at, slack));
     }
-    assert!((times[0] - times[1]).abs() < 1e-4, "{times:?}");
+    for (at, slack) in &times[1..] {
+        assert!((at - times[0].0).abs() < 1e-4 * slack.sqrt(), "{times:?}");
+    }
 }
 
 #[test]

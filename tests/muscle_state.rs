@@ -98,9 +98,10 @@ fn every_backend_integrates_a_muscles_internal_state() {
         },
     };
     let mut finals = Vec::new();
-    for backend in common::backends() {
+    for (backend, slack) in common::every_backend() {
+        let name = backend.name();
         let t = backend.simulate(&model, &run).unwrap();
-        assert!(t.status.is_finished(), "{}", t.status);
+        assert!(t.status.is_finished(), "{name}: {}", t.status);
         let s = &t.final_state.muscle_state;
         assert_eq!(s.len(), 4);
         let lag = 1.0 - (-0.3 / tau).exp();
@@ -110,18 +111,25 @@ fn every_backend_integrates_a_muscles_internal_state() {
             act[1][0] * lag,
             act[1][1] * lag,
         ];
+        // Fixed-step backends integrate the state by explicit Euler: after
+        // 72 steps of h/τ = 1/12 the error is 6e-4 of the activation.
+        let tol = if slack > 1.0 { 1e-3 } else { 1e-8 };
         for (got, want) in s.iter().zip(expected) {
-            assert!(
-                (got - want).abs() < 1e-8,
-                "{}: {s:?} vs {expected:?}",
-                backend.name()
-            );
+            assert!((got - want).abs() < tol, "{name}: {s:?} vs {expected:?}");
         }
-        finals.push(t.final_state.theta);
+        // rapier's first-order step: 1e-3 rad after 0.3 s of this fast
+        // motion (measured), against 1e-7 between the adaptive backends.
+        finals.push((
+            name,
+            t.final_state.theta,
+            if slack > 1.0 { 5e-3 } else { 1e-7 },
+        ));
     }
-    // The lagged activation moves the limb, the same way on both backends.
-    assert!((finals[0][0] - PI).abs() > 1e-3);
-    for (a, b) in finals[0].iter().zip(&finals[1]) {
-        assert!((a - b).abs() < 1e-7);
+    // The lagged activation moves the limb, the same way on every backend.
+    assert!((finals[0].1[0] - PI).abs() > 1e-3);
+    for (name, f, tol) in &finals[1..] {
+        for (a, b) in finals[0].1.iter().zip(f) {
+            assert!((a - b).abs() < *tol, "{name}: {a} vs {b}");
+        }
     }
 }

@@ -15,6 +15,7 @@
 //! ```
 
 pub mod bifurcation;
+pub mod compare;
 pub mod continuation;
 pub mod equilibria;
 mod postures;

@@ -1,6 +1,7 @@
 //! Hot paths: one right-hand side per backend (and the dense-LU baseline
-//! that the block-Schur solve replaces), one Exp 1 run per backend, and
-//! Exp 2 in full (600 runs of 30 s) on 2 threads.
+//! that the block-Schur solve replaces), one Exp 1 run per backend, Exp 2 in
+//! full (600 runs of 30 s) on 2 threads, and the rapier backends' steps per
+//! second.
 //!
 //! `cargo bench -p trilimb-backends`
 
@@ -79,5 +80,25 @@ fn exp2_full(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, exp1_run, exp2_full);
+fn rapier_steps(c: &mut Criterion) {
+    // One simulated second of Exp 1 (240 steps of 1/240 s): throughput in
+    // steps per second.
+    let sc = Scenario::builtin("exp1").unwrap();
+    let mut run = sc.run("extreme").unwrap();
+    run.duration = 1.0;
+    let mut g = c.benchmark_group("rapier steps, 3 links");
+    g.throughput(criterion::Throughput::Elements(240));
+    let backends: Vec<Box<dyn Backend>> = vec![
+        Box::new(trilimb_backends::RapierMultibody),
+        Box::new(trilimb_backends::RapierImpulse),
+    ];
+    for backend in &backends {
+        g.bench_function(backend.name(), |b| {
+            b.iter(|| backend.simulate(sc.model(), black_box(&run)).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rhs, exp1_run, exp2_full, rapier_steps);
 criterion_main!(benches);

@@ -3,36 +3,14 @@
 //! (restarting at every breakpoint), samples its continuous output, and turns
 //! the integrator's failures into [`RunStatus`] values.
 
+use crate::record::{Observation, Recorder};
 use crate::schedule::Segment;
-use crate::{Cost, Diagnostics, LimbState, Run, RunStatus, Trajectory};
+use crate::{Cost, LimbState, Run, RunStatus, Trajectory};
 use nalgebra::DVector;
 use ode_solvers::continuous_output_model::ContinuousOutputModel;
 use ode_solvers::dop_shared::{IntegrationError, OutputType};
 use ode_solvers::{Dopri5, System};
 use std::cell::{Cell, RefCell};
-
-/// What one sample shows of a state.
-#[derive(Debug, Clone)]
-pub(crate) struct Observation {
-    pub theta: Vec<f64>,
-    pub omega: Vec<f64>,
-    pub tips: Vec<[f64; 2]>,
-    /// `|g_j|` per joint; empty for exact joints.
-    pub gaps: Vec<f64>,
-    pub energy: f64,
-}
-
-impl Observation {
-    pub(crate) fn new(n: usize, has_gaps: bool) -> Self {
-        Self {
-            theta: vec![0.0; n],
-            omega: vec![0.0; n],
-            tips: vec![[0.0; 2]; n],
-            gaps: if has_gaps { vec![0.0; n] } else { Vec::new() },
-            energy: 0.0,
-        }
-    }
-}
 
 /// A backend's equations in first-order form.
 pub(crate) trait Dynamics {
@@ -80,80 +58,6 @@ impl<D: Dynamics> System<f64, DVector<f64>> for Piece<'_, D> {
     }
 }
 
-/// Collects samples and the statistics over all of them.
-struct Recorder {
-    traj: Trajectory,
-    obs: Observation,
-    store_every: usize,
-    seen: usize,
-    gaps_below: usize,
-    gaps_total: usize,
-}
-
-impl Recorder {
-    fn new(n: usize, has_gaps: bool, store_every: usize) -> Self {
-        Self {
-            traj: Trajectory {
-                n,
-                time: Vec::new(),
-                theta: Vec::new(),
-                omega: Vec::new(),
-                tips: Vec::new(),
-                gaps: Vec::new(),
-                energy: Vec::new(),
-                final_state: LimbState::at_rest(vec![0.0; n]),
-                status: RunStatus::Finished,
-                diagnostics: Diagnostics {
-                    max_gap: has_gaps.then_some(0.0),
-                    ..Diagnostics::default()
-                },
-                cost: Cost::default(),
-            },
-            obs: Observation::new(n, has_gaps),
-            store_every,
-            seen: 0,
-            gaps_below: 0,
-            gaps_total: 0,
-        }
-    }
-
-    fn sample<D: Dynamics>(&mut self, dynamics: &D, t: f64, y: &[f64], last: bool) {
-        dynamics.observe(y, &mut self.obs);
-        let o = &self.obs;
-        let d = &mut self.traj.diagnostics;
-        if self.seen == 0 {
-            d.initial_energy = o.energy;
-        }
-        d.max_energy_error = d.max_energy_error.max((o.energy - d.initial_energy).abs());
-        if let Some(m) = d.max_gap.as_mut() {
-            for &g in &o.gaps {
-                *m = m.max(g);
-                self.gaps_below += usize::from(g < 1e-3);
-            }
-            self.gaps_total += o.gaps.len();
-        }
-        d.samples += 1;
-        if self.seen.is_multiple_of(self.store_every) || last {
-            let tr = &mut self.traj;
-            tr.time.push(t);
-            tr.theta.extend_from_slice(&o.theta);
-            tr.omega.extend_from_slice(&o.omega);
-            tr.tips.extend_from_slice(&o.tips);
-            tr.gaps.extend_from_slice(&o.gaps);
-            tr.energy.push(o.energy);
-        }
-        self.seen += 1;
-    }
-
-    fn finish(mut self) -> Trajectory {
-        if self.traj.diagnostics.max_gap.is_some() && self.gaps_total > 0 {
-            self.traj.diagnostics.gap_fraction_below_1mm =
-                Some(self.gaps_below as f64 / self.gaps_total as f64);
-        }
-        self.traj
-    }
-}
-
 /// The `k`-th sample time: `k · dt`, the last one clamped to the duration.
 fn sample_time(k: usize, run: &Run) -> f64 {
     (k as f64 * run.sample_interval).min(run.duration)
@@ -172,13 +76,18 @@ fn sample_count(run: &Run) -> usize {
 pub(crate) fn integrate<D: Dynamics>(dynamics: &D, y0: Vec<f64>, run: &Run) -> Trajectory {
     let n_samples = sample_count(run);
     let mut rec = Recorder::new(dynamics.n(), dynamics.has_gaps(), run.store_every);
+    let mut obs = Observation::new(dynamics.n(), dynamics.has_gaps());
+    let mut sample = |rec: &mut Recorder, t: f64, y: &[f64], last: bool| {
+        dynamics.observe(y, &mut obs);
+        rec.record(t, &obs, last);
+    };
     let mut cost = Cost::default();
     let mut status = RunStatus::Finished;
     let mut y = y0;
     let mut next = 0; // index of the next sample to take
     let s = &run.solver;
 
-    rec.sample(dynamics, 0.0, &y, n_samples == 1);
+    sample(&mut rec, 0.0, &y, n_samples == 1);
     next += 1;
 
     for segment in run.activation.segments() {
@@ -248,19 +157,19 @@ pub(crate) fn integrate<D: Dynamics>(dynamics: &D, y0: Vec<f64>, run: &Run) -> T
                 break;
             }
             if at_end {
-                rec.sample(dynamics, t, &y_end, next + 1 == n_samples);
+                sample(&mut rec, t, &y_end, next + 1 == n_samples);
             } else {
                 match dense.evaluate(t) {
-                    Some(v) => rec.sample(dynamics, t, v.as_slice(), next + 1 == n_samples),
-                    None => rec.sample(dynamics, t, &y, next + 1 == n_samples),
+                    Some(v) => sample(&mut rec, t, v.as_slice(), next + 1 == n_samples),
+                    None => sample(&mut rec, t, &y, next + 1 == n_samples),
                 }
             }
             next += 1;
         }
         if !status.is_finished() {
             // End the trajectory with the state where the run stopped.
-            if rec.traj.time.last().is_some_and(|&t| t < t_reached) {
-                rec.sample(dynamics, t_reached, &y_end, true);
+            if rec.last_time().is_some_and(|t| t < t_reached) {
+                sample(&mut rec, t_reached, &y_end, true);
             }
             y = y_end;
             break;

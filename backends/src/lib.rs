@@ -5,9 +5,10 @@
 //! [`RunStatus`]. Setup mistakes are [`BackendError`]s; numerical outcomes
 //! (a joint limit reached, the step size underflowing) are statuses.
 //!
-//! Backends (their CLI names): [`NewtonEuler`] (`newton-euler`, SPEC §4a, the
-//! paper's method with joint-springs) and [`Reduced`] (`reduced`, SPEC §4b,
-//! the reference).
+//! Backends (their CLI names): [`Reduced`] (`reduced`, SPEC §4b, the
+//! reference), [`NewtonEuler`] (`newton-euler`, SPEC §4a, the paper's method
+//! with joint-springs), [`RapierMultibody`] (`rapier-multibody`) and
+//! [`RapierImpulse`] (`rapier-impulse`), SPEC §4c.
 //!
 //! # Conventions
 //! Joint angle `θ_i = π + ψ_i − ψ_{i−1}` (rad) in `(0, 2π)`, `ψ₀ = −π/2`:
@@ -28,12 +29,15 @@ mod dynamics;
 mod integrate;
 pub mod model;
 mod newton_euler;
+mod rapier;
+mod record;
 mod reduced;
 pub mod scenario;
 pub mod schedule;
 
 pub use model::{BaseAnchor, LimbModel, Link};
 pub use newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
+pub use rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
 pub use reduced::{Linearization, Reduced, ReducedEquations};
 pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
 
@@ -136,6 +140,9 @@ pub struct SolverSettings {
     pub max_steps: u32,
     /// Time step (s) of fixed-step backends, default `1/240`.
     pub dt: f64,
+    /// Solver substeps per step of fixed-step backends (rapier's
+    /// `num_solver_iterations`), default 4.
+    pub substeps: usize,
 }
 
 impl Default for SolverSettings {
@@ -146,6 +153,7 @@ impl Default for SolverSettings {
             atol: 1e-8,
             max_steps: 10_000_000,
             dt: 1.0 / 240.0,
+            substeps: 4,
         }
     }
 }
@@ -421,7 +429,12 @@ pub trait Backend: Send + Sync {
 
 /// Every backend, in the order reports list them (the reference first).
 pub fn all_backends() -> Vec<Box<dyn Backend>> {
-    vec![Box::new(Reduced), Box::new(NewtonEuler::default())]
+    vec![
+        Box::new(Reduced),
+        Box::new(NewtonEuler::default()),
+        Box::new(RapierMultibody),
+        Box::new(RapierImpulse),
+    ]
 }
 
 /// The backend with CLI name `name`.

@@ -21,8 +21,9 @@
 //! system by LU instead, as a check and a benchmark baseline.
 
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{Dynamics, Observation, integrate};
+use crate::integrate::{Dynamics, integrate};
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
+use crate::record::Observation;
 use crate::reduced::initial_muscle_state;
 use crate::{Backend, BackendError, LimbModel, LimbState, Run, Trajectory};
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};

@@ -9,8 +9,9 @@
 //! `Q_i = τ_i − τ_{i+1} + (gravity) + (damping)`. Then `θ̈_i = ψ̈_i − ψ̈_{i−1}`.
 
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{Dynamics, Observation, integrate};
+use crate::integrate::{Dynamics, integrate};
 use crate::model::BASE_ORIENTATION;
+use crate::record::Observation;
 use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Run, Trajectory};
 use nalgebra::DMatrix;
 use std::cell::RefCell;

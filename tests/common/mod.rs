@@ -3,10 +3,28 @@
 
 use trilimb_backends::{Backend, NewtonEuler, Reduced, Trajectory};
 
-/// Every backend that integrates the same equations to a tolerance, so that
-/// known-answer tests run in one loop over them (diffsol's habit).
+/// The adaptive backends, which integrate the same equations to a
+/// tolerance, so that known-answer tests run in one loop over them
+/// (diffsol's habit).
 pub fn backends() -> Vec<Box<dyn Backend>> {
     vec![Box::new(Reduced), Box::new(NewtonEuler::default())]
+}
+
+/// Every backend, the fixed-step rapier ones included, with the accuracy a
+/// test may expect of it relative to the adaptive ones (1 for those; the
+/// rapier backends are first order in their 1/240 s step).
+pub fn every_backend() -> Vec<(Box<dyn Backend>, f64)> {
+    trilimb_backends::all_backends()
+        .into_iter()
+        .map(|b| {
+            let slack = if b.name().starts_with("rapier") {
+                1e4
+            } else {
+                1.0
+            };
+            (b, slack)
+        })
+        .collect()
 }
 
 /// Largest joint-angle difference (rad) between two trajectories sampled at

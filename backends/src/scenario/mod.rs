@@ -91,6 +91,7 @@ pub struct Scenario {
     simulation: Simulation,
     conditions: Vec<Condition>,
     continuation: ContinuationSpec,
+    compare: Vec<String>,
 }
 
 impl Scenario {
@@ -196,6 +197,12 @@ impl Scenario {
     /// The conditions, in file order.
     pub fn conditions(&self) -> &[Condition] {
         &self.conditions
+    }
+
+    /// The backend variants `compare` runs by default (`[compare] backends`),
+    /// empty for every backend at the scenario's settings.
+    pub fn compare_backends(&self) -> &[String] {
+        &self.compare
     }
 
     /// The continuation analysis the scenario asks for.
@@ -424,6 +431,13 @@ struct RawScenario {
     simulation: RawSimulation,
     conditions: Vec<RawCondition>,
     continuation: Option<RawContinuation>,
+    compare: Option<RawCompare>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCompare {
+    backends: Vec<String>,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -545,6 +559,7 @@ struct RawSimulation {
     #[serde(default)]
     method: RawMethod,
     dt: Option<Value>,
+    substeps: Option<i64>,
     max_steps: Option<i64>,
 }
 
@@ -700,6 +715,7 @@ impl RawScenario {
             simulation,
             conditions,
             continuation,
+            compare: self.compare.map(|c| c.backends).unwrap_or_default(),
         })
     }
 
@@ -1121,6 +1137,7 @@ impl RawSimulation {
             1,
             i64::from(u32::MAX - 1),
         )? as u32;
+        let substeps = count(self.substeps.unwrap_or(4), "simulation.substeps", 1, 1000)?;
         let RawMethod::Dopri5 = self.method;
         Ok(Simulation {
             duration,
@@ -1132,6 +1149,7 @@ impl RawSimulation {
                 atol,
                 max_steps,
                 dt,
+                substeps,
             },
         })
     }

@@ -1,0 +1,435 @@
+//! Cross-checking backends: one scenario on every backend variant, each
+//! measured against the `reduced` reference (SPEC §7).
+//!
+//! A variant is a backend with settings: `name` or `name@key=value,…` with
+//! keys `rtol`, `atol`, `dt`, `substeps` (solver) and `ks`, `kd` (the
+//! model's joint-springs), e.g. `newton-euler@ks=0,kd=0` (the paper's
+//! drifting Appendix-A method) or `rapier-multibody@dt=0.001`.
+
+use crate::postures::distinct_postures;
+use crate::{AnalysisError, PostureGroup};
+use rayon::prelude::*;
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{
+    ActivationSchedule, Backend, LimbModel, Run, RunStatus, Trajectory, backend_by_name,
+};
+
+/// A backend with optional settings.
+pub struct Variant {
+    /// As written (`newton-euler@ks=0,kd=0`).
+    pub name: String,
+    backend: Box<dyn Backend>,
+    springs: Option<(f64, f64)>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    dt: Option<f64>,
+    substeps: Option<usize>,
+}
+
+impl Variant {
+    /// Parses `name[@key=value,…]`.
+    pub fn parse(spec: &str) -> Result<Self, AnalysisError> {
+        let (name, settings) = match spec.split_once('@') {
+            Some((n, s)) => (n, s),
+            None => (spec, ""),
+        };
+        let backend = backend_by_name(name).ok_or_else(|| {
+            AnalysisError::Setup(format!(
+                "unknown backend `{name}` in `{spec}` (known: {})",
+                trilimb_backends::all_backends()
+                    .iter()
+                    .map(|b| b.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
+        let mut v = Self {
+            name: spec.to_string(),
+            backend,
+            springs: None,
+            rtol: None,
+            atol: None,
+            dt: None,
+            substeps: None,
+        };
+        let (mut ks, mut kd) = (None, None);
+        for kv in settings.split(',').filter(|s| !s.is_empty()) {
+            let (key, value) = kv.split_once('=').ok_or_else(|| {
+                AnalysisError::Setup(format!("`{kv}` in `{spec}`: expected key=value"))
+            })?;
+            let x: f64 = value.parse().map_err(|_| {
+                AnalysisError::Setup(format!("`{kv}` in `{spec}`: `{value}` is not a number"))
+            })?;
+            // Joint-spring constants may be 0 (the plain method); solver
+            // settings must be positive.
+            let spring = matches!(key, "ks" | "kd");
+            if !(x.is_finite() && (x > 0.0 || (spring && x == 0.0))) {
+                let allowed = if spring { ">= 0" } else { "> 0" };
+                return Err(AnalysisError::Setup(format!(
+                    "`{kv}` in `{spec}` is out of range: must be {allowed} and finite"
+                )));
+            }
+            match key {
+                "rtol" => v.rtol = Some(x),
+                "atol" => v.atol = Some(x),
+                "dt" => v.dt = Some(x),
+                "substeps" => v.substeps = Some(x as usize),
+                "ks" => ks = Some(x),
+                "kd" => kd = Some(x),
+                other => {
+                    return Err(AnalysisError::Setup(format!(
+                        "`{other}` in `{spec}`: unknown setting (known: rtol, atol, dt, substeps, ks, kd)"
+                    )));
+                }
+            }
+        }
+        if ks.is_some() || kd.is_some() {
+            v.springs = Some((ks.unwrap_or(1.0), kd.unwrap_or(1.0)));
+        }
+        Ok(v)
+    }
+
+    /// The backend's CLI name.
+    pub fn backend_name(&self) -> &'static str {
+        self.backend.name()
+    }
+
+    fn model(&self, base: &LimbModel) -> Result<LimbModel, AnalysisError> {
+        Ok(match self.springs {
+            Some((ks, kd)) => base.with_joint_springs(ks, kd)?,
+            None => base.clone(),
+        })
+    }
+
+    fn adjust(&self, run: &mut Run) {
+        let s = &mut run.solver;
+        if let Some(x) = self.rtol {
+            s.rtol = x;
+        }
+        if let Some(x) = self.atol {
+            s.atol = x;
+        }
+        if let Some(x) = self.dt {
+            s.dt = x;
+        }
+        if let Some(x) = self.substeps {
+            s.substeps = x;
+        }
+    }
+}
+
+/// One variant under one condition, against the reference.
+#[derive(Debug, Clone)]
+pub struct ConditionResult {
+    /// Condition name.
+    pub condition: String,
+    /// Final joint angles per run (rad), in initial-posture order.
+    pub finals: Vec<Vec<f64>>,
+    /// Status per run.
+    pub statuses: Vec<RunStatus>,
+    /// Largest `|θ − θ_ref|` over runs, samples and joints (rad).
+    pub max_dev: f64,
+    /// Largest final-posture difference from the reference (rad).
+    pub final_dev: f64,
+    /// Distinct final postures of the finished runs (1° rule).
+    pub distinct: Vec<PostureGroup>,
+    /// Fraction of runs that end in the same posture as the reference run
+    /// from the same initial posture (every joint within 1°).
+    pub same_as_reference: f64,
+    /// Decay rate (1/s) of the settling motion, median over runs: the slope
+    /// of the log of the distance to the final posture; `None` if the motion
+    /// does not settle within the run.
+    pub decay_rate: Option<f64>,
+    /// Largest joint gap (m); `None` for exact joints.
+    pub max_gap: Option<f64>,
+    /// Fraction of sampled gaps below 1 mm.
+    pub gap_fraction_below_1mm: Option<f64>,
+    /// Energy error (J) if the condition is passive and undamped.
+    pub energy_drift: Option<f64>,
+    /// Wall time summed over runs (s).
+    pub wall_s: f64,
+    /// Steps (fixed-step) or right-hand sides (adaptive), summed.
+    pub rhs_evals: u64,
+}
+
+/// A passive run's energy conservation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassiveResult {
+    /// `max |E(t) − E(0)|` (J).
+    pub energy_drift: f64,
+    /// `E(0)` (J).
+    pub initial_energy: f64,
+    /// Simulated time reached (s).
+    pub duration: f64,
+    /// How the run ended.
+    pub status: RunStatus,
+}
+
+/// A whole comparison.
+pub struct Comparison {
+    /// Scenario name.
+    pub scenario: String,
+    /// The reference backend's name.
+    pub reference: String,
+    /// Per variant (in the order given), per condition.
+    pub variants: Vec<(String, Vec<ConditionResult>)>,
+    /// Per variant, a passive run from the first initial posture.
+    pub passive: Vec<(String, PassiveResult)>,
+    /// The reference's slowest decay rate from the linearisation at each
+    /// condition's final posture (first run), `−max Re λ` (1/s).
+    pub eigen_decay_rate: Vec<(String, Option<f64>)>,
+}
+
+/// Decay rate of a settling motion: `−slope` of `ln E(t)`, where `E` is the
+/// upper envelope (a running maximum from the end) of the distance in joint
+/// angles to the final posture, fitted where `E` lies between 10⁻¹ and 10⁻⁵
+/// of its largest value. `None` if fewer than 10 samples fall there (the
+/// motion did not settle, or settled within a sample).
+pub fn decay_rate(t: &Trajectory) -> Option<f64> {
+    let k = t.len();
+    if k < 10 {
+        return None;
+    }
+    let last = t.theta_at(k - 1);
+    let dist: Vec<f64> = (0..k)
+        .map(|i| {
+            t.theta_at(i)
+                .iter()
+                .zip(last)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    let mut env = dist.clone();
+    for i in (0..k - 1).rev() {
+        env[i] = env[i].max(env[i + 1]);
+    }
+    let top = env[0];
+    if top <= 0.0 {
+        return None;
+    }
+    let pts: Vec<(f64, f64)> = (0..k)
+        .filter(|&i| env[i] < 0.1 * top && env[i] > 1e-5 * top)
+        .map(|i| (t.time[i], env[i].ln()))
+        .collect();
+    if pts.len() < 10 {
+        return None;
+    }
+    let m = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / m, sy / m);
+    let (sxy, sxx) = pts.iter().fold((0.0, 0.0), |(a, b), p| {
+        (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
+    });
+    (sxx > 0.0).then(|| -sxy / sxx)
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+/// Largest `|a − b|` over common samples and joints (rad); the trajectories
+/// are compared at the times they share (both sample on the same grid).
+fn max_deviation(a: &Trajectory, b: &Trajectory) -> f64 {
+    let n = a.n;
+    let (mut i, mut j, mut worst) = (0, 0, 0.0_f64);
+    while i < a.len() && j < b.len() {
+        let (ta, tb) = (a.time[i], b.time[j]);
+        if (ta - tb).abs() <= 1e-9 * ta.max(1.0) {
+            for k in 0..n {
+                worst = worst.max((a.theta[i * n + k] - b.theta[j * n + k]).abs());
+            }
+            i += 1;
+            j += 1;
+        } else if ta < tb {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    worst
+}
+
+fn same_posture(a: &[f64], b: &[f64]) -> bool {
+    a.iter()
+        .zip(b)
+        .all(|(x, y)| (x - y).abs() < 1f64.to_radians())
+}
+
+/// Runs `scenario` on `variants` and on the `reduced` reference, and
+/// measures each against the reference. `tick` is called after every run
+/// (for a progress bar).
+pub fn compare(
+    scenario: &Scenario,
+    variants: &[Variant],
+    tick: &(dyn Fn() + Sync),
+) -> Result<Comparison, AnalysisError> {
+    let reference = Variant::parse("reduced")?;
+    let conditions: Vec<String> = scenario
+        .conditions()
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
+    // The reference first; a variant that is the plain reference is not run twice.
+    let all: Vec<&Variant> = std::iter::once(&reference)
+        .chain(variants.iter().filter(|v| v.name != "reduced"))
+        .collect();
+    // Every (variant, condition, posture) run, plus one passive run per variant.
+    struct Job<'a> {
+        variant: usize,
+        condition: Option<usize>,
+        run: Run,
+        model: &'a LimbModel,
+    }
+    let models: Vec<LimbModel> = all
+        .iter()
+        .map(|v| v.model(scenario.model()))
+        .collect::<Result<_, _>>()?;
+    let mut jobs = Vec::new();
+    for (vi, v) in all.iter().enumerate() {
+        for (ci, c) in conditions.iter().enumerate() {
+            for mut run in scenario.runs(c)? {
+                v.adjust(&mut run);
+                jobs.push(Job {
+                    variant: vi,
+                    condition: Some(ci),
+                    run,
+                    model: &models[vi],
+                });
+            }
+        }
+        let mut passive = scenario.run(&conditions[0])?;
+        passive.activation = ActivationSchedule::constant(vec![[0.0, 0.0]; scenario.model().n()])?;
+        v.adjust(&mut passive);
+        jobs.push(Job {
+            variant: vi,
+            condition: None,
+            run: passive,
+            model: &models[vi],
+        });
+    }
+    let outs: Vec<Result<Trajectory, String>> = jobs
+        .par_iter()
+        .map(|j| {
+            let r = all[j.variant]
+                .backend
+                .simulate(j.model, &j.run)
+                .map_err(|e| e.to_string());
+            tick();
+            r
+        })
+        .collect();
+    let mut trajs: Vec<Trajectory> = Vec::with_capacity(outs.len());
+    for o in outs {
+        trajs.push(o.map_err(AnalysisError::Setup)?);
+    }
+    let runs_of = |vi: usize, ci: usize| -> Vec<&Trajectory> {
+        jobs.iter()
+            .zip(&trajs)
+            .filter(|(j, _)| j.variant == vi && j.condition == Some(ci))
+            .map(|(_, t)| t)
+            .collect()
+    };
+    let undamped = scenario.model().kf() == 0.0 && scenario.model().ktau() == 0.0;
+    let mut out_variants = Vec::new();
+    let mut passive = Vec::new();
+    for (vi, v) in all.iter().enumerate() {
+        let mut per_condition = Vec::new();
+        for (ci, c) in conditions.iter().enumerate() {
+            let mine = runs_of(vi, ci);
+            let refs = runs_of(0, ci);
+            let finals: Vec<Vec<f64>> = mine.iter().map(|t| t.final_state.theta.clone()).collect();
+            let finished: Vec<Vec<f64>> = mine
+                .iter()
+                .filter(|t| t.status.is_finished())
+                .map(|t| t.final_state.theta.clone())
+                .collect();
+            let same = mine
+                .iter()
+                .zip(&refs)
+                .filter(|(a, b)| same_posture(&a.final_state.theta, &b.final_state.theta))
+                .count();
+            let gaps: Vec<f64> = mine.iter().filter_map(|t| t.diagnostics.max_gap).collect();
+            let fractions: Vec<f64> = mine
+                .iter()
+                .filter_map(|t| t.diagnostics.gap_fraction_below_1mm)
+                .collect();
+            let passive_condition = scenario.condition(c)?.schedule.is_passive() && undamped;
+            per_condition.push(ConditionResult {
+                condition: c.clone(),
+                statuses: mine.iter().map(|t| t.status).collect(),
+                max_dev: mine
+                    .iter()
+                    .zip(&refs)
+                    .map(|(a, b)| max_deviation(a, b))
+                    .fold(0.0, f64::max),
+                final_dev: mine
+                    .iter()
+                    .zip(&refs)
+                    .flat_map(|(a, b)| {
+                        a.final_state
+                            .theta
+                            .iter()
+                            .zip(&b.final_state.theta)
+                            .map(|(x, y)| (x - y).abs())
+                    })
+                    .fold(0.0, f64::max),
+                distinct: distinct_postures(&finished, 1f64.to_radians()),
+                same_as_reference: same as f64 / mine.len().max(1) as f64,
+                decay_rate: median(mine.iter().filter_map(|t| decay_rate(t)).collect()),
+                max_gap: (!gaps.is_empty()).then(|| gaps.iter().cloned().fold(0.0, f64::max)),
+                gap_fraction_below_1mm: (!fractions.is_empty())
+                    .then(|| fractions.iter().sum::<f64>() / fractions.len() as f64),
+                energy_drift: passive_condition.then(|| {
+                    mine.iter()
+                        .map(|t| t.diagnostics.max_energy_error)
+                        .fold(0.0, f64::max)
+                }),
+                wall_s: mine.iter().map(|t| t.cost.wall_s).sum(),
+                rhs_evals: mine.iter().map(|t| t.cost.rhs_evals).sum(),
+                finals,
+            });
+        }
+        out_variants.push((v.name.clone(), per_condition));
+        let p = jobs
+            .iter()
+            .zip(&trajs)
+            .find(|(j, _)| j.variant == vi && j.condition.is_none())
+            .map(|(_, t)| t)
+            .expect("one passive run per variant");
+        passive.push((
+            v.name.clone(),
+            PassiveResult {
+                energy_drift: p.diagnostics.max_energy_error,
+                initial_energy: p.diagnostics.initial_energy,
+                duration: p.time.last().copied().unwrap_or(0.0),
+                status: p.status,
+            },
+        ));
+    }
+    let eq = trilimb_backends::ReducedEquations::new(scenario.model());
+    let eigen_decay_rate = conditions
+        .iter()
+        .enumerate()
+        .map(|(ci, c)| {
+            let act = scenario.condition(c).ok()?.schedule.at(0.0);
+            let fin = &runs_of(0, ci).first()?.final_state.theta;
+            let e = crate::equilibria::equilibrium_at(&eq, &act, fin).ok()?;
+            Some(-e.eigenvalues.first()?.re)
+        })
+        .zip(&conditions)
+        .map(|(r, c)| (c.clone(), r))
+        .collect();
+    Ok(Comparison {
+        scenario: scenario.name().to_string(),
+        reference: "reduced".into(),
+        variants: out_variants,
+        passive,
+        eigen_decay_rate,
+    })
+}

@@ -1,0 +1,412 @@
+//! `rapier-multibody` and `rapier-impulse`: the limb in rapier2d, as a
+//! reduced-coordinate multibody (revolute multibody joints) and as free
+//! bodies held by impulse joints (SPEC §4c).
+//!
+//! Masses and inertias are exact (`additional_mass_properties`, no
+//! colliders, so no contacts). Muscle torques are computed from the joint
+//! state at the start of every step and applied as couples; gravity and the
+//! model's `kf`, `kτ` damping likewise. Everything in rapier that would change
+//! the physics is off: multibody joint damping (0.1 by default), sleeping,
+//! CCD, the per-step rotation clamp of impulse bodies, and the linear
+//! velocity cap. The step is `SolverSettings::dt`, shortened so that samples
+//! and schedule breakpoints fall on step ends; `SolverSettings::substeps` is
+//! rapier's `num_solver_iterations`.
+//!
+//! The engine is `rapier2d-f64`; the `rapier-f32` feature switches to
+//! `rapier2d` (f32) for comparison.
+
+// `as Real` is the identity with rapier2d-f64 and a conversion with the
+// `rapier-f32` feature: the casts are needed for one of the two builds.
+#![allow(clippy::unnecessary_cast)]
+
+#[cfg(feature = "rapier-f32")]
+use rapier2d as rapier;
+#[cfg(not(feature = "rapier-f32"))]
+use rapier2d_f64 as rapier;
+
+use crate::dynamics::MuscleDrive;
+use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
+use crate::record::{Observation, Recorder};
+use crate::{
+    Backend, BackendError, Cost, LimbModel, LimbState, NewtonEuler, Run, RunStatus, Trajectory,
+};
+use rapier::prelude::*;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// The crate and precision the rapier backends run on.
+pub const RAPIER_ENGINE: &str = if cfg!(feature = "rapier-f32") {
+    "rapier2d 0.36 (f32)"
+} else {
+    "rapier2d-f64 0.36 (f64)"
+};
+
+/// rapier2d's reduced-coordinate multibody (`rapier-multibody`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RapierMultibody;
+
+/// rapier2d's impulse joints between free bodies (`rapier-impulse`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RapierImpulse;
+
+impl Backend for RapierMultibody {
+    fn name(&self) -> &'static str {
+        "rapier-multibody"
+    }
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        simulate(model, run, Joints::Multibody)
+    }
+}
+
+impl Backend for RapierImpulse {
+    fn name(&self) -> &'static str {
+        "rapier-impulse"
+    }
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        simulate(model, run, Joints::Impulse)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Joints {
+    Multibody,
+    Impulse,
+}
+
+fn v(x: f64, y: f64) -> Vector {
+    Vector::new(x as Real, y as Real)
+}
+
+/// The limb in a rapier world.
+struct Chain {
+    world: PhysicsWorld,
+    links: Vec<RigidBodyHandle>,
+}
+
+fn build(
+    model: &LimbModel,
+    initial: &LimbState,
+    joints: Joints,
+    run: &Run,
+) -> Result<Chain, BackendError> {
+    let n = model.n();
+    let mut world = PhysicsWorld::new();
+    let [gx, gy] = model.gravity();
+    world.gravity = v(gx, gy);
+    let ip = &mut world.integration_parameters;
+    ip.dt = run.solver.dt as Real;
+    ip.num_solver_iterations = run.solver.substeps;
+    // No velocity cap (it is normalised by the length unit, 1 m here).
+    ip.normalized_max_linear_velocity = Real::MAX;
+    let ground = world.insert_body(RigidBodyBuilder::fixed());
+    let bodies = NewtonEuler::bodies_from_joints(model, &initial.theta, &initial.omega);
+    let mut links = Vec::with_capacity(n);
+    for (link, b) in model.links().iter().zip(&bodies) {
+        let rb = RigidBodyBuilder::dynamic()
+            .translation(v(b.centre[0], b.centre[1]))
+            .rotation(b.orientation as Real)
+            .linvel(v(b.velocity[0], b.velocity[1]))
+            .angvel(b.angular_velocity as Real)
+            .additional_mass_properties(MassProperties::new(
+                Vector::ZERO,
+                link.mass as Real,
+                link.inertia() as Real,
+            ))
+            .linear_damping(0.0)
+            .angular_damping(0.0)
+            .can_sleep(false)
+            .ccd_enabled(false)
+            .allow_fast_rotation(true);
+        links.push(world.insert_body(rb));
+    }
+    let b = model.base_offset();
+    let mut handle = None;
+    for i in 0..n {
+        let (parent, anchor1) = if i == 0 {
+            (ground, v(0.0, 0.0))
+        } else {
+            (links[i - 1], v(0.5 * model.links()[i - 1].length, 0.0))
+        };
+        let anchor2 = if i == 0 {
+            v(b, 0.0)
+        } else {
+            v(-0.5 * model.links()[i].length, 0.0)
+        };
+        let joint = RevoluteJointBuilder::new()
+            .local_anchor1(anchor1)
+            .local_anchor2(anchor2)
+            .contacts_enabled(false);
+        match joints {
+            Joints::Multibody => {
+                handle = world.insert_multibody_joint(parent, links[i], joint);
+                if handle.is_none() {
+                    return Err(BackendError::Setup(
+                        "rapier refused a multibody joint".into(),
+                    ));
+                }
+            }
+            Joints::Impulse => {
+                world.insert_impulse_joint(parent, links[i], joint);
+            }
+        }
+    }
+    if let (Joints::Multibody, Some(h)) = (joints, handle) {
+        let bodies = &mut world.bodies;
+        let (mb, _) = world
+            .multibody_joints
+            .get_mut(h)
+            .ok_or_else(|| BackendError::Setup("the multibody vanished".into()))?;
+        mb.forward_kinematics(bodies, true);
+        // Joint coordinates: relative rotations, q_1 = ψ_1 (the ground frame
+        // is unrotated), q_i = ψ_i − ψ_{i−1} = θ_i − π; rates q̇_i = θ̇_i.
+        let q: Vec<Real> = initial
+            .theta
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (t - PI + if i == 0 { BASE_ORIENTATION } else { 0.0 }) as Real)
+            .collect();
+        if mb.ndofs() != n {
+            return Err(BackendError::Setup(format!(
+                "the rapier multibody has {} degrees of freedom, the limb {n}",
+                mb.ndofs()
+            )));
+        }
+        mb.apply_displacements(&q);
+        for (i, w) in initial.omega.iter().enumerate() {
+            mb.generalized_velocity_mut()[i] = *w as Real;
+        }
+        mb.damping_mut().fill(0.0);
+        mb.forward_kinematics(bodies, true);
+        mb.update_rigid_bodies(bodies, true);
+    }
+    // Mass properties apply at the first step: take one of zero length.
+    let dt = world.integration_parameters.dt;
+    world.integration_parameters.dt = 0.0;
+    world.step();
+    world.integration_parameters.dt = dt;
+    Ok(Chain { world, links })
+}
+
+/// Body state read back in SPEC's terms.
+struct Snapshot {
+    psi: Vec<f64>,
+    w: Vec<f64>,
+    c: Vec<[f64; 2]>,
+    vel: Vec<[f64; 2]>,
+}
+
+impl Chain {
+    fn snapshot(&self) -> Snapshot {
+        let n = self.links.len();
+        let mut s = Snapshot {
+            psi: Vec::with_capacity(n),
+            w: Vec::with_capacity(n),
+            c: Vec::with_capacity(n),
+            vel: Vec::with_capacity(n),
+        };
+        for h in &self.links {
+            let rb = &self.world.bodies[*h];
+            s.psi.push(rb.rotation().angle() as f64);
+            s.w.push(rb.angvel() as f64);
+            let t = rb.translation();
+            s.c.push([t.x as f64, t.y as f64]);
+            let l = rb.linvel();
+            s.vel.push([l.x as f64, l.y as f64]);
+        }
+        s
+    }
+}
+
+impl Snapshot {
+    fn joints(&self, theta: &mut [f64], omega: &mut [f64]) {
+        let (mut pp, mut pw) = (BASE_ORIENTATION, 0.0);
+        for i in 0..self.psi.len() {
+            theta[i] = wrap_joint_angle(PI + self.psi[i] - pp);
+            omega[i] = self.w[i] - pw;
+            pp = self.psi[i];
+            pw = self.w[i];
+        }
+    }
+    fn finite(&self) -> bool {
+        self.psi.iter().chain(&self.w).all(|x| x.is_finite())
+            && self
+                .c
+                .iter()
+                .chain(&self.vel)
+                .all(|p| p[0].is_finite() && p[1].is_finite())
+    }
+}
+
+fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, BackendError> {
+    run.validate(model)?;
+    if run.solver.substeps == 0 {
+        return Err(BackendError::InvalidParameter {
+            field: "substeps".into(),
+            value: 0.0,
+            allowed: ">= 1",
+        });
+    }
+    let start = Instant::now();
+    let n = model.n();
+    let drive = MuscleDrive::new(model);
+    let mut states = crate::reduced::initial_muscle_state(&drive, run);
+    let mut chain = build(model, &run.initial, joints, run)?;
+    // Steps that divide the sampling interval.
+    let per_sample = (run.sample_interval / run.solver.dt).ceil().max(1.0);
+    let dt = run.sample_interval / per_sample;
+    let has_gaps = joints == Joints::Impulse;
+    let mut rec = Recorder::new(n, has_gaps, run.store_every);
+    let mut obs = Observation::new(n, has_gaps);
+    let mut sample = |rec: &mut Recorder, t: f64, snap: &Snapshot, states: &[f64], last: bool| {
+        observe(model, &drive, snap, states, &mut obs);
+        rec.record(t, &obs, last);
+    };
+    let mut theta = vec![0.0; n];
+    let mut omega = vec![0.0; n];
+    let mut tau = vec![0.0; n + 1];
+    let mut act = vec![[0.0; 2]; n];
+    let mut rate = vec![0.0; states.len()];
+    let mut status = RunStatus::Finished;
+    let mut steps: u64 = 0;
+    let mut t = 0.0;
+    // The last state found inside every joint's range: (t, θ, bodies, muscles).
+    let mut inside = (
+        0.0,
+        run.initial.theta.clone(),
+        chain.snapshot(),
+        states.clone(),
+    );
+    sample(&mut rec, 0.0, &inside.2, &states, false);
+    let mut next_sample = 1u64;
+    let end = run.duration;
+    'segments: for seg in run.activation.segments() {
+        if seg.t0 >= end {
+            break;
+        }
+        let t1 = seg.t1.min(end);
+        while t < t1 - 1e-12 * t1.max(1.0) {
+            let sample_t = (next_sample as f64 * run.sample_interval).min(end);
+            let target = sample_t.min(t1);
+            let h = (target - t).min(dt);
+            let h = if target - (t + h) < 1e-9 * dt {
+                target - t
+            } else {
+                h
+            };
+            let snap = chain.snapshot();
+            if !snap.finite() {
+                status = RunStatus::StepSizeUnderflow { t };
+                break 'segments;
+            }
+            snap.joints(&mut theta, &mut omega);
+            seg.at(t, &mut act);
+            if let Err(j) = drive.torques(&theta, &omega, &act, &states, &mut tau[..n], &mut rate) {
+                // The limit was crossed in the last step: end on the last
+                // state inside the range, and put the crossing where the
+                // joint angle, linear over the step, meets the limit.
+                let (lo, hi) = model.joints()[j].joint_range();
+                let (before, now) = (inside.1[j], theta[j]);
+                let limit = if now <= lo { lo } else { hi };
+                let f = ((before - limit) / (before - now)).clamp(0.0, 1.0);
+                status = RunStatus::JointLimit {
+                    t: inside.0 + f * (t - inside.0),
+                    joint: j,
+                };
+                break 'segments;
+            }
+            for (s, r) in states.iter_mut().zip(&rate) {
+                *s += h * r;
+            }
+            tau[n] = 0.0;
+            for i in 0..n {
+                let rb = &mut chain.world.bodies[chain.links[i]];
+                rb.reset_torques(false);
+                rb.reset_forces(false);
+                let couple = tau[i] - tau[i + 1] - model.ktau() * snap.w[i];
+                rb.add_torque(couple as Real, false);
+                if model.kf() != 0.0 {
+                    let f = [-model.kf() * snap.vel[i][0], -model.kf() * snap.vel[i][1]];
+                    rb.add_force(v(f[0], f[1]), false);
+                }
+            }
+            inside = (t, theta.clone(), snap, states.clone());
+            chain.world.integration_parameters.dt = h as Real;
+            chain.world.step();
+            steps += 1;
+            t = if (target - (t + h)).abs() <= 1e-9 * dt {
+                target
+            } else {
+                t + h
+            };
+            if t == sample_t {
+                let snap = chain.snapshot();
+                if !snap.finite() {
+                    status = RunStatus::StepSizeUnderflow { t };
+                    break 'segments;
+                }
+                sample(&mut rec, t, &snap, &states, t >= end);
+                next_sample += 1;
+            }
+        }
+    }
+    let (snap, states) = match status {
+        RunStatus::JointLimit { .. } => {
+            let (t_in, _, snap, states) = inside;
+            if rec.last_time().is_some_and(|l| l < t_in) {
+                sample(&mut rec, t_in, &snap, &states, true);
+            }
+            (snap, states)
+        }
+        _ => {
+            let snap = chain.snapshot();
+            if !status.is_finished() && rec.last_time().is_some_and(|l| l < t) && snap.finite() {
+                sample(&mut rec, t, &snap, &states, true);
+            }
+            (snap, states)
+        }
+    };
+    let mut traj = rec.finish();
+    snap.joints(&mut theta, &mut omega);
+    traj.final_state = LimbState {
+        theta: theta.clone(),
+        omega: omega.clone(),
+        muscle_state: states,
+    };
+    traj.status = status;
+    traj.cost = Cost {
+        rhs_evals: steps,
+        steps,
+        rejected: 0,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    Ok(traj)
+}
+
+/// What a sample shows of a snapshot.
+fn observe(
+    model: &LimbModel,
+    drive: &MuscleDrive,
+    s: &Snapshot,
+    states: &[f64],
+    o: &mut Observation,
+) {
+    s.joints(&mut o.theta, &mut o.omega);
+    let [gx, gy] = model.gravity();
+    let mut energy = drive.passive_energy(&o.theta, states);
+    let b = model.base_offset();
+    for (i, link) in model.links().iter().enumerate() {
+        let e = [s.psi[i].cos(), s.psi[i].sin()];
+        let half = 0.5 * link.length;
+        o.tips[i] = [s.c[i][0] + half * e[0], s.c[i][1] + half * e[1]];
+        if !o.gaps.is_empty() {
+            let r = if i == 0 { b } else { -half };
+            let p = [s.c[i][0] + r * e[0], s.c[i][1] + r * e[1]];
+            let q = if i == 0 { [0.0, 0.0] } else { o.tips[i - 1] };
+            o.gaps[i] = (p[0] - q[0]).hypot(p[1] - q[1]);
+        }
+        energy += 0.5 * link.mass * (s.vel[i][0].powi(2) + s.vel[i][1].powi(2))
+            + 0.5 * link.inertia() * s.w[i] * s.w[i]
+            - link.mass * (gx * s.c[i][0] + gy * s.c[i][1]);
+    }
+    o.energy = energy;
+}
