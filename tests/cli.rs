@@ -1,19 +1,11 @@
 //! The CLI's `simulate --json` schema (README) and `list`.
 
+mod common;
+
 use serde_json::Value;
-use std::process::Command;
 
 fn json(args: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+    common::trilimb_json(args)
 }
 
 #[test]

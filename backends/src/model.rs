@@ -100,23 +100,14 @@ impl LimbModel {
     /// A copy with other joint-spring constants (to compare the paper's
     /// Appendix A and B methods on one limb).
     pub fn with_joint_springs(&self, ks: f64, kd: f64) -> Result<Self, BackendError> {
-        let mut b = self.to_builder();
-        b.ks = ks;
-        b.kd = kd;
-        b.build()
-    }
-
-    fn to_builder(&self) -> LimbModelBuilder {
         LimbModelBuilder {
-            links: self.links.clone(),
-            joints: self.joints.clone(),
-            gravity: self.gravity,
-            kf: self.kf,
-            ktau: self.ktau,
-            ks: self.ks,
-            kd: self.kd,
-            base: self.base,
+            model: Self {
+                ks,
+                kd,
+                ..self.clone()
+            },
         }
+        .build()
     }
 
     /// Offset `b` (m) of the base pivot from link 1's centre, along the link
@@ -170,30 +161,26 @@ pub fn wrap_joint_angle(theta: f64) -> f64 {
     theta.rem_euclid(2.0 * PI)
 }
 
-/// Builder for [`LimbModel`].
+/// Builder for [`LimbModel`]: the model under construction, validated by
+/// [`build`](Self::build).
 #[derive(Debug, Clone)]
 pub struct LimbModelBuilder {
-    links: Vec<Link>,
-    joints: Vec<AntagonistPair>,
-    gravity: [f64; 2],
-    kf: f64,
-    ktau: f64,
-    ks: f64,
-    kd: f64,
-    base: BaseAnchor,
+    model: LimbModel,
 }
 
 impl Default for LimbModelBuilder {
     fn default() -> Self {
         Self {
-            links: Vec::new(),
-            joints: Vec::new(),
-            gravity: [0.0, -9.81],
-            kf: 0.0,
-            ktau: 0.0,
-            ks: 1.0,
-            kd: 1.0,
-            base: BaseAnchor::ProximalTip,
+            model: LimbModel {
+                links: Vec::new(),
+                joints: Vec::new(),
+                gravity: [0.0, -9.81],
+                kf: 0.0,
+                ktau: 0.0,
+                ks: 1.0,
+                kd: 1.0,
+                base: BaseAnchor::ProximalTip,
+            },
         }
     }
 }
@@ -201,35 +188,36 @@ impl Default for LimbModelBuilder {
 impl LimbModelBuilder {
     /// Appends link `i` and the muscle pair of joint `i` (its proximal joint).
     pub fn link(mut self, link: Link, joint: AntagonistPair) -> Self {
-        self.links.push(link);
-        self.joints.push(joint);
+        self.model.links.push(link);
+        self.model.joints.push(joint);
         self
     }
     /// Gravitational acceleration (m/s²), default `(0, −9.81)`.
     pub fn gravity(mut self, g: [f64; 2]) -> Self {
-        self.gravity = g;
+        self.model.gravity = g;
         self
     }
     /// Translational `kf` and angular `kτ` damping, default 0.
     pub fn damping(mut self, kf: f64, ktau: f64) -> Self {
-        self.kf = kf;
-        self.ktau = ktau;
+        self.model.kf = kf;
+        self.model.ktau = ktau;
         self
     }
     /// Joint-spring constants `ks`, `kd`, default 1, 1.
     pub fn joint_springs(mut self, ks: f64, kd: f64) -> Self {
-        self.ks = ks;
-        self.kd = kd;
+        self.model.ks = ks;
+        self.model.kd = kd;
         self
     }
     /// Where link 1 is pinned, default its proximal tip.
     pub fn base(mut self, base: BaseAnchor) -> Self {
-        self.base = base;
+        self.model.base = base;
         self
     }
 
     /// Validates and builds.
     pub fn build(self) -> Result<LimbModel, BackendError> {
+        let m = self.model;
         let bad = |field: &str, value: f64, allowed: &'static str| {
             Err(BackendError::InvalidParameter {
                 field: field.to_string(),
@@ -237,10 +225,10 @@ impl LimbModelBuilder {
                 allowed,
             })
         };
-        if self.links.is_empty() {
+        if m.links.is_empty() {
             return Err(BackendError::Setup("a limb needs at least one link".into()));
         }
-        for (i, l) in self.links.iter().enumerate() {
+        for (i, l) in m.links.iter().enumerate() {
             if !(l.mass.is_finite() && l.mass > 0.0) {
                 return bad(&format!("links[{i}].mass"), l.mass, "> 0 and finite");
             }
@@ -248,30 +236,16 @@ impl LimbModelBuilder {
                 return bad(&format!("links[{i}].length"), l.length, "> 0 and finite");
             }
         }
-        for (k, &g) in self.gravity.iter().enumerate() {
+        for (k, &g) in m.gravity.iter().enumerate() {
             if !g.is_finite() {
                 return bad(&format!("gravity[{k}]"), g, "finite");
             }
         }
-        for (name, v) in [
-            ("kf", self.kf),
-            ("ktau", self.ktau),
-            ("ks", self.ks),
-            ("kd", self.kd),
-        ] {
+        for (name, v) in [("kf", m.kf), ("ktau", m.ktau), ("ks", m.ks), ("kd", m.kd)] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, v, ">= 0 and finite");
             }
         }
-        Ok(LimbModel {
-            links: self.links,
-            joints: self.joints,
-            gravity: self.gravity,
-            kf: self.kf,
-            ktau: self.ktau,
-            ks: self.ks,
-            kd: self.kd,
-            base: self.base,
-        })
+        Ok(m)
     }
 }

@@ -232,6 +232,17 @@ impl<'m> NewtonEulerEquations<'m> {
         Dynamics::rhs(self, act, y, dy)
     }
 
+    /// The state's parts: `(c, ψ, v, ω, muscle states)`.
+    #[allow(clippy::type_complexity)]
+    fn split<'y>(&self, y: &'y [f64]) -> (&'y [f64], &'y [f64], &'y [f64], &'y [f64], &'y [f64]) {
+        let n = self.n;
+        let (c, rest) = y.split_at(2 * n);
+        let (psi, rest) = rest.split_at(n);
+        let (v, rest) = rest.split_at(2 * n);
+        let (w, states) = rest.split_at(n);
+        (c, psi, v, w, states)
+    }
+
     /// Lever vectors `rp_i = P_i − c_i` (or the base pivot for link 1) and
     /// `rq_i = Q_i − c_i`.
     fn levers(&self, psi: &[f64], rp: &mut [Vector2<f64>], rq: &mut [Vector2<f64>]) {
@@ -379,10 +390,7 @@ impl Dynamics for NewtonEulerEquations<'_> {
 
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         let n = self.n;
-        let (c, rest) = y.split_at(2 * n);
-        let (psi, rest) = rest.split_at(n);
-        let (v, rest) = rest.split_at(2 * n);
-        let (w, states) = rest.split_at(n);
+        let (c, psi, v, w, states) = self.split(y);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         let (dpos, drest) = dy.split_at_mut(3 * n);
@@ -437,10 +445,7 @@ impl Dynamics for NewtonEulerEquations<'_> {
 
     fn observe(&self, y: &[f64], obs: &mut Observation) {
         let n = self.n;
-        let (c, rest) = y.split_at(2 * n);
-        let (psi, rest) = rest.split_at(n);
-        let (v, rest) = rest.split_at(2 * n);
-        let (w, states) = rest.split_at(n);
+        let (c, psi, v, w, states) = self.split(y);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         self.levers(psi, &mut s.rp, &mut s.rq);

@@ -37,3 +37,18 @@ pub fn max_angle_difference(a: &Trajectory, b: &Trajectory) -> f64 {
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
 }
+
+/// Runs the `trilimb` binary and parses its stdout as JSON, failing the test
+/// if it exits non-zero.
+pub fn trilimb_json(args: &[&str]) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
