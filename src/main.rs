@@ -9,6 +9,7 @@ mod batch;
 mod compare;
 mod output;
 mod report;
+mod statics;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -80,6 +81,44 @@ enum Command {
     Continuation {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Inverse statics: the activations that hold a target posture, stably.
+    Statics {
+        /// Target joint angles in degrees, comma-separated.
+        #[arg(long, allow_hyphen_values = true)]
+        target: String,
+        /// Scenario whose limb to use.
+        #[arg(long, default_value = "exp1")]
+        scenario: String,
+        /// Aims (repeatable): effort, cocontraction=X (mean activation),
+        /// least-cocontraction, stiffness=K, damping=D; `:W` adds a weight.
+        #[arg(long)]
+        aim: Vec<String>,
+        /// Stability margin on λmin(K) (N·m/rad).
+        #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+        margin: f64,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// A posture map: which targets over joints 1–2 are feasible, stable, unique.
+    StaticsMap {
+        /// Scenario whose limb to use.
+        #[arg(long, default_value = "exp1")]
+        scenario: String,
+        /// Angles of every joint in degrees (joints 1–2 are varied);
+        /// default: the scenario's initial posture.
+        #[arg(long, allow_hyphen_values = true)]
+        fixed: Option<String>,
+        /// Grid points per axis.
+        #[arg(long, default_value_t = 50)]
+        grid: usize,
+        /// Stability margin on λmin(K) (N·m/rad).
+        #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+        margin: f64,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -169,6 +208,20 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => analyze::equilibria(&scenario, condition.as_deref(), json),
         Command::Continuation { scenario, json } => analyze::continuation(&scenario, json),
+        Command::Statics {
+            target,
+            scenario,
+            aim,
+            margin,
+            json,
+        } => statics::statics(&scenario, &target, &aim, margin, json),
+        Command::StaticsMap {
+            scenario,
+            fixed,
+            grid,
+            margin,
+            json,
+        } => statics::map(&scenario, fixed.as_deref(), grid, margin, json),
         Command::Report { out, quick, json } => report::report(&out, quick, json),
     }
 }

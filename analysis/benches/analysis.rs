@@ -1,5 +1,6 @@
-//! Equilibria of the isolated joint (budget: 50 µs) and the full Fig 5A map,
-//! the fold curve with its cusp (budget: 1 s).
+//! Equilibria of the isolated joint (budget: 50 µs), the full Fig 5A map,
+//! the fold curve with its cusp (budget: 1 s), one statics solve (budget:
+//! 200 µs) and a 50×50 posture map (budget: 10 s).
 //!
 //! `cargo bench -p trilimb-analysis`
 
@@ -29,5 +30,42 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(all, benches);
+fn statics(c: &mut Criterion) {
+    use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, posture_map};
+    let exp1 = Scenario::builtin("exp1").unwrap();
+    let pi = std::f64::consts::PI;
+    let target = [0.76 * pi, 1.215 * pi, 0.742 * pi];
+    let mut solver = StaticsSolver::new();
+    let aims = [Aim::Effort { weight: 1.0 }];
+    let settings = StaticsSettings::default();
+    c.bench_function("statics: one solve (exp1, least effort, stable)", |b| {
+        b.iter(|| {
+            solver
+                .solve(exp1.model(), black_box(&target), &aims, &settings)
+                .unwrap()
+        })
+    });
+    let mut g = c.benchmark_group("statics map");
+    g.sample_size(10);
+    let axis = |j: usize| {
+        let (lo, hi) = exp1.model().joints()[j].joint_range();
+        (0..50)
+            .map(|k| lo + (hi - lo) * (0.02 + 0.96 * k as f64 / 49.0))
+            .collect::<Vec<_>>()
+    };
+    g.bench_function("50x50 posture map (exp1)", |b| {
+        b.iter(|| {
+            posture_map(
+                exp1.model(),
+                &[pi, pi, pi],
+                [(0, axis(0)), (1, axis(1))],
+                0.1,
+            )
+            .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(all, benches, statics);
 criterion_main!(all);

@@ -21,6 +21,7 @@ pub mod equilibria;
 mod postures;
 pub mod problems;
 pub mod stability;
+pub mod statics;
 
 pub use postures::{PostureGroup, distinct_postures};
 
