@@ -123,11 +123,26 @@ impl Aim {
     }
 }
 
+/// How the stability constraint `λ_min(K(a)) ≥ ε` is imposed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StabilityMethod {
+    /// Linear cuts `vᵀK(a)v ≥ ε` at the worst eigenvector until met (the
+    /// default build).
+    #[default]
+    CuttingPlanes,
+    /// Clarabel's PSD cone on `K(a) − εI` (feature `sdp`, needs a system
+    /// BLAS/LAPACK).
+    #[cfg(feature = "sdp")]
+    PsdCone,
+}
+
 /// Settings of a statics solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StaticsSettings {
     /// Require `λ_min(K) ≥ margin`. Default true.
     pub require_stability: bool,
+    /// How stability is imposed. Default cutting planes.
+    pub method: StabilityMethod,
     /// Stability margin `ε` (N·m/rad). Default 0.1.
     pub margin: f64,
     /// Most cutting planes. Default 50.
@@ -141,6 +156,7 @@ impl Default for StaticsSettings {
     fn default() -> Self {
         Self {
             require_stability: true,
+            method: StabilityMethod::CuttingPlanes,
             margin: 0.1,
             max_cuts: 50,
             bounds: None,
@@ -400,6 +416,23 @@ impl StaticsSolver {
         }
         let (p, q, coupled) = objective(n, aims);
         let mut rows = base_rows(&af, aims, &bounds);
+        #[cfg(feature = "sdp")]
+        if settings.require_stability && settings.method == StabilityMethod::PsdCone {
+            let (status, x) = psd_qp(&af, &p, &q, &rows, settings.margin)?;
+            let status = match status {
+                SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    StaticsStatus::Infeasible(Infeasibility::Stability)
+                }
+                other => StaticsStatus::NumericalError(format!("{other:?}")),
+            };
+            let x = if status == StaticsStatus::Solved {
+                x
+            } else {
+                vec![0.0; 2 * n]
+            };
+            return Ok(self.finish(&af, status, x, 0, start));
+        }
         let mut cuts = 0;
         // The last solution that met every constraint but stability.
         let mut last = vec![0.0; 2 * n];
@@ -574,6 +607,76 @@ impl StaticsSolver {
         solver.solve();
         Ok((solver.solution.status, solver.solution.x.clone()))
     }
+}
+
+/// The QP with `K(a) − εI` in Clarabel's PSD cone: its slack is
+/// `svec(K0 − εI) + Σ a_m svec(K_m)` (upper triangle, column-major,
+/// off-diagonals × √2).
+#[cfg(feature = "sdp")]
+fn psd_qp(
+    af: &Affine,
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    rows: &[Row],
+    margin: f64,
+) -> Result<(SolverStatus, Vec<f64>), AnalysisError> {
+    let n = af.n;
+    let svec = |m: &DMatrix<f64>| -> Vec<f64> {
+        let mut v = Vec::with_capacity(n * (n + 1) / 2);
+        for col in 0..n {
+            for row in 0..=col {
+                let x = 0.5 * (m[(row, col)] + m[(col, row)]);
+                v.push(if row == col {
+                    x
+                } else {
+                    x * std::f64::consts::SQRT_2
+                });
+            }
+        }
+        v
+    };
+    let tri = n * (n + 1) / 2;
+    let m = n + rows.len() + tri;
+    let mut dense = DMatrix::zeros(m, 2 * n);
+    let mut b = vec![0.0; m];
+    for j in 0..n {
+        dense[(j, 2 * j)] = af.d[j][0];
+        dense[(j, 2 * j + 1)] = af.d[j][1];
+        b[j] = -af.c[j];
+    }
+    for (r, row) in rows.iter().enumerate() {
+        for (k, g) in row.g.iter().enumerate() {
+            dense[(n + r, k)] = *g;
+        }
+        b[n + r] = row.h;
+    }
+    let shifted = &af.big_k0 - DMatrix::identity(n, n) * margin;
+    for (i, v) in svec(&shifted).into_iter().enumerate() {
+        b[n + rows.len() + i] = v;
+    }
+    for (k, km) in af.big_k.iter().enumerate() {
+        for (i, v) in svec(km).into_iter().enumerate() {
+            dense[(n + rows.len() + i, k)] = -v;
+        }
+    }
+    let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+    for col in 0..2 * n {
+        for row in 0..m {
+            rowval.push(row);
+            nzval.push(dense[(row, col)]);
+        }
+        colptr.push(rowval.len());
+    }
+    let a = CscMatrix::new(m, 2 * n, colptr, rowval, nzval);
+    let cones = [
+        SupportedConeT::ZeroConeT(n),
+        SupportedConeT::NonnegativeConeT(rows.len()),
+        SupportedConeT::PSDTriangleConeT(n),
+    ];
+    let mut solver = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
+        .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+    solver.solve();
+    Ok((solver.solution.status, solver.solution.x.clone()))
 }
 
 fn validate(
@@ -1041,4 +1144,59 @@ pub fn posture_map(
             })
         })
         .collect()
+}
+
+#[cfg(all(test, feature = "sdp"))]
+mod sdp_tests {
+    use super::*;
+    use trilimb_backends::scenario::Scenario;
+
+    #[test]
+    fn cutting_planes_and_the_psd_cone_agree() {
+        let pi = std::f64::consts::PI;
+        let theta = [0.7 * pi, pi, pi];
+        let sc = Scenario::builtin("exp2")
+            .unwrap()
+            .with_overrides(&[("muscles.A.x0", pi + 0.5), ("muscles.B.x0", pi + 0.5)])
+            .unwrap();
+        let mut solver = StaticsSolver::new();
+        for margin in [0.1, 30.0, 60.0, 500.0] {
+            let aims = [Aim::Effort { weight: 1.0 }];
+            let cuts = StaticsSettings {
+                margin,
+                ..StaticsSettings::default()
+            };
+            let psd = StaticsSettings {
+                method: StabilityMethod::PsdCone,
+                ..cuts.clone()
+            };
+            let a = solver.solve(sc.model(), &theta, &aims, &cuts).unwrap();
+            let b = solver.solve(sc.model(), &theta, &aims, &psd).unwrap();
+            assert_eq!(a.status, b.status, "margin {margin}");
+            if a.status == StaticsStatus::Solved {
+                // The same optimum: the cuts are an outer approximation, so
+                // their effort is at most the exact one, and close to it.
+                let effort = |s: &StaticsSolution| {
+                    s.activation
+                        .iter()
+                        .map(|x| x[0] * x[0] + x[1] * x[1])
+                        .sum::<f64>()
+                };
+                let (ea, eb) = (effort(&a), effort(&b));
+                assert!(
+                    ea <= eb * (1.0 + 1e-7) && (eb - ea) < 1e-6 * eb,
+                    "margin {margin}: {ea} vs {eb}"
+                );
+                for (x, y) in a.activation.iter().zip(&b.activation) {
+                    assert!(
+                        (x[0] - y[0]).abs() < 1e-4 && (x[1] - y[1]).abs() < 1e-4,
+                        "margin {margin}: {:?} vs {:?}",
+                        a.activation,
+                        b.activation
+                    );
+                }
+                assert!((a.stiffness_min_eig - b.stiffness_min_eig).abs() < 1e-4 * margin.max(1.0));
+            }
+        }
+    }
 }
