@@ -148,20 +148,12 @@ impl From<&JointPoint> for JointPointRecord {
     }
 }
 
+/// A branch point or a limit point of a joint analysis.
 #[derive(Serialize)]
-struct BranchPointRecord {
-    /// The balanced activation `aA = aB = a`.
-    a: f64,
-    #[serde(rename = "aA")]
-    a_a: f64,
-    #[serde(rename = "aB")]
-    a_b: f64,
-    angles_deg: Vec<f64>,
-    path: String,
-}
-
-#[derive(Serialize)]
-struct LimitPointRecord {
+struct SpecialPointRecord {
+    /// The balanced activation `aA = aB = a` (branch points only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    a: Option<f64>,
     #[serde(rename = "aA")]
     a_a: f64,
     #[serde(rename = "aB")]
@@ -191,8 +183,8 @@ struct JointBranchPoint {
 struct JointRecord {
     scenario: String,
     analysis: &'static str,
-    branch_points: Vec<BranchPointRecord>,
-    limit_points: Vec<LimitPointRecord>,
+    branch_points: Vec<SpecialPointRecord>,
+    limit_points: Vec<SpecialPointRecord>,
     /// The cusp of the fold curve in (aA, aB), or null.
     cusp: Option<JointPointRecord>,
     branches: Vec<JointBranchRecord>,
@@ -286,25 +278,18 @@ fn joint_record(sc: &Scenario, r: &trilimb_analysis::bifurcation::JointReport) -
     let mut limit_points = Vec::new();
     let mut branches = Vec::new();
     for path in paths {
-        for b in &path.branch_points {
-            let (a_a, a_b, angles_deg) = point(b);
-            branch_points.push(BranchPointRecord {
-                a: 0.5 * (a_a + a_b),
+        let special = |p: &PathPoint, balanced: bool| {
+            let (a_a, a_b, angles_deg) = point(p);
+            SpecialPointRecord {
+                a: balanced.then_some(0.5 * (a_a + a_b)),
                 a_a,
                 a_b,
                 angles_deg,
                 path: path.name.clone(),
-            });
-        }
-        for l in &path.limit_points {
-            let (a_a, a_b, angles_deg) = point(l);
-            limit_points.push(LimitPointRecord {
-                a_a,
-                a_b,
-                angles_deg,
-                path: path.name.clone(),
-            });
-        }
+            }
+        };
+        branch_points.extend(path.branch_points.iter().map(|b| special(b, true)));
+        limit_points.extend(path.limit_points.iter().map(|l| special(l, false)));
         for b in &path.branches {
             branches.push(JointBranchRecord {
                 path: path.name.clone(),

@@ -847,6 +847,21 @@ struct Common {
     kl: Vec<f64>,
 }
 
+impl Common {
+    /// Joint `j`'s muscle with these shared values and its own lengths.
+    fn params(&self, j: usize, x0: f64, xmin: f64, xmax: f64) -> VoigtParams {
+        VoigtParams {
+            fmax: self.fmax[j],
+            x0,
+            xmin,
+            xmax,
+            kl: self.kl[j],
+            kpe: self.kpe[j],
+            kv: self.kv[j],
+        }
+    }
+}
+
 fn common(
     prefix: &str,
     n: usize,
@@ -930,15 +945,7 @@ impl RawMuscles {
                     0.0,
                 )?;
                 for j in 0..n {
-                    let a = VoigtParams {
-                        fmax: shared.fmax[j],
-                        x0: t0[j],
-                        xmin: lo[j],
-                        xmax: hi[j],
-                        kl: shared.kl[j],
-                        kpe: shared.kpe[j],
-                        kv: shared.kv[j],
-                    };
+                    let a = shared.params(j, t0[j], lo[j], hi[j]);
                     params.push([a, a.reflected()]);
                 }
                 ["muscles.", "muscles."]
@@ -968,15 +975,7 @@ impl RawMuscles {
                     let xmin = per_item(Some(&r.xmin), &format!("{prefix}xmin"), n, 0.0)?;
                     let xmax = per_item(Some(&r.xmax), &format!("{prefix}xmax"), n, 0.0)?;
                     Ok((0..n)
-                        .map(|j| VoigtParams {
-                            fmax: c.fmax[j],
-                            x0: x0[j],
-                            xmin: xmin[j],
-                            xmax: xmax[j],
-                            kl: c.kl[j],
-                            kpe: c.kpe[j],
-                            kv: c.kv[j],
-                        })
+                        .map(|j| c.params(j, x0[j], xmin[j], xmax[j]))
                         .collect())
                 };
                 let (pa, pb) = (one(ra, "A")?, one(rb, "B")?);
