@@ -358,7 +358,9 @@ pub fn continuation(scenario: &str, json: bool) -> Result<()> {
             for b in &rec.branch_points {
                 println!(
                     "  branch point  a = {:.6} at {:.3}° ({})",
-                    b.a, b.angles_deg[0], b.path
+                    b.a.unwrap_or(0.5 * (b.a_a + b.a_b)),
+                    b.angles_deg[0],
+                    b.path
                 );
             }
             for l in &rec.limit_points {
