@@ -322,6 +322,20 @@ fn predict(prev: &Node, h: f64) -> Vec<f64> {
     prev.x.iter().zip(&prev.t).map(|(x, t)| x + h * t).collect()
 }
 
+/// The square matrix `[J; rowᵀ]` of an `n × (n+1)` Jacobian bordered by a
+/// last row (zero for the null-vector SVD).
+fn bordered(j: &DMatrix<f64>, row: Option<&[f64]>) -> DMatrix<f64> {
+    let n = j.nrows();
+    let mut a = DMatrix::zeros(n + 1, n + 1);
+    a.view_mut((0, 0), (n, n + 1)).copy_from(j);
+    if let Some(r) = row {
+        for (k, v) in r.iter().enumerate() {
+            a[(n, k)] = *v;
+        }
+    }
+    a
+}
+
 /// Newton on `[F(x); nᵀ(x − x_p)] = 0` from `x_p`, with `n` the plane's normal.
 fn correct<P: Problem + ?Sized>(
     p: &P,
@@ -335,14 +349,9 @@ fn correct<P: Problem + ?Sized>(
     for _ in 0..12 {
         p.residual(&x, &mut r)?;
         let j = p.jacobian(&x)?;
-        let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
+        let a = bordered(&j, Some(normal));
         let mut b = DVector::zeros(n + 1);
-        let mut plane = 0.0;
-        for k in 0..=n {
-            a[(n, k)] = normal[k];
-            plane += normal[k] * (x[k] - xp[k]);
-        }
+        let plane: f64 = (0..=n).map(|k| normal[k] * (x[k] - xp[k])).sum();
         for i in 0..n {
             b[i] = -r[i];
         }
@@ -380,11 +389,7 @@ pub fn solve_fixed<P: Problem + ?Sized>(
 fn tangent<P: Problem + ?Sized>(p: &P, x: &[f64], along: &[f64]) -> Result<Vec<f64>, EvalError> {
     let n = p.equations();
     let j = p.jacobian(x)?;
-    let mut a = DMatrix::zeros(n + 1, n + 1);
-    a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
-    for k in 0..=n {
-        a[(n, k)] = along[k];
-    }
+    let a = bordered(&j, Some(along));
     let mut b = DVector::zeros(n + 1);
     b[n] = 1.0;
     let t = match a.clone().lu().solve(&b) {
@@ -392,9 +397,7 @@ fn tangent<P: Problem + ?Sized>(p: &P, x: &[f64], along: &[f64]) -> Result<Vec<f
         // `along` lies in the range of Jᵀ: take J's null vector from the SVD
         // of J padded to a square matrix with a zero row.
         _ => {
-            let mut m = DMatrix::zeros(n + 1, n + 1);
-            m.view_mut((0, 0), (n, n + 1)).copy_from(&j);
-            let svd = m.svd(false, true);
+            let svd = bordered(&j, None).svd(false, true);
             let v_t = svd.v_t.ok_or(EvalError::Singular)?;
             let (k, _) = svd
                 .singular_values
@@ -427,14 +430,8 @@ fn step<P: Problem + ?Sized>(p: &P, prev: &Node, h: f64, tol: f64) -> Result<Nod
 
 /// `det [F_x; tᵀ]`, the branch-point test function.
 fn bp_test<P: Problem + ?Sized>(p: &P, node: &Node) -> Result<f64, EvalError> {
-    let n = p.equations();
     let j = p.jacobian(&node.x)?;
-    let mut a = DMatrix::zeros(n + 1, n + 1);
-    a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
-    for k in 0..=n {
-        a[(n, k)] = node.t[k];
-    }
-    Ok(a.determinant())
+    Ok(bordered(&j, Some(&node.t)).determinant())
 }
 
 /// Checks the step `prev → next` for sign changes of the test functions and
