@@ -41,11 +41,9 @@ impl Plan {
     ) -> Result<Self, InputError> {
         let mut sc = Scenario::load(scenario)?;
         if let Some(d) = duration {
-            sc = sc.with_duration(d).map_err(|_| {
-                InputError(format!(
-                    "--duration = {d} is out of range: must be > 0 and finite (seconds)"
-                ))
-            })?;
+            sc = sc
+                .with_duration(d)
+                .map_err(|e| InputError(format!("--duration = {d}: {e}")))?;
         }
         let backends = if backend == "all" {
             all_backends()

@@ -160,11 +160,9 @@ pub fn run(
 ) -> Result<()> {
     let mut sc = Scenario::load(scenario).map_err(InputError::from)?;
     if let Some(d) = duration {
-        sc = sc.with_duration(d).map_err(|_| {
-            InputError(format!(
-                "--duration = {d} is out of range: must be > 0 and finite (seconds)"
-            ))
-        })?;
+        sc = sc
+            .with_duration(d)
+            .map_err(|e| InputError(format!("--duration = {d}: {e}")))?;
     }
     let specs: Vec<String> = match backends {
         Some(list) => split_variants(list),

@@ -130,6 +130,18 @@ fn malformed_scenarios_are_rejected_with_the_field_and_range() {
         exp1_with("rtol = 1e-6", "rtol = 2.0").as_bytes(),
         &["simulation.rtol", "[1e-14, 1)"],
     );
+    rejects(
+        d,
+        "samples.toml",
+        exp1_with("sample_interval = 0.01", "sample_interval = 1e-300").as_bytes(),
+        &["sample_interval", "samples"],
+    );
+    rejects(
+        d,
+        "forever.toml",
+        exp1_with("duration = 10.0", "duration = 1e300").as_bytes(),
+        &["duration", "<= 1e8"],
+    );
     let text = include_str!("../scenarios/exp1.toml");
     rejects(d, "truncated.toml", &text.as_bytes()[..text.len() / 2], &[]);
     let mut bytes = text.as_bytes().to_vec();
@@ -151,6 +163,7 @@ fn unknown_names_and_bad_options_exit_2() {
         ),
         (vec!["simulate", "exp1", "--duration", "-1"], "--duration"),
         (vec!["simulate", "exp1", "--duration", "nan"], "--duration"),
+        (vec!["simulate", "exp1", "--duration", "1e12"], "<= 1e8"),
         (
             vec!["simulate", "exp1", "--frobnicate"],
             "unexpected argument",

@@ -240,6 +240,7 @@ impl Run {
         if self.store_every == 0 {
             return bad("store_every".into(), 0.0, ">= 1");
         }
+        check_sampling(self.duration, self.sample_interval, self.store_every)?;
         let s = &self.solver;
         if !(s.rtol > 0.0 && s.rtol < 1.0) {
             return bad("rtol".into(), s.rtol, "in (0, 1)");
@@ -255,6 +256,42 @@ impl Run {
         }
         Ok(())
     }
+}
+
+/// The longest run allowed (s): about three years.
+pub const MAX_DURATION: f64 = 1e8;
+/// The most samples a run may take (statistics see every one).
+pub const MAX_SAMPLES: f64 = 1e10;
+/// The most samples a run may store.
+pub const MAX_STORED: f64 = 1e8;
+
+/// Checks that a run's duration and sampling are within the limits above,
+/// naming the field to change.
+pub fn check_sampling(
+    duration: f64,
+    sample_interval: f64,
+    store_every: usize,
+) -> Result<(), BackendError> {
+    if duration > MAX_DURATION {
+        return Err(BackendError::InvalidParameter {
+            field: "duration".into(),
+            value: duration,
+            allowed: "<= 1e8 s",
+        });
+    }
+    let samples = duration / sample_interval;
+    if samples > MAX_SAMPLES {
+        return Err(BackendError::Setup(format!(
+            "sample_interval = {sample_interval} s gives {samples:.3e} samples over {duration} s: at most 1e10 (raise sample_interval)"
+        )));
+    }
+    if samples / store_every as f64 > MAX_STORED {
+        return Err(BackendError::Setup(format!(
+            "{:.3e} stored samples: at most 1e8 (raise store_every or sample_interval)",
+            samples / store_every as f64
+        )));
+    }
+    Ok(())
 }
 
 /// How a run ended. Not an error: the trajectory up to the end is valid.

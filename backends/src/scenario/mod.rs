@@ -316,6 +316,8 @@ impl Scenario {
                 allowed: "> 0 and finite",
             });
         }
+        let s = &self.simulation;
+        crate::check_sampling(duration, s.sample_interval, s.store_every)?;
         self.simulation.duration = duration;
         Ok(self)
     }
@@ -1138,6 +1140,8 @@ impl RawSimulation {
         )? as u32;
         let substeps = count(self.substeps.unwrap_or(4), "simulation.substeps", 1, 1000)?;
         let RawMethod::Dopri5 = self.method;
+        crate::check_sampling(duration, sample_interval, store_every)
+            .map_err(|e| format!("simulation: {e}"))?;
         Ok(Simulation {
             duration,
             sample_interval,
