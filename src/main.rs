@@ -97,9 +97,10 @@ enum Command {
         /// least-cocontraction, stiffness=K, damping=D; `:W` adds a weight.
         #[arg(long)]
         aim: Vec<String>,
-        /// Stability margin on λmin(K) (N·m/rad).
-        #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
-        margin: f64,
+        /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the
+        /// limb's largest muscle torque per unit activation.
+        #[arg(long, allow_negative_numbers = true)]
+        margin: Option<f64>,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -116,9 +117,10 @@ enum Command {
         /// Grid points per axis.
         #[arg(long, default_value_t = 50)]
         grid: usize,
-        /// Stability margin on λmin(K) (N·m/rad).
-        #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
-        margin: f64,
+        /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the
+        /// limb's largest muscle torque per unit activation.
+        #[arg(long, allow_negative_numbers = true)]
+        margin: Option<f64>,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,

@@ -46,6 +46,8 @@ struct StaticsRecord {
     residual_torque: Vec<f64>,
     /// Smallest eigenvalue of the stiffness matrix K = −∂r/∂θ (N·m/rad).
     stiffness_min_eig: f64,
+    /// The stability margin used (N·m/rad).
+    margin: f64,
     joint_stiffness: Vec<f64>,
     joint_damping: Vec<f64>,
     cuts: usize,
@@ -62,7 +64,7 @@ pub fn statics(
     scenario: &str,
     target: &str,
     aims: &[String],
-    margin: f64,
+    margin: Option<f64>,
     json: bool,
 ) -> Result<()> {
     let sc = Scenario::load(scenario).map_err(InputError::from)?;
@@ -74,10 +76,10 @@ pub fn statics(
             .map(|a| Aim::parse(a).map_err(|e| InputError(e.to_string())))
             .collect::<Result<Vec<_>, _>>()?
     };
-    let settings = StaticsSettings {
-        margin,
-        ..StaticsSettings::default()
-    };
+    let mut settings = StaticsSettings::for_model(sc.model());
+    if let Some(m) = margin {
+        settings.margin = m;
+    }
     let s = StaticsSolver::new()
         .solve(sc.model(), &theta, &aims, &settings)
         .map_err(|e| InputError(format!("statics: {e}")))?;
@@ -94,6 +96,7 @@ pub fn statics(
         activations_b: s.activation.iter().map(|a| a[1]).collect(),
         residual_torque: s.residual.clone(),
         stiffness_min_eig: s.stiffness_min_eig,
+        margin: settings.margin,
         joint_stiffness: s.joint_stiffness.clone(),
         joint_damping: s.joint_damping.clone(),
         cuts: s.cuts,
@@ -195,10 +198,17 @@ pub fn map(
     scenario: &str,
     fixed: Option<&str>,
     grid: usize,
-    margin: f64,
+    margin: Option<f64>,
     json: bool,
 ) -> Result<()> {
     let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let margin = margin.unwrap_or_else(|| trilimb_analysis::statics::default_margin(sc.model()));
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(InputError(format!(
+            "--margin = {margin} is out of range: must be >= 0 (N·m/rad)"
+        ))
+        .into());
+    }
     let n = sc.model().n();
     if n < 2 {
         return Err(InputError(format!(

@@ -392,3 +392,39 @@ fn the_posture_map_is_consistent_and_least_effort_targets_are_unique() {
         }
     }
 }
+
+#[test]
+fn the_bistable_joint_of_fig4_round_trips_and_is_flagged_not_unique() {
+    // Fig 4 at aA = aB = 0.5 rests at 75.67° (stable) among three equilibria.
+    // Statics asked to hold that angle at mean activation 0.5 recovers the
+    // activations, and its verification finds the second stable posture.
+    use trilimb_analysis::equilibria::joint_equilibria;
+    let sc = Scenario::builtin("fig4").unwrap();
+    let eq = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
+    let theta = [eq[0].theta[0]];
+    let settings = StaticsSettings::for_model(sc.model());
+    assert!(
+        settings.margin < 0.01,
+        "the margin scales with Fig 4's 1 N muscles"
+    );
+    let s = StaticsSolver::new()
+        .solve(
+            sc.model(),
+            &theta,
+            &[Aim::CoContraction {
+                level: 0.5,
+                weight: 1.0,
+            }],
+            &settings,
+        )
+        .unwrap();
+    assert_eq!(s.status, StaticsStatus::Solved, "{:?}", s.status);
+    assert!(
+        (s.activation[0][0] - 0.5).abs() < 1e-6 && (s.activation[0][1] - 0.5).abs() < 1e-6,
+        "{:?}",
+        s.activation
+    );
+    let v = verify(sc.model(), &theta, &s.activation, 3.0).unwrap();
+    assert_eq!(v.stable_equilibria, 2);
+    assert!(!v.unique);
+}

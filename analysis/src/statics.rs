@@ -143,13 +143,44 @@ pub struct StaticsSettings {
     pub require_stability: bool,
     /// How stability is imposed. Default cutting planes.
     pub method: StabilityMethod,
-    /// Stability margin `ε` (N·m/rad). Default 0.1.
+    /// Stability margin `ε` (N·m/rad). Default 0.1;
+    /// [`for_model`](Self::for_model) scales it to the limb.
     pub margin: f64,
     /// Most cutting planes. Default 50.
     pub max_cuts: usize,
     /// Bounds `[lo, hi]` per activation (`2n`, `[A(1), B(1), …]`); default
     /// `[0, 1]` each.
     pub bounds: Option<Vec<[f64; 2]>>,
+}
+
+impl StaticsSettings {
+    /// The defaults with the margin scaled to the model: `10⁻³ · max_j r_j
+    /// Fmax_j`, a thousandth of the largest muscle's torque scale (0.4 N·m/rad
+    /// for Exp 1's limb, 1e-4 for the Fig 3–5 segment).
+    pub fn for_model(model: &LimbModel) -> Self {
+        Self {
+            margin: default_margin(model),
+            ..Self::default()
+        }
+    }
+}
+
+/// `10⁻³ · max_j r_j Fmax_j` (N·m/rad), taking `Fmax` as the passive force
+/// at the middle of the joint's range scaled by its slope: the muscle's
+/// torque per radian, to within the curves' shape.
+pub fn default_margin(model: &LimbModel) -> f64 {
+    model
+        .joints()
+        .iter()
+        .map(|p| {
+            let (lo, hi) = p.joint_range();
+            // The active torque a muscle at a = 1 can make at mid-range.
+            let mid = 0.5 * (lo + hi);
+            let t = p.torque_partials(mid, 0.0, [1.0, 0.0], [&[], &[]]);
+            t.d_flexor.abs().max(t.d_extensor.abs())
+        })
+        .fold(0.0, f64::max)
+        * 1e-3
 }
 
 impl Default for StaticsSettings {
