@@ -132,6 +132,18 @@ fn malformed_scenarios_are_rejected_with_the_field_and_range() {
     );
     rejects(
         d,
+        "tiny.toml",
+        exp1_with("mass = 1.0", "mass = 1e-320").as_bytes(),
+        &["model.mass", "[1e-9, 1e9] kg"],
+    );
+    rejects(
+        d,
+        "heavy.toml",
+        exp1_with("gravity = [0.0, -9.81]", "gravity = [0.0, -1e308]").as_bytes(),
+        &["model.gravity[1]", "m/s²"],
+    );
+    rejects(
+        d,
         "samples.toml",
         exp1_with("sample_interval = 0.01", "sample_interval = 1e-300").as_bytes(),
         &["sample_interval", "samples"],

@@ -793,10 +793,22 @@ impl RawScenario {
 
     fn build_model(&self, n: usize) -> Res<LimbModel> {
         let m = &self.model;
+        // Physically meaningful ranges: outside them the equations are
+        // degenerate in double precision (a 1e-320 kg link has no inertia).
         let mass = per_item(m.mass.as_ref(), "model.mass", n, 1.0)?;
-        check("model.mass", &mass, positive, "> 0 and finite")?;
+        check(
+            "model.mass",
+            &mass,
+            |x| (1e-9..=1e9).contains(&x),
+            "in [1e-9, 1e9] kg",
+        )?;
         let length = per_item(m.length.as_ref(), "model.length", n, 1.0)?;
-        check("model.length", &length, positive, "> 0 and finite")?;
+        check(
+            "model.length",
+            &length,
+            |x| (1e-6..=1e6).contains(&x),
+            "in [1e-6, 1e6] m",
+        )?;
         let gravity = match &m.gravity {
             None => [0.0, -9.81],
             Some(Value::Array(g)) if g.len() == 2 => [
@@ -805,7 +817,12 @@ impl RawScenario {
             ],
             Some(_) => return Err("model.gravity: expected [gx, gy] (m/s²)".into()),
         };
-        check("model.gravity", &gravity, f64::is_finite, "finite")?;
+        check(
+            "model.gravity",
+            &gravity,
+            |g| g.abs() <= 1e6,
+            "in [-1e6, 1e6] m/s²",
+        )?;
         let mut damping = [0.0; 4];
         for (k, (name, v, default)) in [
             ("model.kf", &m.kf, 0.0),
@@ -817,7 +834,12 @@ impl RawScenario {
         .enumerate()
         {
             damping[k] = number_or(v.as_ref(), name, default)?;
-            check(name, &[damping[k]], non_negative, ">= 0 and finite")?;
+            check(
+                name,
+                &[damping[k]],
+                |x| (0.0..=1e12).contains(&x),
+                "in [0, 1e12]",
+            )?;
         }
         let pairs = self.muscles.build(n, &length)?;
         let mut b = LimbModel::builder()
