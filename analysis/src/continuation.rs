@@ -449,16 +449,19 @@ fn detect<P: Problem + ?Sized>(
 ) -> Result<(), ContinuationError> {
     let lp = |node: &Node| Ok(node.t[limit]);
     let mut found: Vec<(f64, SpecialPoint)> = Vec::new();
-    if lp(prev)?.signum() != lp(next)?.signum() {
-        let at = locate(p, prev, h, s.tol, &lp)?;
+    let record = |found: &mut Vec<(f64, SpecialPoint)>, kind, at: Node| {
         found.push((
             h_of(prev, &at),
             SpecialPoint {
-                kind: SpecialKind::LimitPoint,
+                kind,
                 x: at.x,
                 after,
             },
         ));
+    };
+    if lp(prev)?.signum() != lp(next)?.signum() {
+        let at = locate(p, prev, h, s.tol, &lp)?;
+        record(&mut found, SpecialKind::LimitPoint, at);
     }
     if s.branch_points {
         let bp = |node: &Node| bp_test(p, node);
@@ -468,14 +471,7 @@ fn detect<P: Problem + ?Sized>(
             // zero located on top of one is round-off, not a branch point.
             let is_lp = found.iter().any(|(_, q)| dist(&q.x, &at.x) < 1e-6);
             if !is_lp {
-                found.push((
-                    h_of(prev, &at),
-                    SpecialPoint {
-                        kind: SpecialKind::BranchPoint,
-                        x: at.x,
-                        after,
-                    },
-                ));
+                record(&mut found, SpecialKind::BranchPoint, at);
             }
         }
     }
@@ -484,14 +480,7 @@ fn detect<P: Problem + ?Sized>(
     {
         let w = |node: &Node| p.watch(&node.x).map(|v| v.unwrap_or(0.0));
         let at = locate(p, prev, h, s.tol, &w)?;
-        found.push((
-            h_of(prev, &at),
-            SpecialPoint {
-                kind: SpecialKind::WatchZero,
-                x: at.x,
-                after,
-            },
-        ));
+        record(&mut found, SpecialKind::WatchZero, at);
     }
     found.sort_by(|a, b| a.0.total_cmp(&b.0));
     out.extend(found.into_iter().map(|(_, p)| p));
