@@ -150,10 +150,12 @@ pub struct ConditionResult {
     pub wall_s: f64,
     /// Steps (fixed-step) or right-hand sides (adaptive), summed.
     pub rhs_evals: u64,
+    /// The run from the first initial posture, for plots.
+    pub example: Trajectory,
 }
 
 /// A passive run's energy conservation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct PassiveResult {
     /// `max |E(t) − E(0)|` (J).
     pub energy_drift: f64,
@@ -163,6 +165,8 @@ pub struct PassiveResult {
     pub duration: f64,
     /// How the run ended.
     pub status: RunStatus,
+    /// The run, for plots.
+    pub trajectory: Trajectory,
 }
 
 /// A whole comparison.
@@ -178,6 +182,27 @@ pub struct Comparison {
     /// The reference's slowest decay rate from the linearisation at each
     /// condition's final posture (first run), `−max Re λ` (1/s).
     pub eigen_decay_rate: Vec<(String, Option<f64>)>,
+}
+
+impl Comparison {
+    /// The results of the variant written `name`, per condition.
+    pub fn results_of(&self, name: &str) -> Option<&[ConditionResult]> {
+        self.variants
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, r)| r.as_slice())
+    }
+
+    /// The reference's results, per condition.
+    pub fn reference_results(&self) -> &[ConditionResult] {
+        self.results_of(&self.reference)
+            .expect("the reference is always run")
+    }
+
+    /// The passive run of the variant written `name`.
+    pub fn passive_of(&self, name: &str) -> Option<&PassiveResult> {
+        self.passive.iter().find(|(n, _)| n == name).map(|(_, p)| p)
+    }
 }
 
 /// Decay rate of a settling motion: `−slope` of `ln E(t)`, where `E` is the
@@ -392,6 +417,7 @@ pub fn compare(
                 }),
                 wall_s: mine.iter().map(|t| t.cost.wall_s).sum(),
                 rhs_evals: mine.iter().map(|t| t.cost.rhs_evals).sum(),
+                example: (*mine.first().expect("a scenario has an initial posture")).clone(),
                 finals,
             });
         }
@@ -409,6 +435,7 @@ pub fn compare(
                 initial_energy: p.diagnostics.initial_energy,
                 duration: p.time.last().copied().unwrap_or(0.0),
                 status: p.status,
+                trajectory: p.clone(),
             },
         ));
     }
