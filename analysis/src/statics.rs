@@ -1118,63 +1118,73 @@ pub fn posture_map(
         require_stability: false,
         ..stable_settings.clone()
     };
-    targets
-        .par_iter()
-        .map_init(StaticsSolver::new, |solver, theta| {
-            if model.first_joint_out_of_range(theta).is_some() {
-                return Ok(MapCell {
-                    theta: theta.clone(),
-                    feasible: false,
-                    stable: false,
-                    unique: false,
-                    min_cocontraction: None,
-                });
-            }
-            let feasible = solver
-                .solve(model, theta, &[Aim::Effort { weight: 1.0 }], &loose)?
-                .status
-                == StaticsStatus::Solved;
-            let effort = solver.solve(
-                model,
-                theta,
-                &[Aim::Effort { weight: 1.0 }],
-                &stable_settings,
-            )?;
-            let stable = effort.status == StaticsStatus::Solved;
-            let least = solver.solve(
-                model,
-                theta,
-                &[Aim::LeastCoContraction { weight: 1.0 }],
-                &stable_settings,
-            )?;
-            let min_cocontraction = (least.status == StaticsStatus::Solved).then(|| {
-                least.activation.iter().map(|a| a[0] + a[1]).sum::<f64>() / (2 * model.n()) as f64
-            });
-            let unique = stable && {
-                let set = limb_equilibria(
-                    model,
-                    &effort.activation,
-                    &SearchSettings {
-                        starts: 16,
-                        ..SearchSettings::default()
-                    },
-                )?;
-                set.stable.len() == 1
-                    && set.stable[0]
-                        .theta
-                        .iter()
-                        .zip(theta)
-                        .all(|(a, b)| (a - b).abs() < 1e-6)
-            };
-            Ok(MapCell {
+    let cell = |solver: &mut StaticsSolver, theta: &Vec<f64>| -> Result<MapCell, AnalysisError> {
+        if model.first_joint_out_of_range(theta).is_some() {
+            return Ok(MapCell {
                 theta: theta.clone(),
-                feasible,
-                stable,
-                unique,
-                min_cocontraction,
-            })
+                feasible: false,
+                stable: false,
+                unique: false,
+                min_cocontraction: None,
+            });
+        }
+        let feasible = solver
+            .solve(model, theta, &[Aim::Effort { weight: 1.0 }], &loose)?
+            .status
+            == StaticsStatus::Solved;
+        let effort = solver.solve(
+            model,
+            theta,
+            &[Aim::Effort { weight: 1.0 }],
+            &stable_settings,
+        )?;
+        let stable = effort.status == StaticsStatus::Solved;
+        let least = solver.solve(
+            model,
+            theta,
+            &[Aim::LeastCoContraction { weight: 1.0 }],
+            &stable_settings,
+        )?;
+        let min_cocontraction = (least.status == StaticsStatus::Solved).then(|| {
+            least.activation.iter().map(|a| a[0] + a[1]).sum::<f64>() / (2 * model.n()) as f64
+        });
+        let unique = stable && {
+            let set = limb_equilibria(
+                model,
+                &effort.activation,
+                &SearchSettings {
+                    starts: 16,
+                    ..SearchSettings::default()
+                },
+            )?;
+            set.stable.len() == 1
+                && set.stable[0]
+                    .theta
+                    .iter()
+                    .zip(theta)
+                    .all(|(a, b)| (a - b).abs() < 1e-6)
+        };
+        Ok(MapCell {
+            theta: theta.clone(),
+            feasible,
+            stable,
+            unique,
+            min_cocontraction,
         })
-        .collect()
+    };
+    // One fresh solver per row, the row's cells in order: a cached solver
+    // warm-starts from the cells it solved before, so the answer (to the
+    // last digits) must not depend on how rayon shares rows among threads.
+    let rows = targets
+        .par_chunks(xs.len().max(1))
+        .map(|row| {
+            let mut solver = StaticsSolver::new();
+            row.iter()
+                .map(|theta| cell(&mut solver, theta))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows.into_iter().flatten().collect())
 }
 
 #[cfg(all(test, feature = "sdp"))]
