@@ -2,11 +2,10 @@
 //! plain-text tables, and atomic file writes.
 
 use crate::batch::{Outcome, Plan};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::Path;
 use trilimb_analysis::distinct_postures;
 use trilimb_backends::scenario::{BUILTIN, Scenario};
 use trilimb_backends::{RunStatus, Trajectory, all_backends};
@@ -315,20 +314,5 @@ pub fn list(json: bool) -> Result<()> {
         );
     }
     println!("backends: {}", rec.backends.join(", "));
-    Ok(())
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same directory
-/// and a rename, so `path` holds either its old content or the new, never a
-/// part.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let dir = dir.unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }

@@ -1,73 +1,51 @@
-//! `trilimb report`: runs every built-in scenario on every backend and writes
-//! the summary into the output directory, replacing the previous report only
-//! once the new one is complete.
+//! `trilimb report`: regenerates every figure and table (the
+//! `trilimb-reports` crate) into a staging directory beside the output, and
+//! replaces the previous report only once the new one is complete.
 
-use crate::batch::Plan;
-use crate::output::{SimulationRecord, simulation_json, simulation_table, write_atomic};
 use anyhow::{Context, Result};
-use serde::Serialize;
+use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
-use trilimb_backends::all_backends;
-use trilimb_backends::scenario::{BUILTIN, Scenario};
+use trilimb_reports::{Options, Progress, generate};
 
-/// The drift scenario's simulated time in a full report (s): 1 h on every
-/// backend (24 h on the rapier backends takes about 12 minutes on 2 cores).
-/// The scenario file's 24 h stays available to `simulate drift` and
-/// `compare drift`.
-const DRIFT_REPORT_DURATION: f64 = 3_600.0;
+/// One progress bar, restarted for every stage; hidden when stderr is not a
+/// terminal.
+struct Bar(ProgressBar);
 
-#[derive(Serialize)]
-struct Summary {
-    quick: bool,
-    scenarios: Vec<SimulationRecord>,
-}
+impl Progress for Bar {
+    fn begin(&self, label: &str, total: u64) {
+        self.0.set_prefix(label.to_string());
+        self.0.set_length(total);
+        self.0.set_position(0);
+    }
 
-/// How a report shortens a scenario: (duration, posture count), `None` to
-/// keep the file's.
-fn budget(name: &str, quick: bool) -> (Option<f64>, Option<usize>) {
-    match (name, quick) {
-        ("drift", false) => (Some(DRIFT_REPORT_DURATION), None),
-        ("drift", true) => (Some(20.0), None),
-        ("exp2", true) => (None, Some(20)),
-        ("fig3" | "fig4", true) => (Some(20.0), None),
-        _ => (None, None),
+    fn tick(&self) {
+        self.0.inc(1);
     }
 }
 
 pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
-    let mut records = Vec::new();
-    let mut text = String::new();
-    for (name, _) in BUILTIN {
-        let mut sc = Scenario::builtin(name)?;
-        let (duration, postures) = budget(name, quick);
-        if let Some(d) = duration {
-            sc = sc.with_duration(d)?;
-        }
-        if let Some(k) = postures {
-            sc = sc.with_postures(k);
-        }
-        let plan = Plan::with_backends(sc, all_backends(), None)?;
-        let results = plan.execute();
-        text.push_str(&simulation_table(&plan, &results));
-        text.push('\n');
-        records.push(simulation_json(&plan, &results));
-    }
-    let summary = Summary {
-        quick,
-        scenarios: records,
-    };
     let staging = staging_dir(out)?;
-    write_atomic(&staging.join("summary.txt"), text.as_bytes())?;
-    write_atomic(
-        &staging.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    let bar = Bar(crate::batch::progress(0, "report"));
+    let result = generate(&staging, &Options { quick }, &bar);
+    bar.0.finish_and_clear();
+    let report = match result {
+        Ok(r) => r,
+        Err(e) => {
+            std::fs::remove_dir_all(&staging).ok();
+            return Err(e).context("the report failed; the previous one is unchanged");
+        }
+    };
     replace_dir(&staging, out)?;
     if json {
-        crate::output::print_json(&summary)?;
+        crate::output::print_json(&report.results)?;
     } else {
-        print!("{text}");
-        eprintln!("report written to {}", out.display());
+        let total = report.timings.get("total").copied().unwrap_or(0.0);
+        println!(
+            "{} sections, {} figures in {total:.1} s: {}",
+            report.sections.len(),
+            report.figures.len(),
+            out.join("index.html").display()
+        );
     }
     Ok(())
 }

@@ -1,45 +1,186 @@
-//! `trilimb report --quick`: every built-in scenario on every backend, the
-//! summary written atomically into the output directory.
+//! `trilimb report --quick`: every section, every figure (SVG parses as XML,
+//! PNG decodes), `results.json` complete and reproducible, and the previous
+//! report replaced only by a complete one.
 
 use serde_json::Value;
+use std::path::Path;
 use std::process::Command;
 
-fn report(out: &std::path::Path) -> std::process::Output {
+fn report(out: &Path, extra: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_trilimb"))
         .args(["report", "--quick", "--out", out.to_str().unwrap()])
+        .args(extra)
         .output()
         .expect("the binary runs")
 }
 
+const SECTIONS: [&str; 12] = [
+    "fig2",
+    "fig3",
+    "fig4",
+    "fig5",
+    "fig6",
+    "fig7",
+    "agreement",
+    "drift",
+    "damping",
+    "equilibria",
+    "cost",
+    "statics",
+];
+
+const FIGURES: [&str; 9] = [
+    "fig2",
+    "fig3",
+    "fig4",
+    "fig5",
+    "fig6",
+    "fig7",
+    "agreement",
+    "drift",
+    "statics_map",
+];
+
 #[test]
-fn quick_report_covers_every_scenario_and_replaces_the_previous_one() {
+fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("stale.txt"), "from an older report").unwrap();
-    let o = report(&out);
+    let o = report(&out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let text = std::fs::read_to_string(out.join("summary.txt")).unwrap();
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    let names: Vec<_> = v["scenarios"]
+
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let listed: Vec<&str> = results["meta"]["sections"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|s| s["scenario"].as_str().unwrap())
+        .map(|s| s.as_str().unwrap())
         .collect();
-    assert_eq!(names, ["fig3", "fig4", "fig5", "exp1", "exp2", "drift"]);
-    for n in &names {
-        assert!(text.contains(n), "{n} missing from summary.txt");
+    assert_eq!(listed, SECTIONS);
+    for s in SECTIONS {
+        assert!(
+            results[s].is_object() && !results[s].as_object().unwrap().is_empty(),
+            "results.json has no section {s}"
+        );
     }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    for s in SECTIONS {
+        assert!(
+            html.contains(&format!("<section id=\"{s}\">")),
+            "index.html lacks {s}"
+        );
+    }
+    for f in FIGURES {
+        let svg = std::fs::read_to_string(out.join(format!("{f}.svg"))).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{f}.svg: {e}"));
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        assert!(
+            doc.descendants().filter(|n| n.is_element()).count() > 50,
+            "{f}.svg is nearly empty"
+        );
+        let png = std::fs::File::open(out.join(format!("{f}.png"))).unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(png))
+            .read_info()
+            .unwrap_or_else(|e| panic!("{f}.png: {e}"));
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert!(
+            info.width >= 800 && info.height >= 400,
+            "{f}.png is {}×{}",
+            info.width,
+            info.height
+        );
+        // Not blank: many pixels differ from the white background.
+        let ink = buf.chunks(3).filter(|p| p.iter().any(|&c| c < 200)).count();
+        assert!(ink > 5_000, "{f}.png has only {ink} dark pixels");
+        assert!(
+            html.contains(&format!("src=\"{f}.svg\"")),
+            "index.html does not show {f}"
+        );
+    }
+    // Wall times live beside the results, not in them.
+    let timings: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
+    assert!(timings["total"].as_f64().unwrap() > 0.0);
+    assert!(
+        !std::fs::read_to_string(out.join("results.json"))
+            .unwrap()
+            .contains("wall")
+    );
+
     assert!(
         !out.join("stale.txt").exists(),
         "the old report was not replaced"
     );
-    // Nothing left behind beside the output.
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(leftovers, vec![std::ffi::OsString::from("out")]);
+}
+
+#[test]
+fn the_same_inputs_give_the_same_results_bytes_on_one_or_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one");
+    let two = dir.path().join("two");
+    let o = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(["report", "--quick", "--out", one.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(["report", "--quick", "--out", two.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = std::fs::read(one.join("results.json")).unwrap();
+    let b = std::fs::read(two.join("results.json")).unwrap();
+    assert!(a == b, "results.json differs between 1 and 2 threads");
+}
+
+#[test]
+fn a_killed_report_leaves_the_previous_one_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("index.html"), "the previous report").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(["report", "--quick", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let finished_first = child.try_wait().unwrap().is_some();
+    child.kill().ok();
+    child.wait().unwrap();
+    if finished_first {
+        eprintln!("the report finished within 0.7 s; nothing to interrupt");
+        return;
+    }
+    assert_eq!(
+        std::fs::read_to_string(out.join("index.html")).unwrap(),
+        "the previous report"
+    );
+    let entries: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
+    assert_eq!(entries.len(), 1, "the killed report wrote into the output");
+}
+
+#[test]
+fn a_report_that_cannot_be_written_leaves_the_previous_one_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    // The output's parent is a file: nothing can be staged beside it.
+    let blocker = dir.path().join("file");
+    std::fs::write(&blocker, "not a directory").unwrap();
+    let o = report(&blocker.join("out"), &[]);
+    assert!(!o.status.success());
+    assert_eq!(
+        std::fs::read_to_string(&blocker).unwrap(),
+        "not a directory"
+    );
 }
