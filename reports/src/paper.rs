@@ -368,16 +368,22 @@ pub(crate) fn fig3(ctx: &Context) -> Result<Section, ReportError> {
     let mut rows = Vec::new();
     let mut cond_json = serde_json::Map::new();
     for (k, (name, re, im)) in published.iter().enumerate() {
-        let (p, eq) = portrait(
+        let (mut p, eq) = portrait(
             &sc,
             name,
-            format!("{}: aA = aB = {}", ["A", "B", "C"][k], &name[1..]),
+            String::new(),
             &[90.0, 130.0, 160.0],
             duration,
             (60.0, 300.0),
         )?;
         let e = &eq[0];
         let l = e.eigenvalues[0];
+        p.title = format!(
+            "{}: aA = aB = {}, λ = {}",
+            ["A", "B", "C"][k],
+            &name[1..],
+            html::complex(l.re, l.im).replace("0.00000 ± ", "±")
+        );
         rows.push(Published::new(format!("{name}: Re λ"), re, l.re));
         rows.push(Published::new(format!("{name}: |Im λ|"), im, l.im.abs()));
         cond_json.insert(
