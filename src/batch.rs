@@ -130,11 +130,12 @@ pub fn progress(len: u64, label: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     bar.set_style(
         ProgressStyle::with_template(
-            "{prefix:>8} [{bar:40}] {pos}/{len} runs, {elapsed} (eta {eta})",
+            "{prefix:>8} [{bar:40}] {pos}/{len} {msg}, {elapsed} (eta {eta})",
         )
         .expect("a valid template")
         .progress_chars("=> "),
     );
     bar.set_prefix(label.to_string());
+    bar.set_message("runs");
     bar
 }

@@ -14,6 +14,11 @@ struct Bar(ProgressBar);
 impl Progress for Bar {
     fn begin(&self, label: &str, total: u64) {
         self.0.set_prefix(label.to_string());
+        self.0.set_message(if label == "figures" {
+            "sections"
+        } else {
+            "runs"
+        });
         self.0.set_length(total);
         self.0.set_position(0);
     }
