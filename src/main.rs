@@ -6,10 +6,12 @@
 
 mod analyze;
 mod batch;
+mod bench;
 mod compare;
 mod output;
 mod report;
 mod statics;
+mod sweep;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -125,7 +127,46 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run every built-in scenario on every backend and write the report.
+    /// Run one deterministic shard of a sweep (every parameter point ×
+    /// condition × initial posture) into a file; see `merge`.
+    Sweep {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: String,
+        /// Backend name.
+        #[arg(long, default_value = "reduced")]
+        backend: String,
+        /// A parameter grid axis, FIELD=LO:HI:COUNT (repeatable; the last
+        /// varies fastest), e.g. muscles.A.x0=2.0:3.0:11.
+        #[arg(long, allow_hyphen_values = true)]
+        param: Vec<String>,
+        /// Run only shard K of N (1-based): jobs K−1, K−1+N, K−1+2N, …
+        #[arg(long)]
+        shard: Option<String>,
+        /// Output file (JSON, written atomically).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Combine the shard files of one sweep into the file the unsharded
+    /// sweep would have written.
+    Merge {
+        /// Shard files.
+        files: Vec<PathBuf>,
+        /// Output file (JSON, written atomically).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Time the hot paths against their budgets, and the cost's growth with
+    /// the number of links.
+    Bench {
+        /// Shorter timing batches and a 10×10 posture map (for tests).
+        #[arg(long)]
+        quick: bool,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Regenerate the report: the paper's figures, the cross-backend
+    /// sections, index.html and results.json.
     Report {
         /// Output directory.
         #[arg(long, default_value = "reports/out")]
@@ -225,5 +266,14 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => statics::map(&scenario, fixed.as_deref(), grid, margin, json),
         Command::Report { out, quick, json } => report::report(&out, quick, json),
+        Command::Bench { quick, json } => bench::bench(quick, json),
+        Command::Sweep {
+            scenario,
+            backend,
+            param,
+            shard,
+            out,
+        } => sweep::sweep(&scenario, &backend, &param, shard.as_deref(), &out),
+        Command::Merge { files, out } => sweep::merge(&files, &out),
     }
 }

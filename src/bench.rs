@@ -1,0 +1,420 @@
+//! `trilimb bench`: the hot paths timed in one run, each beside the budget
+//! an issue set for it, and the cost's growth with the number of links.
+//!
+//! Timing is the median of 5 batches, each long enough (≥ 20 ms, 2 ms with
+//! `--quick`) to swamp the clock's resolution. These are measurements, not
+//! tests: the binary exits 0 whatever they show.
+
+use crate::output::print_json;
+use anyhow::Result;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+use trilimb_analysis::bifurcation::joint_report;
+use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
+use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, posture_map};
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{
+    Backend, LinearSolve, NewtonEuler, NewtonEulerEquations, RapierImpulse, RapierMultibody,
+    Reduced, ReducedEquations, Run, all_backends,
+};
+
+/// One measured quantity.
+#[derive(Serialize)]
+struct Measurement {
+    name: String,
+    value: f64,
+    unit: &'static str,
+    /// The budget an issue set (same unit), if any.
+    budget: Option<f64>,
+    /// `value ≤ budget`, if there is a budget.
+    pass: Option<bool>,
+}
+
+/// Cost against the number of links, per adaptive backend.
+#[derive(Serialize)]
+struct Scaling {
+    links: Vec<usize>,
+    backends: Vec<BackendScaling>,
+}
+
+#[derive(Serialize)]
+struct BackendScaling {
+    backend: &'static str,
+    /// One right-hand side (ns).
+    rhs_ns: Vec<f64>,
+    /// Right-hand sides per simulated second (the integrator's work).
+    rhs_per_simulated_s: Vec<f64>,
+    /// Wall seconds per simulated second.
+    wall_per_simulated_s: Vec<f64>,
+    /// Fitted exponents `p` of `cost ∝ n^p` over n = 10…50.
+    rhs_growth: f64,
+    wall_growth: f64,
+}
+
+#[derive(Serialize)]
+struct BenchRecord {
+    quick: bool,
+    threads: usize,
+    measurements: Vec<Measurement>,
+    scaling: Scaling,
+}
+
+/// Seconds per call of `f`: the median over 5 batches of at least `min`.
+fn time_per_call(min: Duration, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut reps = 1u64;
+    loop {
+        let t = Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        if t.elapsed() >= min {
+            break;
+        }
+        reps *= 2;
+    }
+    let mut batches: Vec<f64> = (0..5)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            t.elapsed().as_secs_f64() / reps as f64
+        })
+        .collect();
+    batches.sort_by(f64::total_cmp);
+    batches[2]
+}
+
+/// Wall seconds of one call (for the long items: Exp 2 in full, the map).
+fn time_once(f: impl FnOnce()) -> f64 {
+    let t = Instant::now();
+    f();
+    t.elapsed().as_secs_f64()
+}
+
+fn measurement(name: &str, value: f64, unit: &'static str, budget: Option<f64>) -> Measurement {
+    Measurement {
+        name: name.to_string(),
+        value,
+        unit,
+        budget,
+        pass: budget.map(|b| value <= b),
+    }
+}
+
+/// A limb of `n` identical links (1 kg, 1 m) with Exp 1's distal muscle at
+/// every joint, released from a gentle curve under co-contraction.
+fn chain(n: usize) -> Result<Scenario> {
+    let text = format!(
+        r#"
+name = "chain{n}"
+[model]
+links = {n}
+mass = 1.0
+length = 1.0
+[muscles]
+pair = "identical"
+Fmax = 1000.0
+theta0 = "0.95*pi"
+theta_min = "0.3*pi"
+theta_max = "1.6*pi"
+[initial]
+theta = "0.97*pi"
+[simulation]
+duration = 1.0
+sample_interval = 0.01
+rtol = 1e-6
+atol = 1e-8
+[[conditions]]
+name = "cocontract"
+aA = 0.3
+aB = 0.3
+"#
+    );
+    Ok(Scenario::from_toml(&text, &format!("chain{n}.toml"))?)
+}
+
+/// The least-squares slope of `ln y` against `ln n`.
+fn growth(n: &[usize], y: &[f64]) -> f64 {
+    let pts: Vec<(f64, f64)> = n
+        .iter()
+        .zip(y)
+        .filter(|(n, y)| **n >= 10 && **y > 0.0)
+        .map(|(&n, &y)| ((n as f64).ln(), y.ln()))
+        .collect();
+    let k = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / k;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / k;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    sxy / sxx
+}
+
+fn scaling(min: Duration) -> Result<Scaling> {
+    let links = vec![3, 5, 10, 20, 50];
+    let mut out = Vec::new();
+    for backend in ["reduced", "newton-euler"] {
+        let mut rhs_ns = Vec::new();
+        let mut per_s = Vec::new();
+        let mut wall = Vec::new();
+        for &n in &links {
+            let sc = chain(n)?;
+            let run = sc.run("cocontract")?;
+            let act = run.activation.at(0.0);
+            let omega = vec![0.1; n];
+            let ns = if backend == "reduced" {
+                let eq = ReducedEquations::new(sc.model());
+                let mut y = run.initial.theta.clone();
+                y.extend(&omega);
+                let mut dy = vec![0.0; eq.dim()];
+                time_per_call(min, || {
+                    let _ = eq.derivative(black_box(&act), black_box(&y), &mut dy);
+                })
+            } else {
+                let eq = NewtonEulerEquations::new(sc.model(), LinearSolve::BlockSchur);
+                let bodies =
+                    NewtonEuler::bodies_from_joints(sc.model(), &run.initial.theta, &omega);
+                let z = NewtonEulerEquations::state_of(&bodies);
+                let mut dz = vec![0.0; eq.dim()];
+                time_per_call(min, || {
+                    let _ = eq.derivative(black_box(&act), black_box(&z), &mut dz);
+                })
+            };
+            let b: Box<dyn Backend> = if backend == "reduced" {
+                Box::new(Reduced)
+            } else {
+                Box::new(NewtonEuler::default())
+            };
+            let t0 = Instant::now();
+            let t = b.simulate(sc.model(), &run)?;
+            let w = t0.elapsed().as_secs_f64();
+            let simulated = t.time.last().copied().unwrap_or(0.0).max(1e-9);
+            rhs_ns.push(ns * 1e9);
+            per_s.push(t.cost.rhs_evals as f64 / simulated);
+            wall.push(w / simulated);
+        }
+        out.push(BackendScaling {
+            backend,
+            rhs_growth: growth(&links, &rhs_ns),
+            wall_growth: growth(&links, &wall),
+            rhs_ns,
+            rhs_per_simulated_s: per_s,
+            wall_per_simulated_s: wall,
+        });
+    }
+    Ok(Scaling {
+        links,
+        backends: out,
+    })
+}
+
+/// `trilimb bench`.
+pub fn bench(quick: bool, json: bool) -> Result<()> {
+    let min = Duration::from_millis(if quick { 2 } else { 20 });
+    let mut m = Vec::new();
+    let exp2 = Scenario::builtin("exp2")?;
+    let extreme = exp2.run("extreme")?;
+    let act = extreme.activation.at(0.0);
+
+    // Right-hand sides (Exp 2 extreme, 3 links).
+    let omega = [0.3, -0.2, 0.1];
+    let reduced = ReducedEquations::new(exp2.model());
+    let mut y = extreme.initial.theta.clone();
+    y.extend(omega);
+    let mut dy = vec![0.0; reduced.dim()];
+    let t = time_per_call(min, || {
+        let _ = reduced.derivative(black_box(&act), black_box(&y), &mut dy);
+    });
+    m.push(measurement("rhs: reduced", t * 1e9, "ns", None));
+    let bodies = NewtonEuler::bodies_from_joints(exp2.model(), &extreme.initial.theta, &omega);
+    let z = NewtonEulerEquations::state_of(&bodies);
+    for (name, solve) in [
+        ("rhs: newton-euler (block Schur)", LinearSolve::BlockSchur),
+        ("rhs: newton-euler (dense LU)", LinearSolve::DenseLu),
+    ] {
+        let ne = NewtonEulerEquations::new(exp2.model(), solve);
+        let mut dz = vec![0.0; ne.dim()];
+        let t = time_per_call(min, || {
+            let _ = ne.derivative(black_box(&act), black_box(&z), &mut dz);
+        });
+        m.push(measurement(name, t * 1e9, "ns", None));
+    }
+    // rapier: one step, from one simulated second (240 steps).
+    let exp1 = Scenario::builtin("exp1")?;
+    let mut second = exp1.run("extreme")?;
+    second.duration = 1.0;
+    for b in [
+        Box::new(RapierMultibody) as Box<dyn Backend>,
+        Box::new(RapierImpulse),
+    ] {
+        let mut steps = 1;
+        let t = time_per_call(min, || {
+            let r = b
+                .simulate(exp1.model(), black_box(&second))
+                .expect("exp1 runs");
+            steps = r.cost.steps.max(1);
+        });
+        m.push(measurement(
+            &format!("step: {}", b.name()),
+            t / steps as f64 * 1e6,
+            "µs",
+            None,
+        ));
+    }
+    // One Exp 1 run (10 s) per backend.
+    let run = exp1.run("extreme")?;
+    for b in all_backends() {
+        let t = time_per_call(min, || {
+            b.simulate(exp1.model(), black_box(&run))
+                .expect("exp1 runs");
+        });
+        m.push(measurement(
+            &format!("exp1 run: {}", b.name()),
+            t * 1e3,
+            "ms",
+            None,
+        ));
+    }
+    // Exp 2 in full: 600 runs of 30 s on all threads.
+    let runs: Vec<Run> = exp2
+        .conditions()
+        .iter()
+        .map(|c| exp2.runs(&c.name))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    for (b, budget) in [
+        (Box::new(Reduced) as Box<dyn Backend>, 1.0),
+        (Box::new(NewtonEuler::default()), 2.0),
+    ] {
+        let t = time_once(|| {
+            runs.par_iter().for_each(|r| {
+                b.simulate(exp2.model(), r).expect("exp2 runs");
+            })
+        });
+        m.push(measurement(
+            &format!("exp2 in full ({} runs): {}", runs.len(), b.name()),
+            t,
+            "s",
+            Some(budget),
+        ));
+    }
+    // Equilibria and continuation.
+    let fig4 = Scenario::builtin("fig4")?;
+    let t = time_per_call(min, || {
+        joint_equilibria(fig4.model(), black_box(&[[0.5, 0.5]])).expect("fig4 solves");
+    });
+    m.push(measurement(
+        "joint equilibria (fig4 balanced)",
+        t * 1e6,
+        "µs",
+        Some(50.0),
+    ));
+    let t = time_once(|| {
+        joint_report(&fig4).expect("fig4 continues");
+    });
+    m.push(measurement(
+        "fig 5A map (branches, folds, cusp)",
+        t,
+        "s",
+        Some(1.0),
+    ));
+    let t = time_per_call(min, || {
+        limb_equilibria(exp2.model(), black_box(&act), &SearchSettings::default())
+            .expect("exp2 solves");
+    });
+    m.push(measurement(
+        "limb equilibrium search (exp2 extreme, 256 starts)",
+        t * 1e3,
+        "ms",
+        None,
+    ));
+    // Inverse statics.
+    let pi = std::f64::consts::PI;
+    let target = [0.76 * pi, 1.215 * pi, 0.742 * pi];
+    let mut solver = StaticsSolver::new();
+    let settings = StaticsSettings::for_model(exp1.model());
+    let aims = [Aim::Effort { weight: 1.0 }];
+    let t = time_per_call(min, || {
+        solver
+            .solve(exp1.model(), black_box(&target), &aims, &settings)
+            .expect("statics solves");
+    });
+    m.push(measurement(
+        "statics: one solve (exp1)",
+        t * 1e6,
+        "µs",
+        Some(200.0),
+    ));
+    let grid = if quick { 10 } else { 50 };
+    let axis = |j: usize| {
+        let (lo, hi) = exp1.model().joints()[j].joint_range();
+        (0..grid)
+            .map(|k| lo + (hi - lo) * (0.02 + 0.96 * k as f64 / (grid - 1) as f64))
+            .collect::<Vec<_>>()
+    };
+    let t = time_once(|| {
+        posture_map(
+            exp1.model(),
+            &[pi, pi, pi],
+            [(0, axis(0)), (1, axis(1))],
+            settings.margin,
+        )
+        .expect("the map runs");
+    });
+    m.push(measurement(
+        &format!("statics: {grid}x{grid} posture map"),
+        t,
+        "s",
+        (!quick).then_some(10.0),
+    ));
+    let record = BenchRecord {
+        quick,
+        threads: rayon::current_num_threads(),
+        measurements: m,
+        scaling: scaling(min)?,
+    };
+    if json {
+        return print_json(&record);
+    }
+    println!(
+        "{:<52} {:>12} {:>10}  verdict",
+        "measurement", "value", "budget"
+    );
+    for x in &record.measurements {
+        println!(
+            "{:<52} {:>9.3} {:<3}{:>9}  {}",
+            x.name,
+            x.value,
+            x.unit,
+            x.budget.map_or("—".into(), |b| format!("{b}")),
+            match x.pass {
+                Some(true) => "pass",
+                Some(false) => "FAIL",
+                None => "",
+            }
+        );
+    }
+    println!("\ncost against links (per simulated second, 1 s of a co-contracted chain):");
+    println!(
+        "{:<14} {:>6} {:>12} {:>14} {:>14}",
+        "backend", "links", "rhs (ns)", "rhs / sim s", "wall / sim s"
+    );
+    for b in &record.scaling.backends {
+        for (k, n) in record.scaling.links.iter().enumerate() {
+            println!(
+                "{:<14} {:>6} {:>12.0} {:>14.0} {:>14.4}",
+                b.backend, n, b.rhs_ns[k], b.rhs_per_simulated_s[k], b.wall_per_simulated_s[k]
+            );
+        }
+        println!(
+            "  growth over n = 10…50: one rhs ∝ n^{:.2}, wall per simulated second ∝ n^{:.2}",
+            b.rhs_growth, b.wall_growth
+        );
+    }
+    Ok(())
+}
