@@ -1,0 +1,508 @@
+//! `trilimb sweep` and `trilimb merge`: a large sweep split into
+//! deterministic shards for a cluster's job array, and the shards combined.
+//!
+//! A sweep's jobs are every (parameter point, condition, initial posture) of
+//! a scenario, numbered in that order (the last `--param` varies fastest).
+//! Shard `K/N` runs the jobs whose number is `K − 1` modulo `N`
+//! (round-robin, so that slow and fast conditions spread over the shards).
+//! A shard file holds its records in job order and nothing that varies from
+//! run to run (no wall times), so merging all `N` shards gives the same
+//! bytes as the unsharded sweep. Files are written through a temporary file
+//! and a rename: a killed job leaves no partial file under its final name.
+
+use crate::InputError;
+use crate::batch::progress;
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use trilimb_analysis::distinct_postures;
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{all_backends, backend_by_name};
+
+/// The file format's name and version.
+const FORMAT: &str = "trilimb-sweep-1";
+
+/// One swept parameter: a scenario field over evenly spaced values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Param {
+    /// Dotted path into the scenario file (`muscles.A.x0`, `model.mass[1]`).
+    pub field: String,
+    pub values: Vec<f64>,
+}
+
+/// One job's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRecord {
+    /// Job number in the whole sweep.
+    pub index: usize,
+    /// The parameter values, one per `--param`.
+    pub params: Vec<f64>,
+    pub condition: String,
+    /// Index of the initial posture.
+    pub posture: usize,
+    pub initial_deg: Vec<f64>,
+    /// Final joint angles; `null` if the run could not start.
+    pub final_deg: Option<Vec<f64>>,
+    /// `finished`, `joint_limit`, …, or `error`.
+    pub status: String,
+    /// Simulated time reached (s).
+    pub t_end_s: f64,
+    /// Steps or right-hand sides.
+    pub rhs_evals: u64,
+}
+
+/// Distinct final postures at one parameter point under one condition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSummary {
+    pub params: Vec<f64>,
+    pub condition: String,
+    pub runs: usize,
+    pub finished: usize,
+    /// Distinct final postures of the finished runs (every joint within 1°),
+    /// with their run counts.
+    pub postures: Vec<(Vec<f64>, usize)>,
+}
+
+/// The shard this file holds, `index` of `count` (1-based).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+/// A sweep file: one shard, or the whole sweep (`shard: null`, with the
+/// summary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    pub format: String,
+    pub scenario: String,
+    /// FNV-1a 64-bit hash of the scenario file's text, in hex: shards of
+    /// different scenario files do not merge.
+    pub scenario_hash: String,
+    pub backend: String,
+    pub params: Vec<Param>,
+    pub jobs_total: usize,
+    pub shard: Option<Shard>,
+    pub records: Vec<SweepRecord>,
+    /// Only in a complete sweep.
+    pub summary: Option<Vec<SweepSummary>>,
+}
+
+/// FNV-1a 64 of `text`, in hex.
+fn content_hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Parses `FIELD=LO:HI:COUNT` (or `FIELD=VALUE`).
+fn parse_param(spec: &str) -> Result<Param, InputError> {
+    let err = |why: &str| {
+        InputError(format!(
+            "--param `{spec}`: {why} (expected FIELD=LO:HI:COUNT, e.g. muscles.A.x0=2.0:3.0:11)"
+        ))
+    };
+    let (field, range) = spec.split_once('=').ok_or_else(|| err("no `=`"))?;
+    let parts: Vec<&str> = range.split(':').collect();
+    let num = |s: &str| -> Result<f64, InputError> {
+        let v: f64 = s
+            .trim()
+            .parse()
+            .map_err(|_| err(&format!("`{s}` is not a number")))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(err("values must be finite"))
+        }
+    };
+    let values = match parts.as_slice() {
+        [v] => vec![num(v)?],
+        [lo, hi, count] => {
+            let (lo, hi) = (num(lo)?, num(hi)?);
+            let n: usize = count
+                .trim()
+                .parse()
+                .map_err(|_| err("COUNT must be a whole number"))?;
+            if !(1..=100_000).contains(&n) {
+                return Err(err("COUNT must be in [1, 100000]"));
+            }
+            if n == 1 {
+                vec![lo]
+            } else {
+                (0..n)
+                    .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+                    .collect()
+            }
+        }
+        _ => return Err(err("give one value or LO:HI:COUNT")),
+    };
+    Ok(Param {
+        field: field.trim().to_string(),
+        values,
+    })
+}
+
+/// Parses `K/N` with `1 ≤ K ≤ N`.
+fn parse_shard(spec: &str) -> Result<Shard, InputError> {
+    let err = || {
+        InputError(format!(
+            "--shard `{spec}`: expected K/N with 1 ≤ K ≤ N, e.g. 3/16"
+        ))
+    };
+    let (k, n) = spec.split_once('/').ok_or_else(err)?;
+    let index: usize = k.trim().parse().map_err(|_| err())?;
+    let count: usize = n.trim().parse().map_err(|_| err())?;
+    if index == 0 || index > count {
+        return Err(err());
+    }
+    Ok(Shard { index, count })
+}
+
+/// Every point of the parameter grid, the last parameter fastest.
+fn grid(params: &[Param]) -> Vec<Vec<f64>> {
+    params.iter().fold(vec![Vec::new()], |acc, p| {
+        acc.iter()
+            .flat_map(|prefix| {
+                p.values.iter().map(move |&v| {
+                    let mut x = prefix.clone();
+                    x.push(v);
+                    x
+                })
+            })
+            .collect()
+    })
+}
+
+fn summarise(records: &[SweepRecord]) -> Vec<SweepSummary> {
+    let mut keys: Vec<(Vec<f64>, String)> = Vec::new();
+    for r in records {
+        if !keys
+            .iter()
+            .any(|(p, c)| p == &r.params && c == &r.condition)
+        {
+            keys.push((r.params.clone(), r.condition.clone()));
+        }
+    }
+    keys.into_iter()
+        .map(|(params, condition)| {
+            let mine: Vec<&SweepRecord> = records
+                .iter()
+                .filter(|r| r.params == params && r.condition == condition)
+                .collect();
+            let finals: Vec<Vec<f64>> = mine
+                .iter()
+                .filter(|r| r.status == "finished")
+                .filter_map(|r| r.final_deg.as_ref())
+                .map(|d| d.iter().map(|x| x.to_radians()).collect())
+                .collect();
+            let groups = distinct_postures(&finals, 1f64.to_radians());
+            SweepSummary {
+                runs: mine.len(),
+                finished: finals.len(),
+                postures: groups
+                    .iter()
+                    .map(|g| {
+                        (
+                            g.representative.iter().map(|x| x.to_degrees()).collect(),
+                            g.members.len(),
+                        )
+                    })
+                    .collect(),
+                params,
+                condition,
+            }
+        })
+        .collect()
+}
+
+/// Writes `value` as pretty JSON to `path` through a temporary file in the
+/// same directory and a rename.
+fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+    serde_json::to_writer_pretty(&mut tmp, value)?;
+    writeln!(tmp)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// `trilimb sweep`.
+pub fn sweep(
+    scenario: &str,
+    backend: &str,
+    params: &[String],
+    shard: Option<&str>,
+    out: &Path,
+) -> Result<()> {
+    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let b = backend_by_name(backend).ok_or_else(|| {
+        InputError(format!(
+            "--backend: unknown backend `{backend}` (known: {})",
+            all_backends()
+                .iter()
+                .map(|b| b.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })?;
+    let params = params
+        .iter()
+        .map(|p| parse_param(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let shard = shard.map(parse_shard).transpose()?;
+    // Each field alone first, so that an error names the one at fault.
+    for p in &params {
+        for &v in &p.values {
+            sc.with_overrides(&[(p.field.as_str(), v)])
+                .map_err(|e| InputError(format!("--param {} = {v}: {e}", p.field)))?;
+        }
+    }
+    // The scenario at every grid point, validated before anything runs.
+    let points = grid(&params);
+    let scenarios = points
+        .iter()
+        .map(|p| {
+            let overrides: Vec<(&str, f64)> = params
+                .iter()
+                .zip(p)
+                .map(|(q, &v)| (q.field.as_str(), v))
+                .collect();
+            if overrides.is_empty() {
+                Ok(sc.clone())
+            } else {
+                sc.with_overrides(&overrides)
+                    .map_err(|e| InputError(format!("--param: {e}")))
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    struct Job {
+        index: usize,
+        point: usize,
+        condition: String,
+        posture: usize,
+    }
+    let mut jobs = Vec::new();
+    for (point, s) in scenarios.iter().enumerate() {
+        for c in s.conditions() {
+            for posture in 0..s.initial_states().len() {
+                jobs.push(Job {
+                    index: jobs.len(),
+                    point,
+                    condition: c.name.clone(),
+                    posture,
+                });
+            }
+        }
+    }
+    let jobs_total = jobs.len();
+    let mine: Vec<&Job> = jobs
+        .iter()
+        .filter(|j| shard.is_none_or(|s| j.index % s.count == s.index - 1))
+        .collect();
+    let bar = progress(mine.len() as u64, sc.name());
+    let records = mine
+        .par_iter()
+        .map(|j| {
+            let s = &scenarios[j.point];
+            let run = s.runs(&j.condition)?.swap_remove(j.posture);
+            let initial_deg = run.initial.theta.iter().map(|x| x.to_degrees()).collect();
+            let r = match b.simulate(s.model(), &run) {
+                Ok(t) => SweepRecord {
+                    index: j.index,
+                    params: points[j.point].clone(),
+                    condition: j.condition.clone(),
+                    posture: j.posture,
+                    initial_deg,
+                    final_deg: Some(t.final_state.theta.iter().map(|x| x.to_degrees()).collect()),
+                    status: t.status.as_str().to_string(),
+                    t_end_s: t.time.last().copied().unwrap_or(0.0),
+                    rhs_evals: t.cost.rhs_evals,
+                },
+                Err(_) => SweepRecord {
+                    index: j.index,
+                    params: points[j.point].clone(),
+                    condition: j.condition.clone(),
+                    posture: j.posture,
+                    initial_deg,
+                    final_deg: None,
+                    status: "error".into(),
+                    t_end_s: 0.0,
+                    rhs_evals: 0,
+                },
+            };
+            bar.inc(1);
+            Ok(r)
+        })
+        .collect::<Result<Vec<_>, trilimb_backends::BackendError>>()?;
+    bar.finish_and_clear();
+    let complete = shard.is_none();
+    let file = SweepFile {
+        format: FORMAT.into(),
+        scenario: sc.name().to_string(),
+        scenario_hash: content_hash(sc.text()),
+        backend: b.name().to_string(),
+        params,
+        jobs_total,
+        shard,
+        summary: complete.then(|| summarise(&records)),
+        records,
+    };
+    write_json_atomic(out, &file)?;
+    eprintln!(
+        "{} of {jobs_total} jobs written to {}",
+        file.records.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `trilimb merge`.
+pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
+    if files.is_empty() {
+        return Err(InputError("merge: give at least one shard file".into()).into());
+    }
+    let mut shards = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(f)
+            .map_err(|e| InputError(format!("{}: cannot read: {e}", f.display())))?;
+        let s: SweepFile = serde_json::from_str(&text)
+            .map_err(|e| InputError(format!("{}: not a sweep file: {e}", f.display())))?;
+        if s.format != FORMAT {
+            return Err(InputError(format!(
+                "{}: format `{}`, expected `{FORMAT}`",
+                f.display(),
+                s.format
+            ))
+            .into());
+        }
+        shards.push((f, s));
+    }
+    let (first_path, first) = &shards[0];
+    for (f, s) in &shards[1..] {
+        let same = s.scenario_hash == first.scenario_hash
+            && s.backend == first.backend
+            && s.params == first.params
+            && s.jobs_total == first.jobs_total
+            && s.shard.map(|x| x.count) == first.shard.map(|x| x.count);
+        if !same {
+            return Err(InputError(format!(
+                "{} and {} are shards of different sweeps (scenario, backend, parameters or shard count differ)",
+                first_path.display(),
+                f.display()
+            ))
+            .into());
+        }
+    }
+    let mut records: Vec<SweepRecord> =
+        shards.iter().flat_map(|(_, s)| s.records.clone()).collect();
+    records.sort_by_key(|r| r.index);
+    if let Some(w) = records.windows(2).find(|w| w[0].index == w[1].index) {
+        return Err(InputError(format!(
+            "merge: job {} appears twice (a shard given twice?)",
+            w[0].index
+        ))
+        .into());
+    }
+    let total = first.jobs_total;
+    if records.len() != total {
+        let have: std::collections::BTreeSet<usize> = records.iter().map(|r| r.index).collect();
+        let missing: Vec<String> = (0..total)
+            .filter(|i| !have.contains(i))
+            .take(5)
+            .map(|i| i.to_string())
+            .collect();
+        return Err(InputError(format!(
+            "merge: {} of {total} jobs missing (first: {}); are all {} shards given?",
+            total - records.len(),
+            missing.join(", "),
+            first.shard.map_or(1, |s| s.count)
+        ))
+        .into());
+    }
+    let merged = SweepFile {
+        format: FORMAT.into(),
+        scenario: first.scenario.clone(),
+        scenario_hash: first.scenario_hash.clone(),
+        backend: first.backend.clone(),
+        params: first.params.clone(),
+        jobs_total: total,
+        shard: None,
+        summary: Some(summarise(&records)),
+        records,
+    };
+    write_json_atomic(out, &merged)?;
+    eprintln!(
+        "{total} jobs from {} files merged into {}",
+        files.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_and_shards_parse_and_bad_ones_are_named() {
+        let p = parse_param("muscles.A.x0=2:3:3").unwrap();
+        assert_eq!(p.field, "muscles.A.x0");
+        assert_eq!(p.values, vec![2.0, 2.5, 3.0]);
+        assert_eq!(parse_param("model.mass=2").unwrap().values, vec![2.0]);
+        for bad in ["x", "x=a", "x=1:2", "x=1:2:0", "x=nan", "x=1:2:1.5"] {
+            assert!(parse_param(bad).unwrap_err().0.contains(bad), "{bad}");
+        }
+        assert_eq!(
+            parse_shard("3/16").unwrap(),
+            Shard {
+                index: 3,
+                count: 16
+            }
+        );
+        for bad in ["0/3", "4/3", "1", "a/b"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_grid_varies_the_last_parameter_fastest() {
+        let p = [
+            Param {
+                field: "a".into(),
+                values: vec![1.0, 2.0],
+            },
+            Param {
+                field: "b".into(),
+                values: vec![10.0, 20.0, 30.0],
+            },
+        ];
+        let g = grid(&p);
+        assert_eq!(g.len(), 6);
+        assert_eq!(g[1], vec![1.0, 20.0]);
+        assert_eq!(g[3], vec![2.0, 10.0]);
+        assert_eq!(grid(&[]), vec![Vec::<f64>::new()]);
+    }
+
+    #[test]
+    fn the_content_hash_is_fnv1a() {
+        // Published FNV-1a 64 test vectors.
+        assert_eq!(content_hash(""), "cbf29ce484222325");
+        assert_eq!(content_hash("a"), "af63dc4c8601ec8c");
+    }
+}
