@@ -81,3 +81,63 @@ fn an_initial_posture_outside_the_range_is_a_setup_error() {
     assert!(err.starts_with("limit.toml: initial.theta"), "{err}");
     assert!(err.contains("out of range"), "{err}");
 }
+
+/// The extensor's range ends at θ = 0.6π where its passive force is
+/// singular, and its barrier (kpe = 1e-6) is too weak to stop a full flexor.
+const INTO_A_SINGULAR_FORCE: &str = r#"
+name = "singular"
+[model]
+links = 1
+mass = 5.0
+base = "centre"
+gravity = [0.0, 0.0]
+[muscles]
+pair = "per_muscle"
+kv = 2.0
+kpe = 1e-6
+[muscles.A]
+x0 = "pi"
+xmin = 0.0
+xmax = "2*pi"
+[muscles.B]
+x0 = "pi"
+xmin = 0.0
+xmax = "1.4*pi"
+[initial]
+theta = "pi"
+[simulation]
+duration = 60.0
+[[conditions]]
+name = "flex"
+aA = 1.0
+aB = 0.0
+"#;
+
+#[test]
+fn a_muscle_force_that_turns_singular_mid_run_is_a_joint_limit_not_a_nan() {
+    let sc = Scenario::from_toml(INTO_A_SINGULAR_FORCE, "singular.toml").unwrap();
+    let run = sc.run("flex").unwrap();
+    let limit = 0.6 * std::f64::consts::PI;
+    for (backend, slack) in common::every_backend() {
+        let name = backend.name();
+        let t = backend.simulate(sc.model(), &run).unwrap();
+        let RunStatus::JointLimit { t: at, joint } = t.status else {
+            panic!("{name}: expected a joint limit, got {}", t.status);
+        };
+        assert_eq!(joint, 0, "{name}");
+        assert!(at > 1.0 && at < 10.0, "{name}: at {at}");
+        assert!(
+            t.theta
+                .iter()
+                .chain(&t.omega)
+                .chain(&t.energy)
+                .all(|x| x.is_finite()),
+            "{name}: a non-finite sample"
+        );
+        let last = t.final_state.theta[0];
+        assert!(
+            last > limit && last < limit + 1e-3 * slack.sqrt(),
+            "{name}: {last}"
+        );
+    }
+}
