@@ -110,7 +110,7 @@ fn malformed_scenarios_are_rejected_with_the_field_and_range() {
         d,
         "range.toml",
         exp1_with("theta_max = \"1.6*pi\"", "theta_max = \"0.2*pi\"").as_bytes(),
-        &["muscles.theta_max", "> xmin"],
+        &["muscles.theta_max", "> muscles.theta_min[0]"],
     );
     rejects(
         d,

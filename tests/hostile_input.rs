@@ -31,6 +31,12 @@ fn pick<'a, T>(rng: &mut SplitMix64, items: &'a [T]) -> &'a T {
 
 /// One deterministic mutation of `text`.
 fn mutate(text: &str, rng: &mut SplitMix64) -> Vec<u8> {
+    mutate_naming(text, rng).0
+}
+
+/// One deterministic mutation of `text`, with the key an error about it
+/// must name, when the mutation is to one key's value (or adds one).
+fn mutate_naming(text: &str, rng: &mut SplitMix64) -> (Vec<u8>, Option<String>) {
     let lines: Vec<&str> = text.lines().collect();
     let k = (rng.next_f64() * lines.len() as f64) as usize % lines.len();
     let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
@@ -39,6 +45,10 @@ fn mutate(text: &str, rng: &mut SplitMix64) -> Vec<u8> {
         0 | 1 => {
             if let Some((key, _)) = lines[k].split_once('=') {
                 out[k] = format!("{key}= {}", pick(rng, VALUES));
+                // A line inside a multi-line array has no key of its own.
+                let key = key.trim();
+                let bare = key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+                return (out.join("\n").into_bytes(), bare.then(|| key.to_string()));
             }
         }
         // A line dropped or duplicated.
@@ -47,11 +57,14 @@ fn mutate(text: &str, rng: &mut SplitMix64) -> Vec<u8> {
         }
         3 => out.insert(k, lines[k].to_string()),
         // An unknown key.
-        4 => out.insert(k, "frobnicate = 1".into()),
+        4 => {
+            out.insert(k, "frobnicate = 1".into());
+            return (out.join("\n").into_bytes(), Some("frobnicate".into()));
+        }
         // Truncated at a random byte.
         5 => {
             let cut = (rng.next_f64() * text.len() as f64) as usize;
-            return text.as_bytes()[..cut].to_vec();
+            return (text.as_bytes()[..cut].to_vec(), None);
         }
         // Random bytes (often not UTF-8).
         _ => {
@@ -60,19 +73,20 @@ fn mutate(text: &str, rng: &mut SplitMix64) -> Vec<u8> {
                 let at = (rng.next_f64() * bytes.len() as f64) as usize % bytes.len();
                 bytes[at] = (rng.next_f64() * 256.0) as u8;
             }
-            return bytes;
+            return (bytes, None);
         }
     }
-    out.join("\n").into_bytes()
+    (out.join("\n").into_bytes(), None)
 }
 
 #[test]
 fn thousands_of_mutated_scenarios_never_panic_and_errors_name_the_file() {
     let mut rng = SplitMix64::new(7);
     let mut rejected = 0;
+    let (mut named, mut unnamed) = (0, Vec::new());
     for i in 0..3000 {
         let (name, text) = pick(&mut rng, BUILTIN);
-        let bytes = mutate(text, &mut rng);
+        let (bytes, key) = mutate_naming(text, &mut rng);
         let origin = format!("mutant-{i}-{name}.toml");
         let result = std::panic::catch_unwind(|| match String::from_utf8(bytes.clone()) {
             Ok(t) => Scenario::from_toml(&t, &origin)
@@ -92,6 +106,12 @@ fn thousands_of_mutated_scenarios_never_panic_and_errors_name_the_file() {
                     !message.contains('\n'),
                     "mutant {i}: not one line: {message}"
                 );
+                if let Some(key) = &key {
+                    named += 1;
+                    if !message.contains(key.as_str()) {
+                        unnamed.push(format!("mutant {i} ({key}): {message}"));
+                    }
+                }
             }
             Ok(Ok(())) => {}
         }
@@ -99,6 +119,14 @@ fn thousands_of_mutated_scenarios_never_panic_and_errors_name_the_file() {
     assert!(
         rejected > 1000,
         "only {rejected} of 3000 mutants were rejected"
+    );
+    // An error about one key's value names that key.
+    assert!(named > 500, "only {named} single-key errors");
+    assert!(
+        unnamed.is_empty(),
+        "{} errors do not name their key:\n{}",
+        unnamed.len(),
+        unnamed.join("\n")
     );
 }
 

@@ -150,10 +150,12 @@ impl Scenario {
                 }
                 None => origin.to_string(),
             };
-            BackendError::Scenario {
-                location,
-                message: e.message().trim().replace('\n', "; "),
-            }
+            let message = shorten_literals(&e.message().trim().replace('\n', "; "));
+            let message = match e.span().and_then(|span| key_path_at(text, span.start)) {
+                Some(key) => format!("{key}: {message}"),
+                None => message,
+            };
+            BackendError::Scenario { location, message }
         })?;
         raw.build(text, origin)
             .map_err(|message| BackendError::Scenario {
@@ -1051,7 +1053,15 @@ fn name_of(e: &trilimb_muscles::MuscleError) -> &'static str {
 fn describe(e: &trilimb_muscles::MuscleError, field: &str) -> String {
     match e {
         trilimb_muscles::MuscleError::InvalidParameter { value, allowed, .. } => {
-            // The extensor of an identical pair is derived: say so.
+            // `> xmin` names the muscle's parameter; say which field it is.
+            let partner = field
+                .replace("xmax", "xmin")
+                .replace("theta_max", "theta_min");
+            let allowed = if partner != field {
+                allowed.replace("xmin", &partner)
+            } else {
+                allowed.to_string()
+            };
             format!("{field} = {value} is out of range: must be {allowed}")
         }
     }
@@ -1097,7 +1107,7 @@ impl RawInitial {
                     "initial.theta".to_string()
                 };
                 return Err(format!(
-                    "{which} = {:.6} rad is out of range: must be inside the joint's muscle range ({:.6}, {:.6}) rad",
+                    "{which} = {:.6} rad is out of range: must be inside the joint's muscle range ({:.6}, {:.6}) rad, set by the muscles' xmin and xmax (theta_min and theta_max of an identical pair)",
                     theta[j], lo, hi
                 ));
             }
@@ -1245,8 +1255,85 @@ impl RawCondition {
     }
 }
 
+/// The dotted key (`muscles.A.x0`, `conditions.aA`) whose line holds byte
+/// `offset` of a TOML text: the bare key before `=` on that line, or on the
+/// nearest line above (for a value spread over lines), under the nearest
+/// table header above it.
+fn key_path_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let line_no = text[..offset].matches('\n').count();
+    let lines: Vec<&str> = text.lines().collect();
+    let bare = |s: &str| {
+        !s.is_empty()
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-. ".contains(c))
+    };
+    let (key_line, key) = (0..=line_no.min(lines.len().saturating_sub(1)))
+        .rev()
+        .find_map(|i| {
+            let (k, _) = lines[i].split_once('=')?;
+            let k = k.trim();
+            bare(k).then(|| (i, k.replace(' ', "")))
+        })?;
+    let header = lines[..key_line].iter().rev().find_map(|l| {
+        let t = l.trim();
+        let inner = t
+            .strip_prefix("[[")
+            .and_then(|r| r.split_once("]]").map(|x| x.0))
+            .or_else(|| {
+                t.strip_prefix('[')
+                    .and_then(|r| r.split_once(']').map(|x| x.0))
+            })?;
+        bare(inner).then(|| inner.trim().to_string())
+    });
+    Some(match header {
+        Some(h) => format!("{h}.{key}"),
+        None => key,
+    })
+}
+
+/// Cuts runs of more than 24 digits (a 300-digit float literal echoed back)
+/// to their first 12 and an ellipsis.
+fn shorten_literals(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut run = String::new();
+    let flush = |run: &mut String, out: &mut String| {
+        if run.len() > 24 {
+            out.push_str(&run[..12]);
+            out.push('…');
+        } else {
+            out.push_str(run);
+        }
+        run.clear();
+    };
+    for c in message.chars() {
+        if c.is_ascii_digit() {
+            run.push(c);
+        } else {
+            flush(&mut run, &mut out);
+            out.push(c);
+        }
+    }
+    flush(&mut run, &mut out);
+    out
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_toml_error_is_placed_at_its_dotted_key() {
+        let text = "name = \"x\"\n[muscles.A]\nx0 = [1,\n  2]\n[[conditions]]\naA = 0.5\n";
+        let at = |needle: &str| super::key_path_at(text, text.find(needle).unwrap());
+        assert_eq!(at("\"x\"").as_deref(), Some("name"));
+        assert_eq!(at("[1").as_deref(), Some("muscles.A.x0"));
+        assert_eq!(at("2]").as_deref(), Some("muscles.A.x0"));
+        assert_eq!(at("0.5").as_deref(), Some("conditions.aA"));
+        assert_eq!(
+            super::shorten_literals(&format!("`1{}.0` x", "0".repeat(40))),
+            "`100000000000….0` x"
+        );
+    }
+
     use super::*;
 
     #[test]
