@@ -24,9 +24,11 @@
 //! ```
 
 pub mod curves;
+mod hill;
 mod pair;
 mod voigt;
 
+pub use hill::{ActivationDynamics, Hill, HillParams};
 pub use pair::{AntagonistPair, TorquePartials};
 pub use voigt::{Voigt, VoigtParams};
 
@@ -73,6 +75,35 @@ pub struct ForcePartials {
     pub d_activation: f64,
 }
 
+/// The partials of a muscle's internal state, for the linearisation of a
+/// model with state (`dim = state_dim()`; all zero-length for Voigt).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatePartials {
+    /// `∂F/∂s_l` (N per unit of state), `dim` values.
+    pub force_d_state: Vec<f64>,
+    /// `∂ṡ_k/∂x`, `dim` values.
+    pub rate_d_length: Vec<f64>,
+    /// `∂ṡ_k/∂v`, `dim` values.
+    pub rate_d_velocity: Vec<f64>,
+    /// `∂ṡ_k/∂a` (the input activation or excitation), `dim` values.
+    pub rate_d_activation: Vec<f64>,
+    /// `∂ṡ_k/∂s_l`, row-major `dim × dim`.
+    pub rate_d_state: Vec<f64>,
+}
+
+impl StatePartials {
+    /// All zero, for a state of `dim` values.
+    pub fn zeros(dim: usize) -> Self {
+        Self {
+            force_d_state: vec![0.0; dim],
+            rate_d_length: vec![0.0; dim],
+            rate_d_velocity: vec![0.0; dim],
+            rate_d_activation: vec![0.0; dim],
+            rate_d_state: vec![0.0; dim * dim],
+        }
+    }
+}
+
 /// One muscle model: tension from own length, lengthening velocity and
 /// activation, with its partial derivatives.
 ///
@@ -107,6 +138,27 @@ pub trait Muscle: Send + Sync + Debug {
     /// The internal state in equilibrium at rest at `length` and `activation`;
     /// writes `state_dim()` values.
     fn initial_state(&self, _length: f64, _activation: f64, _state: &mut [f64]) {}
+    /// The tension at rest (`v = 0`) with the internal state in its
+    /// equilibrium for `length` and `activation`, and its total derivatives
+    /// along that equilibrium (`d_velocity` is 0): what the static analyses
+    /// (equilibria, continuation, folds) see. Default: [`partials`](Muscle::partials)
+    /// at `v = 0`, for muscles without state.
+    fn static_force(&self, length: f64, activation: f64) -> ForcePartials {
+        let p = self.partials(&MuscleInput {
+            length,
+            velocity: 0.0,
+            activation,
+            state: &[],
+        });
+        ForcePartials {
+            d_velocity: 0.0,
+            ..p
+        }
+    }
+    /// The analytic partials of the force in the state and of the state's
+    /// rate, written into `out` (sized by [`StatePartials::zeros`]).
+    /// Default: nothing (no state).
+    fn state_partials(&self, _input: &MuscleInput, _out: &mut StatePartials) {}
 }
 
 /// Checks that an activation lies in `[0, 1]` (and is not NaN).

@@ -155,6 +155,22 @@ impl AntagonistPair {
         }
     }
 
+    /// The torque at rest with both muscles' internal states in equilibrium
+    /// ([`Muscle::static_force`]), with its total partials (`d_omega` is 0).
+    /// For muscles without state this is `torque_partials` at `ω = 0`.
+    pub fn static_torque(&self, theta: f64, activation: [f64; 2]) -> TorquePartials {
+        let pa = self.flexor.static_force(theta, activation[0]);
+        let pb = self.extensor.static_force(2.0 * PI - theta, activation[1]);
+        let r = self.moment_arm;
+        TorquePartials {
+            torque: r * (pb.force - pa.force),
+            d_theta: -r * (pb.d_length + pa.d_length),
+            d_omega: 0.0,
+            d_flexor: -r * pa.d_activation,
+            d_extensor: r * pb.d_activation,
+        }
+    }
+
     /// Energy (J) stored in both muscles' passive elements at `θ`:
     /// `U = r (E_A(x_A) + E_B(x_B))`, so that the passive torque is `−dU/dθ`.
     pub fn passive_energy(&self, theta: f64, state: [&[f64]; 2]) -> f64 {
