@@ -129,7 +129,19 @@ fn list_names_every_scenario_condition_and_backend() {
         .iter()
         .map(|s| s["name"].as_str().unwrap().to_string())
         .collect();
-    assert_eq!(names, ["fig3", "fig4", "fig5", "exp1", "exp2", "drift"]);
+    assert_eq!(
+        names,
+        [
+            "fig3",
+            "fig4",
+            "fig5",
+            "exp1",
+            "exp2",
+            "drift",
+            "fig4-tendon",
+            "fig5-tendon"
+        ]
+    );
     let conds = |i: usize| {
         v["scenarios"][i]["conditions"]
             .as_array()

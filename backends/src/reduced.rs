@@ -177,9 +177,10 @@ impl<'m> ReducedEquations<'m> {
 /// A linearisation `dx/dt ≈ A δx + B δa` of the reduced equations.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Linearization {
-    /// `∂f/∂x`, `2n × 2n`, state `x = [θ, ω]`.
+    /// `∂f/∂x`, `(2n + S) × (2n + S)`, state `x = [θ, ω, s]` with the `S`
+    /// muscle state variables last (none for Voigt muscles).
     pub a: DMatrix<f64>,
-    /// `∂f/∂a`, `2n × 2n`, activations ordered `[a_A(1), a_B(1), a_A(2), …]`.
+    /// `∂f/∂a`, `(2n + S) × 2n`, activations ordered `[a_A(1), a_B(1), a_A(2), …]`.
     pub b: DMatrix<f64>,
 }
 
@@ -209,23 +210,41 @@ impl ReducedEquations<'_> {
         (psi, psi_dot, sin, cos, mass)
     }
 
-    /// The analytic linearisation at `(θ, ω)` under activations `act`
-    /// (Voigt muscles: models with internal state are not linearised here).
+    /// The analytic linearisation at `(θ, ω)` under activations `act`, with
+    /// the muscles' internal states (if any) at their rest equilibrium for
+    /// `θ` and `act` ([`Muscle::initial_state`](trilimb_muscles::Muscle::initial_state)):
+    /// the linearisation about an equilibrium at rest.
     pub fn linearize(
         &self,
         act: &[[f64; 2]],
         theta: &[f64],
         omega: &[f64],
     ) -> Result<Linearization, EvalError> {
+        let states = self.drive.initial_states(theta, act);
+        self.linearize_at(act, theta, omega, &states)
+    }
+
+    /// The analytic linearisation at the full state `(θ, ω, s)`: `A` is
+    /// `(2n + S) × (2n + S)` and `B` is `(2n + S) × 2n` for `S` muscle state
+    /// variables (laid out as [`LimbModel::muscle_state_layout`]).
+    pub fn linearize_at(
+        &self,
+        act: &[[f64; 2]],
+        theta: &[f64],
+        omega: &[f64],
+        muscle_state: &[f64],
+    ) -> Result<Linearization, EvalError> {
         let n = self.n;
-        if self.drive.n_states() > 0 {
+        let (n_states, layout) = self.model.muscle_state_layout();
+        if muscle_state.len() != n_states {
             return Err(EvalError::Unsupported(
-                "analytic linearisation of muscles with internal state",
+                "a muscle state of the wrong length for this model",
             ));
         }
         let mut y = theta.to_vec();
         y.extend_from_slice(omega);
-        let mut dy = vec![0.0; 2 * n];
+        y.extend_from_slice(muscle_state);
+        let mut dy = vec![0.0; 2 * n + n_states];
         self.derivative(act, &y, &mut dy)
             .map_err(EvalError::OutOfRange)?;
         let (psi, pd, _, _, mass) = self.kinematics(theta, omega);
@@ -265,14 +284,76 @@ impl ReducedEquations<'_> {
         let mut t_theta = DMatrix::zeros(n, n);
         let mut t_omega = DMatrix::zeros(n, n);
         let mut t_act = DMatrix::zeros(n, 2 * n);
+        // The muscle states: their torque partials, and their own rows.
+        let mut t_state = DMatrix::zeros(n, n_states);
+        let mut rate_x = DMatrix::zeros(n_states, 2 * n);
+        let mut rate_s = DMatrix::zeros(n_states, n_states);
+        let mut rate_a = DMatrix::zeros(n_states, 2 * n);
         for (j, pair) in self.model.joints().iter().enumerate() {
-            let p = pair.torque_partials(theta[j], omega[j], act[j], [&[], &[]]);
+            let [sa, sb] = layout[j];
+            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
+            let slices = [&muscle_state[sa..sa + da], &muscle_state[sb..sb + db]];
+            let p = pair.torque_partials(theta[j], omega[j], act[j], slices);
+            let r = pair.moment_arm();
+            // Per muscle: (first state, dim, dx/dθ = dv/dω, activation column, torque sign).
+            let muscles = [
+                (
+                    pair.flexor(),
+                    sa,
+                    da,
+                    1.0,
+                    2 * j,
+                    -r,
+                    theta[j],
+                    omega[j],
+                    act[j][0],
+                ),
+                (
+                    pair.extensor(),
+                    sb,
+                    db,
+                    -1.0,
+                    2 * j + 1,
+                    r,
+                    2.0 * PI - theta[j],
+                    -omega[j],
+                    act[j][1],
+                ),
+            ];
+            let mut d_tau_state = vec![0.0; n_states];
+            for (m, first, dim, dx, col, sign, x, v, a) in muscles {
+                if dim == 0 {
+                    continue;
+                }
+                let mut sp = trilimb_muscles::StatePartials::zeros(dim);
+                let input = trilimb_muscles::MuscleInput {
+                    length: x,
+                    velocity: v,
+                    activation: a,
+                    state: &muscle_state[first..first + dim],
+                };
+                m.state_partials(&input, &mut sp);
+                for l in 0..dim {
+                    d_tau_state[first + l] = sign * sp.force_d_state[l];
+                }
+                for k in 0..dim {
+                    rate_x[(first + k, j)] = dx * sp.rate_d_length[k];
+                    rate_x[(first + k, n + j)] = dx * sp.rate_d_velocity[k];
+                    rate_a[(first + k, col)] = sp.rate_d_activation[k];
+                    for l in 0..dim {
+                        rate_s[(first + k, first + l)] = sp.rate_d_state[k * dim + l];
+                    }
+                }
+            }
             for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
                 if row < n {
                     t_theta[(row, j)] += sign * p.d_theta;
                     t_omega[(row, j)] += sign * p.d_omega;
                     t_act[(row, 2 * j)] += sign * p.d_flexor;
                     t_act[(row, 2 * j + 1)] += sign * p.d_extensor;
+                    for (c, d) in d_tau_state.iter().enumerate() {
+                        t_state[(row, c)] += sign * d;
+                    }
                 }
             }
         }
@@ -290,6 +371,7 @@ impl ReducedEquations<'_> {
         let dpdd_theta = chol.solve(&(suffix(&d_psi) + t_theta));
         let dpdd_omega = chol.solve(&(suffix(&d_psid) + t_omega));
         let dpdd_act = chol.solve(&t_act);
+        let dpdd_state = chol.solve(&t_state);
         // θ̈_i = ψ̈_i − ψ̈_{i−1}.
         let diff = |m: DMatrix<f64>| {
             let mut out = m.clone();
@@ -300,14 +382,23 @@ impl ReducedEquations<'_> {
             }
             out
         };
-        let mut a = DMatrix::zeros(2 * n, 2 * n);
+        let dim = 2 * n + n_states;
+        let mut a = DMatrix::zeros(dim, dim);
         for i in 0..n {
             a[(i, n + i)] = 1.0;
         }
         a.view_mut((n, 0), (n, n)).copy_from(&diff(dpdd_theta));
         a.view_mut((n, n), (n, n)).copy_from(&diff(dpdd_omega));
-        let mut b = DMatrix::zeros(2 * n, 2 * n);
+        let mut b = DMatrix::zeros(dim, 2 * n);
         b.view_mut((n, 0), (n, 2 * n)).copy_from(&diff(dpdd_act));
+        if n_states > 0 {
+            a.view_mut((n, 2 * n), (n, n_states))
+                .copy_from(&diff(dpdd_state));
+            a.view_mut((2 * n, 0), (n_states, 2 * n)).copy_from(&rate_x);
+            a.view_mut((2 * n, 2 * n), (n_states, n_states))
+                .copy_from(&rate_s);
+            b.view_mut((2 * n, 0), (n_states, 2 * n)).copy_from(&rate_a);
+        }
         Ok(Linearization { a, b })
     }
 
@@ -336,7 +427,7 @@ impl ReducedEquations<'_> {
             if !pair.admits(theta[j]) {
                 return Err(EvalError::OutOfRange(j));
             }
-            r[j] += pair.torque(theta[j], 0.0, act[j], [&[], &[]]);
+            r[j] += pair.static_torque(theta[j], act[j]).torque;
         }
         Ok(())
     }
@@ -368,7 +459,7 @@ impl ReducedEquations<'_> {
             if !pair.admits(theta[j]) {
                 return Err(EvalError::OutOfRange(j));
             }
-            let p = pair.torque_partials(theta[j], 0.0, act[j], [&[], &[]]);
+            let p = pair.static_torque(theta[j], act[j]);
             jac[(j, j)] += p.d_theta;
             d_act[(j, 2 * j)] = p.d_flexor;
             d_act[(j, 2 * j + 1)] = p.d_extensor;

@@ -18,7 +18,10 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::Arc;
 use toml::Value;
-use trilimb_muscles::{AntagonistPair, Voigt, VoigtParams, curves::default_kl};
+use trilimb_muscles::{
+    ActivationDynamics, AntagonistPair, Hill, HillParams, Muscle, Voigt, VoigtParams,
+    curves::default_kl,
+};
 
 /// The scenarios built into trilimb, by name, with their TOML text.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -28,6 +31,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("exp1", include_str!("../../../scenarios/exp1.toml")),
     ("exp2", include_str!("../../../scenarios/exp2.toml")),
     ("drift", include_str!("../../../scenarios/drift.toml")),
+    (
+        "fig4-tendon",
+        include_str!("../../../scenarios/fig4-tendon.toml"),
+    ),
+    (
+        "fig5-tendon",
+        include_str!("../../../scenarios/fig5-tendon.toml"),
+    ),
 ];
 
 /// One named activation condition of a scenario.
@@ -488,8 +499,11 @@ struct RawModel {
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 enum RawMuscleModel {
+    /// SPEC §1: contractile and parallel elastic elements, no tendon.
     #[default]
     Voigt,
+    /// The Voigt fibre in series with an elastic tendon (Millard et al. 2012).
+    Hill,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -516,6 +530,16 @@ struct RawMuscles {
     theta0: Option<Value>,
     theta_min: Option<Value>,
     theta_max: Option<Value>,
+    /// Hill only: tendon stiffness (Fmax per rad), per joint.
+    #[serde(rename = "kT")]
+    k_t: Option<Value>,
+    /// Hill only: force at the end of the tendon's toe (Fmax), per joint.
+    tendon_toe: Option<Value>,
+    /// Hill only: fibre damping (Fmax·s/rad), per joint.
+    beta: Option<Value>,
+    /// First-order activation dynamics (any model): time constants (s).
+    tau_act: Option<Value>,
+    tau_deact: Option<Value>,
     #[serde(rename = "A")]
     a: Option<RawMuscle>,
     #[serde(rename = "B")]
@@ -931,7 +955,74 @@ fn common(
 
 impl RawMuscles {
     fn build(&self, n: usize, length: &[f64]) -> Res<Vec<AntagonistPair>> {
-        let RawMuscleModel::Voigt = self.model;
+        let hill = match self.model {
+            RawMuscleModel::Voigt => {
+                for (v, name) in [
+                    (&self.k_t, "kT"),
+                    (&self.tendon_toe, "tendon_toe"),
+                    (&self.beta, "beta"),
+                ] {
+                    if v.is_some() {
+                        return Err(format!(
+                            "muscles.{name}: a tendon parameter, for model = \"hill\" only (this is model = \"voigt\")"
+                        ));
+                    }
+                }
+                None
+            }
+            RawMuscleModel::Hill => {
+                let Some(k_t) = &self.k_t else {
+                    return Err("muscles.kT is missing: model = \"hill\" needs the tendon stiffness kT (Fmax per rad, > 0)".into());
+                };
+                let k_t = per_item(Some(k_t), "muscles.kT", n, 0.0)?;
+                check(
+                    "muscles.kT",
+                    &k_t,
+                    |k| k > 0.0 && k <= 1e12,
+                    "in (0, 1e12] Fmax/rad",
+                )?;
+                let toe = per_item(self.tendon_toe.as_ref(), "muscles.tendon_toe", n, 0.1)?;
+                check(
+                    "muscles.tendon_toe",
+                    &toe,
+                    |k| k > 0.0 && k <= 1e6,
+                    "in (0, 1e6] Fmax",
+                )?;
+                let beta = per_item(self.beta.as_ref(), "muscles.beta", n, 0.1)?;
+                check(
+                    "muscles.beta",
+                    &beta,
+                    |k| k > 0.0 && k <= 1e6,
+                    "in (0, 1e6] Fmax·s/rad",
+                )?;
+                Some((k_t, toe, beta))
+            }
+        };
+        let activation_dynamics = match (&self.tau_act, &self.tau_deact) {
+            (None, None) => None,
+            (Some(a), Some(d)) => {
+                let a = per_item(Some(a), "muscles.tau_act", n, 0.0)?;
+                check(
+                    "muscles.tau_act",
+                    &a,
+                    |t| t > 0.0 && t <= 1e3,
+                    "in (0, 1000] s",
+                )?;
+                let d = per_item(Some(d), "muscles.tau_deact", n, 0.0)?;
+                check(
+                    "muscles.tau_deact",
+                    &d,
+                    |t| t > 0.0 && t <= 1e3,
+                    "in (0, 1000] s",
+                )?;
+                Some((a, d))
+            }
+            _ => {
+                return Err(
+                    "muscles: activation dynamics need both tau_act and tau_deact (s)".into(),
+                );
+            }
+        };
         let phi = per_item(self.phi.as_ref(), "muscles.phi", n, 0.2)?;
         check("muscles.phi", &phi, |p| p > 0.0 && p < PI, "in (0, π) rad")?;
         let shared = common(
@@ -1027,8 +1118,34 @@ impl RawMuscles {
             };
             let fa = Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
             let fb = Voigt::new(pb).map_err(|e| describe(&e, &field(1, name_of(&e))))?;
+            let muscle = |voigt: Voigt, fibre: VoigtParams| -> Res<Arc<dyn Muscle>> {
+                let m: Arc<dyn Muscle> = match (&hill, &activation_dynamics) {
+                    (None, None) => Arc::new(voigt),
+                    (None, Some((ta, td))) => Arc::new(
+                        ActivationDynamics::new(voigt, ta[j], td[j]).map_err(|e| e.to_string())?,
+                    ),
+                    (Some((k, toe, beta)), dynamics) => {
+                        let h = Hill::new(HillParams {
+                            fibre,
+                            tendon_stiffness: k[j],
+                            tendon_toe_force: toe[j],
+                            fibre_damping: beta[j],
+                        })
+                        .map_err(|e| format!("muscles.{e}"))?;
+                        match dynamics {
+                            None => Arc::new(h),
+                            Some((ta, td)) => Arc::new(
+                                ActivationDynamics::new(h, ta[j], td[j])
+                                    .map_err(|e| e.to_string())?,
+                            ),
+                        }
+                    }
+                };
+                Ok(m)
+            };
+            let (fa, fb) = (muscle(fa, pa)?, muscle(fb, pb)?);
             let r = 0.5 * length[j] * phi[j].sin();
-            let pair = AntagonistPair::new(Arc::new(fa), Arc::new(fb), r).map_err(|_| {
+            let pair = AntagonistPair::new(fa, fb, r).map_err(|_| {
                 format!(
                     "joint {}: the flexor's range ({:.4}, {:.4}) and the extensor's range reflected to joint angles ({:.4}, {:.4}) do not overlap",
                     j + 1,
