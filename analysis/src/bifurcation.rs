@@ -265,12 +265,24 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
     };
     let mut curves: Vec<Vec<Vec<f64>>> = Vec::new();
     let mut cusps: Vec<JointPoint> = Vec::new();
+    let point = |p: &PathPoint| vec![p.theta[0], p.activation[0][0], p.activation[0][1]];
+    let branch_points: Vec<Vec<f64>> = balanced
+        .branch_points
+        .iter()
+        .chain(imbalanced.iter().flat_map(|r| &r.branch_points))
+        .map(point)
+        .collect();
+    // The side branches of a pitchfork turn back in λ at the branch point
+    // itself: such a "fold" is the cusp, a degenerate start; the imbalanced
+    // paths' folds lie on the same fold curve.
     let folds = balanced
         .limit_points
         .iter()
-        .chain(imbalanced.iter().flat_map(|r| &r.limit_points));
-    for lp in folds {
-        let x = vec![lp.theta[0], lp.activation[0][0], lp.activation[0][1]];
+        .chain(imbalanced.iter().flat_map(|r| &r.limit_points))
+        .map(point)
+        .filter(|x| !branch_points.iter().any(|b| same(b, x, 1e-2)));
+    let mut first_error = None;
+    for x in folds {
         // A fold already on a traced curve (between its points: chords of
         // 0.02 stray from the curve by well under 1e-3).
         if curves.iter().any(|c| near_polyline(c, &x, 1e-3)) {
@@ -278,7 +290,13 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
         }
         let mut curve = Vec::new();
         for dir in [-1.0, 1.0] {
-            let b = continue_branch(&fold, &x, dir, &settings)?;
+            let b = match continue_branch(&fold, &x, dir, &settings) {
+                Ok(b) => b,
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                    continue;
+                }
+            };
             for sp in b
                 .special
                 .iter()
@@ -303,7 +321,12 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
             }
             curve.extend(pts);
         }
-        curves.push(curve);
+        if !curve.is_empty() {
+            curves.push(curve);
+        }
+    }
+    if let (true, Some(e)) = (curves.is_empty(), first_error) {
+        return Err(e.into());
     }
     Ok(JointReport {
         balanced,
@@ -400,6 +423,39 @@ pub fn cusp_vs_parameter(
         minimum,
         stops: [down.stop, up.stop],
     })
+}
+
+/// The cusp at each of `values` of the scenario fields `parameters` (all set
+/// to one value), by natural-parameter continuation: the cusp of the joint
+/// report at `values[0]`, then each next value corrected by Newton from the
+/// previous cusp. Suited to a parameter the cusp moves smoothly and
+/// monotonically with, over decades (a tendon's stiffness, on a log grid);
+/// `None` from where the corrector first fails on.
+pub fn cusp_along(
+    scenario: &Scenario,
+    parameters: &[String],
+    values: &[f64],
+) -> Result<Vec<(f64, Option<JointPoint>)>, AnalysisError> {
+    let Some(&v0) = values.first() else {
+        return Ok(Vec::new());
+    };
+    let overrides: Vec<(&str, f64)> = parameters.iter().map(|p| (p.as_str(), v0)).collect();
+    let start = joint_report(&scenario.with_overrides(&overrides)?)?;
+    let mut prev = start.cusps.first().copied();
+    let problem = CuspCurve::new(ScenarioFamily::new(scenario.clone(), parameters.to_vec()));
+    let mut out = vec![(v0, prev)];
+    for &v in &values[1..] {
+        let next = prev.and_then(|c| {
+            solve_fixed(&problem, &[c.theta, c.a_a, c.a_b, v], 3, 1e-10).map(|x| JointPoint {
+                theta: x[0],
+                a_a: x[1],
+                a_b: x[2],
+            })
+        });
+        out.push((v, next));
+        prev = next;
+    }
+    Ok(out)
 }
 
 /// The cusp at one parameter value, corrected from the nearest point of a

@@ -50,17 +50,20 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
     e
 }
 
-/// Classifies an equilibrium by its eigenvalues. Real parts within
-/// `1e-9 · max(1, |λ|max)` of zero count as zero.
+/// Classifies an equilibrium by its eigenvalues. A real (imaginary) part
+/// counts as zero within `1e-9 · max(1, |λ|) + 16 ε |λ|max` of it: relative
+/// to the eigenvalue itself, plus the round-off the largest eigenvalue
+/// leaves on all of them, so that a stiff system's fast modes (a tendon's,
+/// 10⁵ times faster than the limb) do not swamp its slow ones.
 pub fn classify(eigenvalues: &[Complex<f64>]) -> Stability {
     let big = eigenvalues.iter().map(|l| l.norm()).fold(1.0, f64::max);
-    let tol = 1e-9 * big;
-    let pos = eigenvalues.iter().filter(|l| l.re > tol).count();
-    let neg = eigenvalues.iter().filter(|l| l.re < -tol).count();
-    let complex = eigenvalues.iter().any(|l| l.im.abs() > tol);
+    let tol = |l: &Complex<f64>| 1e-9 * l.norm().max(1.0) + 16.0 * f64::EPSILON * big;
+    let pos = eigenvalues.iter().filter(|l| l.re > tol(l)).count();
+    let neg = eigenvalues.iter().filter(|l| l.re < -tol(l)).count();
+    let complex = eigenvalues.iter().any(|l| l.im.abs() > tol(l));
     let zero_real = eigenvalues
         .iter()
-        .filter(|l| l.re.abs() <= tol)
+        .filter(|l| l.re.abs() <= tol(l))
         .collect::<Vec<_>>();
     if pos > 0 && neg > 0 {
         Stability::Saddle
@@ -70,7 +73,7 @@ pub fn classify(eigenvalues: &[Complex<f64>]) -> Stability {
         } else {
             Stability::UnstableNode
         }
-    } else if zero_real.iter().any(|l| l.im.abs() <= tol) {
+    } else if zero_real.iter().any(|l| l.im.abs() <= tol(l)) {
         Stability::Degenerate
     } else if !zero_real.is_empty() {
         Stability::Centre

@@ -723,6 +723,11 @@ fn validate(
             theta.len()
         )));
     }
+    if model.muscle_state_layout().0 > 0 {
+        return Err(AnalysisError::Setup(
+            "inverse statics needs muscles whose force at rest is affine in activation (Voigt); this model's muscles have internal state (a tendon or activation dynamics)".into(),
+        ));
+    }
     if let Some(j) = model.first_joint_out_of_range(theta) {
         let (lo, hi) = model.joints()[j].joint_range();
         return Err(AnalysisError::Setup(format!(
