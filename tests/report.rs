@@ -14,7 +14,7 @@ fn report(out: &Path, extra: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
-const SECTIONS: [&str; 12] = [
+const SECTIONS: [&str; 13] = [
     "fig2",
     "fig3",
     "fig4",
@@ -27,9 +27,10 @@ const SECTIONS: [&str; 12] = [
     "equilibria",
     "cost",
     "statics",
+    "tendon",
 ];
 
-const FIGURES: [&str; 9] = [
+const FIGURES: [&str; 10] = [
     "fig2",
     "fig3",
     "fig4",
@@ -39,6 +40,7 @@ const FIGURES: [&str; 9] = [
     "agreement",
     "drift",
     "statics_map",
+    "tendon",
 ];
 
 #[test]

@@ -14,6 +14,7 @@ mod crosscheck;
 mod html;
 mod paper;
 mod plot;
+mod tendon;
 
 pub use plot::FigureFile;
 
@@ -140,7 +141,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 12] = [
+    let builders: [(&str, Build); 13] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -153,6 +154,7 @@ pub fn generate(
         ("equilibria", crosscheck::equilibria),
         ("cost", crosscheck::cost),
         ("statics", crosscheck::statics),
+        ("tendon", |c, _| tendon::tendon(c)),
     ];
     progress.begin("figures", builders.len() as u64);
     for (label, build) in builders {
