@@ -8,6 +8,7 @@ mod analyze;
 mod batch;
 mod bench;
 mod compare;
+mod linearize;
 mod output;
 mod report;
 mod statics;
@@ -75,6 +76,22 @@ enum Command {
         /// Only this condition (default: every condition).
         #[arg(long)]
         condition: Option<String>,
+        /// Print JSON on stdout (schema in the README).
+        #[arg(long)]
+        json: bool,
+    },
+    /// The exact linearisation A = ∂f/∂x, B = ∂f/∂a at an equilibrium or a
+    /// posture, with its modes.
+    Linearize {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: String,
+        /// Condition whose activations to use (default: the first).
+        #[arg(long)]
+        condition: Option<String>,
+        /// `equilibrium` (the stable one nearest the scenario's first
+        /// posture) or joint angles in degrees, comma-separated (at rest).
+        #[arg(long, default_value = "equilibrium", allow_hyphen_values = true)]
+        at: String,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -251,6 +268,12 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => analyze::equilibria(&scenario, condition.as_deref(), json),
         Command::Continuation { scenario, json } => analyze::continuation(&scenario, json),
+        Command::Linearize {
+            scenario,
+            condition,
+            at,
+            json,
+        } => linearize::linearize(&scenario, condition.as_deref(), &at, json),
         Command::Statics {
             target,
             scenario,

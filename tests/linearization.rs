@@ -99,3 +99,73 @@ proptest! {
         }
     }
 }
+
+/// `trilimb linearize --json`: B (and A) against central differences of the
+/// equations at the equilibrium it reports, and Fig 3's modes.
+#[test]
+fn the_linearize_command_prints_an_exact_b() {
+    let run = |args: &[&str]| -> serde_json::Value {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let v = run(&["linearize", "exp2", "--condition", "extreme", "--json"]);
+    let sc = Scenario::builtin("exp2").unwrap();
+    let act = sc.condition("extreme").unwrap().schedule.at(0.0);
+    let eq = ReducedEquations::new(sc.model());
+    let theta: Vec<f64> = v["at_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d.as_f64().unwrap().to_radians())
+        .collect();
+    let mut x = theta.clone();
+    x.extend([0.0; 3]);
+    // At an equilibrium the state does not move.
+    let f0 = derivative(&eq, &act, &x);
+    assert!(f0.iter().all(|d| d.abs() < 1e-8), "{f0:?}");
+    let m = |key: &str, i: usize, k: usize| v[key][i][k].as_f64().unwrap();
+    let h = 1e-6;
+    for k in 0..6 {
+        let (mut ap, mut am) = (act.clone(), act.clone());
+        ap[k / 2][k % 2] += h;
+        am[k / 2][k % 2] -= h;
+        let (fp, fm) = (derivative(&eq, &ap, &x), derivative(&eq, &am, &x));
+        for i in 0..6 {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            assert!(
+                close(m("B", i, k), fd, 1.0),
+                "B[{i},{k}] = {} vs {fd}",
+                m("B", i, k)
+            );
+        }
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[k] += h;
+        xm[k] -= h;
+        let (fp, fm) = (derivative(&eq, &act, &xp), derivative(&eq, &act, &xm));
+        for i in 0..6 {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            assert!(
+                close(m("A", i, k), fd, 100.0),
+                "A[{i},{k}] = {} vs {fd}",
+                m("A", i, k)
+            );
+        }
+    }
+    // B has no zero rows where activations act: every ω row is driven.
+    for i in 3..6 {
+        assert!(
+            (0..6).any(|k| m("B", i, k).abs() > 1.0),
+            "row {i} of B is zero"
+        );
+    }
+    let fig3 = run(&["linearize", "fig3", "--condition", "a0.25", "--json"]);
+    let l = &fig3["modes"][0];
+    assert!((l["eigenvalue"][0].as_f64().unwrap() + 0.06573).abs() < 1e-5);
+    assert!((l["eigenvalue"][1].as_f64().unwrap() - 0.16135).abs() < 1e-5);
+    let zeta = l["damping_ratio"].as_f64().unwrap();
+    assert!((zeta - 0.06573 / 0.06573f64.hypot(0.16135)).abs() < 1e-4);
+}

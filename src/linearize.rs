@@ -1,0 +1,197 @@
+//! `trilimb linearize`: the exact continuous-time linearisation
+//! `dx/dt ≈ A δx + B δa` of a scenario's limb at an equilibrium or a given
+//! posture, with its modes. `A = ∂f/∂x` and `B = ∂f/∂a` are analytic (not
+//! differences of a discrete step), muscle states included.
+
+use crate::InputError;
+use crate::output::print_json;
+use anyhow::Result;
+use serde::Serialize;
+use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
+use trilimb_analysis::stability::{Mode, classify, eigenvalues};
+use trilimb_backends::ReducedEquations;
+use trilimb_backends::scenario::Scenario;
+
+#[derive(Serialize)]
+struct ModeRecord {
+    /// `[re, im]` (1/s).
+    eigenvalue: [f64; 2],
+    frequency_hz: f64,
+    damping_ratio: f64,
+}
+
+#[derive(Serialize)]
+struct LinearizeRecord {
+    scenario: String,
+    condition: String,
+    /// `equilibrium` or `posture`.
+    at: &'static str,
+    at_deg: Vec<f64>,
+    /// Names of the state variables, in the order of A's rows.
+    state: Vec<String>,
+    /// Names of the inputs, in the order of B's columns.
+    inputs: Vec<String>,
+    #[serde(rename = "A")]
+    a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    b: Vec<Vec<f64>>,
+    /// Largest real part first.
+    modes: Vec<ModeRecord>,
+    stability: &'static str,
+}
+
+fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>, InputError> {
+    let v = s
+        .split(',')
+        .map(|x| {
+            let d: f64 = x.trim().parse().map_err(|_| {
+                InputError(format!(
+                    "--at: `{x}` is not a number (`equilibrium` or degrees, comma-separated)"
+                ))
+            })?;
+            if d.is_finite() {
+                Ok(d.to_radians())
+            } else {
+                Err(InputError(format!("--at: {d} is not finite")))
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if v.len() != n {
+        return Err(InputError(format!(
+            "--at has {} angles; the limb has {n} joints",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
+/// `trilimb linearize`.
+pub fn linearize(scenario: &str, condition: Option<&str>, at: &str, json: bool) -> Result<()> {
+    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let model = sc.model();
+    let n = model.n();
+    let cond = match condition {
+        Some(c) => sc
+            .condition(c)
+            .map_err(|e| InputError(format!("--condition: {e}")))?,
+        None => &sc.conditions()[0],
+    };
+    let act = cond.schedule.at(0.0);
+    let start = sc.initial_states()[0].theta.clone();
+    let (kind, theta) = if at == "equilibrium" {
+        // The stable equilibrium nearest the scenario's first posture.
+        let all = if n == 1 {
+            joint_equilibria(model, &act)?
+        } else {
+            limb_equilibria(model, &act, &SearchSettings::default())?
+                .all()
+                .cloned()
+                .collect()
+        };
+        let dist = |t: &[f64]| -> f64 { t.iter().zip(&start).map(|(a, b)| (a - b).powi(2)).sum() };
+        let best = all
+            .iter()
+            .filter(|e| e.is_stable())
+            .min_by(|a, b| dist(&a.theta).total_cmp(&dist(&b.theta)))
+            .or_else(|| {
+                all.iter()
+                    .min_by(|a, b| dist(&a.theta).total_cmp(&dist(&b.theta)))
+            })
+            .ok_or_else(|| {
+                InputError(format!(
+                    "{}: no equilibrium under condition {}; give --at DEG,…",
+                    sc.name(),
+                    cond.name
+                ))
+            })?;
+        ("equilibrium", best.theta.clone())
+    } else {
+        let t = parse_posture(at, n)?;
+        if let Some(j) = model.first_joint_out_of_range(&t) {
+            let (lo, hi) = model.joints()[j].joint_range();
+            return Err(InputError(format!(
+                "--at: joint {} = {:.3}° is outside its muscles' range ({:.3}°, {:.3}°)",
+                j + 1,
+                t[j].to_degrees(),
+                lo.to_degrees(),
+                hi.to_degrees()
+            ))
+            .into());
+        }
+        ("posture", t)
+    };
+    let eq = ReducedEquations::new(model);
+    let lin = eq.linearize(&act, &theta, &vec![0.0; n])?;
+    let ev = eigenvalues(&lin.a);
+    let (n_states, _) = model.muscle_state_layout();
+    let mut state: Vec<String> = (1..=n).map(|j| format!("theta{j}")).collect();
+    state.extend((1..=n).map(|j| format!("omega{j}")));
+    state.extend((1..=n_states).map(|k| format!("muscle_state{k}")));
+    let inputs: Vec<String> = (1..=n)
+        .flat_map(|j| [format!("aA{j}"), format!("aB{j}")])
+        .collect();
+    let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..m.nrows())
+            .map(|i| (0..m.ncols()).map(|k| m[(i, k)]).collect())
+            .collect()
+    };
+    let rec = LinearizeRecord {
+        scenario: sc.name().to_string(),
+        condition: cond.name.clone(),
+        at: kind,
+        at_deg: theta.iter().map(|t| t.to_degrees()).collect(),
+        state,
+        inputs,
+        a: rows(&lin.a),
+        b: rows(&lin.b),
+        modes: ev
+            .iter()
+            .map(|&l| {
+                let m = Mode::of(l);
+                ModeRecord {
+                    eigenvalue: [l.re, l.im],
+                    frequency_hz: m.frequency_hz,
+                    damping_ratio: m.damping_ratio,
+                }
+            })
+            .collect(),
+        stability: classify(&ev).as_str(),
+    };
+    if json {
+        return print_json(&rec);
+    }
+    println!(
+        "{} {} at {} [{}]°: {}",
+        rec.scenario,
+        rec.condition,
+        rec.at,
+        rec.at_deg
+            .iter()
+            .map(|a| format!("{a:.3}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        rec.stability
+    );
+    let show = |name: &str, m: &[Vec<f64>], cols: &[String]| {
+        println!(
+            "{name} ({} × {}), columns {}:",
+            m.len(),
+            cols.len(),
+            cols.join(" ")
+        );
+        for (label, r) in rec.state.iter().zip(m) {
+            let cells: Vec<String> = r.iter().map(|x| format!("{x:>11.4e}")).collect();
+            println!("  {label:<14} {}", cells.join(" "));
+        }
+    };
+    show("A", &rec.a, &rec.state);
+    show("B", &rec.b, &rec.inputs);
+    println!("modes:");
+    for m in &rec.modes {
+        println!(
+            "  λ = {:+.5} {:+.5}i   {:.4} Hz   damping ratio {:.4}",
+            m.eigenvalue[0], m.eigenvalue[1], m.frequency_hz, m.damping_ratio
+        );
+    }
+    Ok(())
+}
