@@ -88,7 +88,7 @@ struct AllConditions {
 
 /// `trilimb equilibria`.
 pub fn equilibria(scenario: &str, condition: Option<&str>, json: bool) -> Result<()> {
-    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     let names: Vec<String> = match condition {
         Some(c) => vec![c.to_string()],
         None => sc.conditions().iter().map(|c| c.name.clone()).collect(),
@@ -347,7 +347,7 @@ fn path_record(sc: &Scenario, from: &str, to: &str, r: &PathReport) -> PathRecor
 
 /// `trilimb continuation`.
 pub fn continuation(scenario: &str, json: bool) -> Result<()> {
-    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     match continuation_report(&sc)? {
         ContinuationReport::Joint(r) => {
             let rec = joint_record(&sc, &r);

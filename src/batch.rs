@@ -39,7 +39,7 @@ impl Plan {
         condition: Option<&str>,
         duration: Option<f64>,
     ) -> Result<Self, InputError> {
-        let mut sc = Scenario::load(scenario)?;
+        let mut sc = crate::stamp::load(scenario)?;
         if let Some(d) = duration {
             sc = sc
                 .with_duration(d)

@@ -9,7 +9,6 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_analysis::compare::{Comparison, Variant, compare};
 use trilimb_backends::all_backends;
-use trilimb_backends::scenario::Scenario;
 
 /// Splits `a,b@x=1,y=2,c` into variants: a bare `key=value` belongs to the
 /// variant before it.
@@ -158,7 +157,7 @@ pub fn run(
     duration: Option<f64>,
     json: bool,
 ) -> Result<()> {
-    let mut sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let mut sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     if let Some(d) = duration {
         sc = sc
             .with_duration(d)

@@ -10,7 +10,6 @@ use serde::Serialize;
 use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
 use trilimb_analysis::stability::{Mode, classify, eigenvalues};
 use trilimb_backends::ReducedEquations;
-use trilimb_backends::scenario::Scenario;
 
 #[derive(Serialize)]
 struct ModeRecord {
@@ -67,7 +66,7 @@ fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>, InputError> {
 
 /// `trilimb linearize`.
 pub fn linearize(scenario: &str, condition: Option<&str>, at: &str, json: bool) -> Result<()> {
-    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     let model = sc.model();
     let n = model.n();
     let cond = match condition {

@@ -11,6 +11,7 @@ mod compare;
 mod linearize;
 mod output;
 mod report;
+mod stamp;
 mod statics;
 mod sweep;
 

@@ -256,7 +256,18 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
 }
 
 /// Prints a value as pretty JSON on stdout.
+/// Prints `value` as pretty JSON on stdout with the reproducibility stamp
+/// (`"stamp"`, see [`crate::stamp`]) added to it.
 pub fn print_json<T: Serialize>(value: &T) -> Result<()> {
+    let mut v = serde_json::to_value(value)?;
+    if let Some(m) = v.as_object_mut() {
+        m.insert("stamp".into(), crate::stamp::stamp());
+    }
+    print_json_as_is(&v)
+}
+
+/// Prints `value` as pretty JSON on stdout, unchanged.
+pub fn print_json_as_is<T: Serialize>(value: &T) -> Result<()> {
     let mut out = std::io::stdout().lock();
     serde_json::to_writer_pretty(&mut out, value)?;
     writeln!(out)?;

@@ -31,7 +31,14 @@ impl Progress for Bar {
 pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
     let staging = staging_dir(out)?;
     let bar = Bar(crate::batch::progress(0, "report"));
-    let result = generate(&staging, &Options { quick }, &bar);
+    for (name, _) in trilimb_backends::scenario::BUILTIN {
+        crate::stamp::record(&trilimb_backends::scenario::Scenario::builtin(name)?);
+    }
+    let options = Options {
+        quick,
+        stamp: crate::stamp::stamp(),
+    };
+    let result = generate(&staging, &options, &bar);
     bar.0.finish_and_clear();
     let report = match result {
         Ok(r) => r,
@@ -42,7 +49,7 @@ pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
     };
     replace_dir(&staging, out)?;
     if json {
-        crate::output::print_json(&report.results)?;
+        crate::output::print_json_as_is(&report.results)?;
     } else {
         let total = report.timings.get("total").copied().unwrap_or(0.0);
         println!(

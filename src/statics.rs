@@ -9,7 +9,6 @@ use std::collections::BTreeMap;
 use trilimb_analysis::statics::{
     Aim, StaticsSettings, StaticsSolver, StaticsStatus, posture_map, verify,
 };
-use trilimb_backends::scenario::Scenario;
 
 /// Parses `DEG,DEG,...` into radians.
 fn parse_degrees(s: &str, flag: &str) -> Result<Vec<f64>, InputError> {
@@ -67,7 +66,7 @@ pub fn statics(
     margin: Option<f64>,
     json: bool,
 ) -> Result<()> {
-    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     let theta = parse_degrees(target, "--target")?;
     let aims = if aims.is_empty() {
         vec![Aim::Effort { weight: 1.0 }]
@@ -201,7 +200,7 @@ pub fn map(
     margin: Option<f64>,
     json: bool,
 ) -> Result<()> {
-    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     let margin = margin.unwrap_or_else(|| trilimb_analysis::statics::default_margin(sc.model()));
     if !(margin.is_finite() && margin >= 0.0) {
         return Err(InputError(format!(

@@ -18,7 +18,6 @@ use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use trilimb_analysis::distinct_postures;
-use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{all_backends, backend_by_name};
 
 /// The file format's name and version.
@@ -93,16 +92,6 @@ pub struct SweepFile {
     pub records: Vec<SweepRecord>,
     /// Only in a complete sweep.
     pub summary: Option<Vec<SweepSummary>>,
-}
-
-/// FNV-1a 64 of `text`, in hex.
-fn content_hash(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
 }
 
 /// Parses `FIELD=LO:HI:COUNT` (or `FIELD=VALUE`).
@@ -250,7 +239,7 @@ pub fn sweep(
     shard: Option<&str>,
     out: &Path,
 ) -> Result<()> {
-    let sc = Scenario::load(scenario).map_err(InputError::from)?;
+    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     let b = backend_by_name(backend).ok_or_else(|| {
         InputError(format!(
             "--backend: unknown backend `{backend}` (known: {})",
@@ -355,7 +344,7 @@ pub fn sweep(
     let file = SweepFile {
         format: FORMAT.into(),
         scenario: sc.name().to_string(),
-        scenario_hash: content_hash(sc.text()),
+        scenario_hash: crate::stamp::content_hash(sc.text()),
         backend: b.name().to_string(),
         params,
         jobs_total,
@@ -497,12 +486,5 @@ mod tests {
         assert_eq!(g[1], vec![1.0, 20.0]);
         assert_eq!(g[3], vec![2.0, 10.0]);
         assert_eq!(grid(&[]), vec![Vec::<f64>::new()]);
-    }
-
-    #[test]
-    fn the_content_hash_is_fnv1a() {
-        // Published FNV-1a 64 test vectors.
-        assert_eq!(content_hash(""), "cbf29ce484222325");
-        assert_eq!(content_hash("a"), "af63dc4c8601ec8c");
     }
 }

@@ -61,6 +61,13 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
         .map(|s| s.as_str().unwrap())
         .collect();
     assert_eq!(listed, SECTIONS);
+    // The reproducibility stamp: the build and every scenario's content hash.
+    let stamp = &results["meta"]["stamp"];
+    assert!(stamp["commit"].is_string(), "no stamp in results.json");
+    assert_eq!(
+        stamp["scenarios"].as_array().unwrap().len(),
+        trilimb_backends::scenario::BUILTIN.len()
+    );
     for s in SECTIONS {
         assert!(
             results[s].is_object() && !results[s].as_object().unwrap().is_empty(),

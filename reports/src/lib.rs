@@ -26,12 +26,15 @@ use trilimb_analysis::AnalysisError;
 use trilimb_backends::BackendError;
 
 /// What a report covers.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Options {
     /// A reduced version for tests: 20 of Exp 2's postures, the drift pilot
     /// over 60 s instead of 1 h, a coarser statics map. Every section and
     /// figure is still there.
     pub quick: bool,
+    /// The reproducibility stamp (build, command, scenarios) to record in
+    /// `results.json` (`meta.stamp`) and print in the page's footer.
+    pub stamp: serde_json::Value,
 }
 
 /// Progress of a long report, for a progress bar. `begin` starts a stage of
@@ -134,7 +137,7 @@ pub fn generate(
     let started = Instant::now();
     let ctx = Context {
         dir,
-        options: *options,
+        options: options.clone(),
         progress,
         timings: Default::default(),
     };
@@ -171,6 +174,7 @@ pub fn generate(
         serde_json::json!({
             "trilimb_version": env!("CARGO_PKG_VERSION"),
             "quick": options.quick,
+            "stamp": options.stamp,
             "sections": sections.iter().map(|s| s.key).collect::<Vec<_>>(),
             "figures": sections.iter().flat_map(|s| &s.figures).collect::<Vec<_>>(),
         }),
