@@ -8,6 +8,7 @@ use anyhow::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_analysis::compare::{Comparison, Variant, compare};
+use trilimb_analysis::conformance::{Grade, GradeRow, Tolerances, grade, worst};
 use trilimb_backends::all_backends;
 
 /// Splits `a,b@x=1,y=2,c` into variants: a bare `key=value` belongs to the
@@ -74,13 +75,19 @@ struct CompareRecord {
     /// The reference's slowest mode at each condition's final posture:
     /// `−max Re λ` (1/s), to set beside the fitted decay rates.
     eigen_decay_rate: BTreeMap<String, Option<f64>>,
+    /// The tolerance bands used.
+    tolerances: Tolerances,
+    /// Every variant's grade on every measure.
+    grades: Vec<GradeRow>,
+    /// The worst grade: `pass`, `warn` or `fail`.
+    conformance: Grade,
 }
 
 fn degrees(v: &[f64]) -> Vec<f64> {
     v.iter().map(|x| x.to_degrees()).collect()
 }
 
-fn record(c: &Comparison, duration: f64) -> CompareRecord {
+fn record(c: &Comparison, duration: f64, tolerances: &Tolerances) -> CompareRecord {
     let mut backends = BTreeMap::new();
     for (name, conds) in &c.variants {
         let mut m = BTreeMap::new();
@@ -143,6 +150,9 @@ fn record(c: &Comparison, duration: f64) -> CompareRecord {
             })
             .collect(),
         eigen_decay_rate: c.eigen_decay_rate.iter().cloned().collect(),
+        tolerances: *tolerances,
+        grades: grade(c, tolerances),
+        conformance: worst(&grade(c, tolerances)),
     }
 }
 
@@ -155,8 +165,19 @@ pub fn run(
     scenario: &str,
     backends: Option<&str>,
     duration: Option<f64>,
+    tolerances: Option<&std::path::Path>,
+    check: bool,
     json: bool,
 ) -> Result<()> {
+    let tolerances = match tolerances {
+        None => Tolerances::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| InputError(format!("--tolerances {}: {e}", p.display())))?;
+            Tolerances::from_toml(&text, &p.display().to_string())
+                .map_err(|e| InputError(e.to_string()))?
+        }
+    };
     let mut sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     if let Some(d) = duration {
         sc = sc
@@ -180,9 +201,29 @@ pub fn run(
     let bar = progress(count as u64, sc.name());
     let c = compare(&sc, &variants, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    let rec = record(&c, sc.simulation().duration);
+    let rec = record(&c, sc.simulation().duration, &tolerances);
+    let verdict = || -> Result<()> {
+        let fails: Vec<String> = rec
+            .grades
+            .iter()
+            .filter(|g| g.grade == Grade::Fail)
+            .map(|g| format!("{} {} {}", g.backend, g.condition, g.measure))
+            .collect();
+        if check && !fails.is_empty() {
+            return Err(crate::CheckFailed(format!(
+                "conformance check failed: {} grade(s) beyond {}× tolerance ({}{})",
+                fails.len(),
+                tolerances.warn_factor,
+                fails.iter().take(3).cloned().collect::<Vec<_>>().join("; "),
+                if fails.len() > 3 { "; …" } else { "" }
+            ))
+            .into());
+        }
+        Ok(())
+    };
     if json {
-        return print_json(&rec);
+        print_json(&rec)?;
+        return verdict();
     }
     println!(
         "{} against {} ({} s simulated)",
@@ -231,7 +272,23 @@ pub fn run(
             fmt_opt(*r, |x| format!("{x:.4} 1/s"))
         );
     }
-    Ok(())
+    println!(
+        "conformance (pass ≤ 1×, warn ≤ {}× tolerance, fail beyond): {}",
+        tolerances.warn_factor,
+        rec.conformance.as_str()
+    );
+    for g in rec.grades.iter().filter(|g| g.grade != Grade::Pass) {
+        println!(
+            "  {:<5} {:<42} {:<10} {:<15} {:.3e} (tolerance {:.3e})",
+            g.grade.as_str(),
+            g.backend,
+            g.condition,
+            g.measure,
+            g.value,
+            g.tolerance
+        );
+    }
+    verdict()
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //!
 //! Exit codes: 0 success, 1 a failure while running, 2 bad input (a
 //! malformed scenario, an unknown backend or condition, an out-of-range
-//! option).
+//! option), 3 `compare --check` found a backend outside its tolerances.
 
 mod analyze;
 mod batch;
@@ -66,6 +66,12 @@ enum Command {
         /// Simulated time in seconds, overriding the scenario's.
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
+        /// Tolerance bands (a TOML file; defaults in the README).
+        #[arg(long)]
+        tolerances: Option<PathBuf>,
+        /// Exit with code 3 if any backend fails a tolerance band.
+        #[arg(long)]
+        check: bool,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -198,6 +204,18 @@ enum Command {
     },
 }
 
+/// `compare --check` found a backend outside a tolerance band: exit code 3.
+#[derive(Debug)]
+pub struct CheckFailed(pub String);
+
+impl std::fmt::Display for CheckFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for CheckFailed {}
+
 /// Bad input: reported with exit code 2.
 #[derive(Debug)]
 pub struct InputError(pub String);
@@ -229,6 +247,8 @@ fn main() -> ExitCode {
         Err(e) => {
             let code = if e.downcast_ref::<InputError>().is_some() {
                 2
+            } else if e.downcast_ref::<CheckFailed>().is_some() {
+                3
             } else {
                 1
             };
@@ -261,8 +281,17 @@ fn run(cli: Cli) -> Result<()> {
             scenario,
             backends,
             duration,
+            tolerances,
+            check,
             json,
-        } => compare::run(&scenario, backends.as_deref(), duration, json),
+        } => compare::run(
+            &scenario,
+            backends.as_deref(),
+            duration,
+            tolerances.as_deref(),
+            check,
+            json,
+        ),
         Command::Equilibria {
             scenario,
             condition,

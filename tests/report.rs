@@ -14,7 +14,7 @@ fn report(out: &Path, extra: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
-const SECTIONS: [&str; 13] = [
+const SECTIONS: [&str; 14] = [
     "fig2",
     "fig3",
     "fig4",
@@ -25,6 +25,7 @@ const SECTIONS: [&str; 13] = [
     "drift",
     "damping",
     "equilibria",
+    "conformance",
     "cost",
     "statics",
     "tendon",

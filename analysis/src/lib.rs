@@ -16,6 +16,7 @@
 
 pub mod bifurcation;
 pub mod compare;
+pub mod conformance;
 pub mod continuation;
 pub mod equilibria;
 mod postures;

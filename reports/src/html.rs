@@ -54,6 +54,11 @@ fn is_numeric(cell: &str) -> bool {
             .all(|c| c.is_ascii_digit() || " .,-+e±i%/—".contains(c))
 }
 
+/// A table cell coloured by grade (`pass`, `warn`, `fail`) showing `text`.
+pub(crate) fn grade_cell(grade: &str, text: &str) -> String {
+    format!("<span class=\"g g-{}\">{}</span>", esc(grade), esc(text))
+}
+
 /// A paragraph of text (escaped).
 pub(crate) fn para(text: &str) -> String {
     format!("<p>{}</p>\n", esc(text))
@@ -200,6 +205,8 @@ figcaption{font-size:.92em;color:#555;margin-top:4px}
 table{border-collapse:collapse;margin:12px 0;font-size:.9em}
 th,td{border:1px solid #ddd;padding:4px 9px;text-align:left;font-variant-numeric:tabular-nums}
 th{background:#f6f8fa}td.num{text-align:right}
+.g{display:inline-block;min-width:5.5em;padding:1px 6px;border-radius:3px;text-align:center}
+.g-pass{background:#dafbe1;color:#116329}.g-warn{background:#fff1c5;color:#7d4e00}.g-fail{background:#ffdcd7;color:#a40e26;font-weight:600}
 .pass{color:#1a7f37;font-weight:600}.fail{color:#cf222e;font-weight:600}.warn{color:#9a6700;font-weight:600}
 p.differs{background:#fff8e1;border-left:4px solid #e0a800;padding:6px 10px}
 footer{margin-top:3em;font-size:.85em;color:#666;border-top:1px solid #ddd;padding-top:8px}

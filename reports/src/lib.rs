@@ -144,7 +144,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 13] = [
+    let builders: [(&str, Build); 14] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -155,6 +155,7 @@ pub fn generate(
         ("drift", crosscheck::drift),
         ("damping", crosscheck::damping),
         ("equilibria", crosscheck::equilibria),
+        ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),
         ("statics", crosscheck::statics),
         ("tendon", |c, _| tendon::tendon(c)),

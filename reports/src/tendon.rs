@@ -292,7 +292,7 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
         name: "tendon".into(),
         caption: "Series elasticity and bistability. A: the cusp of the bistability map (the least balanced co-contraction that makes the joint bistable) as the tendon stiffens, at Fig 4's optimum x0 = π − 1 and at x0 = 2.86; dashed, the rigid-tendon (Voigt) values. B: the two folds bounding the bistable range of aA at aB = 0.5 (Fig 4F). C: the decay rate of the slowest mode of Fig 3's identical joint at its equilibrium, against co-contraction, rigid and with tendons.".into(),
     };
-    save(ctx.dir, &f.name, (1800, 560), &panels)?;
+    save(ctx.dir, &f.name, (1500, 540), &panels)?;
 
     // The conclusion, from the numbers.
     let cusp_at = |k: f64| {

@@ -1,0 +1,267 @@
+//! Conformance grades: each backend variant of a [`Comparison`], on each
+//! measure, against tolerance bands around the `reduced` reference.
+//!
+//! A measure's value `v` against its tolerance `t` grades **pass** when
+//! `v ≤ t`, **warn** when `v ≤ warn_factor · t`, and **fail** beyond, so a
+//! user can put a backend's conformance in their own CI (`trilimb compare
+//! --check`). The measures, each `≥ 0` with 0 perfect:
+//!
+//! | measure | value |
+//! |---|---|
+//! | `max_dev_deg` | largest joint-angle difference from the reference over time (°) |
+//! | `final_dev_deg` | largest final-posture difference (°) |
+//! | `other_posture` | fraction of runs that end in another posture than the reference's run from the same start |
+//! | `decay_rate_rel` | relative difference of the fitted decay rate, where both settle |
+//! | `max_gap_m` | largest joint gap (m), for backends with joints that can open |
+//! | `energy_rel` | a passive undamped run's energy error over its initial energy |
+//! | `unfinished` | fraction of runs that stopped early where the reference finished |
+
+use crate::AnalysisError;
+use crate::compare::Comparison;
+use serde::{Deserialize, Serialize};
+
+/// Tolerance bands. `Default` holds the documented defaults; a TOML file
+/// with any subset of the fields overrides them (unknown keys are errors).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tolerances {
+    /// Largest joint-angle difference over time (°). Default 1.
+    pub max_dev_deg: f64,
+    /// Largest final-posture difference (°). Default 0.1.
+    pub final_dev_deg: f64,
+    /// Fraction of runs ending elsewhere. Default 0.01.
+    pub other_posture: f64,
+    /// Relative decay-rate difference. Default 0.05.
+    pub decay_rate_rel: f64,
+    /// Largest joint gap (m). Default 1e-3.
+    pub max_gap_m: f64,
+    /// Relative energy error of the passive run. Default 0.01.
+    pub energy_rel: f64,
+    /// Fraction of runs stopped early. Default 0.
+    pub unfinished: f64,
+    /// `warn` up to this multiple of a tolerance, `fail` beyond. Default 10.
+    pub warn_factor: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            max_dev_deg: 1.0,
+            final_dev_deg: 0.1,
+            other_posture: 0.01,
+            decay_rate_rel: 0.05,
+            max_gap_m: 1e-3,
+            energy_rel: 0.01,
+            unfinished: 0.0,
+            warn_factor: 10.0,
+        }
+    }
+}
+
+impl Tolerances {
+    /// Reads a TOML file's text (`origin` names it in errors) and validates
+    /// every field: finite and `≥ 0`, `warn_factor ≥ 1`.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, AnalysisError> {
+        let t: Tolerances = toml::from_str(text)
+            .map_err(|e| AnalysisError::Setup(format!("{origin}: {}", e.message().trim())))?;
+        t.validate()
+            .map_err(|m| AnalysisError::Setup(format!("{origin}: {m}")))?;
+        Ok(t)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        for (name, v) in self.fields() {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "{name} = {v} is out of range: must be finite and ≥ 0"
+                ));
+            }
+        }
+        if self.warn_factor < 1.0 {
+            return Err(format!(
+                "warn_factor = {} is out of range: must be ≥ 1",
+                self.warn_factor
+            ));
+        }
+        Ok(())
+    }
+
+    fn fields(&self) -> [(&'static str, f64); 8] {
+        [
+            ("max_dev_deg", self.max_dev_deg),
+            ("final_dev_deg", self.final_dev_deg),
+            ("other_posture", self.other_posture),
+            ("decay_rate_rel", self.decay_rate_rel),
+            ("max_gap_m", self.max_gap_m),
+            ("energy_rel", self.energy_rel),
+            ("unfinished", self.unfinished),
+            ("warn_factor", self.warn_factor),
+        ]
+    }
+}
+
+/// A grade.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Grade {
+    /// Within the tolerance.
+    Pass,
+    /// Within `warn_factor` tolerances.
+    Warn,
+    /// Beyond.
+    Fail,
+}
+
+impl Grade {
+    /// `pass`, `warn` or `fail`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Grade::Pass => "pass",
+            Grade::Warn => "warn",
+            Grade::Fail => "fail",
+        }
+    }
+
+    fn of(value: f64, tolerance: f64, warn_factor: f64) -> Self {
+        if value.is_nan() {
+            Grade::Fail
+        } else if value <= tolerance {
+            Grade::Pass
+        } else if value <= warn_factor * tolerance {
+            Grade::Warn
+        } else {
+            Grade::Fail
+        }
+    }
+}
+
+/// One backend variant's grade on one measure under one condition
+/// (`condition` is `passive` for the energy measure).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GradeRow {
+    pub backend: String,
+    pub condition: String,
+    pub measure: &'static str,
+    pub value: f64,
+    pub tolerance: f64,
+    pub grade: Grade,
+}
+
+/// Grades every non-reference variant of `c` on every measure that applies.
+pub fn grade(c: &Comparison, tol: &Tolerances) -> Vec<GradeRow> {
+    let reference = c.reference_results();
+    let mut rows = Vec::new();
+    for (name, results) in &c.variants {
+        if *name == c.reference {
+            continue;
+        }
+        let mut push = |condition: &str, measure, value: f64, tolerance| {
+            rows.push(GradeRow {
+                backend: name.clone(),
+                condition: condition.to_string(),
+                measure,
+                value,
+                tolerance,
+                grade: Grade::of(value, tolerance, tol.warn_factor),
+            });
+        };
+        for (r, base) in results.iter().zip(reference) {
+            push(
+                &r.condition,
+                "max_dev_deg",
+                r.max_dev.to_degrees(),
+                tol.max_dev_deg,
+            );
+            push(
+                &r.condition,
+                "final_dev_deg",
+                r.final_dev.to_degrees(),
+                tol.final_dev_deg,
+            );
+            push(
+                &r.condition,
+                "other_posture",
+                1.0 - r.same_as_reference,
+                tol.other_posture,
+            );
+            if let (Some(a), Some(b)) = (r.decay_rate, base.decay_rate)
+                && b.abs() > 0.0
+            {
+                push(
+                    &r.condition,
+                    "decay_rate_rel",
+                    (a - b).abs() / b.abs(),
+                    tol.decay_rate_rel,
+                );
+            }
+            if let Some(g) = r.max_gap {
+                push(&r.condition, "max_gap_m", g, tol.max_gap_m);
+            }
+            let stopped = |s: &[trilimb_backends::RunStatus], b: &[trilimb_backends::RunStatus]| {
+                s.iter()
+                    .zip(b)
+                    .filter(|(x, y)| !x.is_finished() && y.is_finished())
+                    .count() as f64
+                    / s.len().max(1) as f64
+            };
+            push(
+                &r.condition,
+                "unfinished",
+                stopped(&r.statuses, &base.statuses),
+                tol.unfinished,
+            );
+        }
+        if let Some(p) = c.passive_of(name)
+            && p.initial_energy.abs() > 0.0
+        {
+            let finished = p.status.is_finished();
+            let value = if finished {
+                p.energy_drift / p.initial_energy.abs()
+            } else {
+                f64::INFINITY
+            };
+            push("passive", "energy_rel", value, tol.energy_rel);
+        }
+    }
+    rows
+}
+
+/// The worst grade of `rows` (pass if empty).
+pub fn worst(rows: &[GradeRow]) -> Grade {
+    rows.iter().map(|r| r.grade).max().unwrap_or(Grade::Pass)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bands_grade_pass_warn_fail() {
+        assert_eq!(Grade::of(0.5, 1.0, 10.0), Grade::Pass);
+        assert_eq!(Grade::of(1.0, 1.0, 10.0), Grade::Pass);
+        assert_eq!(Grade::of(5.0, 1.0, 10.0), Grade::Warn);
+        assert_eq!(Grade::of(11.0, 1.0, 10.0), Grade::Fail);
+        assert_eq!(Grade::of(f64::NAN, 1.0, 10.0), Grade::Fail);
+        assert_eq!(Grade::of(0.0, 0.0, 10.0), Grade::Pass);
+        assert_eq!(Grade::of(0.1, 0.0, 10.0), Grade::Fail);
+    }
+
+    #[test]
+    fn a_tolerance_file_overrides_and_is_validated() {
+        let t = Tolerances::from_toml("max_dev_deg = 2.5\nwarn_factor = 3", "tol.toml").unwrap();
+        assert_eq!(t.max_dev_deg, 2.5);
+        assert_eq!(t.final_dev_deg, Tolerances::default().final_dev_deg);
+        let e = Tolerances::from_toml("max_dev = 1", "tol.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("tol.toml") && e.contains("max_dev"), "{e}");
+        let e = Tolerances::from_toml("max_gap_m = -1", "tol.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("max_gap_m = -1") && e.contains("≥ 0"), "{e}");
+        let e = Tolerances::from_toml("warn_factor = 0.5", "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("warn_factor"), "{e}");
+    }
+}
