@@ -29,9 +29,10 @@ const BACKENDS: [&str; 4] = [
 /// without joint-springs, and rapier's impulse joints.
 const DRIFT_VARIANTS: [&str; 3] = ["newton-euler", "newton-euler@ks=0,kd=0", "rapier-impulse"];
 
-/// The drift pilot's simulated time in a full report (s). The scenario's
-/// 24 h stays available to `trilimb compare drift` (about 19 minutes).
-const DRIFT_DURATION: f64 = 3_600.0;
+/// The drift pilot's simulated time in a full report (s): 30 minutes keeps
+/// the whole report within its minute on 2 cores. The scenario's 24 h stays
+/// available to `trilimb compare drift` (about 19 minutes).
+const DRIFT_DURATION: f64 = 1_800.0;
 const DRIFT_DURATION_QUICK: f64 = 60.0;
 
 /// The comparisons every cross-backend section reads.

@@ -29,7 +29,7 @@ use trilimb_backends::BackendError;
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Options {
     /// A reduced version for tests: 20 of Exp 2's postures, the drift pilot
-    /// over 60 s instead of 1 h, a coarser statics map. Every section and
+    /// over 60 s instead of 30 min, a coarser statics map. Every section and
     /// figure is still there.
     pub quick: bool,
     /// The reproducibility stamp (build, command, scenarios) to record in
