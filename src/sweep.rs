@@ -311,30 +311,23 @@ pub fn sweep(
             let s = &scenarios[j.point];
             let run = s.runs(&j.condition)?.swap_remove(j.posture);
             let initial_deg = run.initial.theta.iter().map(|x| x.to_degrees()).collect();
-            let r = match b.simulate(s.model(), &run) {
-                Ok(t) => SweepRecord {
-                    index: j.index,
-                    params: points[j.point].clone(),
-                    condition: j.condition.clone(),
-                    posture: j.posture,
-                    initial_deg,
-                    final_deg: Some(t.final_state.theta.iter().map(|x| x.to_degrees()).collect()),
-                    status: t.status.as_str().to_string(),
-                    t_end_s: t.time.last().copied().unwrap_or(0.0),
-                    rhs_evals: t.cost.rhs_evals,
-                },
-                Err(_) => SweepRecord {
-                    index: j.index,
-                    params: points[j.point].clone(),
-                    condition: j.condition.clone(),
-                    posture: j.posture,
-                    initial_deg,
-                    final_deg: None,
-                    status: "error".into(),
-                    t_end_s: 0.0,
-                    rhs_evals: 0,
-                },
+            let mut r = SweepRecord {
+                index: j.index,
+                params: points[j.point].clone(),
+                condition: j.condition.clone(),
+                posture: j.posture,
+                initial_deg,
+                final_deg: None,
+                status: "error".into(),
+                t_end_s: 0.0,
+                rhs_evals: 0,
             };
+            if let Ok(t) = b.simulate(s.model(), &run) {
+                r.final_deg = Some(t.final_state.theta.iter().map(|x| x.to_degrees()).collect());
+                r.status = t.status.as_str().to_string();
+                r.t_end_s = t.time.last().copied().unwrap_or(0.0);
+                r.rhs_evals = t.cost.rhs_evals;
+            }
             bar.inc(1);
             Ok(r)
         })

@@ -158,7 +158,18 @@ where
             .chain(q.levels.iter().map(|l| l.1));
         let yr = range_of(ys);
         let yr = yr.start.floor()..yr.end.ceil();
-        let mut c = plot::log_chart(a, &q.title, xr.clone(), yr, q.labels, q.log_x)?;
+        let x_axis = if q.log_x {
+            plot::Axis::Log10
+        } else {
+            plot::Axis::Linear
+        };
+        let mut c = plot::chart_with(
+            a,
+            &q.title,
+            (xr.clone(), yr),
+            q.labels,
+            (x_axis, plot::Axis::Log10),
+        )?;
         for (i, (label, pts)) in q.series.iter().enumerate() {
             let col = colour(i);
             c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?

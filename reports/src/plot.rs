@@ -105,13 +105,35 @@ pub(crate) fn font(size: u32) -> TextStyle<'static> {
     (FAMILY, size).into_font().into()
 }
 
-/// A titled chart over `x × y` with labelled axes and a light mesh.
-pub(crate) fn chart<'a, DB: DrawingBackend>(
+/// How an axis labels its ticks.
+#[derive(Clone, Copy)]
+pub(crate) enum Axis {
+    /// The values themselves ([`tick`]).
+    Linear,
+    /// The values are `log10` of the quantity, labelled `1e-k` ([`power_of_ten`]).
+    Log10,
+    /// The values are `log10` of the quantity, labelled with the quantity ([`tick`]).
+    Log10Plain,
+}
+
+impl Axis {
+    fn label(self, v: f64) -> String {
+        match self {
+            Axis::Linear => tick(v),
+            Axis::Log10 => power_of_ten(v),
+            Axis::Log10Plain => tick(10f64.powf(v)),
+        }
+    }
+}
+
+/// A titled chart over `x × y` with labelled axes and a light mesh, ticks
+/// labelled per [`Axis`].
+pub(crate) fn chart_with<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     title: &str,
-    x: Range<f64>,
-    y: Range<f64>,
+    (x, y): (Range<f64>, Range<f64>),
     labels: (&str, &str),
+    axes: (Axis, Axis),
 ) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let mut c = ChartBuilder::on(area)
         .caption(title, font(22))
@@ -127,41 +149,22 @@ pub(crate) fn chart<'a, DB: DrawingBackend>(
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(215, 215, 215))
         .x_labels(7)
-        .y_labels(6)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .y_labels(if matches!(axes.1, Axis::Linear) { 6 } else { 8 })
+        .x_label_formatter(&|v| axes.0.label(*v))
+        .y_label_formatter(&|v| axes.1.label(*v))
         .draw()?;
     Ok(c)
 }
 
-/// A chart whose y axis is `log10` of the quantity, labelled `1e-k`.
-pub(crate) fn log_chart<'a, DB: DrawingBackend>(
+/// A linear chart ([`chart_with`]).
+pub(crate) fn chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     title: &str,
     x: Range<f64>,
-    log10_y: Range<f64>,
+    y: Range<f64>,
     labels: (&str, &str),
-    log_x: bool,
 ) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
-    let mut c = ChartBuilder::on(area)
-        .caption(title, font(22))
-        .margin(12)
-        .x_label_area_size(50)
-        .y_label_area_size(74)
-        .build_cartesian_2d(x, log10_y)?;
-    c.configure_mesh()
-        .x_desc(labels.0)
-        .y_desc(labels.1)
-        .label_style(font(16))
-        .axis_desc_style(font(17))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(215, 215, 215))
-        .x_labels(7)
-        .y_labels(8)
-        .x_label_formatter(&|v| if log_x { power_of_ten(*v) } else { tick(*v) })
-        .y_label_formatter(&|v| power_of_ten(*v))
-        .draw()?;
-    Ok(c)
+    chart_with(area, title, (x, y), labels, (Axis::Linear, Axis::Linear))
 }
 
 /// A tick label: at most 4 significant digits, no trailing zeros, no `-0`.

@@ -45,31 +45,18 @@ where
                 .flat_map(|s| s.1.iter().map(|p| p.1))
                 .chain(q.levels.iter().map(|l| l.1)),
         );
-        let mut c = ChartBuilder::on(a)
-            .caption(&q.title, plot::font(22))
-            .margin(12)
-            .x_label_area_size(50)
-            .y_label_area_size(74)
-            .build_cartesian_2d(xr.clone(), yr)?;
-        let log_x = q.log_x;
-        c.configure_mesh()
-            .x_desc(q.labels.0)
-            .y_desc(q.labels.1)
-            .label_style(plot::font(16))
-            .axis_desc_style(plot::font(17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(215, 215, 215))
-            .x_labels(7)
-            .y_labels(6)
-            .x_label_formatter(&|v| {
-                if log_x {
-                    plot::tick(10f64.powf(*v))
-                } else {
-                    plot::tick(*v)
-                }
-            })
-            .y_label_formatter(&|v| plot::tick(*v))
-            .draw()?;
+        let x_axis = if q.log_x {
+            plot::Axis::Log10Plain
+        } else {
+            plot::Axis::Linear
+        };
+        let mut c = plot::chart_with(
+            a,
+            &q.title,
+            (xr.clone(), yr),
+            q.labels,
+            (x_axis, plot::Axis::Linear),
+        )?;
         for (i, (label, pts)) in q.series.iter().enumerate() {
             let col = colour(i);
             c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
