@@ -396,7 +396,7 @@ pub(crate) fn drift(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> 
             levels: vec![("1 mm".into(), -3.0)],
             markers: false,
             log_x: false,
-            legend_at: SeriesLabelPosition::MiddleRight,
+            legend_at: SeriesLabelPosition::LowerRight,
         },
         LogPanel {
             title: "Passive run (no activation): energy error".into(),
