@@ -427,7 +427,7 @@ impl ReducedEquations<'_> {
             if !pair.admits(theta[j]) {
                 return Err(EvalError::OutOfRange(j));
             }
-            r[j] += pair.static_torque(theta[j], act[j]).torque;
+            r[j] += pair.static_torque_value(theta[j], act[j]);
         }
         Ok(())
     }

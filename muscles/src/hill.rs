@@ -343,6 +343,10 @@ impl Muscle for Hill {
         }
     }
 
+    fn static_tension(&self, length: f64, activation: f64) -> f64 {
+        self.static_force(length, activation).force
+    }
+
     fn state_partials(&self, u: &MuscleInput, out: &mut StatePartials) {
         let f = &self.p.fibre;
         let s = u.state[0];
@@ -467,6 +471,10 @@ impl<M: Muscle> Muscle for ActivationDynamics<M> {
 
     fn static_force(&self, length: f64, activation: f64) -> ForcePartials {
         self.inner.static_force(length, activation)
+    }
+
+    fn static_tension(&self, length: f64, activation: f64) -> f64 {
+        self.inner.static_tension(length, activation)
     }
 
     fn state_partials(&self, u: &MuscleInput, out: &mut StatePartials) {

@@ -155,6 +155,17 @@ pub trait Muscle: Send + Sync + Debug {
             ..p
         }
     }
+    /// [`static_force`](Muscle::static_force)'s tension alone (N), for the
+    /// static balance's residual. Default: [`force`](Muscle::force) at
+    /// `v = 0`, for muscles without state.
+    fn static_tension(&self, length: f64, activation: f64) -> f64 {
+        self.force(&MuscleInput {
+            length,
+            velocity: 0.0,
+            activation,
+            state: &[],
+        })
+    }
     /// The analytic partials of the force in the state and of the state's
     /// rate, written into `out` (sized by [`StatePartials::zeros`]).
     /// Default: nothing (no state).

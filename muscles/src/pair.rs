@@ -171,6 +171,16 @@ impl AntagonistPair {
         }
     }
 
+    /// [`static_torque`](Self::static_torque)'s torque alone (N·m).
+    #[inline]
+    pub fn static_torque_value(&self, theta: f64, activation: [f64; 2]) -> f64 {
+        self.moment_arm
+            * (self
+                .extensor
+                .static_tension(2.0 * PI - theta, activation[1])
+                - self.flexor.static_tension(theta, activation[0]))
+    }
+
     /// Energy (J) stored in both muscles' passive elements at `θ`:
     /// `U = r (E_A(x_A) + E_B(x_B))`, so that the passive torque is `−dU/dθ`.
     pub fn passive_energy(&self, theta: f64, state: [&[f64]; 2]) -> f64 {
