@@ -226,3 +226,20 @@ fn continuation_prints_the_documented_special_points() {
     assert!((v["first_fold_s"].as_f64().unwrap() - 0.6609).abs() < 1e-3);
     assert_eq!(v["limit_points"].as_array().unwrap().len(), 7);
 }
+
+/// `trilimb … | head`: a closed pipe ends the program quietly, not with a
+/// panic (Rust ignores SIGPIPE by default).
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(["equilibria", "exp2"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
