@@ -323,13 +323,24 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
             .map(|p| p.1)
     };
     let (d_voigt, d_stiff, d_10) = (at_half(0), at_half(1), at_half(3));
+    // Fig 5B's point B (x0 = 2.86): the tracked cusp nearest kT = 10.
+    let b_rigid = levels.get(1).map(|l| l.1);
+    let (b_kt, b_10) = cusp_series[1]
+        .1
+        .iter()
+        .min_by(|a, b| (a.0 - 1.0).abs().total_cmp(&(b.0 - 1.0).abs()))
+        .map_or((None, None), |p| (Some(10f64.powf(p.0)), Some(p.1)));
     let conclusion = format!(
-        "Answer to the paper's open question, from these numbers: {} The cusp (the least balanced co-contraction that makes the joint bistable, x0 = π − 1) is {} with rigid tendons, {} at kT = 10 Fmax/rad ({}) and {} at kT = 1 ({}): a stiff tendon barely moves it, a very compliant one raises it. The bistable range of aA at aB = 0.5 (Fig 4F) narrows with compliance: {} wide with rigid tendons, {} at kT = 10 and {} at kT = 1. Damping at a = 0.5: {} 1/s for the Voigt muscle, {} 1/s for the Hill muscle with a stiff tendon (kT = 10⁴; the difference is its fibre damping β) and {} 1/s at kT = 10 ({} against the stiff tendon): tendon compliance {} the damping that co-contraction buys.",
+        "Answer to the paper's open question, from these numbers: {} At Fig 5B's point B (x0 = 2.86), where rigid muscles become bistable at a = {}, a tendon of kT = {} moves the cusp to {} ({}): where the optimum is near the middle of the range, compliance pushes bistability towards the top of the range of co-contraction. The cusp (the least balanced co-contraction that makes the joint bistable, x0 = π − 1) is {} with rigid tendons, {} at kT = 10 Fmax/rad ({}) and {} at kT = 1 ({}): a stiff tendon barely moves it, a very compliant one raises it. The bistable range of aA at aB = 0.5 (Fig 4F) narrows with compliance: {} wide with rigid tendons, {} at kT = 10 and {} at kT = 1. Damping at a = 0.5: {} 1/s for the Voigt muscle, {} 1/s for the Hill muscle with a stiff tendon (kT = 10⁴; the difference is its fibre damping β) and {} 1/s at kT = 10 ({} against the stiff tendon): tendon compliance {} the damping that co-contraction buys.",
         if bistable_everywhere {
             "series elasticity does not remove bistability at any tendon stiffness computed (kT ≥ 1 Fmax/rad); it moves where bistability appears and shrinks the bistable region."
         } else {
             "at some tendon stiffnesses computed the joint is no longer bistable (see the table)."
         },
+        html::opt(b_rigid, |x| format!("{x:.4}")),
+        html::opt(b_kt, |x| format!("{x:.3}")),
+        html::opt(b_10, |x| format!("{x:.4}")),
+        pct(b_10, b_rigid),
         html::opt(c_rigid, |x| format!("{x:.4}")),
         html::opt(c_phys, |x| format!("{x:.4}")),
         pct(c_phys, c_rigid),
