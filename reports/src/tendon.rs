@@ -249,7 +249,7 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
             series: cusp_series.clone(),
             levels: levels.clone(),
             log_x: true,
-            legend_at: SeriesLabelPosition::MiddleRight,
+            legend_at: SeriesLabelPosition::UpperRight,
         },
         Panel {
             title: "B: Fig 4F's folds (aB = 0.5)".into(),
