@@ -3,7 +3,7 @@
 //! [`Runs::compute`], and shared with the paper's Figs 6 and 7.
 
 use crate::html::{self, esc, opt};
-use crate::plot::{self, DrawResult, Series, colour, legend, log10_floor, range_of, save};
+use crate::plot::{self, Axis, DrawResult, LinePanel, LinePanels, Series, log10_floor, save};
 use crate::{Context, FigureFile, ReportError, Section, degs, sig};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -97,7 +97,7 @@ impl Runs {
     }
 }
 
-plot::drawable!(LogPanels => draw_log_panels, Map => draw_map);
+plot::drawable!(Map => draw_map);
 
 fn figure(name: &str, caption: &str) -> FigureFile {
     FigureFile {
@@ -120,78 +120,6 @@ fn deviation(a: &Trajectory, reference: &Trajectory) -> Vec<(f64, f64)> {
             (reference.time[i], d.to_degrees())
         })
         .collect()
-}
-
-/// Log-scale line panels: (title, x label, y label, series (label, points)).
-struct LogPanels {
-    panels: Vec<LogPanel>,
-}
-
-struct LogPanel {
-    title: String,
-    labels: (&'static str, &'static str),
-    /// (label, points with y already log10).
-    series: Vec<Series>,
-    /// Reference lines (label, log10 y).
-    levels: Vec<(String, f64)>,
-    markers: bool,
-    /// x is `log10` too.
-    log_x: bool,
-    /// Where the legend goes (clear of the curves).
-    legend_at: SeriesLabelPosition,
-}
-
-fn draw_log_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &LogPanels) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
-    // Up to three panels side by side, more in rows of two.
-    let n = p.panels.len();
-    let cols = if n <= 3 { n } else { 2 };
-    let areas = root.split_evenly((n.div_ceil(cols), cols));
-    for (a, q) in areas.iter().zip(&p.panels) {
-        let xr = range_of(q.series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
-        let ys = q
-            .series
-            .iter()
-            .flat_map(|s| s.1.iter().map(|p| p.1))
-            .chain(q.levels.iter().map(|l| l.1));
-        let yr = range_of(ys);
-        let yr = yr.start.floor()..yr.end.ceil();
-        let x_axis = if q.log_x {
-            plot::Axis::Log10
-        } else {
-            plot::Axis::Linear
-        };
-        let mut c = plot::chart_with(
-            a,
-            &q.title,
-            (xr.clone(), yr),
-            q.labels,
-            (x_axis, plot::Axis::Log10),
-        )?;
-        for (i, (label, pts)) in q.series.iter().enumerate() {
-            let col = colour(i);
-            c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
-            if q.markers {
-                c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))?;
-            }
-        }
-        for (label, y) in &q.levels {
-            c.draw_series(DashedLineSeries::new(
-                [(xr.start, *y), (xr.end, *y)],
-                5,
-                4,
-                BLACK.stroke_width(1),
-            ))?
-            .label(label.clone())
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK.stroke_width(1)));
-        }
-        legend(&mut c, q.legend_at.clone())?;
-    }
-    Ok(())
 }
 
 fn condition<'a>(rs: &'a [ConditionResult], name: &str) -> Option<&'a ConditionResult> {
@@ -227,13 +155,14 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
                 ))
             })
             .collect();
-        panels.push(LogPanel {
+        panels.push(LinePanel {
             title: format!("Exp 1 {}: |θ − θ_reduced|", r.condition),
             labels: ("time (s)", "max over joints (°)"),
             series,
             levels: vec![],
+            levels_match_series: false,
             markers: false,
-            log_x: false,
+            axes: (Axis::Linear, Axis::Log10),
             legend_at: SeriesLabelPosition::LowerRight,
         });
     }
@@ -254,20 +183,21 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         study.push((family.to_string(), pts));
     }
-    panels.push(LogPanel {
+    panels.push(LinePanel {
         title: "rapier, Exp 1 medium: max deviation vs dt".into(),
         labels: ("time step dt (s)", "max deviation (°)"),
         series: study.clone(),
         levels: vec![],
+        levels_match_series: false,
         markers: true,
-        log_x: true,
+        axes: (Axis::Log10, Axis::Log10),
         legend_at: SeriesLabelPosition::LowerRight,
     });
     let f = figure(
         "agreement",
         "Agreement on Exp 1: the largest joint-angle difference from the reduced-coordinate reference over time, per condition (log scale; 1e-12 where identical), and rapier's deviation against its time step (first order: halving dt halves it).",
     );
-    save(ctx.dir, &f.name, (1400, 940), &LogPanels { panels })?;
+    save(ctx.dir, &f.name, (1400, 940), &LinePanels(panels))?;
     let mut rows = Vec::new();
     let mut table_json = Vec::new();
     for (name, rs) in &c.variants {
@@ -389,22 +319,24 @@ pub(crate) fn drift(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> 
         })
         .collect();
     let panels = vec![
-        LogPanel {
+        LinePanel {
             title: "Drift pilot, medium: largest joint gap".into(),
             labels: ("time (s)", "max joint gap (m)"),
             series: gap_series,
             levels: vec![("1 mm".into(), -3.0)],
+            levels_match_series: false,
             markers: false,
-            log_x: false,
+            axes: (Axis::Linear, Axis::Log10),
             legend_at: SeriesLabelPosition::LowerRight,
         },
-        LogPanel {
+        LinePanel {
             title: "Passive run (no activation): energy error".into(),
             labels: ("time (s)", "|E(t) − E(0)| (J)"),
             series: energy_series,
             levels: vec![],
+            levels_match_series: false,
             markers: false,
-            log_x: false,
+            axes: (Axis::Linear, Axis::Log10),
             legend_at: SeriesLabelPosition::LowerRight,
         },
     ];
@@ -415,7 +347,7 @@ pub(crate) fn drift(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> 
             duration
         ),
     );
-    save(ctx.dir, &f.name, (1500, 500), &LogPanels { panels })?;
+    save(ctx.dir, &f.name, (1500, 500), &LinePanels(panels))?;
     let mut rows = Vec::new();
     let mut gaps_json = Vec::new();
     for (name, rs) in &c.variants {

@@ -191,6 +191,77 @@ pub(crate) fn power_of_ten(v: f64) -> String {
     }
 }
 
+/// Line charts side by side (more than three: rows of two).
+pub(crate) struct LinePanels(pub Vec<LinePanel>);
+
+/// One line chart: labelled series, dashed reference levels.
+pub(crate) struct LinePanel {
+    pub title: String,
+    pub labels: (&'static str, &'static str),
+    pub series: Vec<Series>,
+    /// Dashed reference lines (label, y), in the series' colours when
+    /// `levels_match_series`, else black.
+    pub levels: Vec<(String, f64)>,
+    pub levels_match_series: bool,
+    /// Dot every point.
+    pub markers: bool,
+    pub axes: (Axis, Axis),
+    /// Where the legend goes (clear of the curves).
+    pub legend_at: SeriesLabelPosition,
+}
+
+drawable!(LinePanels => draw_line_panels);
+
+fn draw_line_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &LinePanels) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let n = p.0.len();
+    let cols = if n <= 3 { n } else { 2 };
+    let areas = root.split_evenly((n.div_ceil(cols), cols));
+    for (a, q) in areas.iter().zip(&p.0) {
+        let xr = range_of(q.series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
+        let yr = range_of(
+            q.series
+                .iter()
+                .flat_map(|s| s.1.iter().map(|p| p.1))
+                .chain(q.levels.iter().map(|l| l.1)),
+        );
+        // A log axis spans whole decades.
+        let yr = match q.axes.1 {
+            Axis::Linear => yr,
+            _ => yr.start.floor()..yr.end.ceil(),
+        };
+        let mut c = chart_with(a, &q.title, (xr.clone(), yr), q.labels, q.axes)?;
+        for (i, (label, pts)) in q.series.iter().enumerate() {
+            let col = colour(i);
+            c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
+            if q.markers {
+                c.draw_series(pts.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+            }
+        }
+        for (k, (label, y)) in q.levels.iter().enumerate() {
+            let col = if q.levels_match_series {
+                colour(k)
+            } else {
+                BLACK
+            };
+            c.draw_series(DashedLineSeries::new(
+                [(xr.start, *y), (xr.end, *y)],
+                6,
+                5,
+                col.mix(0.8).stroke_width(1),
+            ))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(1)));
+        }
+        legend(&mut c, q.legend_at.clone())?;
+    }
+    Ok(())
+}
+
 /// A legend box in the upper right.
 pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
     c: &mut Chart<'a, DB>,

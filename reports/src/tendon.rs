@@ -4,9 +4,8 @@
 //! of Fig 4F and the damping of co-contraction depend on kT.
 
 use crate::html::{self, esc};
-use crate::plot::{self, DrawResult, Series, colour, legend, save};
+use crate::plot::{Axis, LinePanel, LinePanels, save};
 use crate::{Context, FigureFile, ReportError, Section, sig};
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde_json::json;
 use trilimb_analysis::bifurcation::{cusp_along, joint_report};
@@ -16,69 +15,6 @@ use trilimb_backends::scenario::Scenario;
 
 /// Tendon stiffnesses of the damping and equilibria tables (Fmax/rad).
 const TABLE_KT: [f64; 5] = [1.0, 3.0, 10.0, 100.0, 1000.0];
-
-/// One panel: series over `log10 kT` (or co-contraction), with dashed
-/// reference levels.
-struct Panel {
-    title: String,
-    labels: (&'static str, &'static str),
-    series: Vec<Series>,
-    levels: Vec<(String, f64)>,
-    log_x: bool,
-    legend_at: SeriesLabelPosition,
-}
-
-struct Panels(Vec<Panel>);
-
-plot::drawable!(Panels => draw_panels);
-
-fn draw_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Panels) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
-    let areas = root.split_evenly((1, p.0.len()));
-    for (a, q) in areas.iter().zip(&p.0) {
-        let xr = plot::range_of(q.series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
-        let yr = plot::range_of(
-            q.series
-                .iter()
-                .flat_map(|s| s.1.iter().map(|p| p.1))
-                .chain(q.levels.iter().map(|l| l.1)),
-        );
-        let x_axis = if q.log_x {
-            plot::Axis::Log10Plain
-        } else {
-            plot::Axis::Linear
-        };
-        let mut c = plot::chart_with(
-            a,
-            &q.title,
-            (xr.clone(), yr),
-            q.labels,
-            (x_axis, plot::Axis::Linear),
-        )?;
-        for (i, (label, pts)) in q.series.iter().enumerate() {
-            let col = colour(i);
-            c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
-            c.draw_series(pts.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
-        }
-        for (k, (label, y)) in q.levels.iter().enumerate() {
-            let col = colour(k);
-            c.draw_series(DashedLineSeries::new(
-                [(xr.start, *y), (xr.end, *y)],
-                6,
-                5,
-                col.mix(0.8).stroke_width(1),
-            ))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(1)));
-        }
-        legend(&mut c, q.legend_at.clone())?;
-    }
-    Ok(())
-}
 
 /// `fig3`'s identical joint, its muscles made Hill musculotendons of
 /// stiffness `kt` (or Voigt for `None`).
@@ -242,16 +178,18 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
             "damping_ratio": modes.iter().map(|m| sig(m.1)).collect::<Vec<_>>(),
         }));
     }
-    let panels = Panels(vec![
-        Panel {
+    let panels = LinePanels(vec![
+        LinePanel {
             title: "A: the cusp against tendon stiffness".into(),
             labels: ("tendon stiffness kT (Fmax/rad)", "cusp co-contraction a"),
             series: cusp_series.clone(),
             levels: levels.clone(),
-            log_x: true,
+            levels_match_series: true,
+            markers: true,
+            axes: (Axis::Log10Plain, Axis::Linear),
             legend_at: SeriesLabelPosition::UpperRight,
         },
-        Panel {
+        LinePanel {
             title: "B: Fig 4F's folds (aB = 0.5)".into(),
             labels: (
                 "tendon stiffness kT (Fmax/rad)",
@@ -263,15 +201,19 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
                 .zip(["rigid: lower", "rigid: upper"])
                 .map(|(a, l)| (l.to_string(), *a))
                 .collect(),
-            log_x: true,
+            levels_match_series: true,
+            markers: true,
+            axes: (Axis::Log10Plain, Axis::Linear),
             legend_at: SeriesLabelPosition::MiddleRight,
         },
-        Panel {
+        LinePanel {
             title: "C: damping of co-contraction (Fig 3's joint)".into(),
             labels: ("co-contraction a = aA = aB", "decay rate −Re λ (1/s)"),
             series: damping_series.clone(),
             levels: vec![],
-            log_x: false,
+            levels_match_series: true,
+            markers: true,
+            axes: (Axis::Linear, Axis::Linear),
             legend_at: SeriesLabelPosition::UpperLeft,
         },
     ]);
