@@ -99,13 +99,6 @@ impl Runs {
 
 plot::drawable!(Map => draw_map);
 
-fn figure(name: &str, caption: &str) -> FigureFile {
-    FigureFile {
-        name: name.to_string(),
-        caption: caption.to_string(),
-    }
-}
-
 /// `max_j |θ_j − θ_ref,j|` (°) per common sample.
 fn deviation(a: &Trajectory, reference: &Trajectory) -> Vec<(f64, f64)> {
     let k = a.len().min(reference.len());
@@ -193,7 +186,7 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
         axes: (Axis::Log10, Axis::Log10),
         legend_at: SeriesLabelPosition::LowerRight,
     });
-    let f = figure(
+    let f = FigureFile::new(
         "agreement",
         "Agreement on Exp 1: the largest joint-angle difference from the reduced-coordinate reference over time, per condition (log scale; 1e-12 where identical), and rapier's deviation against its time step (first order: halving dt halves it).",
     );
@@ -340,7 +333,7 @@ pub(crate) fn drift(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> 
             legend_at: SeriesLabelPosition::LowerRight,
         },
     ];
-    let f = figure(
+    let f = FigureFile::new(
         "drift",
         &format!(
             "Drift over {} s of the paper's pilot (Exp 1's limb, activations swapped every 2 s, rtol 1e-3 as MATLAB's ode45): the largest joint gap of Newton–Euler with joint-springs, without them, and of rapier's impulse joints; and the energy error of a passive, undamped run on each backend (a run that ends early hit a joint limit). Each curve shows the largest value in each 1/400 of the run.",
@@ -923,7 +916,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
             .collect(),
         cells,
     };
-    let f = figure(
+    let f = FigureFile::new(
         "statics_map",
         &format!(
             "Inverse statics over a {grid} × {grid} grid of targets for joints 1 and 2 (joint 3 at 180°) on Exp 1's limb: unreachable (no activations in [0, 1] balance gravity), held but not stably, held stably by several equilibria, or as the only stable equilibrium with the least-effort activations."

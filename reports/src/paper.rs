@@ -27,14 +27,6 @@ plot::drawable!(
     StickGrid => draw_stick_grid,
 );
 
-fn figure(ctx: &Context, name: &str, caption: &str) -> FigureFile {
-    let _ = ctx;
-    FigureFile {
-        name: name.to_string(),
-        caption: caption.to_string(),
-    }
-}
-
 // ---------------------------------------------------------------- Fig 2 --
 
 struct Fig2 {
@@ -123,8 +115,7 @@ pub(crate) fn fig2(ctx: &Context) -> Result<Section, ReportError> {
         x0,
         range: (lo, hi),
     };
-    let f = figure(
-        ctx,
+    let f = FigureFile::new(
         "fig2",
         "Fig 2B–C: the force-length curve fl (Gaussian, width kl = −π²/ln 0.1), the parallel elastic curve fpe (hyperbolic, singular at xmax) and the force-velocity curve fv = coth(1)·tanh(exp(kv·v)), for Fig 3's muscle (x0 = π, range (0, 2π), kpe = 0.1, kv = 2).",
     );
@@ -392,8 +383,7 @@ pub(crate) fn fig3(ctx: &Context) -> Result<Section, ReportError> {
         );
         panels.push(p);
     }
-    let f = figure(
-        ctx,
+    let f = FigureFile::new(
         "fig3",
         "Fig 3: phase portraits of the isolated joint (identical muscles) under 0, 25 and 50 % co-contraction, from θ = 90°, 130° and 160° at rest: closed orbits without co-contraction, spirals with it. Red: the ω-nullcline; the equilibrium at 180° is filled where asymptotically stable, open where not (a centre without co-contraction).",
     );
@@ -680,8 +670,7 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
         "F: folds along aA, aB = 0.5".into(),
         "flexor activation aA",
     );
-    let f = figure(
-        ctx,
+    let f = FigureFile::new(
         "fig4",
         "Fig 4: the joint with asymmetric muscles (x0 = π − 1). A, D: phase portraits with the ω-nullcline (red) and equilibria (dots stable, circles unstable). B, E: ω-nullclines for activations 0 to 1 in steps of 0.1 (light blue to dark red). C: the pitchfork at the branch point BP. F: the folds LP that bound the bistable range of aA.",
     );
@@ -937,8 +926,7 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
             ("CP".into(), std::f64::consts::PI - 1.0, 0.171),
         ],
     };
-    let f = figure(
-        ctx,
+    let f = FigureFile::new(
         "fig5",
         "Fig 5: A, the bistability map of the asymmetric joint: inside the fold curves the joint has two stable equilibria; CP, the cusp; M, S, X, Exp 2's medium, strong and extreme activations of its three joints. B, the cusp's co-contraction as both optima x0 move, with the paper's points A, B and CP (red crosses).",
     );
@@ -1168,8 +1156,7 @@ pub(crate) fn fig6(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         panels,
         series: Some(("D: tip height".into(), series, "tip height y (m)")),
     };
-    let f = figure(
-        ctx,
+    let f = FigureFile::new(
         "fig6",
         "Fig 6: Exp 1 on the reduced-coordinate reference. A–C: the limb every 0.1 s over the first 4 s (lighter earlier) and its final posture (black), released hanging straight under medium, strong and extreme co-contraction. D: the height of the limb's tip.",
     );
@@ -1280,8 +1267,7 @@ pub(crate) fn fig7(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         panels,
         series: None,
     };
-    let f = figure(
-        ctx,
+    let f = FigureFile::new(
         "fig7",
         "Fig 7: Exp 2 on the reduced-coordinate reference. A: the seeded random initial postures. B–D: the final postures after 30 s under medium, strong and extreme co-contraction, coloured by distinct posture (every joint within 1°).",
     );

@@ -71,6 +71,16 @@ pub struct FigureFile {
     pub caption: String,
 }
 
+impl FigureFile {
+    /// A figure's file stem and caption.
+    pub(crate) fn new(name: &str, caption: &str) -> Self {
+        Self {
+            name: name.to_string(),
+            caption: caption.to_string(),
+        }
+    }
+}
+
 /// Draws `data` into `dir/<name>.svg` and `dir/<name>.png`.
 pub(crate) fn save(
     dir: &Path,

@@ -97,6 +97,8 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
     // Fig 4's equilibria and folds against kT.
     let mut fold_rows = Vec::new();
     let mut fold_json = Vec::new();
+    // (kT, cusp a, Fig 4F's folds in aA) per tendon; kT `None` is rigid.
+    let mut folds: Vec<(Option<f64>, Option<f64>, Vec<f64>)> = Vec::new();
     let mut lower = Vec::new();
     let mut upper = Vec::new();
     let rigid = joint_report(&voigt)?;
@@ -127,6 +129,7 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
                 "cusp_a": cusp.map(sig),
                 "limit_points_aA": lps.iter().map(|a| sig(*a)).collect::<Vec<_>>(),
             }));
+            folds.push((kt, cusp, lps.clone()));
             lps
         };
     for &k in &TABLE_KT {
@@ -217,46 +220,24 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
             legend_at: SeriesLabelPosition::UpperLeft,
         },
     ]);
-    let f = FigureFile {
-        name: "tendon".into(),
-        caption: "Series elasticity and bistability. A: the cusp of the bistability map (the least balanced co-contraction that makes the joint bistable) as the tendon stiffens, at Fig 4's optimum x0 = π − 1 and at x0 = 2.86; dashed, the rigid-tendon (Voigt) values. B: the two folds bounding the bistable range of aA at aB = 0.5 (Fig 4F). C: the decay rate of the slowest mode of Fig 3's identical joint at its equilibrium, against co-contraction, rigid and with tendons.".into(),
-    };
+    let f = FigureFile::new(
+        "tendon",
+        "Series elasticity and bistability. A: the cusp of the bistability map (the least balanced co-contraction that makes the joint bistable) as the tendon stiffens, at Fig 4's optimum x0 = π − 1 and at x0 = 2.86; dashed, the rigid-tendon (Voigt) values. B: the two folds bounding the bistable range of aA at aB = 0.5 (Fig 4F). C: the decay rate of the slowest mode of Fig 3's identical joint at its equilibrium, against co-contraction, rigid and with tendons.",
+    );
     save(ctx.dir, &f.name, (1500, 540), &panels)?;
 
     // The conclusion, from the numbers.
-    let cusp_at = |k: f64| {
-        fold_json
-            .iter()
-            .find(|j| j["kT"] == json!(k))
-            .and_then(|j| j["cusp_a"].as_f64())
-    };
+    let at_kt = |k: f64| folds.iter().find(|f| f.0 == Some(k));
+    let cusp_at = |k: f64| at_kt(k).and_then(|f| f.1);
+    let lps_at = |k: f64| at_kt(k).map(|f| f.2.clone()).unwrap_or_default();
     let (c_rigid, c_phys, c_soft) = (levels.first().map(|l| l.1), cusp_at(10.0), cusp_at(1.0));
     let pct = |x: Option<f64>, base: Option<f64>| match (x, base) {
         (Some(x), Some(b)) => format!("{:+.1} %", 100.0 * (x - b) / b),
         _ => "—".into(),
     };
     let range = |lps: &[f64]| (lps.len() == 2).then(|| lps[1] - lps[0]);
-    let kt10 = fold_json
-        .iter()
-        .find(|j| j["kT"] == json!(10.0))
-        .and_then(|j| j["limit_points_aA"].as_array().cloned())
-        .map(|v| v.iter().filter_map(|x| x.as_f64()).collect::<Vec<_>>())
-        .unwrap_or_default();
-    let lps_at = |k: f64| -> Vec<f64> {
-        fold_json
-            .iter()
-            .find(|j| j["kT"] == json!(k))
-            .and_then(|j| j["limit_points_aA"].as_array().cloned())
-            .map(|v| v.iter().filter_map(|x| x.as_f64()).collect())
-            .unwrap_or_default()
-    };
-    let kt1 = lps_at(1.0);
-    let bistable_everywhere = fold_json.iter().all(|j| {
-        !j["cusp_a"].is_null()
-            && j["limit_points_aA"]
-                .as_array()
-                .is_some_and(|v| v.len() == 2)
-    });
+    let (kt10, kt1) = (lps_at(10.0), lps_at(1.0));
+    let bistable_everywhere = folds.iter().all(|f| f.1.is_some() && f.2.len() == 2);
     let at_half = |i: usize| {
         damping_series[i]
             .1
