@@ -96,6 +96,7 @@ fn every_backend_integrates_a_muscles_internal_state() {
             atol: 1e-12,
             ..Default::default()
         },
+        stop: None,
     };
     let mut finals = Vec::new();
     for (backend, slack) in common::every_backend() {

@@ -1007,6 +1007,7 @@ pub fn verify(
         sample_interval: 0.01,
         store_every: 1,
         solver: Default::default(),
+        stop: None,
     };
     let mut max_dev = Vec::new();
     for b in all_backends() {

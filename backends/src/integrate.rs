@@ -1,11 +1,12 @@
 //! The ODE driver shared by the adaptive backends: integrates one smooth
 //! piece of the activation schedule at a time with `ode_solvers`' Dopri5
 //! (restarting at every breakpoint), samples its continuous output, and turns
-//! the integrator's failures into [`RunStatus`] values.
+//! the integrator's failures into [`RunStatus`] values. A run with a
+//! [`SettleStop`] ends after the first accepted step inside a capture region.
 
 use crate::record::{Observation, Recorder};
 use crate::schedule::Segment;
-use crate::{Cost, LimbState, Run, RunStatus, Trajectory};
+use crate::{Cost, LimbState, Run, RunStatus, SettleStop, Trajectory};
 use nalgebra::DVector;
 use ode_solvers::continuous_output_model::ContinuousOutputModel;
 use ode_solvers::dop_shared::{IntegrationError, OutputType};
@@ -25,6 +26,9 @@ pub(crate) trait Dynamics {
     fn observe(&self, y: &[f64], obs: &mut Observation);
     /// The joint-coordinate state of `y`.
     fn limb_state(&self, y: &[f64]) -> LimbState;
+    /// The joint-coordinate state `x = [θ, ω, s]` of `y`, into `x`
+    /// (`2n + S` values). Allocates nothing.
+    fn joint_state(&self, y: &[f64], x: &mut [f64]);
 }
 
 /// `ode_solvers`' view of one smooth piece of a run.
@@ -36,6 +40,11 @@ struct Piece<'d, D> {
     limit: &'d Cell<Option<usize>>,
     /// Right-hand sides evaluated.
     evals: &'d Cell<u64>,
+    /// The run's stop condition, and the region an accepted step entered.
+    stop: Option<&'d SettleStop>,
+    settled: &'d Cell<Option<usize>>,
+    /// Scratch for the joint-coordinate state.
+    joint: Vec<f64>,
 }
 
 impl<D: Dynamics> System<f64, DVector<f64>> for Piece<'_, D> {
@@ -52,9 +61,15 @@ impl<D: Dynamics> System<f64, DVector<f64>> for Piece<'_, D> {
         }
     }
 
-    fn solout(&mut self, _t: f64, _y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
+    fn solout(&mut self, _t: f64, y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
         self.limit.set(None);
-        false
+        let Some(stop) = self.stop else {
+            return false;
+        };
+        self.dynamics.joint_state(y.as_slice(), &mut self.joint);
+        let region = stop.region_containing(&self.joint);
+        self.settled.set(region);
+        region.is_some()
     }
 }
 
@@ -97,14 +112,21 @@ pub(crate) fn integrate<D: Dynamics>(dynamics: &D, y0: Vec<f64>, run: &Run) -> T
         let t1 = segment.t1.min(run.duration);
         let limit = Cell::new(None);
         let evals = Cell::new(0);
+        let settled = Cell::new(None);
         let piece = Piece {
             dynamics,
             segment: &segment,
             act: RefCell::new(vec![[0.0; 2]; dynamics.n()]),
             limit: &limit,
             evals: &evals,
+            stop: run.stop.as_deref(),
+            settled: &settled,
+            joint: vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()],
         };
         let span = t1 - segment.t0;
+        // Dense output only when a sample falls inside the piece (a run
+        // sampled only at its ends, like a basin run, skips its cost).
+        let interior = next < n_samples && sample_time(next, run) < t1;
         let mut stepper = Dopri5::from_param(
             piece,
             segment.t0,
@@ -121,10 +143,18 @@ pub(crate) fn integrate<D: Dynamics>(dynamics: &D, y0: Vec<f64>, run: &Run) -> T
             0.0,
             s.max_steps,
             u32::MAX, // no stiffness test: it aborts valid runs (CRATE-NOTES)
-            OutputType::Continuous,
+            if interior {
+                OutputType::Continuous
+            } else {
+                OutputType::Sparse
+            },
         );
         let mut dense = ContinuousOutputModel::default();
-        let result = stepper.integrate_with_continuous_output_model(&mut dense);
+        let result = if interior {
+            stepper.integrate_with_continuous_output_model(&mut dense)
+        } else {
+            stepper.integrate()
+        };
         let (t_reached, y_end) = match (stepper.x_out().last(), stepper.y_out().last()) {
             (Some(&t), Some(v)) => (t, v.as_slice().to_vec()),
             _ => (segment.t0, y.clone()),
@@ -138,6 +168,12 @@ pub(crate) fn integrate<D: Dynamics>(dynamics: &D, y0: Vec<f64>, run: &Run) -> T
         }
 
         let limit = limit.get();
+        if let (Ok(_), Some(region)) = (&result, settled.get()) {
+            status = RunStatus::Settled {
+                t: t_reached,
+                region,
+            };
+        }
         if let Err(e) = result {
             status = match e {
                 IntegrationError::StepSizeUnderflow { x } => match limit {

@@ -34,12 +34,15 @@ mod record;
 mod reduced;
 pub mod scenario;
 pub mod schedule;
+mod settle;
 
 pub use model::{BaseAnchor, LimbModel, Link};
 pub use newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
 pub use rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
 pub use reduced::{Linearization, Reduced, ReducedEquations};
 pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
+pub use settle::{CaptureRegion, SettleStop};
+use std::sync::Arc;
 
 /// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes
 /// are [`RunStatus`] values instead.
@@ -176,6 +179,9 @@ pub struct Run {
     pub store_every: usize,
     /// Numerical settings.
     pub solver: SolverSettings,
+    /// End the run early once its state enters one of these capture regions
+    /// ([`RunStatus::Settled`]); `None` (the default) runs the full duration.
+    pub stop: Option<Arc<SettleStop>>,
 }
 
 impl Run {
@@ -254,6 +260,15 @@ impl Run {
         if s.max_steps == 0 {
             return bad("max_steps".into(), 0.0, ">= 1");
         }
+        if let Some(stop) = &self.stop {
+            let dim = 2 * n + n_states;
+            if let Some(r) = stop.regions.iter().find(|r| r.dim() != dim) {
+                return Err(BackendError::Setup(format!(
+                    "a capture region is {}-dimensional; this limb's state [θ, ω, muscle states] has {dim} values",
+                    r.dim()
+                )));
+            }
+        }
         Ok(())
     }
 }
@@ -318,6 +333,14 @@ pub enum RunStatus {
         /// Time (s).
         t: f64,
     },
+    /// The state entered capture region `region` of the run's
+    /// [`SettleStop`] at `t` (s), and the run ended there.
+    Settled {
+        /// Time (s).
+        t: f64,
+        /// Index into [`SettleStop::regions`].
+        region: usize,
+    },
 }
 
 impl RunStatus {
@@ -325,13 +348,15 @@ impl RunStatus {
     pub fn is_finished(&self) -> bool {
         matches!(self, RunStatus::Finished)
     }
-    /// Machine name: `finished`, `joint_limit`, `step_size_underflow`, `max_steps`.
+    /// Machine name: `finished`, `joint_limit`, `step_size_underflow`,
+    /// `max_steps`, `settled`.
     pub fn as_str(&self) -> &'static str {
         match self {
             RunStatus::Finished => "finished",
             RunStatus::JointLimit { .. } => "joint_limit",
             RunStatus::StepSizeUnderflow { .. } => "step_size_underflow",
             RunStatus::MaxSteps { .. } => "max_steps",
+            RunStatus::Settled { .. } => "settled",
         }
     }
 }
@@ -345,6 +370,9 @@ impl std::fmt::Display for RunStatus {
             }
             RunStatus::StepSizeUnderflow { t } => write!(f, "step size underflow at t = {t:.6} s"),
             RunStatus::MaxSteps { t } => write!(f, "step budget exhausted at t = {t:.6} s"),
+            RunStatus::Settled { t, region } => {
+                write!(f, "settled in capture region {region} at t = {t:.6} s")
+            }
         }
     }
 }

@@ -475,4 +475,12 @@ impl Dynamics for NewtonEulerEquations<'_> {
             muscle_state: y[6 * n..].to_vec(),
         }
     }
+
+    fn joint_state(&self, y: &[f64], x: &mut [f64]) {
+        let n = self.n;
+        let (theta, rest) = x.split_at_mut(n);
+        let (omega, states) = rest.split_at_mut(n);
+        Self::joint_coordinates(&y[2 * n..3 * n], &y[5 * n..6 * n], theta, omega);
+        states.copy_from_slice(&y[6 * n..]);
+    }
 }

@@ -266,6 +266,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, 
     let mut tau = vec![0.0; n + 1];
     let mut act = vec![[0.0; 2]; n];
     let mut rate = vec![0.0; states.len()];
+    let mut joint = vec![0.0; 2 * n + states.len()];
     let mut status = RunStatus::Finished;
     let mut steps: u64 = 0;
     let mut t = 0.0;
@@ -299,6 +300,15 @@ fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, 
                 break 'segments;
             }
             snap.joints(&mut theta, &mut omega);
+            if let (Some(stop), true) = (run.stop.as_deref(), steps > 0) {
+                joint[..n].copy_from_slice(&theta);
+                joint[n..2 * n].copy_from_slice(&omega);
+                joint[2 * n..].copy_from_slice(&states);
+                if let Some(region) = stop.region_containing(&joint) {
+                    status = RunStatus::Settled { t, region };
+                    break 'segments;
+                }
+            }
             seg.at(t, &mut act);
             if let Err(j) = drive.torques(&theta, &omega, &act, &states, &mut tau[..n], &mut rate) {
                 // The limit was crossed in the last step: end on the last

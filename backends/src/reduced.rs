@@ -224,6 +224,12 @@ impl ReducedEquations<'_> {
         self.linearize_at(act, theta, omega, &states)
     }
 
+    /// The muscles' internal states at rest at `θ` under `act` (empty for
+    /// Voigt muscles), laid out as [`LimbModel::muscle_state_layout`].
+    pub fn rest_muscle_state(&self, act: &[[f64; 2]], theta: &[f64]) -> Vec<f64> {
+        self.drive.initial_states(theta, act)
+    }
+
     /// The analytic linearisation at the full state `(θ, ω, s)`: `A` is
     /// `(2n + S) × (2n + S)` and `B` is `(2n + S) × 2n` for `S` muscle state
     /// variables (laid out as [`LimbModel::muscle_state_layout`]).
@@ -613,6 +619,10 @@ impl Dynamics for ReducedEquations<'_> {
             omega: y[n..2 * n].to_vec(),
             muscle_state: y[2 * n..].to_vec(),
         }
+    }
+
+    fn joint_state(&self, y: &[f64], x: &mut [f64]) {
+        x.copy_from_slice(y);
     }
 }
 

@@ -143,6 +143,13 @@ impl ActivationSchedule {
         self.period
     }
 
+    /// Whether the activations never change (every keyframe holds the
+    /// first one's values).
+    pub fn is_constant(&self) -> bool {
+        let first = &self.keyframes[0].activation;
+        self.keyframes.iter().all(|k| &k.activation == first)
+    }
+
     /// Whether every activation is zero at all times (a passive limb).
     pub fn is_passive(&self) -> bool {
         self.keyframes

@@ -317,6 +317,7 @@ impl Scenario {
             sample_interval: s.sample_interval,
             store_every: s.store_every,
             solver: s.solver,
+            stop: None,
         }
     }
 
@@ -370,6 +371,11 @@ impl SplitMix64 {
     /// A generator from `seed`.
     pub fn new(seed: u64) -> Self {
         Self(seed)
+    }
+    /// The generator from `seed` after `draws` numbers have been drawn: lets
+    /// parallel workers take disjoint pieces of one stream.
+    pub fn skipped(seed: u64, draws: u64) -> Self {
+        Self(seed.wrapping_add(draws.wrapping_mul(0x9E37_79B9_7F4A_7C15)))
     }
     /// The next number in `[0, 1)`.
     pub fn next_f64(&mut self) -> f64 {
@@ -1437,6 +1443,15 @@ fn shorten_literals(message: &str) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_skipped_generator_continues_the_stream() {
+        let mut one = super::SplitMix64::new(42);
+        let first: Vec<f64> = (0..7).map(|_| one.next_f64()).collect();
+        let mut later = super::SplitMix64::skipped(42, 4);
+        assert_eq!(later.next_f64(), first[4]);
+        assert_eq!(later.next_f64(), first[5]);
+    }
+
     #[test]
     fn a_toml_error_is_placed_at_its_dotted_key() {
         let text = "name = \"x\"\n[muscles.A]\nx0 = [1,\n  2]\n[[conditions]]\naA = 0.5\n";
