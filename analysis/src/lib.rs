@@ -14,6 +14,7 @@
 //! assert!(eq[0].is_stable() && !eq[1].is_stable() && eq[2].is_stable());
 //! ```
 
+pub mod basins;
 pub mod bifurcation;
 pub mod compare;
 pub mod conformance;
