@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+use trilimb_analysis::basins::{BasinSettings, Basins, SliceSpec};
 use trilimb_analysis::bifurcation::joint_report;
 use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
 use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, posture_map};
@@ -371,6 +372,44 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         t,
         "s",
         (!quick).then_some(10.0),
+    ));
+    // Basins of attraction (Exp 2 extreme, reduced, default settings).
+    let basins = Basins::new(exp2.model(), &Reduced, &act, &BasinSettings::default())?;
+    let grid = if quick { 20 } else { 200 };
+    let spec = SliceSpec {
+        axes: [0, 1],
+        // The middle of every joint's range, as `trilimb basins` does.
+        fixed: exp2
+            .model()
+            .joints()
+            .iter()
+            .map(|j| {
+                let (lo, hi) = j.joint_range();
+                0.5 * (lo + hi)
+            })
+            .collect(),
+        grid,
+    };
+    let t = time_once(|| {
+        basins.slice(&spec, &|_| {}).expect("the slice runs");
+    });
+    m.push(measurement(
+        &format!("basins: {grid}x{grid} slice (exp2 extreme)"),
+        t,
+        "s",
+        (!quick).then_some(60.0),
+    ));
+    let samples = if quick { 2_000 } else { 1_000_000 };
+    let t = time_once(|| {
+        basins
+            .monte_carlo(samples, 1, &|_| {})
+            .expect("the samples run");
+    });
+    m.push(measurement(
+        &format!("basins: {samples} Monte-Carlo samples (exp2 extreme)"),
+        t,
+        "s",
+        (!quick).then_some(300.0),
     ));
     let record = BenchRecord {
         quick,

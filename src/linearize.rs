@@ -4,7 +4,7 @@
 //! differences of a discrete step), muscle states included.
 
 use crate::InputError;
-use crate::output::print_json;
+use crate::output::{parse_degrees, print_json};
 use anyhow::Result;
 use serde::Serialize;
 use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
@@ -40,21 +40,7 @@ struct LinearizeRecord {
 }
 
 fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>, InputError> {
-    let v = s
-        .split(',')
-        .map(|x| {
-            let d: f64 = x.trim().parse().map_err(|_| {
-                InputError(format!(
-                    "--at: `{x}` is not a number (`equilibrium` or degrees, comma-separated)"
-                ))
-            })?;
-            if d.is_finite() {
-                Ok(d.to_radians())
-            } else {
-                Err(InputError(format!("--at: {d} is not finite")))
-            }
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let v = parse_degrees(s, "--at")?;
     if v.len() != n {
         return Err(InputError(format!(
             "--at has {} angles; the limb has {n} joints",

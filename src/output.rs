@@ -1,6 +1,7 @@
 //! What the CLI prints and writes: JSON records (schema in the README),
-//! plain-text tables, and atomic file writes.
+//! plain-text tables, and the parsing of angle lists.
 
+use crate::InputError;
 use crate::batch::{Outcome, Plan};
 use anyhow::Result;
 use serde::Serialize;
@@ -255,7 +256,6 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
     s
 }
 
-/// Prints a value as pretty JSON on stdout.
 /// Prints `value` as pretty JSON on stdout with the reproducibility stamp
 /// (`"stamp"`, see [`crate::stamp`]) added to it.
 pub fn print_json<T: Serialize>(value: &T) -> Result<()> {
@@ -326,4 +326,21 @@ pub fn list(json: bool) -> Result<()> {
     }
     println!("backends: {}", rec.backends.join(", "));
     Ok(())
+}
+
+/// Parses `DEG,DEG,...` into radians; errors name `flag`.
+pub fn parse_degrees(s: &str, flag: &str) -> Result<Vec<f64>, InputError> {
+    s.split(',')
+        .map(|x| {
+            let v: f64 = x.trim().parse().map_err(|_| {
+                InputError(format!(
+                    "{flag}: `{x}` is not a number (degrees, comma-separated)"
+                ))
+            })?;
+            if !v.is_finite() {
+                return Err(InputError(format!("{flag}: {v} is not finite")));
+            }
+            Ok(v.to_radians())
+        })
+        .collect()
 }

@@ -2,6 +2,7 @@
 //! the forward model. Schema in the README.
 
 use crate::InputError;
+use crate::output::parse_degrees;
 use crate::output::print_json;
 use anyhow::Result;
 use serde::Serialize;
@@ -9,23 +10,6 @@ use std::collections::BTreeMap;
 use trilimb_analysis::statics::{
     Aim, StaticsSettings, StaticsSolver, StaticsStatus, posture_map, verify,
 };
-
-/// Parses `DEG,DEG,...` into radians.
-fn parse_degrees(s: &str, flag: &str) -> Result<Vec<f64>, InputError> {
-    s.split(',')
-        .map(|x| {
-            let v: f64 = x.trim().parse().map_err(|_| {
-                InputError(format!(
-                    "{flag}: `{x}` is not a number (degrees, comma-separated)"
-                ))
-            })?;
-            if !v.is_finite() {
-                return Err(InputError(format!("{flag}: {v} is not finite")));
-            }
-            Ok(v.to_radians())
-        })
-        .collect()
-}
 
 #[derive(Serialize)]
 struct Verified {

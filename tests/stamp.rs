@@ -80,6 +80,17 @@ fn every_json_command_carries_the_stamp() {
             "--json",
         ],
         vec!["statics", "--target", "150,200,160", "--json"],
+        vec![
+            "basins",
+            "exp2",
+            "--condition",
+            "extreme",
+            "--grid",
+            "2",
+            "--samples",
+            "10",
+            "--json",
+        ],
     ] {
         let v = json(&args);
         assert!(v["stamp"]["commit"].is_string(), "{args:?}: no stamp");
