@@ -14,7 +14,7 @@ fn report(out: &Path, extra: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
-const SECTIONS: [&str; 14] = [
+const SECTIONS: [&str; 15] = [
     "fig2",
     "fig3",
     "fig4",
@@ -25,13 +25,14 @@ const SECTIONS: [&str; 14] = [
     "drift",
     "damping",
     "equilibria",
+    "basins",
     "conformance",
     "cost",
     "statics",
     "tendon",
 ];
 
-const FIGURES: [&str; 10] = [
+const FIGURES: [&str; 11] = [
     "fig2",
     "fig3",
     "fig4",
@@ -40,6 +41,7 @@ const FIGURES: [&str; 10] = [
     "fig7",
     "agreement",
     "drift",
+    "basins",
     "statics_map",
     "tendon",
 ];
@@ -75,6 +77,21 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
             "results.json has no section {s}"
         );
     }
+    // The basin section: six attractors, shares that sum to one, and an
+    // early stop that agreed with the full runs.
+    let b = &results["basins"];
+    assert_eq!(b["attractors"].as_array().unwrap().len(), 6);
+    let total: f64 = b["monte_carlo"]["shares"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["share"].as_f64().unwrap())
+        .sum();
+    assert!((total - 1.0).abs() < 1e-9, "{total}");
+    assert_eq!(
+        b["early_stop_check"]["agree"],
+        b["early_stop_check"]["samples"]
+    );
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     for s in SECTIONS {
         assert!(

@@ -10,6 +10,7 @@
 //! [`generate`] writes into a directory the caller provides; the `trilimb`
 //! binary builds it beside the output and swaps it in only once complete.
 
+mod basins;
 mod crosscheck;
 mod html;
 mod paper;
@@ -144,7 +145,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 14] = [
+    let builders: [(&str, Build); 15] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -155,6 +156,7 @@ pub fn generate(
         ("drift", crosscheck::drift),
         ("damping", crosscheck::damping),
         ("equilibria", crosscheck::equilibria),
+        ("basins", |c, _| basins::basins(c)),
         ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),
         ("statics", crosscheck::statics),

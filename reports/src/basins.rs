@@ -1,0 +1,401 @@
+//! "Basins of attraction": which of Exp 2 extreme's six stable postures
+//! each posture released at rest ends in — a slice over joints 1–2 drawn as
+//! a colour map, each basin's share of the admissible box by Monte Carlo,
+//! and a check of the early stop against full runs.
+
+use crate::html::{self, esc};
+use crate::plot::{self, DrawResult, FigureFile, colour, drawable, save};
+use crate::{Context, ReportError, Section, degs, sig};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use rayon::prelude::*;
+use serde_json::json;
+use std::f64::consts::PI;
+use trilimb_analysis::basins::{BasinSettings, BasinSlice, Basins, Outcome, SliceSpec};
+use trilimb_backends::Reduced;
+use trilimb_backends::scenario::{Scenario, SplitMix64};
+
+/// Basin maps side by side (one per fixed joint-3 angle), with the
+/// equilibria projected onto them and one key.
+struct BasinMaps {
+    panels: Vec<BasinPanel>,
+    /// Outcome names, in [`Outcome::index`] order.
+    names: Vec<String>,
+    /// Stable equilibria `(x°, y°)`, labelled.
+    attractors: Vec<(f64, f64, String)>,
+    /// Unstable equilibria `(x°, y°)`.
+    saddles: Vec<(f64, f64)>,
+}
+
+struct BasinPanel {
+    title: String,
+    slice: BasinSlice,
+}
+
+drawable!(BasinMaps => draw_basin_maps);
+
+/// Basin colours (Okabe–Ito, colour-blind safe; neighbouring basins of Exp 2
+/// get distinct hues).
+const BASIN_COLOURS: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(213, 94, 0),
+    RGBColor(240, 228, 66),
+];
+
+/// Marker colour of attractor `i`.
+fn attractor_colour(i: usize) -> RGBColor {
+    if i < BASIN_COLOURS.len() {
+        BASIN_COLOURS[i]
+    } else {
+        colour(i)
+    }
+}
+
+/// Cell colour of outcome `i` of `k` attractors.
+fn outcome_colour(i: usize, k: usize) -> RGBColor {
+    match i {
+        i if i < k => {
+            let RGBColor(r, g, b) = attractor_colour(i);
+            // Lightened so that the markers stand out.
+            let l = |c: u8| (c as f64 + 0.4 * (255.0 - c as f64)).round() as u8;
+            RGBColor(l(r), l(g), l(b))
+        }
+        i if i == k => RGBColor(200, 200, 200),
+        i if i == k + 1 => RGBColor(60, 60, 60),
+        _ => RGBColor(220, 30, 30),
+    }
+}
+
+fn draw_basin_maps<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, m: &BasinMaps) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let k = m.attractors.len();
+    let width = root.dim_in_pixel().0;
+    let (maps, key) = root.split_horizontally(width - 190);
+    let areas = maps.split_evenly((1, m.panels.len()));
+    for (area, p) in areas.iter().zip(&m.panels) {
+        let s = &p.slice;
+        let g = s.spec.grid;
+        let deg = |v: &[f64]| -> Vec<f64> { v.iter().map(|t| t.to_degrees()).collect() };
+        let (x, y) = (deg(&s.x), deg(&s.y));
+        let half = |v: &[f64]| {
+            if v.len() > 1 {
+                0.5 * (v[1] - v[0])
+            } else {
+                1.0
+            }
+        };
+        let (hx, hy) = (half(&x), half(&y));
+        let mut c = plot::chart(
+            area,
+            &p.title,
+            x[0] - hx..x[g - 1] + hx,
+            y[0] - hy..y[g - 1] + hy,
+            ("joint 1 at release (°)", "joint 2 at release (°)"),
+        )?;
+        c.draw_series(s.outcomes.iter().enumerate().map(|(i, o)| {
+            let (cx, cy) = (x[i % g], y[i / g]);
+            Rectangle::new(
+                [(cx - hx, cy - hy), (cx + hx, cy + hy)],
+                outcome_colour(o.index(k), k).filled(),
+            )
+        }))?;
+        c.draw_series(
+            m.saddles
+                .iter()
+                .map(|&(a, b)| Cross::new((a, b), 6, BLACK.stroke_width(2))),
+        )?;
+        let span = (x[g - 1] - x[0]).max(1.0);
+        for (i, (a, b, label)) in m.attractors.iter().enumerate() {
+            c.draw_series([Circle::new((*a, *b), 8, attractor_colour(i).filled())])?;
+            c.draw_series([Circle::new((*a, *b), 8, BLACK.stroke_width(2))])?;
+            // Of near-coincident projections, the upper one is labelled
+            // above, the others below.
+            let near = |o: &&(f64, f64, String)| {
+                (o.0 - a).abs() < 0.04 * span && (o.1 - b).abs() < 0.04 * span
+            };
+            let upper = m.attractors.iter().filter(near).all(|o| o.1 <= *b);
+            let dy = if upper { 0.035 } else { -0.015 } * span;
+            c.draw_series([Text::new(
+                label.clone(),
+                (*a + 0.02 * span, *b + dy),
+                plot::font(17),
+            )])?;
+        }
+    }
+    // The key: every outcome that occurs, then the markers.
+    let present: Vec<usize> = (0..m.names.len())
+        .filter(|&i| {
+            i < k
+                || m.panels
+                    .iter()
+                    .any(|p| p.slice.outcomes.iter().any(|o| o.index(k) == i))
+        })
+        .collect();
+    let rows = key.split_evenly((present.len() + 4, 1));
+    for (row, &i) in present.iter().enumerate() {
+        let a = &rows[row + 1];
+        a.draw(&Rectangle::new(
+            [(8, 6), (32, 26)],
+            outcome_colour(i, k).filled(),
+        ))?;
+        a.draw(&Text::new(m.names[i].clone(), (40, 8), plot::font(15)))?;
+    }
+    let a = &rows[present.len() + 1];
+    a.draw(&Circle::new((20, 16), 7, BLACK.stroke_width(2)))?;
+    a.draw(&Text::new("stable (projected)", (36, 8), plot::font(15)))?;
+    let a = &rows[present.len() + 2];
+    a.draw(&Cross::new((20, 16), 6, BLACK.stroke_width(2)))?;
+    a.draw(&Text::new("unstable (projected)", (36, 8), plot::font(15)))?;
+    Ok(())
+}
+
+/// The section.
+pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
+    let quick = ctx.options.quick;
+    let (grid, samples, checked) = if quick {
+        (16, 400, 40)
+    } else {
+        (100, 20_000, 300)
+    };
+    let sc = Scenario::builtin("exp2")?;
+    let model = sc.model();
+    let condition = "extreme";
+    let act = sc.condition(condition)?.schedule.at(0.0);
+    let settings = BasinSettings::default();
+    let t = std::time::Instant::now();
+    let basins = Basins::new(model, &Reduced, &act, &settings)?;
+    ctx.time("basins.setup", t.elapsed().as_secs_f64());
+    let k = basins.attractors().len();
+    let names: Vec<String> = Outcome::all(k)
+        .iter()
+        .map(|o| match o {
+            Outcome::Attractor(_) => o.label(),
+            Outcome::JointLimit => "joint limit".into(),
+            Outcome::Unsettled => "unsettled".into(),
+            Outcome::Failed => "failed".into(),
+        })
+        .collect();
+    // Joint 3 near each group of equilibria's third angle (82–85° and
+    // 231–246°), joints 1 and 2 over their ranges.
+    let joint3 = [85.0f64, 240.0];
+    ctx.progress
+        .begin("basins", (joint3.len() * grid * grid + samples) as u64);
+    let tick = |d: usize| {
+        for _ in 0..d {
+            ctx.progress.tick();
+        }
+    };
+    let slices = joint3
+        .iter()
+        .map(|&t3| {
+            basins.slice(
+                &SliceSpec {
+                    axes: [0, 1],
+                    fixed: vec![PI, PI, t3.to_radians()],
+                    grid,
+                },
+                &tick,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mc = basins.monte_carlo(samples, 1, &tick)?;
+    ctx.time(
+        "basins.slices",
+        slices.iter().map(|s| s.cost.wall_s).sum::<f64>(),
+    );
+    ctx.time("basins.monte_carlo", mc.cost.wall_s);
+
+    // The early stop against full 60-s runs at rtol 1e-8 from the same starts.
+    let mut full = BasinSettings {
+        early_stop: false,
+        ..settings.clone()
+    };
+    full.solver.rtol = 1e-8;
+    full.solver.atol = 1e-10;
+    let reference = Basins::new(model, &Reduced, &act, &full)?;
+    let ranges: Vec<(f64, f64)> = model.joints().iter().map(|j| j.joint_range()).collect();
+    let starts: Vec<Vec<f64>> = (0..checked)
+        .map(|i| {
+            let mut r = SplitMix64::skipped(77, (i * ranges.len()) as u64);
+            ranges
+                .iter()
+                .map(|&(lo, hi)| lo + (hi - lo) * r.next_f64())
+                .collect()
+        })
+        .collect();
+    let t = std::time::Instant::now();
+    let pairs = starts
+        .par_iter()
+        .map(|s| Ok((basins.classify(s)?, reference.classify(s)?)))
+        .collect::<Result<Vec<_>, trilimb_analysis::AnalysisError>>()?;
+    ctx.time("basins.check", t.elapsed().as_secs_f64());
+    let agree = pairs.iter().filter(|(a, b)| a.outcome == b.outcome).count();
+    let per_run = |total: u64| total as f64 / checked as f64;
+    let rhs_early = per_run(pairs.iter().map(|p| p.0.cost.rhs_evals).sum());
+    let rhs_full = per_run(pairs.iter().map(|p| p.1.cost.rhs_evals).sum());
+
+    // Figure.
+    let project = |theta: &[f64]| (theta[0].to_degrees(), theta[1].to_degrees());
+    let map = BasinMaps {
+        panels: slices
+            .iter()
+            .map(|s| BasinPanel {
+                title: format!("joint 3 at {:.0}°", s.spec.fixed[2].to_degrees()),
+                slice: s.clone(),
+            })
+            .collect(),
+        names: names.clone(),
+        attractors: basins
+            .attractors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let (x, y) = project(&a.equilibrium.theta);
+                (x, y, Outcome::Attractor(i).label())
+            })
+            .collect(),
+        saddles: basins
+            .unstable()
+            .iter()
+            .map(|e| project(&e.theta))
+            .collect(),
+    };
+    save(ctx.dir, "basins", (1500, 700), &map)?;
+    let fig = FigureFile::new(
+        "basins",
+        &format!(
+            "Where Exp 2 extreme's limb, released at rest, comes to rest: {grid}×{grid} grids over joints 1 and 2 with joint 3 at 85° and at 240° (near the two groups of equilibria's third angle); the equilibria, which have their own joint-3 angles, projected onto the plane."
+        ),
+    );
+
+    // Shares.
+    // Fraction of each slice's cells per outcome.
+    let slice_shares: Vec<Vec<f64>> = slices
+        .iter()
+        .map(|sl| {
+            let mut counts = vec![0usize; k + 3];
+            for o in &sl.outcomes {
+                counts[o.index(k)] += 1;
+            }
+            let cells = sl.outcomes.len() as f64;
+            counts.iter().map(|&c| c as f64 / cells).collect()
+        })
+        .collect();
+    let fmt_deg = |v: &[f64]| {
+        v.iter()
+            .map(|t| format!("{:.2}", t.to_degrees()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut rows = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let share = &mc.shares[i];
+        if i >= k && share.count == 0 && slice_shares.iter().all(|sh| sh[i] == 0.0) {
+            continue;
+        }
+        let (eq, slowest, reach) = match basins.attractors().get(i) {
+            Some(a) => (
+                fmt_deg(&a.equilibrium.theta),
+                format!("{:.4}", a.equilibrium.eigenvalues[0].re),
+                fmt_deg(&a.rest_reach),
+            ),
+            None => ("—".into(), "—".into(), "—".into()),
+        };
+        let mut row = vec![esc(name), eq, slowest, reach];
+        row.extend(slice_shares.iter().map(|sh| format!("{:.4}", sh[i])));
+        row.push(format!(
+            "{:.4} ({:.4}–{:.4})",
+            share.share, share.ci95[0], share.ci95[1]
+        ));
+        rows.push(row);
+    }
+    let mut h = html::para(&format!(
+        "Exp 2's limb under extreme co-contraction has {k} stable equilibria (and {} unstable ones). Which one a posture released at rest ends in is its basin of attraction. Each stable equilibrium gets a capture region: an ellipsoid in the state space [θ, ω] from a quadratic Lyapunov function of its linearisation (AᵀP + PA = −Q, the rates' weight in Q chosen for the largest region), its level the largest on which V̇ < 0 along {} sampled rays, halved in radius for safety. A run ends as soon as it enters one; the runs use rtol {:e}, with at most {} s each. The slice releases the limb from a grid over joints 1 and 2; the Monte Carlo from {samples} postures uniform over the whole admissible box (every joint in its muscles' range), with Wilson 95 % intervals.",
+        basins.unstable().len(),
+        settings.capture.rays,
+        settings.solver.rtol,
+        settings.max_duration,
+    ));
+    h.push_str(&html::figure(&fig));
+    let slice_headers: Vec<String> = joint3
+        .iter()
+        .map(|t| format!("slice share, joint 3 at {t:.0}°"))
+        .collect();
+    let mut headers = vec![
+        "outcome",
+        "equilibrium (°)",
+        "slowest Re λ (1/s)",
+        "capture reach at rest (°)",
+    ];
+    headers.extend(slice_headers.iter().map(String::as_str));
+    headers.push("Monte-Carlo share of the box (95 % CI)");
+    h.push_str(&html::table(&headers, &rows));
+    let agreement = format!(
+        "Early stop against full 60-s runs at rtol 1e-8 from {checked} further random postures: the same equilibrium for {agree} of {checked}, at {rhs_early:.0} right-hand sides per run instead of {rhs_full:.0} ({:.1} % of the work). Runs were captured after {:.2} s of simulated time on average (Monte Carlo).",
+        100.0 * rhs_early / rhs_full,
+        mc.cost.simulated_s / mc.cost.runs as f64,
+    );
+    if agree == checked {
+        h.push_str(&html::para(&agreement));
+    } else {
+        h.push_str(&html::differs(&agreement));
+    }
+    let results = json!({
+        "scenario": "exp2",
+        "condition": condition,
+        "backend": "reduced",
+        "settings": {
+            "rtol": settings.solver.rtol,
+            "atol": settings.solver.atol,
+            "max_duration_s": settings.max_duration,
+            "capture_rays": settings.capture.rays,
+            "capture_safety": settings.capture.safety,
+        },
+        "attractors": basins.attractors().iter().enumerate().map(|(i, a)| json!({
+            "label": Outcome::Attractor(i).label(),
+            "theta_deg": degs(&a.equilibrium.theta),
+            "capture_reach_deg": degs(&a.rest_reach),
+        })).collect::<Vec<_>>(),
+        "unstable_count": basins.unstable().len(),
+        "slices": slices.iter().zip(&slice_shares).map(|(sl, sh)| json!({
+            "axes": [1, 2],
+            "joint3_deg": sig(sl.spec.fixed[2].to_degrees()),
+            "grid": grid,
+            "shares": Outcome::all(k).iter().zip(sh).map(|(o, &x)| json!({
+                "outcome": o.label(),
+                "share": sig(x),
+            })).collect::<Vec<_>>(),
+            "rhs_per_run": sig(sl.cost.rhs_evals as f64 / sl.cost.runs as f64),
+        })).collect::<Vec<_>>(),
+        "monte_carlo": {
+            "samples": samples,
+            "seed": mc.seed,
+            "shares": mc.shares.iter().map(|s| json!({
+                "outcome": s.outcome.label(),
+                "count": s.count,
+                "share": sig(s.share),
+                "ci95": [sig(s.ci95[0]), sig(s.ci95[1])],
+            })).collect::<Vec<_>>(),
+            "mean_simulated_s": sig(mc.cost.simulated_s / mc.cost.runs as f64),
+            "rhs_per_run": sig(mc.cost.rhs_evals as f64 / mc.cost.runs as f64),
+        },
+        "early_stop_check": {
+            "samples": checked,
+            "agree": agree,
+            "rhs_per_run_early": sig(rhs_early),
+            "rhs_per_run_full": sig(rhs_full),
+        },
+    });
+    Ok(Section {
+        key: "basins",
+        title: "Basins of attraction".into(),
+        html: h,
+        figures: vec![fig],
+        results,
+    })
+}
