@@ -1,6 +1,9 @@
 //! Equilibria of the isolated joint (budget: 50 µs), the full Fig 5A map,
 //! the fold curve with its cusp (budget: 1 s), one statics solve (budget:
-//! 200 µs) and a 50×50 posture map (budget: 10 s).
+//! 200 µs), a 50×50 posture map (budget: 10 s), and basins of attraction:
+//! the capture regions, one classified start and 1000 Monte-Carlo samples
+//! (the budgets, 200×200 starts in 60 s and 10⁶ samples in 5 min, are
+//! `trilimb bench`'s).
 //!
 //! `cargo bench -p trilimb-analysis`
 
@@ -67,5 +70,31 @@ fn statics(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(all, benches, statics);
+fn basins(c: &mut Criterion) {
+    use trilimb_analysis::basins::{BasinSettings, Basins};
+    use trilimb_backends::Reduced;
+    let exp2 = Scenario::builtin("exp2").unwrap();
+    let act = exp2.condition("extreme").unwrap().schedule.at(0.0);
+    let settings = BasinSettings::default();
+    let mut g = c.benchmark_group("basins");
+    g.sample_size(10);
+    g.bench_function("equilibria and capture regions (exp2 extreme)", |b| {
+        b.iter(|| Basins::new(exp2.model(), &Reduced, black_box(&act), &settings).unwrap())
+    });
+    let basins = Basins::new(exp2.model(), &Reduced, &act, &settings).unwrap();
+    let pi = std::f64::consts::PI;
+    g.bench_function("one start classified (exp2 extreme)", |b| {
+        b.iter(|| {
+            basins
+                .classify(black_box(&[0.8 * pi, 1.2 * pi, pi]))
+                .unwrap()
+        })
+    });
+    g.bench_function("1000 Monte-Carlo samples (exp2 extreme)", |b| {
+        b.iter(|| basins.monte_carlo(1000, black_box(1), &|_| {}).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(all, benches, statics, basins);
 criterion_main!(all);

@@ -390,6 +390,10 @@ fn largest_decrease_radius(
     };
     let mut x = vec![0.0; d];
     let mut f = vec![0.0; d];
+    // The equilibrium is exact only to its solver's tolerance: measure V̇
+    // with f(x) − f(x*), or the residual f(x*) would dominate next to x*.
+    let mut f_centre = vec![0.0; d];
+    eq.derivative(act, centre, &mut f_centre).ok()?;
     let mut smallest = f64::INFINITY;
     for ray in 0..settings.rays + 2 * d {
         // The whitened axes first, then random directions.
@@ -433,7 +437,7 @@ fn largest_decrease_radius(
                 for i in 0..d {
                     let mut pf = 0.0;
                     for m in 0..d {
-                        pf += p[(i, m)] * f[m];
+                        pf += p[(i, m)] * (f[m] - f_centre[m]);
                     }
                     v_dot += (x[i] - centre[i]) * pf;
                 }

@@ -121,7 +121,10 @@ pub(crate) fn integrate<D: Dynamics>(dynamics: &D, y0: Vec<f64>, run: &Run) -> T
             evals: &evals,
             stop: run.stop.as_deref(),
             settled: &settled,
-            joint: vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()],
+            joint: match run.stop {
+                Some(_) => vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()],
+                None => Vec::new(),
+            },
         };
         let span = t1 - segment.t0;
         // Dense output only when a sample falls inside the piece (a run

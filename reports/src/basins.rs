@@ -183,13 +183,8 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
     // Joint 3 near each group of equilibria's third angle (82–85° and
     // 231–246°), joints 1 and 2 over their ranges.
     let joint3 = [85.0f64, 240.0];
-    ctx.progress
-        .begin("basins", (joint3.len() * grid * grid + samples) as u64);
-    let tick = |d: usize| {
-        for _ in 0..d {
-            ctx.progress.tick();
-        }
-    };
+    // The page's progress bar counts sections: these runs are not ticked.
+    let tick = |_: usize| {};
     let slices = joint3
         .iter()
         .map(|&t3| {
