@@ -97,11 +97,22 @@ where
             y[0] - hy..y[g - 1] + hy,
             ("joint 1 at release (°)", "joint 2 at release (°)"),
         )?;
-        c.draw_series(s.outcomes.iter().enumerate().map(|(i, o)| {
-            let (cx, cy) = (x[i % g], y[i / g]);
+        // One rectangle per run of equal cells in a row (a 1.7 MB SVG of
+        // single cells shrinks ~20×, and shows no seams between them).
+        let mut runs = Vec::new();
+        for (row, cells) in s.outcomes.chunks(g).enumerate() {
+            let mut start = 0;
+            for col in 1..=g {
+                if col == g || cells[col] != cells[start] {
+                    runs.push((row, start, col - 1, cells[start].index(k)));
+                    start = col;
+                }
+            }
+        }
+        c.draw_series(runs.iter().map(|&(row, first, last, i)| {
             Rectangle::new(
-                [(cx - hx, cy - hy), (cx + hx, cy + hy)],
-                outcome_colour(o.index(k), k).filled(),
+                [(x[first] - hx, y[row] - hy), (x[last] + hx, y[row] + hy)],
+                outcome_colour(i, k).filled(),
             )
         }))?;
         c.draw_series(
@@ -143,14 +154,14 @@ where
             [(8, 6), (32, 26)],
             outcome_colour(i, k).filled(),
         ))?;
-        a.draw(&Text::new(m.names[i].clone(), (40, 8), plot::font(15)))?;
+        a.draw(&Text::new(m.names[i].clone(), (40, 6), plot::font(18)))?;
     }
     let a = &rows[present.len() + 1];
     a.draw(&Circle::new((20, 16), 7, BLACK.stroke_width(2)))?;
-    a.draw(&Text::new("stable (projected)", (36, 8), plot::font(15)))?;
+    a.draw(&Text::new("stable (projected)", (36, 6), plot::font(16)))?;
     let a = &rows[present.len() + 2];
     a.draw(&Cross::new((20, 16), 6, BLACK.stroke_width(2)))?;
-    a.draw(&Text::new("unstable (projected)", (36, 8), plot::font(15)))?;
+    a.draw(&Text::new("unstable (projected)", (36, 6), plot::font(16)))?;
     Ok(())
 }
 
