@@ -14,21 +14,49 @@ use trilimb_analysis::basins::{
 };
 use trilimb_backends::backend_by_name;
 
-/// The command line's choices.
-pub struct Options<'a> {
-    pub scenario: &'a str,
-    pub condition: &'a str,
-    pub backend: &'a str,
-    pub grid: usize,
-    pub samples: usize,
-    pub axes: &'a str,
-    pub fixed: Option<&'a str>,
-    pub seed: u64,
-    pub max_duration: f64,
-    pub rtol: f64,
-    pub safety: f64,
-    pub full_runs: bool,
-    pub json: bool,
+/// `trilimb basins`' options.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Built-in scenario name or path to a scenario file.
+    scenario: String,
+    /// The condition (constant activations).
+    #[arg(long)]
+    condition: String,
+    /// Backend name.
+    #[arg(long, default_value = "reduced")]
+    backend: String,
+    /// Cells per axis of the slice (0: no slice).
+    #[arg(long, default_value_t = 50)]
+    grid: usize,
+    /// Monte-Carlo samples over the admissible box (0: none).
+    #[arg(long, default_value_t = 10_000)]
+    samples: usize,
+    /// The slice's two joints, 1-based.
+    #[arg(long, default_value = "1,2")]
+    axes: String,
+    /// Every joint's angle in degrees (the axes' are ignored); default:
+    /// the middle of each joint's range.
+    #[arg(long, allow_hyphen_values = true)]
+    fixed: Option<String>,
+    /// Seed of the Monte-Carlo samples.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Longest simulated time per run (s).
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
+    max_duration: f64,
+    /// Relative tolerance of the runs (atol is 1e-2 of it).
+    #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
+    rtol: f64,
+    /// Capture regions' radius as a fraction of the estimate, in (0, 1].
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    safety: f64,
+    /// Run every start the full --max-duration (no early stop) and classify
+    /// its final state.
+    #[arg(long)]
+    full_runs: bool,
+    /// Print JSON on stdout (schema in the README).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Serialize)]
@@ -204,12 +232,12 @@ fn mc_record(m: &BasinShares) -> MonteCarloRecord {
 }
 
 /// `trilimb basins`.
-pub fn basins(o: &Options) -> Result<()> {
-    let sc = crate::stamp::load(o.scenario).map_err(InputError::from)?;
+pub fn basins(o: &Args) -> Result<()> {
+    let sc = crate::stamp::load(&o.scenario).map_err(InputError::from)?;
     let model = sc.model();
     let n = model.n();
     let cond = sc
-        .condition(o.condition)
+        .condition(&o.condition)
         .map_err(|e| InputError(format!("--condition: {e}")))?;
     if !cond.schedule.is_constant() {
         return Err(InputError(format!(
@@ -219,7 +247,7 @@ pub fn basins(o: &Options) -> Result<()> {
         .into());
     }
     let act = cond.schedule.at(0.0);
-    let backend = backend_by_name(o.backend)
+    let backend = backend_by_name(&o.backend)
         .ok_or_else(|| InputError(format!("--backend: unknown backend `{}`", o.backend)))?;
     if n < 2 && o.grid > 0 {
         return Err(InputError(format!(
@@ -229,11 +257,11 @@ pub fn basins(o: &Options) -> Result<()> {
         .into());
     }
     let axes = if o.grid > 0 {
-        parse_axes(o.axes, n)?
+        parse_axes(&o.axes, n)?
     } else {
         [0, 1]
     };
-    let fixed = match o.fixed {
+    let fixed = match &o.fixed {
         Some(f) => {
             let v = parse_degrees(f, "--fixed")?;
             if v.len() != n {
@@ -245,14 +273,7 @@ pub fn basins(o: &Options) -> Result<()> {
             }
             v
         }
-        None => model
-            .joints()
-            .iter()
-            .map(|j| {
-                let (lo, hi) = j.joint_range();
-                0.5 * (lo + hi)
-            })
-            .collect(),
+        None => SliceSpec::through_middle(model, axes, 0).fixed,
     };
     if !(o.rtol > 0.0 && o.rtol < 1.0) {
         return Err(InputError(format!(

@@ -376,20 +376,7 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
     // Basins of attraction (Exp 2 extreme, reduced, default settings).
     let basins = Basins::new(exp2.model(), &Reduced, &act, &BasinSettings::default())?;
     let grid = if quick { 20 } else { 200 };
-    let spec = SliceSpec {
-        axes: [0, 1],
-        // The middle of every joint's range, as `trilimb basins` does.
-        fixed: exp2
-            .model()
-            .joints()
-            .iter()
-            .map(|j| {
-                let (lo, hi) = j.joint_range();
-                0.5 * (lo + hi)
-            })
-            .collect(),
-        grid,
-    };
+    let spec = SliceSpec::through_middle(exp2.model(), [0, 1], grid);
     let t = time_once(|| {
         basins.slice(&spec, &|_| {}).expect("the slice runs");
     });

@@ -106,48 +106,7 @@ enum Command {
     },
     /// Basins of attraction under one condition: which stable equilibrium
     /// each posture at rest reaches, on a 2-D slice and by Monte Carlo.
-    Basins {
-        /// Built-in scenario name or path to a scenario file.
-        scenario: String,
-        /// The condition (constant activations).
-        #[arg(long)]
-        condition: String,
-        /// Backend name.
-        #[arg(long, default_value = "reduced")]
-        backend: String,
-        /// Cells per axis of the slice (0: no slice).
-        #[arg(long, default_value_t = 50)]
-        grid: usize,
-        /// Monte-Carlo samples over the admissible box (0: none).
-        #[arg(long, default_value_t = 10_000)]
-        samples: usize,
-        /// The slice's two joints, 1-based.
-        #[arg(long, default_value = "1,2")]
-        axes: String,
-        /// Every joint's angle in degrees (the axes' are ignored); default:
-        /// the middle of each joint's range.
-        #[arg(long, allow_hyphen_values = true)]
-        fixed: Option<String>,
-        /// Seed of the Monte-Carlo samples.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Longest simulated time per run (s).
-        #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
-        max_duration: f64,
-        /// Relative tolerance of the runs (atol is 1e-2 of it).
-        #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
-        rtol: f64,
-        /// Capture regions' radius as a fraction of the estimate, in (0, 1].
-        #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
-        safety: f64,
-        /// Run every start the full --max-duration (no early stop) and
-        /// classify its final state.
-        #[arg(long)]
-        full_runs: bool,
-        /// Print JSON on stdout (schema in the README).
-        #[arg(long)]
-        json: bool,
-    },
+    Basins(basins::Args),
     /// Numerical continuation: branches, folds, branch points and cusps.
     Continuation {
         /// Built-in scenario name or path to a scenario file.
@@ -352,35 +311,7 @@ fn run(cli: Cli) -> Result<()> {
             condition,
             json,
         } => analyze::equilibria(&scenario, condition.as_deref(), json),
-        Command::Basins {
-            scenario,
-            condition,
-            backend,
-            grid,
-            samples,
-            axes,
-            fixed,
-            seed,
-            max_duration,
-            rtol,
-            safety,
-            full_runs,
-            json,
-        } => basins::basins(&basins::Options {
-            scenario: &scenario,
-            condition: &condition,
-            backend: &backend,
-            grid,
-            samples,
-            axes: &axes,
-            fixed: fixed.as_deref(),
-            seed,
-            max_duration,
-            rtol,
-            safety,
-            full_runs,
-            json,
-        }),
+        Command::Basins(args) => basins::basins(&args),
         Command::Continuation { scenario, json } => analyze::continuation(&scenario, json),
         Command::Linearize {
             scenario,

@@ -1,20 +1,9 @@
 //! Bad input: one line naming the file, the field and the allowed range,
 //! exit code 2, nothing on stdout.
 
+mod common;
+use common::trilimb;
 use std::path::Path;
-use std::process::Command;
-
-fn trilimb(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// Exp 1's file with `from` replaced by `to`.
 fn exp1_with(from: &str, to: &str) -> String {

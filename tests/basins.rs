@@ -3,9 +3,10 @@
 //! with full runs, the mirror symmetry of Fig 4's balanced joint, and the
 //! `trilimb basins` command.
 
+mod common;
+use common::trilimb;
 use nalgebra::DVector;
 use std::f64::consts::PI;
-use std::process::Command;
 use std::sync::Arc;
 use trilimb_analysis::basins::{BasinSettings, Basins, Outcome, SliceSpec, wilson95};
 use trilimb_backends::scenario::{Scenario, SplitMix64};
@@ -233,18 +234,6 @@ fn monte_carlo_and_slices_do_not_depend_on_the_thread_count() {
     assert_eq!(s1.outcomes.len(), 81);
     let (lo, hi) = sc.model().joints()[0].joint_range();
     assert!((s1.x[0] - (lo + (hi - lo) / 18.0)).abs() < 1e-12);
-}
-
-fn trilimb(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -216,6 +216,22 @@ pub struct SliceSpec {
     pub grid: usize,
 }
 
+impl SliceSpec {
+    /// The slice over joints `axes` with every other joint at the middle of
+    /// its admissible range.
+    pub fn through_middle(model: &LimbModel, axes: [usize; 2], grid: usize) -> Self {
+        let fixed = model
+            .joints()
+            .iter()
+            .map(|j| {
+                let (lo, hi) = j.joint_range();
+                0.5 * (lo + hi)
+            })
+            .collect();
+        Self { axes, fixed, grid }
+    }
+}
+
 /// A basin map over two joints.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BasinSlice {
