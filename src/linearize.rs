@@ -40,7 +40,8 @@ struct LinearizeRecord {
 }
 
 fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>, InputError> {
-    let v = parse_degrees(s, "--at")?;
+    let v =
+        parse_degrees(s, "--at").map_err(|e| InputError(format!("{} or `equilibrium`", e.0)))?;
     if v.len() != n {
         return Err(InputError(format!(
             "--at has {} angles; the limb has {n} joints",

@@ -6,7 +6,8 @@
 //! solves the Lyapunov equation `AᵀP + PA = −Q` of the linearisation `A` at
 //! `x*` (`Q` diagonal; the rates' weight is chosen for the largest region),
 //! and `c` is the largest level on which the nonlinear `V̇ = 2(x − x*)ᵀ
-//! P f(x)` is negative along sampled rays (the quadratic Lyapunov estimate of
+//! P (f(x) − f(x*))` is negative along sampled rays (`f(x*)` is the
+//! equilibrium's round-off residual; the quadratic Lyapunov estimate of
 //! the region of attraction, Khalil, *Nonlinear Systems*, §8.2), shrunk by a
 //! safety factor. A run ends as soon as its state enters a capture region
 //! ([`SettleStop`]); one that never does runs its full duration and is
