@@ -41,9 +41,10 @@ pub struct Args {
     /// Seed of the Monte-Carlo samples.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Longest simulated time per run (s).
-    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
-    max_duration: f64,
+    /// Longest simulated time per run (s); default 60, or 30 time constants
+    /// of the slowest attractor's slowest mode if longer.
+    #[arg(long, allow_negative_numbers = true)]
+    max_duration: Option<f64>,
     /// Relative tolerance of the runs (atol is 1e-2 of it).
     #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
     rtol: f64,
@@ -335,7 +336,7 @@ pub fn basins(o: &Args) -> Result<()> {
         backend: backend.name().to_string(),
         activations: act.clone(),
         settings: SettingsRecord {
-            max_duration_s: settings.max_duration,
+            max_duration_s: basins.max_duration(),
             rtol: settings.solver.rtol,
             atol: settings.solver.atol,
             early_stop: settings.early_stop,

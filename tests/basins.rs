@@ -179,7 +179,11 @@ fn fig4s_balanced_joint_has_mirror_image_basins() {
         (deg[0] - 75.67).abs() < 0.01 && (deg[1] - 284.33).abs() < 0.01,
         "{deg:?}"
     );
-    let mc = b.monte_carlo(400, 3, &|_| {}).unwrap();
+    // Lightly damped (slowest Re λ = −0.066/s): the runs' cap grows to 30
+    // time constants, so every sample settles (at 60 s, 2 of 400 did not).
+    let slowest = -b.attractors()[0].equilibrium.eigenvalues[0].re;
+    assert!((b.max_duration() - 30.0 / slowest).abs() < 1e-9 && b.max_duration() > 400.0);
+    let mc = b.monte_carlo(400, 1, &|_| {}).unwrap();
     let mirror = |o: Outcome| match o {
         Outcome::Attractor(k) => Outcome::Attractor(1 - k),
         o => o,

@@ -59,8 +59,10 @@ impl Default for CaptureSettings {
 /// Settings of a basin computation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BasinSettings {
-    /// Longest simulated time of one run (s). Default 60.
-    pub max_duration: f64,
+    /// Longest simulated time of one run (s). Default `None`: 60 s, or 30
+    /// time constants of the slowest attractor's slowest mode if that is
+    /// longer (lightly damped limbs take long to settle).
+    pub max_duration: Option<f64>,
     /// End runs in capture regions (default true). With `false` every run
     /// takes `max_duration` and is classified by its final state: slower, and
     /// a check on the early stop.
@@ -79,7 +81,7 @@ pub struct BasinSettings {
 impl Default for BasinSettings {
     fn default() -> Self {
         Self {
-            max_duration: 60.0,
+            max_duration: None,
             early_stop: true,
             solver: SolverSettings {
                 rtol: 1e-4,
@@ -99,8 +101,10 @@ impl BasinSettings {
                 "basins: {field} = {value} is out of range: must be {allowed}"
             )))
         };
-        if !(self.max_duration.is_finite() && self.max_duration > 0.0) {
-            return bad("max_duration", self.max_duration, "> 0 and finite");
+        if let Some(d) = self.max_duration
+            && !(d.is_finite() && d > 0.0)
+        {
+            return bad("max_duration", d, "> 0 and finite");
         }
         let c = &self.capture;
         if c.rays == 0 {
@@ -520,6 +524,14 @@ impl<'a> Basins<'a> {
             })
             .collect::<Result<Vec<_>, AnalysisError>>()?;
         let n = model.n();
+        let duration = settings.max_duration.unwrap_or_else(|| {
+            // 30 time constants of the slowest mode of any attractor.
+            let slowest = attractors
+                .iter()
+                .map(|a| -a.equilibrium.eigenvalues[0].re)
+                .fold(f64::INFINITY, f64::min);
+            (30.0 / slowest).clamp(60.0, 1e5)
+        });
         let stop = settings.early_stop.then(|| {
             Arc::new(SettleStop {
                 regions: attractors.iter().map(|a| a.region.clone()).collect(),
@@ -528,9 +540,9 @@ impl<'a> Basins<'a> {
         let template = Run {
             initial: LimbState::at_rest(vec![std::f64::consts::PI; n]),
             activation: ActivationSchedule::constant(act.to_vec())?,
-            duration: settings.max_duration,
+            duration,
             // Only the end matters: two samples.
-            sample_interval: settings.max_duration,
+            sample_interval: duration,
             store_every: 1,
             solver: settings.solver,
             stop,
@@ -555,6 +567,12 @@ impl<'a> Basins<'a> {
     /// boundaries).
     pub fn unstable(&self) -> &[Equilibrium] {
         &self.unstable
+    }
+
+    /// The longest simulated time of a run (s): the settings' or the
+    /// automatic one.
+    pub fn max_duration(&self) -> f64 {
+        self.template.duration
     }
 
     /// The activations.

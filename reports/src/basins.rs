@@ -325,7 +325,7 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
         basins.unstable().len(),
         settings.capture.rays,
         settings.solver.rtol,
-        settings.max_duration,
+        basins.max_duration(),
     ));
     h.push_str(&html::figure(&fig));
     let slice_headers: Vec<String> = joint3
@@ -358,7 +358,7 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
         "settings": {
             "rtol": settings.solver.rtol,
             "atol": settings.solver.atol,
-            "max_duration_s": settings.max_duration,
+            "max_duration_s": basins.max_duration(),
             "capture_rays": settings.capture.rays,
             "capture_safety": settings.capture.safety,
         },
