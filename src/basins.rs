@@ -10,7 +10,7 @@ use anyhow::Result;
 use serde::Serialize;
 use trilimb_analysis::AnalysisError;
 use trilimb_analysis::basins::{
-    BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec,
+    BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
 };
 use trilimb_backends::backend_by_name;
 
@@ -191,10 +191,7 @@ fn parse_axes(s: &str, n: usize) -> Result<[usize; 2], InputError> {
 
 fn slice_record(s: &BasinSlice, k: usize) -> SliceRecord {
     let g = s.spec.grid;
-    let mut counts = vec![0usize; k + 3];
-    for o in &s.outcomes {
-        counts[o.index(k)] += 1;
-    }
+    let counts = tally(&s.outcomes, k);
     SliceRecord {
         axes: [s.spec.axes[0] + 1, s.spec.axes[1] + 1],
         fixed_deg: degrees(&s.spec.fixed),

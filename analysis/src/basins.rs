@@ -279,6 +279,16 @@ pub struct BasinShares {
     pub cost: BasinCost,
 }
 
+/// How many of `outcomes` fall on each outcome of `k` attractors, in
+/// [`Outcome::index`] order.
+pub fn tally(outcomes: &[Outcome], k: usize) -> Vec<usize> {
+    let mut counts = vec![0usize; k + 3];
+    for o in outcomes {
+        counts[o.index(k)] += 1;
+    }
+    counts
+}
+
 /// The Wilson score interval at 95 % for `count` successes in `n` trials.
 pub fn wilson95(count: usize, n: usize) -> [f64; 2] {
     if n == 0 {
@@ -302,25 +312,47 @@ pub fn wilson95(count: usize, n: usize) -> [f64; 2] {
 /// Solves the Lyapunov equation `AᵀP + PA = −Q` for symmetric `P` (by the
 /// Kronecker form; `A` is at most 40 × 40). `None` if it is singular.
 pub fn lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let d = a.nrows();
-    if d > 40 || a.ncols() != d || q.shape() != (d, d) {
-        return None;
-    }
-    // Column-major vec: vec(AᵀP) = (I ⊗ Aᵀ) vec P, vec(PA) = (Aᵀ ⊗ I) vec P.
-    let mut k = DMatrix::zeros(d * d, d * d);
-    for j in 0..d {
-        for i in 0..d {
-            let row = i + j * d;
-            for m in 0..d {
-                k[(row, m + j * d)] += a[(m, i)];
-                k[(row, i + m * d)] += a[(m, j)];
+    Lyapunov::new(a)?.solve(q)
+}
+
+/// The Lyapunov operator `P ↦ AᵀP + PA` of one `A`, factored once so that
+/// several `Q` cost one back-substitution each.
+struct Lyapunov {
+    d: usize,
+    lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+}
+
+impl Lyapunov {
+    fn new(a: &DMatrix<f64>) -> Option<Self> {
+        let d = a.nrows();
+        if d > 40 || a.ncols() != d {
+            return None;
+        }
+        // Column-major vec: vec(AᵀP) = (I ⊗ Aᵀ) vec P, vec(PA) = (Aᵀ ⊗ I) vec P.
+        let mut k = DMatrix::zeros(d * d, d * d);
+        for j in 0..d {
+            for i in 0..d {
+                let row = i + j * d;
+                for m in 0..d {
+                    k[(row, m + j * d)] += a[(m, i)];
+                    k[(row, i + m * d)] += a[(m, j)];
+                }
             }
         }
+        Some(Self { d, lu: k.lu() })
     }
-    let rhs = DVector::from_iterator(d * d, q.iter().map(|v| -v));
-    let p = k.lu().solve(&rhs)?;
-    let p = DMatrix::from_column_slice(d, d, p.as_slice());
-    Some((&p + p.transpose()) * 0.5)
+
+    /// `P` with `AᵀP + PA = −Q`, symmetrised; `None` if singular.
+    fn solve(&self, q: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let d = self.d;
+        if q.shape() != (d, d) {
+            return None;
+        }
+        let rhs = DVector::from_iterator(d * d, q.iter().map(|v| -v));
+        let p = self.lu.solve(&rhs)?;
+        let p = DMatrix::from_column_slice(d, d, p.as_slice());
+        Some((&p + p.transpose()) * 0.5)
+    }
 }
 
 /// Weights of the rates in the Lyapunov equation's `Q = diag(I, w I, I)`
@@ -351,18 +383,20 @@ pub fn capture_region(
         .chain(states.iter().copied())
         .collect();
     let mut best: Option<(f64, DMatrix<f64>, f64)> = None;
+    let no_lyapunov = || {
+        AnalysisError::Setup(format!(
+            "basins: no Lyapunov function at the equilibrium {} (state dimension {d}, at most 40)",
+            degrees(theta)
+        ))
+    };
+    let operator = Lyapunov::new(&lin.a).ok_or_else(no_lyapunov)?;
     for w in RATE_WEIGHTS {
         let q = DMatrix::from_fn(d, d, |i, j| match (i == j, (n..2 * n).contains(&i)) {
             (false, _) => 0.0,
             (true, true) => w,
             (true, false) => 1.0,
         });
-        let p = lyapunov(&lin.a, &q).ok_or_else(|| {
-            AnalysisError::Setup(format!(
-                "basins: no Lyapunov function at the equilibrium {} (state dimension {d}, at most 40)",
-                degrees(theta)
-            ))
-        })?;
+        let p = operator.solve(&q).ok_or_else(no_lyapunov)?;
         let Some(radius) = largest_decrease_radius(&eq, act, model, &centre, &p, settings) else {
             continue;
         };
@@ -735,6 +769,22 @@ impl<'a> Basins<'a> {
         })
     }
 
+    /// Monte-Carlo sample `i` from `seed`: every joint uniform in its open
+    /// range, from draws `n·i … n·i + n − 1` of the SplitMix64 stream.
+    pub fn sample_posture(&self, seed: u64, i: usize) -> Vec<f64> {
+        let joints = self.model.joints();
+        let mut rng = SplitMix64::skipped(seed, (i * joints.len()) as u64);
+        joints
+            .iter()
+            .map(|j| {
+                let (lo, hi) = j.joint_range();
+                // Strictly inside the open range.
+                let t = lo + (hi - lo) * rng.next_f64();
+                if t > lo { t } else { lo + 1e-9 * (hi - lo) }
+            })
+            .collect()
+    }
+
     /// Each basin's share of the admissible box: `samples` postures at rest,
     /// every joint uniform in its range (sample `i` takes draws `n·i …
     /// n·i + n − 1` of the SplitMix64 stream from `seed`).
@@ -749,30 +799,10 @@ impl<'a> Basins<'a> {
                 "basins: samples = 0 is out of range: must be >= 1".into(),
             ));
         }
-        let ranges: Vec<(f64, f64)> = self
-            .model
-            .joints()
-            .iter()
-            .map(|j| j.joint_range())
-            .collect();
-        let n = ranges.len();
-        let start = |i: usize| {
-            let mut rng = SplitMix64::skipped(seed, (i * n) as u64);
-            ranges
-                .iter()
-                .map(|&(lo, hi)| {
-                    // Strictly inside the open range.
-                    let t = lo + (hi - lo) * rng.next_f64();
-                    if t > lo { t } else { lo + 1e-9 * (hi - lo) }
-                })
-                .collect()
-        };
+        let start = |i: usize| self.sample_posture(seed, i);
         let (outcomes, cost) = self.classify_all(samples, &start, tick)?;
         let k = self.attractors.len();
-        let mut counts = vec![0usize; k + 3];
-        for o in &outcomes {
-            counts[o.index(k)] += 1;
-        }
+        let counts = tally(&outcomes, k);
         let shares = Outcome::all(k)
             .into_iter()
             .zip(counts)

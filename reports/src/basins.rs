@@ -11,9 +11,9 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 use serde_json::json;
 use std::f64::consts::PI;
-use trilimb_analysis::basins::{BasinSettings, BasinSlice, Basins, Outcome, SliceSpec};
+use trilimb_analysis::basins::{BasinSettings, BasinSlice, Basins, Outcome, SliceSpec, tally};
 use trilimb_backends::Reduced;
-use trilimb_backends::scenario::{Scenario, SplitMix64};
+use trilimb_backends::scenario::Scenario;
 
 /// Basin maps side by side (one per fixed joint-3 angle), with the
 /// equilibria projected onto them and one key.
@@ -184,12 +184,7 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
     let k = basins.attractors().len();
     let names: Vec<String> = Outcome::all(k)
         .iter()
-        .map(|o| match o {
-            Outcome::Attractor(_) => o.label(),
-            Outcome::JointLimit => "joint limit".into(),
-            Outcome::Unsettled => "unsettled".into(),
-            Outcome::Failed => "failed".into(),
-        })
+        .map(|o| o.label().replace('_', " "))
         .collect();
     // Joint 3 near each group of equilibria's third angle (82–85° and
     // 231–246°), joints 1 and 2 over their ranges.
@@ -224,16 +219,7 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
     full.solver.rtol = 1e-8;
     full.solver.atol = 1e-10;
     let reference = Basins::new(model, &Reduced, &act, &full)?;
-    let ranges: Vec<(f64, f64)> = model.joints().iter().map(|j| j.joint_range()).collect();
-    let starts: Vec<Vec<f64>> = (0..checked)
-        .map(|i| {
-            let mut r = SplitMix64::skipped(77, (i * ranges.len()) as u64);
-            ranges
-                .iter()
-                .map(|&(lo, hi)| lo + (hi - lo) * r.next_f64())
-                .collect()
-        })
-        .collect();
+    let starts: Vec<Vec<f64>> = (0..checked).map(|i| basins.sample_posture(77, i)).collect();
     let t = std::time::Instant::now();
     let pairs = starts
         .par_iter()
@@ -284,12 +270,11 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
     let slice_shares: Vec<Vec<f64>> = slices
         .iter()
         .map(|sl| {
-            let mut counts = vec![0usize; k + 3];
-            for o in &sl.outcomes {
-                counts[o.index(k)] += 1;
-            }
             let cells = sl.outcomes.len() as f64;
-            counts.iter().map(|&c| c as f64 / cells).collect()
+            tally(&sl.outcomes, k)
+                .iter()
+                .map(|&c| c as f64 / cells)
+                .collect()
         })
         .collect();
     let fmt_deg = |v: &[f64]| {
