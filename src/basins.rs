@@ -12,7 +12,6 @@ use trilimb_analysis::AnalysisError;
 use trilimb_analysis::basins::{
     BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
 };
-use trilimb_backends::backend_by_name;
 
 /// `trilimb basins`' options.
 #[derive(Debug, clap::Args)]
@@ -245,8 +244,7 @@ pub fn basins(o: &Args) -> Result<()> {
         .into());
     }
     let act = cond.schedule.at(0.0);
-    let backend = backend_by_name(&o.backend)
-        .ok_or_else(|| InputError(format!("--backend: unknown backend `{}`", o.backend)))?;
+    let backend = crate::batch::backend_option(&o.backend, &[])?;
     if n < 2 && o.grid > 0 {
         return Err(InputError(format!(
             "{}: a basin slice needs two joints; this limb has {n} (use --grid 0)",

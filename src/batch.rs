@@ -48,16 +48,7 @@ impl Plan {
         let backends = if backend == "all" {
             all_backends()
         } else {
-            vec![backend_by_name(backend).ok_or_else(|| {
-                InputError(format!(
-                    "--backend: unknown backend `{backend}` (known: all, {})",
-                    all_backends()
-                        .iter()
-                        .map(|b| b.name())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })?]
+            vec![backend_option(backend, &["all"])?]
         };
         Self::with_backends(sc, backends, condition)
     }
@@ -120,6 +111,23 @@ impl Plan {
         bar.finish_and_clear();
         out
     }
+}
+
+/// The backend a `--backend` option names; an unknown name is an input
+/// error listing the known ones (after `also`, names the command accepts
+/// besides the backends).
+pub fn backend_option(name: &str, also: &[&str]) -> Result<Box<dyn Backend>, InputError> {
+    backend_by_name(name).ok_or_else(|| {
+        let known: Vec<&str> = also
+            .iter()
+            .copied()
+            .chain(all_backends().iter().map(|b| b.name()))
+            .collect();
+        InputError(format!(
+            "--backend: unknown backend `{name}` (known: {})",
+            known.join(", ")
+        ))
+    })
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.

@@ -18,7 +18,6 @@ use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use trilimb_analysis::distinct_postures;
-use trilimb_backends::{all_backends, backend_by_name};
 
 /// The file format's name and version.
 const FORMAT: &str = "trilimb-sweep-1";
@@ -240,16 +239,7 @@ pub fn sweep(
     out: &Path,
 ) -> Result<()> {
     let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
-    let b = backend_by_name(backend).ok_or_else(|| {
-        InputError(format!(
-            "--backend: unknown backend `{backend}` (known: {})",
-            all_backends()
-                .iter()
-                .map(|b| b.name())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))
-    })?;
+    let b = crate::batch::backend_option(backend, &[])?;
     let params = params
         .iter()
         .map(|p| parse_param(p))
