@@ -2,7 +2,7 @@
 //! as JSON records (schema in the README) or text.
 
 use crate::InputError;
-use crate::output::print_json;
+use crate::output::{degrees, print_json};
 use anyhow::Result;
 use serde::Serialize;
 use trilimb_analysis::bifurcation::{
@@ -12,10 +12,6 @@ use trilimb_analysis::equilibria::{
     Equilibrium, SearchSettings, joint_equilibria, limb_equilibria,
 };
 use trilimb_backends::scenario::Scenario;
-
-fn degrees(v: &[f64]) -> Vec<f64> {
-    v.iter().map(|x| x.to_degrees()).collect()
-}
 
 /// One equilibrium.
 #[derive(Serialize)]

@@ -5,7 +5,7 @@
 
 use crate::InputError;
 use crate::batch::progress;
-use crate::output::{parse_degrees, print_json};
+use crate::output::{degrees, parse_degrees, print_json};
 use anyhow::Result;
 use serde::Serialize;
 use trilimb_analysis::AnalysisError;
@@ -167,10 +167,6 @@ fn input_error(e: AnalysisError) -> anyhow::Error {
         AnalysisError::Backend(b) => InputError(b.to_string()).into(),
         e => e.into(),
     }
-}
-
-fn degrees(v: &[f64]) -> Vec<f64> {
-    v.iter().map(|t| t.to_degrees()).collect()
 }
 
 /// Parses `--axes I,J` (1-based) for an `n`-joint limb.

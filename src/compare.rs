@@ -3,7 +3,7 @@
 
 use crate::InputError;
 use crate::batch::progress;
-use crate::output::print_json;
+use crate::output::{degrees, print_json};
 use anyhow::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -81,10 +81,6 @@ struct CompareRecord {
     grades: Vec<GradeRow>,
     /// The worst grade: `pass`, `warn` or `fail`.
     conformance: Grade,
-}
-
-fn degrees(v: &[f64]) -> Vec<f64> {
-    v.iter().map(|x| x.to_degrees()).collect()
 }
 
 fn record(c: &Comparison, duration: f64, tolerances: &Tolerances) -> CompareRecord {

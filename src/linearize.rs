@@ -4,7 +4,7 @@
 //! differences of a discrete step), muscle states included.
 
 use crate::InputError;
-use crate::output::{parse_degrees, print_json};
+use crate::output::{degrees, parse_degrees, print_json};
 use anyhow::Result;
 use serde::Serialize;
 use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
@@ -125,7 +125,7 @@ pub fn linearize(scenario: &str, condition: Option<&str>, at: &str, json: bool) 
         scenario: sc.name().to_string(),
         condition: cond.name.clone(),
         at: kind,
-        at_deg: theta.iter().map(|t| t.to_degrees()).collect(),
+        at_deg: degrees(&theta),
         state,
         inputs,
         a: rows(&lin.a),

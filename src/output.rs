@@ -72,7 +72,8 @@ pub struct SimulationRecord {
     pub summary: Vec<SummaryRecord>,
 }
 
-fn degrees(v: &[f64]) -> Vec<f64> {
+/// Radians to degrees, element by element.
+pub fn degrees(v: &[f64]) -> Vec<f64> {
     v.iter().map(|x| x.to_degrees()).collect()
 }
 

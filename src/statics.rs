@@ -2,8 +2,8 @@
 //! the forward model. Schema in the README.
 
 use crate::InputError;
-use crate::output::parse_degrees;
 use crate::output::print_json;
+use crate::output::{degrees, parse_degrees};
 use anyhow::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -68,7 +68,7 @@ pub fn statics(
         .map_err(|e| InputError(format!("statics: {e}")))?;
     let mut rec = StaticsRecord {
         scenario: sc.name().to_string(),
-        target_deg: theta.iter().map(|t| t.to_degrees()).collect(),
+        target_deg: degrees(&theta),
         status: s.status.as_str(),
         reason: match &s.status {
             StaticsStatus::Solved => None,
@@ -230,7 +230,7 @@ pub fn map(
     let rec = MapRecord {
         scenario: sc.name().to_string(),
         joints: [1, 2],
-        fixed_deg: fixed.iter().map(|t| t.to_degrees()).collect(),
+        fixed_deg: degrees(&fixed),
         grid,
         feasible: cells.iter().filter(|c| c.feasible).count(),
         stable: cells.iter().filter(|c| c.stable).count(),
@@ -239,7 +239,7 @@ pub fn map(
         cells: cells
             .iter()
             .map(|c| MapCellRecord {
-                angles_deg: c.theta.iter().map(|t| t.to_degrees()).collect(),
+                angles_deg: degrees(&c.theta),
                 feasible: c.feasible,
                 stable: c.stable,
                 unique: c.unique,

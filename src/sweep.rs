@@ -12,6 +12,7 @@
 
 use crate::InputError;
 use crate::batch::progress;
+use crate::output::degrees;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -199,12 +200,7 @@ fn summarise(records: &[SweepRecord]) -> Vec<SweepSummary> {
                 finished: finals.len(),
                 postures: groups
                     .iter()
-                    .map(|g| {
-                        (
-                            g.representative.iter().map(|x| x.to_degrees()).collect(),
-                            g.members.len(),
-                        )
-                    })
+                    .map(|g| (degrees(&g.representative), g.members.len()))
                     .collect(),
                 params,
                 condition,
@@ -300,7 +296,7 @@ pub fn sweep(
         .map(|j| {
             let s = &scenarios[j.point];
             let run = s.runs(&j.condition)?.swap_remove(j.posture);
-            let initial_deg = run.initial.theta.iter().map(|x| x.to_degrees()).collect();
+            let initial_deg = degrees(&run.initial.theta);
             let mut r = SweepRecord {
                 index: j.index,
                 params: points[j.point].clone(),
@@ -313,7 +309,7 @@ pub fn sweep(
                 rhs_evals: 0,
             };
             if let Ok(t) = b.simulate(s.model(), &run) {
-                r.final_deg = Some(t.final_state.theta.iter().map(|x| x.to_degrees()).collect());
+                r.final_deg = Some(degrees(&t.final_state.theta));
                 r.status = t.status.as_str().to_string();
                 r.t_end_s = t.time.last().copied().unwrap_or(0.0);
                 r.rhs_evals = t.cost.rhs_evals;
