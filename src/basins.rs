@@ -8,9 +8,8 @@ use crate::batch::progress;
 use crate::output::{degrees, parse_degrees, print_json};
 use anyhow::Result;
 use serde::Serialize;
-use trilimb_analysis::AnalysisError;
 use trilimb_analysis::basins::{
-    BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
+    self, BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
 };
 
 /// `trilimb basins`' options.
@@ -24,10 +23,10 @@ pub struct Args {
     /// Backend name.
     #[arg(long, default_value = "reduced")]
     backend: String,
-    /// Cells per axis of the slice (0: no slice).
+    /// Cells per axis of the slice, at most 2000 (0: no slice).
     #[arg(long, default_value_t = 50)]
     grid: usize,
-    /// Monte-Carlo samples over the admissible box (0: none).
+    /// Monte-Carlo samples over the admissible box, at most 1e8 (0: none).
     #[arg(long, default_value_t = 10_000)]
     samples: usize,
     /// The slice's two joints, 1-based.
@@ -40,11 +39,11 @@ pub struct Args {
     /// Seed of the Monte-Carlo samples.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Longest simulated time per run (s); default 60, or 30 time constants
-    /// of the slowest attractor's slowest mode if longer.
+    /// Longest simulated time per run (s), at most 1e8; default 60, or 30
+    /// time constants of the slowest attractor's slowest mode if longer.
     #[arg(long, allow_negative_numbers = true)]
     max_duration: Option<f64>,
-    /// Relative tolerance of the runs (atol is 1e-2 of it).
+    /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
     #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
     rtol: f64,
     /// Capture regions' radius as a fraction of the estimate, in (0, 1].
@@ -159,16 +158,6 @@ struct BasinsRecord {
     monte_carlo: Option<MonteCarloRecord>,
 }
 
-/// A setup error of the analysis is the user's input (exit 2); others are
-/// failures while running.
-fn input_error(e: AnalysisError) -> anyhow::Error {
-    match e {
-        AnalysisError::Setup(m) => InputError(m).into(),
-        AnalysisError::Backend(b) => InputError(b.to_string()).into(),
-        e => e.into(),
-    }
-}
-
 /// Parses `--axes I,J` (1-based) for an `n`-joint limb.
 fn parse_axes(s: &str, n: usize) -> Result<[usize; 2], InputError> {
     let v: Vec<usize> = s
@@ -267,13 +256,6 @@ pub fn basins(o: &Args) -> Result<()> {
         }
         None => SliceSpec::through_middle(model, axes, 0).fixed,
     };
-    if !(o.rtol > 0.0 && o.rtol < 1.0) {
-        return Err(InputError(format!(
-            "--rtol {} is out of range: must be in (0, 1)",
-            o.rtol
-        ))
-        .into());
-    }
     let mut settings = BasinSettings {
         max_duration: o.max_duration,
         early_stop: !o.full_runs,
@@ -282,29 +264,30 @@ pub fn basins(o: &Args) -> Result<()> {
     settings.solver.rtol = o.rtol;
     settings.solver.atol = o.rtol * 1e-2;
     settings.capture.safety = o.safety;
-    if o.grid > 2000 {
-        return Err(InputError(format!(
-            "--grid {} is out of range: must be <= 2000",
-            o.grid
-        ))
-        .into());
+    settings
+        .solver
+        .validate()
+        .map_err(|e| InputError(format!("--rtol: {e}")))?;
+    if o.grid > 0 {
+        basins::check_grid(o.grid).map_err(|e| InputError(format!("--grid: {e}")))?;
     }
-    let basins = Basins::new(model, backend.as_ref(), &act, &settings).map_err(input_error)?;
+    if o.samples > 0 {
+        basins::check_samples(o.samples).map_err(|e| InputError(format!("--samples: {e}")))?;
+    }
+    let basins = Basins::new(model, backend.as_ref(), &act, &settings)?;
     let k = basins.attractors().len();
     let labels: Vec<String> = Outcome::all(k).iter().map(|o| o.label()).collect();
 
     let slice = if o.grid > 0 {
         let bar = progress((o.grid * o.grid) as u64, "slice");
-        let s = basins
-            .slice(
-                &SliceSpec {
-                    axes,
-                    fixed: fixed.clone(),
-                    grid: o.grid,
-                },
-                &|d| bar.inc(d as u64),
-            )
-            .map_err(input_error)?;
+        let s = basins.slice(
+            &SliceSpec {
+                axes,
+                fixed: fixed.clone(),
+                grid: o.grid,
+            },
+            &|d| bar.inc(d as u64),
+        )?;
         bar.finish_and_clear();
         Some(s)
     } else {
@@ -312,9 +295,7 @@ pub fn basins(o: &Args) -> Result<()> {
     };
     let mc = if o.samples > 0 {
         let bar = progress(o.samples as u64, "samples");
-        let m = basins
-            .monte_carlo(o.samples, o.seed, &|d| bar.inc(d as u64))
-            .map_err(input_error)?;
+        let m = basins.monte_carlo(o.samples, o.seed, &|d| bar.inc(d as u64))?;
         bar.finish_and_clear();
         Some(m)
     } else {

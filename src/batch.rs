@@ -73,9 +73,14 @@ impl Plan {
                 .collect(),
         };
         let mut jobs = Vec::new();
-        for b in 0..backends.len() {
+        for (b, backend) in backends.iter().enumerate() {
             for c in &conditions {
                 for (posture, run) in scenario.runs(c)?.into_iter().enumerate() {
+                    // Checked before any job runs: a setting out of range or
+                    // a run beyond its step budget is refused up front.
+                    backend
+                        .check(scenario.model(), &run)
+                        .map_err(|e| InputError(format!("{}: {e}", backend.name())))?;
                     jobs.push(Job {
                         backend: b,
                         condition: c.clone(),
@@ -85,6 +90,8 @@ impl Plan {
                 }
             }
         }
+        // Every trajectory is kept until the output is written.
+        trilimb_backends::check_stored_total(scenario.model().n(), jobs.iter().map(|j| &j.run))?;
         Ok(Self {
             scenario,
             backends,

@@ -168,8 +168,7 @@ pub fn run(
     let tolerances = match tolerances {
         None => Tolerances::default(),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| InputError(format!("--tolerances {}: {e}", p.display())))?;
+            let text = crate::paths::read_text(p, "--tolerances", 1 << 20)?;
             Tolerances::from_toml(&text, &p.display().to_string())
                 .map_err(|e| InputError(e.to_string()))?
         }

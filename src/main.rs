@@ -2,7 +2,8 @@
 //!
 //! Exit codes: 0 success, 1 a failure while running, 2 bad input (a
 //! malformed scenario, an unknown backend or condition, an out-of-range
-//! option), 3 `compare --check` found a backend outside its tolerances.
+//! option, work beyond a documented limit, an output path it may not
+//! write), 3 `compare --check` found a backend outside its tolerances.
 
 mod analyze;
 mod basins;
@@ -11,6 +12,7 @@ mod bench;
 mod compare;
 mod linearize;
 mod output;
+mod paths;
 mod report;
 mod stamp;
 mod statics;
@@ -48,7 +50,9 @@ enum Command {
         /// Only this condition (default: every condition).
         #[arg(long)]
         condition: Option<String>,
-        /// Simulated time in seconds, overriding the scenario's.
+        /// Simulated time in seconds, overriding the scenario's: at most
+        /// 1e8, 5e7 stored values (samples × joints) over all runs, and on
+        /// fixed-step backends at most max_steps (1e7) steps per run.
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Print JSON on stdout (schema in the README).
@@ -60,11 +64,14 @@ enum Command {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
         /// Comma-separated backend variants, `name[@key=value,…]` with keys
-        /// rtol, atol, dt, substeps, ks, kd (default: the scenario's
-        /// `[compare] backends`, else every backend).
+        /// rtol in [1e-14, 1), atol in [1e-300, inf), dt > 0, substeps a
+        /// whole number in [1, 1000], ks and kd in [0, 1e12] (default: the
+        /// scenario's `[compare] backends`, else every backend). A
+        /// fixed-step run may take at most max_steps (1e7) steps.
         #[arg(long)]
         backends: Option<String>,
-        /// Simulated time in seconds, overriding the scenario's.
+        /// Simulated time in seconds, overriding the scenario's (limits as
+        /// for `simulate`).
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Tolerance bands (a TOML file; defaults in the README).
@@ -144,7 +151,7 @@ enum Command {
         /// default: the scenario's initial posture.
         #[arg(long, allow_hyphen_values = true)]
         fixed: Option<String>,
-        /// Grid points per axis.
+        /// Grid points per axis, in [2, 1000].
         #[arg(long, default_value_t = 50)]
         grid: usize,
         /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the
@@ -164,13 +171,16 @@ enum Command {
         #[arg(long, default_value = "reduced")]
         backend: String,
         /// A parameter grid axis, FIELD=LO:HI:COUNT (repeatable; the last
-        /// varies fastest), e.g. muscles.A.x0=2.0:3.0:11.
+        /// varies fastest), e.g. muscles.A.x0=2.0:3.0:11; COUNT in
+        /// [1, 100000], and at most 1e6 jobs (points × conditions ×
+        /// postures) in all.
         #[arg(long, allow_hyphen_values = true)]
         param: Vec<String>,
         /// Run only shard K of N (1-based): jobs K−1, K−1+N, K−1+2N, …
         #[arg(long)]
         shard: Option<String>,
-        /// Output file (JSON, written atomically).
+        /// Output file (JSON, written atomically): a new file in an
+        /// existing directory, or an existing file to replace.
         #[arg(long)]
         out: PathBuf,
     },
@@ -179,7 +189,8 @@ enum Command {
     Merge {
         /// Shard files.
         files: Vec<PathBuf>,
-        /// Output file (JSON, written atomically).
+        /// Output file (JSON, written atomically): a new file in an
+        /// existing directory, or an existing file to replace.
         #[arg(long)]
         out: PathBuf,
     },
@@ -197,7 +208,9 @@ enum Command {
     /// Regenerate the report: the paper's figures, the cross-backend
     /// sections, index.html and results.json.
     Report {
-        /// Output directory.
+        /// Output directory: a new path, an empty directory, or one an
+        /// earlier `trilimb report` wrote (its `.trilimb-report` marker lists
+        /// every file in it). Anything else is refused, untouched.
         #[arg(long, default_value = "reports/out")]
         out: PathBuf,
         /// A reduced version: fewer postures, shorter runs.
@@ -259,7 +272,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            let code = if e.downcast_ref::<InputError>().is_some() {
+            let code = if is_bad_input(&e) {
                 2
             } else if e.downcast_ref::<CheckFailed>().is_some() {
                 3
@@ -270,6 +283,23 @@ fn main() -> ExitCode {
             ExitCode::from(code)
         }
     }
+}
+
+/// Whether `e` is the user's input at fault (exit 2): an [`InputError`], or
+/// a setup error of the library crates (a setting out of range, a run too
+/// long for its step budget, an inconsistent scenario), wherever it was
+/// found. Numerical outcomes are statuses, never errors, so what is left
+/// (exit 1) is a failure while running: an I/O error, a failed report.
+fn is_bad_input(e: &anyhow::Error) -> bool {
+    use trilimb_analysis::AnalysisError;
+    e.chain().any(|c| {
+        c.is::<InputError>()
+            || c.is::<trilimb_backends::BackendError>()
+            || matches!(
+                c.downcast_ref::<AnalysisError>(),
+                Some(AnalysisError::Setup(_) | AnalysisError::Backend(_))
+            )
+    })
 }
 
 fn run(cli: Cli) -> Result<()> {

@@ -1,10 +1,12 @@
 //! `trilimb report`: regenerates every figure and table (the
 //! `trilimb-reports` crate) into a staging directory beside the output, and
-//! replaces the previous report only once the new one is complete.
+//! replaces the previous report only once the new one is complete; the
+//! output path is guarded by [`crate::paths::OutputDir`].
 
+use crate::paths::OutputDir;
 use anyhow::{Context, Result};
 use indicatif::ProgressBar;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use trilimb_reports::{Options, Progress, generate};
 
 /// One progress bar, restarted for every stage; hidden when stderr is not a
@@ -29,7 +31,7 @@ impl Progress for Bar {
 }
 
 pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
-    let staging = staging_dir(out)?;
+    let dir = OutputDir::prepare(out, "--out")?;
     let bar = Bar(crate::batch::progress(0, "report"));
     for (name, _) in trilimb_backends::scenario::BUILTIN {
         crate::stamp::record(&trilimb_backends::scenario::Scenario::builtin(name)?);
@@ -38,16 +40,11 @@ pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
         quick,
         stamp: crate::stamp::stamp(),
     };
-    let result = generate(&staging, &options, &bar);
+    let result = generate(dir.staging(), &options, &bar);
     bar.0.finish_and_clear();
-    let report = match result {
-        Ok(r) => r,
-        Err(e) => {
-            std::fs::remove_dir_all(&staging).ok();
-            return Err(e).context("the report failed; the previous one is unchanged");
-        }
-    };
-    replace_dir(&staging, out)?;
+    // On failure the staging directory goes with `dir`.
+    let report = result.context("the report failed; the previous one is unchanged")?;
+    dir.commit(&serde_json::to_value(&options.stamp)?)?;
     if json {
         crate::output::print_json_as_is(&report.results)?;
     } else {
@@ -58,37 +55,6 @@ pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
             report.figures.len(),
             out.join("index.html").display()
         );
-    }
-    Ok(())
-}
-
-/// A fresh directory beside `out` to build the report in.
-fn staging_dir(out: &Path) -> Result<PathBuf> {
-    let parent = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent)
-        .with_context(|| format!("cannot create {}", parent.display()))?;
-    let dir = tempfile::Builder::new()
-        .prefix(".trilimb-report-")
-        .tempdir_in(parent)
-        .with_context(|| format!("cannot create a staging directory in {}", parent.display()))?;
-    Ok(dir.keep())
-}
-
-/// Moves the complete `staging` directory to `out`, replacing what was there.
-fn replace_dir(staging: &Path, out: &Path) -> Result<()> {
-    if out.exists() {
-        let old = staging.with_extension("old");
-        std::fs::rename(out, &old)
-            .with_context(|| format!("cannot move the old report {} aside", out.display()))?;
-        std::fs::rename(staging, out)
-            .with_context(|| format!("cannot move the new report into {}", out.display()))?;
-        std::fs::remove_dir_all(&old).ok();
-    } else {
-        std::fs::rename(staging, out)
-            .with_context(|| format!("cannot move the new report into {}", out.display()))?;
     }
     Ok(())
 }

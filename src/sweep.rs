@@ -13,10 +13,9 @@
 use crate::InputError;
 use crate::batch::progress;
 use crate::output::degrees;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use trilimb_analysis::distinct_postures;
 
@@ -92,6 +91,24 @@ pub struct SweepFile {
     pub records: Vec<SweepRecord>,
     /// Only in a complete sweep.
     pub summary: Option<Vec<SweepSummary>>,
+}
+
+/// The most jobs (parameter points × conditions × initial postures) one
+/// sweep may have, sharded or not.
+pub const MAX_JOBS: usize = 1_000_000;
+
+/// The largest shard file `merge` reads (bytes): a sweep of [`MAX_JOBS`]
+/// jobs takes about 0.4 GB.
+const MAX_SHARD_BYTES: u64 = 1 << 30;
+
+/// ` at FIELD = V, …` for a grid point (empty with no parameters).
+fn point_label(params: &[Param], point: &[f64]) -> String {
+    params
+        .iter()
+        .zip(point)
+        .enumerate()
+        .map(|(k, (p, v))| format!("{} {} = {v}", if k == 0 { " at" } else { "," }, p.field))
+        .collect()
 }
 
 /// Parses `FIELD=LO:HI:COUNT` (or `FIELD=VALUE`).
@@ -209,21 +226,11 @@ fn summarise(records: &[SweepRecord]) -> Vec<SweepSummary> {
         .collect()
 }
 
-/// Writes `value` as pretty JSON to `path` through a temporary file in the
-/// same directory and a rename.
-fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
-    serde_json::to_writer_pretty(&mut tmp, value)?;
-    writeln!(tmp)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+/// Writes `value` as pretty JSON to `path`, atomically.
+fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
+    let mut text = serde_json::to_vec_pretty(value)?;
+    text.push(b'\n');
+    crate::paths::write_file_atomic(path, "--out", &text)
 }
 
 /// `trilimb sweep`.
@@ -234,6 +241,7 @@ pub fn sweep(
     shard: Option<&str>,
     out: &Path,
 ) -> Result<()> {
+    crate::paths::check_file(out, "--out")?;
     let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
     let b = crate::batch::backend_option(backend, &[])?;
     let params = params
@@ -241,6 +249,18 @@ pub fn sweep(
         .map(|p| parse_param(p))
         .collect::<Result<Vec<_>, _>>()?;
     let shard = shard.map(parse_shard).transpose()?;
+    // The job count before anything is built for it.
+    let per_point = sc.conditions().len() * sc.initial_states().len();
+    let job_count = params
+        .iter()
+        .fold(per_point as f64, |n, p| n * p.values.len() as f64);
+    if job_count > MAX_JOBS as f64 {
+        return Err(InputError(format!(
+            "--param: {} grid points × {per_point} runs each is {job_count:.3e} jobs, beyond the limit of {MAX_JOBS} jobs per sweep (fewer points, or split the grid into sweeps)",
+            params.iter().map(|p| p.values.len().to_string()).collect::<Vec<_>>().join(" × ")
+        ))
+        .into());
+    }
     // Each field alone first, so that an error names the one at fault.
     for p in &params {
         for &v in &p.values {
@@ -266,6 +286,16 @@ pub fn sweep(
             }
         })
         .collect::<Result<Vec<_>, _>>()?;
+    // Every run checked before any starts.
+    for (s, p) in scenarios.iter().zip(&points) {
+        for c in s.conditions() {
+            for run in s.runs(&c.name)? {
+                b.check(s.model(), &run).map_err(|e| {
+                    InputError(format!("{}{}: {e}", b.name(), point_label(&params, p)))
+                })?;
+            }
+        }
+    }
     struct Job {
         index: usize,
         point: usize,
@@ -331,7 +361,7 @@ pub fn sweep(
         summary: complete.then(|| summarise(&records)),
         records,
     };
-    write_json_atomic(out, &file)?;
+    write_json(out, &file)?;
     eprintln!(
         "{} of {jobs_total} jobs written to {}",
         file.records.len(),
@@ -345,10 +375,10 @@ pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
     if files.is_empty() {
         return Err(InputError("merge: give at least one shard file".into()).into());
     }
+    crate::paths::check_file(out, "--out")?;
     let mut shards = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| InputError(format!("{}: cannot read: {e}", f.display())))?;
+        let text = crate::paths::read_text(f, "shard file", MAX_SHARD_BYTES)?;
         let s: SweepFile = serde_json::from_str(&text)
             .map_err(|e| InputError(format!("{}: not a sweep file: {e}", f.display())))?;
         if s.format != FORMAT {
@@ -414,7 +444,7 @@ pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
         summary: Some(summarise(&records)),
         records,
     };
-    write_json_atomic(out, &merged)?;
+    write_json(out, &merged)?;
     eprintln!(
         "{total} jobs from {} files merged into {}",
         files.len(),

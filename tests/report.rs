@@ -14,6 +14,45 @@ fn report(out: &Path, extra: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
+/// Makes `out` look like a report an earlier `trilimb report` wrote: its
+/// marker lists every file in it.
+fn earlier_report(out: &Path, files: &[(&str, &str)]) {
+    std::fs::create_dir_all(out).unwrap();
+    for (name, text) in files {
+        std::fs::write(out.join(name), text).unwrap();
+    }
+    let names: Vec<&str> = files.iter().map(|f| f.0).collect();
+    let marker = serde_json::json!({"format": "trilimb-report-1", "stamp": {}, "files": names});
+    std::fs::write(out.join(".trilimb-report"), marker.to_string()).unwrap();
+}
+
+/// Every path below `dir` with its bytes (directories as empty).
+fn snapshot(dir: &Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for e in walk(dir) {
+        let bytes = if e.is_file() {
+            std::fs::read(&e).unwrap()
+        } else {
+            Vec::new()
+        };
+        out.push((e, bytes));
+    }
+    out.sort();
+    out
+}
+
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut all = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            all.extend(walk(&p));
+        }
+        all.push(p);
+    }
+    all
+}
+
 const SECTIONS: [&str; 15] = [
     "fig2",
     "fig3",
@@ -50,10 +89,16 @@ const FIGURES: [&str; 11] = [
 fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(out.join("stale.txt"), "from an older report").unwrap();
+    earlier_report(&out, &[("stale.txt", "from an older report")]);
     let o = report(&out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The new report's marker lists what it wrote.
+    let marker: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join(".trilimb-report")).unwrap())
+            .unwrap();
+    let files = marker["files"].as_array().unwrap();
+    assert!(files.iter().any(|f| f == "index.html") && files.len() > 20);
+    assert!(marker["stamp"]["commit"].is_string());
 
     let results: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
@@ -171,11 +216,44 @@ fn the_same_inputs_give_the_same_results_bytes_on_one_or_two_threads() {
 }
 
 #[test]
-fn a_killed_report_leaves_the_previous_one_intact() {
+fn a_directory_of_foreign_files_or_an_existing_file_is_refused_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("results");
+    std::fs::create_dir(&results).unwrap();
+    std::fs::write(results.join("thesis.tex"), "\\section{Mine}").unwrap();
+    let readme = dir.path().join("README.md");
+    std::fs::write(&readme, "# mine").unwrap();
+    // An earlier report the user added a file to is foreign too.
+    let added = dir.path().join("old");
+    earlier_report(&added, &[("index.html", "old report")]);
+    std::fs::write(added.join("notes.txt"), "my notes").unwrap();
+    let before = snapshot(dir.path());
+    for (out, named) in [
+        (&results, "not a trilimb report directory"),
+        (&readme, "existing file"),
+        (&added, "notes.txt"),
+    ] {
+        let o = report(out, &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}: {err}", out.display());
+        assert!(
+            err.contains(&out.display().to_string()) && err.contains(named),
+            "{err}"
+        );
+        assert!(o.stdout.is_empty());
+    }
+    assert_eq!(
+        snapshot(dir.path()),
+        before,
+        "a refused report touched a file"
+    );
+}
+
+#[test]
+fn a_killed_report_leaves_the_previous_one_intact_and_the_next_run_cleans_up() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(out.join("index.html"), "the previous report").unwrap();
+    earlier_report(&out, &[("index.html", "the previous report")]);
     let mut child = Command::new(env!("CARGO_BIN_EXE_trilimb"))
         .args(["report", "--quick", "--out", out.to_str().unwrap()])
         .stdout(std::process::Stdio::null())
@@ -195,7 +273,28 @@ fn a_killed_report_leaves_the_previous_one_intact() {
         "the previous report"
     );
     let entries: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
-    assert_eq!(entries.len(), 1, "the killed report wrote into the output");
+    assert_eq!(entries.len(), 2, "the killed report wrote into the output");
+    // Its staging directory is still there; the next run removes it and
+    // replaces the previous report.
+    let staging = |d: &Path| {
+        std::fs::read_dir(d)
+            .unwrap()
+            .filter(|e| {
+                let e = e.as_ref().unwrap();
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".trilimb-report-")
+            })
+            .count()
+    };
+    assert_eq!(staging(dir.path()), 1);
+    let o = report(&out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(staging(dir.path()), 0);
+    assert_ne!(
+        std::fs::read_to_string(out.join("index.html")).unwrap(),
+        "the previous report"
+    );
 }
 
 #[test]

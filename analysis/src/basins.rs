@@ -94,17 +94,44 @@ impl Default for BasinSettings {
     }
 }
 
+/// The most cells per axis of a slice ([`Basins::slice`]): 4·10⁶ runs.
+pub const MAX_GRID: usize = 2000;
+/// The most Monte-Carlo samples in one call ([`Basins::monte_carlo`]): each
+/// keeps its outcome, 16 bytes, so 10⁸ samples hold 1.6 GB.
+pub const MAX_SAMPLES: usize = 100_000_000;
+
+/// Checks a slice's cells per axis: in `[1, MAX_GRID]`.
+pub fn check_grid(grid: usize) -> Result<(), AnalysisError> {
+    if !(1..=MAX_GRID).contains(&grid) {
+        return Err(AnalysisError::Setup(format!(
+            "basins: grid = {grid} is out of range: must be in [1, {MAX_GRID}]"
+        )));
+    }
+    Ok(())
+}
+
+/// Checks a Monte-Carlo sample count: in `[1, MAX_SAMPLES]`.
+pub fn check_samples(samples: usize) -> Result<(), AnalysisError> {
+    if !(1..=MAX_SAMPLES).contains(&samples) {
+        return Err(AnalysisError::Setup(format!(
+            "basins: samples = {samples} is out of range: must be in [1, {MAX_SAMPLES}]"
+        )));
+    }
+    Ok(())
+}
+
 impl BasinSettings {
     fn validate(&self) -> Result<(), AnalysisError> {
+        self.solver.validate()?;
         let bad = |field: &str, value: f64, allowed: &str| {
             Err(AnalysisError::Setup(format!(
                 "basins: {field} = {value} is out of range: must be {allowed}"
             )))
         };
         if let Some(d) = self.max_duration
-            && !(d.is_finite() && d > 0.0)
+            && !(d > 0.0 && d <= trilimb_backends::MAX_DURATION)
         {
-            return bad("max_duration", d, "> 0 and finite");
+            return bad("max_duration", d, "in (0, 1e8] s");
         }
         let c = &self.capture;
         if c.rays == 0 {
@@ -581,6 +608,13 @@ impl<'a> Basins<'a> {
             solver: settings.solver,
             stop,
         };
+        // A run the backend would refuse (a fixed-step run beyond its step
+        // budget) is refused here, once, not at every start.
+        if let Some(a) = attractors.first() {
+            let mut probe = template.clone();
+            probe.initial = LimbState::at_rest(a.equilibrium.theta.clone());
+            backend.check(model, &probe)?;
+        }
         Ok(Self {
             model,
             backend,
@@ -728,12 +762,7 @@ impl<'a> Basins<'a> {
                 spec.fixed.len()
             )));
         }
-        if spec.grid == 0 || spec.grid > 2000 {
-            return Err(AnalysisError::Setup(format!(
-                "basins: grid = {} is out of range: must be in 1..=2000",
-                spec.grid
-            )));
-        }
+        check_grid(spec.grid)?;
         for (j, (&t, pair)) in spec.fixed.iter().zip(self.model.joints()).enumerate() {
             if j != a && j != b && !pair.admits(t) {
                 let (lo, hi) = pair.joint_range();
@@ -794,11 +823,7 @@ impl<'a> Basins<'a> {
         seed: u64,
         tick: &(dyn Fn(usize) + Sync),
     ) -> Result<BasinShares, AnalysisError> {
-        if samples == 0 {
-            return Err(AnalysisError::Setup(
-                "basins: samples = 0 is out of range: must be >= 1".into(),
-            ));
-        }
+        check_samples(samples)?;
         let start = |i: usize| self.sample_posture(seed, i);
         let (outcomes, cost) = self.classify_all(samples, &start, tick)?;
         let k = self.attractors.len();

@@ -509,6 +509,7 @@ pub enum ContinuationReport {
 
 /// The continuation analysis the scenario asks for.
 pub fn continuation_report(scenario: &Scenario) -> Result<ContinuationReport, AnalysisError> {
+    crate::check_analysis_links(scenario.model(), "continuation")?;
     match scenario.continuation() {
         ContinuationSpec::Joint => Ok(ContinuationReport::Joint(joint_report(scenario)?)),
         ContinuationSpec::CuspVsX0 { range, parameters } => Ok(ContinuationReport::Cusp {

@@ -11,7 +11,8 @@ use crate::{AnalysisError, PostureGroup};
 use rayon::prelude::*;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
-    ActivationSchedule, Backend, LimbModel, Run, RunStatus, Trajectory, backend_by_name,
+    ActivationSchedule, Backend, LimbModel, Run, RunStatus, SolverSettings, Trajectory,
+    backend_by_name,
 };
 
 /// A backend with optional settings.
@@ -73,6 +74,12 @@ impl Variant {
                 "rtol" => v.rtol = Some(x),
                 "atol" => v.atol = Some(x),
                 "dt" => v.dt = Some(x),
+                "substeps" if x.fract() != 0.0 || x > u32::MAX as f64 => {
+                    return Err(AnalysisError::Setup(format!(
+                        "`{kv}` in `{spec}`: substeps must be a whole number in [1, {}]",
+                        trilimb_backends::MAX_SUBSTEPS
+                    )));
+                }
                 "substeps" => v.substeps = Some(x as usize),
                 "ks" => ks = Some(x),
                 "kd" => kd = Some(x),
@@ -86,6 +93,14 @@ impl Variant {
         if ks.is_some() || kd.is_some() {
             v.springs = Some((ks.unwrap_or(1.0), kd.unwrap_or(1.0)));
         }
+        // The settings' ranges are checked where every setting is
+        // (SolverSettings::validate), here on the defaults; `compare` checks
+        // each run as adjusted before it runs any.
+        let mut run_settings = SolverSettings::default();
+        v.adjust_settings(&mut run_settings);
+        run_settings
+            .validate()
+            .map_err(|e| AnalysisError::Setup(format!("`{spec}`: {e}")))?;
         Ok(v)
     }
 
@@ -96,13 +111,18 @@ impl Variant {
 
     fn model(&self, base: &LimbModel) -> Result<LimbModel, AnalysisError> {
         Ok(match self.springs {
-            Some((ks, kd)) => base.with_joint_springs(ks, kd)?,
+            Some((ks, kd)) => base
+                .with_joint_springs(ks, kd)
+                .map_err(|e| AnalysisError::Setup(format!("`{}`: {e}", self.name)))?,
             None => base.clone(),
         })
     }
 
     fn adjust(&self, run: &mut Run) {
-        let s = &mut run.solver;
+        self.adjust_settings(&mut run.solver);
+    }
+
+    fn adjust_settings(&self, s: &mut SolverSettings) {
         if let Some(x) = self.rtol {
             s.rtol = x;
         }
@@ -338,6 +358,16 @@ pub fn compare(
             model: &models[vi],
         });
     }
+    // Every run checked before any starts: a bad setting or a run too long
+    // for its step budget is refused up front, naming the variant.
+    for j in &jobs {
+        all[j.variant]
+            .backend
+            .check(j.model, &j.run)
+            .map_err(|e| AnalysisError::Setup(format!("`{}`: {e}", all[j.variant].name)))?;
+    }
+    // Every trajectory is kept to be measured against the reference.
+    trilimb_backends::check_stored_total(scenario.model().n(), jobs.iter().map(|j| &j.run))?;
     let outs: Vec<Result<Trajectory, String>> = jobs
         .par_iter()
         .map(|j| {

@@ -229,6 +229,7 @@ pub fn limb_equilibria(
     act: &[[f64; 2]],
     settings: &SearchSettings,
 ) -> Result<EquilibriumSet, AnalysisError> {
+    crate::check_analysis_links(model, "equilibria")?;
     let n = model.n();
     check_activations(act, n)?;
     let eq = ReducedEquations::new(model);

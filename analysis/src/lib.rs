@@ -29,6 +29,28 @@ pub use postures::{PostureGroup, distinct_postures};
 
 use trilimb_backends::{BackendError, EvalError};
 
+/// The most links a limb may have for the analyses built on the equilibrium
+/// search (equilibria, linearisation at an equilibrium, continuation,
+/// basins). Their cost grows steeply with the links: on this project's
+/// 2-core machine a 20-link chain of bistable joints (Fig 4's muscles) takes
+/// 6 s for its equilibria and about 3 minutes for its continuation, a
+/// 40-link one 20 s and far longer. Simulation takes up to 1000 links.
+pub const MAX_ANALYSIS_LINKS: usize = 20;
+
+/// Refuses a limb of more than [`MAX_ANALYSIS_LINKS`] links for `what`.
+pub fn check_analysis_links(
+    model: &trilimb_backends::LimbModel,
+    what: &str,
+) -> Result<(), AnalysisError> {
+    if model.n() > MAX_ANALYSIS_LINKS {
+        return Err(AnalysisError::Setup(format!(
+            "{what}: model.links = {} is out of range for this analysis: at most {MAX_ANALYSIS_LINKS} (simulation takes up to 1000)",
+            model.n()
+        )));
+    }
+    Ok(())
+}
+
 /// Errors that stop an analysis before it gives an answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AnalysisError {

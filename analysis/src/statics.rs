@@ -716,6 +716,7 @@ fn validate(
     aims: &[Aim],
     s: &StaticsSettings,
 ) -> Result<(), AnalysisError> {
+    crate::check_analysis_links(model, "statics")?;
     let n = model.n();
     if theta.len() != n {
         return Err(AnalysisError::Setup(format!(
@@ -1104,6 +1105,7 @@ pub fn posture_map(
     margin: f64,
 ) -> Result<Vec<MapCell>, AnalysisError> {
     use rayon::prelude::*;
+    crate::check_analysis_links(model, "statics")?;
     let [(i, xs), (j, ys)] = axes;
     let targets: Vec<Vec<f64>> = ys
         .iter()

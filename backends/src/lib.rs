@@ -139,13 +139,54 @@ pub struct SolverSettings {
     pub rtol: f64,
     /// Absolute tolerance, default `1e-8`.
     pub atol: f64,
-    /// Maximum steps per smooth piece of the schedule, default `1e7`.
+    /// Step budget, default `1e7`: adaptive backends take at most this many
+    /// steps per smooth piece of the schedule (then end with
+    /// [`RunStatus::MaxSteps`]); a fixed-step run that would take more steps
+    /// in all is refused before it starts ([`Run::validate_fixed_step`]).
     pub max_steps: u32,
     /// Time step (s) of fixed-step backends, default `1/240`.
     pub dt: f64,
     /// Solver substeps per step of fixed-step backends (rapier's
-    /// `num_solver_iterations`), default 4.
+    /// `num_solver_iterations`), default 4, at most [`MAX_SUBSTEPS`].
     pub substeps: usize,
+}
+
+/// The most solver substeps (iterations) per fixed step.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+impl SolverSettings {
+    /// Checks every setting's range, whatever set it (a scenario file, a
+    /// `compare` variant, a command-line option, library code). The error's
+    /// `field` is the setting's bare name (`rtol`); callers prefix it with
+    /// where it came from.
+    ///
+    /// Ranges: `rtol` in `[1e-14, 1)`, `atol` in `[1e-300, ∞)` and finite,
+    /// `dt > 0` and finite, `max_steps ≥ 1`, `substeps` in `[1, 1000]`.
+    pub fn validate(&self) -> Result<(), BackendError> {
+        let bad = |field: &str, value: f64, allowed: &'static str| {
+            Err(BackendError::InvalidParameter {
+                field: field.into(),
+                value,
+                allowed,
+            })
+        };
+        if !(1e-14..1.0).contains(&self.rtol) {
+            return bad("rtol", self.rtol, "in [1e-14, 1)");
+        }
+        if !(self.atol >= 1e-300 && self.atol.is_finite()) {
+            return bad("atol", self.atol, "in [1e-300, inf) and finite");
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return bad("dt", self.dt, "> 0 and finite");
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", 0.0, ">= 1");
+        }
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return bad("substeps", self.substeps as f64, "in [1, 1000]");
+        }
+        Ok(())
+    }
 }
 
 impl Default for SolverSettings {
@@ -246,20 +287,8 @@ impl Run {
         if self.store_every == 0 {
             return bad("store_every".into(), 0.0, ">= 1");
         }
-        check_sampling(self.duration, self.sample_interval, self.store_every)?;
-        let s = &self.solver;
-        if !(s.rtol > 0.0 && s.rtol < 1.0) {
-            return bad("rtol".into(), s.rtol, "in (0, 1)");
-        }
-        if !(s.atol > 0.0 && s.atol.is_finite()) {
-            return bad("atol".into(), s.atol, "> 0 and finite");
-        }
-        if !(s.dt > 0.0 && s.dt.is_finite()) {
-            return bad("dt".into(), s.dt, "> 0 and finite");
-        }
-        if s.max_steps == 0 {
-            return bad("max_steps".into(), 0.0, ">= 1");
-        }
+        check_sampling(self.duration, self.sample_interval, self.store_every, n)?;
+        self.solver.validate()?;
         if let Some(stop) = &self.stop {
             let dim = 2 * n + n_states;
             if let Some(r) = stop.regions.iter().find(|r| r.dim() != dim) {
@@ -271,21 +300,52 @@ impl Run {
         }
         Ok(())
     }
+
+    /// The steps a fixed-step backend takes: each sampling interval split
+    /// into `⌈sample_interval / dt⌉` equal steps.
+    pub fn fixed_steps(&self) -> f64 {
+        (self.duration / self.sample_interval).ceil()
+            * (self.sample_interval / self.solver.dt).ceil().max(1.0)
+    }
+
+    /// [`Run::validate`], and for a fixed-step backend the work it asks
+    /// for: a run of more than `max_steps` steps in all is refused here, up
+    /// front, rather than left to run for hours.
+    pub fn validate_fixed_step(&self, model: &LimbModel) -> Result<(), BackendError> {
+        self.validate(model)?;
+        let steps = self.fixed_steps();
+        let budget = f64::from(self.solver.max_steps);
+        if steps > budget {
+            return Err(BackendError::Setup(format!(
+                "dt = {:e} s over {} s is {steps:.3e} steps, beyond the step budget max_steps = {} (raise dt or max_steps, or shorten the run)",
+                self.solver.dt, self.duration, self.solver.max_steps
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// The longest run allowed (s): about three years.
 pub const MAX_DURATION: f64 = 1e8;
 /// The most samples a run may take (statistics see every one).
 pub const MAX_SAMPLES: f64 = 1e10;
-/// The most samples a run may store.
-pub const MAX_STORED: f64 = 1e8;
+/// The most values (stored samples × joints) one run may store, and one
+/// command may hold over all its runs: each costs about 48 bytes (angle,
+/// rate, tip, gap and a share of time and energy), so 5·10⁷ take 2.4 GB.
+pub const MAX_STORED_VALUES: f64 = 5e7;
 
-/// Checks that a run's duration and sampling are within the limits above,
-/// naming the field to change.
+/// The samples a run stores: every `store_every`-th, and the last.
+pub fn stored_samples(duration: f64, sample_interval: f64, store_every: usize) -> f64 {
+    (duration / sample_interval / store_every as f64).ceil() + 1.0
+}
+
+/// Checks that a run's duration and sampling are within the limits above
+/// for a limb of `n` joints, naming the field to change.
 pub fn check_sampling(
     duration: f64,
     sample_interval: f64,
     store_every: usize,
+    n: usize,
 ) -> Result<(), BackendError> {
     if duration > MAX_DURATION {
         return Err(BackendError::InvalidParameter {
@@ -300,10 +360,29 @@ pub fn check_sampling(
             "sample_interval = {sample_interval} s gives {samples:.3e} samples over {duration} s: at most 1e10 (raise sample_interval)"
         )));
     }
-    if samples / store_every as f64 > MAX_STORED {
+    let values = stored_samples(duration, sample_interval, store_every) * n as f64;
+    if values > MAX_STORED_VALUES {
         return Err(BackendError::Setup(format!(
-            "{:.3e} stored samples: at most 1e8 (raise store_every or sample_interval)",
-            samples / store_every as f64
+            "{values:.3e} stored values (samples × {n} joints) over {duration} s: at most 5e7 (raise store_every or sample_interval, or shorten the run)"
+        )));
+    }
+    Ok(())
+}
+
+/// Checks that the runs of one command, all kept in memory, store at most
+/// [`MAX_STORED_VALUES`] values together.
+pub fn check_stored_total<'a>(
+    n: usize,
+    runs: impl IntoIterator<Item = &'a Run>,
+) -> Result<(), BackendError> {
+    let (mut values, mut count) = (0.0, 0usize);
+    for r in runs {
+        values += stored_samples(r.duration, r.sample_interval, r.store_every) * n as f64;
+        count += 1;
+    }
+    if values > MAX_STORED_VALUES {
+        return Err(BackendError::Setup(format!(
+            "{count} runs would store {values:.3e} values (samples × {n} joints) together: at most 5e7 (fewer runs, a shorter duration, or a larger sample_interval or store_every)"
         )));
     }
     Ok(())
@@ -490,6 +569,13 @@ pub trait Backend: Send + Sync {
     fn name(&self) -> &'static str;
     /// Simulates `model` as `run` asks.
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError>;
+    /// Checks `run` against `model` without simulating: what `simulate`
+    /// would refuse, it refuses here, so that a batch can check every job
+    /// before it runs any. Default [`Run::validate`]; fixed-step backends
+    /// also check their step count ([`Run::validate_fixed_step`]).
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        run.validate(model)
+    }
 }
 
 /// Every backend, in the order reports list them (the reference first).

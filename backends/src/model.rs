@@ -242,8 +242,8 @@ impl LimbModelBuilder {
             }
         }
         for (name, v) in [("kf", m.kf), ("ktau", m.ktau), ("ks", m.ks), ("kd", m.kd)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(name, v, ">= 0 and finite");
+            if !(0.0..=1e12).contains(&v) {
+                return bad(name, v, "in [0, 1e12]");
             }
         }
         Ok(m)

@@ -56,6 +56,9 @@ impl Backend for RapierMultibody {
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
         simulate(model, run, Joints::Multibody)
     }
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        run.validate_fixed_step(model)
+    }
 }
 
 impl Backend for RapierImpulse {
@@ -64,6 +67,9 @@ impl Backend for RapierImpulse {
     }
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
         simulate(model, run, Joints::Impulse)
+    }
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        run.validate_fixed_step(model)
     }
 }
 
@@ -238,14 +244,7 @@ impl Snapshot {
 }
 
 fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, BackendError> {
-    run.validate(model)?;
-    if run.solver.substeps == 0 {
-        return Err(BackendError::InvalidParameter {
-            field: "substeps".into(),
-            value: 0.0,
-            allowed: ">= 1",
-        });
-    }
+    run.validate_fixed_step(model)?;
     let start = Instant::now();
     let n = model.n();
     let drive = MuscleDrive::new(model);

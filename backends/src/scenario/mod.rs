@@ -23,6 +23,9 @@ use trilimb_muscles::{
     curves::default_kl,
 };
 
+/// The largest scenario file read (bytes).
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
 /// The scenarios built into trilimb, by name, with their TOML text.
 pub const BUILTIN: &[(&str, &str)] = &[
     ("fig3", include_str!("../../../scenarios/fig3.toml")),
@@ -132,13 +135,27 @@ impl Scenario {
         Self::from_path(path)
     }
 
-    /// A scenario file.
+    /// A scenario file: a regular file of at most [`MAX_FILE_BYTES`].
     pub fn from_path(path: &Path) -> Result<Self, BackendError> {
         let origin = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| BackendError::Scenario {
+        let refuse = |message: String| BackendError::Scenario {
             location: origin.clone(),
-            message: format!("cannot read the file: {e}"),
-        })?;
+            message,
+        };
+        // Only a regular file: a FIFO or a device would block or never end.
+        let meta =
+            std::fs::metadata(path).map_err(|e| refuse(format!("cannot read the file: {e}")))?;
+        if !meta.is_file() {
+            return Err(refuse("not a regular file".into()));
+        }
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(refuse(format!(
+                "{} bytes: a scenario file may have at most {MAX_FILE_BYTES}",
+                meta.len()
+            )));
+        }
+        let bytes =
+            std::fs::read(path).map_err(|e| refuse(format!("cannot read the file: {e}")))?;
         let text = String::from_utf8(bytes).map_err(|e| BackendError::Scenario {
             location: origin.clone(),
             message: format!(
@@ -331,7 +348,7 @@ impl Scenario {
             });
         }
         let s = &self.simulation;
-        crate::check_sampling(duration, s.sample_interval, s.store_every)?;
+        crate::check_sampling(duration, s.sample_interval, s.store_every, self.model.n())?;
         self.simulation.duration = duration;
         Ok(self)
     }
@@ -725,7 +742,7 @@ impl RawScenario {
         let n = count(self.model.links, "model.links", 1, 1000)?;
         let model = self.build_model(n)?;
         let initial = self.initial.build(&model)?;
-        let simulation = self.simulation.build()?;
+        let simulation = self.simulation.build(n)?;
         if self.conditions.is_empty() {
             return Err("conditions: a scenario needs at least one [[conditions]]".into());
         }
@@ -1198,7 +1215,7 @@ impl RawInitial {
                 if self.theta.is_some() {
                     return Err("initial: give either theta or [initial.random], not both".into());
                 }
-                let count = count(r.count, "initial.random.count", 1, 10_000_000)?;
+                let count = count(r.count, "initial.random.count", 1, 100_000)?;
                 let (lo, hi) = (
                     number(&r.low, "initial.random.low")?,
                     number(&r.high, "initial.random.high")?,
@@ -1245,7 +1262,7 @@ impl RawInitial {
 }
 
 impl RawSimulation {
-    fn build(&self) -> Res<Simulation> {
+    fn build(&self, n: usize) -> Res<Simulation> {
         let d = SolverSettings::default();
         let duration = number_or(self.duration.as_ref(), "simulation.duration", 10.0)?;
         check(
@@ -1271,44 +1288,36 @@ impl RawSimulation {
             1,
             i64::from(u32::MAX),
         )?;
-        let rtol = number_or(self.rtol.as_ref(), "simulation.rtol", d.rtol)?;
-        check(
-            "simulation.rtol",
-            &[rtol],
-            |x| (1e-14..1.0).contains(&x),
-            "in [1e-14, 1)",
-        )?;
-        let atol = number_or(self.atol.as_ref(), "simulation.atol", d.atol)?;
-        check(
-            "simulation.atol",
-            &[atol],
-            |x| x >= 1e-300 && x.is_finite(),
-            "> 0 and finite",
-        )?;
-        let dt = number_or(self.dt.as_ref(), "simulation.dt", d.dt)?;
-        check("simulation.dt", &[dt], positive, "> 0 and finite")?;
-        let max_steps = count(
-            self.max_steps.unwrap_or(i64::from(d.max_steps)),
-            "simulation.max_steps",
-            1,
-            i64::from(u32::MAX - 1),
-        )? as u32;
-        let substeps = count(self.substeps.unwrap_or(4), "simulation.substeps", 1, 1000)?;
         let RawMethod::Dopri5 = self.method;
-        crate::check_sampling(duration, sample_interval, store_every)
+        // The ranges are the solver settings' own (SolverSettings::validate),
+        // the same for a file, a variant and an option; only the types are
+        // checked here.
+        let solver = SolverSettings {
+            method: Method::Dopri5,
+            rtol: number_or(self.rtol.as_ref(), "simulation.rtol", d.rtol)?,
+            atol: number_or(self.atol.as_ref(), "simulation.atol", d.atol)?,
+            max_steps: count(
+                self.max_steps.unwrap_or(i64::from(d.max_steps)),
+                "simulation.max_steps",
+                0,
+                i64::from(u32::MAX),
+            )? as u32,
+            dt: number_or(self.dt.as_ref(), "simulation.dt", d.dt)?,
+            substeps: count(
+                self.substeps.unwrap_or(d.substeps as i64),
+                "simulation.substeps",
+                0,
+                i64::from(u32::MAX),
+            )?,
+        };
+        solver.validate().map_err(|e| format!("simulation.{e}"))?;
+        crate::check_sampling(duration, sample_interval, store_every, n)
             .map_err(|e| format!("simulation: {e}"))?;
         Ok(Simulation {
             duration,
             sample_interval,
             store_every,
-            solver: SolverSettings {
-                method: Method::Dopri5,
-                rtol,
-                atol,
-                max_steps,
-                dt,
-                substeps,
-            },
+            solver,
         })
     }
 }
@@ -1386,6 +1395,9 @@ fn key_path_at(text: &str, offset: usize) -> Option<String> {
     let offset = offset.min(text.len());
     let line_no = text[..offset].matches('\n').count();
     let lines: Vec<&str> = text.lines().collect();
+    if lines.is_empty() {
+        return None;
+    }
     let bare = |s: &str| {
         !s.is_empty()
             && s.chars()

@@ -1,0 +1,507 @@
+//! Where commands read and write, guarded in one place: a command reads
+//! only regular files (a FIFO or a device would block or never end), writes
+//! only the paths it was given, never deletes or overwrites a file it did
+//! not write, and leaves no partial output under a final name.
+//!
+//! - An output **file** (`sweep --out`, `merge --out`) may be a new path in
+//!   an existing directory or an existing regular file (replaced whole); it
+//!   is written to a temporary file beside it and renamed
+//!   ([`write_file_atomic`]). A directory, a symbolic link, a special file
+//!   or a missing directory is refused before any work starts
+//!   ([`check_file`]).
+//! - An output **directory** (`report --out`) may be a path that does not
+//!   exist, an empty directory, or a directory an earlier `trilimb report`
+//!   wrote, recognised by its marker file `.trilimb-report` listing every
+//!   file it wrote; one holding anything else is refused, with nothing
+//!   touched ([`OutputDir`]). The new output is built in a staging directory
+//!   `.trilimb-report-*` beside it and moved in once complete. A staging
+//!   directory left by a killed run (it holds `.trilimb-staging` with the
+//!   process id of a process that no longer runs) is removed by the next
+//!   run; nothing else is.
+
+use crate::InputError;
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The marker file of a finished output directory: what wrote it, and
+/// every file it wrote (relative paths, `/`-separated).
+pub const MARKER: &str = ".trilimb-report";
+/// The marker file of a staging directory: the id of the process building it.
+const STAGING_MARKER: &str = ".trilimb-staging";
+/// Where the previous output waits, inside the new one, while it is replaced.
+const PREVIOUS: &str = ".previous";
+/// Staging directories' name prefix.
+const STAGING_PREFIX: &str = ".trilimb-report-";
+/// The marker's format.
+const FORMAT: &str = "trilimb-report-1";
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Marker {
+    format: String,
+    stamp: serde_json::Value,
+    files: Vec<String>,
+}
+
+/// Reads a regular file of at most `limit` bytes as UTF-8 text; anything
+/// else is bad input naming `what` (the option or the file's role).
+pub fn read_text(path: &Path, what: &str, limit: u64) -> Result<String, InputError> {
+    let err = |why: String| InputError(format!("{what} {}: {why}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(err("not a regular file".into()));
+    }
+    if meta.len() > limit {
+        return Err(err(format!(
+            "{} bytes, more than the {limit} this input may have",
+            meta.len()
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        err(format!(
+            "not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
+/// The directory an output path lives in (`.` for a bare name).
+fn parent_of(out: &Path) -> &Path {
+    out.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+/// Refuses a path with no final name (`.`, `..`, `/`, ``).
+fn named(out: &Path, flag: &str) -> Result<(), InputError> {
+    if out.as_os_str().is_empty() || out.file_name().is_none() || out.ends_with("..") {
+        return Err(InputError(format!(
+            "{flag} `{}`: give a file or directory name, not `{}`",
+            out.display(),
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Checks that `out` may be written as one file: a new name in an existing
+/// directory, or an existing regular file. Call it before the work.
+pub fn check_file(out: &Path, flag: &str) -> Result<(), InputError> {
+    named(out, flag)?;
+    match std::fs::symlink_metadata(out) {
+        Ok(m) if m.is_file() => {}
+        Ok(m) => {
+            let what = if m.is_dir() {
+                "a directory"
+            } else if m.file_type().is_symlink() {
+                "a symbolic link"
+            } else {
+                "not a regular file"
+            };
+            return Err(InputError(format!(
+                "{flag} {}: is {what}; give the path of a file to write",
+                out.display()
+            )));
+        }
+        Err(_) => {
+            let parent = parent_of(out);
+            if !parent.is_dir() {
+                return Err(InputError(format!(
+                    "{flag} {}: the directory {} does not exist",
+                    out.display(),
+                    parent.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `out` through a temporary file in the same directory
+/// and a rename: a killed job leaves no partial file under the final name.
+pub fn write_file_atomic(out: &Path, flag: &str, bytes: &[u8]) -> Result<()> {
+    check_file(out, flag)?;
+    let dir = parent_of(out);
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".trilimb-")
+        .tempfile_in(dir)
+        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(out)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    Ok(())
+}
+
+/// Every file below `dir`, as sorted relative `/`-separated paths; the
+/// directories; and the entries that are neither (links, special files).
+fn walk(dir: &Path) -> std::io::Result<(BTreeSet<String>, BTreeSet<String>, Vec<String>)> {
+    let (mut files, mut dirs, mut other) = (BTreeSet::new(), BTreeSet::new(), Vec::new());
+    let mut stack = vec![(dir.to_path_buf(), String::new())];
+    while let Some((path, rel)) = stack.pop() {
+        for entry in std::fs::read_dir(&path)? {
+            let entry = entry?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let rel = if rel.is_empty() {
+                name
+            } else {
+                format!("{rel}/{name}")
+            };
+            let kind = entry.file_type()?;
+            if kind.is_dir() {
+                dirs.insert(rel.clone());
+                stack.push((entry.path(), rel));
+            } else if kind.is_file() {
+                files.insert(rel);
+            } else {
+                other.push(rel);
+            }
+        }
+    }
+    Ok((files, dirs, other))
+}
+
+/// Why `dir` is not an output directory this program wrote, or `None` if
+/// it is one (its marker lists every file in it; a `.previous` inside it
+/// must be one too).
+fn foreign_entry(dir: &Path) -> Option<String> {
+    let (files, dirs, other) = match walk(dir) {
+        Ok(w) => w,
+        Err(e) => return Some(format!("it cannot be read: {e}")),
+    };
+    if let Some(o) = other.first() {
+        return Some(format!("it holds {o}, which is not a regular file"));
+    }
+    let marker: Marker = match files
+        .contains(MARKER)
+        .then(|| read_text(&dir.join(MARKER), "marker", 1 << 20).ok())
+        .flatten()
+        .and_then(|t| serde_json::from_str(&t).ok())
+    {
+        Some(m) => m,
+        None => return Some(format!("it has no readable {MARKER} marker")),
+    };
+    if marker.format != FORMAT {
+        return Some(format!("its marker's format is `{}`", marker.format));
+    }
+    let listed: BTreeSet<&str> = marker.files.iter().map(String::as_str).collect();
+    let previous = format!("{PREVIOUS}/");
+    for f in &files {
+        if f == MARKER || f == STAGING_MARKER || f.starts_with(&previous) {
+            continue;
+        }
+        if !listed.contains(f.as_str()) {
+            return Some(format!("it holds {f}, which no trilimb report wrote"));
+        }
+    }
+    // A directory is ours if it holds a listed file, or is `.previous`.
+    for d in &dirs {
+        let prefix = format!("{d}/");
+        if d != PREVIOUS
+            && !d.starts_with(&previous)
+            && !listed.iter().any(|f| f.starts_with(&prefix))
+        {
+            return Some(format!(
+                "it holds the directory {d}, which no trilimb report wrote"
+            ));
+        }
+    }
+    if dirs.contains(PREVIOUS)
+        && let Some(why) = foreign_entry(&dir.join(PREVIOUS))
+    {
+        return Some(format!("{PREVIOUS}: {why}"));
+    }
+    None
+}
+
+/// What is at an output directory's path now.
+enum Existing {
+    Nothing,
+    EmptyDir,
+    OurOutput,
+}
+
+/// Classifies `out`, refusing anything this program may not replace.
+fn existing(out: &Path, flag: &str) -> Result<Existing, InputError> {
+    let refuse = |why: String| {
+        InputError(format!(
+            "{flag} {}: {why}; refusing to replace it (give a new path, an empty directory, or a directory an earlier `trilimb report` wrote)",
+            out.display()
+        ))
+    };
+    let meta = match std::fs::symlink_metadata(out) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Existing::Nothing),
+        Err(e) => return Err(refuse(format!("cannot be inspected: {e}"))),
+    };
+    if meta.file_type().is_symlink() {
+        return Err(refuse("is a symbolic link".into()));
+    }
+    if !meta.is_dir() {
+        return Err(refuse("is an existing file, not a directory".into()));
+    }
+    let mut entries = std::fs::read_dir(out).map_err(|e| refuse(format!("cannot be read: {e}")))?;
+    if entries.next().is_none() {
+        return Ok(Existing::EmptyDir);
+    }
+    match foreign_entry(out) {
+        None => Ok(Existing::OurOutput),
+        Some(why) => Err(refuse(format!("is not a trilimb report directory: {why}"))),
+    }
+}
+
+/// Whether process `pid` is running.
+fn alive(pid: i32) -> bool {
+    #[cfg(unix)]
+    {
+        // SAFETY: kill with signal 0 only checks for the process.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes the staging directories in `parent` that a killed run left:
+/// named `.trilimb-report-*`, holding a staging marker whose process is
+/// gone. Anything else is left alone.
+fn remove_abandoned_staging(parent: &Path) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if !is_dir || !name.to_string_lossy().starts_with(STAGING_PREFIX) {
+            continue;
+        }
+        let pid = std::fs::read_to_string(entry.path().join(STAGING_MARKER))
+            .ok()
+            .and_then(|t| t.trim().parse::<i32>().ok());
+        if let Some(pid) = pid
+            && pid > 0
+            && !alive(pid)
+        {
+            std::fs::remove_dir_all(entry.path()).ok();
+        }
+    }
+}
+
+/// An output directory being built: the staging directory, moved to the
+/// final path by [`OutputDir::commit`], removed if dropped before.
+pub struct OutputDir {
+    out: PathBuf,
+    flag: String,
+    staging: Option<PathBuf>,
+}
+
+impl OutputDir {
+    /// Checks that `out` may be written and makes a staging directory
+    /// beside it. Nothing existing is touched if it may not.
+    pub fn prepare(out: &Path, flag: &str) -> Result<Self> {
+        named(out, flag)?;
+        existing(out, flag)?;
+        let parent = parent_of(out);
+        if let Ok(m) = std::fs::symlink_metadata(parent)
+            && !m.is_dir()
+        {
+            return Err(InputError(format!(
+                "{flag} {}: {} is not a directory",
+                out.display(),
+                parent.display()
+            ))
+            .into());
+        }
+        std::fs::create_dir_all(parent).map_err(|e| {
+            InputError(format!(
+                "{flag} {}: cannot create {}: {e}",
+                out.display(),
+                parent.display()
+            ))
+        })?;
+        remove_abandoned_staging(parent);
+        let staging = tempfile::Builder::new()
+            .prefix(STAGING_PREFIX)
+            .tempdir_in(parent)
+            .map_err(|e| {
+                InputError(format!(
+                    "{flag} {}: cannot create a staging directory in {}: {e}",
+                    out.display(),
+                    parent.display()
+                ))
+            })?
+            .keep();
+        let me = Self {
+            out: out.to_path_buf(),
+            flag: flag.to_string(),
+            staging: Some(staging),
+        };
+        std::fs::write(
+            me.staging().join(STAGING_MARKER),
+            std::process::id().to_string(),
+        )
+        .context("cannot write the staging marker")?;
+        Ok(me)
+    }
+
+    /// The directory to build the output in.
+    pub fn staging(&self) -> &Path {
+        self.staging.as_deref().expect("not yet committed")
+    }
+
+    /// Writes the marker (listing every file now in the staging directory,
+    /// with `stamp`) and moves the output to its path, replacing an empty
+    /// directory or an earlier output. `out` is checked again first: if it
+    /// changed meanwhile into something this program may not replace, the
+    /// new output is discarded and nothing existing is touched.
+    pub fn commit(mut self, stamp: &serde_json::Value) -> Result<()> {
+        let staging = self.staging().to_path_buf();
+        let (files, _, _) =
+            walk(&staging).with_context(|| format!("cannot list {}", staging.display()))?;
+        let marker = Marker {
+            format: FORMAT.into(),
+            stamp: stamp.clone(),
+            files: files
+                .into_iter()
+                .filter(|f| f != STAGING_MARKER && f != MARKER)
+                .collect(),
+        };
+        std::fs::write(
+            staging.join(MARKER),
+            serde_json::to_string_pretty(&marker)? + "\n",
+        )
+        .context("cannot write the report's marker")?;
+        let out = self.out.clone();
+        let moved = |what: &str| format!("cannot move {what} into {}", out.display());
+        match existing(&out, &self.flag)? {
+            Existing::Nothing | Existing::EmptyDir => {
+                std::fs::rename(&staging, &out).with_context(|| moved("the new output"))?;
+            }
+            Existing::OurOutput => {
+                let previous = staging.join(PREVIOUS);
+                std::fs::rename(&out, &previous).with_context(|| {
+                    format!("cannot move the previous output {} aside", out.display())
+                })?;
+                if let Err(e) = std::fs::rename(&staging, &out) {
+                    // Put the previous output back.
+                    std::fs::rename(&previous, &out).ok();
+                    return Err(e).with_context(|| moved("the new output"));
+                }
+                std::fs::remove_dir_all(out.join(PREVIOUS)).ok();
+            }
+        }
+        self.staging = None;
+        std::fs::remove_file(out.join(STAGING_MARKER)).ok();
+        Ok(())
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if let Some(s) = &self.staging {
+            std::fs::remove_dir_all(s).ok();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stamp() -> serde_json::Value {
+        serde_json::json!({"test": true})
+    }
+
+    fn build(out: &Path, files: &[&str]) -> Result<()> {
+        let d = OutputDir::prepare(out, "--out")?;
+        for f in files {
+            let p = d.staging().join(f);
+            std::fs::create_dir_all(p.parent().unwrap())?;
+            std::fs::write(p, f)?;
+        }
+        d.commit(&stamp())
+    }
+
+    #[test]
+    fn an_output_directory_replaces_only_its_own_kind() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("r");
+        build(&out, &["a.txt", "fig/b.svg"]).unwrap();
+        assert!(out.join("fig/b.svg").is_file() && out.join(MARKER).is_file());
+        // Its own output is replaced, and nothing of the old one remains.
+        build(&out, &["c.txt"]).unwrap();
+        assert!(out.join("c.txt").is_file() && !out.join("a.txt").exists());
+        assert!(!out.join(PREVIOUS).exists() && !out.join(STAGING_MARKER).exists());
+        // A file the user added makes it foreign.
+        std::fs::write(out.join("notes.tex"), "mine").unwrap();
+        let e = build(&out, &["d.txt"]).unwrap_err().to_string();
+        assert!(e.contains("notes.tex"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(out.join("notes.tex")).unwrap(),
+            "mine"
+        );
+        assert!(out.join("c.txt").is_file());
+        // Nothing is left beside it.
+        let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+    }
+
+    #[test]
+    fn an_empty_directory_is_used_and_a_file_is_refused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let empty = tmp.path().join("e");
+        std::fs::create_dir(&empty).unwrap();
+        build(&empty, &["x"]).unwrap();
+        assert!(empty.join("x").is_file());
+        let file = tmp.path().join("README.md");
+        std::fs::write(&file, "readme").unwrap();
+        assert!(build(&file, &["x"]).is_err());
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "readme");
+        for bad in [".", "..", "/", ""] {
+            assert!(
+                OutputDir::prepare(Path::new(bad), "--out").is_err(),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn only_abandoned_staging_directories_are_removed() {
+        let tmp = tempfile::tempdir().unwrap();
+        // A killed run's (a process id that cannot run), a running one's
+        // (this process) and a user's directory of the same prefix.
+        let dead = tmp.path().join(".trilimb-report-dead");
+        let live = tmp.path().join(".trilimb-report-live");
+        let user = tmp.path().join(".trilimb-report-user");
+        for d in [&dead, &live, &user] {
+            std::fs::create_dir(d).unwrap();
+            std::fs::write(d.join("f"), "x").unwrap();
+        }
+        std::fs::write(dead.join(STAGING_MARKER), i32::MAX.to_string()).unwrap();
+        std::fs::write(live.join(STAGING_MARKER), std::process::id().to_string()).unwrap();
+        build(&tmp.path().join("r"), &["a"]).unwrap();
+        assert!(!dead.exists());
+        assert!(live.join("f").is_file() && user.join("f").is_file());
+    }
+
+    #[test]
+    fn an_output_file_must_be_a_file_in_an_existing_directory() {
+        let tmp = tempfile::tempdir().unwrap();
+        let f = tmp.path().join("s.json");
+        write_file_atomic(&f, "--out", b"1").unwrap();
+        write_file_atomic(&f, "--out", b"2").unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"2");
+        assert!(check_file(tmp.path(), "--out").is_err());
+        assert!(check_file(&tmp.path().join("no/s.json"), "--out").is_err());
+        assert!(check_file(&f.join("x"), "--out").is_err());
+        assert!(check_file(Path::new("."), "--out").is_err());
+        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 1);
+    }
+}
