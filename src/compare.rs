@@ -11,6 +11,9 @@ use trilimb_analysis::compare::{Comparison, Variant, compare};
 use trilimb_analysis::conformance::{Grade, GradeRow, Tolerances, grade, worst};
 use trilimb_backends::all_backends;
 
+/// The most variants one `compare` runs.
+const MAX_VARIANTS: usize = 64;
+
 /// Splits `a,b@x=1,y=2,c` into variants: a bare `key=value` belongs to the
 /// variant before it.
 pub fn split_variants(list: &str) -> Vec<String> {
@@ -187,6 +190,13 @@ pub fn run(
             .map(|b| b.name().to_string())
             .collect(),
     };
+    if specs.len() > MAX_VARIANTS {
+        return Err(InputError(format!(
+            "--backends: {} variants, at most {MAX_VARIANTS}",
+            specs.len()
+        ))
+        .into());
+    }
     let variants = specs
         .iter()
         .map(|s| Variant::parse(s).map_err(|e| InputError(format!("--backends: {e}"))))

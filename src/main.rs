@@ -66,8 +66,9 @@ enum Command {
         /// Comma-separated backend variants, `name[@key=value,…]` with keys
         /// rtol in [1e-14, 1), atol in [1e-300, inf), dt > 0, substeps a
         /// whole number in [1, 1000], ks and kd in [0, 1e12] (default: the
-        /// scenario's `[compare] backends`, else every backend). A
-        /// fixed-step run may take at most max_steps (1e7) steps.
+        /// scenario's `[compare] backends`, else every backend); at most 64
+        /// variants. A fixed-step run may take at most max_steps (1e7)
+        /// steps.
         #[arg(long)]
         backends: Option<String>,
         /// Simulated time in seconds, overriding the scenario's (limits as

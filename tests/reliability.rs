@@ -111,6 +111,12 @@ fn counts_beyond_their_limits_are_refused_before_anything_is_allocated() {
         &["basins", "exp2", "--condition", "extreme", "--grid", "2001"],
         &["--grid", "2000"],
     );
+    let many = vec!["reduced"; 65].join(",");
+    refused(
+        dir.path(),
+        &["compare", "fig3", "--backends", &many],
+        &["--backends", "64"],
+    );
     // Trajectories a command would keep in memory, beyond 5·10⁷ values.
     refused(
         dir.path(),
