@@ -92,6 +92,12 @@ fn named(out: &Path, flag: &str) -> Result<(), InputError> {
 /// directory, or an existing regular file. Call it before the work.
 pub fn check_file(out: &Path, flag: &str) -> Result<(), InputError> {
     named(out, flag)?;
+    if out.as_os_str().as_encoded_bytes().ends_with(b"/") {
+        return Err(InputError(format!(
+            "{flag} {}: ends with `/`; give the path of a file to write",
+            out.display()
+        )));
+    }
     match std::fs::symlink_metadata(out) {
         Ok(m) if m.is_file() => {}
         Ok(m) => {
@@ -502,6 +508,7 @@ mod tests {
         assert!(check_file(&tmp.path().join("no/s.json"), "--out").is_err());
         assert!(check_file(&f.join("x"), "--out").is_err());
         assert!(check_file(Path::new("."), "--out").is_err());
+        assert!(check_file(&tmp.path().join("new.json/"), "--out").is_err());
         assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 1);
     }
 }

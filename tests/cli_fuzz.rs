@@ -182,6 +182,7 @@ const OUTPUTS: &[&str] = &[
     "pipe/x",
     "/proc/nonexistent/x",
     "new.json",
+    "new.json/",
 ];
 
 /// Report directories, all of which must be refused before any work: a
