@@ -44,7 +44,7 @@ pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
     bar.0.finish_and_clear();
     // On failure the staging directory goes with `dir`.
     let report = result.context("the report failed; the previous one is unchanged")?;
-    dir.commit(&serde_json::to_value(&options.stamp)?)?;
+    dir.commit(&options.stamp)?;
     if json {
         crate::output::print_json_as_is(&report.results)?;
     } else {
