@@ -46,6 +46,10 @@ pub struct Args {
     /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
     #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
     rtol: f64,
+    /// Integration method of the runs (adaptive backends): dopri5, tsit45,
+    /// bdf, esdirk34, tr-bdf2 or rodas5p (default: the backend's own).
+    #[arg(long)]
+    method: Option<String>,
     /// Capture regions' radius as a fraction of the estimate, in (0, 1].
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     safety: f64,
@@ -133,6 +137,8 @@ struct MonteCarloRecord {
 
 #[derive(Serialize)]
 struct SettingsRecord {
+    /// The integration method (adaptive backends; `null` on fixed-step ones).
+    method: Option<String>,
     max_duration_s: f64,
     rtol: f64,
     atol: f64,
@@ -263,6 +269,11 @@ pub fn basins(o: &Args) -> Result<()> {
     };
     settings.solver.rtol = o.rtol;
     settings.solver.atol = o.rtol * 1e-2;
+    settings.solver.method = o
+        .method
+        .as_deref()
+        .map(crate::batch::parse_method)
+        .transpose()?;
     settings.capture.safety = o.safety;
     settings
         .solver
@@ -308,6 +319,7 @@ pub fn basins(o: &Args) -> Result<()> {
         backend: backend.name().to_string(),
         activations: act.clone(),
         settings: SettingsRecord {
+            method: backend.method_for(&settings.solver).map(|m| m.to_string()),
             max_duration_s: basins.max_duration(),
             rtol: settings.solver.rtol,
             atol: settings.solver.atol,

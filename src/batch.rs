@@ -6,7 +6,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{Backend, Run, Trajectory, all_backends, backend_by_name};
+use trilimb_backends::{Backend, Method, Run, Trajectory, all_backends, backend_by_name};
+
+/// A `--method` option's value.
+pub fn parse_method(name: &str) -> Result<Method, InputError> {
+    name.parse::<Method>()
+        .map_err(|e| InputError(format!("--method: {e}")))
+}
 
 /// One simulation of a batch.
 pub struct Job {
@@ -38,8 +44,13 @@ impl Plan {
         backend: &str,
         condition: Option<&str>,
         duration: Option<f64>,
+        method: Option<Method>,
     ) -> Result<Self, InputError> {
         let mut sc = crate::stamp::load(scenario)?;
+        if let Some(m) = method {
+            sc = sc.with_method(m);
+            crate::stamp::record(&sc);
+        }
         if let Some(d) = duration {
             sc = sc
                 .with_duration(d)

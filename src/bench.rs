@@ -17,9 +17,15 @@ use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equili
 use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, posture_map};
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
-    Backend, LinearSolve, NewtonEuler, NewtonEulerEquations, RapierImpulse, RapierMultibody,
-    Reduced, ReducedEquations, Run, all_backends,
+    Backend, LinearSolve, Method, NewtonEuler, NewtonEulerEquations, RapierImpulse,
+    RapierMultibody, Reduced, ReducedEquations, Run, all_backends,
 };
+
+/// One Exp 2 run (30 s, rtol 1e-6) of a scipy LSODA implementation of the
+/// same model on this machine, reduced and Newton–Euler (s): 24 s and
+/// 100–146 s for the 600 runs (the slower figure taken), measured when
+/// issue 15 was filed (`docs/solvers.md`).
+const LSODA_PER_RUN_S: (f64, f64) = (24.0 / 600.0, 146.0 / 600.0);
 
 /// One measured quantity.
 #[derive(Serialize)]
@@ -90,6 +96,14 @@ fn time_per_call(min: Duration, mut f: impl FnMut()) -> f64 {
 }
 
 /// Wall seconds of one call (for the long items: Exp 2 in full, the map).
+/// Seconds of the fastest of `k` runs of `f` (a batch too long to repeat
+/// many times, where the minimum is the least disturbed figure).
+fn time_best_of(k: usize, mut f: impl FnMut()) -> f64 {
+    (0..k)
+        .map(|_| time_once(&mut f))
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn time_once(f: impl FnOnce()) -> f64 {
     let t = Instant::now();
     f();
@@ -288,21 +302,76 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         .into_iter()
         .flatten()
         .collect();
-    for (b, budget) in [
-        (Box::new(Reduced) as Box<dyn Backend>, 1.0),
-        (Box::new(NewtonEuler::default()), 2.0),
+    // Each adaptive backend with its default method (the budgets of issue
+    // 15), and in a full run with every other method beside it.
+    // Per run, the goal is a speed-up over LSODA: ≥ 50× reduced, ≥ 150×
+    // Newton–Euler, i.e. a budget of LSODA's time over that factor.
+    for (b, budget, lsoda_per_run, speedup) in [
+        (
+            Box::new(Reduced) as Box<dyn Backend>,
+            0.15,
+            LSODA_PER_RUN_S.0,
+            50.0,
+        ),
+        (
+            Box::new(NewtonEuler::default()),
+            0.25,
+            LSODA_PER_RUN_S.1,
+            150.0,
+        ),
     ] {
-        let t = time_once(|| {
-            runs.par_iter().for_each(|r| {
-                b.simulate(exp2.model(), r).expect("exp2 runs");
-            })
-        });
-        m.push(measurement(
-            &format!("exp2 in full ({} runs): {}", runs.len(), b.name()),
-            t,
-            "s",
-            Some(budget),
-        ));
+        let default = b.default_method();
+        let methods: Vec<Method> = if quick {
+            default.into_iter().collect()
+        } else {
+            Method::ALL.to_vec()
+        };
+        for method in methods {
+            let with_method: Vec<Run> = runs
+                .iter()
+                .map(|r| {
+                    let mut r = r.clone();
+                    r.solver.method = Some(method);
+                    r
+                })
+                .collect();
+            let wall = std::cell::Cell::new(0.0);
+            let t = time_best_of(if quick { 1 } else { 3 }, || {
+                let cpu: f64 = with_method
+                    .par_iter()
+                    .map(|r| b.simulate(exp2.model(), r).expect("exp2 runs").cost.wall_s)
+                    .sum();
+                wall.set(cpu);
+            });
+            let is_default = default == Some(method);
+            let name = if is_default {
+                format!("exp2 in full ({} runs): {}", runs.len(), b.name())
+            } else {
+                format!(
+                    "exp2 in full ({} runs): {} @ {method}",
+                    runs.len(),
+                    b.name()
+                )
+            };
+            m.push(measurement(&name, t, "s", is_default.then_some(budget)));
+            if is_default {
+                // One run's time on one core (the runs' own clocks), against
+                // the scipy LSODA implementation of the same model.
+                let per_run = wall.get() / runs.len() as f64;
+                m.push(measurement(
+                    &format!("exp2 one run on one core: {} ({method})", b.name()),
+                    per_run * 1e3,
+                    "ms",
+                    Some(lsoda_per_run / speedup * 1e3),
+                ));
+                m.push(measurement(
+                    &format!("exp2 speed-up per run over scipy LSODA: {}", b.name()),
+                    lsoda_per_run / per_run,
+                    "x",
+                    None,
+                ));
+            }
+        }
     }
     // Equilibria and continuation.
     let fig4 = Scenario::builtin("fig4")?;

@@ -13,6 +13,7 @@ mod compare;
 mod linearize;
 mod output;
 mod paths;
+mod precision;
 mod report;
 mod stamp;
 mod statics;
@@ -55,6 +56,11 @@ enum Command {
         /// fixed-step backends at most max_steps (1e7) steps per run.
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
+        /// Integration method of the adaptive backends, overriding the
+        /// scenario's: dopri5, tsit45, bdf, esdirk34, tr-bdf2 or rodas5p
+        /// (default: each backend's own, see `trilimb list`).
+        #[arg(long)]
+        method: Option<String>,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -81,6 +87,16 @@ enum Command {
         /// Exit with code 3 if any backend fails a tolerance band.
         #[arg(long)]
         check: bool,
+        /// Instead of the comparison, a work-precision study: each adaptive
+        /// backend (or those --backends names) × every method × rtol 1e-3 …
+        /// 1e-9, its error against a rtol 1e-11 reference of the same
+        /// backend, beside right-hand sides and wall time.
+        #[arg(long, conflicts_with_all = ["tolerances", "check", "duration"])]
+        work_precision: bool,
+        /// With --work-precision: only the first K postures of each
+        /// condition (K ≥ 1).
+        #[arg(long, requires = "work_precision")]
+        postures: Option<usize>,
         /// Print JSON on stdout (schema in the README).
         #[arg(long)]
         json: bool,
@@ -180,6 +196,10 @@ enum Command {
         /// Run only shard K of N (1-based): jobs K−1, K−1+N, K−1+2N, …
         #[arg(long)]
         shard: Option<String>,
+        /// Integration method of the adaptive backends, overriding the
+        /// scenario's (as for `simulate`).
+        #[arg(long)]
+        method: Option<String>,
         /// Output file (JSON, written atomically): a new file in an
         /// existing directory, or an existing file to replace.
         #[arg(long)]
@@ -311,9 +331,12 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             condition,
             duration,
+            method,
             json,
         } => {
-            let plan = batch::Plan::new(&scenario, &backend, condition.as_deref(), duration)?;
+            let method = method.as_deref().map(batch::parse_method).transpose()?;
+            let plan =
+                batch::Plan::new(&scenario, &backend, condition.as_deref(), duration, method)?;
             let results = plan.execute();
             if json {
                 output::print_json(&output::simulation_json(&plan, &results))
@@ -325,10 +348,19 @@ fn run(cli: Cli) -> Result<()> {
         Command::Compare {
             scenario,
             backends,
+            work_precision: true,
+            postures,
+            json,
+            ..
+        } => precision::run(&scenario, backends.as_deref(), postures, json),
+        Command::Compare {
+            scenario,
+            backends,
             duration,
             tolerances,
             check,
             json,
+            ..
         } => compare::run(
             &scenario,
             backends.as_deref(),
@@ -371,8 +403,12 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             param,
             shard,
+            method,
             out,
-        } => sweep::sweep(&scenario, &backend, &param, shard.as_deref(), &out),
+        } => {
+            let method = method.as_deref().map(batch::parse_method).transpose()?;
+            sweep::sweep(&scenario, &backend, &param, shard.as_deref(), method, &out)
+        }
         Command::Merge { files, out } => sweep::merge(&files, &out),
     }
 }

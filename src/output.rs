@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use trilimb_analysis::distinct_postures;
 use trilimb_backends::scenario::{BUILTIN, Scenario};
-use trilimb_backends::{RunStatus, Trajectory, all_backends};
+use trilimb_backends::{Method, RunStatus, Trajectory, all_backends};
 
 /// One simulation, as `simulate --json` prints it. Angles in degrees.
 #[derive(Debug, Serialize)]
@@ -35,6 +35,8 @@ pub struct RunRecord {
     pub detail: String,
     /// Simulated time reached (s).
     pub t_end_s: f64,
+    /// The integration method (adaptive backends; `null` on fixed-step ones).
+    pub method: Option<String>,
     pub wall_s: f64,
     pub rhs_evals: u64,
     pub steps: u64,
@@ -44,6 +46,8 @@ pub struct RunRecord {
 #[derive(Debug, Serialize)]
 pub struct SummaryRecord {
     pub backend: String,
+    /// The integration method (adaptive backends; `null` on fixed-step ones).
+    pub method: Option<String>,
     pub condition: String,
     pub runs: usize,
     /// Runs that reached the duration.
@@ -106,6 +110,7 @@ pub fn simulation_json(plan: &Plan, results: &[Outcome]) -> SimulationRecord {
                     status: t.status.as_str().to_string(),
                     detail: t.status.to_string(),
                     t_end_s: end_time(t),
+                    method: t.method.map(|m| m.to_string()),
                     wall_s: t.cost.wall_s,
                     rhs_evals: t.cost.rhs_evals,
                     steps: t.cost.steps,
@@ -122,6 +127,7 @@ pub fn simulation_json(plan: &Plan, results: &[Outcome]) -> SimulationRecord {
                     status: "error".into(),
                     detail: e.clone(),
                     t_end_s: 0.0,
+                    method: None,
                     wall_s: 0.0,
                     rhs_evals: 0,
                     steps: 0,
@@ -148,6 +154,7 @@ pub fn simulation_json(plan: &Plan, results: &[Outcome]) -> SimulationRecord {
             let groups = distinct_postures(&finals, 1f64.to_radians());
             summary.push(SummaryRecord {
                 backend: backend.name().to_string(),
+                method: mine.iter().find_map(|(r, _)| r.method.clone()),
                 condition: c.clone(),
                 runs: mine.len(),
                 finished: finals.len(),
@@ -170,6 +177,14 @@ pub fn simulation_json(plan: &Plan, results: &[Outcome]) -> SimulationRecord {
         duration_s: plan.scenario.simulation().duration,
         runs,
         summary,
+    }
+}
+
+/// `reduced@bdf`: a backend with the method its runs used.
+fn with_method(backend: &str, method: Option<&str>) -> String {
+    match method {
+        Some(m) => format!("{backend}@{m}"),
+        None => backend.to_string(),
     }
 }
 
@@ -213,7 +228,7 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
             let _ = writeln!(
                 s,
                 "{:<16} {:<10} {:>5} {:>8} {:>9.3} {:>9}  {} : {}",
-                r.backend,
+                with_method(&r.backend, r.method.as_deref()),
                 r.condition,
                 r.runs,
                 r.finished,
@@ -240,7 +255,7 @@ pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
             let _ = writeln!(
                 s,
                 "{:<16} {:<10} {:<22} {:>28} {:>14} {:>14} {:>8.4} {:>8}",
-                r.backend,
+                with_method(&r.backend, r.method.as_deref()),
                 r.condition,
                 r.status,
                 r.final_deg.as_deref().map_or("—".into(), fmt_deg),
@@ -279,6 +294,16 @@ pub fn print_json_as_is<T: Serialize>(value: &T) -> Result<()> {
 struct ListRecord {
     scenarios: Vec<ScenarioListing>,
     backends: Vec<&'static str>,
+    /// Integration methods of the adaptive backends.
+    methods: Vec<&'static str>,
+    /// The method each adaptive backend uses unless told otherwise.
+    default_methods: Vec<DefaultMethod>,
+}
+
+#[derive(Serialize)]
+struct DefaultMethod {
+    backend: &'static str,
+    method: &'static str,
 }
 
 #[derive(Serialize)]
@@ -308,6 +333,16 @@ pub fn list(json: bool) -> Result<()> {
     let rec = ListRecord {
         scenarios,
         backends: all_backends().iter().map(|b| b.name()).collect(),
+        methods: Method::ALL.iter().map(|m| m.as_str()).collect(),
+        default_methods: all_backends()
+            .iter()
+            .filter_map(|b| {
+                Some(DefaultMethod {
+                    backend: b.name(),
+                    method: b.default_method()?.as_str(),
+                })
+            })
+            .collect(),
     };
     if json {
         return print_json(&rec);
@@ -326,6 +361,13 @@ pub fn list(json: bool) -> Result<()> {
         );
     }
     println!("backends: {}", rec.backends.join(", "));
+    println!(
+        "methods (adaptive backends; [simulation] method, @method=, --method): {}",
+        rec.methods.join(", ")
+    );
+    for d in &rec.default_methods {
+        println!("  default on {}: {}", d.backend, d.method);
+    }
     Ok(())
 }
 

@@ -34,6 +34,7 @@ pub fn describe(sc: &Scenario) -> Value {
         "dt": s.dt,
         "substeps": s.substeps,
         "max_steps": s.max_steps,
+        "method": s.method.map_or("backend default", |m| m.as_str()),
     })
 }
 

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use trilimb_analysis::distinct_postures;
+use trilimb_backends::Method;
 
 /// The file format's name and version.
 const FORMAT: &str = "trilimb-sweep-1";
@@ -85,6 +86,10 @@ pub struct SweepFile {
     /// different scenario files do not merge.
     pub scenario_hash: String,
     pub backend: String,
+    /// The integration method of every run (adaptive backends; `null` on
+    /// fixed-step ones).
+    #[serde(default)]
+    pub method: Option<String>,
     pub params: Vec<Param>,
     pub jobs_total: usize,
     pub shard: Option<Shard>,
@@ -239,10 +244,15 @@ pub fn sweep(
     backend: &str,
     params: &[String],
     shard: Option<&str>,
+    method: Option<Method>,
     out: &Path,
 ) -> Result<()> {
     crate::paths::check_file(out, "--out")?;
-    let sc = crate::stamp::load(scenario).map_err(InputError::from)?;
+    let mut sc = crate::stamp::load(scenario).map_err(InputError::from)?;
+    if let Some(m) = method {
+        sc = sc.with_method(m);
+        crate::stamp::record(&sc);
+    }
     let b = crate::batch::backend_option(backend, &[])?;
     let params = params
         .iter()
@@ -279,10 +289,16 @@ pub fn sweep(
                 .map(|(q, &v)| (q.field.as_str(), v))
                 .collect();
             if overrides.is_empty() {
-                Ok(sc.clone())
+                Ok::<_, InputError>(sc.clone())
             } else {
-                sc.with_overrides(&overrides)
-                    .map_err(|e| InputError(format!("--param: {e}")))
+                // Overrides re-read the file's text: the method again.
+                let s = sc
+                    .with_overrides(&overrides)
+                    .map_err(|e| InputError(format!("--param: {e}")))?;
+                Ok(match method {
+                    Some(m) => s.with_method(m),
+                    None => s,
+                })
             }
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -355,6 +371,7 @@ pub fn sweep(
         scenario: sc.name().to_string(),
         scenario_hash: crate::stamp::content_hash(sc.text()),
         backend: b.name().to_string(),
+        method: b.method_for(&sc.simulation().solver).map(|m| m.to_string()),
         params,
         jobs_total,
         shard,
@@ -395,12 +412,13 @@ pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
     for (f, s) in &shards[1..] {
         let same = s.scenario_hash == first.scenario_hash
             && s.backend == first.backend
+            && s.method == first.method
             && s.params == first.params
             && s.jobs_total == first.jobs_total
             && s.shard.map(|x| x.count) == first.shard.map(|x| x.count);
         if !same {
             return Err(InputError(format!(
-                "{} and {} are shards of different sweeps (scenario, backend, parameters or shard count differ)",
+                "{} and {} are shards of different sweeps (scenario, backend, method, parameters or shard count differ)",
                 first_path.display(),
                 f.display()
             ))
@@ -438,6 +456,7 @@ pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
         scenario: first.scenario.clone(),
         scenario_hash: first.scenario_hash.clone(),
         backend: first.backend.clone(),
+        method: first.method.clone(),
         params: first.params.clone(),
         jobs_total: total,
         shard: None,

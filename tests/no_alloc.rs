@@ -3,16 +3,20 @@
 //! on it).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{LinearSolve, NewtonEuler, NewtonEulerEquations, ReducedEquations};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread (tests run in parallel threads).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -24,9 +28,9 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn allocations_during(mut f: impl FnMut()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = ALLOCATIONS.with(Cell::get);
     f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
 #[test]
@@ -58,4 +62,97 @@ fn right_hand_sides_do_not_allocate() {
         }
     });
     assert_eq!(n, 0, "newton-euler allocated {n} times");
+}
+
+/// Allocations of a whole run of `duration` s, sampled only at its ends.
+fn run_allocations(
+    backend: &dyn trilimb_backends::Backend,
+    sc: &Scenario,
+    method: trilimb_backends::Method,
+    duration: f64,
+) -> (usize, u64) {
+    // Passive and undamped: the limb swings for the whole run, so a run
+    // twice as long takes about twice the steps.
+    let mut run = sc.run("extreme").unwrap();
+    run.activation = trilimb_backends::ActivationSchedule::constant(vec![[0.0, 0.0]; 3]).unwrap();
+    run.initial = trilimb_backends::LimbState::at_rest(vec![2.5, 3.8, 2.8]);
+    run.solver.method = Some(method);
+    run.duration = duration;
+    run.sample_interval = duration;
+    let mut steps = 0;
+    let n = allocations_during(|| {
+        let t = backend.simulate(sc.model(), &run).unwrap();
+        assert!(t.status.is_finished());
+        steps = t.cost.steps;
+    });
+    (n, steps)
+}
+
+#[test]
+fn the_methods_written_here_allocate_nothing_per_step() {
+    // A run twice as long takes hundreds more steps; if a step allocated,
+    // the longer run would allocate more. Setting a run up allocates (the
+    // state, the stages, the trajectory), the same for both lengths.
+    use trilimb_backends::{Method, NewtonEuler, Reduced};
+    let sc = Scenario::builtin("exp1").unwrap();
+    // Rodas5P on reduced is left out: reduced's closed-form Jacobian
+    // (`linearize_at`, one per step) builds nalgebra temporaries; on
+    // Newton–Euler its Jacobian is by differences, allocation-free.
+    let cases: [(&dyn trilimb_backends::Backend, Method); 3] = [
+        (&Reduced, Method::Dopri5),
+        (&NewtonEuler::default(), Method::Dopri5),
+        (&NewtonEuler::default(), Method::Rodas5P),
+    ];
+    for (backend, method) in cases {
+        {
+            let (short, s1) = run_allocations(backend, &sc, method, 5.0);
+            let (long, s2) = run_allocations(backend, &sc, method, 10.0);
+            assert!(
+                s2 > s1 + s1 / 2,
+                "{} {method}: {s1} vs {s2} steps",
+                backend.name()
+            );
+            assert_eq!(
+                short,
+                long,
+                "{} {method}: {short} allocations over {s1} steps, {long} over {s2}",
+                backend.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_other_methods_allocate_a_bounded_amount_per_step() {
+    // Measured: diffsol's steppers allocate about 0.1 times per step on
+    // Newton–Euler (its Jacobian updates); on reduced, the closed-form
+    // Jacobian adds its nalgebra temporaries (1.7–2.4 per step for BDF and
+    // the SDIRKs, more for Rodas5P, which forms one every step). Bounded
+    // here, so that a regression in our wrapper (a Vec per right-hand side,
+    // say: 6+ per step) shows.
+    use trilimb_backends::{Method, NewtonEuler, Reduced};
+    let sc = Scenario::builtin("exp1").unwrap();
+    let backends: [&dyn trilimb_backends::Backend; 2] = [&Reduced, &NewtonEuler::default()];
+    for backend in backends {
+        for method in [
+            Method::Tsit45,
+            Method::Bdf,
+            Method::Esdirk34,
+            Method::TrBdf2,
+            Method::Rodas5P,
+        ] {
+            let (short, s1) = run_allocations(backend, &sc, method, 5.0);
+            let (long, s2) = run_allocations(backend, &sc, method, 10.0);
+            let per_step = (long as f64 - short as f64) / (s2 as f64 - s1 as f64);
+            eprintln!(
+                "{} {method}: {per_step:.2} allocations per step",
+                backend.name()
+            );
+            assert!(
+                per_step <= 8.0,
+                "{} {method}: {per_step} per step",
+                backend.name()
+            );
+        }
+    }
 }

@@ -53,7 +53,7 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
     all
 }
 
-const SECTIONS: [&str; 15] = [
+const SECTIONS: [&str; 16] = [
     "fig2",
     "fig3",
     "fig4",
@@ -67,11 +67,12 @@ const SECTIONS: [&str; 15] = [
     "basins",
     "conformance",
     "cost",
+    "precision",
     "statics",
     "tendon",
 ];
 
-const FIGURES: [&str; 11] = [
+const FIGURES: [&str; 13] = [
     "fig2",
     "fig3",
     "fig4",
@@ -83,6 +84,8 @@ const FIGURES: [&str; 11] = [
     "basins",
     "statics_map",
     "tendon",
+    "work_precision_exp1",
+    "work_precision_exp2",
 ];
 
 #[test]
@@ -137,6 +140,24 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
         b["early_stop_check"]["agree"],
         b["early_stop_check"]["samples"]
     );
+    // The work-precision section: every backend × method × tolerance (three
+    // in a quick report) on Exp 1 and Exp 2, and the defaults within the
+    // accuracy guard.
+    let p = &results["precision"];
+    let studies = p["studies"].as_array().unwrap();
+    assert_eq!(studies.len(), 2);
+    for study in studies {
+        let points = study["points"].as_array().unwrap();
+        assert_eq!(points.len(), 2 * trilimb_backends::Method::ALL.len() * 3);
+        assert!(
+            points
+                .iter()
+                .all(|q| q["rhs_per_run"].as_f64().unwrap() > 0.0)
+        );
+    }
+    for g in p["default_method_guard"].as_array().unwrap() {
+        assert_eq!(g["within"], true, "{g}");
+    }
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     for s in SECTIONS {
         assert!(

@@ -11,7 +11,7 @@ use crate::{AnalysisError, PostureGroup};
 use rayon::prelude::*;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
-    ActivationSchedule, Backend, LimbModel, Run, RunStatus, SolverSettings, Trajectory,
+    ActivationSchedule, Backend, LimbModel, Method, Run, RunStatus, SolverSettings, Trajectory,
     backend_by_name,
 };
 
@@ -25,6 +25,7 @@ pub struct Variant {
     atol: Option<f64>,
     dt: Option<f64>,
     substeps: Option<usize>,
+    method: Option<Method>,
 }
 
 impl Variant {
@@ -52,12 +53,26 @@ impl Variant {
             atol: None,
             dt: None,
             substeps: None,
+            method: None,
         };
         let (mut ks, mut kd) = (None, None);
         for kv in settings.split(',').filter(|s| !s.is_empty()) {
             let (key, value) = kv.split_once('=').ok_or_else(|| {
                 AnalysisError::Setup(format!("`{kv}` in `{spec}`: expected key=value"))
             })?;
+            if key == "method" {
+                if v.backend.default_method().is_none() {
+                    return Err(AnalysisError::Setup(format!(
+                        "`{kv}` in `{spec}`: {name} is a fixed-step backend and has no choice of method (set dt and substeps)"
+                    )));
+                }
+                v.method = Some(
+                    value
+                        .parse::<Method>()
+                        .map_err(|e| AnalysisError::Setup(format!("`{kv}` in `{spec}`: {e}")))?,
+                );
+                continue;
+            }
             let x: f64 = value.parse().map_err(|_| {
                 AnalysisError::Setup(format!("`{kv}` in `{spec}`: `{value}` is not a number"))
             })?;
@@ -85,7 +100,7 @@ impl Variant {
                 "kd" => kd = Some(x),
                 other => {
                     return Err(AnalysisError::Setup(format!(
-                        "`{other}` in `{spec}`: unknown setting (known: rtol, atol, dt, substeps, ks, kd)"
+                        "`{other}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd)"
                     )));
                 }
             }
@@ -134,6 +149,9 @@ impl Variant {
         }
         if let Some(x) = self.substeps {
             s.substeps = x;
+        }
+        if let Some(m) = self.method {
+            s.method = Some(m);
         }
     }
 }

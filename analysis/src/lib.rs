@@ -21,6 +21,7 @@ pub mod conformance;
 pub mod continuation;
 pub mod equilibria;
 mod postures;
+pub mod precision;
 pub mod problems;
 pub mod stability;
 pub mod statics;

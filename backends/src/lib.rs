@@ -122,19 +122,103 @@ impl LimbState {
     }
 }
 
-/// The integration method of the adaptive backends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// The integration method of the adaptive backends (`reduced`,
+/// `newton-euler`). Each is adaptive, with a continuous output for
+/// sampling; `docs/solvers.md` compares their cost and accuracy on this
+/// model and says why each backend has the default it has
+/// ([`Backend::default_method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Method {
-    /// Dormand–Prince 5(4) with 4th-order dense output (`ode_solvers`).
-    #[default]
+    /// Dormand–Prince 5(4), explicit, with Hairer's 4th-order dense output
+    /// (written in this crate, allocation-free).
     Dopri5,
+    /// Tsitouras 5(4), explicit (diffsol).
+    Tsit45,
+    /// Variable-order BDF (orders 1–5), implicit (diffsol).
+    Bdf,
+    /// ESDIRK 3(4), an L-stable singly diagonally implicit Runge–Kutta
+    /// method (diffsol).
+    Esdirk34,
+    /// TR-BDF2, a 2nd-order SDIRK (diffsol).
+    TrBdf2,
+    /// Rodas5P, a stiffly accurate Rosenbrock method of order 5(4) with the
+    /// exact Jacobian (Steinebach 2023; written in this crate).
+    Rodas5P,
+}
+
+impl Method {
+    /// Every method, in the order tables list them.
+    pub const ALL: [Method; 6] = [
+        Method::Dopri5,
+        Method::Tsit45,
+        Method::Bdf,
+        Method::Esdirk34,
+        Method::TrBdf2,
+        Method::Rodas5P,
+    ];
+
+    /// The name scenarios, variants and options use (`tr-bdf2`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Dopri5 => "dopri5",
+            Method::Tsit45 => "tsit45",
+            Method::Bdf => "bdf",
+            Method::Esdirk34 => "esdirk34",
+            Method::TrBdf2 => "tr-bdf2",
+            Method::Rodas5P => "rodas5p",
+        }
+    }
+
+    /// Whether the method solves implicit stage equations (with a
+    /// Jacobian).
+    pub fn is_implicit(self) -> bool {
+        matches!(
+            self,
+            Method::Bdf | Method::Esdirk34 | Method::TrBdf2 | Method::Rodas5P
+        )
+    }
+
+    /// The names, for error messages: `dopri5 | tsit45 | …`.
+    pub fn names() -> String {
+        Method::ALL.map(Method::as_str).join(" | ")
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = BackendError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| {
+                BackendError::Setup(format!(
+                    "unknown method '{s}': expected {}",
+                    Method::names()
+                ))
+            })
+    }
 }
 
 /// Numerical settings of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
-    /// Integration method (adaptive backends).
-    pub method: Method,
+    /// Integration method of the adaptive backends; `None` (the default)
+    /// uses the backend's own default ([`Backend::default_method`]).
+    /// Fixed-step backends ignore it.
+    pub method: Option<Method>,
     /// Relative tolerance, default `1e-6`.
     pub rtol: f64,
     /// Absolute tolerance, default `1e-8`.
@@ -149,6 +233,21 @@ pub struct SolverSettings {
     /// Solver substeps per step of fixed-step backends (rapier's
     /// `num_solver_iterations`), default 4, at most [`MAX_SUBSTEPS`].
     pub substeps: usize,
+}
+
+/// The largest state an implicit method integrates: it factorises a dense
+/// `dim × dim` Jacobian (600 states: 2.9 MB, a 100-link Newton–Euler
+/// limb). Larger models use an explicit method.
+pub const MAX_IMPLICIT_STATES: usize = 600;
+
+/// Checks that `method` can integrate a state of `states` values.
+pub(crate) fn check_method(method: Method, states: usize) -> Result<(), BackendError> {
+    if method.is_implicit() && states > MAX_IMPLICIT_STATES {
+        return Err(BackendError::Setup(format!(
+            "method {method} factorises a dense Jacobian of the {states} states; at most {MAX_IMPLICIT_STATES} (use dopri5 or tsit45 for so large a limb)"
+        )));
+    }
+    Ok(())
 }
 
 /// The most solver substeps (iterations) per fixed step.
@@ -192,7 +291,7 @@ impl SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
-            method: Method::Dopri5,
+            method: None,
             rtol: 1e-6,
             atol: 1e-8,
             max_steps: 10_000_000,
@@ -481,6 +580,9 @@ pub struct Cost {
     pub steps: u64,
     /// Rejected steps.
     pub rejected: u64,
+    /// Jacobians formed (implicit methods; forward differences are also
+    /// counted in `rhs_evals`).
+    pub jacobians: u64,
     /// Wall time (s).
     pub wall_s: f64,
 }
@@ -511,6 +613,9 @@ pub struct Trajectory {
     pub diagnostics: Diagnostics,
     /// Cost.
     pub cost: Cost,
+    /// The integration method, for the adaptive backends (`None` on the
+    /// fixed-step ones).
+    pub method: Option<Method>,
 }
 
 impl Trajectory {
@@ -569,6 +674,16 @@ pub trait Backend: Send + Sync {
     fn name(&self) -> &'static str;
     /// Simulates `model` as `run` asks.
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError>;
+    /// The integration method a run gets when its settings name none;
+    /// `None` for fixed-step backends, which have no choice of method.
+    fn default_method(&self) -> Option<Method> {
+        None
+    }
+    /// The method a run with `settings` is integrated with: the settings'
+    /// own, or the backend's default; `None` on fixed-step backends.
+    fn method_for(&self, settings: &SolverSettings) -> Option<Method> {
+        self.default_method().map(|d| settings.method.unwrap_or(d))
+    }
     /// Checks `run` against `model` without simulating: what `simulate`
     /// would refuse, it refuses here, so that a batch can check every job
     /// before it runs any. Default [`Run::validate`]; fixed-step backends

@@ -25,7 +25,7 @@ use crate::integrate::{Dynamics, integrate};
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
 use crate::record::Observation;
 use crate::reduced::initial_muscle_state;
-use crate::{Backend, BackendError, LimbModel, LimbState, Run, Trajectory};
+use crate::{Backend, BackendError, LimbModel, LimbState, Method, Run, Trajectory};
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 use std::cell::RefCell;
 use std::f64::consts::PI;
@@ -70,6 +70,16 @@ impl Backend for NewtonEuler {
         "newton-euler"
     }
 
+    fn default_method(&self) -> Option<Method> {
+        Some(Self::DEFAULT_METHOD)
+    }
+
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        run.validate(model)?;
+        let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
+        crate::check_method(method, 6 * model.n() + model.muscle_state_layout().0)
+    }
+
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
         let bodies = Self::bodies_from_joints(model, &run.initial.theta, &run.initial.omega);
         self.simulate_from_bodies(model, run, &bodies)
@@ -77,6 +87,10 @@ impl Backend for NewtonEuler {
 }
 
 impl NewtonEuler {
+    /// The method a run gets unless it names one (`docs/solvers.md` has the
+    /// measurements behind the choice).
+    pub const DEFAULT_METHOD: Method = Method::Dopri5;
+
     /// The free-body state of a limb with closed joints at joint angles
     /// `theta` and rates `omega`.
     pub fn bodies_from_joints(model: &LimbModel, theta: &[f64], omega: &[f64]) -> Vec<BodyState> {
@@ -115,7 +129,7 @@ impl NewtonEuler {
         run: &Run,
         bodies: &[BodyState],
     ) -> Result<Trajectory, BackendError> {
-        run.validate(model)?;
+        self.check(model, run)?;
         if bodies.len() != model.n() {
             return Err(BackendError::Setup(format!(
                 "{} body states given for a limb of {} links",
@@ -127,7 +141,8 @@ impl NewtonEuler {
         let eq = NewtonEulerEquations::new(model, self.solve);
         let mut y = NewtonEulerEquations::state_of(bodies);
         y.extend(initial_muscle_state(&eq.drive, run));
-        let mut traj = integrate(&eq, y, run);
+        let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
+        let mut traj = integrate(&eq, method, y, run);
         traj.cost.wall_s = start.elapsed().as_secs_f64();
         Ok(traj)
     }
@@ -382,6 +397,10 @@ fn inverse2(m: &Matrix2<f64>) -> Matrix2<f64> {
 impl Dynamics for NewtonEulerEquations<'_> {
     fn n(&self) -> usize {
         self.n
+    }
+
+    fn dim(&self) -> usize {
+        NewtonEulerEquations::dim(self)
     }
 
     fn has_gaps(&self) -> bool {

@@ -386,6 +386,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, 
         rhs_evals: steps,
         steps,
         rejected: 0,
+        jacobians: 0,
         wall_s: start.elapsed().as_secs_f64(),
     };
     Ok(traj)

@@ -55,6 +55,7 @@ impl Recorder {
                     ..Diagnostics::default()
                 },
                 cost: Cost::default(),
+                method: None,
             },
             store_every,
             seen: 0,

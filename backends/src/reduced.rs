@@ -8,11 +8,13 @@
 //! length, for `i < k`; `h_i`, the pivot-to-centre length, for `i = k`), and
 //! `Q_i = τ_i − τ_{i+1} + (gravity) + (damping)`. Then `θ̈_i = ψ̈_i − ψ̈_{i−1}`.
 
+mod jacobian;
+
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{Dynamics, integrate};
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
-use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Run, Trajectory};
+use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run, Trajectory};
 use nalgebra::DMatrix;
 use std::cell::RefCell;
 use std::f64::consts::PI;
@@ -22,20 +24,41 @@ use std::time::Instant;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Reduced;
 
+impl Reduced {
+    /// The method a run gets unless it names one (`docs/solvers.md` has the
+    /// measurements behind the choice).
+    pub const DEFAULT_METHOD: Method = Method::Dopri5;
+}
+
 impl Backend for Reduced {
     fn name(&self) -> &'static str {
         "reduced"
     }
 
-    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+    fn default_method(&self) -> Option<Method> {
+        Some(Self::DEFAULT_METHOD)
+    }
+
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate(model)?;
+        let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
+        crate::check_method(method, 2 * model.n() + model.muscle_state_layout().0)
+    }
+
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        self.check(model, run)?;
         let start = Instant::now();
         let eq = ReducedEquations::new(model);
         let mut y = Vec::with_capacity(eq.dim());
         y.extend_from_slice(&run.initial.theta);
         y.extend_from_slice(&run.initial.omega);
         y.extend(initial_muscle_state(&eq.drive, run));
-        let mut traj = integrate(&eq, y, run);
+        let mut traj = integrate(
+            &eq,
+            self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
+            y,
+            run,
+        );
         traj.cost.wall_s = start.elapsed().as_secs_f64();
         Ok(traj)
     }
@@ -80,6 +103,7 @@ pub struct ReducedEquations<'m> {
     /// Pivot-to-distal-tip length `l_i` (m).
     reach: Vec<f64>,
     scratch: RefCell<Scratch>,
+    jac_scratch: RefCell<jacobian::Scratch>,
 }
 
 impl<'m> ReducedEquations<'m> {
@@ -144,6 +168,7 @@ impl<'m> ReducedEquations<'m> {
                 rhs: vec![0.0; n],
                 tau: vec![0.0; n + 1],
             }),
+            jac_scratch: RefCell::new(jacobian::Scratch::new(n)),
         }
     }
 
@@ -485,6 +510,12 @@ impl ReducedEquations<'_> {
 /// Solves `A x = b` in place for a symmetric positive-definite `n × n` row-major
 /// `A` (overwritten by its Cholesky factor); `b` becomes `x`.
 fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) {
+    cholesky_factor(a, n);
+    cholesky_substitute(a, b, n);
+}
+
+/// The Cholesky factor `L` of the SPD row-major `a`, in its lower triangle.
+pub(crate) fn cholesky_factor(a: &mut [f64], n: usize) {
     for j in 0..n {
         let mut d = a[j * n + j];
         for k in 0..j {
@@ -500,6 +531,10 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) {
             a[i * n + j] = s / d;
         }
     }
+}
+
+/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_factor`].
+pub(crate) fn cholesky_substitute(a: &[f64], b: &mut [f64], n: usize) {
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
@@ -521,8 +556,33 @@ impl Dynamics for ReducedEquations<'_> {
         self.n
     }
 
+    fn dim(&self) -> usize {
+        ReducedEquations::dim(self)
+    }
+
     fn has_gaps(&self) -> bool {
         false
+    }
+
+    /// The closed form of [`ReducedEquations::linearize_at`]'s `A`:
+    /// allocation-free for muscles without state ([`jacobian::voigt`]),
+    /// through `linearize_at` otherwise.
+    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> Option<Result<(), usize>> {
+        let n = self.n;
+        if self.drive.n_states() == 0 {
+            return Some(jacobian::voigt(self, act, y, jac));
+        }
+        let (theta, rest) = y.split_at(n);
+        let (omega, states) = rest.split_at(n);
+        match self.linearize_at(act, theta, omega, states) {
+            Ok(lin) => {
+                // nalgebra stores column-major, as the methods expect.
+                jac.copy_from_slice(lin.a.as_slice());
+                Some(Ok(()))
+            }
+            Err(EvalError::OutOfRange(j)) => Some(Err(j)),
+            Err(_) => None,
+        }
     }
 
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {

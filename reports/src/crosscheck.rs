@@ -25,6 +25,14 @@ const BACKENDS: [&str; 4] = [
     "rapier-impulse",
 ];
 
+/// Exp 2 on other methods than the backends' defaults (graded in the
+/// conformance section).
+const EXP2_METHOD_VARIANTS: [&str; 3] = [
+    "reduced@method=bdf",
+    "reduced@method=rodas5p",
+    "newton-euler@method=bdf",
+];
+
 /// The drift pilot's variants: the paper's Newton–Euler method with and
 /// without joint-springs, and rapier's impulse joints.
 const DRIFT_VARIANTS: [&str; 3] = ["newton-euler", "newton-euler@ks=0,kd=0", "rapier-impulse"];
@@ -77,7 +85,13 @@ impl Runs {
         if quick {
             exp2 = exp2.with_postures(20);
         }
-        let specs: Vec<String> = BACKENDS[1..].iter().map(|s| s.to_string()).collect();
+        // The backends, and the implicit methods beside the default, so
+        // that the conformance grades cover them on Exp 2's postures too.
+        let specs: Vec<String> = BACKENDS[1..]
+            .iter()
+            .chain(&EXP2_METHOD_VARIANTS)
+            .map(|s| s.to_string())
+            .collect();
         let exp2_cmp = run_comparison(ctx, &exp2, &specs)?;
         let drift = Scenario::builtin("drift")?.with_duration(if quick {
             DRIFT_DURATION_QUICK

@@ -15,6 +15,7 @@ mod crosscheck;
 mod html;
 mod paper;
 mod plot;
+mod precision;
 mod tendon;
 
 pub use plot::FigureFile;
@@ -145,7 +146,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 15] = [
+    let builders: [(&str, Build); 16] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -159,6 +160,7 @@ pub fn generate(
         ("basins", |c, _| basins::basins(c)),
         ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),
+        ("precision", |c, _| precision::precision(c)),
         ("statics", crosscheck::statics),
         ("tendon", |c, _| tendon::tendon(c)),
     ];

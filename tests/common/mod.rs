@@ -65,3 +65,31 @@ pub fn trilimb(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// Every integration method, with the error a test may expect of it relative
+/// to Dopri5 at the same tolerance: measured on Exp 1 at rtol 1e-6 by
+/// `trilimb compare exp1 --work-precision` (whole-transient error against a
+/// rtol 1e-11 reference: Dopri5 1.8e-6°, Rodas5P 7.9e-7°, Tsit45 4.2e-6°,
+/// BDF 6.2e-5°, ESDIRK34 1.4e-4°, TR-BDF2 8.5e-4°), rounded up.
+pub fn methods() -> Vec<(trilimb_backends::Method, f64)> {
+    use trilimb_backends::Method::*;
+    vec![
+        (Dopri5, 1.0),
+        (Tsit45, 3.0),
+        (Bdf, 50.0),
+        (Esdirk34, 100.0),
+        (TrBdf2, 1000.0),
+        (Rodas5P, 1.0),
+    ]
+}
+
+/// Every adaptive backend × method, with the method's slack: the table the
+/// known-answer tests loop over.
+pub fn adaptive() -> Vec<(Box<dyn Backend>, trilimb_backends::Method, f64)> {
+    let mut out: Vec<(Box<dyn Backend>, _, _)> = Vec::new();
+    for (m, slack) in methods() {
+        out.push((Box::new(Reduced), m, slack));
+        out.push((Box::new(NewtonEuler::default()), m, slack));
+    }
+    out
+}

@@ -353,6 +353,13 @@ impl Scenario {
         Ok(self)
     }
 
+    /// A copy whose runs use `method` (on the adaptive backends), whatever
+    /// the file says.
+    pub fn with_method(mut self, method: Method) -> Self {
+        self.simulation.solver.method = Some(method);
+        self
+    }
+
     /// A copy with only the first `count` initial postures (at least one).
     pub fn with_postures(mut self, count: usize) -> Self {
         self.initial.truncate(count.max(1));
@@ -607,18 +614,10 @@ struct RawSimulation {
     store_every: Option<i64>,
     rtol: Option<Value>,
     atol: Option<Value>,
-    #[serde(default)]
-    method: RawMethod,
+    method: Option<String>,
     dt: Option<Value>,
     substeps: Option<i64>,
     max_steps: Option<i64>,
-}
-
-#[derive(Debug, Deserialize, Default, Clone, Copy)]
-#[serde(rename_all = "snake_case")]
-enum RawMethod {
-    #[default]
-    Dopri5,
 }
 
 #[derive(Debug, Deserialize)]
@@ -1288,12 +1287,20 @@ impl RawSimulation {
             1,
             i64::from(u32::MAX),
         )?;
-        let RawMethod::Dopri5 = self.method;
+        let method = match &self.method {
+            None => None,
+            Some(name) => Some(name.parse::<Method>().map_err(|_| {
+                format!(
+                    "simulation.method = \"{name}\" is not a method: expected {}",
+                    Method::names()
+                )
+            })?),
+        };
         // The ranges are the solver settings' own (SolverSettings::validate),
         // the same for a file, a variant and an option; only the types are
         // checked here.
         let solver = SolverSettings {
-            method: Method::Dopri5,
+            method,
             rtol: number_or(self.rtol.as_ref(), "simulation.rtol", d.rtol)?,
             atol: number_or(self.atol.as_ref(), "simulation.atol", d.atol)?,
             max_steps: count(

@@ -1,0 +1,349 @@
+//! Dormand–Prince 5(4) with Hairer's 4th-order dense output and PI step
+//! control: the numerics of Hairer's DOPRI5 (Hairer, Nørsett & Wanner,
+//! *Solving ODEs I*, 2nd ed., §II.5 and §II.6; the code `dopri5.f`), which
+//! `ode_solvers` 0.6 also follows. Written here because `ode_solvers` clones
+//! a state vector at every stage, which cost about as much as the
+//! right-hand sides (`docs/solvers.md`); this one allocates nothing per
+//! step, and a test checks it against `ode_solvers` step for step.
+
+use super::{Dynamics, PieceRhs, StepFailure, Stepper, error_norm, initial_step};
+use crate::SolverSettings;
+
+// The Dormand–Prince tableau (Hairer I, Table II.5.2).
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+// Error estimate: b − b̂.
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Dense output (Hairer I, §II.6, `contd5`).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+// Step control of `dopri5.f`: safety 0.9, PI with β = 0.04, the step
+// changes by a factor in [0.2, 10].
+const SAFETY: f64 = 0.9;
+const BETA: f64 = 0.04;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 10.0;
+
+/// One piece integrated by Dopri5.
+pub(crate) struct Dopri5<'p, 'd, D> {
+    rhs: &'p PieceRhs<'d, D>,
+    s: SolverSettings,
+    t: f64,
+    t1: f64,
+    h: f64,
+    y: Vec<f64>,
+    /// Stages; `k[0]` is `f(t, y)` (first same as last).
+    k: [Vec<f64>; 7],
+    y_new: Vec<f64>,
+    stage: Vec<f64>,
+    err: Vec<f64>,
+    /// Dense output of the last accepted step, from `t_old` over `h_old`.
+    cont: [Vec<f64>; 5],
+    t_old: f64,
+    h_old: f64,
+    fac_old: f64,
+    last_rejected: bool,
+    attempts: u64,
+    accepted: u64,
+    rejected: u64,
+}
+
+impl<'p, 'd, D: Dynamics> Dopri5<'p, 'd, D> {
+    pub(crate) fn new(
+        rhs: &'p PieceRhs<'d, D>,
+        t0: f64,
+        t1: f64,
+        y0: &[f64],
+        s: &SolverSettings,
+    ) -> Self {
+        let n = y0.len();
+        let zeros = || vec![0.0; n];
+        let mut k: [Vec<f64>; 7] = std::array::from_fn(|_| zeros());
+        rhs.eval(t0, y0, &mut k[0]);
+        let (mut a, mut b) = (zeros(), zeros());
+        let h = initial_step(rhs, (t0, t1), y0, &k[0], 5, s, (&mut a, &mut b));
+        Self {
+            rhs,
+            s: *s,
+            t: t0,
+            t1,
+            h,
+            y: y0.to_vec(),
+            k,
+            y_new: a,
+            stage: b,
+            err: zeros(),
+            cont: std::array::from_fn(|_| zeros()),
+            t_old: t0,
+            h_old: 0.0,
+            fac_old: 1e-4,
+            last_rejected: false,
+            attempts: 0,
+            accepted: 0,
+            rejected: 0,
+        }
+    }
+
+    /// The stage `y + h Σ a_j k_j` into `self.stage`.
+    fn stage_state(&mut self, a: &[(usize, f64)]) {
+        let h = self.h;
+        for i in 0..self.y.len() {
+            let mut sum = 0.0;
+            for &(j, aj) in a {
+                sum += aj * self.k[j][i];
+            }
+            self.stage[i] = self.y[i] + h * sum;
+        }
+    }
+}
+
+impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
+    fn step(&mut self) -> Result<bool, StepFailure> {
+        let expo = 0.2 - BETA * 0.75;
+        loop {
+            if self.attempts >= u64::from(self.s.max_steps) {
+                return Err(StepFailure::MaxSteps { t: self.t });
+            }
+            if 0.1 * self.h.abs() <= f64::EPSILON * self.t.abs() || self.h <= 0.0 {
+                return Err(StepFailure::Underflow { t: self.t });
+            }
+            let last = self.t + 1.01 * self.h >= self.t1;
+            if last {
+                self.h = self.t1 - self.t;
+            }
+            self.attempts += 1;
+            let (t, h) = (self.t, self.h);
+            self.stage_state(&[(0, A21)]);
+            let (rhs, stage) = (self.rhs, &self.stage);
+            rhs.eval(t + C2 * h, stage, &mut self.k[1]);
+            self.stage_state(&[(0, A31), (1, A32)]);
+            rhs.eval(t + C3 * h, &self.stage, &mut self.k[2]);
+            self.stage_state(&[(0, A41), (1, A42), (2, A43)]);
+            rhs.eval(t + C4 * h, &self.stage, &mut self.k[3]);
+            self.stage_state(&[(0, A51), (1, A52), (2, A53), (3, A54)]);
+            rhs.eval(t + C5 * h, &self.stage, &mut self.k[4]);
+            self.stage_state(&[(0, A61), (1, A62), (2, A63), (3, A64), (4, A65)]);
+            rhs.eval(t + h, &self.stage, &mut self.k[5]);
+            for i in 0..self.y.len() {
+                let k = &self.k;
+                self.y_new[i] = self.y[i]
+                    + h * (A71 * k[0][i]
+                        + A73 * k[2][i]
+                        + A74 * k[3][i]
+                        + A75 * k[4][i]
+                        + A76 * k[5][i]);
+            }
+            let (k_head, k_tail) = self.k.split_at_mut(6);
+            rhs.eval(t + h, &self.y_new, &mut k_tail[0]);
+            let k7 = &k_tail[0];
+            for i in 0..self.y.len() {
+                self.err[i] = h
+                    * (E1 * k_head[0][i]
+                        + E3 * k_head[2][i]
+                        + E4 * k_head[3][i]
+                        + E5 * k_head[4][i]
+                        + E6 * k_head[5][i]
+                        + E7 * k7[i]);
+            }
+            let err = error_norm(&self.err, &self.y, &self.y_new, &self.s);
+            if err <= 1.0 {
+                // Accepted: the dense output of this step, then advance.
+                let fac11 = err.powf(expo);
+                let fac =
+                    (fac11 / self.fac_old.powf(BETA) / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+                let mut h_new = h / fac;
+                self.fac_old = err.max(1e-4);
+                for i in 0..self.y.len() {
+                    let ydiff = self.y_new[i] - self.y[i];
+                    let bspl = h * k_head[0][i] - ydiff;
+                    self.cont[0][i] = self.y[i];
+                    self.cont[1][i] = ydiff;
+                    self.cont[2][i] = bspl;
+                    self.cont[3][i] = ydiff - h * k7[i] - bspl;
+                    self.cont[4][i] = h
+                        * (D1 * k_head[0][i]
+                            + D3 * k_head[2][i]
+                            + D4 * k_head[3][i]
+                            + D5 * k_head[4][i]
+                            + D6 * k_head[5][i]
+                            + D7 * k7[i]);
+                }
+                if self.last_rejected {
+                    h_new = h_new.min(h);
+                }
+                self.last_rejected = false;
+                self.t_old = t;
+                self.h_old = h;
+                self.t = if last { self.t1 } else { t + h };
+                std::mem::swap(&mut self.y, &mut self.y_new);
+                self.k.swap(0, 6);
+                self.accepted += 1;
+                self.h = h_new.min(self.t1 - self.t).max(0.0);
+                return Ok(last);
+            }
+            // Rejected (a NaN error, a stage outside a joint's range, counts
+            // as rejected): shrink.
+            let fac11 = if err.is_finite() {
+                err.powf(expo)
+            } else {
+                f64::INFINITY
+            };
+            self.h = h / (1.0 / FAC_MIN).min(fac11 / SAFETY);
+            if self.accepted >= 1 {
+                self.rejected += 1;
+            }
+            self.last_rejected = true;
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn interpolate(&self, t: f64, out: &mut [f64]) {
+        let theta = if self.h_old > 0.0 {
+            (t - self.t_old) / self.h_old
+        } else {
+            1.0
+        };
+        let theta1 = 1.0 - theta;
+        let c = &self.cont;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = c[0][i]
+                + theta * (c[1][i] + theta1 * (c[2][i] + theta * (c[3][i] + theta1 * c[4][i])));
+        }
+    }
+
+    fn steps(&self) -> (u64, u64) {
+        (self.accepted, self.rejected)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::LimbState;
+    use crate::record::Observation;
+    use crate::schedule::Segment;
+
+    /// Van der Pol's oscillator, μ = 2: `x'' = μ (1 − x²) x' − x`.
+    struct VanDerPol;
+
+    impl Dynamics for VanDerPol {
+        fn n(&self) -> usize {
+            1
+        }
+        fn dim(&self) -> usize {
+            2
+        }
+        fn has_gaps(&self) -> bool {
+            false
+        }
+        fn rhs(&self, _: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+            dy[0] = y[1];
+            dy[1] = 2.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
+            Ok(())
+        }
+        fn observe(&self, _: &[f64], _: &mut Observation) {}
+        fn limb_state(&self, y: &[f64]) -> LimbState {
+            LimbState::at_rest(vec![y[0]])
+        }
+        fn joint_state(&self, y: &[f64], x: &mut [f64]) {
+            x.copy_from_slice(y);
+        }
+    }
+
+    struct Reference;
+
+    impl ode_solvers::System<f64, ode_solvers::DVector<f64>> for Reference {
+        fn system(
+            &self,
+            _: f64,
+            y: &ode_solvers::DVector<f64>,
+            dy: &mut ode_solvers::DVector<f64>,
+        ) {
+            dy[0] = y[1];
+            dy[1] = 2.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
+        }
+    }
+
+    #[test]
+    fn takes_the_steps_of_ode_solvers_dopri5() {
+        let segment = Segment {
+            t0: 0.0,
+            t1: 20.0,
+            a0: vec![[0.0; 2]],
+            slope: vec![[0.0; 2]],
+        };
+        let s = SolverSettings::default();
+        let rhs = PieceRhs::new(&VanDerPol, &segment);
+        let mut mine = Dopri5::new(&rhs, 0.0, 20.0, &[2.0, 0.0], &s);
+        let mut times = vec![0.0];
+        while !mine.step().unwrap() {
+            times.push(mine.t());
+        }
+        times.push(mine.t());
+        let mut theirs = ode_solvers::Dopri5::from_param(
+            Reference,
+            0.0,
+            20.0,
+            20.0,
+            ode_solvers::DVector::from_vec(vec![2.0, 0.0]),
+            s.rtol,
+            s.atol,
+            SAFETY,
+            BETA,
+            FAC_MIN,
+            FAC_MAX,
+            20.0,
+            0.0,
+            100_000,
+            u32::MAX,
+            ode_solvers::dop_shared::OutputType::Sparse,
+        );
+        let stats = theirs.integrate().unwrap();
+        assert_eq!(mine.steps().0, stats.accepted_steps as u64);
+        assert_eq!(mine.steps().1, stats.rejected_steps as u64);
+        let end = theirs.y_out().last().unwrap();
+        for (a, b) in mine.y().iter().zip(end.iter()) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
+        assert!(times.len() > 50, "{} steps", times.len());
+    }
+}

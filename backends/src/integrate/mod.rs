@@ -1,0 +1,353 @@
+//! The ODE driver shared by the adaptive backends (`reduced`,
+//! `newton-euler`). It integrates one smooth piece of the activation
+//! schedule at a time (restarting the method at every breakpoint), samples
+//! the method's continuous output, and turns the method's failures into
+//! [`RunStatus`] values. A run with a [`SettleStop`](crate::SettleStop)
+//! ends after the first accepted step inside a capture region.
+//!
+//! The methods ([`Method`]) sit behind one small trait, [`Stepper`]: take an
+//! accepted step, report where it ended, interpolate inside it. Each method
+//! is its own file: [`dopri5`] (written here, allocation-free), [`rosenbrock`]
+//! (Rodas5P, written here) and [`implicit`] (diffsol's BDF, ESDIRK34,
+//! TR-BDF2 and Tsit45). `docs/solvers.md` has the measurements that chose
+//! each backend's default.
+
+mod dopri5;
+mod implicit;
+mod jacobian;
+mod rosenbrock;
+
+use implicit::DiffsolMethod;
+
+use crate::record::{Observation, Recorder};
+use crate::schedule::Segment;
+use crate::{Cost, LimbState, Method, Run, RunStatus, SolverSettings, Trajectory};
+use std::cell::{Cell, RefCell};
+
+/// A backend's equations in first-order form.
+pub(crate) trait Dynamics {
+    /// Number of joints.
+    fn n(&self) -> usize;
+    /// Length of the state vector.
+    fn dim(&self) -> usize;
+    /// Whether the backend's joints can open (it reports gaps).
+    fn has_gaps(&self) -> bool;
+    /// `dy = f(t, y)` under activations `act`; `Err(j)` if joint `j` is
+    /// outside its range (then `dy` is unspecified).
+    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize>;
+    /// The Jacobian `∂f/∂y` at `y`, column-major into `jac` (`dim²` values),
+    /// if the backend has it in closed form: `Some(Ok(()))`; `Some(Err(j))`
+    /// if joint `j` is outside its range; `None` to have the implicit methods
+    /// use forward differences of [`Dynamics::rhs`].
+    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> Option<Result<(), usize>> {
+        let _ = (act, y, jac);
+        None
+    }
+    /// Fills `obs` from state `y`.
+    fn observe(&self, y: &[f64], obs: &mut Observation);
+    /// The joint-coordinate state of `y`.
+    fn limb_state(&self, y: &[f64]) -> LimbState;
+    /// The joint-coordinate state `x = [θ, ω, s]` of `y`, into `x`
+    /// (`2n + S` values). Allocates nothing.
+    fn joint_state(&self, y: &[f64], x: &mut [f64]);
+}
+
+/// The right-hand side of one smooth piece as every method sees it: the
+/// piece's activations at `t`, a count of evaluations, and the joint whose
+/// range a stage left since the last accepted step.
+pub(crate) struct PieceRhs<'d, D> {
+    dynamics: &'d D,
+    segment: &'d Segment,
+    act: RefCell<Vec<[f64; 2]>>,
+    limit: Cell<Option<usize>>,
+    evals: Cell<u64>,
+}
+
+impl<'d, D: Dynamics> PieceRhs<'d, D> {
+    fn new(dynamics: &'d D, segment: &'d Segment) -> Self {
+        Self {
+            dynamics,
+            segment,
+            act: RefCell::new(vec![[0.0; 2]; dynamics.n()]),
+            limit: Cell::new(None),
+            evals: Cell::new(0),
+        }
+    }
+
+    /// Length of the state vector.
+    pub(crate) fn dim(&self) -> usize {
+        self.dynamics.dim()
+    }
+
+    /// `dy = f(t, y)`. Outside a joint's range `dy` is NaN: every method
+    /// rejects such a step and shrinks it, so no accepted state ever leaves
+    /// the range, and a limit the true solution reaches ends in step-size
+    /// underflow there, reported as [`RunStatus::JointLimit`].
+    pub(crate) fn eval(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.evals.set(self.evals.get() + 1);
+        let mut act = self.act.borrow_mut();
+        self.segment.at(t, &mut act);
+        if let Err(j) = self.dynamics.rhs(&act, y, dy) {
+            self.limit.set(Some(j));
+            dy.fill(f64::NAN);
+        }
+    }
+
+    /// The closed-form Jacobian at `(t, y)` into `jac` (column-major), if
+    /// the backend has one; `false` otherwise. Out of range it is NaN.
+    pub(crate) fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> bool {
+        let mut act = self.act.borrow_mut();
+        self.segment.at(t, &mut act);
+        match self.dynamics.jacobian(&act, y, jac) {
+            None => false,
+            Some(Ok(())) => true,
+            Some(Err(j)) => {
+                self.limit.set(Some(j));
+                jac.fill(f64::NAN);
+                true
+            }
+        }
+    }
+}
+
+/// Why a method gave up on a piece.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum StepFailure {
+    /// The step size fell below what the time's precision resolves, at `t`.
+    Underflow { t: f64 },
+    /// The step budget of the piece is spent, at `t`.
+    MaxSteps { t: f64 },
+}
+
+/// One method integrating one smooth piece `[t0, t1]`.
+pub(crate) trait Stepper {
+    /// Takes one accepted step; `Ok(true)` once the step ends at `t1`.
+    fn step(&mut self) -> Result<bool, StepFailure>;
+    /// The time the last accepted step ended at.
+    fn t(&self) -> f64;
+    /// The state there.
+    fn y(&self) -> &[f64];
+    /// The state at `t` inside the last accepted step, into `out`.
+    fn interpolate(&self, t: f64, out: &mut [f64]);
+    /// Accepted and rejected steps so far.
+    fn steps(&self) -> (u64, u64);
+}
+
+/// Runs `body` with `method` started on the piece `[t0, t1]` from `y0`.
+#[allow(clippy::too_many_arguments)]
+fn with_stepper<D: Dynamics, R>(
+    method: Method,
+    rhs: &PieceRhs<'_, D>,
+    t0: f64,
+    t1: f64,
+    y0: &[f64],
+    settings: &SolverSettings,
+    jacobians: &mut u64,
+    body: impl FnOnce(&mut dyn Stepper) -> R,
+) -> Result<R, StepFailure> {
+    let diffsol = match method {
+        Method::Dopri5 => return Ok(body(&mut dopri5::Dopri5::new(rhs, t0, t1, y0, settings))),
+        Method::Rodas5P => {
+            let mut stepper = rosenbrock::Rosenbrock::new(rhs, t0, t1, y0, settings);
+            let result = body(&mut stepper);
+            *jacobians += stepper.jacobians();
+            return Ok(result);
+        }
+        Method::Bdf => DiffsolMethod::Bdf,
+        Method::Esdirk34 => DiffsolMethod::Esdirk34,
+        Method::TrBdf2 => DiffsolMethod::TrBdf2,
+        Method::Tsit45 => DiffsolMethod::Tsit45,
+    };
+    implicit::with_stepper(diffsol, rhs, t0, t1, y0, settings, jacobians, body)
+}
+
+/// The `k`-th sample time: `k · dt`, the last one clamped to the duration.
+fn sample_time(k: usize, run: &Run) -> f64 {
+    (k as f64 * run.sample_interval).min(run.duration)
+}
+
+/// Number of samples of a run: every multiple of `dt` up to the duration,
+/// plus the duration itself if it is not one.
+fn sample_count(run: &Run) -> usize {
+    let whole = (run.duration / run.sample_interval * (1.0 + 1e-12)).floor() as usize;
+    let off_grid = (whole as f64 * run.sample_interval) < run.duration * (1.0 - 1e-12);
+    whole + 1 + usize::from(off_grid)
+}
+
+/// Integrates `dynamics` from `y0` with `method` as `run` asks. The caller
+/// has validated `run`; wall time is the caller's to measure.
+pub(crate) fn integrate<D: Dynamics>(
+    dynamics: &D,
+    method: Method,
+    y0: Vec<f64>,
+    run: &Run,
+) -> Trajectory {
+    let n_samples = sample_count(run);
+    let mut rec = Recorder::new(dynamics.n(), dynamics.has_gaps(), run.store_every);
+    let mut obs = Observation::new(dynamics.n(), dynamics.has_gaps());
+    let mut sample = |rec: &mut Recorder, t: f64, y: &[f64], last: bool| {
+        dynamics.observe(y, &mut obs);
+        rec.record(t, &obs, last);
+    };
+    let mut cost = Cost::default();
+    let mut status = RunStatus::Finished;
+    let mut y = y0;
+    let mut scratch = vec![0.0; y.len()];
+    let mut start_state = vec![0.0; y.len()];
+    let mut joint = match run.stop {
+        Some(_) => vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()],
+        None => Vec::new(),
+    };
+    let mut next = 0; // index of the next sample to take
+
+    sample(&mut rec, 0.0, &y, n_samples == 1);
+    next += 1;
+
+    for segment in run.activation.segments() {
+        if segment.t0 >= run.duration {
+            break;
+        }
+        let t1 = segment.t1.min(run.duration);
+        let rhs = PieceRhs::new(dynamics, &segment);
+        start_state.copy_from_slice(&y);
+        let mut jacobians = 0;
+        let mut t_reached = segment.t0;
+        let outcome = with_stepper(
+            method,
+            &rhs,
+            segment.t0,
+            t1,
+            &start_state,
+            &run.solver,
+            &mut jacobians,
+            |stepper| {
+                let outcome = loop {
+                    match stepper.step() {
+                        Err(failure) => break Err(failure),
+                        Ok(done) => {
+                            rhs.limit.set(None);
+                            let t = stepper.t();
+                            t_reached = t;
+                            // Samples inside this step; the one at its end
+                            // is the accepted state itself.
+                            let tol = 1e-9 * t.abs().max(1.0);
+                            while next < n_samples {
+                                let ts = sample_time(next, run);
+                                if ts > t + tol {
+                                    break;
+                                }
+                                let last = next + 1 == n_samples;
+                                if ts >= t - tol {
+                                    sample(&mut rec, ts, stepper.y(), last);
+                                } else {
+                                    stepper.interpolate(ts, &mut scratch);
+                                    sample(&mut rec, ts, &scratch, last);
+                                }
+                                next += 1;
+                            }
+                            if let Some(stop) = run.stop.as_deref() {
+                                dynamics.joint_state(stepper.y(), &mut joint);
+                                if let Some(region) = stop.region_containing(&joint) {
+                                    break Ok(Some(RunStatus::Settled { t, region }));
+                                }
+                            }
+                            if done {
+                                break Ok(None);
+                            }
+                        }
+                    }
+                };
+                let (steps, rejected) = stepper.steps();
+                cost.steps += steps;
+                cost.rejected += rejected;
+                y.copy_from_slice(stepper.y());
+                outcome
+            },
+        )
+        .and_then(|outcome| outcome);
+        cost.rhs_evals += rhs.evals.get();
+        cost.jacobians += jacobians;
+        match outcome {
+            Ok(None) => {}
+            Ok(Some(settled)) => status = settled,
+            Err(StepFailure::Underflow { t }) => {
+                status = match rhs.limit.get() {
+                    Some(joint) => RunStatus::JointLimit { t, joint },
+                    None => RunStatus::StepSizeUnderflow { t },
+                }
+            }
+            Err(StepFailure::MaxSteps { t }) => status = RunStatus::MaxSteps { t },
+        }
+        if !status.is_finished() {
+            // End the trajectory with the state where the run stopped.
+            if rec.last_time().is_some_and(|t| t < t_reached) {
+                sample(&mut rec, t_reached, &y, true);
+            }
+            break;
+        }
+    }
+    let mut traj = rec.finish();
+    traj.final_state = dynamics.limb_state(&y);
+    traj.status = status;
+    traj.cost = cost;
+    traj.method = Some(method);
+    traj
+}
+
+/// The weighted RMS norm of the error estimate `err` of a step from `y0` to
+/// `y1`: `sqrt(mean((err_i / (atol + rtol·max(|y0_i|, |y1_i|)))²))`, the
+/// norm of Hairer's codes, shared by the methods written here.
+pub(crate) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], s: &SolverSettings) -> f64 {
+    let mut sum = 0.0;
+    for ((e, a), b) in err.iter().zip(y0).zip(y1) {
+        let sk = s.atol + s.rtol * a.abs().max(b.abs());
+        sum += (e / sk) * (e / sk);
+    }
+    (sum / err.len() as f64).sqrt()
+}
+
+/// Hairer's initial step size (`hinit` of DOPRI5 and RODAS) for a method
+/// of order `order` on `[t0, t1]`, from `f0 = f(t0, y0)`; it spends one
+/// more right-hand side.
+pub(crate) fn initial_step<D: Dynamics>(
+    rhs: &PieceRhs<'_, D>,
+    (t0, t1): (f64, f64),
+    y0: &[f64],
+    f0: &[f64],
+    order: i32,
+    s: &SolverSettings,
+    scratch: (&mut [f64], &mut [f64]),
+) -> f64 {
+    let (y1, f1) = scratch;
+    let hmax = t1 - t0;
+    let norm = |v: &[f64]| {
+        let mut sum = 0.0;
+        for (x, y) in v.iter().zip(y0) {
+            let sk = s.atol + s.rtol * y.abs();
+            sum += (x / sk) * (x / sk);
+        }
+        (sum / v.len() as f64).sqrt()
+    };
+    let (d0, d1) = (norm(y0), norm(f0));
+    let mut h = if d0 <= 1e-10 || d1 <= 1e-10 || !d1.is_finite() {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    h = h.min(hmax);
+    for ((y1, y), f) in y1.iter_mut().zip(y0).zip(f0) {
+        *y1 = y + h * f;
+    }
+    rhs.eval(t0 + h, y1, f1);
+    for (d, f) in f1.iter_mut().zip(f0) {
+        *d -= f;
+    }
+    let d2 = norm(f1) / h;
+    let der12 = d2.abs().max(d1.sqrt());
+    let h1 = if der12.is_nan() || der12 <= 1e-15 {
+        (1e-6f64).max(h * 1e-3)
+    } else {
+        (0.01 / der12).powf(1.0 / f64::from(order))
+    };
+    (100.0 * h).min(h1).min(hmax)
+}
