@@ -30,7 +30,7 @@ fn main() {
         "rapier2d-f64",
         "rapier2d",
         "clarabel",
-        "ode_solvers",
+        "diffsol",
         "nalgebra",
         "plotters",
     ];

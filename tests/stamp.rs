@@ -47,7 +47,7 @@ fn two_runs_of_one_command_carry_the_same_complete_stamp() {
             || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),
         "{commit}"
     );
-    for c in ["rapier2d-f64", "clarabel", "ode_solvers", "nalgebra"] {
+    for c in ["rapier2d-f64", "clarabel", "diffsol", "nalgebra"] {
         assert!(
             !s["crates"][c].as_array().unwrap().is_empty(),
             "no version of {c}"
