@@ -465,8 +465,21 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         &format!("basins: {samples} Monte-Carlo samples (exp2 extreme)"),
         t,
         "s",
-        (!quick).then_some(300.0),
+        (!quick).then_some(60.0),
     ));
+    // The full report, into a scratch directory (full runs only: a minute).
+    if !quick {
+        let dir = tempfile::tempdir()?;
+        let t = time_once(|| {
+            trilimb_reports::generate(
+                dir.path(),
+                &trilimb_reports::Options::default(),
+                &trilimb_reports::Silent,
+            )
+            .expect("the report runs");
+        });
+        m.push(measurement("the full report", t, "s", Some(30.0)));
+    }
     let record = BenchRecord {
         quick,
         threads: rayon::current_num_threads(),
@@ -477,16 +490,16 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         return print_json(&record);
     }
     println!(
-        "{:<52} {:>12} {:>10}  verdict",
+        "{:<62} {:>12} {:>10}  verdict",
         "measurement", "value", "budget"
     );
     for x in &record.measurements {
         println!(
-            "{:<52} {:>9.3} {:<3}{:>9}  {}",
+            "{:<62} {:>9.3} {:<3}{:>9}  {}",
             x.name,
             x.value,
             x.unit,
-            x.budget.map_or("—".into(), |b| format!("{b}")),
+            x.budget.map_or("—".into(), |b| format!("{b:.4}")),
             match x.pass {
                 Some(true) => "pass",
                 Some(false) => "FAIL",

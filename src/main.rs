@@ -216,8 +216,8 @@ enum Command {
         out: PathBuf,
     },
     /// Time the hot paths against their budgets, and the cost's growth with
-    /// the number of links. The full run takes about 6 minutes (most of it
-    /// the 10⁶ basin samples).
+    /// the number of links: Exp 2 on every method, the 10⁶ basin samples,
+    /// the full report. The full run takes about 4 minutes.
     Bench {
         /// Shorter timing batches and a 10×10 posture map (for tests).
         #[arg(long)]
