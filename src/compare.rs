@@ -38,6 +38,8 @@ struct PostureRecord {
 
 #[derive(Serialize)]
 struct ConditionRecord {
+    /// The integration method (`null` on fixed-step backends).
+    method: Option<String>,
     /// One list for a single initial posture, a list per run otherwise.
     final_deg: serde_json::Value,
     /// Runs per status (`finished`, `joint_limit`, …).
@@ -103,6 +105,7 @@ fn record(c: &Comparison, duration: f64, tolerances: &Tolerances) -> CompareReco
             m.insert(
                 r.condition.clone(),
                 ConditionRecord {
+                    method: r.method.map(|m| m.to_string()),
                     final_deg,
                     statuses,
                     max_dev_deg: r.max_dev.to_degrees(),

@@ -470,3 +470,42 @@ aB = 0.1
             .is_ok()
     );
 }
+
+#[test]
+fn every_method_integrates_muscle_states_hill_fibres_and_activation_dynamics() {
+    // Exp 1's limb with Hill musculotendons (fibre lengths as states) and
+    // first-order activation dynamics (one more state per muscle).
+    let text = Scenario::builtin("exp1").unwrap().text().replace(
+        "[muscles]",
+        "[muscles]\nmodel = \"hill\"\nkT = 10.0\ntau_act = 0.02\ntau_deact = 0.06",
+    );
+    let sc = Scenario::from_toml(&text, "exp1-hill.toml").unwrap();
+    let (states, _) = sc.model().muscle_state_layout();
+    assert_eq!(states, 3 * 2 * 2, "fibre length and activation per muscle");
+    let mut run = sc.run("medium").unwrap();
+    run.duration = 3.0;
+    let mut tight = with_method(&run, Method::Dopri5);
+    tight.solver.rtol = 1e-10;
+    tight.solver.atol = 1e-12;
+    let reference = Reduced.simulate(sc.model(), &tight).unwrap();
+    for (backend, method, slack) in adaptive() {
+        let t = backend
+            .simulate(sc.model(), &with_method(&run, method))
+            .unwrap();
+        let name = format!("{}@{method}", backend.name());
+        assert!(t.status.is_finished(), "{name}: {}", t.status);
+        assert_eq!(t.final_state.muscle_state.len(), states, "{name}");
+        assert!(
+            t.final_state.muscle_state.iter().all(|s| s.is_finite()),
+            "{name}"
+        );
+        let dev = t
+            .final_state
+            .theta
+            .iter()
+            .zip(&reference.final_state.theta)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(dev < 1e-5 * slack, "{name}: {dev:e} rad from the reference");
+    }
+}

@@ -1,4 +1,5 @@
-//! The right-hand sides allocate nothing: a counting global allocator sees
+//! The right-hand sides, and the steps of the methods written here, allocate
+//! nothing: a counting global allocator (per thread) sees
 //! zero allocations across many evaluations (the Exp 2 speed budget relies
 //! on it).
 
@@ -95,12 +96,12 @@ fn the_methods_written_here_allocate_nothing_per_step() {
     // state, the stages, the trajectory), the same for both lengths.
     use trilimb_backends::{Method, NewtonEuler, Reduced};
     let sc = Scenario::builtin("exp1").unwrap();
-    // Rodas5P on reduced is left out: reduced's closed-form Jacobian
-    // (`linearize_at`, one per step) builds nalgebra temporaries; on
-    // Newton–Euler its Jacobian is by differences, allocation-free.
-    let cases: [(&dyn trilimb_backends::Backend, Method); 3] = [
+    // Rodas5P forms a Jacobian every step: reduced's closed form (Voigt
+    // muscles) and Newton–Euler's differences are allocation-free too.
+    let cases: [(&dyn trilimb_backends::Backend, Method); 4] = [
         (&Reduced, Method::Dopri5),
         (&NewtonEuler::default(), Method::Dopri5),
+        (&Reduced, Method::Rodas5P),
         (&NewtonEuler::default(), Method::Rodas5P),
     ];
     for (backend, method) in cases {
@@ -124,12 +125,10 @@ fn the_methods_written_here_allocate_nothing_per_step() {
 
 #[test]
 fn the_other_methods_allocate_a_bounded_amount_per_step() {
-    // Measured: diffsol's steppers allocate about 0.1 times per step on
-    // Newton–Euler (its Jacobian updates); on reduced, the closed-form
-    // Jacobian adds its nalgebra temporaries (1.7–2.4 per step for BDF and
-    // the SDIRKs, more for Rodas5P, which forms one every step). Bounded
-    // here, so that a regression in our wrapper (a Vec per right-hand side,
-    // say: 6+ per step) shows.
+    // Measured: diffsol's implicit steppers allocate about 0.04 times per
+    // step (once per Jacobian or factorisation update, inside diffsol);
+    // Tsit45 and Rodas5P not at all. Bounded here, so that a regression in
+    // our wrapper (a Vec per step or per right-hand side) shows.
     use trilimb_backends::{Method, NewtonEuler, Reduced};
     let sc = Scenario::builtin("exp1").unwrap();
     let backends: [&dyn trilimb_backends::Backend; 2] = [&Reduced, &NewtonEuler::default()];
@@ -149,7 +148,7 @@ fn the_other_methods_allocate_a_bounded_amount_per_step() {
                 backend.name()
             );
             assert!(
-                per_step <= 8.0,
+                per_step <= 0.2,
                 "{} {method}: {per_step} per step",
                 backend.name()
             );

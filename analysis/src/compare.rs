@@ -161,6 +161,8 @@ impl Variant {
 pub struct ConditionResult {
     /// Condition name.
     pub condition: String,
+    /// The integration method of the runs (`None` on fixed-step backends).
+    pub method: Option<Method>,
     /// Final joint angles per run (rad), in initial-posture order.
     pub finals: Vec<Vec<f64>>,
     /// Status per run.
@@ -435,6 +437,7 @@ pub fn compare(
             let passive_condition = scenario.condition(c)?.schedule.is_passive() && undamped;
             per_condition.push(ConditionResult {
                 condition: c.clone(),
+                method: mine.first().and_then(|t| t.method),
                 statuses: mine.iter().map(|t| t.status).collect(),
                 max_dev: mine
                     .iter()
