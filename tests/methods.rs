@@ -215,38 +215,9 @@ fn a_breakpoint_restarts_every_method_exactly_there() {
     }
 }
 
-/// A flexor whose range ends at 0.3π pulls its joint through the limit.
-const PULLED_THROUGH: &str = r#"
-name = "limit"
-[model]
-links = 1
-mass = 5.0
-base = "centre"
-gravity = [0.0, 0.0]
-[muscles]
-pair = "per_muscle"
-kv = 2.0
-[muscles.A]
-x0 = "pi"
-xmin = "0.3*pi"
-xmax = "2*pi"
-[muscles.B]
-x0 = "pi"
-xmin = 0.0
-xmax = "2*pi"
-[initial]
-theta = "0.6*pi"
-[simulation]
-duration = 60.0
-[[conditions]]
-name = "flex"
-aA = 1.0
-aB = 0.0
-"#;
-
 #[test]
 fn every_method_ends_at_a_joint_limit_with_its_joint_and_time() {
-    let sc = Scenario::from_toml(PULLED_THROUGH, "limit.toml").unwrap();
+    let sc = Scenario::from_toml(common::PULLED_THROUGH, "limit.toml").unwrap();
     let run = sc.run("flex").unwrap();
     let lo = 0.3 * PI;
     let mut times = Vec::new();

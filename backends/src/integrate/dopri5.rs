@@ -258,35 +258,13 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::LimbState;
-    use crate::record::Observation;
+    use crate::integrate::TestOde;
     use crate::schedule::Segment;
 
     /// Van der Pol's oscillator, μ = 2: `x'' = μ (1 − x²) x' − x`.
-    struct VanDerPol;
-
-    impl Dynamics for VanDerPol {
-        fn n(&self) -> usize {
-            1
-        }
-        fn dim(&self) -> usize {
-            2
-        }
-        fn has_gaps(&self) -> bool {
-            false
-        }
-        fn rhs(&self, _: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
-            dy[0] = y[1];
-            dy[1] = 2.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
-            Ok(())
-        }
-        fn observe(&self, _: &[f64], _: &mut Observation) {}
-        fn limb_state(&self, y: &[f64]) -> LimbState {
-            LimbState::at_rest(vec![y[0]])
-        }
-        fn joint_state(&self, y: &[f64], x: &mut [f64]) {
-            x.copy_from_slice(y);
-        }
+    fn van_der_pol(_: &[[f64; 2]], y: &[f64], dy: &mut [f64]) {
+        dy[0] = y[1];
+        dy[1] = 2.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
     }
 
     struct Reference;
@@ -312,7 +290,11 @@ mod tests {
             slope: vec![[0.0; 2]],
         };
         let s = SolverSettings::default();
-        let rhs = PieceRhs::new(&VanDerPol, &segment);
+        let ode = TestOde {
+            f: van_der_pol,
+            dim: 2,
+        };
+        let rhs = PieceRhs::new(&ode, &segment);
         let mut mine = Dopri5::new(&rhs, 0.0, 20.0, &[2.0, 0.0], &s);
         let mut times = vec![0.0];
         while !mine.step().unwrap() {

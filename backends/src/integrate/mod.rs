@@ -351,3 +351,36 @@ pub(crate) fn initial_step<D: Dynamics>(
     };
     (100.0 * h).min(h1).min(hmax)
 }
+
+/// A small ODE as a [`Dynamics`], for the methods' unit tests.
+#[cfg(test)]
+pub(crate) struct TestOde {
+    /// `dy = f(act, y)`.
+    pub f: fn(&[[f64; 2]], &[f64], &mut [f64]),
+    /// Length of the state.
+    pub dim: usize,
+}
+
+#[cfg(test)]
+impl Dynamics for TestOde {
+    fn n(&self) -> usize {
+        1
+    }
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    fn has_gaps(&self) -> bool {
+        false
+    }
+    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+        (self.f)(act, y, dy);
+        Ok(())
+    }
+    fn observe(&self, _: &[f64], _: &mut Observation) {}
+    fn limb_state(&self, y: &[f64]) -> LimbState {
+        LimbState::at_rest(vec![y[0]])
+    }
+    fn joint_state(&self, y: &[f64], x: &mut [f64]) {
+        x.copy_from_slice(y);
+    }
+}

@@ -469,38 +469,16 @@ fn lu_solve(lu: &[f64], pivots: &[usize], b: &mut [f64], n: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::LimbState;
+    use crate::integrate::TestOde;
     use crate::integrate::dopri5::Dopri5;
-    use crate::record::Observation;
     use crate::schedule::Segment;
 
     /// `y' = A y` with eigenvalues −1 and −1000 (stiff), and a forcing that
     /// ramps with the activation's slope (so `∂f/∂t ≠ 0`):
     /// `y₁' = −y₁ + a(t)`, `y₂' = −1000 (y₂ − y₁)`.
-    struct Stiff;
-
-    impl Dynamics for Stiff {
-        fn n(&self) -> usize {
-            1
-        }
-        fn dim(&self) -> usize {
-            2
-        }
-        fn has_gaps(&self) -> bool {
-            false
-        }
-        fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
-            dy[0] = -y[0] + act[0][0];
-            dy[1] = -1000.0 * (y[1] - y[0]);
-            Ok(())
-        }
-        fn observe(&self, _: &[f64], _: &mut Observation) {}
-        fn limb_state(&self, y: &[f64]) -> LimbState {
-            LimbState::at_rest(vec![y[0]])
-        }
-        fn joint_state(&self, y: &[f64], x: &mut [f64]) {
-            x.copy_from_slice(y);
-        }
+    fn stiff(act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) {
+        dy[0] = -y[0] + act[0][0];
+        dy[1] = -1000.0 * (y[1] - y[0]);
     }
 
     /// `y₁(t)` for `a(t) = s t` from `y₁(0) = 1`: `s (t − 1) + (1 + s) e^{−t}`.
@@ -522,7 +500,8 @@ mod tests {
             atol: 1e-10,
             ..SolverSettings::default()
         };
-        let rhs = PieceRhs::new(&Stiff, &segment);
+        let ode = TestOde { f: stiff, dim: 2 };
+        let rhs = PieceRhs::new(&ode, &segment);
         let mut r = Rosenbrock::new(&rhs, 0.0, 2.0, &[1.0, 1.0], &s);
         let mut worst: f64 = 0.0;
         let mut mid = [0.0; 2];
