@@ -1,4 +1,4 @@
-//! SPEC §7 drift: a passive limb (a = 0; gravity and the parallel elastic
+//! docs/model.md §7 drift: a passive limb (a = 0; gravity and the parallel elastic
 //! elements only, both conservative) keeps its total energy.
 
 mod common;

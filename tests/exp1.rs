@@ -1,4 +1,4 @@
-//! Experiment 1 (SPEC §5): the paper's limb, both backends, all conditions.
+//! Experiment 1 (docs/model.md §5): the paper's limb, both backends, all conditions.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Paper Fig 3 (SPEC §3): co-contraction damps the isolated joint.
+//! Paper Fig 3 (docs/model.md §3): co-contraction damps the isolated joint.
 
 use nalgebra::Complex;
 use trilimb_analysis::equilibria::joint_equilibria;

@@ -1,4 +1,4 @@
-//! Paper Fig 4 (SPEC §3): asymmetric muscles make the joint bistable.
+//! Paper Fig 4 (docs/model.md §3): asymmetric muscles make the joint bistable.
 
 use trilimb_analysis::bifurcation::{fold_residual, joint_report};
 use trilimb_analysis::equilibria::joint_equilibria;

@@ -1,4 +1,4 @@
-//! Paper Fig 5B (SPEC §3): the cusp migrates as the muscles' optimum moves.
+//! Paper Fig 5B (docs/model.md §3): the cusp migrates as the muscles' optimum moves.
 
 use std::f64::consts::PI;
 use trilimb_analysis::bifurcation::{ContinuationReport, continuation_report, cusp_at};

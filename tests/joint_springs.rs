@@ -1,4 +1,4 @@
-//! SPEC §4a: every joint gap obeys `g̈ = −k (ks g + kd ġ)` exactly.
+//! docs/model.md §4a: every joint gap obeys `g̈ = −k (ks g + kd ġ)` exactly.
 
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{NewtonEuler, Run};

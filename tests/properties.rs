@@ -5,7 +5,7 @@
 //! - inverse statics round trips: activations → the posture they settle in →
 //!   statics at that posture gives activations that hold it, stably, with no
 //!   more effort than the ones that produced it;
-//! - every joint gap of the Newton–Euler backend decays at the rate SPEC §4a
+//! - every joint gap of the Newton–Euler backend decays at the rate docs/model.md §4a
 //!   predicts from `k = 1/m_{j−1} + 1/m_j`, `ks` and `kd`.
 
 use nalgebra::SymmetricEigen;

@@ -1,4 +1,4 @@
-//! The rapier2d backends (SPEC §4c) against the reference.
+//! The rapier2d backends (docs/model.md §4c) against the reference.
 
 mod common;
 

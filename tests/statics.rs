@@ -1,4 +1,4 @@
-//! Inverse statics (SPEC §6): round trip, and infeasible, bistable and
+//! Inverse statics (docs/model.md §6): round trip, and infeasible, bistable and
 //! unique targets.
 
 use std::f64::consts::PI;

@@ -555,7 +555,7 @@ pub struct Basins<'a> {
     settings: BasinSettings,
 }
 
-/// Joints `1°` apart or more are different postures (SPEC §5).
+/// Joints `1°` apart or more are different postures (docs/model.md §5).
 const SAME_POSTURE: f64 = std::f64::consts::PI / 180.0;
 
 /// Runs per unit of parallel work (and per progress tick).

@@ -1,5 +1,5 @@
 //! Cross-checking backends: one scenario on every backend variant, each
-//! measured against the `reduced` reference (SPEC §7).
+//! measured against the `reduced` reference (docs/model.md §7).
 //!
 //! A variant is a backend with settings: `name` or `name@key=value,…` with
 //! keys `rtol`, `atol`, `dt`, `substeps` (solver) and `ks`, `kd` (the

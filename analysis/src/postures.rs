@@ -1,4 +1,4 @@
-//! Grouping final postures into distinct ones (SPEC §5, Exp 2).
+//! Grouping final postures into distinct ones (docs/model.md §5, Exp 2).
 
 /// A group of postures that are all the same posture.
 #[derive(Debug, Clone, PartialEq)]
@@ -10,7 +10,7 @@ pub struct PostureGroup {
 }
 
 /// Groups postures (joint angles, rad): two postures are the same when every
-/// joint differs by less than `tol` (rad; SPEC §5 uses 1°). Groups are
+/// joint differs by less than `tol` (rad; docs/model.md §5 uses 1°). Groups are
 /// formed greedily in input order against each group's first member, so the
 /// result is deterministic; they are returned largest first (ties by first
 /// member).

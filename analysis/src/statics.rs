@@ -1,4 +1,4 @@
-//! Inverse statics (SPEC §6): the activations that hold a target posture at
+//! Inverse statics (docs/model.md §6): the activations that hold a target posture at
 //! rest, chosen for a stated aim, stably — a convex QP solved with Clarabel.
 //!
 //! At rest (`ω = 0`, `fv = 1`) every quantity below is affine in the `2n`

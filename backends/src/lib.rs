@@ -5,10 +5,10 @@
 //! [`RunStatus`]. Setup mistakes are [`BackendError`]s; numerical outcomes
 //! (a joint limit reached, the step size underflowing) are statuses.
 //!
-//! Backends (their CLI names): [`Reduced`] (`reduced`, SPEC §4b, the
-//! reference), [`NewtonEuler`] (`newton-euler`, SPEC §4a, the paper's method
+//! Backends (their CLI names): [`Reduced`] (`reduced`, docs/model.md §4b, the
+//! reference), [`NewtonEuler`] (`newton-euler`, docs/model.md §4a, the paper's method
 //! with joint-springs), [`RapierMultibody`] (`rapier-multibody`) and
-//! [`RapierImpulse`] (`rapier-impulse`), SPEC §4c.
+//! [`RapierImpulse`] (`rapier-impulse`), docs/model.md §4c.
 //!
 //! # Conventions
 //! Joint angle `θ_i = π + ψ_i − ψ_{i−1}` (rad) in `(0, 2π)`, `ψ₀ = −π/2`:
@@ -100,7 +100,7 @@ pub enum EvalError {
 /// The state of a limb in joint coordinates.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LimbState {
-    /// Joint angles `θ` (rad), in SPEC's convention.
+    /// Joint angles `θ` (rad), in the convention of docs/model.md §4.
     pub theta: Vec<f64>,
     /// Joint opening rates `ω = dθ/dt` (rad/s).
     pub omega: Vec<f64>,
@@ -651,7 +651,7 @@ impl Trajectory {
 
 /// A physics backend: simulates a limb model.
 ///
-/// Contract: the returned trajectory's joint angles follow SPEC's convention;
+/// Contract: the returned trajectory's joint angles follow the convention of docs/model.md §4;
 /// samples are at multiples of `run.sample_interval` from 0 (and at the end);
 /// the run never steps across a breakpoint of the schedule; a numerical
 /// failure is a [`RunStatus`], with the samples up to it, never a NaN.

@@ -1,4 +1,4 @@
-//! The limb model of SPEC §4: a chain of uniform rods pinned at the origin,
+//! The limb model of docs/model.md §4: a chain of uniform rods pinned at the origin,
 //! each joint driven by an antagonist muscle pair.
 
 use crate::BackendError;
@@ -28,10 +28,10 @@ impl Link {
 /// Where link 1 is pinned to the ground at the origin.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum BaseAnchor {
-    /// Link 1's proximal tip (the limb of SPEC §4).
+    /// Link 1's proximal tip (the limb of docs/model.md §4).
     #[default]
     ProximalTip,
-    /// Link 1's centre of mass: the isolated segment of SPEC §3, which turns
+    /// Link 1's centre of mass: the isolated segment of docs/model.md §3, which turns
     /// about its centre with `I = m L²/12`.
     Centre,
 }
@@ -53,7 +53,7 @@ pub struct LimbModel {
 }
 
 impl LimbModel {
-    /// A builder with SPEC's defaults: gravity `(0, −9.81)`, no damping,
+    /// A builder with the defaults of docs/model.md §4: gravity `(0, −9.81)`, no damping,
     /// joint-springs `ks = kd = 1`, pinned at the proximal tip.
     pub fn builder() -> LimbModelBuilder {
         LimbModelBuilder::default()
@@ -83,12 +83,12 @@ impl LimbModel {
     pub fn ktau(&self) -> f64 {
         self.ktau
     }
-    /// Joint-spring stiffness `ks` (1/s², SPEC §4a); 0 for the plain
+    /// Joint-spring stiffness `ks` (1/s², docs/model.md §4a); 0 for the plain
     /// Newton–Euler method.
     pub fn ks(&self) -> f64 {
         self.ks
     }
-    /// Joint-spring damping `kd` (1/s, SPEC §4a).
+    /// Joint-spring damping `kd` (1/s, docs/model.md §4a).
     pub fn kd(&self) -> f64 {
         self.kd
     }
@@ -155,7 +155,7 @@ impl LimbModel {
     }
 }
 
-/// Wraps an angle into `[0, 2π)`: the joint-angle convention of SPEC §4.
+/// Wraps an angle into `[0, 2π)`: the joint-angle convention of docs/model.md §4.
 #[inline]
 pub fn wrap_joint_angle(theta: f64) -> f64 {
     theta.rem_euclid(2.0 * PI)

@@ -1,5 +1,5 @@
 //! `newton-euler`: every link a free body, joints held by constraint forces
-//! and "joint-springs" (SPEC §4a, the paper's Appendix B with its sign slip
+//! and "joint-springs" (docs/model.md §4a, the paper's Appendix B with its sign slip
 //! corrected).
 //!
 //! State per link: centre `c_i`, orientation `ψ_i` and their rates (`6n`).

@@ -1,6 +1,6 @@
 //! `rapier-multibody` and `rapier-impulse`: the limb in rapier2d, as a
 //! reduced-coordinate multibody (revolute multibody joints) and as free
-//! bodies held by impulse joints (SPEC §4c).
+//! bodies held by impulse joints (docs/model.md §4c).
 //!
 //! Masses and inertias are exact (`additional_mass_properties`, no
 //! colliders, so no contacts). Muscle torques are computed from the joint
@@ -193,7 +193,7 @@ fn build(
     Ok(Chain { world, links })
 }
 
-/// Body state read back in SPEC's terms.
+/// Body state read back in the terms of docs/model.md §4.
 struct Snapshot {
     psi: Vec<f64>,
     w: Vec<f64>,

@@ -1,5 +1,5 @@
 //! `reduced`: the exact equations of motion of the chain in joint
-//! coordinates (SPEC §4b). No constraint can drift, so this is the reference.
+//! coordinates (docs/model.md §4b). No constraint can drift, so this is the reference.
 //!
 //! With absolute orientations `ψ` (rad) the equations are
 //! `Σ_j [δ_ij I_i + μ_ij cos(ψ_i − ψ_j)] ψ̈_j + Σ_j μ_ij sin(ψ_i − ψ_j) ψ̇_j² = Q_i`,

@@ -1,4 +1,4 @@
-//! The force curves of SPEC §1, each with its analytic derivative.
+//! The force curves of docs/model.md §1, each with its analytic derivative.
 //!
 //! All lengths are a muscle's **own** length coordinate `x` (rad) and all
 //! velocities its own lengthening velocity `v` (rad/s). Curves are

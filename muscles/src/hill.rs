@@ -1,4 +1,4 @@
-//! A Hill-type musculotendon: the Voigt fibre of SPEC §1 (contractile element
+//! A Hill-type musculotendon: the Voigt fibre of docs/model.md §1 (contractile element
 //! with `fl`, `fv`, and the parallel elastic `fpe`) in series with an elastic
 //! tendon, and optional first-order activation dynamics.
 //!
@@ -43,7 +43,7 @@ use crate::{ForcePartials, Muscle, MuscleError, MuscleInput, StatePartials, Voig
 /// Parameters of a Hill musculotendon.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HillParams {
-    /// The fibre: the Voigt muscle's curves and range (SPEC §1).
+    /// The fibre: the Voigt muscle's curves and range (docs/model.md §1).
     pub fibre: VoigtParams,
     /// Tendon stiffness `kT` in the linear region (`Fmax` per rad), `> 0`.
     pub tendon_stiffness: f64,

@@ -1,7 +1,7 @@
 //! Muscle models for trilimb, and the antagonist pair that turns two of them
 //! into a joint torque. Nothing here knows about skeletons.
 //!
-//! # Conventions (SPEC §1–2)
+//! # Conventions (docs/model.md §1–2)
 //! * A muscle works in its **own** length coordinate `x` (rad) and its own
 //!   lengthening velocity `v` (rad/s). Its force `F` (N) is a tension: it
 //!   pulls to shorten the muscle.
@@ -40,7 +40,7 @@ pub enum MuscleError {
     /// `name` got `value`, which is outside `allowed`.
     #[error("{name} = {value} is out of range: must be {allowed}")]
     InvalidParameter {
-        /// The parameter's name as SPEC writes it (`Fmax`, `kl`, `xmin`, …).
+        /// The parameter's name as docs/model.md §1 writes it (`Fmax`, `kl`, `xmin`, …).
         name: &'static str,
         /// The offending value.
         value: f64,

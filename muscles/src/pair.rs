@@ -1,4 +1,4 @@
-//! The antagonist pair of SPEC §2: a flexor and an extensor across one joint.
+//! The antagonist pair of docs/model.md §2: a flexor and an extensor across one joint.
 
 use crate::{Muscle, MuscleError, MuscleInput};
 use std::f64::consts::PI;

@@ -1,4 +1,4 @@
-//! The Voigt muscle of SPEC §1: contractile element in parallel with a passive
+//! The Voigt muscle of docs/model.md §1: contractile element in parallel with a passive
 //! elastic element, no series elasticity.
 
 use crate::curves::{
@@ -27,7 +27,7 @@ pub struct VoigtParams {
 }
 
 impl Default for VoigtParams {
-    /// The isolated segment of SPEC §3: `Fmax 1, x0 π, range (0, 2π), kl −π²/ln 0.1, kpe 0.1, kv 2`.
+    /// The isolated segment of docs/model.md §3: `Fmax 1, x0 π, range (0, 2π), kl −π²/ln 0.1, kpe 0.1, kv 2`.
     fn default() -> Self {
         Self {
             fmax: 1.0,
@@ -83,7 +83,7 @@ impl VoigtParams {
         Ok(())
     }
 
-    /// The extensor's parameters of an **identical** pair (SPEC §2): this
+    /// The extensor's parameters of an **identical** pair (docs/model.md §2): this
     /// muscle's parameters reflected through the joint,
     /// `x0 → 2π − x0`, `(xmin, xmax) → (2π − xmax, 2π − xmin)`.
     pub fn reflected(&self) -> Self {

@@ -393,7 +393,7 @@ pub(crate) fn drift(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> 
         }));
     }
     let mut h = html::para(&format!(
-        "The paper holds its Newton–Euler joints together with joint-springs (SPEC §4a) and reports 95.9 % of joint gaps below 1 mm over 24 h. This report runs {duration} s; `trilimb compare drift` runs the full 24 h (measured: 97.17 % below 1 mm, max 1.69 mm, in about 19 minutes)."
+        "The paper holds its Newton–Euler joints together with joint-springs (docs/model.md §4a) and reports 95.9 % of joint gaps below 1 mm over 24 h. This report runs {duration} s; `trilimb compare drift` runs the full 24 h (measured: 97.17 % below 1 mm, max 1.69 mm, in about 19 minutes)."
     ));
     h.push_str(&html::figure(&f));
     h.push_str(&html::table(

@@ -89,7 +89,7 @@ where
     Ok(())
 }
 
-/// Fig 2: the muscle curves of SPEC §1 for Fig 3's muscle.
+/// Fig 2: the muscle curves of docs/model.md §1 for Fig 3's muscle.
 pub(crate) fn fig2(ctx: &Context) -> Result<Section, ReportError> {
     let sc = Scenario::builtin("fig3")?;
     let x0 = sc.field_value("muscles.theta0")?;
@@ -121,7 +121,7 @@ pub(crate) fn fig2(ctx: &Context) -> Result<Section, ReportError> {
     );
     save(ctx.dir, &f.name, (1200, 460), &d)?;
     let mut h = html::para(
-        "The Voigt muscle's curves (SPEC §1), dimensionless multiples of Fmax. Panel A of the paper is a schematic and is not redrawn.",
+        "The Voigt muscle's curves (docs/model.md §1), dimensionless multiples of Fmax. Panel A of the paper is a schematic and is not redrawn.",
     );
     h.push_str(&html::figure(&f));
     h.push_str(&html::table(
@@ -396,7 +396,7 @@ pub(crate) fn fig3(ctx: &Context) -> Result<Section, ReportError> {
     let differ: Vec<&Published> = rows.iter().filter(|r| !r.agrees()).collect();
     for r in &differ {
         h.push_str(&html::differs(&format!(
-            "{}: the paper's text prints {}, we get {:.5}, which rounds to {:.4} (the value SPEC.md gives). The difference is in the last printed digit, consistent with the paper truncating rather than rounding.",
+            "{}: the paper's text prints {}, we get {:.5}, which rounds to {:.4} (the value docs/model.md §3 gives). The difference is in the last printed digit, consistent with the paper truncating rather than rounding.",
             r.quantity, r.printed, r.ours, r.ours
         )));
     }

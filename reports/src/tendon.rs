@@ -284,7 +284,7 @@ pub(crate) fn tendon(ctx: &Context) -> Result<Section, ReportError> {
         }
     );
     let mut h = html::para(
-        "The paper leaves open whether musculotendon series elasticity changes where bistability emerges. Each Voigt muscle is replaced by a Hill musculotendon: the same fibre (fl, fv, fpe of SPEC §1) in series with an elastic tendon of stiffness kT (Fmax per rad of muscle length; toe up to 0.1 Fmax), integrated as the damped equilibrium model of Millard et al. (2012) with fibre damping β = 0.1. As kT → ∞ it is the Voigt muscle (a test checks equilibria and eigenvalues to 1e-4). The cusp is followed in kT by natural-parameter continuation from kT = 10⁴ down.",
+        "The paper leaves open whether musculotendon series elasticity changes where bistability emerges. Each Voigt muscle is replaced by a Hill musculotendon: the same fibre (fl, fv, fpe of docs/model.md §1) in series with an elastic tendon of stiffness kT (Fmax per rad of muscle length; toe up to 0.1 Fmax), integrated as the damped equilibrium model of Millard et al. (2012) with fibre damping β = 0.1. As kT → ∞ it is the Voigt muscle (a test checks equilibria and eigenvalues to 1e-4). The cusp is followed in kT by natural-parameter continuation from kT = 10⁴ down.",
     );
     h.push_str(&html::figure(&f));
     h.push_str(&format!("<p><strong>{}</strong></p>\n", esc(&conclusion)));

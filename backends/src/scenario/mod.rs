@@ -529,7 +529,7 @@ struct RawModel {
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 enum RawMuscleModel {
-    /// SPEC §1: contractile and parallel elastic elements, no tendon.
+    /// docs/model.md §1: contractile and parallel elastic elements, no tendon.
     #[default]
     Voigt,
     /// The Voigt fibre in series with an elastic tendon (Millard et al. 2012).
