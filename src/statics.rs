@@ -73,7 +73,7 @@ pub fn statics(
         reason: match &s.status {
             StaticsStatus::Solved => None,
             StaticsStatus::Infeasible(why) => Some(why.to_string()),
-            StaticsStatus::NumericalError(m) => Some(m.clone()),
+            StaticsStatus::NumericalError(m) => Some(m.to_string()),
         },
         activations_a: s.activation.iter().map(|a| a[0]).collect(),
         activations_b: s.activation.iter().map(|a| a[1]).collect(),

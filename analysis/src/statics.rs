@@ -266,8 +266,41 @@ pub enum StaticsStatus {
     Solved,
     /// No activations meet the constraints; the reason.
     Infeasible(Infeasibility),
-    /// Clarabel did not converge (its status, in words).
-    NumericalError(String),
+    /// The solve did not reach an answer.
+    NumericalError(NumericalFailure),
+}
+
+/// Why a statics solve reached no answer, with Clarabel's own status where
+/// it was Clarabel's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NumericalFailure {
+    /// Clarabel ended with this status (not solved, not infeasible).
+    Solver(SolverStatus),
+    /// Clarabel found the problem without stability cuts infeasible, while
+    /// the exact local test had passed: the two disagree.
+    InfeasibleWithoutCuts(SolverStatus),
+    /// `cuts` cutting planes did not lift `λmin(K)` (at `lmin`) to `margin`.
+    CutsExhausted {
+        /// Cutting planes added.
+        cuts: usize,
+        /// The margin asked for (N·m/rad).
+        margin: f64,
+        /// The smallest eigenvalue reached (N·m/rad).
+        lmin: f64,
+    },
+}
+
+impl std::fmt::Display for NumericalFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NumericalFailure::Solver(s) => write!(f, "{s:?}"),
+            NumericalFailure::InfeasibleWithoutCuts(s) => write!(f, "{s:?} without cuts"),
+            NumericalFailure::CutsExhausted { cuts, margin, lmin } => write!(
+                f,
+                "{cuts} cutting planes did not reach λmin(K) ≥ {margin} (at {lmin:.6})"
+            ),
+        }
+    }
 }
 
 impl StaticsStatus {
@@ -455,7 +488,7 @@ impl StaticsSolver {
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                     StaticsStatus::Infeasible(Infeasibility::Stability)
                 }
-                other => StaticsStatus::NumericalError(format!("{other:?}")),
+                other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
             };
             let x = if status == StaticsStatus::Solved {
                 x
@@ -482,7 +515,9 @@ impl StaticsSolver {
                         // the exact local test.
                         return Ok(self.finish(
                             &af,
-                            StaticsStatus::NumericalError(format!("{status:?} without cuts")),
+                            StaticsStatus::NumericalError(NumericalFailure::InfeasibleWithoutCuts(
+                                status,
+                            )),
                             x,
                             cuts,
                             start,
@@ -493,7 +528,7 @@ impl StaticsSolver {
                 other => {
                     return Ok(self.finish(
                         &af,
-                        StaticsStatus::NumericalError(format!("{other:?}")),
+                        StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
                         x,
                         cuts,
                         start,
@@ -519,10 +554,11 @@ impl StaticsSolver {
             if cuts >= settings.max_cuts {
                 return Ok(self.finish(
                     &af,
-                    StaticsStatus::NumericalError(format!(
-                        "{cuts} cutting planes did not reach λmin(K) ≥ {} (at {lmin:.6})",
-                        settings.margin
-                    )),
+                    StaticsStatus::NumericalError(NumericalFailure::CutsExhausted {
+                        cuts,
+                        margin: settings.margin,
+                        lmin,
+                    }),
                     x,
                     cuts,
                     start,

@@ -836,7 +836,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
         let reason = match &s.status {
             StaticsStatus::Solved => String::new(),
             StaticsStatus::Infeasible(why) => why.to_string(),
-            StaticsStatus::NumericalError(m) => m.clone(),
+            StaticsStatus::NumericalError(m) => m.to_string(),
         };
         rows.push(vec![
             esc(label),
