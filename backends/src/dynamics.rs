@@ -2,6 +2,7 @@
 //! internal state, and the passive energy.
 
 use crate::LimbModel;
+use trilimb_muscles::AntagonistPair;
 
 /// Drives a limb's joints from its muscles.
 #[derive(Debug, Clone)]
@@ -68,25 +69,12 @@ impl<'m> MuscleDrive<'m> {
         states: &[f64],
         rate: &mut [f64],
     ) {
-        use std::f64::consts::PI;
-        use trilimb_muscles::MuscleInput;
         for (j, pair) in self.model.joints().iter().enumerate() {
             let s = self.slices(j, states);
             let [a, b] = self.layout[j];
             let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
-            let ua = MuscleInput {
-                length: theta[j],
-                velocity: omega[j],
-                activation: act[j][0],
-                state: s[0],
-            };
+            let [ua, ub] = AntagonistPair::muscle_inputs(theta[j], omega[j], act[j], s);
             pair.flexor().state_rate(&ua, &mut rate[a..a + da]);
-            let ub = MuscleInput {
-                length: 2.0 * PI - theta[j],
-                velocity: -omega[j],
-                activation: act[j][1],
-                state: s[1],
-            };
             pair.extensor().state_rate(&ub, &mut rate[b..b + db]);
         }
     }
@@ -103,15 +91,17 @@ impl<'m> MuscleDrive<'m> {
 
     /// The muscles' rest states at `theta` under `act`.
     pub(crate) fn initial_states(&self, theta: &[f64], act: &[[f64; 2]]) -> Vec<f64> {
-        use std::f64::consts::PI;
         let mut s = vec![0.0; self.n_states];
         for (j, pair) in self.model.joints().iter().enumerate() {
             let [a, b] = self.layout[j];
             let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
             pair.flexor()
                 .initial_state(theta[j], act[j][0], &mut s[a..a + da]);
-            pair.extensor()
-                .initial_state(2.0 * PI - theta[j], act[j][1], &mut s[b..b + db]);
+            pair.extensor().initial_state(
+                AntagonistPair::extensor_length(theta[j]),
+                act[j][1],
+                &mut s[b..b + db],
+            );
         }
         s
     }

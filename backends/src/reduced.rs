@@ -326,19 +326,11 @@ impl ReducedEquations<'_> {
             let slices = [&muscle_state[sa..sa + da], &muscle_state[sb..sb + db]];
             let p = pair.torque_partials(theta[j], omega[j], act[j], slices);
             let r = pair.moment_arm();
+            let [(xa, va), (xb, vb)] =
+                trilimb_muscles::AntagonistPair::muscle_coordinates(theta[j], omega[j]);
             // Per muscle: (first state, dim, dx/dθ = dv/dω, activation column, torque sign).
             let muscles = [
-                (
-                    pair.flexor(),
-                    sa,
-                    da,
-                    1.0,
-                    2 * j,
-                    -r,
-                    theta[j],
-                    omega[j],
-                    act[j][0],
-                ),
+                (pair.flexor(), sa, da, 1.0, 2 * j, -r, xa, va, act[j][0]),
                 (
                     pair.extensor(),
                     sb,
@@ -346,8 +338,8 @@ impl ReducedEquations<'_> {
                     -1.0,
                     2 * j + 1,
                     r,
-                    2.0 * PI - theta[j],
-                    -omega[j],
+                    xb,
+                    vb,
                     act[j][1],
                 ),
             ];

@@ -105,32 +105,50 @@ impl AntagonistPair {
         theta > lo && theta < hi
     }
 
-    fn inputs<'s>(
+    /// The two muscles' own coordinates at joint angle `θ` and rate `ω`,
+    /// as `[(x_A, v_A), (x_B, v_B)] = [(θ, ω), (2π − θ, −ω)]`: the one
+    /// place this mapping is written (docs/model.md §2).
+    #[inline]
+    pub fn muscle_coordinates(theta: f64, omega: f64) -> [(f64, f64); 2] {
+        [(theta, omega), (2.0 * PI - theta, -omega)]
+    }
+
+    /// Both muscles' inputs at `θ`, `ω` under activations `[a_A, a_B]`
+    /// and internal states `[s_A, s_B]` ([`muscle_coordinates`](Self::muscle_coordinates)).
+    #[inline]
+    pub fn muscle_inputs<'s>(
         theta: f64,
         omega: f64,
         activation: [f64; 2],
         state: [&'s [f64]; 2],
     ) -> [MuscleInput<'s>; 2] {
+        let [(xa, va), (xb, vb)] = Self::muscle_coordinates(theta, omega);
         [
             MuscleInput {
-                length: theta,
-                velocity: omega,
+                length: xa,
+                velocity: va,
                 activation: activation[0],
                 state: state[0],
             },
             MuscleInput {
-                length: 2.0 * PI - theta,
-                velocity: -omega,
+                length: xb,
+                velocity: vb,
                 activation: activation[1],
                 state: state[1],
             },
         ]
     }
 
+    /// The extensor's own length `x_B = 2π − θ` at joint angle `θ`.
+    #[inline]
+    pub fn extensor_length(theta: f64) -> f64 {
+        Self::muscle_coordinates(theta, 0.0)[1].0
+    }
+
     /// Opening torque `τ` (N·m) at `θ`, `ω` under activations `[a_A, a_B]`.
     #[inline]
     pub fn torque(&self, theta: f64, omega: f64, activation: [f64; 2], state: [&[f64]; 2]) -> f64 {
-        let [ua, ub] = Self::inputs(theta, omega, activation, state);
+        let [ua, ub] = Self::muscle_inputs(theta, omega, activation, state);
         self.moment_arm * (self.extensor.force(&ub) - self.flexor.force(&ua))
     }
 
@@ -142,7 +160,7 @@ impl AntagonistPair {
         activation: [f64; 2],
         state: [&[f64]; 2],
     ) -> TorquePartials {
-        let [ua, ub] = Self::inputs(theta, omega, activation, state);
+        let [ua, ub] = Self::muscle_inputs(theta, omega, activation, state);
         let (pa, pb) = (self.flexor.partials(&ua), self.extensor.partials(&ub));
         let r = self.moment_arm;
         TorquePartials {
@@ -160,7 +178,9 @@ impl AntagonistPair {
     /// For muscles without state this is `torque_partials` at `ω = 0`.
     pub fn static_torque(&self, theta: f64, activation: [f64; 2]) -> TorquePartials {
         let pa = self.flexor.static_force(theta, activation[0]);
-        let pb = self.extensor.static_force(2.0 * PI - theta, activation[1]);
+        let pb = self
+            .extensor
+            .static_force(Self::extensor_length(theta), activation[1]);
         let r = self.moment_arm;
         TorquePartials {
             torque: r * (pb.force - pa.force),
@@ -177,7 +197,7 @@ impl AntagonistPair {
         self.moment_arm
             * (self
                 .extensor
-                .static_tension(2.0 * PI - theta, activation[1])
+                .static_tension(Self::extensor_length(theta), activation[1])
                 - self.flexor.static_tension(theta, activation[0]))
     }
 
@@ -186,7 +206,9 @@ impl AntagonistPair {
     pub fn passive_energy(&self, theta: f64, state: [&[f64]; 2]) -> f64 {
         self.moment_arm
             * (self.flexor.passive_energy(theta, state[0])
-                + self.extensor.passive_energy(2.0 * PI - theta, state[1]))
+                + self
+                    .extensor
+                    .passive_energy(Self::extensor_length(theta), state[1]))
     }
 }
 
