@@ -124,6 +124,16 @@ impl Variant {
         self.backend.name()
     }
 
+    /// The time step it sets (`@dt=`), if any.
+    pub fn dt(&self) -> Option<f64> {
+        self.dt
+    }
+
+    /// The integration method it sets (`@method=`), if any.
+    pub fn method(&self) -> Option<Method> {
+        self.method
+    }
+
     fn model(&self, base: &LimbModel) -> Result<LimbModel, AnalysisError> {
         Ok(match self.springs {
             Some((ks, kd)) => base
@@ -153,6 +163,22 @@ impl Variant {
         if let Some(m) = self.method {
             s.method = Some(m);
         }
+    }
+}
+
+impl std::str::FromStr for Variant {
+    type Err = AnalysisError;
+
+    /// [`Variant::parse`].
+    fn from_str(spec: &str) -> Result<Self, Self::Err> {
+        Variant::parse(spec)
+    }
+}
+
+impl std::fmt::Display for Variant {
+    /// The variant as written (`rapier-impulse@dt=0.001`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name)
     }
 }
 

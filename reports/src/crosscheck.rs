@@ -133,15 +133,6 @@ fn condition<'a>(rs: &'a [ConditionResult], name: &str) -> Option<&'a ConditionR
     rs.iter().find(|r| r.condition == name)
 }
 
-/// The `dt=` setting of a variant written `name@…dt=X…`.
-fn dt_of(variant: &str) -> Option<f64> {
-    let (_, settings) = variant.split_once('@')?;
-    settings
-        .split(',')
-        .find_map(|kv| kv.strip_prefix("dt="))
-        .and_then(|v| v.parse().ok())
-}
-
 /// Agreement: Exp 1's joint angles on every backend minus the reference's.
 pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
     let c = &runs.exp1_cmp;
@@ -182,7 +173,11 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
             .iter()
             .filter(|(n, _)| n == family || n.starts_with(&format!("{family}@")))
             .filter_map(|(n, rs)| {
-                let dt = if n == family { default_dt } else { dt_of(n)? };
+                let dt = if n == family {
+                    default_dt
+                } else {
+                    n.parse::<Variant>().ok()?.dt()?
+                };
                 let r = condition(rs, "medium")?;
                 Some((dt.log10(), log10_floor(r.max_dev.to_degrees(), floor)))
             })
@@ -982,7 +977,8 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
 
 #[cfg(test)]
 mod tests {
-    use super::{dt_of, slope};
+    use super::slope;
+    use trilimb_analysis::compare::Variant;
 
     #[test]
     fn the_slope_of_a_line_is_its_slope() {
@@ -992,8 +988,9 @@ mod tests {
 
     #[test]
     fn the_time_step_is_read_from_a_variant_name() {
-        assert_eq!(dt_of("rapier-impulse@dt=0.001"), Some(0.001));
-        assert_eq!(dt_of("newton-euler@ks=0,kd=0"), None);
-        assert_eq!(dt_of("rapier-impulse"), None);
+        let dt = |s: &str| s.parse::<Variant>().unwrap().dt();
+        assert_eq!(dt("rapier-impulse@dt=0.001"), Some(0.001));
+        assert_eq!(dt("newton-euler@ks=0,kd=0"), None);
+        assert_eq!(dt("rapier-impulse"), None);
     }
 }
