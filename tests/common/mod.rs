@@ -10,21 +10,26 @@ pub fn backends() -> Vec<Box<dyn Backend>> {
     vec![Box::new(Reduced), Box::new(NewtonEuler::default())]
 }
 
-/// Every backend, the fixed-step rapier ones included, with the accuracy a
-/// test may expect of it relative to the adaptive ones (1 for those; the
-/// rapier backends are first order in their 1/240 s step).
+/// Every backend, the fixed-step rapier ones included, each with the
+/// accuracy a test may expect of it relative to the adaptive ones, declared
+/// here once: 1 for the adaptive backends (tolerance-controlled), 1e4 for
+/// rapier's first-order 1/240-s step (its Exp 1 deviation from `reduced` is
+/// about 1°, against 1e-4° for Newton–Euler).
 pub fn every_backend() -> Vec<(Box<dyn Backend>, f64)> {
-    trilimb_backends::all_backends()
-        .into_iter()
-        .map(|b| {
-            let slack = if b.name().starts_with("rapier") {
-                1e4
-            } else {
-                1.0
-            };
-            (b, slack)
-        })
-        .collect()
+    let table: Vec<(Box<dyn Backend>, f64)> = vec![
+        (Box::new(Reduced), 1.0),
+        (Box::new(NewtonEuler::default()), 1.0),
+        (Box::new(trilimb_backends::RapierMultibody), 1e4),
+        (Box::new(trilimb_backends::RapierImpulse), 1e4),
+    ];
+    // A new backend needs its line here.
+    let names: Vec<&str> = table.iter().map(|(b, _)| b.name()).collect();
+    let all: Vec<&str> = trilimb_backends::all_backends()
+        .iter()
+        .map(|b| b.name())
+        .collect();
+    assert_eq!(names, all, "every backend has a declared tolerance");
+    table
 }
 
 /// Largest joint-angle difference (rad) between two trajectories sampled at
