@@ -23,12 +23,14 @@
 //! assert!((m.force(&at_rest) - 0.6).abs() < 1e-12);
 //! ```
 
+mod activation;
 pub mod curves;
 mod hill;
 mod pair;
 mod voigt;
 
-pub use hill::{ActivationDynamics, Hill, HillParams};
+pub use activation::ActivationDynamics;
+pub use hill::{Hill, HillParams};
 pub use pair::{AntagonistPair, TorquePartials};
 pub use voigt::{Voigt, VoigtParams};
 
