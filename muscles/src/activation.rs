@@ -145,4 +145,3 @@ impl<M: Muscle> Muscle for ActivationDynamics<M> {
         }
     }
 }
-

@@ -1,0 +1,307 @@
+//! The closed-form derivatives of the reduced equations that the analyses
+//! use: the linearisation `A = ∂f/∂x`, `B = ∂f/∂a` (muscle states included)
+//! and the static torque balance at rest with its Jacobian.
+
+use super::ReducedEquations;
+use crate::EvalError;
+use nalgebra::DMatrix;
+
+/// A linearisation `dx/dt ≈ A δx + B δa` of the reduced equations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linearization {
+    /// `∂f/∂x`, `(2n + S) × (2n + S)`, state `x = [θ, ω, s]` with the `S`
+    /// muscle state variables last (none for Voigt muscles).
+    pub a: DMatrix<f64>,
+    /// `∂f/∂a`, `(2n + S) × 2n`, activations ordered `[a_A(1), a_B(1), a_A(2), …]`.
+    pub b: DMatrix<f64>,
+}
+
+impl ReducedEquations<'_> {
+    /// Orientations, their rates, sines and cosines, the mass matrix and the
+    /// generalised-force vector `R = Q − bias` at `(θ, ω)`.
+    #[allow(clippy::type_complexity)]
+    fn kinematics(
+        &self,
+        theta: &[f64],
+        omega: &[f64],
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, DMatrix<f64>) {
+        let n = self.n;
+        let (mut psi, mut psi_dot) = (vec![0.0; n], vec![0.0; n]);
+        self.model.orientations(theta, &mut psi);
+        let mut acc = 0.0;
+        for i in 0..n {
+            acc += omega[i];
+            psi_dot[i] = acc;
+        }
+        let sin: Vec<f64> = psi.iter().map(|p| p.sin()).collect();
+        let cos: Vec<f64> = psi.iter().map(|p| p.cos()).collect();
+        let mass = DMatrix::from_fn(n, n, |i, j| {
+            self.mu[i * n + j] * (psi[i] - psi[j]).cos()
+                + if i == j { self.inertia[i] } else { 0.0 }
+        });
+        (psi, psi_dot, sin, cos, mass)
+    }
+
+    /// The analytic linearisation at `(θ, ω)` under activations `act`, with
+    /// the muscles' internal states (if any) at their rest equilibrium for
+    /// `θ` and `act` ([`Muscle::initial_state`](trilimb_muscles::Muscle::initial_state)):
+    /// the linearisation about an equilibrium at rest.
+    pub fn linearize(
+        &self,
+        act: &[[f64; 2]],
+        theta: &[f64],
+        omega: &[f64],
+    ) -> Result<Linearization, EvalError> {
+        let states = self.drive.initial_states(theta, act);
+        self.linearize_at(act, theta, omega, &states)
+    }
+
+    /// The muscles' internal states at rest at `θ` under `act` (empty for
+    /// Voigt muscles), laid out as [`LimbModel::muscle_state_layout`](crate::LimbModel::muscle_state_layout).
+    pub fn rest_muscle_state(&self, act: &[[f64; 2]], theta: &[f64]) -> Vec<f64> {
+        self.drive.initial_states(theta, act)
+    }
+
+    /// The analytic linearisation at the full state `(θ, ω, s)`: `A` is
+    /// `(2n + S) × (2n + S)` and `B` is `(2n + S) × 2n` for `S` muscle state
+    /// variables (laid out as [`LimbModel::muscle_state_layout`](crate::LimbModel::muscle_state_layout)).
+    pub fn linearize_at(
+        &self,
+        act: &[[f64; 2]],
+        theta: &[f64],
+        omega: &[f64],
+        muscle_state: &[f64],
+    ) -> Result<Linearization, EvalError> {
+        let n = self.n;
+        let (n_states, layout) = self.model.muscle_state_layout();
+        if muscle_state.len() != n_states {
+            return Err(EvalError::Unsupported(
+                "a muscle state of the wrong length for this model",
+            ));
+        }
+        let mut y = theta.to_vec();
+        y.extend_from_slice(omega);
+        y.extend_from_slice(muscle_state);
+        let mut dy = vec![0.0; 2 * n + n_states];
+        self.derivative(act, &y, &mut dy)
+            .map_err(EvalError::OutOfRange)?;
+        let (psi, pd, _, _, mass) = self.kinematics(theta, omega);
+        // ψ̈ from θ̈ (θ̈_i = ψ̈_i − ψ̈_{i−1}).
+        let mut pdd = vec![0.0; n];
+        let mut acc = 0.0;
+        for i in 0..n {
+            acc += dy[n + i];
+            pdd[i] = acc;
+        }
+        let [gx, gy] = self.model.gravity();
+        let (kf, ktau) = (self.model.kf(), self.model.ktau());
+        // ∂R/∂ψ − (∂M/∂ψ) ψ̈ and ∂R/∂ψ̇, without the muscle torques.
+        let mut d_psi = DMatrix::zeros(n, n);
+        let mut d_psid = DMatrix::zeros(n, n);
+        for i in 0..n {
+            d_psi[(i, i)] += self.lever[i] * (-gx * psi[i].cos() - gy * psi[i].sin());
+            d_psid[(i, i)] -= ktau;
+            for k in 0..n {
+                let (sik, cik) = (psi[i] - psi[k]).sin_cos();
+                let (mu, nu) = (self.mu[i * n + k], self.nu[i * n + k]);
+                if k != i {
+                    // Mass-matrix term −(∂M/∂ψ)ψ̈.
+                    d_psi[(i, i)] += mu * sik * pdd[k];
+                    d_psi[(i, k)] -= mu * sik * pdd[k];
+                    // −∂bias/∂ψ.
+                    d_psi[(i, i)] -= mu * cik * pd[k] * pd[k];
+                    d_psi[(i, k)] += mu * cik * pd[k] * pd[k];
+                    // Translational damping.
+                    d_psi[(i, i)] += kf * nu * sik * pd[k];
+                    d_psi[(i, k)] -= kf * nu * sik * pd[k];
+                }
+                d_psid[(i, k)] -= 2.0 * mu * sik * pd[k] + kf * nu * cik;
+            }
+        }
+        // Muscle torques enter R_i as τ_i − τ_{i+1}, in joint coordinates.
+        let mut t_theta = DMatrix::zeros(n, n);
+        let mut t_omega = DMatrix::zeros(n, n);
+        let mut t_act = DMatrix::zeros(n, 2 * n);
+        // The muscle states: their torque partials, and their own rows.
+        let mut t_state = DMatrix::zeros(n, n_states);
+        let mut rate_x = DMatrix::zeros(n_states, 2 * n);
+        let mut rate_s = DMatrix::zeros(n_states, n_states);
+        let mut rate_a = DMatrix::zeros(n_states, 2 * n);
+        for (j, pair) in self.model.joints().iter().enumerate() {
+            let [sa, sb] = layout[j];
+            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
+            let slices = [&muscle_state[sa..sa + da], &muscle_state[sb..sb + db]];
+            let p = pair.torque_partials(theta[j], omega[j], act[j], slices);
+            let r = pair.moment_arm();
+            let [(xa, va), (xb, vb)] =
+                trilimb_muscles::AntagonistPair::muscle_coordinates(theta[j], omega[j]);
+            // Per muscle: (first state, dim, dx/dθ = dv/dω, activation column, torque sign).
+            let muscles = [
+                (pair.flexor(), sa, da, 1.0, 2 * j, -r, xa, va, act[j][0]),
+                (
+                    pair.extensor(),
+                    sb,
+                    db,
+                    -1.0,
+                    2 * j + 1,
+                    r,
+                    xb,
+                    vb,
+                    act[j][1],
+                ),
+            ];
+            let mut d_tau_state = vec![0.0; n_states];
+            for (m, first, dim, dx, col, sign, x, v, a) in muscles {
+                if dim == 0 {
+                    continue;
+                }
+                let mut sp = trilimb_muscles::StatePartials::zeros(dim);
+                let input = trilimb_muscles::MuscleInput {
+                    length: x,
+                    velocity: v,
+                    activation: a,
+                    state: &muscle_state[first..first + dim],
+                };
+                m.state_partials(&input, &mut sp);
+                for l in 0..dim {
+                    d_tau_state[first + l] = sign * sp.force_d_state[l];
+                }
+                for k in 0..dim {
+                    rate_x[(first + k, j)] = dx * sp.rate_d_length[k];
+                    rate_x[(first + k, n + j)] = dx * sp.rate_d_velocity[k];
+                    rate_a[(first + k, col)] = sp.rate_d_activation[k];
+                    for l in 0..dim {
+                        rate_s[(first + k, first + l)] = sp.rate_d_state[k * dim + l];
+                    }
+                }
+            }
+            for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
+                if row < n {
+                    t_theta[(row, j)] += sign * p.d_theta;
+                    t_omega[(row, j)] += sign * p.d_omega;
+                    t_act[(row, 2 * j)] += sign * p.d_flexor;
+                    t_act[(row, 2 * j + 1)] += sign * p.d_extensor;
+                    for (c, d) in d_tau_state.iter().enumerate() {
+                        t_state[(row, c)] += sign * d;
+                    }
+                }
+            }
+        }
+        // Chain rule: ∂/∂θ_m = Σ_{k ≥ m} ∂/∂ψ_k (likewise ω_m and ψ̇_k).
+        let suffix = |m: &DMatrix<f64>| {
+            let mut out = m.clone();
+            for col in (0..n.saturating_sub(1)).rev() {
+                let next = out.column(col + 1).clone_owned();
+                let mut c = out.column_mut(col);
+                c += next;
+            }
+            out
+        };
+        let chol = mass.cholesky().ok_or(EvalError::Singular)?;
+        let dpdd_theta = chol.solve(&(suffix(&d_psi) + t_theta));
+        let dpdd_omega = chol.solve(&(suffix(&d_psid) + t_omega));
+        let dpdd_act = chol.solve(&t_act);
+        let dpdd_state = chol.solve(&t_state);
+        // θ̈_i = ψ̈_i − ψ̈_{i−1}.
+        let diff = |m: DMatrix<f64>| {
+            let mut out = m.clone();
+            for i in 1..n {
+                let prev = m.row(i - 1).clone_owned();
+                let mut r = out.row_mut(i);
+                r -= prev;
+            }
+            out
+        };
+        let dim = 2 * n + n_states;
+        let mut a = DMatrix::zeros(dim, dim);
+        for i in 0..n {
+            a[(i, n + i)] = 1.0;
+        }
+        a.view_mut((n, 0), (n, n)).copy_from(&diff(dpdd_theta));
+        a.view_mut((n, n), (n, n)).copy_from(&diff(dpdd_omega));
+        let mut b = DMatrix::zeros(dim, 2 * n);
+        b.view_mut((n, 0), (n, 2 * n)).copy_from(&diff(dpdd_act));
+        if n_states > 0 {
+            a.view_mut((n, 2 * n), (n, n_states))
+                .copy_from(&diff(dpdd_state));
+            a.view_mut((2 * n, 0), (n_states, 2 * n)).copy_from(&rate_x);
+            a.view_mut((2 * n, 2 * n), (n_states, n_states))
+                .copy_from(&rate_s);
+            b.view_mut((2 * n, 0), (n_states, 2 * n)).copy_from(&rate_a);
+        }
+        Ok(Linearization { a, b })
+    }
+
+    /// The static torque balance at rest: `r_i(θ) = τ_i(θ_i, 0) + τ^g_i(θ)`,
+    /// muscle torque plus the gravity torque about joint `i` (N·m). An
+    /// equilibrium has `r = 0`. Allocates nothing.
+    pub fn static_residual(
+        &self,
+        act: &[[f64; 2]],
+        theta: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let n = self.n;
+        let [gx, gy] = self.model.gravity();
+        {
+            let mut s = self.scratch.borrow_mut();
+            self.model.orientations(theta, &mut s.psi);
+            let mut tail = 0.0;
+            for i in (0..n).rev() {
+                let (sn, cs) = s.psi[i].sin_cos();
+                tail += self.lever[i] * (-gx * sn + gy * cs);
+                r[i] = tail;
+            }
+        }
+        for (j, pair) in self.model.joints().iter().enumerate() {
+            if !pair.admits(theta[j]) {
+                return Err(EvalError::OutOfRange(j));
+            }
+            r[j] += pair.static_torque_value(theta[j], act[j]);
+        }
+        Ok(())
+    }
+
+    /// `∂r/∂θ` (N·m/rad, `n × n`) of [`static_residual`](Self::static_residual);
+    /// the limb's static stiffness matrix is `K = −∂r/∂θ`. Also `∂r/∂a`
+    /// (`n × 2n`, activations `[a_A(1), a_B(1), …]`).
+    #[allow(clippy::type_complexity)]
+    pub fn static_jacobian(
+        &self,
+        act: &[[f64; 2]],
+        theta: &[f64],
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>), EvalError> {
+        let n = self.n;
+        let mut psi = vec![0.0; n];
+        self.model.orientations(theta, &mut psi);
+        let [gx, gy] = self.model.gravity();
+        // d/dψ_k of the gravity term of orientation k.
+        let dg: Vec<f64> = (0..n)
+            .map(|k| self.lever[k] * (-gx * psi[k].cos() - gy * psi[k].sin()))
+            .collect();
+        let mut tail = vec![0.0; n + 1];
+        for k in (0..n).rev() {
+            tail[k] = tail[k + 1] + dg[k];
+        }
+        let mut jac = DMatrix::from_fn(n, n, |i, m| tail[i.max(m)]);
+        let mut d_act = DMatrix::zeros(n, 2 * n);
+        for (j, pair) in self.model.joints().iter().enumerate() {
+            if !pair.admits(theta[j]) {
+                return Err(EvalError::OutOfRange(j));
+            }
+            let p = pair.static_torque(theta[j], act[j]);
+            jac[(j, j)] += p.d_theta;
+            d_act[(j, 2 * j)] = p.d_flexor;
+            d_act[(j, 2 * j + 1)] = p.d_extensor;
+        }
+        Ok((jac, d_act))
+    }
+
+    /// The mass matrix in joint coordinates, `M_θ = Tᵀ M_ψ T` (kg·m²), at `θ`.
+    pub fn joint_mass_matrix(&self, theta: &[f64]) -> DMatrix<f64> {
+        let n = self.n;
+        let (_, _, _, _, m) = self.kinematics(theta, &vec![0.0; n]);
+        let t = DMatrix::from_fn(n, n, |k, m| if k >= m { 1.0 } else { 0.0 });
+        t.transpose() * m * t
+    }
+}
