@@ -4,7 +4,7 @@
 //! and a check of the early stop against full runs.
 
 use crate::html::{self, esc};
-use crate::plot::{self, DrawResult, FigureFile, colour, drawable, save};
+use crate::plot::{self, DrawResult, FigureFile, colour, drawable, okabe_ito, save};
 use crate::{Context, ReportError, Section, degs, sig};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -37,12 +37,12 @@ drawable!(BasinMaps => draw_basin_maps);
 /// Basin colours (Okabe–Ito, colour-blind safe; neighbouring basins of Exp 2
 /// get distinct hues).
 const BASIN_COLOURS: [RGBColor; 6] = [
-    RGBColor(0, 114, 178),
-    RGBColor(230, 159, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(213, 94, 0),
-    RGBColor(240, 228, 66),
+    okabe_ito::BLUE,
+    okabe_ito::ORANGE,
+    okabe_ito::GREEN,
+    okabe_ito::PURPLE,
+    okabe_ito::VERMILLION,
+    okabe_ito::YELLOW,
 ];
 
 /// Marker colour of attractor `i`.

@@ -285,14 +285,27 @@ pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
         .draw()
 }
 
-/// Distinguishable line colours (Okabe–Ito, colour-blind safe).
+/// The Okabe–Ito colours (colour-blind safe), named once; the line palette
+/// and the basin palette order them differently.
+pub(crate) mod okabe_ito {
+    use plotters::style::RGBColor;
+    pub const BLUE: RGBColor = RGBColor(0, 114, 178);
+    pub const VERMILLION: RGBColor = RGBColor(213, 94, 0);
+    pub const GREEN: RGBColor = RGBColor(0, 158, 115);
+    pub const PURPLE: RGBColor = RGBColor(204, 121, 167);
+    pub const ORANGE: RGBColor = RGBColor(230, 159, 0);
+    pub const SKY: RGBColor = RGBColor(86, 180, 233);
+    pub const YELLOW: RGBColor = RGBColor(240, 228, 66);
+}
+
+/// Distinguishable line colours (Okabe–Ito, then grey and black).
 pub(crate) const PALETTE: [RGBColor; 8] = [
-    RGBColor(0, 114, 178),
-    RGBColor(213, 94, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(230, 159, 0),
-    RGBColor(86, 180, 233),
+    okabe_ito::BLUE,
+    okabe_ito::VERMILLION,
+    okabe_ito::GREEN,
+    okabe_ito::PURPLE,
+    okabe_ito::ORANGE,
+    okabe_ito::SKY,
     RGBColor(120, 120, 120),
     RGBColor(0, 0, 0),
 ];
