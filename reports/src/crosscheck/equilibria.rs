@@ -1,0 +1,92 @@
+//! Equilibria: Exp 2's distinct final postures per backend, beside the
+//! exhaustive equilibrium search.
+
+use super::*;
+
+/// Equilibria: Exp 2's final postures per backend, and the equilibrium search.
+pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
+    let c = &runs.exp2_cmp;
+    let sc = &runs.exp2;
+    let mut rows = Vec::new();
+    let mut out = Vec::new();
+    for b in BACKENDS {
+        let Some(rs) = c.results_of(b) else { continue };
+        for r in rs {
+            let unfinished = r.statuses.iter().filter(|s| !s.is_finished()).count();
+            let sizes: Vec<usize> = r.distinct.iter().map(|g| g.members.len()).collect();
+            rows.push(vec![
+                esc(b),
+                esc(&r.condition),
+                r.distinct.len().to_string(),
+                sizes
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                format!("{:.3}", r.same_as_reference),
+                unfinished.to_string(),
+            ]);
+            out.push(json!({
+                "backend": b,
+                "condition": r.condition,
+                "distinct": r.distinct.len(),
+                "group_sizes": sizes,
+                "same_as_reference": r.same_as_reference,
+                "unfinished_runs": unfinished,
+                "postures_deg": r.distinct.iter().map(|g| degs(&g.representative)).collect::<Vec<_>>(),
+            }));
+        }
+    }
+    let mut search_rows = Vec::new();
+    let mut search = Vec::new();
+    let settings = SearchSettings::default();
+    for cond in sc.conditions() {
+        let set = limb_equilibria(sc.model(), &cond.schedule.at(0.0), &settings)?;
+        search_rows.push(vec![
+            esc(&cond.name),
+            set.stable.len().to_string(),
+            set.unstable.len().to_string(),
+        ]);
+        search.push(json!({
+            "condition": cond.name,
+            "stable": set.stable.len(),
+            "unstable": set.unstable.len(),
+            "stable_deg": set.stable.iter().map(|e| degs(&e.theta)).collect::<Vec<_>>(),
+        }));
+    }
+    let mut h = html::para(&format!(
+        "Exp 2's {} runs per condition on every backend: distinct final postures (every joint within 1°), their sizes, and the fraction of runs that end in the same posture as the reference run from the same start.",
+        sc.initial_states().len()
+    ));
+    h.push_str(&html::table(
+        &[
+            "backend",
+            "condition",
+            "distinct",
+            "runs per posture",
+            "same as reference",
+            "unfinished",
+        ],
+        &rows,
+    ));
+    h.push_str(&html::para(&format!(
+        "All equilibria at rest, from the deflated Newton search ({} starts): the stable ones are what the runs can reach.",
+        settings.starts
+    )));
+    h.push_str(&html::table(
+        &["condition", "stable", "unstable"],
+        &search_rows,
+    ));
+    Ok(Section {
+        key: "equilibria",
+        title: "Equilibria: final postures per backend".into(),
+        html: h,
+        figures: vec![],
+        results: json!({
+            "scenario": "exp2",
+            "runs_per_condition": sc.initial_states().len(),
+            "backends": out,
+            "search": {"starts": settings.starts, "seed": settings.seed, "conditions": search},
+        }),
+    })
+}

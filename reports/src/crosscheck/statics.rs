@@ -1,0 +1,252 @@
+//! Inverse statics: worked examples verified on every backend, and the
+//! posture map.
+
+use super::*;
+
+plot::drawable!(Map => draw_map);
+
+struct Map {
+    cells: Vec<MapCell>,
+    grid: usize,
+    x: (f64, f64),
+    y: (f64, f64),
+    examples: Vec<(f64, f64, bool)>,
+}
+
+fn draw_map<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, m: &Map) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let dx = (m.x.1 - m.x.0) / (m.grid - 1) as f64;
+    let dy = (m.y.1 - m.y.0) / (m.grid - 1) as f64;
+    let (plot_area, key) = root.split_horizontally(root.dim_in_pixel().0 * 3 / 4);
+    let mut c = plot::chart(
+        &plot_area,
+        "Exp 1 limb: targets over joints 1–2 (joint 3 at 180°)",
+        m.x.0 - dx / 2.0..m.x.1 + dx / 2.0,
+        m.y.0 - dy / 2.0..m.y.1 + dy / 2.0,
+        ("joint 1 target (°)", "joint 2 target (°)"),
+    )?;
+    let kinds = [
+        ("unreachable", RGBColor(235, 235, 235)),
+        ("held, not stably", RGBColor(250, 200, 140)),
+        ("stable, not unique", RGBColor(150, 195, 235)),
+        ("stable and unique", RGBColor(40, 110, 180)),
+    ];
+    let kind = |cell: &MapCell| match (cell.feasible, cell.stable, cell.unique) {
+        (_, true, true) => 3,
+        (_, true, false) => 2,
+        (true, false, _) => 1,
+        _ => 0,
+    };
+    c.draw_series(m.cells.iter().map(|cell| {
+        let (x, y) = (cell.theta[0].to_degrees(), cell.theta[1].to_degrees());
+        Rectangle::new(
+            [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
+            kinds[kind(cell)].1.filled(),
+        )
+    }))?;
+    c.draw_series(m.examples.iter().map(|&(x, y, solved)| {
+        Cross::new((x, y), 8, if solved { BLACK } else { RED }.stroke_width(3))
+    }))?;
+    let rows = key.split_evenly((8, 1));
+    for (k, (label, col)) in kinds.iter().enumerate() {
+        let a = &rows[k + 1];
+        a.draw(&Rectangle::new([(10, 8), (34, 28)], col.filled()))?;
+        a.draw(&Text::new(*label, (42, 10), plot::font(14)))?;
+    }
+    rows[6].draw(&Text::new("× examples below", (10, 10), plot::font(14)))?;
+    Ok(())
+}
+
+/// Inverse statics: worked examples with their verification, and the map.
+pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
+    let sc = &runs.exp1;
+    let model = sc.model();
+    let settings = StaticsSettings::for_model(model);
+    let examples: [(&str, [f64; 3], Vec<Aim>); 4] = [
+        (
+            "least effort",
+            [150.0, 200.0, 160.0],
+            vec![Aim::Effort { weight: 1.0 }],
+        ),
+        (
+            "co-contraction 0.5",
+            [150.0, 200.0, 160.0],
+            vec![Aim::CoContraction {
+                level: 0.5,
+                weight: 1.0,
+            }],
+        ),
+        (
+            "least effort, stiffness ≥ 30 N·m/rad",
+            [200.0, 160.0, 200.0],
+            vec![Aim::Effort { weight: 1.0 }, Aim::MinStiffness { min: 30.0 }],
+        ),
+        (
+            "least effort (out of reach)",
+            [80.0, 180.0, 180.0],
+            vec![Aim::Effort { weight: 1.0 }],
+        ),
+    ];
+    let mut solver = StaticsSolver::new();
+    let mut rows = Vec::new();
+    let mut out = Vec::new();
+    let mut marks = Vec::new();
+    for (label, target_deg, aims) in &examples {
+        let theta: Vec<f64> = target_deg.iter().map(|d| d.to_radians()).collect();
+        let s = solver.solve(model, &theta, aims, &settings)?;
+        ctx.time(format!("statics.{label}"), s.solve_s);
+        let solved = s.status == StaticsStatus::Solved;
+        marks.push((target_deg[0], target_deg[1], solved));
+        let v = if solved {
+            Some(verify(model, &theta, &s.activation, 3.0)?)
+        } else {
+            None
+        };
+        let reason = match &s.status {
+            StaticsStatus::Solved => String::new(),
+            StaticsStatus::Infeasible(why) => why.to_string(),
+            StaticsStatus::NumericalError(m) => m.to_string(),
+        };
+        rows.push(vec![
+            esc(label),
+            target_deg
+                .iter()
+                .map(|d| format!("{d:.0}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            esc(s.status.as_str()),
+            if solved {
+                s.activation
+                    .iter()
+                    .map(|a| format!("{:.3}/{:.3}", a[0], a[1]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            } else {
+                esc(&reason)
+            },
+            if solved {
+                format!("{:.1}", s.stiffness_min_eig)
+            } else {
+                "—".into()
+            },
+            v.as_ref().map_or("—".into(), |v| {
+                format!(
+                    "{:.1e}",
+                    v.max_dev
+                        .iter()
+                        .map(|d| d.1.to_degrees())
+                        .fold(0.0, f64::max)
+                )
+            }),
+            v.as_ref().map_or("—".into(), |v| {
+                format!(
+                    "{} stable{}, {}",
+                    v.stable_equilibria,
+                    if v.unique { " (unique)" } else { "" },
+                    if v.returns_from_perturbation {
+                        "returns from ±5°"
+                    } else {
+                        "does not return from ±5°"
+                    }
+                )
+            }),
+        ]);
+        out.push(json!({
+            "example": label,
+            "target_deg": target_deg,
+            "status": s.status.as_str(),
+            "reason": (!reason.is_empty()).then_some(reason),
+            "activation": s.activation.iter().map(|a| [sig(a[0]), sig(a[1])]).collect::<Vec<_>>(),
+            "stiffness_min_eig": solved.then(|| sig(s.stiffness_min_eig)),
+            "cuts": s.cuts,
+            "verification": v.as_ref().map(|v| json!({
+                "max_dev_deg": v.max_dev.iter().map(|(n, d)| json!({"backend": n, "max_dev_deg": sig(d.to_degrees())})).collect::<Vec<_>>(),
+                "stable_equilibria": v.stable_equilibria,
+                "unique": v.unique,
+                "returns_from_perturbation": v.returns_from_perturbation,
+            })),
+        }));
+    }
+    let grid = if ctx.options.quick { 12 } else { 40 };
+    let axis = |j: usize| -> Vec<f64> {
+        let (lo, hi) = model.joints()[j].joint_range();
+        let m = 0.02 * (hi - lo);
+        plot::linspace(lo + m, hi - m, grid)
+    };
+    let (xs, ys) = (axis(0), axis(1));
+    let fixed = vec![std::f64::consts::PI; model.n()];
+    let t = Instant::now();
+    let cells = posture_map(
+        model,
+        &fixed,
+        [(0, xs.clone()), (1, ys.clone())],
+        settings.margin,
+    )?;
+    ctx.time("statics.map", t.elapsed().as_secs_f64());
+    let count = |f: fn(&MapCell) -> bool| cells.iter().filter(|c| f(c)).count();
+    let (feasible, stable, unique) = (
+        count(|c| c.feasible),
+        count(|c| c.stable),
+        count(|c| c.unique),
+    );
+    let map = Map {
+        grid,
+        x: (xs[0].to_degrees(), xs[grid - 1].to_degrees()),
+        y: (ys[0].to_degrees(), ys[grid - 1].to_degrees()),
+        examples: marks
+            .into_iter()
+            .filter(|m| m.0 >= xs[0].to_degrees())
+            .collect(),
+        cells,
+    };
+    let f = FigureFile::new(
+        "statics_map",
+        &format!(
+            "Inverse statics over a {grid} × {grid} grid of targets for joints 1 and 2 (joint 3 at 180°) on Exp 1's limb: unreachable (no activations in [0, 1] balance gravity), held but not stably, held stably by several equilibria, or as the only stable equilibrium with the least-effort activations."
+        ),
+    );
+    save(ctx.dir, &f.name, (1100, 640), &map)?;
+    let mut h = html::para(
+        "Which activations hold a target posture, stably: a convex program (Clarabel) over the 2n activations with the torque balance as equality constraints and the stiffness matrix kept positive definite (cutting planes). Each solution is checked on every backend: held from rest at the target for 3 s (largest drift), the equilibrium search at those activations, and ±5° perturbations of each joint.",
+    );
+    h.push_str(&html::table(
+        &[
+            "aim",
+            "target (°)",
+            "status",
+            "aA/aB per joint, or why not",
+            "λmin(K) (N·m/rad)",
+            "max drift on any backend (°)",
+            "verification",
+        ],
+        &rows,
+    ));
+    h.push_str(&html::figure(&f));
+    h.push_str(&html::para(&format!(
+        "Of {} targets: {feasible} can be held, {stable} stably, {unique} as the only stable equilibrium.",
+        grid * grid
+    )));
+    Ok(Section {
+        key: "statics",
+        title: "Inverse statics: holding a posture, stably".into(),
+        html: h,
+        figures: vec![f],
+        results: json!({
+            "scenario": "exp1",
+            "margin": sig(settings.margin),
+            "examples": out,
+            "map": {
+                "grid": grid,
+                "fixed_deg": degs(&fixed),
+                "joint1_deg": degs(&xs),
+                "joint2_deg": degs(&ys),
+                "feasible": feasible,
+                "stable": stable,
+                "unique": unique,
+                "cells": map.cells.iter().map(|c| json!([c.feasible, c.stable, c.unique, c.min_cocontraction.map(sig)])).collect::<Vec<_>>(),
+            },
+        }),
+    })
+}
