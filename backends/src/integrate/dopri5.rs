@@ -6,7 +6,7 @@
 //! right-hand sides (`docs/solvers.md`); this one allocates nothing per
 //! step, and a test checks it against `ode_solvers` step for step.
 
-use super::{Dynamics, PieceRhs, StepFailure, Stepper, error_norm, initial_step};
+use super::{Dynamics, PieceRhs, StepClock, StepFailure, Stepper, error_norm, initial_step};
 use crate::SolverSettings;
 
 // The Dormand–Prince tableau (Hairer I, Table II.5.2).
@@ -60,9 +60,7 @@ const FAC_MAX: f64 = 10.0;
 pub(crate) struct Dopri5<'p, 'd, D> {
     rhs: &'p PieceRhs<'d, D>,
     s: SolverSettings,
-    t: f64,
-    t1: f64,
-    h: f64,
+    clock: StepClock,
     y: Vec<f64>,
     /// Stages; `k[0]` is `f(t, y)` (first same as last).
     k: [Vec<f64>; 7],
@@ -71,13 +69,7 @@ pub(crate) struct Dopri5<'p, 'd, D> {
     err: Vec<f64>,
     /// Dense output of the last accepted step, from `t_old` over `h_old`.
     cont: [Vec<f64>; 5],
-    t_old: f64,
-    h_old: f64,
     fac_old: f64,
-    last_rejected: bool,
-    attempts: u64,
-    accepted: u64,
-    rejected: u64,
 }
 
 impl<'p, 'd, D: Dynamics> Dopri5<'p, 'd, D> {
@@ -97,28 +89,20 @@ impl<'p, 'd, D: Dynamics> Dopri5<'p, 'd, D> {
         Self {
             rhs,
             s: *s,
-            t: t0,
-            t1,
-            h,
+            clock: StepClock::new(t0, t1, h, s),
             y: y0.to_vec(),
             k,
             y_new: a,
             stage: b,
             err: zeros(),
             cont: std::array::from_fn(|_| zeros()),
-            t_old: t0,
-            h_old: 0.0,
             fac_old: 1e-4,
-            last_rejected: false,
-            attempts: 0,
-            accepted: 0,
-            rejected: 0,
         }
     }
 
     /// The stage `y + h Σ a_j k_j` into `self.stage`.
     fn stage_state(&mut self, a: &[(usize, f64)]) {
-        let h = self.h;
+        let h = self.clock.h;
         for i in 0..self.y.len() {
             let mut sum = 0.0;
             for &(j, aj) in a {
@@ -133,18 +117,8 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
     fn step(&mut self) -> Result<bool, StepFailure> {
         let expo = 0.2 - BETA * 0.75;
         loop {
-            if self.attempts >= u64::from(self.s.max_steps) {
-                return Err(StepFailure::MaxSteps { t: self.t });
-            }
-            if 0.1 * self.h.abs() <= f64::EPSILON * self.t.abs() || self.h <= 0.0 {
-                return Err(StepFailure::Underflow { t: self.t });
-            }
-            let last = self.t + 1.01 * self.h >= self.t1;
-            if last {
-                self.h = self.t1 - self.t;
-            }
-            self.attempts += 1;
-            let (t, h) = (self.t, self.h);
+            let (h, last) = self.clock.begin()?;
+            let t = self.clock.t;
             self.stage_state(&[(0, A21)]);
             let (rhs, stage) = (self.rhs, &self.stage);
             rhs.eval(t + C2 * h, stage, &mut self.k[1]);
@@ -183,7 +157,7 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
                 let fac11 = err.powf(expo);
                 let fac =
                     (fac11 / self.fac_old.powf(BETA) / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
-                let mut h_new = h / fac;
+                let h_new = h / fac;
                 self.fac_old = err.max(1e-4);
                 for i in 0..self.y.len() {
                     let ydiff = self.y_new[i] - self.y[i];
@@ -200,17 +174,9 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
                             + D6 * k_head[5][i]
                             + D7 * k7[i]);
                 }
-                if self.last_rejected {
-                    h_new = h_new.min(h);
-                }
-                self.last_rejected = false;
-                self.t_old = t;
-                self.h_old = h;
-                self.t = if last { self.t1 } else { t + h };
+                self.clock.accept(h, last, h_new);
                 std::mem::swap(&mut self.y, &mut self.y_new);
                 self.k.swap(0, 6);
-                self.accepted += 1;
-                self.h = h_new.min(self.t1 - self.t).max(0.0);
                 return Ok(last);
             }
             // Rejected (a NaN error, a stage outside a joint's range, counts
@@ -220,16 +186,12 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
             } else {
                 f64::INFINITY
             };
-            self.h = h / (1.0 / FAC_MIN).min(fac11 / SAFETY);
-            if self.accepted >= 1 {
-                self.rejected += 1;
-            }
-            self.last_rejected = true;
+            self.clock.reject(h / (1.0 / FAC_MIN).min(fac11 / SAFETY));
         }
     }
 
     fn t(&self) -> f64 {
-        self.t
+        self.clock.t
     }
 
     fn y(&self) -> &[f64] {
@@ -237,11 +199,7 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
     }
 
     fn interpolate(&self, t: f64, out: &mut [f64]) {
-        let theta = if self.h_old > 0.0 {
-            (t - self.t_old) / self.h_old
-        } else {
-            1.0
-        };
+        let theta = self.clock.fraction(t);
         let theta1 = 1.0 - theta;
         let c = &self.cont;
         for (i, o) in out.iter_mut().enumerate() {
@@ -251,7 +209,7 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
     }
 
     fn steps(&self) -> (u64, u64) {
-        (self.accepted, self.rejected)
+        self.clock.steps()
     }
 }
 

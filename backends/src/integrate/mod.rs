@@ -294,6 +294,103 @@ pub(crate) fn integrate<D: Dynamics>(
     traj
 }
 
+/// The step bookkeeping of Hairer's codes, shared by the methods written
+/// here (Dopri5, Rodas5P): the step budget (attempts, accepted or not), the
+/// step-size underflow test `0.1 |h| ≤ ε |t|`, landing exactly on the
+/// piece's end, the accepted and rejected counts, and the last accepted step
+/// for dense output.
+pub(crate) struct StepClock {
+    /// Where the last accepted step ended.
+    pub t: f64,
+    /// The piece's end.
+    pub t1: f64,
+    /// The step size the next attempt tries.
+    pub h: f64,
+    /// The last accepted step: its start and size.
+    pub t_old: f64,
+    pub h_old: f64,
+    max_attempts: u64,
+    attempts: u64,
+    accepted: u64,
+    rejected: u64,
+    last_rejected: bool,
+}
+
+impl StepClock {
+    pub(crate) fn new(t0: f64, t1: f64, h: f64, s: &SolverSettings) -> Self {
+        Self {
+            t: t0,
+            t1,
+            h,
+            t_old: t0,
+            h_old: 0.0,
+            max_attempts: u64::from(s.max_steps),
+            attempts: 0,
+            accepted: 0,
+            rejected: 0,
+            last_rejected: false,
+        }
+    }
+
+    /// Starts an attempt: the step size to try (shortened to land on `t1`)
+    /// and whether it is the piece's last step; a failure once the budget is
+    /// spent or the step size underflows.
+    pub(crate) fn begin(&mut self) -> Result<(f64, bool), StepFailure> {
+        if self.attempts >= self.max_attempts {
+            return Err(StepFailure::MaxSteps { t: self.t });
+        }
+        if 0.1 * self.h.abs() <= f64::EPSILON * self.t.abs() || self.h <= 0.0 {
+            return Err(StepFailure::Underflow { t: self.t });
+        }
+        let last = self.t + 1.01 * self.h >= self.t1;
+        if last {
+            self.h = self.t1 - self.t;
+        }
+        self.attempts += 1;
+        Ok((self.h, last))
+    }
+
+    /// The attempt of size `h` is accepted; the controller proposes
+    /// `h_new` (not more than `h` right after a rejection, nor beyond `t1`).
+    pub(crate) fn accept(&mut self, h: f64, last: bool, h_new: f64) {
+        let h_new = if self.last_rejected {
+            h_new.min(h)
+        } else {
+            h_new
+        };
+        self.last_rejected = false;
+        self.t_old = self.t;
+        self.h_old = h;
+        self.t = if last { self.t1 } else { self.t + h };
+        self.accepted += 1;
+        self.h = h_new.min(self.t1 - self.t).max(0.0);
+    }
+
+    /// The attempt is rejected; the next tries `h_new`. (Hairer's codes do
+    /// not count rejections before the first accepted step.)
+    pub(crate) fn reject(&mut self, h_new: f64) {
+        if self.accepted >= 1 {
+            self.rejected += 1;
+        }
+        self.last_rejected = true;
+        self.h = h_new;
+    }
+
+    /// `θ = (t − t_old) / h_old`: where `t` lies in the last accepted step.
+    pub(crate) fn fraction(&self, t: f64) -> f64 {
+        if self.h_old > 0.0 {
+            (t - self.t_old) / self.h_old
+        } else {
+            1.0
+        }
+    }
+
+    /// Accepted and rejected steps.
+    pub(crate) fn steps(&self) -> (u64, u64) {
+        (self.accepted, self.rejected)
+    }
+}
+
 /// The weighted RMS norm of the error estimate `err` of a step from `y0` to
 /// `y1`: `sqrt(mean((err_i / (atol + rtol·max(|y0_i|, |y1_i|)))²))`, the
 /// norm of Hairer's codes, shared by the methods written here.

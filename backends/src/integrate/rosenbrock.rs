@@ -18,7 +18,7 @@
 //! closed form where it has one, forward differences otherwise.
 
 use super::jacobian::JacobianCache;
-use super::{Dynamics, PieceRhs, StepFailure, Stepper, error_norm, initial_step};
+use super::{Dynamics, PieceRhs, StepClock, StepFailure, Stepper, error_norm, initial_step};
 use crate::SolverSettings;
 
 const STAGES: usize = 8;
@@ -174,9 +174,7 @@ pub(crate) struct Rosenbrock<'p, 'd, D> {
     rhs: &'p PieceRhs<'d, D>,
     s: SolverSettings,
     n: usize,
-    t: f64,
-    t1: f64,
-    h: f64,
+    clock: StepClock,
     hmax: f64,
     y: Vec<f64>,
     y_new: Vec<f64>,
@@ -193,12 +191,6 @@ pub(crate) struct Rosenbrock<'p, 'd, D> {
     /// Dense output of the last accepted step.
     y_old: Vec<f64>,
     dense: [Vec<f64>; 3],
-    t_old: f64,
-    h_old: f64,
-    attempts: u64,
-    accepted: u64,
-    rejected: u64,
-    last_rejected: bool,
 }
 
 impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
@@ -218,9 +210,7 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
             rhs,
             s: *s,
             n,
-            t: t0,
-            t1,
-            h,
+            clock: StepClock::new(t0, t1, h, s),
             hmax: t1 - t0,
             y: y0.to_vec(),
             y_new: zeros(),
@@ -234,12 +224,6 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
             dfdt: b,
             y_old: zeros(),
             dense: std::array::from_fn(|_| zeros()),
-            t_old: t0,
-            h_old: 0.0,
-            attempts: 0,
-            accepted: 0,
-            rejected: 0,
-            last_rejected: false,
         }
     }
 
@@ -252,7 +236,7 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
     /// not finite (then the step is rejected and shrunk).
     fn factorise(&mut self, h: f64) -> bool {
         let n = self.n;
-        let jac = self.jac.at(self.rhs, self.t, &self.y);
+        let jac = self.jac.at(self.rhs, self.clock.t, &self.y);
         let diag = 1.0 / (h * GAMMA);
         for i in 0..n {
             for j in 0..n {
@@ -267,7 +251,7 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
     /// error norm (infinite if a stage could not be formed).
     fn attempt(&mut self, h: f64) -> f64 {
         let n = self.n;
-        let t = self.t;
+        let t = self.clock.t;
         if !self.factorise(h) {
             return f64::INFINITY;
         }
@@ -328,25 +312,14 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
 impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
     fn step(&mut self) -> Result<bool, StepFailure> {
         loop {
-            if self.attempts >= u64::from(self.s.max_steps) {
-                return Err(StepFailure::MaxSteps { t: self.t });
-            }
-            if 0.1 * self.h.abs() <= f64::EPSILON * self.t.abs() || self.h <= 0.0 {
-                return Err(StepFailure::Underflow { t: self.t });
-            }
-            let last = self.t + 1.01 * self.h >= self.t1;
-            if last {
-                self.h = self.t1 - self.t;
-            }
-            self.attempts += 1;
-            let h = self.h;
+            let (h, last) = self.clock.begin()?;
             let err = self.attempt(h);
             let fac = if err.is_finite() {
                 (err.powf(0.2) / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN)
             } else {
                 1.0 / FAC_MIN
             };
-            let mut h_new = (h / fac).min(self.hmax);
+            let h_new = (h / fac).min(self.hmax);
             if err <= 1.0 {
                 let n = self.n;
                 for r in 0..n {
@@ -360,30 +333,18 @@ impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
                 }
                 std::mem::swap(&mut self.y_old, &mut self.y);
                 std::mem::swap(&mut self.y, &mut self.y_new);
-                self.t_old = self.t;
-                self.h_old = h;
-                self.t = if last { self.t1 } else { self.t + h };
-                if self.last_rejected {
-                    h_new = h_new.min(h);
-                }
-                self.last_rejected = false;
-                self.accepted += 1;
-                self.h = h_new;
+                self.clock.accept(h, last, h_new);
                 if !last {
-                    self.rhs.eval(self.t, &self.y, &mut self.f);
+                    self.rhs.eval(self.clock.t, &self.y, &mut self.f);
                 }
                 return Ok(last);
             }
-            if self.accepted >= 1 {
-                self.rejected += 1;
-            }
-            self.last_rejected = true;
-            self.h = h_new;
+            self.clock.reject(h_new);
         }
     }
 
     fn t(&self) -> f64 {
-        self.t
+        self.clock.t
     }
 
     fn y(&self) -> &[f64] {
@@ -391,11 +352,7 @@ impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
     }
 
     fn interpolate(&self, t: f64, out: &mut [f64]) {
-        let theta = if self.h_old > 0.0 {
-            (t - self.t_old) / self.h_old
-        } else {
-            1.0
-        };
+        let theta = self.clock.fraction(t);
         let theta1 = 1.0 - theta;
         let [w1, w2, w3] = &self.dense;
         for (r, o) in out.iter_mut().enumerate() {
@@ -405,7 +362,7 @@ impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
     }
 
     fn steps(&self) -> (u64, u64) {
-        (self.accepted, self.rejected)
+        self.clock.steps()
     }
 }
 
@@ -508,7 +465,7 @@ mod tests {
         loop {
             let done = r.step().unwrap();
             // The dense output halfway through the step.
-            let t_mid = r.t_old + 0.5 * r.h_old;
+            let t_mid = r.clock.t_old + 0.5 * r.clock.h_old;
             r.interpolate(t_mid, &mut mid);
             worst = worst.max((mid[0] - exact(t_mid, slope)).abs());
             worst = worst.max((r.y()[0] - exact(r.t(), slope)).abs());
