@@ -199,7 +199,9 @@ pub fn work_precision(
             .collect()
     };
     let reference_method = Method::Dopri5;
-    let mut points = Vec::new();
+    let reference_runs = with(reference_method, settings.reference_rtol);
+    // Every run of every backend checked before any runs (a method that
+    // cannot take this model, say, is refused up front).
     for &b in backends {
         if b.default_method().is_none() {
             return Err(AnalysisError::Setup(format!(
@@ -207,10 +209,18 @@ pub fn work_precision(
                 b.name()
             )));
         }
-        for r in with(reference_method, settings.reference_rtol).iter() {
+        for &method in &settings.methods {
+            for r in &with(method, settings.reference_rtol) {
+                b.check(sc.model(), r)?;
+            }
+        }
+        for r in &reference_runs {
             b.check(sc.model(), r)?;
         }
-        let reference = simulate(b, &with(reference_method, settings.reference_rtol))?;
+    }
+    let mut points = Vec::new();
+    for &b in backends {
+        let reference = simulate(b, &reference_runs)?;
         if let Some(t) = reference.iter().find(|t| !t.status.is_finished()) {
             return Err(AnalysisError::Setup(format!(
                 "work-precision: the reference run on {} did not finish ({}); the study needs it",
