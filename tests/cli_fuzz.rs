@@ -92,6 +92,15 @@ const VARIANTS: &[&str] = &[
     "reduced@atol=0",
     "reduced,reduced",
     "newton-euler@ks=0,kd=0",
+    "reduced@method=bdf",
+    "newton-euler@method=rodas5p",
+    "reduced@method=rk4",
+    "reduced@method=",
+    "reduced@method=1e-6",
+    "rapier-impulse@method=bdf",
+];
+const METHODS: &[&str] = &[
+    "dopri5", "tsit45", "bdf", "esdirk34", "tr-bdf2", "rodas5p", "", "rk4", "BDF", "tr_bdf2", "🦀",
 ];
 const PARAMS: &[&str] = &[
     "",
@@ -213,6 +222,7 @@ enum Kind {
     Param,
     Shard,
     Aim,
+    Method,
     Scenario,
     /// A path to read.
     Input,
@@ -233,6 +243,7 @@ impl Kind {
             Kind::Param => PARAMS,
             Kind::Shard => SHARDS,
             Kind::Aim => AIMS,
+            Kind::Method => METHODS,
             Kind::Scenario => SCENARIOS,
             Kind::Input => INPUTS,
             Kind::Output => OUTPUTS,
@@ -269,6 +280,7 @@ const SUBCOMMANDS: &[Subcommand] = &[
             ("--backend", Kind::Name),
             ("--condition", Kind::Name),
             ("--duration", Kind::Number),
+            ("--method", Kind::Method),
         ],
     },
     Subcommand {
@@ -325,6 +337,7 @@ const SUBCOMMANDS: &[Subcommand] = &[
             ("--seed", Kind::Count),
             ("--max-duration", Kind::Number),
             ("--rtol", Kind::Number),
+            ("--method", Kind::Method),
             ("--safety", Kind::Number),
         ],
     },
@@ -360,6 +373,7 @@ const SUBCOMMANDS: &[Subcommand] = &[
             ("--backend", Kind::Name),
             ("--param", Kind::Param),
             ("--shard", Kind::Shard),
+            ("--method", Kind::Method),
             ("--out", Kind::Output),
         ],
     },
