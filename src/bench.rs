@@ -257,6 +257,33 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         });
         m.push(measurement(name, t * 1e9, "ns", None));
     }
+    // A model parameter's new value, as continuation in x0 sets it inside
+    // its residuals: the typed family against re-parsing the TOML.
+    let fig5 = Scenario::builtin("fig5")?;
+    let x0 = ["muscles.A.x0", "muscles.B.x0"];
+    let family = fig5.model_family(&x0)?;
+    let mut p = 2.0;
+    let t = time_per_call(min, || {
+        p = if p > 2.5 { 2.0 } else { p + 1e-3 };
+        black_box(family.model_at(black_box(p)).expect("fig5's x0"));
+    });
+    m.push(measurement(
+        "model at a parameter: typed family",
+        t * 1e6,
+        "µs",
+        None,
+    ));
+    let t = time_per_call(min, || {
+        p = if p > 2.5 { 2.0 } else { p + 1e-3 };
+        let o = [(x0[0], p), (x0[1], p)];
+        black_box(fig5.with_overrides(black_box(&o)).expect("fig5's x0"));
+    });
+    m.push(measurement(
+        "model at a parameter: with_overrides (TOML)",
+        t * 1e6,
+        "µs",
+        None,
+    ));
     // rapier: one step, from one simulated second (240 steps).
     let exp1 = Scenario::builtin("exp1")?;
     let mut second = exp1.run("extreme")?;

@@ -184,10 +184,7 @@ fn equilibria_continue_in_any_scenario_field() {
     use trilimb_analysis::problems::{FieldPath, ScenarioFamily};
     let pi = std::f64::consts::PI;
     let sc = Scenario::builtin("fig4").unwrap();
-    let family = ScenarioFamily::new(
-        sc.clone(),
-        vec!["muscles.A.x0".into(), "muscles.B.x0".into()],
-    );
+    let family = ScenarioFamily::new(&sc, &["muscles.A.x0".into(), "muscles.B.x0".into()]).unwrap();
     let path = FieldPath::new(family, vec![[0.5, 0.5]]);
     let settings = Settings {
         bounds: vec![(0.1, 2.0 * pi - 0.1), (pi - 1.0, pi - 0.05)],

@@ -386,7 +386,7 @@ pub fn cusp_vs_parameter(
             scenario.name()
         ))
     })?;
-    let problem = CuspCurve::new(ScenarioFamily::new(scenario.clone(), parameters.to_vec()));
+    let problem = CuspCurve::new(ScenarioFamily::new(scenario, parameters)?);
     let (lo, hi) = scenario.model().joints()[0].joint_range();
     let settings = Settings {
         bounds: vec![(lo, hi), (0.0, 1.0), (0.0, 1.0), range],
@@ -442,7 +442,7 @@ pub fn cusp_along(
     let overrides: Vec<(&str, f64)> = parameters.iter().map(|p| (p.as_str(), v0)).collect();
     let start = joint_report(&scenario.with_overrides(&overrides)?)?;
     let mut prev = start.cusps.first().copied();
-    let problem = CuspCurve::new(ScenarioFamily::new(scenario.clone(), parameters.to_vec()));
+    let problem = CuspCurve::new(ScenarioFamily::new(scenario, parameters)?);
     let mut out = vec![(v0, prev)];
     for &v in &values[1..] {
         let next = prev.and_then(|c| {
@@ -473,7 +473,7 @@ pub fn cusp_at(
     else {
         return Ok(None);
     };
-    let problem = CuspCurve::new(ScenarioFamily::new(scenario.clone(), parameters.to_vec()));
+    let problem = CuspCurve::new(ScenarioFamily::new(scenario, parameters)?);
     let guess = [near.cusp.theta, near.cusp.a_a, near.cusp.a_b, x0];
     // ∂²r/∂θ² comes from differences of the analytic ∂r/∂θ: its round-off
     // (~1e-11) bounds the attainable tolerance.

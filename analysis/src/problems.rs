@@ -3,8 +3,8 @@
 use crate::continuation::Problem;
 use nalgebra::DMatrix;
 use std::cell::RefCell;
-use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{EvalError, LimbModel, ReducedEquations};
+use trilimb_backends::scenario::{ModelFamily, Scenario};
+use trilimb_backends::{BackendError, EvalError, LimbModel, ReducedEquations};
 
 /// Equilibria along a straight path in activation space,
 /// `a(λ) = a0 + λ · da`; unknowns `(θ_1, …, θ_n, λ)`. Analytic Jacobian.
@@ -110,22 +110,22 @@ impl Problem for FoldCurve<'_> {
 }
 
 /// A one-joint scenario whose fields `parameters` are all set to one value
-/// `p`: its model at `p`, built through [`Scenario::with_overrides`] and
-/// cached for the last value.
+/// `p`: its model at `p`, built through [`ModelFamily::model_at`] (the
+/// fields resolved once, no TOML read per value) and cached for the last
+/// few values.
 pub struct ScenarioFamily {
-    base: Scenario,
-    parameters: Vec<String>,
+    family: ModelFamily,
     cache: RefCell<Vec<(f64, LimbModel)>>,
 }
 
 impl ScenarioFamily {
-    /// The family of `base` in `parameters`.
-    pub fn new(base: Scenario, parameters: Vec<String>) -> Self {
-        Self {
-            base,
-            parameters,
+    /// The family of `base` in `parameters`; an error if a path is not a
+    /// model field of the scenario.
+    pub fn new(base: &Scenario, parameters: &[String]) -> Result<Self, BackendError> {
+        Ok(Self {
+            family: base.model_family(parameters)?,
             cache: RefCell::new(Vec::new()),
-        }
+        })
     }
 
     /// Runs `f` on the model at `p`.
@@ -138,14 +138,9 @@ impl ScenarioFamily {
         let idx = match hit {
             Some(i) => i,
             None => {
-                let overrides: Vec<(&str, f64)> =
-                    self.parameters.iter().map(|s| (s.as_str(), p)).collect();
-                let model = self
-                    .base
-                    .with_overrides(&overrides)
-                    .map_err(|_| EvalError::Unsupported("a parameter value the scenario rejects"))?
-                    .model()
-                    .clone();
+                let model = self.family.model_at(p).map_err(|_| {
+                    EvalError::Unsupported("a parameter value the scenario rejects")
+                })?;
                 let mut c = self.cache.borrow_mut();
                 // Keep the few values a Jacobian needs (p, p ± h).
                 if c.len() >= 4 {

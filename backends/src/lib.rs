@@ -67,14 +67,22 @@ pub enum BackendError {
         source: trilimb_muscles::MuscleError,
     },
     /// A scenario file is malformed or out of range: `location` is the file
-    /// (with `:line:col` for syntax errors), `message` names the field and the
-    /// allowed range.
-    #[error("{location}: {message}")]
+    /// (with `:line:col` for syntax errors), `problem` names the field, its
+    /// value and the allowed range.
+    #[error("{location}: {problem}")]
     Scenario {
         /// The file, and line and column where known.
         location: String,
-        /// What is wrong, naming the field.
-        message: String,
+        /// What is wrong, and in which field.
+        problem: scenario::FieldError,
+    },
+    /// A scenario file could not be read as text.
+    #[error("{path}: {problem}")]
+    ScenarioFile {
+        /// The path as given.
+        path: String,
+        /// Why not.
+        problem: scenario::FileError,
     },
     /// Anything else inconsistent in the set-up (sizes that do not match, an
     /// unknown name).

@@ -2,8 +2,31 @@
 //! arithmetic expression over numbers, `pi` and `deg` (= π/180), with
 //! `+ − * /` and parentheses: `"0.95*pi"`, `"pi - 1"`, `"76*deg"`.
 
+/// What is wrong with an expression.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub(crate) enum ExprError {
+    /// Text left over after a whole expression.
+    #[error("unexpected `{rest}` in \"{src}\"")]
+    Trailing { rest: String, src: String },
+    /// A character no expression may hold here.
+    #[error("unexpected `{0}`")]
+    Unexpected(char),
+    /// An opening parenthesis not closed.
+    #[error("missing `)`")]
+    MissingParenthesis,
+    /// A name other than `pi` and `deg`.
+    #[error("unknown name `{0}` (known: pi, deg)")]
+    UnknownName(String),
+    /// Digits that do not form a number (`1..2`).
+    #[error("`{0}` is not a number")]
+    NotANumber(String),
+    /// An operator with nothing after it.
+    #[error("the expression ends too early")]
+    EndsEarly,
+}
+
 /// Evaluates an expression; `Err` says what is wrong with it.
-pub(crate) fn eval(src: &str) -> Result<f64, String> {
+pub(crate) fn eval(src: &str) -> Result<f64, ExprError> {
     let mut p = Parser {
         s: src.as_bytes(),
         i: 0,
@@ -11,7 +34,10 @@ pub(crate) fn eval(src: &str) -> Result<f64, String> {
     let v = p.expr()?;
     p.skip_ws();
     if p.i != p.s.len() {
-        return Err(format!("unexpected `{}` in \"{src}\"", &src[p.i..]));
+        return Err(ExprError::Trailing {
+            rest: src[p.i..].to_string(),
+            src: src.to_string(),
+        });
     }
     Ok(v)
 }
@@ -33,7 +59,7 @@ impl Parser<'_> {
         self.s.get(self.i).copied()
     }
 
-    fn expr(&mut self) -> Result<f64, String> {
+    fn expr(&mut self) -> Result<f64, ExprError> {
         let mut v = self.term()?;
         while let Some(c @ (b'+' | b'-')) = self.peek() {
             self.i += 1;
@@ -43,7 +69,7 @@ impl Parser<'_> {
         Ok(v)
     }
 
-    fn term(&mut self) -> Result<f64, String> {
+    fn term(&mut self) -> Result<f64, ExprError> {
         let mut v = self.factor()?;
         while let Some(c @ (b'*' | b'/')) = self.peek() {
             self.i += 1;
@@ -53,7 +79,7 @@ impl Parser<'_> {
         Ok(v)
     }
 
-    fn factor(&mut self) -> Result<f64, String> {
+    fn factor(&mut self) -> Result<f64, ExprError> {
         match self.peek() {
             Some(b'-') => {
                 self.i += 1;
@@ -67,7 +93,7 @@ impl Parser<'_> {
                 self.i += 1;
                 let v = self.expr()?;
                 if self.peek() != Some(b')') {
-                    return Err("missing `)`".into());
+                    return Err(ExprError::MissingParenthesis);
                 }
                 self.i += 1;
                 Ok(v)
@@ -80,9 +106,8 @@ impl Parser<'_> {
                 match &self.s[start..self.i] {
                     b"pi" => Ok(std::f64::consts::PI),
                     b"deg" => Ok(std::f64::consts::PI / 180.0),
-                    other => Err(format!(
-                        "unknown name `{}` (known: pi, deg)",
-                        String::from_utf8_lossy(other)
+                    other => Err(ExprError::UnknownName(
+                        String::from_utf8_lossy(other).into_owned(),
                     )),
                 }
             }
@@ -110,10 +135,10 @@ impl Parser<'_> {
                 }
                 let text = String::from_utf8_lossy(&self.s[start..self.i]).replace('_', "");
                 text.parse::<f64>()
-                    .map_err(|_| format!("`{text}` is not a number"))
+                    .map_err(|_| ExprError::NotANumber(text.clone()))
             }
-            Some(c) => Err(format!("unexpected `{}`", c as char)),
-            None => Err("the expression ends too early".into()),
+            Some(c) => Err(ExprError::Unexpected(c as char)),
+            None => Err(ExprError::EndsEarly),
         }
     }
 }
