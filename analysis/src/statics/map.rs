@@ -1,0 +1,121 @@
+//! The posture map: statics solved over a grid of two joints' angles.
+
+use super::{Aim, StaticsSettings, StaticsSolver, StaticsStatus};
+use crate::AnalysisError;
+use crate::equilibria::{SearchSettings, limb_equilibria};
+use trilimb_backends::LimbModel;
+
+/// One cell of a posture map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapCell {
+    /// Target joint angles (rad).
+    pub theta: Vec<f64>,
+    /// Some activations hold it (stability not required).
+    pub feasible: bool,
+    /// Some activations hold it stably.
+    pub stable: bool,
+    /// With the least-effort stable activations, it is the only stable
+    /// equilibrium.
+    pub unique: bool,
+    /// The least mean co-contraction `Σ (a_A + a_B) / 2n` that holds it
+    /// stably, if any.
+    pub min_cocontraction: Option<f64>,
+}
+
+/// The posture map: joints `i` and `j` over grids, the others at `fixed`.
+pub fn posture_map(
+    model: &LimbModel,
+    fixed: &[f64],
+    axes: [(usize, Vec<f64>); 2],
+    margin: f64,
+) -> Result<Vec<MapCell>, AnalysisError> {
+    use rayon::prelude::*;
+    crate::check_analysis_links(model, "statics")?;
+    let [(i, xs), (j, ys)] = axes;
+    let targets: Vec<Vec<f64>> = ys
+        .iter()
+        .flat_map(|&y| {
+            xs.iter().map(move |&x| {
+                let mut t = fixed.to_vec();
+                t[i] = x;
+                t[j] = y;
+                t
+            })
+        })
+        .collect();
+    let stable_settings = StaticsSettings {
+        margin,
+        ..StaticsSettings::default()
+    };
+    let loose = StaticsSettings {
+        require_stability: false,
+        ..stable_settings.clone()
+    };
+    let cell = |solver: &mut StaticsSolver, theta: &Vec<f64>| -> Result<MapCell, AnalysisError> {
+        if model.first_joint_out_of_range(theta).is_some() {
+            return Ok(MapCell {
+                theta: theta.clone(),
+                feasible: false,
+                stable: false,
+                unique: false,
+                min_cocontraction: None,
+            });
+        }
+        let feasible = solver
+            .solve(model, theta, &[Aim::Effort { weight: 1.0 }], &loose)?
+            .status
+            == StaticsStatus::Solved;
+        let effort = solver.solve(
+            model,
+            theta,
+            &[Aim::Effort { weight: 1.0 }],
+            &stable_settings,
+        )?;
+        let stable = effort.status == StaticsStatus::Solved;
+        let least = solver.solve(
+            model,
+            theta,
+            &[Aim::LeastCoContraction { weight: 1.0 }],
+            &stable_settings,
+        )?;
+        let min_cocontraction = (least.status == StaticsStatus::Solved).then(|| {
+            least.activation.iter().map(|a| a[0] + a[1]).sum::<f64>() / (2 * model.n()) as f64
+        });
+        let unique = stable && {
+            let set = limb_equilibria(
+                model,
+                &effort.activation,
+                &SearchSettings {
+                    starts: 16,
+                    ..SearchSettings::default()
+                },
+            )?;
+            set.stable.len() == 1
+                && set.stable[0]
+                    .theta
+                    .iter()
+                    .zip(theta)
+                    .all(|(a, b)| (a - b).abs() < 1e-6)
+        };
+        Ok(MapCell {
+            theta: theta.clone(),
+            feasible,
+            stable,
+            unique,
+            min_cocontraction,
+        })
+    };
+    // One fresh solver per row, the row's cells in order: a cached solver
+    // warm-starts from the cells it solved before, so the answer (to the
+    // last digits) must not depend on how rayon shares rows among threads.
+    let rows = targets
+        .par_chunks(xs.len().max(1))
+        .map(|row| {
+            let mut solver = StaticsSolver::new();
+            row.iter()
+                .map(|theta| cell(&mut solver, theta))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows.into_iter().flatten().collect())
+}

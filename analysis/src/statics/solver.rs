@@ -1,0 +1,484 @@
+//! The statics QP on Clarabel: the solver cache, the cutting-plane loop for
+//! stability, the exact PSD-cone alternative (feature `sdp`), and the
+//! checks of a request.
+
+#[cfg(feature = "sdp")]
+use super::StabilityMethod;
+use super::affine::{Affine, Row, base_rows};
+use super::aim::objective;
+use super::infeasibility::local_infeasibility;
+use super::{
+    Aim, Infeasibility, NumericalFailure, StaticsSettings, StaticsSolution, StaticsStatus,
+};
+use crate::AnalysisError;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+#[cfg(feature = "sdp")]
+use nalgebra::DMatrix;
+use nalgebra::SymmetricEigen;
+use std::time::Instant;
+use trilimb_backends::LimbModel;
+
+/// A reusable statics solver: Clarabel solvers are cached per problem
+/// structure and updated in place when only the data change (a new posture,
+/// a new cut of the same count).
+pub struct StaticsSolver {
+    cache: Vec<(Structure, DefaultSolver<f64>)>,
+}
+
+/// What fixes a QP's sparsity: joints, inequality rows, quadratic pattern.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Structure {
+    n: usize,
+    rows: usize,
+    pairs_coupled: bool,
+}
+
+impl Default for StaticsSolver {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn clarabel_settings() -> DefaultSettings<f64> {
+    DefaultSettings {
+        verbose: false,
+        // Data updates need the problem's structure untouched.
+        presolve_enable: false,
+        input_sparse_dropzeros: false,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        tol_feas: 1e-10,
+        ..DefaultSettings::default()
+    }
+}
+
+impl StaticsSolver {
+    /// A solver with an empty cache.
+    pub fn new() -> Self {
+        Self { cache: Vec::new() }
+    }
+
+    /// Solves the statics problem of `model` at target joint angles `theta`
+    /// (rad) for `aims`.
+    pub fn solve(
+        &mut self,
+        model: &LimbModel,
+        theta: &[f64],
+        aims: &[Aim],
+        settings: &StaticsSettings,
+    ) -> Result<StaticsSolution, AnalysisError> {
+        let start = Instant::now();
+        let n = model.n();
+        validate(model, theta, aims, settings)?;
+        let af = Affine::at(model, theta)?;
+        let bounds = settings
+            .bounds
+            .clone()
+            .unwrap_or_else(|| vec![[0.0, 1.0]; 2 * n]);
+        // Local (per joint) infeasibility is decided exactly before any QP.
+        if let Some(why) = local_infeasibility(&af, aims, &bounds) {
+            return Ok(self.finish(
+                &af,
+                StaticsStatus::Infeasible(why),
+                vec![0.0; 2 * n],
+                0,
+                start,
+            ));
+        }
+        let (p, q, coupled) = objective(n, aims);
+        let mut rows = base_rows(&af, aims, &bounds);
+        #[cfg(feature = "sdp")]
+        if settings.require_stability && settings.method == StabilityMethod::PsdCone {
+            let (status, x) = psd_qp(&af, &p, &q, &rows, settings.margin)?;
+            let status = match status {
+                SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    StaticsStatus::Infeasible(Infeasibility::Stability)
+                }
+                other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
+            };
+            let x = if status == StaticsStatus::Solved {
+                x
+            } else {
+                vec![0.0; 2 * n]
+            };
+            return Ok(self.finish(&af, status, x, 0, start));
+        }
+        let mut cuts = 0;
+        // The last solution that met every constraint but stability.
+        let mut last = vec![0.0; 2 * n];
+        loop {
+            let (status, x) = self.qp(&af, &p, &q, coupled, &rows)?;
+            match status {
+                SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    // Every cut is implied by λmin(K) ≥ ε, so an infeasible
+                    // cut system proves the margin unreachable.
+                    let why = if cuts > 0 {
+                        Infeasibility::Stability
+                    } else {
+                        // Local checks passed: the coupling is stability's,
+                        // and there are no cuts yet — Clarabel disagrees with
+                        // the exact local test.
+                        return Ok(self.finish(
+                            &af,
+                            StaticsStatus::NumericalError(NumericalFailure::InfeasibleWithoutCuts(
+                                status,
+                            )),
+                            x,
+                            cuts,
+                            start,
+                        ));
+                    };
+                    return Ok(self.finish(&af, StaticsStatus::Infeasible(why), last, cuts, start));
+                }
+                other => {
+                    return Ok(self.finish(
+                        &af,
+                        StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
+                        x,
+                        cuts,
+                        start,
+                    ));
+                }
+            }
+            if !settings.require_stability {
+                return Ok(self.finish(&af, StaticsStatus::Solved, x, cuts, start));
+            }
+            let k = af.stiffness_matrix(&x);
+            let eig = SymmetricEigen::new(k);
+            let (imin, lmin) = eig
+                .eigenvalues
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(i, l)| (i, *l))
+                .expect("n ≥ 1");
+            let scale = 1.0 + af.big_k0.amax();
+            if lmin >= settings.margin - 1e-9 * scale {
+                return Ok(self.finish(&af, StaticsStatus::Solved, x, cuts, start));
+            }
+            if cuts >= settings.max_cuts {
+                return Ok(self.finish(
+                    &af,
+                    StaticsStatus::NumericalError(NumericalFailure::CutsExhausted {
+                        cuts,
+                        margin: settings.margin,
+                        lmin,
+                    }),
+                    x,
+                    cuts,
+                    start,
+                ));
+            }
+            // Cut: vᵀ K(a) v ≥ ε  ⇔  −Σ a_m vᵀK_m v ≤ vᵀK0v − ε.
+            last = x;
+            let v = eig.eigenvectors.column(imin).clone_owned();
+            let g: Vec<f64> = af
+                .big_k
+                .iter()
+                .map(|km| -(v.transpose() * km * &v)[(0, 0)])
+                .collect();
+            let h = (v.transpose() * &af.big_k0 * &v)[(0, 0)] - settings.margin;
+            rows.push(Row { g, h });
+            cuts += 1;
+        }
+    }
+
+    fn finish(
+        &self,
+        af: &Affine,
+        status: StaticsStatus,
+        x: Vec<f64>,
+        cuts: usize,
+        start: Instant,
+    ) -> StaticsSolution {
+        let n = af.n;
+        let activation: Vec<[f64; 2]> = (0..n).map(|j| [x[2 * j], x[2 * j + 1]]).collect();
+        let residual = (0..n)
+            .map(|j| af.c[j] + af.d[j][0] * x[2 * j] + af.d[j][1] * x[2 * j + 1])
+            .collect();
+        let k = af.stiffness_matrix(&x);
+        let stiffness_min_eig = SymmetricEigen::new(k).eigenvalues.min();
+        StaticsSolution {
+            status,
+            residual,
+            stiffness_min_eig,
+            joint_stiffness: (0..n)
+                .map(|j| af.k0[j] + af.k[j][0] * x[2 * j] + af.k[j][1] * x[2 * j + 1])
+                .collect(),
+            joint_damping: (0..n)
+                .map(|j| af.damp[j][0] * x[2 * j] + af.damp[j][1] * x[2 * j + 1])
+                .collect(),
+            activation,
+            cuts,
+            solve_s: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Solves `min ½aᵀPa + qᵀa` s.t. torque balance (zero cone) and `rows`
+    /// (nonnegative cone), reusing a cached solver of the same structure.
+    fn qp(
+        &mut self,
+        af: &Affine,
+        p: &CscMatrix<f64>,
+        q: &[f64],
+        coupled: bool,
+        rows: &[Row],
+    ) -> Result<(SolverStatus, Vec<f64>), AnalysisError> {
+        let n = af.n;
+        let m2 = 2 * n;
+        // A: n torque rows, then the inequality rows; built column by column
+        // with every structural entry kept (zeros included).
+        let m = n + rows.len();
+        let mut colptr = Vec::with_capacity(m2 + 1);
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        colptr.push(0);
+        for col in 0..m2 {
+            let j = col / 2;
+            rowval.push(j);
+            nzval.push(af.d[j][col % 2]);
+            for (r, row) in rows.iter().enumerate() {
+                rowval.push(n + r);
+                nzval.push(row.g[col]);
+            }
+            colptr.push(rowval.len());
+        }
+        let a = CscMatrix::new(m, m2, colptr, rowval, nzval);
+        let mut b: Vec<f64> = af.c.iter().map(|c| -c).collect();
+        b.extend(rows.iter().map(|r| r.h));
+        let structure = Structure {
+            n,
+            rows: rows.len(),
+            pairs_coupled: coupled,
+        };
+        let cones = [
+            SupportedConeT::ZeroConeT(n),
+            SupportedConeT::NonnegativeConeT(rows.len()),
+        ];
+        let idx = match self.cache.iter().position(|(s, _)| *s == structure) {
+            Some(i) => {
+                let solver = &mut self.cache[i].1;
+                let updated = solver.update_P(&p.nzval).is_ok()
+                    && solver.update_q(&q.to_vec()).is_ok()
+                    && solver.update_A(&a.nzval).is_ok()
+                    && solver.update_b(&b).is_ok();
+                if !updated {
+                    self.cache[i].1 = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
+                        .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+                }
+                i
+            }
+            None => {
+                let solver = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
+                    .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+                self.cache.push((structure, solver));
+                self.cache.len() - 1
+            }
+        };
+        let solver = &mut self.cache[idx].1;
+        solver.solve();
+        Ok((solver.solution.status, solver.solution.x.clone()))
+    }
+}
+
+/// The QP with `K(a) − εI` in Clarabel's PSD cone: its slack is
+/// `svec(K0 − εI) + Σ a_m svec(K_m)` (upper triangle, column-major,
+/// off-diagonals × √2).
+#[cfg(feature = "sdp")]
+fn psd_qp(
+    af: &Affine,
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    rows: &[Row],
+    margin: f64,
+) -> Result<(SolverStatus, Vec<f64>), AnalysisError> {
+    let n = af.n;
+    let svec = |m: &DMatrix<f64>| -> Vec<f64> {
+        let mut v = Vec::with_capacity(n * (n + 1) / 2);
+        for col in 0..n {
+            for row in 0..=col {
+                let x = 0.5 * (m[(row, col)] + m[(col, row)]);
+                v.push(if row == col {
+                    x
+                } else {
+                    x * std::f64::consts::SQRT_2
+                });
+            }
+        }
+        v
+    };
+    let tri = n * (n + 1) / 2;
+    let m = n + rows.len() + tri;
+    let mut dense = DMatrix::zeros(m, 2 * n);
+    let mut b = vec![0.0; m];
+    for j in 0..n {
+        dense[(j, 2 * j)] = af.d[j][0];
+        dense[(j, 2 * j + 1)] = af.d[j][1];
+        b[j] = -af.c[j];
+    }
+    for (r, row) in rows.iter().enumerate() {
+        for (k, g) in row.g.iter().enumerate() {
+            dense[(n + r, k)] = *g;
+        }
+        b[n + r] = row.h;
+    }
+    let shifted = &af.big_k0 - DMatrix::identity(n, n) * margin;
+    for (i, v) in svec(&shifted).into_iter().enumerate() {
+        b[n + rows.len() + i] = v;
+    }
+    for (k, km) in af.big_k.iter().enumerate() {
+        for (i, v) in svec(km).into_iter().enumerate() {
+            dense[(n + rows.len() + i, k)] = -v;
+        }
+    }
+    let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+    for col in 0..2 * n {
+        for row in 0..m {
+            rowval.push(row);
+            nzval.push(dense[(row, col)]);
+        }
+        colptr.push(rowval.len());
+    }
+    let a = CscMatrix::new(m, 2 * n, colptr, rowval, nzval);
+    let cones = [
+        SupportedConeT::ZeroConeT(n),
+        SupportedConeT::NonnegativeConeT(rows.len()),
+        SupportedConeT::PSDTriangleConeT(n),
+    ];
+    let mut solver = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
+        .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+    solver.solve();
+    Ok((solver.solution.status, solver.solution.x.clone()))
+}
+
+fn validate(
+    model: &LimbModel,
+    theta: &[f64],
+    aims: &[Aim],
+    s: &StaticsSettings,
+) -> Result<(), AnalysisError> {
+    crate::check_analysis_links(model, "statics")?;
+    let n = model.n();
+    if theta.len() != n {
+        return Err(AnalysisError::Setup(format!(
+            "the target has {} joint angles; the limb has {n} joints",
+            theta.len()
+        )));
+    }
+    if model.muscle_state_layout().0 > 0 {
+        return Err(AnalysisError::Setup(
+            "inverse statics needs muscles whose force at rest is affine in activation (Voigt); this model's muscles have internal state (a tendon or activation dynamics)".into(),
+        ));
+    }
+    if let Some(j) = model.first_joint_out_of_range(theta) {
+        let (lo, hi) = model.joints()[j].joint_range();
+        return Err(AnalysisError::Setup(format!(
+            "target joint {} = {:.4}° is out of range: must be inside its muscles' range ({:.4}°, {:.4}°)",
+            j + 1,
+            theta[j].to_degrees(),
+            lo.to_degrees(),
+            hi.to_degrees()
+        )));
+    }
+    if !(s.margin.is_finite() && s.margin >= 0.0) {
+        return Err(AnalysisError::Setup(format!(
+            "margin = {} is out of range: must be >= 0 (N·m/rad)",
+            s.margin
+        )));
+    }
+    if let Some(b) = &s.bounds {
+        if b.len() != 2 * n {
+            return Err(AnalysisError::Setup(format!(
+                "{} activation bounds for {} muscles",
+                b.len(),
+                2 * n
+            )));
+        }
+        for (k, [lo, hi]) in b.iter().enumerate() {
+            if !(0.0 <= *lo && lo <= hi && *hi <= 1.0) {
+                return Err(AnalysisError::Setup(format!(
+                    "bounds[{k}] = [{lo}, {hi}] is out of range: must satisfy 0 <= lo <= hi <= 1"
+                )));
+            }
+        }
+    }
+    for aim in aims {
+        let w = match aim {
+            Aim::Effort { weight }
+            | Aim::CoContraction { weight, .. }
+            | Aim::LeastCoContraction { weight } => *weight,
+            Aim::MinStiffness { min } | Aim::MinDamping { min } => {
+                if !(min.is_finite() && *min >= 0.0) {
+                    return Err(AnalysisError::Setup(format!(
+                        "{aim:?}: the minimum must be >= 0"
+                    )));
+                }
+                1.0
+            }
+        };
+        if !(w.is_finite() && w > 0.0) {
+            return Err(AnalysisError::Setup(format!(
+                "{aim:?}: the weight must be > 0"
+            )));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(all(test, feature = "sdp"))]
+mod sdp_tests {
+    use super::*;
+    use trilimb_backends::scenario::Scenario;
+
+    #[test]
+    fn cutting_planes_and_the_psd_cone_agree() {
+        let pi = std::f64::consts::PI;
+        let theta = [0.7 * pi, pi, pi];
+        let sc = Scenario::builtin("exp2")
+            .unwrap()
+            .with_overrides(&[("muscles.A.x0", pi + 0.5), ("muscles.B.x0", pi + 0.5)])
+            .unwrap();
+        let mut solver = StaticsSolver::new();
+        for margin in [0.1, 30.0, 60.0, 500.0] {
+            let aims = [Aim::Effort { weight: 1.0 }];
+            let cuts = StaticsSettings {
+                margin,
+                ..StaticsSettings::default()
+            };
+            let psd = StaticsSettings {
+                method: StabilityMethod::PsdCone,
+                ..cuts.clone()
+            };
+            let a = solver.solve(sc.model(), &theta, &aims, &cuts).unwrap();
+            let b = solver.solve(sc.model(), &theta, &aims, &psd).unwrap();
+            assert_eq!(a.status, b.status, "margin {margin}");
+            if a.status == StaticsStatus::Solved {
+                // The same optimum: the cuts are an outer approximation, so
+                // their effort is at most the exact one, and close to it.
+                let effort = |s: &StaticsSolution| {
+                    s.activation
+                        .iter()
+                        .map(|x| x[0] * x[0] + x[1] * x[1])
+                        .sum::<f64>()
+                };
+                let (ea, eb) = (effort(&a), effort(&b));
+                assert!(
+                    ea <= eb * (1.0 + 1e-7) && (eb - ea) < 1e-6 * eb,
+                    "margin {margin}: {ea} vs {eb}"
+                );
+                for (x, y) in a.activation.iter().zip(&b.activation) {
+                    assert!(
+                        (x[0] - y[0]).abs() < 1e-4 && (x[1] - y[1]).abs() < 1e-4,
+                        "margin {margin}: {:?} vs {:?}",
+                        a.activation,
+                        b.activation
+                    );
+                }
+                assert!((a.stiffness_min_eig - b.stiffness_min_eig).abs() < 1e-4 * margin.max(1.0));
+            }
+        }
+    }
+}
