@@ -1,0 +1,183 @@
+//! The solver settings of a run: the integration method of the adaptive
+//! backends, tolerances, the fixed step of rapier, and their limits.
+
+use crate::BackendError;
+
+/// The integration method of the adaptive backends (`reduced`,
+/// `newton-euler`). Each is adaptive, with a continuous output for
+/// sampling; `docs/solvers.md` compares their cost and accuracy on this
+/// model and says why each backend has the default it has
+/// ([`Backend::default_method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Method {
+    /// Dormand–Prince 5(4), explicit, with Hairer's 4th-order dense output
+    /// (written in this crate, allocation-free).
+    Dopri5,
+    /// Tsitouras 5(4), explicit (diffsol).
+    Tsit45,
+    /// Variable-order BDF (orders 1–5), implicit (diffsol).
+    Bdf,
+    /// ESDIRK 3(4), an L-stable singly diagonally implicit Runge–Kutta
+    /// method (diffsol).
+    Esdirk34,
+    /// TR-BDF2, a 2nd-order SDIRK (diffsol).
+    TrBdf2,
+    /// Rodas5P, a stiffly accurate Rosenbrock method of order 5(4) with the
+    /// exact Jacobian (Steinebach 2023; written in this crate).
+    Rodas5P,
+}
+
+impl Method {
+    /// Every method, in the order tables list them.
+    pub const ALL: [Method; 6] = [
+        Method::Dopri5,
+        Method::Tsit45,
+        Method::Bdf,
+        Method::Esdirk34,
+        Method::TrBdf2,
+        Method::Rodas5P,
+    ];
+
+    /// The name scenarios, variants and options use (`tr-bdf2`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Dopri5 => "dopri5",
+            Method::Tsit45 => "tsit45",
+            Method::Bdf => "bdf",
+            Method::Esdirk34 => "esdirk34",
+            Method::TrBdf2 => "tr-bdf2",
+            Method::Rodas5P => "rodas5p",
+        }
+    }
+
+    /// Whether the method solves implicit stage equations (with a
+    /// Jacobian).
+    pub fn is_implicit(self) -> bool {
+        matches!(
+            self,
+            Method::Bdf | Method::Esdirk34 | Method::TrBdf2 | Method::Rodas5P
+        )
+    }
+
+    /// The names, for error messages: `dopri5 | tsit45 | …`.
+    pub fn names() -> String {
+        Method::ALL.map(Method::as_str).join(" | ")
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = BackendError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| {
+                BackendError::Setup(format!(
+                    "unknown method '{s}': expected {}",
+                    Method::names()
+                ))
+            })
+    }
+}
+
+/// Numerical settings of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Integration method of the adaptive backends; `None` (the default)
+    /// uses the backend's own default ([`Backend::default_method`]).
+    /// Fixed-step backends ignore it.
+    pub method: Option<Method>,
+    /// Relative tolerance, default `1e-6`.
+    pub rtol: f64,
+    /// Absolute tolerance, default `1e-8`.
+    pub atol: f64,
+    /// Step budget, default `1e7`: adaptive backends take at most this many
+    /// steps per smooth piece of the schedule (then end with
+    /// [`RunStatus::MaxSteps`]); a fixed-step run that would take more steps
+    /// in all is refused before it starts ([`Run::validate_fixed_step`]).
+    pub max_steps: u32,
+    /// Time step (s) of fixed-step backends, default `1/240`.
+    pub dt: f64,
+    /// Solver substeps per step of fixed-step backends (rapier's
+    /// `num_solver_iterations`), default 4, at most [`MAX_SUBSTEPS`].
+    pub substeps: usize,
+}
+
+/// The largest state an implicit method integrates: it factorises a dense
+/// `dim × dim` Jacobian (600 states: 2.9 MB, a 100-link Newton–Euler
+/// limb). Larger models use an explicit method.
+pub const MAX_IMPLICIT_STATES: usize = 600;
+
+/// Checks that `method` can integrate a state of `states` values.
+pub(crate) fn check_method(method: Method, states: usize) -> Result<(), BackendError> {
+    if method.is_implicit() && states > MAX_IMPLICIT_STATES {
+        return Err(BackendError::Setup(format!(
+            "method {method} factorises a dense Jacobian of the {states} states; at most {MAX_IMPLICIT_STATES} (use dopri5 or tsit45 for so large a limb)"
+        )));
+    }
+    Ok(())
+}
+
+/// The most solver substeps (iterations) per fixed step.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+impl SolverSettings {
+    /// Checks every setting's range, whatever set it (a scenario file, a
+    /// `compare` variant, a command-line option, library code). The error's
+    /// `field` is the setting's bare name (`rtol`); callers prefix it with
+    /// where it came from.
+    ///
+    /// Ranges: `rtol` in `[1e-14, 1)`, `atol` in `[1e-300, ∞)` and finite,
+    /// `dt > 0` and finite, `max_steps ≥ 1`, `substeps` in `[1, 1000]`.
+    pub fn validate(&self) -> Result<(), BackendError> {
+        let bad = |field: &str, value: f64, allowed: &'static str| {
+            Err(BackendError::InvalidParameter {
+                field: field.into(),
+                value,
+                allowed,
+            })
+        };
+        if !(1e-14..1.0).contains(&self.rtol) {
+            return bad("rtol", self.rtol, "in [1e-14, 1)");
+        }
+        if !(self.atol >= 1e-300 && self.atol.is_finite()) {
+            return bad("atol", self.atol, "in [1e-300, inf) and finite");
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return bad("dt", self.dt, "> 0 and finite");
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", 0.0, ">= 1");
+        }
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return bad("substeps", self.substeps as f64, "in [1, 1000]");
+        }
+        Ok(())
+    }
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            method: None,
+            rtol: 1e-6,
+            atol: 1e-8,
+            max_steps: 10_000_000,
+            dt: 1.0 / 240.0,
+            substeps: 4,
+        }
+    }
+}
