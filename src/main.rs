@@ -316,10 +316,8 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
         c.is::<InputError>()
             || c.is::<trilimb_backends::BackendError>()
-            || matches!(
-                c.downcast_ref::<AnalysisError>(),
-                Some(AnalysisError::Setup(_) | AnalysisError::Backend(_))
-            )
+            || c.downcast_ref::<AnalysisError>()
+                .is_some_and(AnalysisError::is_setup)
     })
 }
 

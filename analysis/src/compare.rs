@@ -115,7 +115,10 @@ impl Variant {
         v.adjust_settings(&mut run_settings);
         run_settings
             .validate()
-            .map_err(|e| AnalysisError::Setup(format!("`{spec}`: {e}")))?;
+            .map_err(|source| AnalysisError::Variant {
+                variant: spec.to_string(),
+                source,
+            })?;
         Ok(v)
     }
 
@@ -136,9 +139,13 @@ impl Variant {
 
     fn model(&self, base: &LimbModel) -> Result<LimbModel, AnalysisError> {
         Ok(match self.springs {
-            Some((ks, kd)) => base
-                .with_joint_springs(ks, kd)
-                .map_err(|e| AnalysisError::Setup(format!("`{}`: {e}", self.name)))?,
+            Some((ks, kd)) => {
+                base.with_joint_springs(ks, kd)
+                    .map_err(|source| AnalysisError::Variant {
+                        variant: self.name.clone(),
+                        source,
+                    })?
+            }
             None => base.clone(),
         })
     }
@@ -410,24 +417,30 @@ pub fn compare(
         all[j.variant]
             .backend
             .check(j.model, &j.run)
-            .map_err(|e| AnalysisError::Setup(format!("`{}`: {e}", all[j.variant].name)))?;
+            .map_err(|source| AnalysisError::Variant {
+                variant: all[j.variant].name.clone(),
+                source,
+            })?;
     }
     // Every trajectory is kept to be measured against the reference.
     trilimb_backends::check_stored_total(scenario.model().n(), jobs.iter().map(|j| &j.run))?;
-    let outs: Vec<Result<Trajectory, String>> = jobs
+    let outs: Vec<Result<Trajectory, AnalysisError>> = jobs
         .par_iter()
         .map(|j| {
             let r = all[j.variant]
                 .backend
                 .simulate(j.model, &j.run)
-                .map_err(|e| e.to_string());
+                .map_err(|source| AnalysisError::Variant {
+                    variant: all[j.variant].name.clone(),
+                    source,
+                });
             tick();
             r
         })
         .collect();
     let mut trajs: Vec<Trajectory> = Vec::with_capacity(outs.len());
     for o in outs {
-        trajs.push(o.map_err(AnalysisError::Setup)?);
+        trajs.push(o?);
     }
     let runs_of = |vi: usize, ci: usize| -> Vec<&Trajectory> {
         jobs.iter()

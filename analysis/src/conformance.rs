@@ -62,25 +62,27 @@ impl Tolerances {
     /// Reads a TOML file's text (`origin` names it in errors) and validates
     /// every field: finite and `≥ 0`, `warn_factor ≥ 1`.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, AnalysisError> {
+        let in_file = |e: AnalysisError| AnalysisError::InFile {
+            origin: origin.to_string(),
+            source: Box::new(e),
+        };
         let t: Tolerances = toml::from_str(text)
-            .map_err(|e| AnalysisError::Setup(format!("{origin}: {}", e.message().trim())))?;
-        t.validate()
-            .map_err(|m| AnalysisError::Setup(format!("{origin}: {m}")))?;
+            .map_err(|e| in_file(AnalysisError::Setup(e.message().trim().to_string())))?;
+        t.validate().map_err(in_file)?;
         Ok(t)
     }
 
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), AnalysisError> {
         for (name, v) in self.fields() {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!(
-                    "{name} = {v} is out of range: must be finite and ≥ 0"
-                ));
+                return Err(AnalysisError::out_of_range(name, v, "finite and ≥ 0"));
             }
         }
         if self.warn_factor < 1.0 {
-            return Err(format!(
-                "warn_factor = {} is out of range: must be ≥ 1",
-                self.warn_factor
+            return Err(AnalysisError::out_of_range(
+                "warn_factor",
+                self.warn_factor,
+                "≥ 1",
             ));
         }
         Ok(())
@@ -135,15 +137,87 @@ impl Grade {
     }
 }
 
+/// A conformance measure: the table of the module docs, in its order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Measure {
+    /// Largest joint-angle difference from the reference over time (°).
+    MaxDevDeg,
+    /// Largest final-posture difference (°).
+    FinalDevDeg,
+    /// Fraction of runs ending in another posture than the reference's.
+    OtherPosture,
+    /// Relative difference of the fitted decay rate.
+    DecayRateRel,
+    /// Largest joint gap (m).
+    MaxGapM,
+    /// A passive undamped run's energy error over its initial energy.
+    EnergyRel,
+    /// Fraction of runs stopped early where the reference finished.
+    Unfinished,
+}
+
+impl Measure {
+    /// Every measure, in the table's order.
+    pub const ALL: [Measure; 7] = [
+        Self::MaxDevDeg,
+        Self::FinalDevDeg,
+        Self::OtherPosture,
+        Self::DecayRateRel,
+        Self::MaxGapM,
+        Self::EnergyRel,
+        Self::Unfinished,
+    ];
+
+    /// The name in tolerance files and JSON (`max_dev_deg`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::MaxDevDeg => "max_dev_deg",
+            Self::FinalDevDeg => "final_dev_deg",
+            Self::OtherPosture => "other_posture",
+            Self::DecayRateRel => "decay_rate_rel",
+            Self::MaxGapM => "max_gap_m",
+            Self::EnergyRel => "energy_rel",
+            Self::Unfinished => "unfinished",
+        }
+    }
+
+    /// A column heading, with the unit (`max dev (°)`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::MaxDevDeg => "max dev (°)",
+            Self::FinalDevDeg => "final dev (°)",
+            Self::OtherPosture => "other posture",
+            Self::DecayRateRel => "decay rate (rel)",
+            Self::MaxGapM => "max gap (m)",
+            Self::EnergyRel => "passive energy (rel)",
+            Self::Unfinished => "unfinished",
+        }
+    }
+}
+
+impl std::fmt::Display for Measure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // `pad`, so that a column width (`{:<15}`) applies.
+        f.pad(self.as_str())
+    }
+}
+
 /// One backend variant's grade on one measure under one condition
 /// (`condition` is `passive` for the energy measure).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GradeRow {
+    /// The variant (`newton-euler@ks=0`).
     pub backend: String,
+    /// The condition, or `passive`.
     pub condition: String,
-    pub measure: &'static str,
+    /// What is measured.
+    pub measure: Measure,
+    /// The measured value (`≥ 0`, 0 perfect).
     pub value: f64,
+    /// The tolerance it is graded against.
     pub tolerance: f64,
+    /// The grade.
     pub grade: Grade,
 }
 
@@ -168,19 +242,19 @@ pub fn grade(c: &Comparison, tol: &Tolerances) -> Vec<GradeRow> {
         for (r, base) in results.iter().zip(reference) {
             push(
                 &r.condition,
-                "max_dev_deg",
+                Measure::MaxDevDeg,
                 r.max_dev.to_degrees(),
                 tol.max_dev_deg,
             );
             push(
                 &r.condition,
-                "final_dev_deg",
+                Measure::FinalDevDeg,
                 r.final_dev.to_degrees(),
                 tol.final_dev_deg,
             );
             push(
                 &r.condition,
-                "other_posture",
+                Measure::OtherPosture,
                 1.0 - r.same_as_reference,
                 tol.other_posture,
             );
@@ -189,13 +263,13 @@ pub fn grade(c: &Comparison, tol: &Tolerances) -> Vec<GradeRow> {
             {
                 push(
                     &r.condition,
-                    "decay_rate_rel",
+                    Measure::DecayRateRel,
                     (a - b).abs() / b.abs(),
                     tol.decay_rate_rel,
                 );
             }
             if let Some(g) = r.max_gap {
-                push(&r.condition, "max_gap_m", g, tol.max_gap_m);
+                push(&r.condition, Measure::MaxGapM, g, tol.max_gap_m);
             }
             let stopped = |s: &[trilimb_backends::RunStatus], b: &[trilimb_backends::RunStatus]| {
                 s.iter()
@@ -206,7 +280,7 @@ pub fn grade(c: &Comparison, tol: &Tolerances) -> Vec<GradeRow> {
             };
             push(
                 &r.condition,
-                "unfinished",
+                Measure::Unfinished,
                 stopped(&r.statuses, &base.statuses),
                 tol.unfinished,
             );
@@ -220,7 +294,7 @@ pub fn grade(c: &Comparison, tol: &Tolerances) -> Vec<GradeRow> {
             } else {
                 f64::INFINITY
             };
-            push("passive", "energy_rel", value, tol.energy_rel);
+            push("passive", Measure::EnergyRel, value, tol.energy_rel);
         }
     }
     rows

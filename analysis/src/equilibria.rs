@@ -208,10 +208,12 @@ fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
     for (j, a) in act.iter().enumerate() {
         for (m, &x) in a.iter().enumerate() {
             if trilimb_muscles::check_activation(x).is_err() {
-                return Err(AnalysisError::Setup(format!(
-                    "activation {}[{j}] = {x} is out of range: must be in [0, 1]",
-                    if m == 0 { "aA" } else { "aB" }
-                )));
+                let muscle = if m == 0 { "aA" } else { "aB" };
+                return Err(AnalysisError::out_of_range(
+                    format!("activation {muscle}[{j}]"),
+                    x,
+                    "in [0, 1]",
+                ));
             }
         }
     }

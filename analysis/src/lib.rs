@@ -14,6 +14,8 @@
 //! assert!(eq[0].is_stable() && !eq[1].is_stable() && eq[2].is_stable());
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod basins;
 pub mod bifurcation;
 pub mod compare;
@@ -55,7 +57,34 @@ pub fn check_analysis_links(
 /// Errors that stop an analysis before it gives an answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AnalysisError {
-    /// Inconsistent inputs.
+    /// A setting `field` holds `value`, outside `allowed`.
+    #[error("{field} = {value} is out of range: must be {allowed}")]
+    InvalidParameter {
+        /// The setting, with the analysis it belongs to (`basins: grid`).
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// A settings file (`--tolerances`) is malformed or out of range.
+    #[error("{origin}: {source}")]
+    InFile {
+        /// The file.
+        origin: String,
+        /// What is wrong in it.
+        source: Box<AnalysisError>,
+    },
+    /// One variant of a comparison (`newton-euler@ks=-1`) cannot run.
+    #[error("`{variant}`: {source}")]
+    Variant {
+        /// The variant, as written.
+        variant: String,
+        /// Why not.
+        source: BackendError,
+    },
+    /// Any other inconsistency of the inputs (sizes that do not match, a
+    /// model the analysis does not apply to), said in words.
     #[error("{0}")]
     Setup(String),
     /// The model could not be evaluated.
@@ -67,4 +96,33 @@ pub enum AnalysisError {
     /// Continuation could not start.
     #[error(transparent)]
     Continuation(#[from] continuation::ContinuationError),
+}
+
+impl AnalysisError {
+    /// Whether the inputs are at fault (a setting, a file, a scenario, a
+    /// variant), rather than the model's evaluation or a continuation that
+    /// could not start. The CLI exits 2 on these.
+    pub fn is_setup(&self) -> bool {
+        match self {
+            Self::InvalidParameter { .. }
+            | Self::InFile { .. }
+            | Self::Variant { .. }
+            | Self::Setup(_)
+            | Self::Backend(_) => true,
+            Self::Eval(_) | Self::Continuation(_) => false,
+        }
+    }
+
+    /// `field` holds `value`, outside `allowed`.
+    pub(crate) fn out_of_range(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
+        Self::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
 }

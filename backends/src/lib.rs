@@ -25,6 +25,8 @@
 //! assert_eq!(traj.final_state.theta.len(), 3);
 //! ```
 
+#![warn(missing_docs)]
+
 mod dynamics;
 mod integrate;
 pub mod model;

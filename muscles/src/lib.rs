@@ -23,6 +23,8 @@
 //! assert!((m.force(&at_rest) - 0.6).abs() < 1e-12);
 //! ```
 
+#![warn(missing_docs)]
+
 mod activation;
 pub mod curves;
 mod hill;

@@ -10,6 +10,8 @@
 //! [`generate`] writes into a directory the caller provides; the `trilimb`
 //! binary builds it beside the output and swaps it in only once complete.
 
+#![warn(missing_docs)]
+
 mod basins;
 mod crosscheck;
 mod html;

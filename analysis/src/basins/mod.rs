@@ -111,9 +111,11 @@ pub const MAX_SAMPLES: usize = 100_000_000;
 /// Checks a slice's cells per axis: in `[1, MAX_GRID]`.
 pub fn check_grid(grid: usize) -> Result<(), AnalysisError> {
     if !(1..=MAX_GRID).contains(&grid) {
-        return Err(AnalysisError::Setup(format!(
-            "basins: grid = {grid} is out of range: must be in [1, {MAX_GRID}]"
-        )));
+        return Err(AnalysisError::out_of_range(
+            "basins: grid",
+            grid,
+            format!("in [1, {MAX_GRID}]"),
+        ));
     }
     Ok(())
 }
@@ -121,9 +123,11 @@ pub fn check_grid(grid: usize) -> Result<(), AnalysisError> {
 /// Checks a Monte-Carlo sample count: in `[1, MAX_SAMPLES]`.
 pub fn check_samples(samples: usize) -> Result<(), AnalysisError> {
     if !(1..=MAX_SAMPLES).contains(&samples) {
-        return Err(AnalysisError::Setup(format!(
-            "basins: samples = {samples} is out of range: must be in [1, {MAX_SAMPLES}]"
-        )));
+        return Err(AnalysisError::out_of_range(
+            "basins: samples",
+            samples,
+            format!("in [1, {MAX_SAMPLES}]"),
+        ));
     }
     Ok(())
 }
@@ -132,9 +136,11 @@ impl BasinSettings {
     fn validate(&self) -> Result<(), AnalysisError> {
         self.solver.validate()?;
         let bad = |field: &str, value: f64, allowed: &str| {
-            Err(AnalysisError::Setup(format!(
-                "basins: {field} = {value} is out of range: must be {allowed}"
-            )))
+            Err(AnalysisError::out_of_range(
+                format!("basins: {field}"),
+                value,
+                allowed,
+            ))
         };
         if let Some(d) = self.max_duration
             && !(d > 0.0 && d <= trilimb_backends::MAX_DURATION)

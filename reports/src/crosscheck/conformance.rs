@@ -5,19 +5,10 @@ use super::*;
 /// Conformance: every backend variant graded on every measure against the
 /// default tolerance bands, per scenario.
 pub(crate) fn conformance(_ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
-    use trilimb_analysis::conformance::{Tolerances, grade, worst};
+    use trilimb_analysis::conformance::{Measure, Tolerances, grade, worst};
     let tol = Tolerances::default();
-    let measures = [
-        ("max_dev_deg", "max dev (°)"),
-        ("final_dev_deg", "final dev (°)"),
-        ("other_posture", "other posture"),
-        ("decay_rate_rel", "decay rate (rel)"),
-        ("max_gap_m", "max gap (m)"),
-        ("energy_rel", "passive energy (rel)"),
-        ("unfinished", "unfinished"),
-    ];
     let mut headers = vec!["scenario", "backend"];
-    headers.extend(measures.iter().map(|m| m.1));
+    headers.extend(Measure::ALL.iter().map(|m| m.label()));
     headers.push("overall");
     let mut rows = Vec::new();
     let mut out = Vec::new();
@@ -40,7 +31,7 @@ pub(crate) fn conformance(_ctx: &Context, runs: &Runs) -> Result<Section, Report
                 .cloned()
                 .collect();
             let mut row = vec![esc(label), esc(&html::variant_name(name))];
-            for (m, _) in measures {
+            for m in Measure::ALL {
                 let of: Vec<_> = mine.iter().filter(|g| g.measure == m).cloned().collect();
                 row.push(
                     match of
