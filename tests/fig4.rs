@@ -3,6 +3,7 @@
 use trilimb_analysis::bifurcation::{fold_residual, joint_report};
 use trilimb_analysis::equilibria::joint_equilibria;
 use trilimb_backends::scenario::Scenario;
+use trilimb_reports::published;
 
 fn degrees(eq: &[trilimb_analysis::equilibria::Equilibrium]) -> Vec<f64> {
     eq.iter().map(|e| e.theta[0].to_degrees()).collect()
@@ -13,11 +14,10 @@ fn fig4_equilibria_are_76_180_284_and_292_degrees() {
     let sc = Scenario::builtin("fig4").unwrap();
     let bal = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
     let d = degrees(&bal);
-    assert_eq!(
-        d.iter().map(|x| x.round()).collect::<Vec<_>>(),
-        vec![76.0, 180.0, 284.0],
-        "{d:?}"
-    );
+    assert_eq!(d.len(), 3, "{d:?}");
+    for (ours, printed) in d.iter().zip(published::FIG4_BALANCED_EQUILIBRIA_DEG) {
+        assert!(published::agrees(printed, *ours), "{d:?}");
+    }
     assert_eq!(
         bal.iter().map(|e| e.is_stable()).collect::<Vec<_>>(),
         vec![true, false, true]
@@ -27,9 +27,11 @@ fn fig4_equilibria_are_76_180_284_and_292_degrees() {
         trilimb_analysis::stability::Stability::Saddle
     );
     let imb = joint_equilibria(sc.model(), &[[0.0, 0.5]]).unwrap();
-    assert_eq!(
-        degrees(&imb).iter().map(|x| x.round()).collect::<Vec<_>>(),
-        vec![292.0]
+    let one = degrees(&imb);
+    assert_eq!(one.len(), 1);
+    assert!(
+        published::agrees(published::FIG4_IMBALANCED_EQUILIBRIUM_DEG, one[0]),
+        "{one:?}"
     );
     assert!(imb[0].is_stable());
 }
@@ -41,7 +43,11 @@ fn fig4_branch_point_and_limit_points_match_the_paper() {
     // Pitchfork on aA = aB at a ≈ 0.17 (paper), on the symmetric branch θ = π.
     assert_eq!(r.balanced.branch_points.len(), 1);
     let bp = &r.balanced.branch_points[0];
-    assert_eq!((bp.lambda * 100.0).round() / 100.0, 0.17, "{}", bp.lambda);
+    assert!(
+        published::agrees(published::FIG4_BRANCH_POINT, bp.lambda),
+        "{}",
+        bp.lambda
+    );
     assert!((bp.theta[0] - std::f64::consts::PI).abs() < 1e-6);
     // Closed form on the symmetric branch: ∂τ/∂θ(π) = 0 gives
     // a = fpe'(π) / (−fl'(π)) = (0.2/π) / (2 e^{−1/kl} / kl).

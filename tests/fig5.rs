@@ -3,6 +3,7 @@
 use std::f64::consts::PI;
 use trilimb_analysis::bifurcation::{ContinuationReport, continuation_report, cusp_at};
 use trilimb_backends::scenario::Scenario;
+use trilimb_reports::published;
 
 /// The cusp on the balanced line in closed form: `a = fpe'(π) / (−fl'(π))`
 /// with `d = π − x0`, `fl'(π) = −(2d/kl) e^{−d²/kl}`, `fpe'(π) = 0.2/π`.
@@ -31,7 +32,9 @@ fn fig5b_cusp_migration_matches_the_paper_and_the_closed_form() {
     }
     let a = |x0: f64| cusp_at(&sc, &parameters, &report, x0).unwrap().unwrap().a_a;
     // Paper: 2.86 → 0.5 and π − 1 → 0.171 (printed), 3.00 → 1.
-    assert_eq!((a(2.86) * 10.0).round() / 10.0, 0.5, "{}", a(2.86));
+    let (x0_b, a_b) = published::FIG5_POINT_B;
+    let at_b = a(published::value(x0_b));
+    assert!(published::agrees(a_b, at_b), "{at_b}");
     // π − 1 → 0.1723 here; the paper prints 0.171. The closed form agrees
     // with us to 1e-8, so the paper's third digit is off (see the README).
     assert!((a(PI - 1.0) - 0.17229).abs() < 1e-5, "{}", a(PI - 1.0));
@@ -39,7 +42,7 @@ fn fig5b_cusp_migration_matches_the_paper_and_the_closed_form() {
     // a = 1 is reached at x0 = 3.0046 (3.00 at the paper's precision).
     let top = report.curve.last().unwrap();
     assert!(
-        (top.cusp.a_a - 1.0).abs() < 1e-9 && (top.x0 * 100.0).round() / 100.0 == 3.00,
+        (top.cusp.a_a - 1.0).abs() < 1e-9 && published::agrees(published::FIG5_POINT_A.0, top.x0),
         "{top:?}"
     );
     // Lowest cusp ≈ 0.154 near x0 ≈ 1.68; exactly at d = √(kl/2).

@@ -1,6 +1,6 @@
 //! Continuation problems over a limb's static torque balance `r(θ; a) = 0`.
 
-use crate::continuation::Problem;
+use crate::continuation::{Problem, difference_column};
 use nalgebra::DMatrix;
 use std::cell::RefCell;
 use trilimb_backends::scenario::{ModelFamily, Scenario};
@@ -217,16 +217,7 @@ impl Problem for FieldPath {
         })?;
         let mut j = DMatrix::zeros(n, n + 1);
         j.view_mut((0, 0), (n, n)).copy_from(&jac);
-        let h = 1e-6 * x[n].abs().max(1.0);
-        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
-        let mut xp = x.to_vec();
-        xp[n] = x[n] + h;
-        self.residual(&xp, &mut rp)?;
-        xp[n] = x[n] - h;
-        self.residual(&xp, &mut rm)?;
-        for i in 0..n {
-            j[(i, n)] = (rp[i] - rm[i]) / (2.0 * h);
-        }
+        difference_column(self, x, n, &mut j)?;
         Ok(j)
     }
 }

@@ -1,6 +1,7 @@
 //! The report page: one self-contained HTML file with inline CSS, figures
 //! linked as SVG (PNG beside them), tables and plain notes.
 
+use crate::published;
 use crate::{FigureFile, Options, Section};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -85,25 +86,22 @@ pub(crate) struct Published {
 
 impl Published {
     pub(crate) fn new(quantity: impl Into<String>, printed: &str, ours: f64) -> Self {
-        let decimals = printed
-            .split_once('.')
-            .map_or(0, |(_, frac)| frac.len() as i32);
         Self {
             quantity: quantity.into(),
             printed: printed.to_string(),
             ours,
-            decimals,
+            decimals: published::decimals(printed),
         }
     }
 
     /// The paper's value.
     pub(crate) fn paper(&self) -> f64 {
-        self.printed.parse().unwrap_or(f64::NAN)
+        published::value(&self.printed)
     }
 
     /// Ours rounds to the printed value (half a unit of its last digit).
     pub(crate) fn agrees(&self) -> bool {
-        (self.ours - self.paper()).abs() <= 0.5 * 10f64.powi(-self.decimals) * (1.0 + 1e-9)
+        published::agrees(&self.printed, self.ours)
     }
 
     pub(crate) fn json(&self) -> serde_json::Value {

@@ -18,6 +18,7 @@ mod html;
 mod paper;
 mod plot;
 mod precision;
+pub mod published;
 mod tendon;
 
 pub use plot::FigureFile;

@@ -12,11 +12,7 @@ use trilimb_backends::scenario::Scenario;
 /// co-contraction, with their eigenvalues.
 pub(crate) fn fig3(ctx: &Context) -> Result<Section, ReportError> {
     let sc = Scenario::builtin("fig3")?;
-    let published = [
-        ("a0", "0", "0.174"),
-        ("a0.25", "-0.0657", "0.161"),
-        ("a0.5", "-0.1314", "0.114"),
-    ];
+    let published = crate::published::FIG3_EIGENVALUES;
     let duration = sc.simulation().duration;
     let mut panels = Vec::new();
     let mut rows = Vec::new();

@@ -4,6 +4,7 @@
 use super::*;
 use crate::html::{self, Published};
 use crate::plot::{self, DrawResult, Segment, colour, font, legend, ramp, range_of, save};
+use crate::published;
 use crate::{Context, FigureFile, ReportError, Section, sig, sigs};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -303,7 +304,7 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
         .map(|p| p.activation[0][0])
         .collect();
     let mut rows = Vec::new();
-    let printed_bal = ["76", "180", "284"];
+    let printed_bal = published::FIG4_BALANCED_EQUILIBRIA_DEG;
     for (e, printed) in eq_bal.iter().zip(printed_bal) {
         rows.push(Published::new(
             format!("A: equilibrium ({})", e.stability.as_str()),
@@ -314,14 +315,18 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
     if let Some(e) = eq_imb.first() {
         rows.push(Published::new(
             "D: the one equilibrium (°)",
-            "292",
+            published::FIG4_IMBALANCED_EQUILIBRIUM_DEG,
             e.theta[0].to_degrees(),
         ));
     }
     if let Some(a) = bp {
-        rows.push(Published::new("C: branch point a", "0.17", a));
+        rows.push(Published::new(
+            "C: branch point a",
+            published::FIG4_BRANCH_POINT,
+            a,
+        ));
     }
-    for (lp, printed) in lps.iter().zip(["0.338", "0.998"]) {
+    for (lp, printed) in lps.iter().zip(published::FIG4_LIMIT_POINTS) {
         rows.push(Published::new("F: limit point aA", printed, *lp));
     }
     let mut h = html::para(

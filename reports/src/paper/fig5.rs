@@ -3,6 +3,7 @@
 
 use crate::html::{self, Published};
 use crate::plot::{self, DrawResult, colour, font, legend, range_of, save};
+use crate::published::{FIG5_CUSP_AT_PI_MINUS_1, FIG5_POINT_A, FIG5_POINT_B};
 use crate::{Context, FigureFile, ReportError, Section, sig};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -173,10 +174,11 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
         .map(|p| (p.x0, 0.5 * (p.cusp.a_a + p.cusp.a_b)))
         .collect();
     let cp = report.cusps.first().map(|c| (c.a_a, c.a_b));
-    let at_300 = interpolate(&curve, 3.0);
-    let at_286 = interpolate(&curve, 2.86);
-    let x_at_1 = crossing(&curve, 1.0);
-    let x_at_half = crossing(&curve, 0.5);
+    let value = crate::published::value;
+    let at_300 = interpolate(&curve, value(FIG5_POINT_A.0));
+    let at_286 = interpolate(&curve, value(FIG5_POINT_B.0));
+    let x_at_1 = crossing(&curve, value(FIG5_POINT_A.1));
+    let x_at_half = crossing(&curve, value(FIG5_POINT_B.1));
     let d = Fig5 {
         folds: report
             .fold_curves
@@ -190,9 +192,13 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
             .minimum
             .map(|m| (m.x0, 0.5 * (m.cusp.a_a + m.cusp.a_b))),
         paper_points: vec![
-            ("A".into(), 3.00, 1.0),
-            ("B".into(), 2.86, 0.5),
-            ("CP".into(), std::f64::consts::PI - 1.0, 0.171),
+            ("A".into(), value(FIG5_POINT_A.0), value(FIG5_POINT_A.1)),
+            ("B".into(), value(FIG5_POINT_B.0), value(FIG5_POINT_B.1)),
+            (
+                "CP".into(),
+                std::f64::consts::PI - 1.0,
+                value(FIG5_CUSP_AT_PI_MINUS_1),
+            ),
         ],
     };
     let f = FigureFile::new(
@@ -202,25 +208,37 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
     save(ctx.dir, &f.name, (1300, 560), &d)?;
     let mut rows = Vec::new();
     if let Some((a, _)) = cp {
-        rows.push(Published::new("A: cusp a at x0 = π − 1", "0.171", a));
+        rows.push(Published::new(
+            "A: cusp a at x0 = π − 1",
+            FIG5_CUSP_AT_PI_MINUS_1,
+            a,
+        ));
     }
     if let Some(a) = at_300 {
-        rows.push(Published::new("B: cusp a at x0 = 3.00 (point A)", "1", a));
+        rows.push(Published::new(
+            "B: cusp a at x0 = 3.00 (point A)",
+            FIG5_POINT_A.1,
+            a,
+        ));
     }
     if let Some(x) = x_at_1 {
         rows.push(Published::new(
             "B: x0 where the cusp reaches a = 1",
-            "3.00",
+            FIG5_POINT_A.0,
             x,
         ));
     }
     if let Some(a) = at_286 {
-        rows.push(Published::new("B: cusp a at x0 = 2.86 (point B)", "0.5", a));
+        rows.push(Published::new(
+            "B: cusp a at x0 = 2.86 (point B)",
+            FIG5_POINT_B.1,
+            a,
+        ));
     }
     if let Some(x) = x_at_half {
         rows.push(Published::new(
             "B: x0 where the cusp reaches a = 0.5",
-            "2.86",
+            FIG5_POINT_B.0,
             x,
         ));
     }

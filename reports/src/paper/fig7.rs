@@ -24,7 +24,7 @@ pub(crate) fn fig7(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         limbs: initial,
         reach: reach(model),
     }];
-    let printed = [("medium", "1"), ("strong", "2"), ("extreme", "6")];
+    let printed = crate::published::FIG7_DISTINCT_POSTURES;
     let mut rows = Vec::new();
     let mut cond_json = serde_json::Map::new();
     for (k, r) in reference.iter().enumerate() {
