@@ -1,5 +1,5 @@
 //! `trilimb equilibria` and `trilimb continuation`: the stability analyses,
-//! as JSON records (schema in the README) or text.
+//! as JSON records (schema in docs/json.md) or text.
 
 use crate::InputError;
 use crate::output::{degrees, print_json};

@@ -57,7 +57,7 @@ pub struct Args {
     /// its final state.
     #[arg(long)]
     full_runs: bool,
-    /// Print JSON on stdout (schema in the README).
+    /// Print JSON on stdout (schema in docs/json.md).
     #[arg(long)]
     json: bool,
 }

@@ -1,5 +1,5 @@
 //! `trilimb compare`: a scenario on every backend variant, each measured
-//! against the `reduced` reference. Schema in the README.
+//! against the `reduced` reference. Schema in docs/json.md.
 
 use crate::InputError;
 use crate::batch::progress;

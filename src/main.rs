@@ -61,7 +61,7 @@ enum Command {
         /// (default: each backend's own, see `trilimb list`).
         #[arg(long)]
         method: Option<String>,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -81,7 +81,7 @@ enum Command {
         /// for `simulate`).
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
-        /// Tolerance bands (a TOML file; defaults in the README).
+        /// Tolerance bands (a TOML file; defaults in docs/json.md).
         #[arg(long)]
         tolerances: Option<PathBuf>,
         /// Exit with code 3 if any backend fails a tolerance band.
@@ -97,7 +97,7 @@ enum Command {
         /// condition (K ≥ 1).
         #[arg(long, requires = "work_precision")]
         postures: Option<usize>,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -108,7 +108,7 @@ enum Command {
         /// Only this condition (default: every condition).
         #[arg(long)]
         condition: Option<String>,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -124,7 +124,7 @@ enum Command {
         /// posture) or joint angles in degrees, comma-separated (at rest).
         #[arg(long, default_value = "equilibrium", allow_hyphen_values = true)]
         at: String,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -135,7 +135,7 @@ enum Command {
     Continuation {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -155,7 +155,7 @@ enum Command {
         /// limb's largest muscle torque per unit activation.
         #[arg(long, allow_negative_numbers = true)]
         margin: Option<f64>,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -175,7 +175,7 @@ enum Command {
         /// limb's largest muscle torque per unit activation.
         #[arg(long, allow_negative_numbers = true)]
         margin: Option<f64>,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -222,7 +222,7 @@ enum Command {
         /// Shorter timing batches and a 10×10 posture map (for tests).
         #[arg(long)]
         quick: bool,
-        /// Print JSON on stdout (schema in the README).
+        /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
     },

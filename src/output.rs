@@ -1,4 +1,4 @@
-//! What the CLI prints and writes: JSON records (schema in the README),
+//! What the CLI prints and writes: JSON records (schema in docs/json.md),
 //! plain-text tables, and the parsing of angle lists.
 
 use crate::InputError;

@@ -1,5 +1,5 @@
 //! `trilimb statics` and `trilimb statics-map`: inverse statics, verified by
-//! the forward model. Schema in the README.
+//! the forward model. Schema in docs/json.md.
 
 use crate::InputError;
 use crate::output::print_json;

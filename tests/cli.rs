@@ -1,4 +1,4 @@
-//! The CLI's `simulate --json` schema (README) and `list`.
+//! The CLI's `simulate --json` schema (docs/json.md) and `list`.
 
 mod common;
 

@@ -36,7 +36,7 @@ fn fig5b_cusp_migration_matches_the_paper_and_the_closed_form() {
     let at_b = a(published::value(x0_b));
     assert!(published::agrees(a_b, at_b), "{at_b}");
     // π − 1 → 0.1723 here; the paper prints 0.171. The closed form agrees
-    // with us to 1e-8, so the paper's third digit is off (see the README).
+    // with us to 1e-8, so the paper's third digit is off (see docs/results.md).
     assert!((a(PI - 1.0) - 0.17229).abs() < 1e-5, "{}", a(PI - 1.0));
     assert!((a(PI - 1.0) - closed_form(PI - 1.0)).abs() < 1e-8);
     // a = 1 is reached at x0 = 3.0046 (3.00 at the paper's precision).

@@ -4,7 +4,7 @@
 //! - `index.html`, a page that opens offline (figures linked as SVG);
 //! - every figure as `<name>.svg` and `<name>.png`;
 //! - `results.json`, every number the page shows, one key per section
-//!   (schema in the README): the same inputs give the same bytes;
+//!   (schema in docs/json.md): the same inputs give the same bytes;
 //! - `timings.json`, the measured wall times (which vary run to run).
 //!
 //! [`generate`] writes into a directory the caller provides; the `trilimb`

@@ -6,7 +6,7 @@
 //! activation conditions (`[[conditions]]`). Every number may be written as
 //! an expression string (`"0.95*pi"`, `"pi - 1"`, `"76*deg"`); every per-link
 //! or per-joint value may be one number for all or an array with one per
-//! link. Angles are radians. Unknown keys are errors. The README lists every
+//! link. Angles are radians. Unknown keys are errors. docs/scenarios.md lists every
 //! field with its default.
 //!
 //! The loader is one file per stage: `raw.rs` (the file's shape, as serde
