@@ -2,14 +2,17 @@
 //! each posture released at rest ends in — a slice over joints 1–2 drawn as
 //! a colour map, each basin's share of the admissible box by Monte Carlo,
 //! and a check of the early stop against full runs.
+//!
+//! [`compute`] runs them and gives the typed [`BasinsResults`] (what
+//! `results.json` holds under `basins`) and the maps the figure draws.
 
 use crate::html::{self, esc};
 use crate::plot::{self, DrawResult, FigureFile, colour, drawable, okabe_ito, save};
-use crate::{Context, ReportError, Section, degs, sig};
+use crate::{Context, ReportError, Section, degs, rounded};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use rayon::prelude::*;
-use serde_json::json;
+use serde::Serialize;
 use std::f64::consts::PI;
 use trilimb_analysis::basins::{BasinSettings, BasinSlice, Basins, Outcome, SliceSpec, tally};
 use trilimb_backends::Reduced;
@@ -17,7 +20,7 @@ use trilimb_backends::scenario::Scenario;
 
 /// Basin maps side by side (one per fixed joint-3 angle), with the
 /// equilibria projected onto them and one key.
-struct BasinMaps {
+pub(crate) struct BasinMaps {
     panels: Vec<BasinPanel>,
     /// Outcome names, in [`Outcome::index`] order.
     names: Vec<String>,
@@ -27,7 +30,7 @@ struct BasinMaps {
     saddles: Vec<(f64, f64)>,
 }
 
-struct BasinPanel {
+pub(crate) struct BasinPanel {
     title: String,
     slice: BasinSlice,
 }
@@ -165,10 +168,116 @@ where
     Ok(())
 }
 
-/// The section.
-pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
-    let quick = ctx.options.quick;
-    let (grid, samples, checked) = if quick {
+/// The numerical settings of the basins' runs.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct RunSettings {
+    rtol: f64,
+    atol: f64,
+    max_duration_s: f64,
+    capture_rays: usize,
+    capture_safety: f64,
+}
+
+/// A stable equilibrium and its capture region.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct AttractorRecord {
+    /// `E1`, `E2`, …
+    label: String,
+    /// Its joint angles (°).
+    theta_deg: Vec<f64>,
+    /// The capture region's reach at rest per joint (°).
+    capture_reach_deg: Vec<f64>,
+    /// Its joint angles (rad), for the page.
+    #[serde(skip)]
+    theta: Vec<f64>,
+    /// The same reach (rad), for the page.
+    #[serde(skip)]
+    reach: Vec<f64>,
+    /// The real part of its slowest eigenvalue (1/s), for the page.
+    #[serde(skip)]
+    slowest_re: f64,
+}
+
+/// One outcome's share of a slice's cells.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct SliceShare {
+    outcome: String,
+    #[serde(serialize_with = "rounded::value")]
+    share: f64,
+}
+
+/// One slice over joints 1 and 2.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct SliceRecord {
+    /// The joints on the axes (from 1).
+    axes: [usize; 2],
+    /// Joint 3's fixed angle (°).
+    #[serde(serialize_with = "rounded::value")]
+    joint3_deg: f64,
+    /// Cells per axis.
+    grid: usize,
+    /// Every outcome's share of the cells, in [`Outcome::index`] order.
+    shares: Vec<SliceShare>,
+    #[serde(serialize_with = "rounded::value")]
+    rhs_per_run: f64,
+}
+
+/// One outcome's Monte-Carlo share.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct ShareRecord {
+    outcome: String,
+    count: usize,
+    #[serde(serialize_with = "rounded::value")]
+    share: f64,
+    #[serde(serialize_with = "rounded::values")]
+    ci95: [f64; 2],
+}
+
+/// The Monte-Carlo estimate of the shares of the admissible box.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct MonteCarloRecord {
+    samples: usize,
+    seed: u64,
+    shares: Vec<ShareRecord>,
+    #[serde(serialize_with = "rounded::value")]
+    mean_simulated_s: f64,
+    #[serde(serialize_with = "rounded::value")]
+    rhs_per_run: f64,
+}
+
+/// The early stop against full runs from the same starts.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct EarlyStopCheck {
+    samples: usize,
+    agree: usize,
+    #[serde(serialize_with = "rounded::value")]
+    rhs_per_run_early: f64,
+    #[serde(serialize_with = "rounded::value")]
+    rhs_per_run_full: f64,
+}
+
+/// The section's results: `results.json`'s `basins`.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct BasinsResults {
+    scenario: &'static str,
+    condition: &'static str,
+    backend: &'static str,
+    settings: RunSettings,
+    attractors: Vec<AttractorRecord>,
+    unstable_count: usize,
+    slices: Vec<SliceRecord>,
+    monte_carlo: MonteCarloRecord,
+    early_stop_check: EarlyStopCheck,
+}
+
+/// Joint 3's angle in each slice (°): near each group of equilibria's third
+/// angle (82–85° and 231–246°), joints 1 and 2 over their ranges.
+const JOINT3_DEG: [f64; 2] = [85.0, 240.0];
+
+/// Runs the slices, the Monte Carlo and the early-stop check (`quick`:
+/// smaller), timing each stage in `ctx`.
+pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), ReportError> {
+    let (grid, samples, checked) = if ctx.options.quick {
         (16, 400, 40)
     } else {
         (100, 20_000, 300)
@@ -182,16 +291,9 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
     let basins = Basins::new(model, &Reduced, &act, &settings)?;
     ctx.time("basins.setup", t.elapsed().as_secs_f64());
     let k = basins.attractors().len();
-    let names: Vec<String> = Outcome::all(k)
-        .iter()
-        .map(|o| o.label().replace('_', " "))
-        .collect();
-    // Joint 3 near each group of equilibria's third angle (82–85° and
-    // 231–246°), joints 1 and 2 over their ranges.
-    let joint3 = [85.0f64, 240.0];
     // The page's progress bar counts sections: these runs are not ticked.
     let tick = |_: usize| {};
-    let slices = joint3
+    let slices = JOINT3_DEG
         .iter()
         .map(|&t3| {
             basins.slice(
@@ -226,14 +328,10 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
         .map(|s| Ok((basins.classify(s)?, reference.classify(s)?)))
         .collect::<Result<Vec<_>, trilimb_analysis::AnalysisError>>()?;
     ctx.time("basins.check", t.elapsed().as_secs_f64());
-    let agree = pairs.iter().filter(|(a, b)| a.outcome == b.outcome).count();
     let per_run = |total: u64| total as f64 / checked as f64;
-    let rhs_early = per_run(pairs.iter().map(|p| p.0.cost.rhs_evals).sum());
-    let rhs_full = per_run(pairs.iter().map(|p| p.1.cost.rhs_evals).sum());
 
-    // Figure.
     let project = |theta: &[f64]| (theta[0].to_degrees(), theta[1].to_degrees());
-    let map = BasinMaps {
+    let maps = BasinMaps {
         panels: slices
             .iter()
             .map(|s| BasinPanel {
@@ -241,7 +339,7 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
                 slice: s.clone(),
             })
             .collect(),
-        names: names.clone(),
+        names: outcome_names(k),
         attractors: basins
             .attractors()
             .iter()
@@ -257,26 +355,89 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
             .map(|e| project(&e.theta))
             .collect(),
     };
-    save(ctx.dir, "basins", (1500, 700), &map)?;
-    let fig = FigureFile::new(
-        "basins",
-        &format!(
-            "Where Exp 2 extreme's limb, released at rest, comes to rest: {grid}×{grid} grids over joints 1 and 2 with joint 3 at 85° and at 240° (near the two groups of equilibria's third angle); the equilibria, which have their own joint-3 angles, projected onto the plane."
-        ),
-    );
-
-    // Shares.
-    // Fraction of each slice's cells per outcome.
-    let slice_shares: Vec<Vec<f64>> = slices
-        .iter()
-        .map(|sl| {
-            let cells = sl.outcomes.len() as f64;
-            tally(&sl.outcomes, k)
+    let results = BasinsResults {
+        scenario: "exp2",
+        condition,
+        backend: "reduced",
+        settings: RunSettings {
+            rtol: settings.solver.rtol,
+            atol: settings.solver.atol,
+            max_duration_s: basins.max_duration(),
+            capture_rays: settings.capture.rays,
+            capture_safety: settings.capture.safety,
+        },
+        attractors: basins
+            .attractors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| AttractorRecord {
+                label: Outcome::Attractor(i).label(),
+                theta_deg: degs(&a.equilibrium.theta),
+                capture_reach_deg: degs(&a.rest_reach),
+                theta: a.equilibrium.theta.clone(),
+                reach: a.rest_reach.clone(),
+                slowest_re: a.equilibrium.eigenvalues[0].re,
+            })
+            .collect(),
+        unstable_count: basins.unstable().len(),
+        slices: slices
+            .iter()
+            .map(|sl| {
+                let cells = sl.outcomes.len() as f64;
+                SliceRecord {
+                    axes: [1, 2],
+                    joint3_deg: sl.spec.fixed[2].to_degrees(),
+                    grid,
+                    shares: Outcome::all(k)
+                        .iter()
+                        .zip(tally(&sl.outcomes, k))
+                        .map(|(o, c)| SliceShare {
+                            outcome: o.label(),
+                            share: c as f64 / cells,
+                        })
+                        .collect(),
+                    rhs_per_run: sl.cost.rhs_evals as f64 / sl.cost.runs as f64,
+                }
+            })
+            .collect(),
+        monte_carlo: MonteCarloRecord {
+            samples,
+            seed: mc.seed,
+            shares: mc
+                .shares
                 .iter()
-                .map(|&c| c as f64 / cells)
-                .collect()
-        })
-        .collect();
+                .map(|s| ShareRecord {
+                    outcome: s.outcome.label(),
+                    count: s.count,
+                    share: s.share,
+                    ci95: s.ci95,
+                })
+                .collect(),
+            mean_simulated_s: mc.cost.simulated_s / mc.cost.runs as f64,
+            rhs_per_run: mc.cost.rhs_evals as f64 / mc.cost.runs as f64,
+        },
+        early_stop_check: EarlyStopCheck {
+            samples: checked,
+            agree: pairs.iter().filter(|(a, b)| a.outcome == b.outcome).count(),
+            rhs_per_run_early: per_run(pairs.iter().map(|p| p.0.cost.rhs_evals).sum()),
+            rhs_per_run_full: per_run(pairs.iter().map(|p| p.1.cost.rhs_evals).sum()),
+        },
+    };
+    Ok((results, maps))
+}
+
+/// The outcomes' names in [`Outcome::index`] order, as the page shows them.
+fn outcome_names(k: usize) -> Vec<String> {
+    Outcome::all(k)
+        .iter()
+        .map(|o| o.label().replace('_', " "))
+        .collect()
+}
+
+/// The section's page: the method, the figure, the shares table and the
+/// early-stop check.
+fn page(r: &BasinsResults, fig: &FigureFile) -> String {
+    let k = r.attractors.len();
     let fmt_deg = |v: &[f64]| {
         v.iter()
             .map(|t| format!("{:.2}", t.to_degrees()))
@@ -284,36 +445,38 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
             .join(", ")
     };
     let mut rows = Vec::new();
-    for (i, name) in names.iter().enumerate() {
-        let share = &mc.shares[i];
-        if i >= k && share.count == 0 && slice_shares.iter().all(|sh| sh[i] == 0.0) {
+    for (i, name) in outcome_names(k).iter().enumerate() {
+        let share = &r.monte_carlo.shares[i];
+        if i >= k && share.count == 0 && r.slices.iter().all(|sl| sl.shares[i].share == 0.0) {
             continue;
         }
-        let (eq, slowest, reach) = match basins.attractors().get(i) {
+        let (eq, slowest, reach) = match r.attractors.get(i) {
             Some(a) => (
-                fmt_deg(&a.equilibrium.theta),
-                format!("{:.4}", a.equilibrium.eigenvalues[0].re),
-                fmt_deg(&a.rest_reach),
+                fmt_deg(&a.theta),
+                format!("{:.4}", a.slowest_re),
+                fmt_deg(&a.reach),
             ),
             None => ("—".into(), "—".into(), "—".into()),
         };
         let mut row = vec![esc(name), eq, slowest, reach];
-        row.extend(slice_shares.iter().map(|sh| format!("{:.4}", sh[i])));
+        row.extend(
+            r.slices
+                .iter()
+                .map(|sl| format!("{:.4}", sl.shares[i].share)),
+        );
         row.push(format!(
             "{:.4} ({:.4}–{:.4})",
             share.share, share.ci95[0], share.ci95[1]
         ));
         rows.push(row);
     }
+    let s = &r.settings;
     let mut h = html::para(&format!(
-        "Exp 2's limb under extreme co-contraction has {k} stable equilibria (and {} unstable ones). Which one a posture released at rest ends in is its basin of attraction. Each stable equilibrium gets a capture region: an ellipsoid in the state space [θ, ω] from a quadratic Lyapunov function of its linearisation (AᵀP + PA = −Q, the rates' weight in Q chosen for the largest region), its level the largest on which V̇ < 0 along {} sampled rays, halved in radius for safety. A run ends as soon as it enters one; the runs use rtol {:e}, with at most {} s each. The slice releases the limb from a grid over joints 1 and 2; the Monte Carlo from {samples} postures uniform over the whole admissible box (every joint in its muscles' range), with Wilson 95 % intervals.",
-        basins.unstable().len(),
-        settings.capture.rays,
-        settings.solver.rtol,
-        basins.max_duration(),
+        "Exp 2's limb under extreme co-contraction has {k} stable equilibria (and {} unstable ones). Which one a posture released at rest ends in is its basin of attraction. Each stable equilibrium gets a capture region: an ellipsoid in the state space [θ, ω] from a quadratic Lyapunov function of its linearisation (AᵀP + PA = −Q, the rates' weight in Q chosen for the largest region), its level the largest on which V̇ < 0 along {} sampled rays, halved in radius for safety. A run ends as soon as it enters one; the runs use rtol {:e}, with at most {} s each. The slice releases the limb from a grid over joints 1 and 2; the Monte Carlo from {} postures uniform over the whole admissible box (every joint in its muscles' range), with Wilson 95 % intervals.",
+        r.unstable_count, s.capture_rays, s.rtol, s.max_duration_s, r.monte_carlo.samples,
     ));
-    h.push_str(&html::figure(&fig));
-    let slice_headers: Vec<String> = joint3
+    h.push_str(&html::figure(fig));
+    let slice_headers: Vec<String> = JOINT3_DEG
         .iter()
         .map(|t| format!("slice share, joint 3 at {t:.0}°"))
         .collect();
@@ -326,67 +489,40 @@ pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
     headers.extend(slice_headers.iter().map(String::as_str));
     headers.push("Monte-Carlo share of the box (95 % CI)");
     h.push_str(&html::table(&headers, &rows));
+    let c = &r.early_stop_check;
     let agreement = format!(
-        "Early stop against full 60-s runs at rtol 1e-8 from {checked} further random postures: the same equilibrium for {agree} of {checked}, at {rhs_early:.0} right-hand sides per run instead of {rhs_full:.0} ({:.1} % of the work). Runs were captured after {:.2} s of simulated time on average (Monte Carlo).",
-        100.0 * rhs_early / rhs_full,
-        mc.cost.simulated_s / mc.cost.runs as f64,
+        "Early stop against full 60-s runs at rtol 1e-8 from {checked} further random postures: the same equilibrium for {agree} of {checked}, at {early:.0} right-hand sides per run instead of {full:.0} ({:.1} % of the work). Runs were captured after {:.2} s of simulated time on average (Monte Carlo).",
+        100.0 * c.rhs_per_run_early / c.rhs_per_run_full,
+        r.monte_carlo.mean_simulated_s,
+        checked = c.samples,
+        agree = c.agree,
+        early = c.rhs_per_run_early,
+        full = c.rhs_per_run_full,
     );
-    if agree == checked {
+    if c.agree == c.samples {
         h.push_str(&html::para(&agreement));
     } else {
         h.push_str(&html::differs(&agreement));
     }
-    let results = json!({
-        "scenario": "exp2",
-        "condition": condition,
-        "backend": "reduced",
-        "settings": {
-            "rtol": settings.solver.rtol,
-            "atol": settings.solver.atol,
-            "max_duration_s": basins.max_duration(),
-            "capture_rays": settings.capture.rays,
-            "capture_safety": settings.capture.safety,
-        },
-        "attractors": basins.attractors().iter().enumerate().map(|(i, a)| json!({
-            "label": Outcome::Attractor(i).label(),
-            "theta_deg": degs(&a.equilibrium.theta),
-            "capture_reach_deg": degs(&a.rest_reach),
-        })).collect::<Vec<_>>(),
-        "unstable_count": basins.unstable().len(),
-        "slices": slices.iter().zip(&slice_shares).map(|(sl, sh)| json!({
-            "axes": [1, 2],
-            "joint3_deg": sig(sl.spec.fixed[2].to_degrees()),
-            "grid": grid,
-            "shares": Outcome::all(k).iter().zip(sh).map(|(o, &x)| json!({
-                "outcome": o.label(),
-                "share": sig(x),
-            })).collect::<Vec<_>>(),
-            "rhs_per_run": sig(sl.cost.rhs_evals as f64 / sl.cost.runs as f64),
-        })).collect::<Vec<_>>(),
-        "monte_carlo": {
-            "samples": samples,
-            "seed": mc.seed,
-            "shares": mc.shares.iter().map(|s| json!({
-                "outcome": s.outcome.label(),
-                "count": s.count,
-                "share": sig(s.share),
-                "ci95": [sig(s.ci95[0]), sig(s.ci95[1])],
-            })).collect::<Vec<_>>(),
-            "mean_simulated_s": sig(mc.cost.simulated_s / mc.cost.runs as f64),
-            "rhs_per_run": sig(mc.cost.rhs_evals as f64 / mc.cost.runs as f64),
-        },
-        "early_stop_check": {
-            "samples": checked,
-            "agree": agree,
-            "rhs_per_run_early": sig(rhs_early),
-            "rhs_per_run_full": sig(rhs_full),
-        },
-    });
+    h
+}
+
+/// The section.
+pub(crate) fn basins(ctx: &Context) -> Result<Section, ReportError> {
+    let (results, maps) = compute(ctx)?;
+    save(ctx.dir, "basins", (1500, 700), &maps)?;
+    let grid = results.slices.first().map_or(0, |s| s.grid);
+    let fig = FigureFile::new(
+        "basins",
+        &format!(
+            "Where Exp 2 extreme's limb, released at rest, comes to rest: {grid}×{grid} grids over joints 1 and 2 with joint 3 at 85° and at 240° (near the two groups of equilibria's third angle); the equilibria, which have their own joint-3 angles, projected onto the plane."
+        ),
+    );
     Ok(Section {
         key: "basins",
         title: "Basins of attraction".into(),
-        html: h,
+        html: page(&results, &fig),
         figures: vec![fig],
-        results,
+        results: crate::results_value(&results),
     })
 }

@@ -19,6 +19,7 @@ mod paper;
 mod plot;
 mod precision;
 pub mod published;
+mod rounded;
 mod tendon;
 
 pub use plot::FigureFile;
@@ -227,6 +228,13 @@ pub(crate) fn sig(v: f64) -> f64 {
     let digits = 10 - v.abs().log10().ceil() as i32;
     let scale = 10f64.powi(digits);
     (v * scale).round() / scale
+}
+
+/// A section's typed results as the JSON value `results.json` holds: plain
+/// data (numbers, strings, lists, maps with string keys), whose
+/// serialisation cannot fail.
+pub(crate) fn results_value(results: &impl serde::Serialize) -> serde_json::Value {
+    serde_json::to_value(results).expect("section results are plain data")
 }
 
 /// [`sig`] of every value.

@@ -325,10 +325,9 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
         title: "Work-precision: every method at every tolerance".into(),
         html: h,
         figures: vec![f1, f2],
-        results: serde_json::to_value(Results {
+        results: crate::results_value(&Results {
             studies: studies.iter().map(record).collect(),
             default_method_guard: guard,
-        })
-        .expect("the records serialise"),
+        }),
     })
 }
