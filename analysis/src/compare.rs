@@ -117,7 +117,7 @@ impl Variant {
             .validate()
             .map_err(|source| AnalysisError::Variant {
                 variant: spec.to_string(),
-                source,
+                source: Box::new(source),
             })?;
         Ok(v)
     }
@@ -143,7 +143,7 @@ impl Variant {
                 base.with_joint_springs(ks, kd)
                     .map_err(|source| AnalysisError::Variant {
                         variant: self.name.clone(),
-                        source,
+                        source: Box::new(source),
                     })?
             }
             None => base.clone(),
@@ -419,7 +419,7 @@ pub fn compare(
             .check(j.model, &j.run)
             .map_err(|source| AnalysisError::Variant {
                 variant: all[j.variant].name.clone(),
-                source,
+                source: Box::new(source),
             })?;
     }
     // Every trajectory is kept to be measured against the reference.
@@ -432,7 +432,7 @@ pub fn compare(
                 .simulate(j.model, &j.run)
                 .map_err(|source| AnalysisError::Variant {
                     variant: all[j.variant].name.clone(),
-                    source,
+                    source: Box::new(source),
                 });
             tick();
             r

@@ -44,9 +44,7 @@ pub trait Problem {
     fn jacobian(&self, x: &[f64]) -> Result<DMatrix<f64>, EvalError> {
         let n = self.equations();
         let mut j = DMatrix::zeros(n, n + 1);
-        for k in 0..=n {
-            difference_column(self, x, k, &mut j)?;
-        }
+        difference_columns(self, x, 0..n + 1, &mut j)?;
         Ok(j)
     }
     /// A test function whose sign changes are reported as
@@ -56,28 +54,31 @@ pub trait Problem {
     }
 }
 
-/// Column `k` of `∂F/∂x` by central differences, into `j`: the step is
-/// `h = 10⁻⁶ · max(|x_k|, 1)` and the column `(F(x + h e_k) − F(x − h e_k)) /
-/// 2h`, with an error of order `h²` in the third derivative against the
-/// round-off `ε |F| / h`. The one difference quotient of the analyses: the
-/// default [`Problem::jacobian`], and a problem whose columns are analytic
-/// but for a parameter's.
-pub fn difference_column<P: Problem + ?Sized>(
+/// Columns `columns` of `∂F/∂x` by central differences, into `j`: for
+/// column `k` the step is `h = 10⁻⁶ · max(|x_k|, 1)` and the column
+/// `(F(x + h e_k) − F(x − h e_k)) / 2h`, with an error of order `h²` in the
+/// third derivative against the round-off `ε |F| / h`. The one difference
+/// quotient of the analyses: the default [`Problem::jacobian`], and a
+/// problem whose columns are analytic but for a parameter's.
+pub fn difference_columns<P: Problem + ?Sized>(
     problem: &P,
     x: &[f64],
-    k: usize,
+    columns: std::ops::Range<usize>,
     j: &mut DMatrix<f64>,
 ) -> Result<(), EvalError> {
     let n = problem.equations();
     let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
     let mut xp = x.to_vec();
-    let h = 1e-6 * x[k].abs().max(1.0);
-    xp[k] = x[k] + h;
-    problem.residual(&xp, &mut rp)?;
-    xp[k] = x[k] - h;
-    problem.residual(&xp, &mut rm)?;
-    for i in 0..n {
-        j[(i, k)] = (rp[i] - rm[i]) / (2.0 * h);
+    for k in columns {
+        let h = 1e-6 * x[k].abs().max(1.0);
+        xp[k] = x[k] + h;
+        problem.residual(&xp, &mut rp)?;
+        xp[k] = x[k] - h;
+        problem.residual(&xp, &mut rm)?;
+        xp[k] = x[k];
+        for i in 0..n {
+            j[(i, k)] = (rp[i] - rm[i]) / (2.0 * h);
+        }
     }
     Ok(())
 }

@@ -80,8 +80,8 @@ pub enum AnalysisError {
     Variant {
         /// The variant, as written.
         variant: String,
-        /// Why not.
-        source: BackendError,
+        /// Why not (boxed: it keeps every `Result<_, AnalysisError>` small).
+        source: Box<BackendError>,
     },
     /// Any other inconsistency of the inputs (sizes that do not match, a
     /// model the analysis does not apply to), said in words.

@@ -1,6 +1,6 @@
 //! Continuation problems over a limb's static torque balance `r(θ; a) = 0`.
 
-use crate::continuation::{Problem, difference_column};
+use crate::continuation::{Problem, difference_columns};
 use nalgebra::DMatrix;
 use std::cell::RefCell;
 use trilimb_backends::scenario::{ModelFamily, Scenario};
@@ -217,7 +217,7 @@ impl Problem for FieldPath {
         })?;
         let mut j = DMatrix::zeros(n, n + 1);
         j.view_mut((0, 0), (n, n)).copy_from(&jac);
-        difference_column(self, x, n, &mut j)?;
+        difference_columns(self, x, n..n + 1, &mut j)?;
         Ok(j)
     }
 }

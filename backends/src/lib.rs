@@ -84,8 +84,9 @@ pub enum BackendError {
     Scenario {
         /// The file, and line and column where known.
         location: String,
-        /// What is wrong, and in which field.
-        problem: scenario::FieldError,
+        /// What is wrong, and in which field (boxed: it keeps every
+        /// `Result<_, BackendError>` small).
+        problem: Box<scenario::FieldError>,
     },
     /// A scenario file could not be read as text.
     #[error("{path}: {problem}")]

@@ -126,7 +126,7 @@ impl ModelFamily {
     ) -> Result<Self, BackendError> {
         let refuse = |problem: FieldError| BackendError::Scenario {
             location: origin.to_string(),
-            problem,
+            problem: Box::new(problem),
         };
         let mut parameters = Vec::with_capacity(paths.len());
         for path in paths {
@@ -204,7 +204,7 @@ impl ModelFamily {
         }
         raw.build().map_err(|problem| BackendError::Scenario {
             location: self.origin.clone(),
-            problem,
+            problem: Box::new(problem),
         })
     }
 }

@@ -199,12 +199,15 @@ impl Scenario {
                     .and_then(|span| keys::key_path_at(text, span.start)),
                 message: keys::shorten_literals(&e.message().trim().replace('\n', "; ")),
             };
-            BackendError::Scenario { location, problem }
+            BackendError::Scenario {
+                location,
+                problem: Box::new(problem),
+            }
         })?;
         raw.build(text, origin)
             .map_err(|problem| BackendError::Scenario {
                 location: origin.to_string(),
-                problem,
+                problem: Box::new(problem),
             })
     }
 
@@ -261,7 +264,7 @@ impl Scenario {
     pub fn field_value(&self, path: &str) -> Result<f64, BackendError> {
         let err = |problem: FieldError| BackendError::Scenario {
             location: self.origin.clone(),
-            problem,
+            problem: Box::new(problem),
         };
         let root: Value = toml::from_str(&self.text)
             .map_err(|e| err(FieldError::invalid(path, e.to_string())))?;
@@ -276,7 +279,7 @@ impl Scenario {
     pub fn with_overrides(&self, overrides: &[(&str, f64)]) -> Result<Scenario, BackendError> {
         let err = |problem: FieldError| BackendError::Scenario {
             location: self.origin.clone(),
-            problem,
+            problem: Box::new(problem),
         };
         let syntax = |message: String| err(FieldError::Syntax { key: None, message });
         let mut root: toml::Table =
