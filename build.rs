@@ -26,7 +26,7 @@ fn main() {
     println!("cargo:rustc-env=TRILIMB_GIT_DIRTY={dirty}");
     // `name@version` of the numerical crates, every version the lock holds.
     let lock = std::fs::read_to_string("Cargo.lock").unwrap_or_default();
-    let wanted = [
+    let mut wanted = vec![
         "rapier2d-f64",
         "rapier2d",
         "clarabel",
@@ -34,6 +34,10 @@ fn main() {
         "nalgebra",
         "plotters",
     ];
+    if std::env::var_os("CARGO_FEATURE_MUJOCO").is_some() {
+        mujoco_link();
+        wanted.push("mujoco-rs");
+    }
     let mut found: Vec<String> = Vec::new();
     let mut name = None;
     for line in lock.lines() {
@@ -47,4 +51,20 @@ fn main() {
     }
     found.sort();
     println!("cargo:rustc-env=TRILIMB_CRATES={}", found.join(" "));
+}
+
+/// The `mujoco` feature: the MuJoCo library scripts/setup-mujoco.sh puts in
+/// `MUJOCO_DYNAMIC_LINK_DIR` (.cargo/config.toml), found at run time
+/// through the binaries' rpath (mujoco-rs sets none).
+fn mujoco_link() {
+    println!("cargo:rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
+    let dir = std::env::var("MUJOCO_DYNAMIC_LINK_DIR").unwrap_or_default();
+    if !std::path::Path::new(&dir).join("libmujoco.so").is_file() {
+        println!(
+            "cargo::error=the `mujoco` feature needs MuJoCo 3.17.0 in {dir}: run `bash scripts/setup-mujoco.sh` first"
+        );
+        return;
+    }
+    println!("cargo:rerun-if-changed={dir}/libmujoco.so");
+    println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
 }

@@ -288,10 +288,12 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
     let exp1 = Scenario::builtin("exp1")?;
     let mut second = exp1.run("extreme")?;
     second.duration = 1.0;
-    for b in [
-        Box::new(RapierMultibody) as Box<dyn Backend>,
-        Box::new(RapierImpulse),
-    ] {
+    #[cfg_attr(not(feature = "mujoco"), allow(unused_mut))]
+    let mut fixed_step: Vec<Box<dyn Backend>> =
+        vec![Box::new(RapierMultibody), Box::new(RapierImpulse)];
+    #[cfg(feature = "mujoco")]
+    fixed_step.push(Box::new(trilimb_backends::Mujoco::default()));
+    for b in fixed_step {
         let mut steps = 1;
         let t = time_per_call(min, || {
             let r = b
@@ -399,6 +401,25 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
                 ));
             }
         }
+    }
+    // MuJoCo (RK4 at 1/240 s) on all of Exp 2, beside rapier's cost.
+    #[cfg(feature = "mujoco")]
+    {
+        let mj = trilimb_backends::Mujoco::default();
+        let t = time_best_of(if quick { 1 } else { 3 }, || {
+            runs.par_iter().for_each(|r| {
+                mj.simulate(exp2.model(), r).expect("exp2 runs");
+            });
+        });
+        m.push(measurement(
+            &format!(
+                "exp2 in full ({} runs): mujoco (rk4, dt 1/240 s)",
+                runs.len()
+            ),
+            t,
+            "s",
+            None,
+        ));
     }
     // Equilibria and continuation.
     let fig4 = Scenario::builtin("fig4")?;

@@ -298,6 +298,18 @@ struct ListRecord {
     methods: Vec<&'static str>,
     /// The method each adaptive backend uses unless told otherwise.
     default_methods: Vec<DefaultMethod>,
+    /// The optional backends, and whether this build has them.
+    optional: Vec<OptionalBackend>,
+}
+
+#[derive(Serialize)]
+struct OptionalBackend {
+    backend: &'static str,
+    in_this_build: bool,
+    /// Its own settings (`@integrator=`), with the default first.
+    settings: String,
+    /// How to build it in.
+    enable: &'static str,
 }
 
 #[derive(Serialize)]
@@ -343,6 +355,12 @@ pub fn list(json: bool) -> Result<()> {
                 })
             })
             .collect(),
+        optional: vec![OptionalBackend {
+            backend: "mujoco",
+            in_this_build: trilimb_backends::HAS_MUJOCO,
+            settings: "integrator = rk4 (default), euler, implicit, implicitfast; dt".into(),
+            enable: "bash scripts/setup-mujoco.sh, then cargo build --release --features mujoco",
+        }],
     };
     if json {
         return print_json(&rec);
@@ -367,6 +385,19 @@ pub fn list(json: bool) -> Result<()> {
     );
     for d in &rec.default_methods {
         println!("  default on {}: {}", d.backend, d.method);
+    }
+    for o in &rec.optional {
+        if o.in_this_build {
+            println!(
+                "optional backend {} (MuJoCo 3.17.0): in this build; @{}",
+                o.backend, o.settings
+            );
+        } else {
+            println!(
+                "optional backend {} (MuJoCo 3.17.0): not in this build; {}",
+                o.backend, o.enable
+            );
+        }
     }
     Ok(())
 }

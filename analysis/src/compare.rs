@@ -4,7 +4,9 @@
 //! A variant is a backend with settings: `name` or `name@key=value,…` with
 //! keys `rtol`, `atol`, `dt`, `substeps` (solver) and `ks`, `kd` (the
 //! model's joint-springs), e.g. `newton-euler@ks=0,kd=0` (the paper's
-//! drifting Appendix-A method) or `rapier-multibody@dt=0.001`.
+//! drifting Appendix-A method) or `rapier-multibody@dt=0.001`; and a
+//! backend's own settings ([`Backend::with_setting`]), such as
+//! `mujoco@integrator=euler`.
 
 use crate::postures::distinct_postures;
 use crate::{AnalysisError, PostureGroup};
@@ -60,6 +62,13 @@ impl Variant {
             let (key, value) = kv.split_once('=').ok_or_else(|| {
                 AnalysisError::Setup(format!("`{kv}` in `{spec}`: expected key=value"))
             })?;
+            if let Some(configured) = v.backend.with_setting(key, value) {
+                v.backend = configured.map_err(|source| AnalysisError::Variant {
+                    variant: spec.to_string(),
+                    source: Box::new(source),
+                })?;
+                continue;
+            }
             if key == "method" {
                 if v.backend.default_method().is_none() {
                     return Err(AnalysisError::Setup(format!(
@@ -99,8 +108,14 @@ impl Variant {
                 "ks" => ks = Some(x),
                 "kd" => kd = Some(x),
                 other => {
+                    let own: String = v
+                        .backend
+                        .variant_settings()
+                        .iter()
+                        .map(|k| format!(", {k}"))
+                        .collect();
                     return Err(AnalysisError::Setup(format!(
-                        "`{other}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd)"
+                        "`{other}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd{own})"
                     )));
                 }
             }

@@ -30,6 +30,8 @@
 mod dynamics;
 mod integrate;
 pub mod model;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 mod newton_euler;
 mod rapier;
 mod record;
@@ -42,6 +44,8 @@ mod solver;
 mod trajectory;
 
 pub use model::{BaseAnchor, LimbModel, Link};
+#[cfg(feature = "mujoco")]
+pub use mujoco::Mujoco;
 pub use newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
 pub use rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
 pub use reduced::{Linearization, Reduced, ReducedEquations};
@@ -184,6 +188,21 @@ pub trait Backend: Send + Sync {
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate(model)
     }
+    /// This backend with one of its own settings changed: a `compare`
+    /// variant's `@key=value` for a key the backend has beyond the solver
+    /// settings (MuJoCo's `integrator`). `None` if it has no setting `key`;
+    /// `Some(Err)` if `value` is not one it takes.
+    fn with_setting(
+        &self,
+        _key: &str,
+        _value: &str,
+    ) -> Option<Result<Box<dyn Backend>, BackendError>> {
+        None
+    }
+    /// The keys [`Backend::with_setting`] takes, for error messages.
+    fn variant_settings(&self) -> &'static [&'static str] {
+        &[]
+    }
 }
 
 /// Every backend, in the order reports list them (the reference first).
@@ -193,7 +212,28 @@ pub fn all_backends() -> Vec<Box<dyn Backend>> {
         Box::new(NewtonEuler::default()),
         Box::new(RapierMultibody),
         Box::new(RapierImpulse),
+        #[cfg(feature = "mujoco")]
+        Box::new(Mujoco::default()),
     ]
+}
+
+/// Whether this build has the MuJoCo backend (cargo feature `mujoco`).
+pub const HAS_MUJOCO: bool = cfg!(feature = "mujoco");
+
+/// The variants of the optional backends this build has, which a default
+/// comparison adds to a scenario's own `[compare]` list: MuJoCo's four
+/// integrators with the `mujoco` feature, none without.
+pub fn optional_variants() -> &'static [&'static str] {
+    if HAS_MUJOCO {
+        &[
+            "mujoco",
+            "mujoco@integrator=euler",
+            "mujoco@integrator=implicit",
+            "mujoco@integrator=implicitfast",
+        ]
+    } else {
+        &[]
+    }
 }
 
 /// The backend with CLI name `name`.

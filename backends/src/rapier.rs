@@ -250,9 +250,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, 
     let drive = MuscleDrive::new(model);
     let mut states = crate::reduced::initial_muscle_state(&drive, run);
     let mut chain = build(model, &run.initial, joints, run)?;
-    // Steps that divide the sampling interval.
-    let per_sample = (run.sample_interval / run.solver.dt).ceil().max(1.0);
-    let dt = run.sample_interval / per_sample;
+    let dt = crate::run::fixed_dt(run);
     let has_gaps = joints == Joints::Impulse;
     let mut rec = Recorder::new(n, has_gaps, run.store_every);
     let mut obs = Observation::new(n, has_gaps);
@@ -287,12 +285,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, 
         while t < t1 - 1e-12 * t1.max(1.0) {
             let sample_t = (next_sample as f64 * run.sample_interval).min(end);
             let target = sample_t.min(t1);
-            let h = (target - t).min(dt);
-            let h = if target - (t + h) < 1e-9 * dt {
-                target - t
-            } else {
-                h
-            };
+            let (h, t_after) = crate::run::fixed_step(t, target, dt);
             let snap = chain.snapshot();
             if !snap.finite() {
                 status = RunStatus::StepSizeUnderflow { t };
@@ -342,11 +335,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, 
             chain.world.integration_parameters.dt = h as Real;
             chain.world.step();
             steps += 1;
-            t = if (target - (t + h)).abs() <= 1e-9 * dt {
-                target
-            } else {
-                t + h
-            };
+            t = t_after;
             if t == sample_t {
                 let snap = chain.snapshot();
                 if !snap.finite() {

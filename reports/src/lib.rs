@@ -15,6 +15,7 @@
 mod basins;
 mod crosscheck;
 mod html;
+mod mujoco;
 mod paper;
 mod plot;
 mod precision;
@@ -150,7 +151,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 16] = [
+    let builders: [(&str, Build); 17] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -164,6 +165,7 @@ pub fn generate(
         ("basins", |c, _| basins::basins(c)),
         ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),
+        ("mujoco", |c, _| mujoco::mujoco(c)),
         ("precision", |c, _| precision::precision(c)),
         ("statics", crosscheck::statics),
         ("tendon", |c, _| tendon::tendon(c)),

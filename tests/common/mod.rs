@@ -14,13 +14,18 @@ pub fn backends() -> Vec<Box<dyn Backend>> {
 /// accuracy a test may expect of it relative to the adaptive ones, declared
 /// here once: 1 for the adaptive backends (tolerance-controlled), 1e4 for
 /// rapier's first-order 1/240-s step (its Exp 1 deviation from `reduced` is
-/// about 1°, against 1e-4° for Newton–Euler).
+/// about 1°, against 1e-4° for Newton–Euler), and for MuJoCo with the
+/// `mujoco` feature.
 pub fn every_backend() -> Vec<(Box<dyn Backend>, f64)> {
     let table: Vec<(Box<dyn Backend>, f64)> = vec![
         (Box::new(Reduced), 1.0),
         (Box::new(NewtonEuler::default()), 1.0),
         (Box::new(trilimb_backends::RapierMultibody), 1e4),
         (Box::new(trilimb_backends::RapierImpulse), 1e4),
+        // MuJoCo's RK4 at 1/240 s: 0.025° on Exp 1's transient, against
+        // 4e-6° for Newton–Euler (`trilimb compare exp1`).
+        #[cfg(feature = "mujoco")]
+        (Box::new(trilimb_backends::Mujoco::default()), 1e4),
     ];
     // A new backend needs its line here.
     let names: Vec<&str> = table.iter().map(|(b, _)| b.name()).collect();

@@ -97,16 +97,25 @@ impl Runs {
     pub(crate) fn compute(ctx: &Context) -> Result<Self, ReportError> {
         let quick = ctx.options.quick;
         let exp1 = Scenario::builtin("exp1")?;
-        let exp1_cmp = run_comparison(ctx, &exp1, exp1.compare_backends())?;
+        let exp1_specs: Vec<String> = exp1
+            .compare_backends()
+            .iter()
+            .map(String::as_str)
+            .chain(trilimb_backends::optional_variants().iter().copied())
+            .map(str::to_string)
+            .collect();
+        let exp1_cmp = run_comparison(ctx, &exp1, &exp1_specs)?;
         let mut exp2 = Scenario::builtin("exp2")?;
         if quick {
             exp2 = exp2.with_postures(20);
         }
         // The backends, and the implicit methods beside the default, so
         // that the conformance grades cover them on Exp 2's postures too.
+        // MuJoCo (with the feature) at its default, RK4.
         let specs: Vec<String> = BACKENDS[1..]
             .iter()
             .chain(&EXP2_METHOD_VARIANTS)
+            .chain(trilimb_backends::optional_variants().first())
             .map(|s| s.to_string())
             .collect();
         let exp2_cmp = run_comparison(ctx, &exp2, &specs)?;
@@ -149,7 +158,7 @@ fn condition<'a>(rs: &'a [ConditionResult], name: &str) -> Option<&'a ConditionR
 }
 
 /// The least-squares slope of `y` against `x`.
-fn slope(points: &[(f64, f64)]) -> Option<f64> {
+pub(crate) fn slope(points: &[(f64, f64)]) -> Option<f64> {
     let n = points.len() as f64;
     if points.len() < 2 {
         return None;

@@ -1,0 +1,219 @@
+//! The forces MuJoCo cannot model, added in its passive-force callback
+//! `mjcb_passive`: MuJoCo calls it at the end of every `mj_passive`, that
+//! is in every forward pass — once per RK4 stage, at that stage's state and
+//! time — and the forces it adds to `qfrc_passive` enter that stage's
+//! accelerations.
+//!
+//! * The muscles: joint `i`'s opening torque `τ_i` is the generalised force
+//!   on `q_i = θ_i − π` (docs/model.md §2).
+//! * The model's damping: `−kτ ψ̇_k` on every link and `−kf v_k` at every
+//!   link's centre, mapped by the chain's Jacobian: with `ψ_k = −π/2 +
+//!   Σ_{j≤k} q_j`, the force on `q_i` is `Σ_{k≥i} (−kτ ψ̇_k + (−kf v_k) ·
+//!   ∂c_k/∂ψ_i …)`, summed over the links below joint `i`.
+//!
+//! The callback is one C function for the process; each thread's run
+//! enters a [`Scope`] naming its [`Forces`] and schedule piece, so runs on
+//! rayon's threads do not see each other's muscles.
+
+use crate::LimbModel;
+use crate::dynamics::MuscleDrive;
+use crate::schedule::Segment;
+use mujoco_rs::mujoco_c::{mjData, mjModel, mjcb_passive};
+use std::cell::{Cell, RefCell};
+use std::f64::consts::PI;
+use std::sync::Once;
+
+/// What the callback needs of one model, and its scratch space.
+pub(super) struct Forces<'m> {
+    model: &'m LimbModel,
+    drive: MuscleDrive<'m>,
+    scratch: RefCell<Scratch>,
+}
+
+struct Scratch {
+    theta: Vec<f64>,
+    omega: Vec<f64>,
+    act: Vec<[f64; 2]>,
+    tau: Vec<f64>,
+    psi: Vec<f64>,
+    psi_dot: Vec<f64>,
+    /// Per link: the centre's velocity (m/s).
+    vel: Vec<[f64; 2]>,
+}
+
+impl<'m> Forces<'m> {
+    pub(super) fn new(model: &'m LimbModel) -> Self {
+        let n = model.n();
+        Self {
+            model,
+            drive: MuscleDrive::new(model),
+            scratch: RefCell::new(Scratch {
+                theta: vec![0.0; n],
+                omega: vec![0.0; n],
+                act: vec![[0.0; 2]; n],
+                tau: vec![0.0; n],
+                psi: vec![0.0; n],
+                psi_dot: vec![0.0; n],
+                vel: vec![[0.0; 2]; n],
+            }),
+        }
+    }
+
+    /// Adds the generalised forces at joint state `(q, q̇)` and time `t`
+    /// under `seg` into `qfrc`. `Err(j)` if joint `j` is outside its
+    /// muscles' range (then nothing is added).
+    fn add(
+        &self,
+        seg: &Segment,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        qfrc: &mut [f64],
+    ) -> Result<(), usize> {
+        let s = &mut *self.scratch.borrow_mut();
+        let n = q.len();
+        for i in 0..n {
+            s.theta[i] = PI + q[i];
+            s.omega[i] = qd[i];
+        }
+        seg.at(t, &mut s.act);
+        self.drive
+            .torques(&s.theta, &s.omega, &s.act, &[], &mut s.tau, &mut [])?;
+        for (f, tau) in qfrc.iter_mut().zip(&s.tau) {
+            *f += tau;
+        }
+        let (kf, ktau) = (self.model.kf(), self.model.ktau());
+        if kf == 0.0 && ktau == 0.0 {
+            return Ok(());
+        }
+        self.model.orientations(&s.theta, &mut s.psi);
+        let mut acc = 0.0;
+        for i in 0..n {
+            acc += s.omega[i];
+            s.psi_dot[i] = acc;
+        }
+        // ∂c_k/∂ψ_j: the lever from link j's pivot to link k's centre
+        // along link j, turned by a quarter (e⊥ = (−sin ψ, cos ψ)).
+        let links = self.model.links();
+        let b = self.model.base_offset();
+        let lever = |j: usize, k: usize| -> f64 {
+            if j == k {
+                if j == 0 { -b } else { 0.5 * links[j].length }
+            } else if j == 0 {
+                0.5 * links[0].length - b
+            } else {
+                links[j].length
+            }
+        };
+        let perp = |j: usize| [-s.psi[j].sin(), s.psi[j].cos()];
+        for k in 0..n {
+            let mut v = [0.0, 0.0];
+            for j in 0..=k {
+                let (e, r) = (perp(j), lever(j, k));
+                v[0] += r * e[0] * s.psi_dot[j];
+                v[1] += r * e[1] * s.psi_dot[j];
+            }
+            s.vel[k] = v;
+        }
+        // ψ_k depends on q_i for i ≤ k, so ∂ψ_j/∂q_i = 1 for j ≥ i.
+        for (i, out) in qfrc.iter_mut().enumerate() {
+            let mut f = 0.0;
+            for k in i..n {
+                f -= ktau * s.psi_dot[k];
+                if kf != 0.0 {
+                    for j in i..=k {
+                        let (e, r) = (perp(j), lever(j, k));
+                        f -= kf * (s.vel[k][0] * r * e[0] + s.vel[k][1] * r * e[1]);
+                    }
+                }
+            }
+            *out += f;
+        }
+        Ok(())
+    }
+}
+
+/// The run a thread is stepping: its forces, its piece of the schedule, and
+/// the first joint a stage found out of range.
+struct Context {
+    forces: *const Forces<'static>,
+    seg: *const Segment,
+    out_of_range: Cell<Option<usize>>,
+}
+
+thread_local! {
+    static CURRENT: Cell<*const Context> = const { Cell::new(std::ptr::null()) };
+}
+
+/// This thread's run, while it steps one piece of the schedule: the
+/// callback reads it; dropping it ends it.
+pub(super) struct Scope<'a> {
+    context: Box<Context>,
+    previous: *const Context,
+    _borrows: std::marker::PhantomData<(&'a Forces<'a>, &'a Segment)>,
+}
+
+impl<'a> Scope<'a> {
+    /// Makes `forces` under `seg` this thread's run (and installs the
+    /// callback, once per process).
+    pub(super) fn enter(forces: &'a Forces<'a>, seg: &'a Segment) -> Self {
+        static INSTALL: Once = Once::new();
+        INSTALL.call_once(|| {
+            // SAFETY: set once, before any step of any thread that uses it;
+            // the callback only reads this thread's context.
+            unsafe { mjcb_passive = Some(passive) };
+        });
+        let context = Box::new(Context {
+            forces: (forces as *const Forces<'a>).cast(),
+            seg,
+            out_of_range: Cell::new(None),
+        });
+        let previous = CURRENT.with(|c| c.replace(&*context));
+        Self {
+            context,
+            previous,
+            _borrows: std::marker::PhantomData,
+        }
+    }
+
+    /// Forgets a joint found out of range (before a step).
+    pub(super) fn clear(&self) {
+        self.context.out_of_range.set(None);
+    }
+
+    /// The first joint a stage of the last step found out of its range.
+    pub(super) fn out_of_range(&self) -> Option<usize> {
+        self.context.out_of_range.get()
+    }
+}
+
+impl Drop for Scope<'_> {
+    fn drop(&mut self) {
+        CURRENT.with(|c| c.set(self.previous));
+    }
+}
+
+/// `mjcb_passive`: adds this thread's run's forces to `qfrc_passive`.
+unsafe extern "C" fn passive(m: *const mjModel, d: *mut mjData) {
+    let Some(context) = CURRENT.with(|c| unsafe { c.get().as_ref() }) else {
+        // Not one of trilimb's runs: add nothing.
+        return;
+    };
+    // SAFETY: MuJoCo passes a valid model and data; the chain has
+    // nq = nv = n; the context outlives the step that calls this.
+    let (m, d) = unsafe { (&*m, &mut *d) };
+    let n = m.nv as usize;
+    let (q, qd, qfrc) = unsafe {
+        (
+            std::slice::from_raw_parts(d.qpos, n),
+            std::slice::from_raw_parts(d.qvel, n),
+            std::slice::from_raw_parts_mut(d.qfrc_passive, n),
+        )
+    };
+    let (forces, seg) = unsafe { (&*context.forces, &*context.seg) };
+    if let Err(j) = forces.add(seg, d.time, q, qd, qfrc)
+        && context.out_of_range.get().is_none()
+    {
+        context.out_of_range.set(Some(j));
+    }
+}

@@ -1,0 +1,302 @@
+//! `mujoco`: the limb in MuJoCo 3.17 (through mujoco-rs 7.0, feature
+//! `mujoco`), integrated by one of MuJoCo's integrators
+//! (`mujoco@integrator=rk4|euler|implicit|implicitfast`, RK4 by default) at
+//! the run's fixed step `dt` (docs/backends.md).
+//!
+//! The model is generated from the [`LimbModel`] (`xml.rs`): a planar chain
+//! of hinges with the exact masses and inertias, gravity, and no contacts,
+//! limits or MuJoCo damping. The muscle torques, and the model's `kf`, `kτ`
+//! damping, are generalised forces added by MuJoCo's passive-force callback
+//! (`callback.rs`), which MuJoCo calls in every forward pass — once per
+//! stage of RK4 — so the torques see each stage's state and time, not the
+//! state at the step's start (as `qfrc_applied` would hold them).
+//!
+//! As on every backend, a run that reaches a muscle's range ends with
+//! `joint_limit`; a state MuJoCo finds diverging (its bad-`qpos`, `qvel` or
+//! `qacc` warnings, after which it resets the state) ends the run with
+//! `step_size_underflow`, as a non-finite state does on rapier. Muscles
+//! with internal state (Hill fibres, activation dynamics) are refused.
+
+mod callback;
+mod xml;
+
+pub use xml::Integrator;
+
+use crate::record::{Observation, Recorder};
+use crate::{
+    Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
+};
+use callback::{Forces, Scope};
+use mujoco_rs::mujoco_c::{mj_deleteData, mj_makeData, mj_step, mjData, mjModel, mjtWarning};
+use mujoco_rs::wrappers::MjModel;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// The MuJoCo library trilimb binds (and the wheel scripts/setup-mujoco.sh
+/// installs).
+pub const MUJOCO_VERSION: &str = "3.17.0";
+
+/// The MuJoCo backend with one of its integrators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Mujoco {
+    /// The integrator (RK4 by default).
+    pub integrator: Integrator,
+}
+
+impl Default for Mujoco {
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::Rk4,
+        }
+    }
+}
+
+impl Backend for Mujoco {
+    fn name(&self) -> &'static str {
+        "mujoco"
+    }
+
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        self.check(model, run)?;
+        simulate(model, run, self.integrator)
+    }
+
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        run.validate_fixed_step(model)?;
+        if model.muscle_state_layout().0 > 0 {
+            return Err(BackendError::Setup(
+                "mujoco: muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use reduced or newton-euler".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn with_setting(
+        &self,
+        key: &str,
+        value: &str,
+    ) -> Option<Result<Box<dyn Backend>, BackendError>> {
+        (key == "integrator").then(|| match value.parse::<Integrator>() {
+            Ok(integrator) => Ok(Box::new(Mujoco { integrator }) as Box<dyn Backend>),
+            Err(()) => Err(BackendError::Setup(format!(
+                "mujoco: unknown integrator `{value}` (known: {})",
+                Integrator::names()
+            ))),
+        })
+    }
+
+    fn variant_settings(&self) -> &'static [&'static str] {
+        &["integrator"]
+    }
+}
+
+/// A compiled model and its data, stepped through MuJoCo's C API: the data
+/// is made from, and always used with, the model it owns.
+struct Sim {
+    model: MjModel,
+    data: *mut mjData,
+}
+
+impl Sim {
+    fn new(model: &LimbModel, dt: f64, integrator: Integrator) -> Result<Self, BackendError> {
+        let text = xml::mjcf(model, dt, integrator);
+        let model = MjModel::from_xml_string(&text)
+            .map_err(|e| BackendError::Setup(format!("mujoco refused the limb's model: {e}")))?;
+        // SAFETY: the model is valid; the data is deleted in `drop`.
+        let data = unsafe { mj_makeData(model.ffi()) };
+        if data.is_null() {
+            return Err(BackendError::Setup(
+                "mujoco could not allocate the model's data".into(),
+            ));
+        }
+        Ok(Self { model, data })
+    }
+
+    fn m(&self) -> *const mjModel {
+        self.model.ffi()
+    }
+
+    /// The joint angles and rates into `theta`, `omega`.
+    fn joints(&self, theta: &mut [f64], omega: &mut [f64]) {
+        // SAFETY: qpos and qvel hold nq = nv = n values.
+        let d = unsafe { &*self.data };
+        for i in 0..theta.len() {
+            theta[i] = PI + unsafe { *d.qpos.add(i) };
+            omega[i] = unsafe { *d.qvel.add(i) };
+        }
+    }
+
+    fn set_state(&mut self, theta: &[f64], omega: &[f64]) {
+        // SAFETY: as in `joints`.
+        let d = unsafe { &mut *self.data };
+        for i in 0..theta.len() {
+            unsafe {
+                *d.qpos.add(i) = theta[i] - PI;
+                *d.qvel.add(i) = omega[i];
+            }
+        }
+    }
+
+    fn set_timestep(&mut self, h: f64) {
+        // SAFETY: only the option struct changes, between steps; nothing
+        // else holds a reference into the model.
+        unsafe { self.model.ffi_mut().opt.timestep = h };
+    }
+
+    /// How many times MuJoCo found a diverging state (and reset it).
+    fn divergences(&self) -> i32 {
+        // SAFETY: the data is valid.
+        let w = unsafe { &(*self.data).warning };
+        [
+            mjtWarning::mjWARN_BADQPOS,
+            mjtWarning::mjWARN_BADQVEL,
+            mjtWarning::mjWARN_BADQACC,
+        ]
+        .iter()
+        .map(|k| w[*k as usize].number)
+        .sum()
+    }
+
+    fn step(&mut self) {
+        // SAFETY: model and data belong together.
+        unsafe { mj_step(self.m(), self.data) }
+    }
+
+    fn set_time(&mut self, t: f64) {
+        // SAFETY: the data is valid.
+        unsafe { (*self.data).time = t }
+    }
+}
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        // SAFETY: made by mj_makeData, deleted once.
+        unsafe { mj_deleteData(self.data) }
+    }
+}
+
+fn simulate(
+    model: &LimbModel,
+    run: &Run,
+    integrator: Integrator,
+) -> Result<Trajectory, BackendError> {
+    let start = Instant::now();
+    let n = model.n();
+    let dt = crate::run::fixed_dt(run);
+    let mut sim = Sim::new(model, dt, integrator)?;
+    let equations = ReducedEquations::new(model);
+    let mut rec = Recorder::new(n, false, run.store_every);
+    let mut obs = Observation::new(n, false);
+    let mut y = vec![0.0; 2 * n];
+    let mut joint = vec![0.0; 2 * n];
+    let mut theta = vec![0.0; n];
+    let mut omega = vec![0.0; n];
+    let mut sample = |rec: &mut Recorder, t: f64, theta: &[f64], omega: &[f64], last: bool| {
+        y[..n].copy_from_slice(theta);
+        y[n..].copy_from_slice(omega);
+        crate::integrate::Dynamics::observe(&equations, &y, &mut obs);
+        rec.record(t, &obs, last);
+    };
+    let mut status = RunStatus::Finished;
+    let mut steps: u64 = 0;
+    let mut t = 0.0;
+    sim.set_state(&run.initial.theta, &run.initial.omega);
+    sample(&mut rec, 0.0, &run.initial.theta, &run.initial.omega, false);
+    // The last state found inside every joint's range: (t, θ, ω).
+    let mut inside = (0.0, run.initial.theta.clone(), run.initial.omega.clone());
+    let mut next_sample = 1u64;
+    let end = run.duration;
+    let forces = Forces::new(model);
+    'segments: for seg in run.activation.segments() {
+        if seg.t0 >= end {
+            break;
+        }
+        let t1 = seg.t1.min(end);
+        // The callback's torques, for this piece of the schedule.
+        let scope = Scope::enter(&forces, &seg);
+        while t < t1 - 1e-12 * t1.max(1.0) {
+            let sample_t = (next_sample as f64 * run.sample_interval).min(end);
+            let target = sample_t.min(t1);
+            let (h, t_next) = crate::run::fixed_step(t, target, dt);
+            sim.joints(&mut theta, &mut omega);
+            if let (Some(stop), true) = (run.stop.as_deref(), steps > 0) {
+                joint[..n].copy_from_slice(&theta);
+                joint[n..].copy_from_slice(&omega);
+                if let Some(region) = stop.region_containing(&joint) {
+                    status = RunStatus::Settled { t, region };
+                    break 'segments;
+                }
+            }
+            inside = (t, theta.clone(), omega.clone());
+            sim.set_timestep(h);
+            sim.set_time(t);
+            let diverged = sim.divergences();
+            scope.clear();
+            sim.step();
+            steps += 1;
+            sim.joints(&mut theta, &mut omega);
+            let out_of_range = scope
+                .out_of_range()
+                .or_else(|| model.first_joint_out_of_range(&theta));
+            if let Some(j) = out_of_range {
+                // Put the crossing where the joint angle, linear over the
+                // step, meets the limit (the step's start if a stage
+                // crossed it and the end came back).
+                let (lo, hi) = model.joints()[j].joint_range();
+                let (before, now) = (inside.1[j], theta[j]);
+                let limit = if now <= lo { lo } else { hi };
+                let f = if (lo..=hi).contains(&now) {
+                    0.0
+                } else {
+                    ((before - limit) / (before - now)).clamp(0.0, 1.0)
+                };
+                status = RunStatus::JointLimit {
+                    t: t + f * (t_next - t),
+                    joint: j,
+                };
+                break 'segments;
+            }
+            if sim.divergences() > diverged || !theta.iter().chain(&omega).all(|x| x.is_finite()) {
+                status = RunStatus::StepSizeUnderflow { t };
+                break 'segments;
+            }
+            t = t_next;
+            if t == sample_t {
+                sample(&mut rec, t, &theta, &omega, t >= end);
+                next_sample += 1;
+            }
+        }
+    }
+    let (theta, omega) = match status {
+        RunStatus::Finished => (theta, omega),
+        RunStatus::JointLimit { .. } | RunStatus::StepSizeUnderflow { .. } => {
+            let (t_in, th, om) = inside;
+            if rec.last_time().is_some_and(|l| l < t_in) {
+                sample(&mut rec, t_in, &th, &om, true);
+            }
+            (th, om)
+        }
+        _ => {
+            if rec.last_time().is_some_and(|l| l < t) {
+                sample(&mut rec, t, &theta, &omega, true);
+            }
+            (theta, omega)
+        }
+    };
+    let mut traj = rec.finish();
+    traj.final_state = LimbState {
+        theta,
+        omega,
+        muscle_state: Vec::new(),
+    };
+    traj.status = status;
+    let stages = if integrator == Integrator::Rk4 { 4 } else { 1 };
+    traj.cost = Cost {
+        rhs_evals: stages * steps,
+        steps,
+        rejected: 0,
+        jacobians: 0,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    Ok(traj)
+}

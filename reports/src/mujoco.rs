@@ -1,0 +1,435 @@
+//! "MuJoCo": the limb in the engine most of this field's users pick, against
+//! the reduced reference — each integrator's agreement on Exp 1 and its
+//! order from a time-step study, passive energy, Exp 2's postures and
+//! basins, and the cost beside the other backends. Built with the `mujoco`
+//! feature; without it the section says how to enable it.
+
+use crate::{Context, ReportError, Section};
+
+/// The commands that enable the section.
+const ENABLE: &str =
+    "bash scripts/setup-mujoco.sh && cargo run --release --features mujoco -- report";
+
+/// The section.
+pub(crate) fn mujoco(ctx: &Context) -> Result<Section, ReportError> {
+    #[cfg(feature = "mujoco")]
+    {
+        with_mujoco::section(ctx)
+    }
+    #[cfg(not(feature = "mujoco"))]
+    {
+        let _ = ctx;
+        Ok(Section {
+            key: "mujoco",
+            title: "MuJoCo".into(),
+            html: crate::html::para(&format!(
+                "This binary was built without the optional MuJoCo backend. To add MuJoCo 3.17 (RK4, Euler, implicit and implicitfast) to every cross-check and this section: `{ENABLE}`."
+            )),
+            figures: vec![],
+            results: serde_json::json!({ "available": false, "enable": ENABLE }),
+        })
+    }
+}
+
+#[cfg(feature = "mujoco")]
+mod with_mujoco {
+    use super::ENABLE;
+    use crate::html::{self, esc};
+    use crate::plot::{Axis, LinePanel, LinePanels, save};
+    use crate::{Context, FigureFile, ReportError, Section, rounded};
+    use plotters::prelude::*;
+    use serde::Serialize;
+    use trilimb_analysis::basins::{BasinSettings, Basins};
+    use trilimb_analysis::compare::{Variant, compare};
+    use trilimb_backends::mujoco::{Integrator, MUJOCO_VERSION, Mujoco};
+    use trilimb_backends::scenario::Scenario;
+    use trilimb_backends::{Backend, Reduced, Trajectory, all_backends};
+
+    /// Steps of the time-step study (s).
+    const STUDY_DT: [f64; 5] = [8e-3, 4e-3, 2e-3, 1e-3, 5e-4];
+
+    /// One integrator's agreement with `reduced` on Exp 1 at `dt = 1e-3`.
+    #[derive(Debug, Serialize)]
+    struct Agreement {
+        integrator: Integrator,
+        /// Worst final-posture difference over the conditions (°).
+        #[serde(serialize_with = "rounded::value")]
+        final_dev_deg: f64,
+        /// Worst difference over the transient (°).
+        #[serde(serialize_with = "rounded::value")]
+        max_dev_deg: f64,
+    }
+
+    /// One integrator's time-step study.
+    #[derive(Debug, Serialize)]
+    struct StepStudy {
+        integrator: Integrator,
+        dt: Vec<f64>,
+        /// Exp 1 strong over 2 s: the largest joint-angle error against a
+        /// tight reduced run (°), per step.
+        #[serde(serialize_with = "rounded::options")]
+        error_deg: Vec<Option<f64>>,
+        /// The fitted order: the slope of log error against log dt.
+        #[serde(serialize_with = "rounded::option")]
+        order: Option<f64>,
+        /// Fig 3's passive joint over 100 s: the largest energy error over
+        /// the initial energy, per step.
+        #[serde(serialize_with = "rounded::options")]
+        passive_energy_rel: Vec<Option<f64>>,
+    }
+
+    /// Exp 2 on MuJoCo RK4 at its default step.
+    #[derive(Debug, Serialize)]
+    struct Exp2 {
+        condition: String,
+        distinct_postures: usize,
+        group_sizes: Vec<usize>,
+        #[serde(serialize_with = "rounded::value")]
+        same_as_reference: f64,
+    }
+
+    /// One outcome's Monte-Carlo share on two backends.
+    #[derive(Debug, Serialize)]
+    struct BasinShare {
+        outcome: String,
+        #[serde(serialize_with = "rounded::value")]
+        reduced: f64,
+        #[serde(serialize_with = "rounded::value")]
+        mujoco: f64,
+    }
+
+    /// What one Exp 1 run costs on a backend.
+    #[derive(Debug, Serialize)]
+    struct CostRow {
+        backend: String,
+        #[serde(serialize_with = "rounded::value")]
+        wall_ms_per_run: f64,
+        steps_per_run: u64,
+    }
+
+    /// The section's results: `results.json`'s `mujoco`.
+    #[derive(Debug, Serialize)]
+    struct MujocoResults {
+        available: bool,
+        mujoco: &'static str,
+        enable: &'static str,
+        exp1_agreement: Vec<Agreement>,
+        step_study: Vec<StepStudy>,
+        exp2: Vec<Exp2>,
+        basin_samples: usize,
+        basin_shares: Vec<BasinShare>,
+        /// Wall times vary from run to run: in `timings.json`, not here.
+        #[serde(skip)]
+        cost: Vec<CostRow>,
+    }
+
+    fn mj(integrator: Integrator) -> Mujoco {
+        Mujoco { integrator }
+    }
+
+    fn max_dev(a: &Trajectory, b: &Trajectory) -> f64 {
+        a.theta
+            .iter()
+            .zip(&b.theta)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+            .to_degrees()
+    }
+
+    fn compute(ctx: &Context) -> Result<MujocoResults, ReportError> {
+        let quick = ctx.options.quick;
+        let exp1 = Scenario::builtin("exp1")?;
+        // Exp 1 at dt = 1 ms, every integrator, every condition.
+        let mut exp1_agreement = Vec::new();
+        for integrator in Integrator::ALL {
+            let (mut fin, mut max) = (0.0f64, 0.0f64);
+            for c in exp1.conditions() {
+                let mut run = exp1.run(&c.name)?;
+                run.solver.dt = 1e-3;
+                let r = Reduced.simulate(exp1.model(), &run)?;
+                let m = mj(integrator).simulate(exp1.model(), &run)?;
+                for (x, y) in m.final_state.theta.iter().zip(&r.final_state.theta) {
+                    fin = fin.max((x - y).abs().to_degrees());
+                }
+                max = max.max(max_dev(&m, &r));
+            }
+            exp1_agreement.push(Agreement {
+                integrator,
+                final_dev_deg: fin,
+                max_dev_deg: max,
+            });
+        }
+        // The time-step study.
+        let mut strong = exp1.run("strong")?;
+        strong.duration = 2.0;
+        strong.solver.rtol = 1e-12;
+        strong.solver.atol = 1e-14;
+        let reference = Reduced.simulate(exp1.model(), &strong)?;
+        let fig3 = Scenario::builtin("fig3")?;
+        let mut passive = fig3.run("a0")?;
+        passive.duration = if quick { 20.0 } else { 100.0 };
+        passive.initial.theta = vec![2.2];
+        let dts: &[f64] = if quick { &STUDY_DT[..3] } else { &STUDY_DT };
+        let mut step_study = Vec::new();
+        for integrator in Integrator::ALL {
+            let mut error_deg = Vec::new();
+            let mut passive_energy_rel = Vec::new();
+            for &dt in dts {
+                let mut r = strong.clone();
+                r.solver.dt = dt;
+                let t = mj(integrator).simulate(exp1.model(), &r)?;
+                error_deg.push(t.status.is_finished().then(|| max_dev(&t, &reference)));
+                let mut p = passive.clone();
+                p.solver.dt = dt;
+                let t = mj(integrator).simulate(fig3.model(), &p)?;
+                let d = &t.diagnostics;
+                passive_energy_rel.push(
+                    t.status
+                        .is_finished()
+                        .then(|| d.max_energy_error / d.initial_energy.abs()),
+                );
+            }
+            let points: Vec<(f64, f64)> = dts
+                .iter()
+                .zip(&error_deg)
+                .filter_map(|(dt, e)| e.filter(|e| *e > 0.0).map(|e| (dt.log10(), e.log10())))
+                .collect();
+            step_study.push(StepStudy {
+                integrator,
+                dt: dts.to_vec(),
+                error_deg,
+                order: crate::crosscheck::slope(&points),
+                passive_energy_rel,
+            });
+        }
+        // Exp 2's postures on RK4 at the default step.
+        let mut exp2 = Scenario::builtin("exp2")?;
+        if quick {
+            exp2 = exp2.with_postures(20);
+        }
+        let cmp = compare(&exp2, &[Variant::parse("mujoco")?], &|| {})?;
+        let exp2_results = cmp
+            .variants
+            .iter()
+            .find(|(n, _)| n == "mujoco")
+            .map(|(_, r)| r.as_slice())
+            .unwrap_or_default()
+            .iter()
+            .map(|r| Exp2 {
+                condition: r.condition.clone(),
+                distinct_postures: r.distinct.len(),
+                group_sizes: r.distinct.iter().map(|g| g.members.len()).collect(),
+                same_as_reference: r.same_as_reference,
+            })
+            .collect();
+        // Exp 2 extreme's basins, Monte Carlo on both backends.
+        let samples = if quick { 100 } else { 2000 };
+        let act = exp2.condition("extreme")?.schedule.at(0.0);
+        let settings = BasinSettings::default();
+        let tick = |_: usize| {};
+        let on = |b: &dyn Backend| -> Result<Vec<(String, f64)>, ReportError> {
+            let basins = Basins::new(exp2.model(), b, &act, &settings)?;
+            let mc = basins.monte_carlo(samples, 1, &tick)?;
+            Ok(mc
+                .shares
+                .iter()
+                .map(|s| (s.outcome.label(), s.share))
+                .collect())
+        };
+        let (r, m) = (on(&Reduced)?, on(&Mujoco::default())?);
+        let basin_shares = r
+            .iter()
+            .zip(&m)
+            .filter(|(a, b)| a.1 > 0.0 || b.1 > 0.0)
+            .map(|(a, b)| BasinShare {
+                outcome: a.0.clone(),
+                reduced: a.1,
+                mujoco: b.1,
+            })
+            .collect();
+        // Cost: one Exp 1 run per backend and integrator.
+        let run = exp1.run("extreme")?;
+        let mut cost = Vec::new();
+        let mut backends: Vec<(String, Box<dyn Backend>)> = all_backends()
+            .into_iter()
+            .filter(|b| b.name() != "mujoco")
+            .map(|b| (b.name().to_string(), b))
+            .collect();
+        for i in Integrator::ALL {
+            backends.push((format!("mujoco@integrator={i}"), Box::new(mj(i))));
+        }
+        for (name, b) in &backends {
+            let t = b.simulate(exp1.model(), &run)?;
+            ctx.time(format!("mujoco.cost.{name}"), t.cost.wall_s);
+            cost.push(CostRow {
+                backend: name.clone(),
+                wall_ms_per_run: 1e3 * t.cost.wall_s,
+                steps_per_run: t.cost.steps,
+            });
+        }
+        Ok(MujocoResults {
+            available: true,
+            mujoco: MUJOCO_VERSION,
+            enable: ENABLE,
+            exp1_agreement,
+            step_study,
+            exp2: exp2_results,
+            basin_samples: samples,
+            basin_shares,
+            cost,
+        })
+    }
+
+    fn figure(r: &MujocoResults) -> LinePanels {
+        let series = |f: &dyn Fn(&StepStudy) -> &Vec<Option<f64>>| {
+            r.step_study
+                .iter()
+                .map(|s| {
+                    let points =
+                        s.dt.iter()
+                            .zip(f(s))
+                            .filter_map(|(dt, e)| {
+                                e.filter(|e| *e > 0.0).map(|e| (dt.log10(), e.log10()))
+                            })
+                            .collect();
+                    (s.integrator.to_string(), points)
+                })
+                .collect()
+        };
+        LinePanels(vec![
+            LinePanel {
+                title: "A: Exp 1 (strong, 2 s): error against the reference".into(),
+                labels: ("time step dt (s)", "largest joint-angle error (°)"),
+                series: series(&|s| &s.error_deg),
+                levels: vec![],
+                levels_match_series: false,
+                markers: true,
+                axes: (Axis::Log10, Axis::Log10),
+                legend_at: SeriesLabelPosition::LowerRight,
+            },
+            LinePanel {
+                title: "B: Fig 3's passive joint: energy error".into(),
+                labels: ("time step dt (s)", "max |ΔE| / E₀"),
+                series: series(&|s| &s.passive_energy_rel),
+                levels: vec![],
+                levels_match_series: false,
+                markers: true,
+                axes: (Axis::Log10, Axis::Log10),
+                legend_at: SeriesLabelPosition::LowerRight,
+            },
+        ])
+    }
+
+    fn page(r: &MujocoResults, f: &FigureFile) -> String {
+        let mut h = html::para(&format!(
+            "The limb in MuJoCo {} (mujoco-rs 7.0): a planar chain of hinges with the exact masses and inertias, no contacts, limits or MuJoCo damping. The muscles are the same models as on every backend; their torques are added in MuJoCo's passive-force callback, which MuJoCo calls in every forward pass — once per RK4 stage — so that they follow each stage's state. (Held over the step, as through qfrc_applied, they would make RK4 first order.) A run that reaches a muscle's range ends with joint_limit, as on every backend.",
+            r.mujoco
+        ));
+        h.push_str(&html::figure(f));
+        let rows: Vec<Vec<String>> = r
+            .exp1_agreement
+            .iter()
+            .zip(&r.step_study)
+            .map(|(a, s)| {
+                vec![
+                    esc(a.integrator.as_str()),
+                    format!("{:.2e}", a.final_dev_deg),
+                    format!("{:.2e}", a.max_dev_deg),
+                    html::opt(s.order, |o| format!("{o:.2}")),
+                    html::opt(s.passive_energy_rel.last().copied().flatten(), |e| {
+                        format!("{e:.2e}")
+                    }),
+                ]
+            })
+            .collect();
+        h.push_str(&html::table(
+            &[
+                "integrator",
+                "Exp 1 final dev at dt = 1 ms (°)",
+                "Exp 1 max dev (°)",
+                "fitted order",
+                "passive energy error, smallest dt",
+            ],
+            &rows,
+        ));
+        let rows: Vec<Vec<String>> = r
+            .exp2
+            .iter()
+            .map(|e| {
+                vec![
+                    esc(&e.condition),
+                    e.distinct_postures.to_string(),
+                    e.group_sizes
+                        .iter()
+                        .map(|g| g.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    format!("{:.3}", e.same_as_reference),
+                ]
+            })
+            .collect();
+        h.push_str(&html::table(
+            &[
+                "Exp 2 on MuJoCo RK4 (dt = 1/240 s)",
+                "distinct postures",
+                "runs per posture",
+                "same posture as reduced",
+            ],
+            &rows,
+        ));
+        let rows: Vec<Vec<String>> = r
+            .basin_shares
+            .iter()
+            .map(|s| {
+                vec![
+                    esc(&s.outcome),
+                    format!("{:.3}", s.reduced),
+                    format!("{:.3}", s.mujoco),
+                ]
+            })
+            .collect();
+        h.push_str(&html::table(
+            &[
+                &format!(
+                    "Exp 2 extreme's basins ({} Monte-Carlo samples)",
+                    r.basin_samples
+                ),
+                "share, reduced",
+                "share, MuJoCo RK4",
+            ],
+            &rows,
+        ));
+        let rows: Vec<Vec<String>> = r
+            .cost
+            .iter()
+            .map(|c| {
+                vec![
+                    esc(&c.backend),
+                    format!("{:.2}", c.wall_ms_per_run),
+                    c.steps_per_run.to_string(),
+                ]
+            })
+            .collect();
+        h.push_str(&html::table(
+            &["one Exp 1 run (10 s)", "wall (ms)", "steps"],
+            &rows,
+        ));
+        h
+    }
+
+    pub(super) fn section(ctx: &Context) -> Result<Section, ReportError> {
+        let results = compute(ctx)?;
+        let f = FigureFile::new(
+            "mujoco",
+            "MuJoCo's integrators against the reduced reference. A: the largest joint-angle error on Exp 1's strong transient (2 s) against a rtol 1e-12 reduced run, per time step; the slope is the order. B: the largest energy error of Fig 3's passive joint over the run, relative to its initial energy.",
+        );
+        save(ctx.dir, &f.name, (1300, 520), &figure(&results))?;
+        Ok(Section {
+            key: "mujoco",
+            title: "MuJoCo".into(),
+            html: page(&results, &f),
+            figures: vec![f],
+            results: crate::results_value(&results),
+        })
+    }
+}

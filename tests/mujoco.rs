@@ -1,0 +1,165 @@
+//! The MuJoCo backend (feature `mujoco`, docs/backends.md) against the
+//! reduced reference: Exp 1's postures, passive energy, Exp 2's counts, the
+//! integrators' orders, and bad settings. Run after `scripts/setup-mujoco.sh`
+//! with `cargo test --release --features mujoco --test mujoco`.
+#![cfg(feature = "mujoco")]
+
+mod common;
+
+use common::trilimb;
+use trilimb_analysis::compare::{Variant, compare};
+use trilimb_backends::mujoco::{Integrator, Mujoco};
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{Backend, Reduced, RunStatus};
+
+fn mujoco(integrator: Integrator) -> Mujoco {
+    Mujoco { integrator }
+}
+
+#[test]
+fn exp1_on_rk4_at_1ms_ends_within_five_hundredths_of_a_degree_of_reduced() {
+    let sc = Scenario::builtin("exp1").unwrap();
+    for c in sc.conditions() {
+        let mut run = sc.run(&c.name).unwrap();
+        run.solver.dt = 1e-3;
+        let reference = Reduced.simulate(sc.model(), &run).unwrap();
+        let t = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
+        assert!(t.status.is_finished(), "{}: {}", c.name, t.status);
+        let worst = t
+            .final_state
+            .theta
+            .iter()
+            .zip(&reference.final_state.theta)
+            .map(|(x, y)| (x - y).abs().to_degrees())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.05, "{}: {worst}°", c.name);
+    }
+}
+
+#[test]
+fn rk4_conserves_the_passive_joint_s_energy_over_100_s() {
+    // Fig 3's joint without activation or damping: a conservative system.
+    let sc = Scenario::builtin("fig3").unwrap();
+    let mut run = sc.run("a0").unwrap();
+    run.duration = 100.0;
+    run.solver.dt = 1e-3;
+    run.initial.theta = vec![2.2];
+    let t = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
+    assert!(t.status.is_finished(), "{}", t.status);
+    let d = &t.diagnostics;
+    let relative = d.max_energy_error / d.initial_energy.abs();
+    assert!(relative < 1e-5, "{relative:e}");
+}
+
+#[test]
+fn the_muscles_see_every_rk4_stage_so_rk4_is_fourth_order() {
+    // Halving dt on Exp 1's strong transient cuts RK4's error against the
+    // reference by about 2⁴: the torques follow each stage's state. Held
+    // over the step, as qfrc_applied would hold them, it would be 2¹.
+    let sc = Scenario::builtin("exp1").unwrap();
+    let mut run = sc.run("strong").unwrap();
+    run.duration = 2.0;
+    run.solver.rtol = 1e-12;
+    run.solver.atol = 1e-14;
+    let reference = Reduced.simulate(sc.model(), &run).unwrap();
+    let error = |dt: f64| {
+        let mut r = run.clone();
+        r.solver.dt = dt;
+        let t = mujoco(Integrator::Rk4).simulate(sc.model(), &r).unwrap();
+        common::max_angle_difference(&t, &reference)
+    };
+    let (coarse, fine) = (error(4e-3), error(2e-3));
+    let order = (coarse / fine).log2();
+    assert!(order > 3.5, "order {order} ({coarse:e} → {fine:e})");
+}
+
+#[test]
+fn exp2_gives_one_one_and_six_postures_as_reduced_does() {
+    let sc = Scenario::builtin("exp2").unwrap();
+    let variants = [Variant::parse("mujoco@integrator=rk4").unwrap()];
+    let c = compare(&sc, &variants, &|| {}).unwrap();
+    let results = &c
+        .variants
+        .iter()
+        .find(|(n, _)| n.starts_with("mujoco"))
+        .unwrap()
+        .1;
+    let counts: Vec<usize> = results.iter().map(|r| r.distinct.len()).collect();
+    assert_eq!(counts, vec![1, 1, 6]);
+    for r in results {
+        assert!(
+            r.same_as_reference >= 0.99,
+            "{}: {}",
+            r.condition,
+            r.same_as_reference
+        );
+    }
+}
+
+#[test]
+fn a_joint_limit_ends_the_run_as_on_every_backend() {
+    // Fig 3's joint released fast towards the edge of its muscles' range.
+    let sc = Scenario::builtin("fig3").unwrap();
+    let mut run = sc.run("a0").unwrap();
+    run.initial.omega = vec![50.0];
+    let r = Reduced.simulate(sc.model(), &run).unwrap();
+    let m = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
+    match (r.status, m.status) {
+        (RunStatus::JointLimit { t: a, joint: 0 }, RunStatus::JointLimit { t: b, joint: 0 }) => {
+            assert!((a - b).abs() < 2.0 * run.solver.dt, "{a} vs {b}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(m.theta.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn bad_integrators_and_steps_exit_2() {
+    for variant in [
+        "mujoco@integrator=rk5",
+        "mujoco@integrator=",
+        "mujoco@dt=0",
+        "mujoco@dt=-1e-3",
+        "mujoco@dt=nan",
+        "mujoco@method=bdf",
+    ] {
+        let (code, stdout, stderr) = trilimb(&["compare", "exp1", "--backends", variant]);
+        assert_eq!(code, 2, "{variant}: {stderr}");
+        assert!(stdout.is_empty(), "{variant}: {stdout}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{variant}: {stderr}");
+    }
+    let (code, _, stderr) = trilimb(&["compare", "exp1", "--backends", "mujoco@integrator=rk5"]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("rk4") && stderr.contains("implicitfast"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn muscles_with_state_are_refused_with_a_clear_error() {
+    let sc = Scenario::builtin("fig4-tendon").unwrap();
+    let run = sc.run(&sc.conditions()[0].name).unwrap();
+    let e = Mujoco::default().simulate(sc.model(), &run).unwrap_err();
+    assert!(e.to_string().contains("internal state"), "{e}");
+}
+
+#[test]
+fn the_model_s_link_damping_maps_to_the_joints_as_on_reduced() {
+    // kf and kτ act on every link's centre and rotation; the callback maps
+    // them through the chain's Jacobian. Exp 1 with both on, at 1 ms.
+    let sc = Scenario::builtin("exp1")
+        .unwrap()
+        .with_overrides(&[("model.kf", 0.4), ("model.ktau", 0.3)])
+        .unwrap();
+    let mut run = sc.run("medium").unwrap();
+    run.solver.dt = 1e-3;
+    let reference = Reduced.simulate(sc.model(), &run).unwrap();
+    let t = Mujoco::default().simulate(sc.model(), &run).unwrap();
+    let dev = common::max_angle_difference(&t, &reference).to_degrees();
+    assert!(dev < 1e-3, "{dev}°");
+    // And they matter: without them the transient differs by degrees.
+    let undamped = Scenario::builtin("exp1").unwrap();
+    let u = Mujoco::default().simulate(undamped.model(), &run).unwrap();
+    assert!(common::max_angle_difference(&u, &reference).to_degrees() > 0.1);
+}
