@@ -163,3 +163,70 @@ fn the_model_s_link_damping_maps_to_the_joints_as_on_reduced() {
     let u = Mujoco::default().simulate(undamped.model(), &run).unwrap();
     assert!(common::max_angle_difference(&u, &reference).to_degrees() > 0.1);
 }
+
+#[test]
+fn a_diverging_run_ends_with_a_status_and_mujoco_writes_nothing() {
+    // A feather-light segment under an enormous muscle: the accelerations
+    // pass MuJoCo's bound, it warns and would reset the state. The run must
+    // end with a status; MuJoCo's warning must not reach stdout (the JSON)
+    // nor write MUJOCO_LOG.TXT into the working directory.
+    let dir = tempfile::tempdir().unwrap();
+    let text = include_str!("../scenarios/fig3.toml")
+        .replacen("Fmax = 1.0", "Fmax = 1e9", 1)
+        .replacen("mass = 5.0", "mass = 1e-6", 1);
+    let path = dir.path().join("diverging.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args([
+            "simulate",
+            path.to_str().unwrap(),
+            "--backend",
+            "mujoco",
+            "--condition",
+            "a0.5",
+            "--json",
+        ])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is only JSON");
+    let status = v["runs"][0]["status"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    assert_ne!(status, "finished", "{v}");
+    let written: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(written, vec![std::ffi::OsString::from("diverging.toml")]);
+}
+
+#[test]
+fn mujoco_s_muscle_actuator_is_placed_as_the_voigt_muscle_is() {
+    // Fig 3's identical pair at θ = π: both muscles at their optimum
+    // (normalised length 1), where MuJoCo's force–length curve is 1 and its
+    // passive force 0. The flexor alone pulls with −r Fmax; both alike
+    // cancel; and lengthening an active muscle adds force (damping).
+    use trilimb_backends::mujoco::{ActuatorJoint, MuscleGeometry};
+    let pi = std::f64::consts::PI;
+    let r = Scenario::builtin("fig3").unwrap().model().joints()[0].moment_arm();
+    let m = MuscleGeometry {
+        x0: pi,
+        xmin: 0.4 * pi,
+        xmax: 1.6 * pi,
+        fmax: 1.0,
+    };
+    let mut joint = ActuatorJoint::new(m, m, r).unwrap();
+    assert!((joint.torque(pi, 0.0, [1.0, 0.0]) + r).abs() < 1e-12);
+    assert!((joint.torque(pi, 0.0, [0.0, 1.0]) - r).abs() < 1e-12);
+    assert!(joint.torque(pi, 0.0, [0.5, 0.5]).abs() < 1e-12);
+    let d = -(joint.torque(pi, 1e-4, [0.5, 0.5]) - joint.torque(pi, -1e-4, [0.5, 0.5])) / 2e-4;
+    assert!(d > 0.0, "{d}");
+    assert!(ActuatorJoint::new(MuscleGeometry { x0: 0.0, ..m }, m, r).is_err());
+}

@@ -53,7 +53,7 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
     all
 }
 
-const SECTIONS: [&str; 16] = [
+const SECTIONS: [&str; 17] = [
     "fig2",
     "fig3",
     "fig4",
@@ -67,6 +67,7 @@ const SECTIONS: [&str; 16] = [
     "basins",
     "conformance",
     "cost",
+    "mujoco",
     "precision",
     "statics",
     "tendon",

@@ -41,7 +41,10 @@ mod with_mujoco {
     use serde::Serialize;
     use trilimb_analysis::basins::{BasinSettings, Basins};
     use trilimb_analysis::compare::{Variant, compare};
-    use trilimb_backends::mujoco::{Integrator, MUJOCO_VERSION, Mujoco};
+    use trilimb_analysis::equilibria::joint_equilibria;
+    use trilimb_backends::mujoco::{
+        ActuatorJoint, Integrator, MUJOCO_VERSION, Mujoco, MuscleGeometry,
+    };
     use trilimb_backends::scenario::Scenario;
     use trilimb_backends::{Backend, Reduced, Trajectory, all_backends};
 
@@ -107,6 +110,39 @@ mod with_mujoco {
         steps_per_run: u64,
     }
 
+    /// Fig 3's joint at its equilibrium θ = π under co-contraction `a`:
+    /// the joint's stiffness `−∂τ/∂θ` (N·m/rad) and damping `−∂τ/∂ω`
+    /// (N·m·s/rad) with MuJoCo's muscle actuator and with the Voigt muscle.
+    #[derive(Debug, Serialize)]
+    struct ActuatorDamping {
+        a: f64,
+        #[serde(serialize_with = "rounded::value")]
+        stiffness_mujoco_muscle: f64,
+        #[serde(serialize_with = "rounded::value")]
+        damping_mujoco_muscle: f64,
+        #[serde(serialize_with = "rounded::value")]
+        stiffness_voigt: f64,
+        #[serde(serialize_with = "rounded::value")]
+        damping_voigt: f64,
+    }
+
+    /// Fig 4's asymmetric joint on MuJoCo's muscle actuator: the stable
+    /// equilibria under balanced co-contraction `a`, beside the Voigt's.
+    #[derive(Debug, Serialize)]
+    struct ActuatorStability {
+        a: f64,
+        stable_mujoco_muscle: usize,
+        stable_voigt: usize,
+    }
+
+    /// MuJoCo's own muscle on Figs 3 and 4 (beyond the paper: a finding).
+    #[derive(Debug, Serialize)]
+    struct MuscleActuatorStudy {
+        fig3_damping: Vec<ActuatorDamping>,
+        fig4_stability: Vec<ActuatorStability>,
+        finding: String,
+    }
+
     /// The section's results: `results.json`'s `mujoco`.
     #[derive(Debug, Serialize)]
     struct MujocoResults {
@@ -118,6 +154,7 @@ mod with_mujoco {
         exp2: Vec<Exp2>,
         basin_samples: usize,
         basin_shares: Vec<BasinShare>,
+        muscle_actuator: MuscleActuatorStudy,
         /// Wall times vary from run to run: in `timings.json`, not here.
         #[serde(skip)]
         cost: Vec<CostRow>,
@@ -267,6 +304,7 @@ mod with_mujoco {
                 steps_per_run: t.cost.steps,
             });
         }
+        let muscle_actuator = actuator_study()?;
         Ok(MujocoResults {
             available: true,
             mujoco: MUJOCO_VERSION,
@@ -276,7 +314,175 @@ mod with_mujoco {
             exp2: exp2_results,
             basin_samples: samples,
             basin_shares,
+            muscle_actuator,
             cost,
+        })
+    }
+
+    /// The muscle geometry of a one-joint scenario's pair, from its file:
+    /// an identical pair (`theta0`, …, the extensor reflected) or one given
+    /// per muscle.
+    fn geometry(sc: &Scenario) -> Result<[MuscleGeometry; 2], ReportError> {
+        let field = |p: &str, default: f64| sc.field_value(p).unwrap_or(default);
+        let fmax = field("muscles.Fmax", 1.0);
+        if let Ok(t0) = sc.field_value("muscles.theta0") {
+            let (lo, hi) = (
+                sc.field_value("muscles.theta_min")?,
+                sc.field_value("muscles.theta_max")?,
+            );
+            let two_pi = 2.0 * std::f64::consts::PI;
+            return Ok([
+                MuscleGeometry {
+                    x0: t0,
+                    xmin: lo,
+                    xmax: hi,
+                    fmax,
+                },
+                MuscleGeometry {
+                    x0: two_pi - t0,
+                    xmin: two_pi - hi,
+                    xmax: two_pi - lo,
+                    fmax,
+                },
+            ]);
+        }
+        let one = |m: &str| -> Result<MuscleGeometry, ReportError> {
+            Ok(MuscleGeometry {
+                x0: sc.field_value(&format!("muscles.{m}.x0"))?,
+                xmin: sc.field_value(&format!("muscles.{m}.xmin"))?,
+                xmax: sc.field_value(&format!("muscles.{m}.xmax"))?,
+                fmax: field(&format!("muscles.{m}.Fmax"), fmax),
+            })
+        };
+        Ok([one("A")?, one("B")?])
+    }
+
+    /// A joint's equilibria at rest under `act`: the sign changes of
+    /// `τ(θ, 0)` over the joint's range, refined by bisection, each with its
+    /// stiffness `−∂τ/∂θ` and damping `−∂τ/∂ω` (central differences).
+    fn actuator_equilibria(
+        joint: &mut ActuatorJoint,
+        range: (f64, f64),
+        act: [f64; 2],
+    ) -> Vec<(f64, f64, f64)> {
+        let n = 2000;
+        let (lo, hi) = (range.0 + 1e-6, range.1 - 1e-6);
+        let theta = |k: usize| lo + (hi - lo) * k as f64 / n as f64;
+        let mut out = Vec::new();
+        let mut at = |t: f64, joint: &mut ActuatorJoint| {
+            let h = 1e-6;
+            let k = -(joint.torque(t + h, 0.0, act) - joint.torque(t - h, 0.0, act)) / (2.0 * h);
+            let d = -(joint.torque(t, h, act) - joint.torque(t, -h, act)) / (2.0 * h);
+            out.push((t, k, d));
+        };
+        let mut prev = joint.torque(theta(0), 0.0, act);
+        for k in 1..=n {
+            let now = joint.torque(theta(k), 0.0, act);
+            if now == 0.0 {
+                // On a grid point (a symmetric pair's θ = π).
+                at(theta(k), joint);
+            } else if prev != 0.0 && prev.signum() != now.signum() {
+                let (mut a, mut b) = (theta(k - 1), theta(k));
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    if joint.torque(m, 0.0, act).signum() == prev.signum() {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                at(0.5 * (a + b), joint);
+            }
+            prev = now;
+        }
+        out
+    }
+
+    fn actuator_study() -> Result<MuscleActuatorStudy, ReportError> {
+        use std::f64::consts::PI;
+        let fig3 = Scenario::builtin("fig3")?;
+        let [a, b] = geometry(&fig3)?;
+        let pair = &fig3.model().joints()[0];
+        let mut joint = ActuatorJoint::new(a, b, pair.moment_arm())?;
+        let mut fig3_damping = Vec::new();
+        for level in [0.0, 0.25, 0.5] {
+            let (h, act) = (1e-6, [level, level]);
+            let k = -(joint.torque(PI + h, 0.0, act) - joint.torque(PI - h, 0.0, act)) / (2.0 * h);
+            let d = -(joint.torque(PI, h, act) - joint.torque(PI, -h, act)) / (2.0 * h);
+            let voigt = pair.torque_partials(PI, 0.0, act, [&[], &[]]);
+            fig3_damping.push(ActuatorDamping {
+                a: level,
+                stiffness_mujoco_muscle: k,
+                damping_mujoco_muscle: d,
+                stiffness_voigt: -voigt.d_theta,
+                damping_voigt: -voigt.d_omega,
+            });
+        }
+        let fig4 = Scenario::builtin("fig4")?;
+        let [a, b] = geometry(&fig4)?;
+        let pair = &fig4.model().joints()[0];
+        let mut joint = ActuatorJoint::new(a, b, pair.moment_arm())?;
+        let mut fig4_stability = Vec::new();
+        for k in 0..=20 {
+            let level = k as f64 / 20.0;
+            let eq = actuator_equilibria(&mut joint, pair.joint_range(), [level, level]);
+            let voigt = joint_equilibria(fig4.model(), &[[level, level]])?;
+            fig4_stability.push(ActuatorStability {
+                a: level,
+                // Asymptotically stable: stiff and damped.
+                stable_mujoco_muscle: eq.iter().filter(|e| e.1 > 0.0 && e.2 > 0.0).count(),
+                stable_voigt: voigt.iter().filter(|e| e.is_stable()).count(),
+            });
+        }
+        let onset = |f: &dyn Fn(&ActuatorStability) -> usize| {
+            fig4_stability.iter().find(|s| f(s) >= 2).map(|s| s.a)
+        };
+        let (m_on, v_on) = (
+            onset(&|s| s.stable_mujoco_muscle),
+            onset(&|s| s.stable_voigt),
+        );
+        let f3 = &fig3_damping;
+        let adds = f3[2].damping_mujoco_muscle > f3[0].damping_mujoco_muscle;
+        let stiff = f3
+            .iter()
+            .map(|x| x.stiffness_mujoco_muscle.abs())
+            .fold(0.0, f64::max);
+        let finding = format!(
+            "With MuJoCo's own muscle (its piecewise-quadratic force–length and force–velocity curves and its passive force, the optimum placed where the Voigt muscle's is), co-contraction {} damping on Fig 3's joint: −∂τ/∂ω at θ = π is {:.4}, {:.4} and {:.4} N·m·s/rad at a = 0, 0.25 and 0.5 (Voigt: {:.4}, {:.4}, {:.4}). But the joint has {} stiffness there: {:.2e} N·m/rad at most (Voigt: {:.4}, {:.4}, {:.4}), because MuJoCo's force–length curve is flat at its optimum and its passive force starts only beyond it, so near θ = π the joint is neutrally stable: released there, it comes to rest wherever its damping stops it. Fig 4's asymmetric optima {}: {}. MuJoCo's passive force grows past its lmax = 1.6 optimal lengths over this joint's range and dominates the active forces.",
+            if adds { "still adds" } else { "does not add" },
+            f3[0].damping_mujoco_muscle,
+            f3[1].damping_mujoco_muscle,
+            f3[2].damping_mujoco_muscle,
+            f3[0].damping_voigt,
+            f3[1].damping_voigt,
+            f3[2].damping_voigt,
+            if stiff < 1e-6 { "no" } else { "little" },
+            stiff,
+            f3[0].stiffness_voigt,
+            f3[1].stiffness_voigt,
+            f3[2].stiffness_voigt,
+            if m_on.is_some() {
+                "still make the joint bistable"
+            } else {
+                "do not make the joint bistable at any balanced co-contraction"
+            },
+            match (m_on, v_on) {
+                (Some(m), Some(v)) => format!(
+                    "two stable equilibria from a = {m:.2} on, against a = {v:.2} for the Voigt muscle (on a grid of 0.05)"
+                ),
+                (Some(m), None) => format!(
+                    "two stable equilibria from a = {m:.2} on (the Voigt muscle: none on this grid)"
+                ),
+                (None, Some(v)) => format!(
+                    "one stable equilibrium at every a > 0, where the Voigt muscle is bistable from a = {v:.2}"
+                ),
+                (None, None) => "neither is bistable on this grid".into(),
+            }
+        );
+        Ok(MuscleActuatorStudy {
+            fig3_damping,
+            fig4_stability,
+            finding,
         })
     }
 
@@ -414,6 +620,10 @@ mod with_mujoco {
             &["one Exp 1 run (10 s)", "wall (ms)", "steps"],
             &rows,
         ));
+        h.push_str(&html::para(&format!(
+            "Beyond the paper, MuJoCo's own muscle actuator on Figs 3 and 4 (a different muscle model, so a finding, not a conformance test): {}",
+            r.muscle_actuator.finding
+        )));
         h
     }
 

@@ -154,15 +154,9 @@ pub(super) struct Scope<'a> {
 }
 
 impl<'a> Scope<'a> {
-    /// Makes `forces` under `seg` this thread's run (and installs the
-    /// callback, once per process).
+    /// Makes `forces` under `seg` this thread's run (the callback must be
+    /// installed: [`install`]).
     pub(super) fn enter(forces: &'a Forces<'a>, seg: &'a Segment) -> Self {
-        static INSTALL: Once = Once::new();
-        INSTALL.call_once(|| {
-            // SAFETY: set once, before any step of any thread that uses it;
-            // the callback only reads this thread's context.
-            unsafe { mjcb_passive = Some(passive) };
-        });
         let context = Box::new(Context {
             forces: (forces as *const Forces<'a>).cast(),
             seg,
@@ -191,6 +185,23 @@ impl Drop for Scope<'_> {
     fn drop(&mut self) {
         CURRENT.with(|c| c.set(self.previous));
     }
+}
+
+/// Installs, once per process and before any model is loaded, the passive
+/// callback and a log hook: MuJoCo's messages go to the `log` crate (which
+/// this program does not print), not to stdout and a `MUJOCO_LOG.TXT` in
+/// the working directory — a run's divergence is its status instead.
+pub(super) fn install() {
+    static INSTALL: Once = Once::new();
+    INSTALL.call_once(|| {
+        // SAFETY: every use of MuJoCo goes through `Sim::new`, which calls
+        // this first, so no thread uses MuJoCo while the globals are set;
+        // the callback only reads its own thread's context.
+        unsafe {
+            mujoco_rs::logging::install_logging_hook();
+            mjcb_passive = Some(passive);
+        }
+    });
 }
 
 /// `mjcb_passive`: adds this thread's run's forces to `qfrc_passive`.

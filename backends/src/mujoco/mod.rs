@@ -17,9 +17,11 @@
 //! `step_size_underflow`, as a non-finite state does on rapier. Muscles
 //! with internal state (Hill fibres, activation dynamics) are refused.
 
+mod actuator;
 mod callback;
 mod xml;
 
+pub use actuator::{ActuatorJoint, MuscleGeometry};
 pub use xml::Integrator;
 
 use crate::record::{Observation, Recorder};
@@ -63,6 +65,18 @@ impl Backend for Mujoco {
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate_fixed_step(model)?;
+        // MuJoCo refuses a moving body lighter than its floor mjMINVAL.
+        for (i, link) in model.links().iter().enumerate() {
+            for (what, value) in [("mass", link.mass), ("inertia", link.inertia())] {
+                if value <= 1e-15 {
+                    return Err(BackendError::InvalidParameter {
+                        field: format!("links[{i}].{what}"),
+                        value,
+                        allowed: "> 1e-15 on mujoco (MuJoCo's floor for moving bodies)",
+                    });
+                }
+            }
+        }
         if model.muscle_state_layout().0 > 0 {
             return Err(BackendError::Setup(
                 "mujoco: muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use reduced or newton-euler".into(),
@@ -99,9 +113,17 @@ struct Sim {
 
 impl Sim {
     fn new(model: &LimbModel, dt: f64, integrator: Integrator) -> Result<Self, BackendError> {
-        let text = xml::mjcf(model, dt, integrator);
-        let model = MjModel::from_xml_string(&text)
-            .map_err(|e| BackendError::Setup(format!("mujoco refused the limb's model: {e}")))?;
+        Self::from_mjcf(&xml::mjcf(model, dt, integrator))
+    }
+
+    /// The model of an MJCF text, and its data.
+    fn from_mjcf(text: &str) -> Result<Self, BackendError> {
+        callback::install();
+        let model = MjModel::from_xml_string(text).map_err(|e| {
+            let e = e.to_string();
+            let e = e.split_whitespace().collect::<Vec<_>>().join(" ");
+            BackendError::Setup(format!("mujoco refused the limb's model: {e}"))
+        })?;
         // SAFETY: the model is valid; the data is deleted in `drop`.
         let data = unsafe { mj_makeData(model.ffi()) };
         if data.is_null() {

@@ -117,11 +117,10 @@ pub(super) fn mjcf(model: &LimbModel, dt: f64, integrator: Integrator) -> String
             s,
             "{indent}<body name=\"link{i}\" pos=\"0 {pos:e} 0\">\n{indent}  \
              <joint name=\"joint{i}\" type=\"hinge\" axis=\"0 0 1\" pos=\"0 0 0\"/>\n{indent}  \
-             <inertial pos=\"0 {centre:e} 0\" mass=\"{m:e}\" diaginertia=\"{inertia:e} {small:e} {inertia:e}\"/>",
+             <inertial pos=\"0 {centre:e} 0\" mass=\"{m:e}\" diaginertia=\"{inertia:e} {inertia:e} {inertia:e}\"/>",
             m = link.mass,
-            // Only I_zz acts in the plane; the other two satisfy MuJoCo's
-            // triangle inequality.
-            small = 1e-6 * inertia,
+            // Only I_zz acts in the plane; the other two, equal to it,
+            // satisfy MuJoCo's triangle inequality and its floor (1e-15).
         );
         indent.push_str("  ");
     }
