@@ -2,6 +2,8 @@
 //! posture map.
 
 use super::*;
+use crate::rounded;
+use serde::Serialize;
 
 plot::drawable!(Map => draw_map);
 
@@ -57,6 +59,80 @@ where
     }
     rows[6].draw(&Text::new("× examples below", (10, 10), plot::font(14)))?;
     Ok(())
+}
+
+/// One worked example: its target, the solve, and the forward check.
+#[derive(Serialize)]
+struct ExampleRecord {
+    example: &'static str,
+    target_deg: [f64; 3],
+    status: &'static str,
+    /// Why it has no answer (the infeasibility or the solver's failure).
+    reason: Option<String>,
+    #[serde(serialize_with = "rounded_pairs")]
+    activation: Vec<[f64; 2]>,
+    #[serde(serialize_with = "rounded::option")]
+    stiffness_min_eig: Option<f64>,
+    cuts: usize,
+    verification: Option<VerificationRecord>,
+}
+
+/// How a solution behaved on the backends.
+#[derive(Serialize)]
+struct VerificationRecord {
+    max_dev_deg: Vec<BackendDeviation>,
+    stable_equilibria: usize,
+    unique: bool,
+    returns_from_perturbation: bool,
+}
+
+#[derive(Serialize)]
+struct BackendDeviation {
+    backend: String,
+    #[serde(serialize_with = "rounded::value")]
+    max_dev_deg: f64,
+}
+
+/// The posture map's counts and cells.
+#[derive(Serialize)]
+struct MapRecord {
+    grid: usize,
+    fixed_deg: Vec<f64>,
+    joint1_deg: Vec<f64>,
+    joint2_deg: Vec<f64>,
+    feasible: usize,
+    stable: usize,
+    unique: usize,
+    /// `[feasible, stable, unique, least co-contraction]` per cell.
+    #[serde(serialize_with = "rounded_cells")]
+    cells: Vec<MapCell>,
+}
+
+/// The section's results: `results.json`'s `statics`.
+#[derive(Serialize)]
+struct StaticsResults {
+    scenario: &'static str,
+    #[serde(serialize_with = "rounded::value")]
+    margin: f64,
+    examples: Vec<ExampleRecord>,
+    map: MapRecord,
+}
+
+fn rounded_pairs<S: serde::Serializer>(v: &[[f64; 2]], s: S) -> Result<S::Ok, S::Error> {
+    use serde::Serialize;
+    v.iter()
+        .map(|a| [sig(a[0]), sig(a[1])])
+        .collect::<Vec<_>>()
+        .serialize(s)
+}
+
+fn rounded_cells<S: serde::Serializer>(cells: &[MapCell], s: S) -> Result<S::Ok, S::Error> {
+    use serde::Serialize;
+    cells
+        .iter()
+        .map(|c| (c.feasible, c.stable, c.unique, c.min_cocontraction.map(sig)))
+        .collect::<Vec<_>>()
+        .serialize(s)
 }
 
 /// Inverse statics: worked examples with their verification, and the map.
@@ -153,21 +229,28 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
                 )
             }),
         ]);
-        out.push(json!({
-            "example": label,
-            "target_deg": target_deg,
-            "status": s.status.as_str(),
-            "reason": (!reason.is_empty()).then_some(reason),
-            "activation": s.activation.iter().map(|a| [sig(a[0]), sig(a[1])]).collect::<Vec<_>>(),
-            "stiffness_min_eig": solved.then(|| sig(s.stiffness_min_eig)),
-            "cuts": s.cuts,
-            "verification": v.as_ref().map(|v| json!({
-                "max_dev_deg": v.max_dev.iter().map(|(n, d)| json!({"backend": n, "max_dev_deg": sig(d.to_degrees())})).collect::<Vec<_>>(),
-                "stable_equilibria": v.stable_equilibria,
-                "unique": v.unique,
-                "returns_from_perturbation": v.returns_from_perturbation,
-            })),
-        }));
+        out.push(ExampleRecord {
+            example: label,
+            target_deg: *target_deg,
+            status: s.status.as_str(),
+            reason: (!reason.is_empty()).then_some(reason),
+            activation: s.activation.clone(),
+            stiffness_min_eig: solved.then_some(s.stiffness_min_eig),
+            cuts: s.cuts,
+            verification: v.as_ref().map(|v| VerificationRecord {
+                max_dev_deg: v
+                    .max_dev
+                    .iter()
+                    .map(|(n, d)| BackendDeviation {
+                        backend: n.to_string(),
+                        max_dev_deg: d.to_degrees(),
+                    })
+                    .collect(),
+                stable_equilibria: v.stable_equilibria,
+                unique: v.unique,
+                returns_from_perturbation: v.returns_from_perturbation,
+            }),
+        });
     }
     let grid = if ctx.options.quick { 12 } else { 40 };
     let axis = |j: usize| -> Vec<f64> {
@@ -233,19 +316,19 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
         title: "Inverse statics: holding a posture, stably".into(),
         html: h,
         figures: vec![f],
-        results: json!({
-            "scenario": "exp1",
-            "margin": sig(settings.margin),
-            "examples": out,
-            "map": {
-                "grid": grid,
-                "fixed_deg": degs(&fixed),
-                "joint1_deg": degs(&xs),
-                "joint2_deg": degs(&ys),
-                "feasible": feasible,
-                "stable": stable,
-                "unique": unique,
-                "cells": map.cells.iter().map(|c| json!([c.feasible, c.stable, c.unique, c.min_cocontraction.map(sig)])).collect::<Vec<_>>(),
+        results: crate::results_value(&StaticsResults {
+            scenario: "exp1",
+            margin: settings.margin,
+            examples: out,
+            map: MapRecord {
+                grid,
+                fixed_deg: degs(&fixed),
+                joint1_deg: degs(&xs),
+                joint2_deg: degs(&ys),
+                feasible,
+                stable,
+                unique,
+                cells: map.cells,
             },
         }),
     })
