@@ -187,13 +187,7 @@ pub fn run(
     }
     let specs: Vec<String> = match backends {
         Some(list) => split_variants(list),
-        None if !sc.compare_backends().is_empty() => sc
-            .compare_backends()
-            .iter()
-            .map(String::as_str)
-            .chain(trilimb_backends::optional_variants().iter().copied())
-            .map(str::to_string)
-            .collect(),
+        None if !sc.compare_backends().is_empty() => sc.compare_variants(),
         None => all_backends()
             .iter()
             .map(|b| b.name().to_string())

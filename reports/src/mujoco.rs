@@ -164,13 +164,12 @@ mod with_mujoco {
         Mujoco { integrator }
     }
 
+    /// The largest joint-angle difference over the run (°).
     fn max_dev(a: &Trajectory, b: &Trajectory) -> f64 {
-        a.theta
+        crate::crosscheck::deviation(a, b)
             .iter()
-            .zip(&b.theta)
-            .map(|(x, y)| (x - y).abs())
+            .map(|p| p.1)
             .fold(0.0, f64::max)
-            .to_degrees()
     }
 
     fn compute(ctx: &Context) -> Result<MujocoResults, ReportError> {
@@ -370,9 +369,7 @@ mod with_mujoco {
         let theta = |k: usize| lo + (hi - lo) * k as f64 / n as f64;
         let mut out = Vec::new();
         let mut at = |t: f64, joint: &mut ActuatorJoint| {
-            let h = 1e-6;
-            let k = -(joint.torque(t + h, 0.0, act) - joint.torque(t - h, 0.0, act)) / (2.0 * h);
-            let d = -(joint.torque(t, h, act) - joint.torque(t, -h, act)) / (2.0 * h);
+            let (k, d) = joint.stiffness_and_damping(t, act);
             out.push((t, k, d));
         };
         let mut prev = joint.torque(theta(0), 0.0, act);
@@ -406,9 +403,8 @@ mod with_mujoco {
         let mut joint = ActuatorJoint::new(a, b, pair.moment_arm())?;
         let mut fig3_damping = Vec::new();
         for level in [0.0, 0.25, 0.5] {
-            let (h, act) = (1e-6, [level, level]);
-            let k = -(joint.torque(PI + h, 0.0, act) - joint.torque(PI - h, 0.0, act)) / (2.0 * h);
-            let d = -(joint.torque(PI, h, act) - joint.torque(PI, -h, act)) / (2.0 * h);
+            let act = [level, level];
+            let (k, d) = joint.stiffness_and_damping(PI, act);
             let voigt = pair.torque_partials(PI, 0.0, act, [&[], &[]]);
             fig3_damping.push(ActuatorDamping {
                 a: level,

@@ -91,4 +91,13 @@ impl ActuatorJoint {
             *(*self.sim.data).qfrc_actuator
         }
     }
+
+    /// The joint's stiffness `−∂τ/∂θ` (N·m/rad) and damping `−∂τ/∂ω`
+    /// (N·m·s/rad) at rest at `theta`, by central differences (step 1e-6).
+    pub fn stiffness_and_damping(&mut self, theta: f64, act: [f64; 2]) -> (f64, f64) {
+        let h = 1e-6;
+        let k = -(self.torque(theta + h, 0.0, act) - self.torque(theta - h, 0.0, act)) / (2.0 * h);
+        let d = -(self.torque(theta, h, act) - self.torque(theta, -h, act)) / (2.0 * h);
+        (k, d)
+    }
 }

@@ -254,6 +254,21 @@ impl Scenario {
         &self.compare
     }
 
+    /// The scenario's own `[compare]` list, with the optional backends this
+    /// build has after it ([`crate::optional_variants`]); empty when the
+    /// file gives no list.
+    pub fn compare_variants(&self) -> Vec<String> {
+        if self.compare.is_empty() {
+            return Vec::new();
+        }
+        self.compare
+            .iter()
+            .map(String::as_str)
+            .chain(crate::optional_variants().iter().copied())
+            .map(str::to_string)
+            .collect()
+    }
+
     /// The continuation analysis the scenario asks for.
     pub fn continuation(&self) -> &ContinuationSpec {
         &self.continuation

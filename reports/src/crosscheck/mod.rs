@@ -97,14 +97,7 @@ impl Runs {
     pub(crate) fn compute(ctx: &Context) -> Result<Self, ReportError> {
         let quick = ctx.options.quick;
         let exp1 = Scenario::builtin("exp1")?;
-        let exp1_specs: Vec<String> = exp1
-            .compare_backends()
-            .iter()
-            .map(String::as_str)
-            .chain(trilimb_backends::optional_variants().iter().copied())
-            .map(str::to_string)
-            .collect();
-        let exp1_cmp = run_comparison(ctx, &exp1, &exp1_specs)?;
+        let exp1_cmp = run_comparison(ctx, &exp1, &exp1.compare_variants())?;
         let mut exp2 = Scenario::builtin("exp2")?;
         if quick {
             exp2 = exp2.with_postures(20);
@@ -138,7 +131,7 @@ impl Runs {
 }
 
 /// `max_j |θ_j − θ_ref,j|` (°) per common sample.
-fn deviation(a: &Trajectory, reference: &Trajectory) -> Vec<(f64, f64)> {
+pub(crate) fn deviation(a: &Trajectory, reference: &Trajectory) -> Vec<(f64, f64)> {
     let k = a.len().min(reference.len());
     (0..k)
         .map(|i| {
