@@ -7,13 +7,13 @@
 
 mod analyze;
 mod basins;
-mod batch;
 mod bench;
 mod compare;
 mod linearize;
 mod output;
 mod paths;
 mod precision;
+mod progress;
 mod report;
 mod stamp;
 mod statics;
@@ -316,6 +316,8 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
         c.is::<InputError>()
             || c.is::<trilimb_backends::BackendError>()
+            || c.downcast_ref::<trilimb_commands::CommandError>()
+                .is_some_and(trilimb_commands::CommandError::is_input)
             || c.downcast_ref::<AnalysisError>()
                 .is_some_and(AnalysisError::is_setup)
     })
@@ -331,18 +333,14 @@ fn run(cli: Cli) -> Result<()> {
             duration,
             method,
             json,
-        } => {
-            let method = method.as_deref().map(batch::parse_method).transpose()?;
-            let plan =
-                batch::Plan::new(&scenario, &backend, condition.as_deref(), duration, method)?;
-            let results = plan.execute();
-            if json {
-                output::print_json(&output::simulation_json(&plan, &results))
-            } else {
-                print!("{}", output::simulation_table(&plan, &results));
-                Ok(())
-            }
-        }
+        } => output::simulate(
+            &scenario,
+            &backend,
+            condition.as_deref(),
+            duration,
+            method.as_deref(),
+            json,
+        ),
         Command::Compare {
             scenario,
             backends,
@@ -404,7 +402,10 @@ fn run(cli: Cli) -> Result<()> {
             method,
             out,
         } => {
-            let method = method.as_deref().map(batch::parse_method).transpose()?;
+            let method = method
+                .as_deref()
+                .map(trilimb_commands::parse_method)
+                .transpose()?;
             sweep::sweep(&scenario, &backend, &param, shard.as_deref(), method, &out)
         }
         Command::Merge { files, out } => sweep::merge(&files, &out),

@@ -1,182 +1,37 @@
-//! What the CLI prints and writes: JSON records (schema in docs/json.md),
-//! plain-text tables, and the parsing of angle lists.
+//! What the CLI prints: JSON records (built by `trilimb_commands`, schema
+//! in docs/json.md) with the stamp, and plain-text tables.
 
-use crate::InputError;
-use crate::batch::{Outcome, Plan};
+use crate::progress::progress;
 use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::Write as _;
-use trilimb_analysis::distinct_postures;
 use trilimb_backends::scenario::{BUILTIN, Scenario};
-use trilimb_backends::{Method, RunStatus, Trajectory, all_backends};
+use trilimb_backends::{Method, all_backends};
+use trilimb_commands::parse_method;
+use trilimb_commands::simulate::{self, Outcome, Plan};
 
-/// One simulation, as `simulate --json` prints it. Angles in degrees.
-#[derive(Debug, Serialize)]
-pub struct RunRecord {
-    pub backend: String,
-    pub condition: String,
-    /// Index of the initial posture.
-    pub posture: usize,
-    pub initial_deg: Vec<f64>,
-    /// Final joint angles; `null` if the run could not start.
-    pub final_deg: Option<Vec<f64>>,
-    /// Largest joint gap (m); `null` for backends with exact joints.
-    pub max_gap_m: Option<f64>,
-    /// Fraction of sampled joint gaps below 1 mm; `null` as above.
-    pub gap_fraction_below_1mm: Option<f64>,
-    /// `max |E(t) − E(0)|` (J) over samples, for passive undamped runs (all
-    /// activations 0, `kf = kτ = 0`), where energy is conserved; else `null`.
-    pub energy_drift: Option<f64>,
-    /// `finished`, `joint_limit`, `step_size_underflow`, `max_steps`, or
-    /// `error` (the run could not start; see `detail`).
-    pub status: String,
-    /// The status in words.
-    pub detail: String,
-    /// Simulated time reached (s).
-    pub t_end_s: f64,
-    /// The integration method (adaptive backends; `null` on fixed-step ones).
-    pub method: Option<String>,
-    pub wall_s: f64,
-    pub rhs_evals: u64,
-    pub steps: u64,
-}
-
-/// The final postures of one backend under one condition, grouped.
-#[derive(Debug, Serialize)]
-pub struct SummaryRecord {
-    pub backend: String,
-    /// The integration method (adaptive backends; `null` on fixed-step ones).
-    pub method: Option<String>,
-    pub condition: String,
-    pub runs: usize,
-    /// Runs that reached the duration.
-    pub finished: usize,
-    /// Distinct final postures of the finished runs (every joint within 1°).
-    pub distinct_final_postures: usize,
-    pub postures: Vec<PostureRecord>,
-    pub wall_s: f64,
-    pub rhs_evals: u64,
-}
-
-/// One distinct final posture.
-#[derive(Debug, Serialize)]
-pub struct PostureRecord {
-    pub final_deg: Vec<f64>,
-    pub count: usize,
-}
-
-/// `simulate --json`'s whole output.
-#[derive(Debug, Serialize)]
-pub struct SimulationRecord {
-    pub scenario: String,
-    pub origin: String,
-    pub duration_s: f64,
-    pub runs: Vec<RunRecord>,
-    pub summary: Vec<SummaryRecord>,
-}
-
-/// Radians to degrees, element by element.
-pub fn degrees(v: &[f64]) -> Vec<f64> {
-    v.iter().map(|x| x.to_degrees()).collect()
-}
-
-fn end_time(t: &Trajectory) -> f64 {
-    t.time.last().copied().unwrap_or(0.0)
-}
-
-/// The records of a finished batch.
-pub fn simulation_json(plan: &Plan, results: &[Outcome]) -> SimulationRecord {
-    let model = plan.scenario.model();
-    let undamped = model.kf() == 0.0 && model.ktau() == 0.0;
-    let runs = plan
-        .jobs
-        .iter()
-        .zip(results)
-        .map(|(job, out)| {
-            let backend = plan.backends[job.backend].name().to_string();
-            let initial_deg = degrees(&job.run.initial.theta);
-            match out {
-                Ok(t) => RunRecord {
-                    backend,
-                    condition: job.condition.clone(),
-                    posture: job.posture,
-                    initial_deg,
-                    final_deg: Some(degrees(&t.final_state.theta)),
-                    max_gap_m: t.diagnostics.max_gap,
-                    gap_fraction_below_1mm: t.diagnostics.gap_fraction_below_1mm,
-                    energy_drift: (undamped && job.run.activation.is_passive())
-                        .then_some(t.diagnostics.max_energy_error),
-                    status: t.status.as_str().to_string(),
-                    detail: t.status.to_string(),
-                    t_end_s: end_time(t),
-                    method: t.method.map(|m| m.to_string()),
-                    wall_s: t.cost.wall_s,
-                    rhs_evals: t.cost.rhs_evals,
-                    steps: t.cost.steps,
-                },
-                Err(e) => RunRecord {
-                    backend,
-                    condition: job.condition.clone(),
-                    posture: job.posture,
-                    initial_deg,
-                    final_deg: None,
-                    max_gap_m: None,
-                    gap_fraction_below_1mm: None,
-                    energy_drift: None,
-                    status: "error".into(),
-                    detail: e.clone(),
-                    t_end_s: 0.0,
-                    method: None,
-                    wall_s: 0.0,
-                    rhs_evals: 0,
-                    steps: 0,
-                },
-            }
-        })
-        .collect::<Vec<_>>();
-    let mut summary = Vec::new();
-    for (b, backend) in plan.backends.iter().enumerate() {
-        for c in &plan.conditions {
-            let mine: Vec<(&RunRecord, &Outcome)> = runs
-                .iter()
-                .zip(results)
-                .zip(&plan.jobs)
-                .filter(|(_, j)| j.backend == b && &j.condition == c)
-                .map(|(r, _)| r)
-                .collect();
-            let finals: Vec<Vec<f64>> = mine
-                .iter()
-                .filter_map(|(_, o)| o.as_ref().ok())
-                .filter(|t| t.status == RunStatus::Finished)
-                .map(|t| t.final_state.theta.clone())
-                .collect();
-            let groups = distinct_postures(&finals, 1f64.to_radians());
-            summary.push(SummaryRecord {
-                backend: backend.name().to_string(),
-                method: mine.iter().find_map(|(r, _)| r.method.clone()),
-                condition: c.clone(),
-                runs: mine.len(),
-                finished: finals.len(),
-                distinct_final_postures: groups.len(),
-                postures: groups
-                    .iter()
-                    .map(|g| PostureRecord {
-                        final_deg: degrees(&g.representative),
-                        count: g.members.len(),
-                    })
-                    .collect(),
-                wall_s: mine.iter().map(|(r, _)| r.wall_s).sum(),
-                rhs_evals: mine.iter().map(|(r, _)| r.rhs_evals).sum(),
-            });
-        }
-    }
-    SimulationRecord {
-        scenario: plan.scenario.name().to_string(),
-        origin: plan.scenario.origin().to_string(),
-        duration_s: plan.scenario.simulation().duration,
-        runs,
-        summary,
+/// `trilimb simulate`: a scenario on its backends, as a table or JSON.
+pub fn simulate(
+    scenario: &str,
+    backend: &str,
+    condition: Option<&str>,
+    duration: Option<f64>,
+    method: Option<&str>,
+    json: bool,
+) -> Result<()> {
+    let method = method.map(parse_method).transpose()?;
+    let sc = crate::stamp::load(scenario)?;
+    let plan = Plan::new(sc, backend, condition, duration, method)?;
+    crate::stamp::record(&plan.scenario);
+    let bar = progress(plan.jobs.len() as u64, plan.scenario.name());
+    let results = plan.execute(&|d| bar.inc(d));
+    bar.finish_and_clear();
+    if json {
+        print_json(&simulate::record(&plan, &results))
+    } else {
+        print!("{}", simulation_table(&plan, &results));
+        Ok(())
     }
 }
 
@@ -202,7 +57,7 @@ fn fmt_opt(v: Option<f64>, unit: &str) -> String {
 /// A plain-text table: one row per run for single-posture scenarios, one row
 /// per (backend, condition) with the distinct final postures otherwise.
 pub fn simulation_table(plan: &Plan, results: &[Outcome]) -> String {
-    let rec = simulation_json(plan, results);
+    let rec = simulate::record(plan, results);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -400,21 +255,4 @@ pub fn list(json: bool) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Parses `DEG,DEG,...` into radians; errors name `flag`.
-pub fn parse_degrees(s: &str, flag: &str) -> Result<Vec<f64>, InputError> {
-    s.split(',')
-        .map(|x| {
-            let v: f64 = x.trim().parse().map_err(|_| {
-                InputError(format!(
-                    "{flag}: `{x}` is not a number (degrees, comma-separated)"
-                ))
-            })?;
-            if !v.is_finite() {
-                return Err(InputError(format!("{flag}: {v} is not finite")));
-            }
-            Ok(v.to_radians())
-        })
-        .collect()
 }

@@ -26,11 +26,11 @@ pub fn run(
             .map(str::trim)
             .filter(|s| !s.is_empty())
             .map(|name| {
-                crate::batch::backend_option(name, &[]).and_then(|b| {
+                trilimb_commands::backend_option(name, &[]).and_then(|b| {
                     if b.default_method().is_some() {
                         Ok(b)
                     } else {
-                        Err(InputError(format!(
+                        Err(trilimb_commands::CommandError::input(format!(
                             "--backends: {name} is a fixed-step backend; the work-precision study varies the tolerance of the adaptive ones"
                         )))
                     }

@@ -32,7 +32,7 @@ impl Progress for Bar {
 
 pub fn report(out: &Path, quick: bool, json: bool) -> Result<()> {
     let dir = OutputDir::prepare(out, "--out")?;
-    let bar = Bar(crate::batch::progress(0, "report"));
+    let bar = Bar(crate::progress::progress(0, "report"));
     for (name, _) in trilimb_backends::scenario::BUILTIN {
         crate::stamp::record(&trilimb_backends::scenario::Scenario::builtin(name)?);
     }

@@ -11,14 +11,14 @@
 //! and a rename: a killed job leaves no partial file under its final name.
 
 use crate::InputError;
-use crate::batch::progress;
-use crate::output::degrees;
+use crate::progress::progress;
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use trilimb_analysis::distinct_postures;
 use trilimb_backends::Method;
+use trilimb_commands::degrees;
 
 /// The file format's name and version.
 const FORMAT: &str = "trilimb-sweep-1";
@@ -253,7 +253,7 @@ pub fn sweep(
         sc = sc.with_method(m);
         crate::stamp::record(&sc);
     }
-    let b = crate::batch::backend_option(backend, &[])?;
+    let b = trilimb_commands::backend_option(backend, &[])?;
     let params = params
         .iter()
         .map(|p| parse_param(p))

@@ -1,0 +1,400 @@
+//! `basins`: which stable equilibrium each initial posture at rest reaches
+//! under one condition's (constant) activations — a 2-D slice over two
+//! joints and a Monte-Carlo estimate of each basin's share of the
+//! admissible box, runs ending early in Lyapunov capture regions
+//! (`basins --json`, docs/json.md).
+
+use crate::{CommandError, Progress, Result, degrees, parse_degrees};
+use serde::Serialize;
+use trilimb_analysis::basins::{
+    self, BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
+};
+use trilimb_backends::scenario::Scenario;
+
+/// `basins`' options, as the CLI's flags name them; [`Default`] holds the
+/// CLI's defaults.
+#[derive(Debug, Clone)]
+pub struct BasinsOptions {
+    /// The condition (constant activations).
+    pub condition: String,
+    /// Backend name.
+    pub backend: String,
+    /// Cells per axis of the slice, at most 2000 (0: no slice).
+    pub grid: usize,
+    /// Monte-Carlo samples over the admissible box, at most 1e8 (0: none).
+    pub samples: usize,
+    /// The slice's two joints, 1-based, `I,J`.
+    pub axes: String,
+    /// Every joint's angle in degrees, comma-separated (the axes' are
+    /// ignored); `None`: the middle of each joint's range.
+    pub fixed: Option<String>,
+    /// Seed of the Monte-Carlo samples.
+    pub seed: u64,
+    /// Longest simulated time per run (s), at most 1e8; `None`: 60, or 30
+    /// time constants of the slowest attractor's slowest mode if longer.
+    pub max_duration: Option<f64>,
+    /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
+    pub rtol: f64,
+    /// Integration method of the runs (adaptive backends); `None`: the
+    /// backend's own.
+    pub method: Option<String>,
+    /// Capture regions' radius as a fraction of the estimate, in (0, 1].
+    pub safety: f64,
+    /// Run every start the full duration (no early stop) and classify its
+    /// final state.
+    pub full_runs: bool,
+}
+
+impl Default for BasinsOptions {
+    fn default() -> Self {
+        Self {
+            condition: String::new(),
+            backend: "reduced".into(),
+            grid: 50,
+            samples: 10_000,
+            axes: "1,2".into(),
+            fixed: None,
+            seed: 1,
+            max_duration: None,
+            rtol: 1e-4,
+            method: None,
+            safety: 0.5,
+            full_runs: false,
+        }
+    }
+}
+
+/// What a set of basin runs cost.
+#[derive(Serialize)]
+pub struct CostRecord {
+    /// Runs.
+    pub runs: usize,
+    /// Runs that ended in a capture region.
+    pub captured: usize,
+    /// Mean simulated time per run (s).
+    pub mean_simulated_s: f64,
+    /// Right-hand-side evaluations (steps on fixed-step backends), summed.
+    pub rhs_evals: u64,
+    /// Right-hand sides per run.
+    pub rhs_per_run: f64,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+impl From<&BasinCost> for CostRecord {
+    fn from(c: &BasinCost) -> Self {
+        let per = |v: f64| if c.runs > 0 { v / c.runs as f64 } else { 0.0 };
+        Self {
+            runs: c.runs,
+            captured: c.captured,
+            mean_simulated_s: per(c.simulated_s),
+            rhs_evals: c.rhs_evals,
+            rhs_per_run: per(c.rhs_evals as f64),
+            wall_s: c.wall_s,
+        }
+    }
+}
+
+/// A stable equilibrium and its capture region.
+#[derive(Serialize)]
+pub struct AttractorRecord {
+    /// Its name in `labels`.
+    pub label: String,
+    /// Joint angles (°).
+    pub theta_deg: Vec<f64>,
+    /// `[re, im]` (1/s), largest real part first.
+    pub eigenvalues: Vec<[f64; 2]>,
+    /// The capture region `(x − x*)ᵀ P (x − x*) ≤ level`.
+    pub capture_level: f64,
+    /// How far the region reaches at rest, per joint (°).
+    pub capture_reach_deg: Vec<f64>,
+}
+
+/// An unstable equilibrium.
+#[derive(Serialize)]
+pub struct EquilibriumRecord {
+    /// Joint angles (°).
+    pub theta_deg: Vec<f64>,
+    /// Its stability class (as in `equilibria`).
+    pub stability: &'static str,
+}
+
+/// The 2-D slice of the basins.
+#[derive(Serialize)]
+pub struct SliceRecord {
+    /// Joints on the x and y axes (1-based).
+    pub axes: [usize; 2],
+    /// The fixed joint angles (°).
+    pub fixed_deg: Vec<f64>,
+    /// Grid points per axis.
+    pub grid: usize,
+    /// The x axis' angles (°).
+    pub x_deg: Vec<f64>,
+    /// The y axis' angles (°).
+    pub y_deg: Vec<f64>,
+    /// `cells[row][col]` indexes `labels`; the start is `(x_deg[col], y_deg[row])`.
+    pub cells: Vec<Vec<usize>>,
+    /// Fraction of cells per label.
+    pub shares: Vec<f64>,
+    /// What the runs cost.
+    pub cost: CostRecord,
+}
+
+/// One outcome's share of the samples.
+#[derive(Serialize)]
+pub struct ShareRecord {
+    /// The outcome's label.
+    pub outcome: String,
+    /// Samples with this outcome.
+    pub count: usize,
+    /// Their fraction of the samples.
+    pub share: f64,
+    /// The 95 % Wilson interval of the share.
+    pub ci95: [f64; 2],
+}
+
+/// The Monte-Carlo estimate of the basins' shares.
+#[derive(Serialize)]
+pub struct MonteCarloRecord {
+    /// Samples drawn.
+    pub samples: usize,
+    /// Seed of the samples.
+    pub seed: u64,
+    /// One per outcome, in `labels` order.
+    pub shares: Vec<ShareRecord>,
+    /// What the runs cost.
+    pub cost: CostRecord,
+}
+
+/// The settings the basin runs used.
+#[derive(Serialize)]
+pub struct SettingsRecord {
+    /// The integration method (adaptive backends; `null` on fixed-step ones).
+    pub method: Option<String>,
+    /// Longest simulated time per run (s).
+    pub max_duration_s: f64,
+    /// Relative tolerance of the runs.
+    pub rtol: f64,
+    /// Absolute tolerance of the runs.
+    pub atol: f64,
+    /// Whether runs stop in a capture region.
+    pub early_stop: bool,
+    /// Rays per capture-region estimate.
+    pub capture_rays: usize,
+    /// Capture radius as a fraction of the estimate.
+    pub capture_safety: f64,
+}
+
+/// `basins --json` (without the stamp).
+#[derive(Serialize)]
+pub struct BasinsRecord {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The condition's name.
+    pub condition: String,
+    /// The backend's name.
+    pub backend: String,
+    /// Each joint's `[aA, aB]`.
+    pub activations: Vec<[f64; 2]>,
+    /// The settings used.
+    pub settings: SettingsRecord,
+    /// Outcome names, in the order the cells index them.
+    pub labels: Vec<String>,
+    /// The stable equilibria, in label order.
+    pub attractors: Vec<AttractorRecord>,
+    /// The other equilibria.
+    pub unstable: Vec<EquilibriumRecord>,
+    /// The 2-D slice (absent without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slice: Option<SliceRecord>,
+    /// The Monte-Carlo estimate (absent without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub monte_carlo: Option<MonteCarloRecord>,
+}
+
+/// Parses `--axes I,J` (1-based) for an `n`-joint limb.
+fn parse_axes(s: &str, n: usize) -> Result<[usize; 2]> {
+    let v: Vec<usize> = s
+        .split(',')
+        .map(|x| x.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| {
+            CommandError::input(format!("--axes: `{s}` is not two joint numbers, e.g. 1,2"))
+        })?;
+    match v[..] {
+        [a, b] if a != b && (1..=n).contains(&a) && (1..=n).contains(&b) => Ok([a - 1, b - 1]),
+        _ => Err(CommandError::input(format!(
+            "--axes: `{s}` must be two different joints in 1..={n}"
+        ))),
+    }
+}
+
+fn slice_record(s: &BasinSlice, k: usize) -> SliceRecord {
+    let g = s.spec.grid;
+    let counts = tally(&s.outcomes, k);
+    SliceRecord {
+        axes: [s.spec.axes[0] + 1, s.spec.axes[1] + 1],
+        fixed_deg: degrees(&s.spec.fixed),
+        grid: g,
+        x_deg: degrees(&s.x),
+        y_deg: degrees(&s.y),
+        cells: s
+            .outcomes
+            .chunks(g)
+            .map(|row| row.iter().map(|o| o.index(k)).collect())
+            .collect(),
+        shares: counts
+            .iter()
+            .map(|&c| c as f64 / s.outcomes.len() as f64)
+            .collect(),
+        cost: CostRecord::from(&s.cost),
+    }
+}
+
+fn mc_record(m: &BasinShares) -> MonteCarloRecord {
+    MonteCarloRecord {
+        samples: m.samples,
+        seed: m.seed,
+        shares: m
+            .shares
+            .iter()
+            .map(|s| ShareRecord {
+                outcome: s.outcome.label(),
+                count: s.count,
+                share: s.share,
+                ci95: s.ci95,
+            })
+            .collect(),
+        cost: CostRecord::from(&m.cost),
+    }
+}
+
+/// The basins under `o.condition` (constant activations): a slice and a
+/// Monte-Carlo estimate, as `o` asks. `progress` counts slice cells, then
+/// samples.
+pub fn record(sc: &Scenario, o: &BasinsOptions, progress: Progress<'_>) -> Result<BasinsRecord> {
+    let model = sc.model();
+    let n = model.n();
+    let cond = sc
+        .condition(&o.condition)
+        .map_err(|e| CommandError::input(format!("--condition: {e}")))?;
+    if !cond.schedule.is_constant() {
+        return Err(CommandError::input(format!(
+            "--condition {}: basins need constant activations; this condition's change in time",
+            cond.name
+        )));
+    }
+    let act = cond.schedule.at(0.0);
+    let backend = crate::backend_option(&o.backend, &[])?;
+    if n < 2 && o.grid > 0 {
+        return Err(CommandError::input(format!(
+            "{}: a basin slice needs two joints; this limb has {n} (use --grid 0)",
+            sc.name()
+        )));
+    }
+    let axes = if o.grid > 0 {
+        parse_axes(&o.axes, n)?
+    } else {
+        [0, 1]
+    };
+    let fixed = match &o.fixed {
+        Some(f) => {
+            let v = parse_degrees(f, "--fixed")?;
+            if v.len() != n {
+                return Err(CommandError::input(format!(
+                    "--fixed has {} angles; the limb has {n} joints",
+                    v.len()
+                )));
+            }
+            v
+        }
+        None => SliceSpec::through_middle(model, axes, 0).fixed,
+    };
+    let mut settings = BasinSettings {
+        max_duration: o.max_duration,
+        early_stop: !o.full_runs,
+        ..BasinSettings::default()
+    };
+    settings.solver.rtol = o.rtol;
+    settings.solver.atol = o.rtol * 1e-2;
+    settings.solver.method = o.method.as_deref().map(crate::parse_method).transpose()?;
+    settings.capture.safety = o.safety;
+    settings
+        .solver
+        .validate()
+        .map_err(|e| CommandError::input(format!("--rtol: {e}")))?;
+    if o.grid > 0 {
+        basins::check_grid(o.grid).map_err(|e| CommandError::input(format!("--grid: {e}")))?;
+    }
+    if o.samples > 0 {
+        basins::check_samples(o.samples)
+            .map_err(|e| CommandError::input(format!("--samples: {e}")))?;
+    }
+    let basins = Basins::new(model, backend.as_ref(), &act, &settings)?;
+    let k = basins.attractors().len();
+    let labels: Vec<String> = Outcome::all(k).iter().map(|o| o.label()).collect();
+
+    let slice = if o.grid > 0 {
+        let s = basins.slice(
+            &SliceSpec {
+                axes,
+                fixed: fixed.clone(),
+                grid: o.grid,
+            },
+            &|d| progress(d as u64),
+        )?;
+        Some(s)
+    } else {
+        None
+    };
+    let mc = if o.samples > 0 {
+        Some(basins.monte_carlo(o.samples, o.seed, &|d| progress(d as u64))?)
+    } else {
+        None
+    };
+
+    let rec = BasinsRecord {
+        scenario: sc.name().to_string(),
+        condition: cond.name.clone(),
+        backend: backend.name().to_string(),
+        activations: act.clone(),
+        settings: SettingsRecord {
+            method: backend.method_for(&settings.solver).map(|m| m.to_string()),
+            max_duration_s: basins.max_duration(),
+            rtol: settings.solver.rtol,
+            atol: settings.solver.atol,
+            early_stop: settings.early_stop,
+            capture_rays: settings.capture.rays,
+            capture_safety: settings.capture.safety,
+        },
+        labels: labels.clone(),
+        attractors: basins
+            .attractors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| AttractorRecord {
+                label: Outcome::Attractor(i).label(),
+                theta_deg: degrees(&a.equilibrium.theta),
+                eigenvalues: a
+                    .equilibrium
+                    .eigenvalues
+                    .iter()
+                    .map(|l| [l.re, l.im])
+                    .collect(),
+                capture_level: a.region.level(),
+                capture_reach_deg: degrees(&a.rest_reach),
+            })
+            .collect(),
+        unstable: basins
+            .unstable()
+            .iter()
+            .map(|e| EquilibriumRecord {
+                theta_deg: degrees(&e.theta),
+                stability: e.stability.as_str(),
+            })
+            .collect(),
+        slice: slice.as_ref().map(|s| slice_record(s, k)),
+        monte_carlo: mc.as_ref().map(mc_record),
+    };
+    Ok(rec)
+}

@@ -1,0 +1,157 @@
+//! `linearize`: the exact continuous-time linearisation
+//! `dx/dt ≈ A δx + B δa` of a scenario's limb at an equilibrium or a given
+//! posture, with its modes (`linearize --json`, docs/json.md). `A = ∂f/∂x`
+//! and `B = ∂f/∂a` are analytic (not differences of a discrete step),
+//! muscle states included.
+
+use crate::{CommandError, Result, degrees, parse_degrees};
+use serde::Serialize;
+use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
+use trilimb_analysis::stability::{Mode, classify, eigenvalues};
+use trilimb_backends::ReducedEquations;
+use trilimb_backends::scenario::Scenario;
+
+/// One mode of the linearisation.
+#[derive(Serialize)]
+pub struct ModeRecord {
+    /// `[re, im]` (1/s).
+    pub eigenvalue: [f64; 2],
+    /// `|Im λ| / 2π` (Hz).
+    pub frequency_hz: f64,
+    /// `−Re λ / |λ|`.
+    pub damping_ratio: f64,
+}
+
+/// `linearize --json` (without the stamp).
+#[derive(Serialize)]
+pub struct LinearizeRecord {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The condition's name.
+    pub condition: String,
+    /// `equilibrium` or `posture`.
+    pub at: &'static str,
+    /// The joint angles linearised at (°).
+    pub at_deg: Vec<f64>,
+    /// Names of the state variables, in the order of A's rows.
+    pub state: Vec<String>,
+    /// Names of the inputs, in the order of B's columns.
+    pub inputs: Vec<String>,
+    /// `A = ∂f/∂x` by rows.
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    /// `B = ∂f/∂a` by rows.
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    /// Largest real part first.
+    pub modes: Vec<ModeRecord>,
+    /// Its stability class (as in `equilibria`).
+    pub stability: &'static str,
+}
+
+fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>> {
+    let v = parse_degrees(s, "--at")
+        .map_err(|e| CommandError::input(format!("{e} or `equilibrium`")))?;
+    if v.len() != n {
+        return Err(CommandError::input(format!(
+            "--at has {} angles; the limb has {n} joints",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
+/// The linearisation at `at`: `equilibrium` (the stable one nearest the
+/// scenario's first posture, else the nearest) or joint angles in degrees,
+/// comma-separated; under `condition` (default: the first).
+pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<LinearizeRecord> {
+    let model = sc.model();
+    let n = model.n();
+    let cond = match condition {
+        Some(c) => sc
+            .condition(c)
+            .map_err(|e| CommandError::input(format!("--condition: {e}")))?,
+        None => &sc.conditions()[0],
+    };
+    let act = cond.schedule.at(0.0);
+    let start = sc.initial_states()[0].theta.clone();
+    let (kind, theta) = if at == "equilibrium" {
+        // The stable equilibrium nearest the scenario's first posture.
+        let all = if n == 1 {
+            joint_equilibria(model, &act)?
+        } else {
+            limb_equilibria(model, &act, &SearchSettings::default())?
+                .all()
+                .cloned()
+                .collect()
+        };
+        let dist = |t: &[f64]| -> f64 { t.iter().zip(&start).map(|(a, b)| (a - b).powi(2)).sum() };
+        let best = all
+            .iter()
+            .filter(|e| e.is_stable())
+            .min_by(|a, b| dist(&a.theta).total_cmp(&dist(&b.theta)))
+            .or_else(|| {
+                all.iter()
+                    .min_by(|a, b| dist(&a.theta).total_cmp(&dist(&b.theta)))
+            })
+            .ok_or_else(|| {
+                CommandError::input(format!(
+                    "{}: no equilibrium under condition {}; give --at DEG,…",
+                    sc.name(),
+                    cond.name
+                ))
+            })?;
+        ("equilibrium", best.theta.clone())
+    } else {
+        let t = parse_posture(at, n)?;
+        if let Some(j) = model.first_joint_out_of_range(&t) {
+            let (lo, hi) = model.joints()[j].joint_range();
+            return Err(CommandError::input(format!(
+                "--at: joint {} = {:.3}° is outside its muscles' range ({:.3}°, {:.3}°)",
+                j + 1,
+                t[j].to_degrees(),
+                lo.to_degrees(),
+                hi.to_degrees()
+            )));
+        }
+        ("posture", t)
+    };
+    let eq = ReducedEquations::new(model);
+    let lin = eq.linearize(&act, &theta, &vec![0.0; n])?;
+    let ev = eigenvalues(&lin.a);
+    let (n_states, _) = model.muscle_state_layout();
+    let mut state: Vec<String> = (1..=n).map(|j| format!("theta{j}")).collect();
+    state.extend((1..=n).map(|j| format!("omega{j}")));
+    state.extend((1..=n_states).map(|k| format!("muscle_state{k}")));
+    let inputs: Vec<String> = (1..=n)
+        .flat_map(|j| [format!("aA{j}"), format!("aB{j}")])
+        .collect();
+    let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..m.nrows())
+            .map(|i| (0..m.ncols()).map(|k| m[(i, k)]).collect())
+            .collect()
+    };
+    let rec = LinearizeRecord {
+        scenario: sc.name().to_string(),
+        condition: cond.name.clone(),
+        at: kind,
+        at_deg: degrees(&theta),
+        state,
+        inputs,
+        a: rows(&lin.a),
+        b: rows(&lin.b),
+        modes: ev
+            .iter()
+            .map(|&l| {
+                let m = Mode::of(l);
+                ModeRecord {
+                    eigenvalue: [l.re, l.im],
+                    frequency_hz: m.frequency_hz,
+                    damping_ratio: m.damping_ratio,
+                }
+            })
+            .collect(),
+        stability: classify(&ev).as_str(),
+    };
+    Ok(rec)
+}

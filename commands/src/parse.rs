@@ -1,0 +1,49 @@
+//! Option values shared by several commands, parsed with the CLI's messages.
+
+use crate::{CommandError, Result};
+use trilimb_backends::{Backend, Method, all_backends, backend_by_name};
+
+/// Radians to degrees, element by element.
+pub fn degrees(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| x.to_degrees()).collect()
+}
+
+/// Parses `DEG,DEG,...` into radians; errors name `flag`.
+pub fn parse_degrees(s: &str, flag: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|x| {
+            let v: f64 = x.trim().parse().map_err(|_| {
+                CommandError::input(format!(
+                    "{flag}: `{x}` is not a number (degrees, comma-separated)"
+                ))
+            })?;
+            if !v.is_finite() {
+                return Err(CommandError::input(format!("{flag}: {v} is not finite")));
+            }
+            Ok(v.to_radians())
+        })
+        .collect()
+}
+
+/// A `--method` option's value.
+pub fn parse_method(name: &str) -> Result<Method> {
+    name.parse::<Method>()
+        .map_err(|e| CommandError::input(format!("--method: {e}")))
+}
+
+/// The backend a `--backend` option names; an unknown name is an input
+/// error listing the known ones (after `also`, names the command accepts
+/// besides the backends).
+pub fn backend_option(name: &str, also: &[&str]) -> Result<Box<dyn Backend>> {
+    backend_by_name(name).ok_or_else(|| {
+        let known: Vec<&str> = also
+            .iter()
+            .copied()
+            .chain(all_backends().iter().map(|b| b.name()))
+            .collect();
+        CommandError::input(format!(
+            "--backend: unknown backend `{name}` (known: {})",
+            known.join(", ")
+        ))
+    })
+}
