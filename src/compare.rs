@@ -1,7 +1,6 @@
 //! `trilimb compare`: a scenario on every backend variant, each measured
 //! against the `reduced` reference. Schema in docs/json.md.
 
-use crate::InputError;
 use crate::output::print_json;
 use crate::progress::progress;
 use anyhow::Result;
@@ -23,11 +22,7 @@ pub fn run(
 ) -> Result<()> {
     let tolerances = match tolerances {
         None => Tolerances::default(),
-        Some(p) => {
-            let text = crate::paths::read_text(p, "--tolerances", 1 << 20)?;
-            Tolerances::from_toml(&text, &p.display().to_string())
-                .map_err(|e| InputError(e.to_string()))?
-        }
+        Some(p) => compare::tolerances_file(p)?,
     };
     let sc = crate::stamp::load(scenario)?;
     let count = compare::variants(&sc, backends).map_or(0, |v| compare::run_count(&sc, &v));

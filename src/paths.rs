@@ -46,29 +46,6 @@ struct Marker {
     files: Vec<String>,
 }
 
-/// Reads a regular file of at most `limit` bytes as UTF-8 text; anything
-/// else is bad input naming `what` (the option or the file's role).
-pub fn read_text(path: &Path, what: &str, limit: u64) -> Result<String, InputError> {
-    let err = |why: String| InputError(format!("{what} {}: {why}", path.display()));
-    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
-    if !meta.is_file() {
-        return Err(err("not a regular file".into()));
-    }
-    if meta.len() > limit {
-        return Err(err(format!(
-            "{} bytes, more than the {limit} this input may have",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| {
-        err(format!(
-            "not UTF-8 text (invalid byte at offset {})",
-            e.utf8_error().valid_up_to()
-        ))
-    })
-}
-
 /// The directory an output path lives in (`.` for a bare name).
 fn parent_of(out: &Path) -> &Path {
     out.parent()
@@ -184,7 +161,7 @@ fn foreign_entry(dir: &Path) -> Option<String> {
     }
     let marker: Marker = match files
         .contains(MARKER)
-        .then(|| read_text(&dir.join(MARKER), "marker", 1 << 20).ok())
+        .then(|| trilimb_commands::read_text(&dir.join(MARKER), "marker", 1 << 20).ok())
         .flatten()
         .and_then(|t| serde_json::from_str(&t).ok())
     {

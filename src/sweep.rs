@@ -395,7 +395,7 @@ pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
     crate::paths::check_file(out, "--out")?;
     let mut shards = Vec::new();
     for f in files {
-        let text = crate::paths::read_text(f, "shard file", MAX_SHARD_BYTES)?;
+        let text = trilimb_commands::read_text(f, "shard file", MAX_SHARD_BYTES)?;
         let s: SweepFile = serde_json::from_str(&text)
             .map_err(|e| InputError(format!("{}: not a sweep file: {e}", f.display())))?;
         if s.format != FORMAT {

@@ -204,11 +204,7 @@ pub fn record(
 pub fn variants(sc: &Scenario, backends: Option<&str>) -> Result<Vec<Variant>> {
     let specs: Vec<String> = match backends {
         Some(list) => split_variants(list),
-        None if !sc.compare_backends().is_empty() => sc.compare_variants(),
-        None => all_backends()
-            .iter()
-            .map(|b| b.name().to_string())
-            .collect(),
+        None => default_variants(sc),
     };
     if specs.len() > MAX_VARIANTS {
         return Err(CommandError::input(format!(
@@ -220,6 +216,28 @@ pub fn variants(sc: &Scenario, backends: Option<&str>) -> Result<Vec<Variant>> {
         .iter()
         .map(|s| Variant::parse(s).map_err(|e| CommandError::input(format!("--backends: {e}"))))
         .collect()
+}
+
+/// The tolerance bands of a `--tolerances` file (TOML, at most 1 MiB;
+/// docs/json.md).
+pub fn tolerances_file(path: &std::path::Path) -> Result<Tolerances> {
+    let text = crate::read_text(path, "--tolerances", 1 << 20)?;
+    Tolerances::from_toml(&text, &path.display().to_string())
+        .map_err(|e| CommandError::input(e.to_string()))
+}
+
+/// The variants `compare` runs on `sc` unless told: the scenario's
+/// `[compare] backends` (with the optional backends this build has), else
+/// every backend.
+pub fn default_variants(sc: &Scenario) -> Vec<String> {
+    if sc.compare_backends().is_empty() {
+        all_backends()
+            .iter()
+            .map(|b| b.name().to_string())
+            .collect()
+    } else {
+        sc.compare_variants()
+    }
 }
 
 /// How many runs `record` makes with these variants (for a progress bar).

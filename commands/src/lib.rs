@@ -30,7 +30,7 @@ pub mod simulate;
 pub mod stamp;
 pub mod statics;
 
-pub use parse::{backend_option, degrees, parse_degrees, parse_method};
+pub use parse::{backend_option, degrees, parse_degrees, parse_method, read_text};
 
 use trilimb_analysis::AnalysisError;
 use trilimb_backends::{BackendError, EvalError};

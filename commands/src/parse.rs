@@ -1,6 +1,7 @@
 //! Option values shared by several commands, parsed with the CLI's messages.
 
 use crate::{CommandError, Result};
+use std::path::Path;
 use trilimb_backends::{Backend, Method, all_backends, backend_by_name};
 
 /// Radians to degrees, element by element.
@@ -44,6 +45,29 @@ pub fn backend_option(name: &str, also: &[&str]) -> Result<Box<dyn Backend>> {
         CommandError::input(format!(
             "--backend: unknown backend `{name}` (known: {})",
             known.join(", ")
+        ))
+    })
+}
+
+/// Reads a regular file of at most `limit` bytes as UTF-8 text; anything
+/// else is bad input naming `what` (the option or the file's role).
+pub fn read_text(path: &Path, what: &str, limit: u64) -> Result<String> {
+    let err = |why: String| CommandError::input(format!("{what} {}: {why}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(err("not a regular file".into()));
+    }
+    if meta.len() > limit {
+        return Err(err(format!(
+            "{} bytes, more than the {limit} this input may have",
+            meta.len()
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        err(format!(
+            "not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
         ))
     })
 }

@@ -1,0 +1,161 @@
+"""Type stubs of the native module (src/lib.rs). Every result dict has the
+keys of the CLI command's ``--json`` record (docs/json.md) plus ``stamp``."""
+
+from os import PathLike
+from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+Record = Dict[str, Any]
+Angles = Union[str, Sequence[float]]
+ScenarioLike = Union["Scenario", str]
+
+class Scenario:
+    """A scenario: the limb, its conditions, initial postures and numerical
+    settings, from a built-in name or a TOML file (docs/scenarios.md)."""
+
+    @staticmethod
+    def from_toml(text: str, origin: str = "<string>") -> "Scenario":
+        """A scenario from TOML text; ``origin`` names it in error messages."""
+    def with_overrides(self, overrides: Mapping[str, float]) -> "Scenario":
+        """A copy with model fields set, e.g. ``{"muscles.A.x0": 2.9}``."""
+    def field(self, path: str) -> float:
+        """The value of a dotted numeric field, e.g. ``"muscles.A.x0"``."""
+    def backends(self) -> List[str]:
+        """The variants ``compare`` runs this scenario on by default."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def title(self) -> str: ...
+    @property
+    def origin(self) -> str: ...
+    @property
+    def text(self) -> str:
+        """The TOML text it was built from."""
+    @property
+    def conditions(self) -> List[str]: ...
+    @property
+    def links(self) -> int: ...
+    @property
+    def initial_postures(self) -> int: ...
+    @property
+    def duration(self) -> float:
+        """Simulated time per run (s)."""
+
+class Trajectory:
+    """One run's samples (SI units) and its status and cost."""
+
+    t: npt.NDArray[np.float64]
+    """Sample times (s), shape (samples,)."""
+    theta: npt.NDArray[np.float64]
+    """Joint angles (rad), shape (samples, joints)."""
+    omega: npt.NDArray[np.float64]
+    """Joint rates (rad/s), shape (samples, joints)."""
+    tips: npt.NDArray[np.float64]
+    """Distal tip of every link (m), shape (samples, links, 2)."""
+    gaps: npt.NDArray[np.float64]
+    """Joint gaps (m), shape (samples, joints); (samples, 0) for exact joints."""
+    energy: npt.NDArray[np.float64]
+    """Total energy (J), shape (samples,)."""
+    backend: str
+    condition: str
+    posture: int
+    status: str
+    """finished, joint_limit, step_size_underflow, max_steps or error."""
+    detail: str
+    method: Optional[str]
+    cost: Dict[str, float]
+    """wall_s, rhs_evals, steps, rejected, jacobians."""
+    record: Record
+    """The run's entry in ``simulate --json``'s ``runs``."""
+    stamp: Record
+
+class Simulation:
+    """The runs of ``simulate``, in ``simulate --json``'s order."""
+
+    @property
+    def runs(self) -> List[Trajectory]: ...
+    @property
+    def summary(self) -> List[Record]: ...
+    @property
+    def stamp(self) -> Record: ...
+    def to_dict(self) -> Record:
+        """``simulate --json``'s output, stamp included."""
+    def __len__(self) -> int: ...
+    def __getitem__(self, i: int) -> Trajectory: ...
+    def __iter__(self) -> Iterator[Trajectory]: ...
+
+def scenario(name_or_path: str) -> Scenario:
+    """A built-in scenario by name, or a scenario file by path."""
+
+def scenarios() -> List[str]:
+    """The built-in scenarios' names."""
+
+def backends() -> List[str]:
+    """The backends this build has."""
+
+def simulate(
+    scenario: ScenarioLike,
+    backend: str = "all",
+    condition: Optional[str] = None,
+    duration: Optional[float] = None,
+    method: Optional[str] = None,
+) -> Simulation:
+    """Simulate on one backend or all (``trilimb simulate``)."""
+
+def compare(
+    scenario: ScenarioLike,
+    backends: Union[None, str, Sequence[str]] = None,
+    duration: Optional[float] = None,
+    tolerances: Union[None, str, "PathLike[str]"] = None,
+) -> Record:
+    """Every backend variant against ``reduced`` (``trilimb compare``)."""
+
+def equilibria(scenario: ScenarioLike, condition: Optional[str] = None) -> Record:
+    """Equilibria at rest with their stability (``trilimb equilibria``)."""
+
+def continuation(scenario: ScenarioLike) -> Record:
+    """Branches, folds, branch points, cusps (``trilimb continuation``)."""
+
+def linearize(
+    scenario: ScenarioLike,
+    condition: Optional[str] = None,
+    at: Optional[Angles] = None,
+) -> Record:
+    """A = ∂f/∂x and B = ∂f/∂a (numpy) with the modes (``trilimb linearize``)."""
+
+def statics(
+    scenario: ScenarioLike,
+    target: Angles,
+    aims: Optional[Sequence[str]] = None,
+    margin: Optional[float] = None,
+) -> Record:
+    """The activations that hold ``target`` (degrees), stably (``trilimb statics``)."""
+
+def statics_map(
+    scenario: ScenarioLike,
+    fixed: Optional[Angles] = None,
+    grid: int = 50,
+    margin: Optional[float] = None,
+) -> Record:
+    """Feasible, stable, unique targets over joints 1–2 (``trilimb statics-map``)."""
+
+def basins(
+    scenario: ScenarioLike,
+    condition: str,
+    backend: Optional[str] = None,
+    grid: Optional[int] = None,
+    samples: Optional[int] = None,
+    axes: Optional[Tuple[int, int]] = None,
+    fixed: Optional[Angles] = None,
+    seed: Optional[int] = None,
+    max_duration: Optional[float] = None,
+    rtol: Optional[float] = None,
+    method: Optional[str] = None,
+    safety: Optional[float] = None,
+    full_runs: bool = False,
+) -> Record:
+    """Basins of attraction: a slice and Monte-Carlo shares (``trilimb basins``)."""
