@@ -8,7 +8,7 @@ use crate::progress::progress;
 use anyhow::Result;
 use trilimb_commands::basins::{BasinsOptions, BasinsRecord, CostRecord};
 
-/// `trilimb basins`' options.
+/// `trilimb basins`' options; the defaults are [`BasinsOptions`]'.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Built-in scenario name or path to a scenario file.
@@ -17,37 +17,37 @@ pub struct Args {
     #[arg(long)]
     condition: String,
     /// Backend name.
-    #[arg(long, default_value = "reduced")]
+    #[arg(long, default_value_t = BasinsOptions::default().backend)]
     backend: String,
     /// Cells per axis of the slice, at most 2000 (0: no slice).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = BasinsOptions::default().grid)]
     grid: usize,
     /// Monte-Carlo samples over the admissible box, at most 1e8 (0: none).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = BasinsOptions::default().samples)]
     samples: usize,
     /// The slice's two joints, 1-based.
-    #[arg(long, default_value = "1,2")]
+    #[arg(long, default_value_t = BasinsOptions::default().axes)]
     axes: String,
     /// Every joint's angle in degrees (the axes' are ignored); default:
     /// the middle of each joint's range.
     #[arg(long, allow_hyphen_values = true)]
     fixed: Option<String>,
     /// Seed of the Monte-Carlo samples.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = BasinsOptions::default().seed)]
     seed: u64,
     /// Longest simulated time per run (s), at most 1e8; default 60, or 30
     /// time constants of the slowest attractor's slowest mode if longer.
     #[arg(long, allow_negative_numbers = true)]
     max_duration: Option<f64>,
     /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
-    #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = BasinsOptions::default().rtol, allow_negative_numbers = true)]
     rtol: f64,
     /// Integration method of the runs (adaptive backends): dopri5, tsit45,
     /// bdf, esdirk34, tr-bdf2 or rodas5p (default: the backend's own).
     #[arg(long)]
     method: Option<String>,
     /// Capture regions' radius as a fraction of the estimate, in (0, 1].
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = BasinsOptions::default().safety, allow_negative_numbers = true)]
     safety: f64,
     /// Run every start the full --max-duration (no early stop) and classify
     /// its final state.
