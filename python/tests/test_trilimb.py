@@ -191,33 +191,8 @@ def test_the_cli_prints_the_same_message_for_the_same_bad_input():
     assert out.stderr.strip() == f"error: {e.value}"
 
 
-PULLED_THROUGH = """
-name = "limit"
-[model]
-links = 1
-mass = 5.0
-base = "centre"
-gravity = [0.0, 0.0]
-[muscles]
-pair = "per_muscle"
-kv = 2.0
-[muscles.A]
-x0 = "pi"
-xmin = "0.3*pi"
-xmax = "2*pi"
-[muscles.B]
-x0 = "pi"
-xmin = 0.0
-xmax = "2*pi"
-[initial]
-theta = "0.6*pi"
-[simulation]
-duration = 60.0
-[[conditions]]
-name = "flex"
-aA = 1.0
-aB = 0.0
-"""
+# The joint-limit scenario of the Rust tests (tests/joint_limit.rs).
+PULLED_THROUGH = (REPO / "tests" / "common" / "pulled_through.toml").read_text()
 
 
 def test_a_run_that_ends_early_is_a_status_not_an_exception():

@@ -107,30 +107,4 @@ pub fn adaptive() -> Vec<(Box<dyn Backend>, trilimb_backends::Method, f64)> {
 /// A segment whose flexor's range ends at 0.3π (where its passive force is
 /// finite) while the extensor's spans the circle: a strong flexor pulls the
 /// joint through its lower limit.
-pub const PULLED_THROUGH: &str = r#"
-name = "limit"
-[model]
-links = 1
-mass = 5.0
-base = "centre"
-gravity = [0.0, 0.0]
-[muscles]
-pair = "per_muscle"
-kv = 2.0
-[muscles.A]
-x0 = "pi"
-xmin = "0.3*pi"
-xmax = "2*pi"
-[muscles.B]
-x0 = "pi"
-xmin = 0.0
-xmax = "2*pi"
-[initial]
-theta = "0.6*pi"
-[simulation]
-duration = 60.0
-[[conditions]]
-name = "flex"
-aA = 1.0
-aB = 0.0
-"#;
+pub const PULLED_THROUGH: &str = include_str!("pulled_through.toml");
