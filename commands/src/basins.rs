@@ -9,6 +9,7 @@ use serde::Serialize;
 use trilimb_analysis::basins::{
     self, BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
 };
+use trilimb_backends::Backend;
 use trilimb_backends::scenario::Scenario;
 
 /// `basins`' options, as the CLI's flags name them; [`Default`] holds the
@@ -269,10 +270,24 @@ fn mc_record(m: &BasinShares) -> MonteCarloRecord {
     }
 }
 
-/// The basins under `o.condition` (constant activations): a slice and a
-/// Monte-Carlo estimate, as `o` asks. `progress` counts slice cells, then
-/// samples.
-pub fn record(sc: &Scenario, o: &BasinsOptions, progress: Progress<'_>) -> Result<BasinsRecord> {
+/// A validated `basins` run: the condition's activations, the backend, the
+/// settings and the slice's axes, before any equilibrium is searched.
+pub struct Setup {
+    /// The condition's name.
+    pub condition: String,
+    /// Its constant activations, `[aA, aB]` per joint.
+    pub activations: Vec<[f64; 2]>,
+    /// The backend the runs use.
+    pub backend: Box<dyn Backend>,
+    /// The runs' settings.
+    pub settings: BasinSettings,
+    axes: [usize; 2],
+    fixed: Vec<f64>,
+}
+
+/// Checks `o` against `sc` (every error names its option) and builds the
+/// run's settings.
+pub fn setup(sc: &Scenario, o: &BasinsOptions) -> Result<Setup> {
     let model = sc.model();
     let n = model.n();
     let cond = sc
@@ -330,71 +345,103 @@ pub fn record(sc: &Scenario, o: &BasinsOptions, progress: Progress<'_>) -> Resul
         basins::check_samples(o.samples)
             .map_err(|e| CommandError::input(format!("--samples: {e}")))?;
     }
-    let basins = Basins::new(model, backend.as_ref(), &act, &settings)?;
-    let k = basins.attractors().len();
-    let labels: Vec<String> = Outcome::all(k).iter().map(|o| o.label()).collect();
+    Ok(Setup {
+        condition: cond.name.clone(),
+        activations: act,
+        backend,
+        settings,
+        axes,
+        fixed,
+    })
+}
 
-    let slice = if o.grid > 0 {
+impl Setup {
+    /// The attractors and their capture regions (the equilibrium search).
+    pub fn basins<'a>(&'a self, sc: &'a Scenario) -> Result<Basins<'a>> {
+        Ok(Basins::new(
+            sc.model(),
+            self.backend.as_ref(),
+            &self.activations,
+            &self.settings,
+        )?)
+    }
+
+    /// The record without its slice and Monte-Carlo estimate: what was
+    /// computed, and the attractors found.
+    pub fn header(&self, sc: &Scenario, basins: &Basins<'_>) -> BasinsRecord {
+        let k = basins.attractors().len();
+        let settings = &self.settings;
+        BasinsRecord {
+            scenario: sc.name().to_string(),
+            condition: self.condition.clone(),
+            backend: self.backend.name().to_string(),
+            activations: self.activations.clone(),
+            settings: SettingsRecord {
+                method: self
+                    .backend
+                    .method_for(&settings.solver)
+                    .map(|m| m.to_string()),
+                max_duration_s: basins.max_duration(),
+                rtol: settings.solver.rtol,
+                atol: settings.solver.atol,
+                early_stop: settings.early_stop,
+                capture_rays: settings.capture.rays,
+                capture_safety: settings.capture.safety,
+            },
+            labels: Outcome::all(k).iter().map(|o| o.label()).collect(),
+            attractors: basins
+                .attractors()
+                .iter()
+                .enumerate()
+                .map(|(i, a)| AttractorRecord {
+                    label: Outcome::Attractor(i).label(),
+                    theta_deg: degrees(&a.equilibrium.theta),
+                    eigenvalues: a
+                        .equilibrium
+                        .eigenvalues
+                        .iter()
+                        .map(|l| [l.re, l.im])
+                        .collect(),
+                    capture_level: a.region.level(),
+                    capture_reach_deg: degrees(&a.rest_reach),
+                })
+                .collect(),
+            unstable: basins
+                .unstable()
+                .iter()
+                .map(|e| EquilibriumRecord {
+                    theta_deg: degrees(&e.theta),
+                    stability: e.stability.as_str(),
+                })
+                .collect(),
+            slice: None,
+            monte_carlo: None,
+        }
+    }
+}
+
+/// The basins under `o.condition` (constant activations): a slice and a
+/// Monte-Carlo estimate, as `o` asks. `progress` counts slice cells, then
+/// samples.
+pub fn record(sc: &Scenario, o: &BasinsOptions, progress: Progress<'_>) -> Result<BasinsRecord> {
+    let setup = setup(sc, o)?;
+    let basins = setup.basins(sc)?;
+    let k = basins.attractors().len();
+    let mut rec = setup.header(sc, &basins);
+    if o.grid > 0 {
         let s = basins.slice(
             &SliceSpec {
-                axes,
-                fixed: fixed.clone(),
+                axes: setup.axes,
+                fixed: setup.fixed.clone(),
                 grid: o.grid,
             },
             &|d| progress(d as u64),
         )?;
-        Some(s)
-    } else {
-        None
-    };
-    let mc = if o.samples > 0 {
-        Some(basins.monte_carlo(o.samples, o.seed, &|d| progress(d as u64))?)
-    } else {
-        None
-    };
-
-    let rec = BasinsRecord {
-        scenario: sc.name().to_string(),
-        condition: cond.name.clone(),
-        backend: backend.name().to_string(),
-        activations: act.clone(),
-        settings: SettingsRecord {
-            method: backend.method_for(&settings.solver).map(|m| m.to_string()),
-            max_duration_s: basins.max_duration(),
-            rtol: settings.solver.rtol,
-            atol: settings.solver.atol,
-            early_stop: settings.early_stop,
-            capture_rays: settings.capture.rays,
-            capture_safety: settings.capture.safety,
-        },
-        labels: labels.clone(),
-        attractors: basins
-            .attractors()
-            .iter()
-            .enumerate()
-            .map(|(i, a)| AttractorRecord {
-                label: Outcome::Attractor(i).label(),
-                theta_deg: degrees(&a.equilibrium.theta),
-                eigenvalues: a
-                    .equilibrium
-                    .eigenvalues
-                    .iter()
-                    .map(|l| [l.re, l.im])
-                    .collect(),
-                capture_level: a.region.level(),
-                capture_reach_deg: degrees(&a.rest_reach),
-            })
-            .collect(),
-        unstable: basins
-            .unstable()
-            .iter()
-            .map(|e| EquilibriumRecord {
-                theta_deg: degrees(&e.theta),
-                stability: e.stability.as_str(),
-            })
-            .collect(),
-        slice: slice.as_ref().map(|s| slice_record(s, k)),
-        monte_carlo: mc.as_ref().map(mc_record),
-    };
+        rec.slice = Some(slice_record(&s, k));
+    }
+    if o.samples > 0 {
+        let m = basins.monte_carlo(o.samples, o.seed, &|d| progress(d as u64))?;
+        rec.monte_carlo = Some(mc_record(&m));
+    }
     Ok(rec)
 }

@@ -608,28 +608,57 @@ impl<'a> Basins<'a> {
         seed: u64,
         tick: &(dyn Fn(usize) + Sync),
     ) -> Result<BasinShares, AnalysisError> {
-        check_samples(samples)?;
-        let start = |i: usize| self.sample_posture(seed, i);
-        let (outcomes, cost) = self.classify_all(samples, &start, tick)?;
-        let k = self.attractors.len();
-        let counts = tally(&outcomes, k);
-        let shares = Outcome::all(k)
-            .into_iter()
-            .zip(counts)
-            .map(|(outcome, count)| Share {
-                outcome,
-                count,
-                share: count as f64 / samples as f64,
-                ci95: wilson95(count, samples),
-            })
-            .collect();
+        let (counts, cost) = self.monte_carlo_counts(samples, seed, [1, 1], tick)?;
         Ok(BasinShares {
             samples,
             seed,
-            shares,
+            shares: shares_from_counts(&counts, samples),
             cost,
         })
     }
+
+    /// One shard of [`monte_carlo`](Self::monte_carlo): of its `samples`,
+    /// those whose number `i` has `i mod count = index − 1`
+    /// (`shard = [index, count]`, 1-based), classified; returns the count
+    /// per outcome, in [`Outcome::index`] order. Each sample is the same as
+    /// in the whole estimate, so the shards' counts add up to its counts.
+    pub fn monte_carlo_counts(
+        &self,
+        samples: usize,
+        seed: u64,
+        shard: [usize; 2],
+        tick: &(dyn Fn(usize) + Sync),
+    ) -> Result<(Vec<usize>, BasinCost), AnalysisError> {
+        check_samples(samples)?;
+        let [index, count] = shard;
+        if !(1..=count).contains(&index) {
+            return Err(AnalysisError::out_of_range(
+                "basins: shard",
+                index,
+                format!("in [1, {count}]"),
+            ));
+        }
+        let size = samples / count + usize::from(samples % count >= index);
+        let start = |j: usize| self.sample_posture(seed, index - 1 + j * count);
+        let (outcomes, cost) = self.classify_all(size, &start, tick)?;
+        Ok((tally(&outcomes, self.attractors.len()), cost))
+    }
+}
+
+/// The shares and Wilson 95 % intervals of outcome counts over `samples`
+/// (`counts` in [`Outcome::index`] order, one per outcome).
+pub fn shares_from_counts(counts: &[usize], samples: usize) -> Vec<Share> {
+    let k = counts.len().saturating_sub(Outcome::all(0).len());
+    Outcome::all(k)
+        .into_iter()
+        .zip(counts)
+        .map(|(outcome, &count)| Share {
+            outcome,
+            count,
+            share: count as f64 / samples as f64,
+            ci95: wilson95(count, samples),
+        })
+        .collect()
 }
 
 #[cfg(test)]
