@@ -53,6 +53,15 @@ pub struct Args {
     /// its final state.
     #[arg(long)]
     full_runs: bool,
+    /// Write the Monte-Carlo estimate to this file (JSON, atomically)
+    /// instead of printing: counts per outcome, and the shares with their
+    /// intervals when unsharded. No slice is computed. Merge shards with
+    /// `trilimb merge` (docs/cluster.md).
+    #[arg(long, conflicts_with = "json")]
+    out: Option<std::path::PathBuf>,
+    /// With --out: only shard K of N (1-based), the samples K−1, K−1+N, …
+    #[arg(long, requires = "out")]
+    shard: Option<String>,
     /// Print JSON on stdout (schema in docs/json.md).
     #[arg(long)]
     json: bool,
@@ -81,6 +90,14 @@ impl Args {
 pub fn basins(o: &Args) -> Result<()> {
     let sc = crate::stamp::load(&o.scenario)?;
     let options = o.options();
+    if let Some(out) = &o.out {
+        let shard = o
+            .shard
+            .as_deref()
+            .map(crate::shard::parse_shard)
+            .transpose()?;
+        return crate::basins_file::write(&sc, &options, shard, out);
+    }
     let bar = progress(
         o.grid.saturating_mul(o.grid).saturating_add(o.samples) as u64,
         "basins",

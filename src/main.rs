@@ -7,6 +7,7 @@
 
 mod analyze;
 mod basins;
+mod basins_file;
 mod bench;
 mod compare;
 mod linearize;
@@ -15,6 +16,7 @@ mod paths;
 mod precision;
 mod progress;
 mod report;
+mod shard;
 mod stamp;
 mod statics;
 mod sweep;

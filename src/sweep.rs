@@ -12,6 +12,7 @@
 
 use crate::InputError;
 use crate::progress::progress;
+use crate::shard::{Shard, check_one_run, checksum, hash_of, parse_shard, verify};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -21,7 +22,7 @@ use trilimb_backends::Method;
 use trilimb_commands::degrees;
 
 /// The file format's name and version.
-const FORMAT: &str = "trilimb-sweep-1";
+const FORMAT: &str = "trilimb-sweep-2";
 
 /// One swept parameter: a scenario field over evenly spaced values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,14 +68,6 @@ pub struct SweepSummary {
     pub postures: Vec<(Vec<f64>, usize)>,
 }
 
-/// The shard this file holds, `index` of `count` (1-based).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
 /// A sweep file: one shard, or the whole sweep (`shard: null`, with the
 /// summary).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -85,17 +78,53 @@ pub struct SweepFile {
     /// FNV-1a 64-bit hash of the scenario file's text, in hex: shards of
     /// different scenario files do not merge.
     pub scenario_hash: String,
+    /// The scenario's `initial.random.seed` (random initial postures), if any.
+    pub seed: Option<f64>,
     pub backend: String,
     /// The integration method of every run (adaptive backends; `null` on
     /// fixed-step ones).
-    #[serde(default)]
     pub method: Option<String>,
     pub params: Vec<Param>,
     pub jobs_total: usize,
+    /// FNV-1a 64 of the fields above: what was swept (see `crate::shard`).
+    pub definition_hash: String,
     pub shard: Option<Shard>,
     pub records: Vec<SweepRecord>,
     /// Only in a complete sweep.
     pub summary: Option<Vec<SweepSummary>>,
+    /// FNV-1a 64 of the definition hash, the shard, the records and the
+    /// summary: `merge` refuses a file whose records were edited.
+    pub checksum: String,
+}
+
+impl SweepFile {
+    fn definition_hash(&self) -> String {
+        hash_of(&(
+            &self.format,
+            &self.scenario,
+            &self.scenario_hash,
+            self.seed,
+            &self.backend,
+            &self.method,
+            &self.params,
+            self.jobs_total,
+        ))
+    }
+
+    fn checksum(&self) -> String {
+        checksum(
+            &self.definition_hash,
+            self.shard,
+            &(&self.records, &self.summary),
+        )
+    }
+
+    /// Sets the two hashes from the contents.
+    fn sealed(mut self) -> Self {
+        self.definition_hash = self.definition_hash();
+        self.checksum = self.checksum();
+        self
+    }
 }
 
 /// The most jobs (parameter points × conditions × initial postures) one
@@ -163,22 +192,6 @@ fn parse_param(spec: &str) -> Result<Param, InputError> {
     })
 }
 
-/// Parses `K/N` with `1 ≤ K ≤ N`.
-fn parse_shard(spec: &str) -> Result<Shard, InputError> {
-    let err = || {
-        InputError(format!(
-            "--shard `{spec}`: expected K/N with 1 ≤ K ≤ N, e.g. 3/16"
-        ))
-    };
-    let (k, n) = spec.split_once('/').ok_or_else(err)?;
-    let index: usize = k.trim().parse().map_err(|_| err())?;
-    let count: usize = n.trim().parse().map_err(|_| err())?;
-    if index == 0 || index > count {
-        return Err(err());
-    }
-    Ok(Shard { index, count })
-}
-
 /// Every point of the parameter grid, the last parameter fastest.
 fn grid(params: &[Param]) -> Vec<Vec<f64>> {
     params.iter().fold(vec![Vec::new()], |acc, p| {
@@ -232,7 +245,7 @@ fn summarise(records: &[SweepRecord]) -> Vec<SweepSummary> {
 }
 
 /// Writes `value` as pretty JSON to `path`, atomically.
-fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
+pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     let mut text = serde_json::to_vec_pretty(value)?;
     text.push(b'\n');
     crate::paths::write_file_atomic(path, "--out", &text)
@@ -334,7 +347,7 @@ pub fn sweep(
     let jobs_total = jobs.len();
     let mine: Vec<&Job> = jobs
         .iter()
-        .filter(|j| shard.is_none_or(|s| j.index % s.count == s.index - 1))
+        .filter(|j| shard.is_none_or(|s| s.holds(j.index)))
         .collect();
     let bar = progress(mine.len() as u64, sc.name());
     let records = mine
@@ -370,14 +383,18 @@ pub fn sweep(
         format: FORMAT.into(),
         scenario: sc.name().to_string(),
         scenario_hash: crate::stamp::content_hash(sc.text()),
+        seed: sc.field_value("initial.random.seed").ok(),
         backend: b.name().to_string(),
         method: b.method_for(&sc.simulation().solver).map(|m| m.to_string()),
         params,
         jobs_total,
+        definition_hash: String::new(),
         shard,
         summary: complete.then(|| summarise(&records)),
         records,
-    };
+        checksum: String::new(),
+    }
+    .sealed();
     write_json(out, &file)?;
     eprintln!(
         "{} of {jobs_total} jobs written to {}",
@@ -387,86 +404,93 @@ pub fn sweep(
     Ok(())
 }
 
-/// `trilimb merge`.
+/// The format a shard file declares, read without its records.
+#[derive(Deserialize)]
+struct Format {
+    format: String,
+}
+
+/// `trilimb merge`: sweep shards, or basins shards (`crate::basins_file`).
 pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
     if files.is_empty() {
         return Err(InputError("merge: give at least one shard file".into()).into());
     }
     crate::paths::check_file(out, "--out")?;
-    let mut shards = Vec::new();
+    let mut texts = Vec::with_capacity(files.len());
     for f in files {
         let text = trilimb_commands::read_text(f, "shard file", MAX_SHARD_BYTES)?;
-        let s: SweepFile = serde_json::from_str(&text)
-            .map_err(|e| InputError(format!("{}: not a sweep file: {e}", f.display())))?;
-        if s.format != FORMAT {
-            return Err(InputError(format!(
-                "{}: format `{}`, expected `{FORMAT}`",
-                f.display(),
-                s.format
-            ))
-            .into());
-        }
-        shards.push((f, s));
+        let format = serde_json::from_str::<Format>(&text)
+            .map_err(|e| InputError(format!("{}: not a shard file: {e}", f.display())))?
+            .format;
+        texts.push((f.as_path(), format, text));
     }
-    let (first_path, first) = &shards[0];
-    for (f, s) in &shards[1..] {
-        let same = s.scenario_hash == first.scenario_hash
-            && s.backend == first.backend
-            && s.method == first.method
-            && s.params == first.params
-            && s.jobs_total == first.jobs_total
-            && s.shard.map(|x| x.count) == first.shard.map(|x| x.count);
-        if !same {
-            return Err(InputError(format!(
-                "{} and {} are shards of different sweeps (scenario, backend, method, parameters or shard count differ)",
-                first_path.display(),
-                f.display()
-            ))
-            .into());
-        }
-    }
-    let mut records: Vec<SweepRecord> =
-        shards.iter().flat_map(|(_, s)| s.records.clone()).collect();
-    records.sort_by_key(|r| r.index);
-    if let Some(w) = records.windows(2).find(|w| w[0].index == w[1].index) {
+    let first = texts[0].1.clone();
+    if let Some((f, format, _)) = texts.iter().find(|(_, format, _)| *format != first) {
         return Err(InputError(format!(
-            "merge: job {} appears twice (a shard given twice?)",
-            w[0].index
+            "{} is a `{first}` file, {} a `{format}` one: they do not merge",
+            files[0].display(),
+            f.display()
         ))
         .into());
     }
+    match first.as_str() {
+        FORMAT => merge_sweeps(&texts, out),
+        crate::basins_file::FORMAT => crate::basins_file::merge(&texts, out),
+        other => Err(InputError(format!(
+            "{}: format `{other}`, expected `{FORMAT}` or `{}`",
+            files[0].display(),
+            crate::basins_file::FORMAT
+        ))
+        .into()),
+    }
+}
+
+fn merge_sweeps(texts: &[(&Path, String, String)], out: &Path) -> Result<()> {
+    let mut shards = Vec::with_capacity(texts.len());
+    for (f, _, text) in texts {
+        let s: SweepFile = serde_json::from_str(text)
+            .map_err(|e| InputError(format!("{}: not a sweep file: {e}", f.display())))?;
+        verify(
+            f,
+            (&s.definition_hash, &s.checksum),
+            (s.definition_hash(), s.checksum()),
+        )?;
+        shards.push((*f, s));
+    }
+    let runs: Vec<(&Path, &str, Option<Shard>)> = shards
+        .iter()
+        .map(|(f, s)| (*f, s.definition_hash.as_str(), s.shard))
+        .collect();
+    check_one_run(
+        &runs,
+        "sweeps",
+        "scenario, seed, backend, method, parameters or shard count",
+    )?;
+    let first = &shards[0].1;
+    let mut records: Vec<SweepRecord> =
+        shards.iter().flat_map(|(_, s)| s.records.clone()).collect();
+    records.sort_by_key(|r| r.index);
     let total = first.jobs_total;
-    if records.len() != total {
-        let have: std::collections::BTreeSet<usize> = records.iter().map(|r| r.index).collect();
-        let missing: Vec<String> = (0..total)
-            .filter(|i| !have.contains(i))
-            .take(5)
-            .map(|i| i.to_string())
-            .collect();
+    let in_order = records.iter().enumerate().all(|(i, r)| r.index == i);
+    if records.len() != total || !in_order {
         return Err(InputError(format!(
-            "merge: {} of {total} jobs missing (first: {}); are all {} shards given?",
-            total - records.len(),
-            missing.join(", "),
-            first.shard.map_or(1, |s| s.count)
+            "merge: the shards hold {} records, not jobs 0 … {} once each",
+            records.len(),
+            total.saturating_sub(1)
         ))
         .into());
     }
     let merged = SweepFile {
-        format: FORMAT.into(),
-        scenario: first.scenario.clone(),
-        scenario_hash: first.scenario_hash.clone(),
-        backend: first.backend.clone(),
-        method: first.method.clone(),
-        params: first.params.clone(),
-        jobs_total: total,
         shard: None,
         summary: Some(summarise(&records)),
         records,
-    };
+        ..first.clone()
+    }
+    .sealed();
     write_json(out, &merged)?;
     eprintln!(
         "{total} jobs from {} files merged into {}",
-        files.len(),
+        texts.len(),
         out.display()
     );
     Ok(())
@@ -477,23 +501,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn params_and_shards_parse_and_bad_ones_are_named() {
+    fn params_parse_and_bad_ones_are_named() {
         let p = parse_param("muscles.A.x0=2:3:3").unwrap();
         assert_eq!(p.field, "muscles.A.x0");
         assert_eq!(p.values, vec![2.0, 2.5, 3.0]);
         assert_eq!(parse_param("model.mass=2").unwrap().values, vec![2.0]);
         for bad in ["x", "x=a", "x=1:2", "x=1:2:0", "x=nan", "x=1:2:1.5"] {
             assert!(parse_param(bad).unwrap_err().0.contains(bad), "{bad}");
-        }
-        assert_eq!(
-            parse_shard("3/16").unwrap(),
-            Shard {
-                index: 3,
-                count: 16
-            }
-        );
-        for bad in ["0/3", "4/3", "1", "a/b"] {
-            assert!(parse_shard(bad).is_err(), "{bad}");
         }
     }
 

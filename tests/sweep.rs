@@ -1,6 +1,7 @@
-//! `trilimb sweep --shard K/N` and `trilimb merge`: the merged shards are
-//! byte-identical to the unsharded sweep, and a bad set of shards is refused
-//! without writing anything.
+//! `trilimb sweep --shard K/N`, `trilimb basins … --shard K/N --out` and
+//! `trilimb merge`: the merged shards are byte-identical to the unsharded
+//! run, and a bad set of shards (missing, repeated, foreign, edited) is
+//! refused without writing anything.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -114,7 +115,7 @@ fn an_incomplete_duplicated_or_foreign_set_of_shards_is_refused() {
     ]));
     let out = dir.path().join("never.json");
     for (set, why) in [
-        (vec![shards[0].clone()], "missing"),
+        (vec![shards[0].clone()], "shard 2 of 2 missing"),
         (
             vec![shards[0].clone(), shards[0].clone(), shards[1].clone()],
             "twice",
@@ -140,4 +141,128 @@ fn an_incomplete_duplicated_or_foreign_set_of_shards_is_refused() {
     let o = trilimb(&["sweep", "fig4", "--shard", "3/2", "--out", s(&out)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists());
+}
+
+/// Rewrites the JSON file at `path` with `edit` applied.
+fn edit_json(path: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    edit(&mut v);
+    std::fs::write(path, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+}
+
+#[test]
+fn merge_names_the_missing_shards_and_refuses_an_edited_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, shards) = sharded(dir.path(), "fig4", &[], 4);
+    let out = dir.path().join("merged.json");
+    // Shards 2 and 3 missing: named, and nothing written.
+    let o = merge(&[shards[0].clone(), shards[3].clone()], &out);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("shards 2, 3 of 4 missing"), "{err}");
+    assert!(!out.exists());
+    // A record edited by hand: its checksum no longer matches.
+    let edited = dir.path().join("edited.json");
+    std::fs::copy(&shards[1], &edited).unwrap();
+    edit_json(&edited, |v| {
+        let x = v["records"][0]["final_deg"][0].as_f64().unwrap();
+        v["records"][0]["final_deg"][0] = serde_json::json!(x + 1.0);
+    });
+    let set = [
+        shards[0].clone(),
+        edited.clone(),
+        shards[2].clone(),
+        shards[3].clone(),
+    ];
+    let o = merge(&set, &out);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("do not match its checksum"), "{err}");
+    assert!(!out.exists());
+    // The definition edited (another seed), its checksum recomputed by hand
+    // or not: the definition hash no longer matches.
+    std::fs::copy(&shards[1], &edited).unwrap();
+    edit_json(&edited, |v| v["seed"] = serde_json::json!(7.0));
+    let o = merge(&set, &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("definition_hash"));
+    // Untouched, they merge to the unsharded bytes.
+    ok(merge(&shards, &out));
+    assert_eq!(std::fs::read(&whole).unwrap(), std::fs::read(&out).unwrap());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(v["format"], "trilimb-sweep-2");
+    assert_eq!(v["checksum"].as_str().unwrap().len(), 16);
+}
+
+#[test]
+fn basin_shards_merge_to_the_unsharded_estimate_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "basins",
+        "exp2",
+        "--condition",
+        "extreme",
+        "--samples",
+        "1500",
+    ];
+    let whole = dir.path().join("whole.json");
+    let mut args = base.to_vec();
+    args.extend(["--out", s(&whole)]);
+    ok(trilimb(&args));
+    let shards: Vec<PathBuf> = (1..=3)
+        .map(|k| dir.path().join(format!("shard-{k}.json")))
+        .collect();
+    for (k, f) in shards.iter().enumerate() {
+        let spec = format!("{}/3", k + 1);
+        let mut args = base.to_vec();
+        args.extend(["--shard", &spec, "--out", s(f)]);
+        ok(trilimb(&args));
+    }
+    let merged = dir.path().join("merged.json");
+    let reversed: Vec<PathBuf> = shards.iter().rev().cloned().collect();
+    ok(merge(&reversed, &merged));
+    assert_eq!(
+        std::fs::read(&whole).unwrap(),
+        std::fs::read(&merged).unwrap()
+    );
+    // The counts are those of `basins --json` over the same samples, and the
+    // shards' counts add up to them.
+    let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&whole).unwrap()).unwrap();
+    let o = trilimb(&[&base[..], &["--grid", "0", "--json"]].concat());
+    assert!(o.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mc = &json["monte_carlo"]["shares"];
+    for (k, share) in file["shares"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(share["outcome"], mc[k]["outcome"]);
+        assert_eq!(share["count"], mc[k]["count"]);
+        assert_eq!(share["share"], mc[k]["share"]);
+        assert_eq!(share["ci95"], mc[k]["ci95"]);
+    }
+    assert_eq!(file["definition"]["attractors"], json["attractors"]);
+    // A missing shard is named; an edited count is refused.
+    let out = dir.path().join("never.json");
+    let o = merge(&shards[..2], &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("shard 3 of 3 missing"));
+    edit_json(&shards[0], |v| {
+        let c = v["counts"][0].as_u64().unwrap();
+        v["counts"][0] = serde_json::json!(c + 1);
+    });
+    let o = merge(&shards, &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("checksum"));
+    assert!(!out.exists());
+    // A sweep shard and a basins shard do not merge.
+    let sweep = dir.path().join("sweep.json");
+    ok(trilimb(&[
+        "sweep",
+        "fig4",
+        "--shard",
+        "1/2",
+        "--out",
+        s(&sweep),
+    ]));
+    let o = merge(&[shards[1].clone(), sweep], &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("do not merge"));
 }

@@ -1,0 +1,199 @@
+//! `trilimb basins … --out FILE [--shard K/N]` and the merge of its shards:
+//! a Monte-Carlo basin estimate as a file, split into shards for a
+//! cluster's job array (docs/cluster.md).
+//!
+//! Shard `K/N` classifies the samples whose number is `K − 1` modulo `N`,
+//! each the same posture as in the whole estimate (sample `i` draws from
+//! its own place in the seed's stream), and writes its count per outcome.
+//! The merge adds the counts and computes the shares and their Wilson
+//! intervals from the totals, so its file is byte-identical to the one the
+//! unsharded `--out` run writes. A file holds nothing that varies from run
+//! to run (no wall times).
+
+use crate::InputError;
+use crate::progress::progress;
+use crate::shard::{Shard, check_one_run, checksum, hash_of, verify};
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::path::Path;
+use trilimb_analysis::basins::shares_from_counts;
+use trilimb_backends::scenario::Scenario;
+use trilimb_commands::basins::BasinsOptions;
+
+/// The file format's name and version.
+pub const FORMAT: &str = "trilimb-basins-1";
+
+/// One outcome's share, in a complete file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShareLine {
+    pub outcome: String,
+    pub count: usize,
+    pub share: f64,
+    pub ci95: [f64; 2],
+}
+
+/// A basins file: one shard of the samples, or all of them (`shard: null`,
+/// with the shares).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BasinsFile {
+    pub format: String,
+    /// What was estimated: `basins --json`'s record without its slice and
+    /// estimate (scenario, condition, backend, activations, settings,
+    /// labels, attractors, unstable equilibria), with the scenario's
+    /// content hash, the sample count and the seed.
+    pub definition: Value,
+    /// FNV-1a 64 of `definition` (see `crate::shard`).
+    pub definition_hash: String,
+    pub shard: Option<Shard>,
+    /// This file's samples per outcome, in `definition.labels` order.
+    pub counts: Vec<usize>,
+    /// Only in a complete file: each outcome's share of all the samples.
+    pub shares: Option<Vec<ShareLine>>,
+    /// FNV-1a 64 of the definition hash, the shard, the counts and the shares.
+    pub checksum: String,
+}
+
+impl BasinsFile {
+    fn checksum(&self) -> String {
+        checksum(
+            &self.definition_hash,
+            self.shard,
+            &(&self.counts, &self.shares),
+        )
+    }
+
+    fn sealed(mut self) -> Self {
+        self.definition_hash = hash_of(&self.definition);
+        self.checksum = self.checksum();
+        self
+    }
+
+    fn samples(&self) -> Option<usize> {
+        self.definition["samples"]
+            .as_u64()
+            .and_then(|n| usize::try_from(n).ok())
+    }
+}
+
+fn shares(counts: &[usize], samples: usize) -> Vec<ShareLine> {
+    shares_from_counts(counts, samples)
+        .into_iter()
+        .map(|s| ShareLine {
+            outcome: s.outcome.label(),
+            count: s.count,
+            share: s.share,
+            ci95: s.ci95,
+        })
+        .collect()
+}
+
+/// `trilimb basins … --out FILE [--shard K/N]`.
+pub fn write(sc: &Scenario, o: &BasinsOptions, shard: Option<Shard>, out: &Path) -> Result<()> {
+    crate::paths::check_file(out, "--out")?;
+    if o.samples == 0 {
+        return Err(InputError(
+            "--out writes the Monte-Carlo estimate: give --samples N with N >= 1".into(),
+        )
+        .into());
+    }
+    // The file holds the estimate only: no slice is computed.
+    let options = BasinsOptions {
+        grid: 0,
+        ..o.clone()
+    };
+    let setup = trilimb_commands::basins::setup(sc, &options)?;
+    let basins = setup.basins(sc)?;
+    let mut definition = serde_json::to_value(setup.header(sc, &basins))?;
+    definition["scenario_hash"] = Value::from(crate::stamp::content_hash(sc.text()));
+    definition["samples"] = Value::from(o.samples);
+    definition["seed"] = Value::from(o.seed);
+    let [index, count] = shard.map_or([1, 1], |s| [s.index, s.count]);
+    let size = shard.map_or(o.samples, |s| s.size(o.samples));
+    let bar = progress(size as u64, "samples");
+    let counts =
+        basins.monte_carlo_counts(o.samples, o.seed, [index, count], &|d| bar.inc(d as u64));
+    bar.finish_and_clear();
+    let (counts, _cost) = counts?;
+    let file = BasinsFile {
+        format: FORMAT.into(),
+        definition,
+        definition_hash: String::new(),
+        shard,
+        shares: shard.is_none().then(|| shares(&counts, o.samples)),
+        counts,
+        checksum: String::new(),
+    }
+    .sealed();
+    crate::sweep::write_json(out, &file)?;
+    eprintln!(
+        "{size} of {} samples written to {}",
+        o.samples,
+        out.display()
+    );
+    Ok(())
+}
+
+/// `trilimb merge` of basins files (their formats already checked).
+pub fn merge(texts: &[(&Path, String, String)], out: &Path) -> Result<()> {
+    let mut files = Vec::with_capacity(texts.len());
+    for (f, _, text) in texts {
+        let b: BasinsFile = serde_json::from_str(text)
+            .map_err(|e| InputError(format!("{}: not a basins file: {e}", f.display())))?;
+        verify(
+            f,
+            (&b.definition_hash, &b.checksum),
+            (hash_of(&b.definition), b.checksum()),
+        )?;
+        files.push((*f, b));
+    }
+    let runs: Vec<(&Path, &str, Option<Shard>)> = files
+        .iter()
+        .map(|(f, b)| (*f, b.definition_hash.as_str(), b.shard))
+        .collect();
+    check_one_run(
+        &runs,
+        "basin estimates",
+        "scenario, condition, backend, settings, samples, seed or shard count",
+    )?;
+    let first = &files[0].1;
+    let labels = first.definition["labels"].as_array().map_or(0, Vec::len);
+    let samples = first.samples().unwrap_or(0);
+    let mut total = vec![0usize; labels];
+    for (f, b) in &files {
+        if b.counts.len() != labels {
+            return Err(InputError(format!(
+                "{}: {} counts for {labels} outcomes",
+                f.display(),
+                b.counts.len()
+            ))
+            .into());
+        }
+        for (t, c) in total.iter_mut().zip(&b.counts) {
+            *t += c;
+        }
+    }
+    if total.iter().sum::<usize>() != samples {
+        return Err(InputError(format!(
+            "merge: the shards count {} samples, not the {samples} of the estimate",
+            total.iter().sum::<usize>()
+        ))
+        .into());
+    }
+    let merged = BasinsFile {
+        shard: None,
+        shares: Some(shares(&total, samples)),
+        counts: total,
+        ..first.clone()
+    }
+    .sealed();
+    crate::sweep::write_json(out, &merged)?;
+    eprintln!(
+        "{samples} samples from {} files merged into {}",
+        files.len(),
+        out.display()
+    );
+    Ok(())
+}

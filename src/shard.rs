@@ -1,0 +1,188 @@
+//! What sharded outputs share: the shard a file holds (`--shard K/N`), the
+//! checksums that let `merge` refuse a file that was edited or belongs to
+//! another run, and the message naming the shards a merge is missing.
+//!
+//! A file's `definition_hash` is FNV-1a 64 of its definition (what was run:
+//! the scenario's content hash, the grid or the sample count, the seed, the
+//! backend and its settings), and its `checksum` that of the definition
+//! hash, the shard and the results. Both are checks against accidents (a
+//! hand-edited record, a shard of another sweep, a truncated copy), not
+//! signatures: whoever edits a file can recompute them.
+
+use crate::InputError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use trilimb_commands::stamp::content_hash;
+
+/// The shard a file holds, `index` of `count` (1-based). Shard `K/N` takes
+/// the items (jobs, samples) whose number is `K − 1` modulo `N`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// Whether item `i` (0-based) is this shard's.
+    pub fn holds(&self, i: usize) -> bool {
+        i % self.count == self.index - 1
+    }
+
+    /// How many of `total` items are this shard's.
+    pub fn size(&self, total: usize) -> usize {
+        total / self.count + usize::from(total % self.count >= self.index)
+    }
+}
+
+/// Parses `K/N` with `1 ≤ K ≤ N`.
+pub fn parse_shard(spec: &str) -> Result<Shard, InputError> {
+    let err = || {
+        InputError(format!(
+            "--shard `{spec}`: expected K/N with 1 ≤ K ≤ N, e.g. 3/16"
+        ))
+    };
+    let (k, n) = spec.split_once('/').ok_or_else(err)?;
+    let index: usize = k.trim().parse().map_err(|_| err())?;
+    let count: usize = n.trim().parse().map_err(|_| err())?;
+    if index == 0 || index > count {
+        return Err(err());
+    }
+    Ok(Shard { index, count })
+}
+
+/// FNV-1a 64 of the JSON of `value` (serde_json's compact form, which
+/// parses back to the same text: the check is stable through a file).
+pub fn hash_of(value: &impl Serialize) -> String {
+    content_hash(&serde_json::to_string(value).unwrap_or_default())
+}
+
+/// The checksum of a file's contents: its definition hash, its shard and
+/// its results.
+pub fn checksum(definition_hash: &str, shard: Option<Shard>, results: &impl Serialize) -> String {
+    hash_of(&(definition_hash, shard, results))
+}
+
+/// Refuses a file whose stored hashes do not match its contents.
+pub fn verify(
+    path: &Path,
+    stored: (&str, &str),
+    computed: (String, String),
+) -> Result<(), InputError> {
+    let (definition, sum) = stored;
+    if definition != computed.0 {
+        return Err(InputError(format!(
+            "{}: its definition does not match its definition_hash (edited by hand?); rerun the shard",
+            path.display()
+        )));
+    }
+    if sum != computed.1 {
+        return Err(InputError(format!(
+            "{}: its results do not match its checksum (edited by hand or truncated?); rerun the shard",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Checks that `files` (each with its definition hash and shard) are the
+/// shards of one run, every shard once; names the missing ones. For the
+/// message, `kind` names the runs ("sweeps") and `defined_by` what their
+/// definition covers.
+pub fn check_one_run(
+    files: &[(&Path, &str, Option<Shard>)],
+    kind: &str,
+    defined_by: &str,
+) -> Result<(), InputError> {
+    let (first_path, first_hash, first_shard) = files[0];
+    if let Some((f, _, _)) = files[1..].iter().find(|(_, hash, shard)| {
+        *hash != first_hash || shard.map(|s| s.count) != first_shard.map(|s| s.count)
+    }) {
+        return Err(InputError(format!(
+            "{} and {} are shards of different {kind} (their {defined_by} differ)",
+            first_path.display(),
+            f.display()
+        )));
+    }
+    let paths: Vec<&Path> = files.iter().map(|(f, _, _)| *f).collect();
+    let shards: Vec<Option<Shard>> = files.iter().map(|(_, _, s)| *s).collect();
+    check_complete(&paths, &shards)
+}
+
+/// Checks that `shards` (the shard of each file, in order) are all `count`
+/// shards of one run, each once; names the missing ones.
+fn check_complete(files: &[&Path], shards: &[Option<Shard>]) -> Result<(), InputError> {
+    let count = shards[0].map_or(1, |s| s.count);
+    let mut seen: Vec<Option<&Path>> = vec![None; count];
+    for (f, s) in files.iter().zip(shards) {
+        let k = s.map_or(1, |s| s.index);
+        if let Some(first) = seen[k - 1] {
+            return Err(InputError(format!(
+                "merge: shard {k}/{count} given twice ({} and {})",
+                first.display(),
+                f.display()
+            )));
+        }
+        seen[k - 1] = Some(f);
+    }
+    let missing: Vec<String> = (1..=count)
+        .filter(|k| seen[k - 1].is_none())
+        .map(|k| k.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(InputError(format!(
+            "merge: shard{} {} of {count} missing; rerun {} and merge again",
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", "),
+            if missing.len() == 1 { "it" } else { "them" }
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_and_bad_ones_are_refused() {
+        assert_eq!(
+            parse_shard("3/16").unwrap(),
+            Shard {
+                index: 3,
+                count: 16
+            }
+        );
+        for bad in ["0/3", "4/3", "1", "a/b"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_shards_partition_the_items() {
+        for count in 1..6 {
+            for total in 0..20 {
+                let sizes: usize = (1..=count)
+                    .map(|index| {
+                        let s = Shard { index, count };
+                        let n = (0..total).filter(|&i| s.holds(i)).count();
+                        assert_eq!(n, s.size(total), "{index}/{count} of {total}");
+                        n
+                    })
+                    .sum();
+                assert_eq!(sizes, total);
+            }
+        }
+    }
+
+    #[test]
+    fn missing_and_repeated_shards_are_named() {
+        let p = |s: &'static str| Path::new(s);
+        let sh = |index| Some(Shard { index, count: 4 });
+        let e = check_complete(&[p("a"), p("b")], &[sh(1), sh(4)]).unwrap_err();
+        assert!(e.0.contains("shards 2, 3 of 4 missing"), "{}", e.0);
+        let e = check_complete(&[p("a"), p("b")], &[sh(1), sh(1)]).unwrap_err();
+        assert!(e.0.contains("shard 1/4 given twice"), "{}", e.0);
+        assert!(check_complete(&[p("a")], &[None]).is_ok());
+    }
+}
