@@ -13,14 +13,14 @@ for a in "$@"; do
     case "$a" in
         --array=*) array=${a#--array=} ;;
         --wrap=*) wrap=${a#--wrap=} ;;
-        --parsable|--job-name=*|--dependency=*|--cpus-per-task=*|--time=*|--output=*) ;;
+        --parsable|--job-name=*|--dependency=*|--kill-on-invalid-dep=*|--cpus-per-task=*|--time=*|--output=*) ;;
         *) rest+=("$a") ;;
     esac
 done
 if [[ -n "$wrap" ]]; then
     bash -c "$wrap" >&2
 elif [[ -n "$array" ]]; then
-    for k in $(seq "${array%-*}" "${array#*-}"); do
+    for k in $(if [[ $array == *-* ]]; then seq "${array%-*}" "${array#*-}"; else echo "${array//,/ }"; fi); do
         SLURM_ARRAY_TASK_ID=$k SLURM_CPUS_PER_TASK=1 bash "${rest[@]}" >&2
     done
 fi
