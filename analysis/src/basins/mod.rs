@@ -491,6 +491,23 @@ impl<'a> Basins<'a> {
         }
     }
 
+    /// Classifies starts `c·CHUNK …` (the chunk `c` of `count`), in order.
+    fn classify_chunk(
+        &self,
+        c: usize,
+        count: usize,
+        start: &(dyn Fn(usize) -> Vec<f64> + Sync),
+    ) -> Result<(Vec<Outcome>, BasinCost), AnalysisError> {
+        let mut outcomes = Vec::with_capacity(CHUNK);
+        let mut cost = BasinCost::default();
+        for i in c * CHUNK..((c + 1) * CHUNK).min(count) {
+            let r = self.classify(&start(i))?;
+            outcomes.push(r.outcome);
+            cost.add(&r.cost);
+        }
+        Ok((outcomes, cost))
+    }
+
     /// Classifies every start, in parallel, in order; `tick(runs)` after
     /// every chunk.
     fn classify_all(
@@ -504,15 +521,9 @@ impl<'a> Basins<'a> {
             .div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
-                let mut outcomes = Vec::with_capacity(CHUNK);
-                let mut cost = BasinCost::default();
-                for i in c * CHUNK..((c + 1) * CHUNK).min(count) {
-                    let r = self.classify(&start(i))?;
-                    outcomes.push(r.outcome);
-                    cost.add(&r.cost);
-                }
-                tick(outcomes.len());
-                Ok((outcomes, cost))
+                let chunk = self.classify_chunk(c, count, start)?;
+                tick(chunk.0.len());
+                Ok(chunk)
             })
             .collect();
         let mut outcomes = Vec::with_capacity(count);
@@ -524,6 +535,38 @@ impl<'a> Basins<'a> {
         }
         cost.wall_s = clock.elapsed().as_secs_f64();
         Ok((outcomes, cost))
+    }
+
+    /// As [`classify_all`](Self::classify_all), but only the count per
+    /// outcome: each chunk is tallied as it ends, so 10⁸ samples need a
+    /// few counts per chunk, not a list of every outcome. The chunks' costs
+    /// add in order, so the sums are the same on every run.
+    fn count_all(
+        &self,
+        count: usize,
+        start: &(dyn Fn(usize) -> Vec<f64> + Sync),
+        tick: &(dyn Fn(usize) + Sync),
+    ) -> Result<(Vec<usize>, BasinCost), AnalysisError> {
+        let clock = Instant::now();
+        let k = self.attractors.len();
+        let chunks: Vec<Result<(Vec<usize>, BasinCost), AnalysisError>> = (0..count
+            .div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let (outcomes, cost) = self.classify_chunk(c, count, start)?;
+                tick(outcomes.len());
+                Ok((tally(&outcomes, k), cost))
+            })
+            .collect();
+        let mut counts = vec![0; Outcome::all(k).len()];
+        let mut cost = BasinCost::default();
+        for chunk in chunks {
+            let (n, c) = chunk?;
+            counts.iter_mut().zip(n).for_each(|(t, n)| *t += n);
+            cost.add(&c);
+        }
+        cost.wall_s = clock.elapsed().as_secs_f64();
+        Ok((counts, cost))
     }
 
     /// The basin map over `spec`'s two joints.
@@ -640,8 +683,7 @@ impl<'a> Basins<'a> {
         }
         let size = samples / count + usize::from(samples % count >= index);
         let start = |j: usize| self.sample_posture(seed, index - 1 + j * count);
-        let (outcomes, cost) = self.classify_all(size, &start, tick)?;
-        Ok((tally(&outcomes, self.attractors.len()), cost))
+        self.count_all(size, &start, tick)
     }
 }
 
