@@ -491,81 +491,70 @@ impl<'a> Basins<'a> {
         }
     }
 
-    /// Classifies starts `c·CHUNK …` (the chunk `c` of `count`), in order.
-    fn classify_chunk(
+    /// Classifies every start, in parallel, chunk by chunk; `keep` turns a
+    /// chunk's outcomes (in order) into what is kept of it, and
+    /// `tick(runs)` follows every chunk. Returns what was kept of each
+    /// chunk, in order, and the cost, the chunks' costs added in order so
+    /// the sums are the same on every run.
+    fn classify_chunks<T: Send>(
         &self,
-        c: usize,
         count: usize,
         start: &(dyn Fn(usize) -> Vec<f64> + Sync),
-    ) -> Result<(Vec<Outcome>, BasinCost), AnalysisError> {
-        let mut outcomes = Vec::with_capacity(CHUNK);
+        tick: &(dyn Fn(usize) + Sync),
+        keep: impl Fn(Vec<Outcome>) -> T + Sync,
+    ) -> Result<(Vec<T>, BasinCost), AnalysisError> {
+        let clock = Instant::now();
+        let chunks: Vec<Result<(T, BasinCost), AnalysisError>> = (0..count.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut outcomes = Vec::with_capacity(CHUNK);
+                let mut cost = BasinCost::default();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(count) {
+                    let r = self.classify(&start(i))?;
+                    outcomes.push(r.outcome);
+                    cost.add(&r.cost);
+                }
+                tick(outcomes.len());
+                Ok((keep(outcomes), cost))
+            })
+            .collect();
+        let mut kept = Vec::with_capacity(chunks.len());
         let mut cost = BasinCost::default();
-        for i in c * CHUNK..((c + 1) * CHUNK).min(count) {
-            let r = self.classify(&start(i))?;
-            outcomes.push(r.outcome);
-            cost.add(&r.cost);
+        for chunk in chunks {
+            let (t, c) = chunk?;
+            kept.push(t);
+            cost.add(&c);
         }
-        Ok((outcomes, cost))
+        cost.wall_s = clock.elapsed().as_secs_f64();
+        Ok((kept, cost))
     }
 
-    /// Classifies every start, in parallel, in order; `tick(runs)` after
-    /// every chunk.
+    /// Every start's outcome, in order.
     fn classify_all(
         &self,
         count: usize,
         start: &(dyn Fn(usize) -> Vec<f64> + Sync),
         tick: &(dyn Fn(usize) + Sync),
     ) -> Result<(Vec<Outcome>, BasinCost), AnalysisError> {
-        let clock = Instant::now();
-        let chunks: Vec<Result<(Vec<Outcome>, BasinCost), AnalysisError>> = (0..count
-            .div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let chunk = self.classify_chunk(c, count, start)?;
-                tick(chunk.0.len());
-                Ok(chunk)
-            })
-            .collect();
-        let mut outcomes = Vec::with_capacity(count);
-        let mut cost = BasinCost::default();
-        for chunk in chunks {
-            let (o, c) = chunk?;
-            outcomes.extend(o);
-            cost.add(&c);
-        }
-        cost.wall_s = clock.elapsed().as_secs_f64();
-        Ok((outcomes, cost))
+        let (chunks, cost) = self.classify_chunks(count, start, tick, |o| o)?;
+        Ok((chunks.concat(), cost))
     }
 
-    /// As [`classify_all`](Self::classify_all), but only the count per
-    /// outcome: each chunk is tallied as it ends, so 10⁸ samples need a
-    /// few counts per chunk, not a list of every outcome. The chunks' costs
-    /// add in order, so the sums are the same on every run.
+    /// The count per outcome only, in [`Outcome::index`] order: each chunk
+    /// is tallied as it ends, so 10⁸ samples need a few counts per chunk,
+    /// not a list of every outcome.
     fn count_all(
         &self,
         count: usize,
         start: &(dyn Fn(usize) -> Vec<f64> + Sync),
         tick: &(dyn Fn(usize) + Sync),
     ) -> Result<(Vec<usize>, BasinCost), AnalysisError> {
-        let clock = Instant::now();
         let k = self.attractors.len();
-        let chunks: Vec<Result<(Vec<usize>, BasinCost), AnalysisError>> = (0..count
-            .div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let (outcomes, cost) = self.classify_chunk(c, count, start)?;
-                tick(outcomes.len());
-                Ok((tally(&outcomes, k), cost))
-            })
-            .collect();
+        let (chunks, cost) = self.classify_chunks(count, start, tick, |o| tally(&o, k))?;
         let mut counts = vec![0; Outcome::all(k).len()];
-        let mut cost = BasinCost::default();
         for chunk in chunks {
-            let (n, c) = chunk?;
-            counts.iter_mut().zip(n).for_each(|(t, n)| *t += n);
-            cost.add(&c);
+            counts.iter_mut().zip(chunk).for_each(|(t, n)| *t += n);
         }
-        cost.wall_s = clock.elapsed().as_secs_f64();
         Ok((counts, cost))
     }
 
