@@ -12,7 +12,7 @@
 
 use crate::InputError;
 use crate::progress::progress;
-use crate::shard::{Shard, check_one_run, checksum, hash_of, verify};
+use crate::shard::{Shard, ShardFile, checksum, hash_of, read_one_run};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -78,6 +78,25 @@ impl BasinsFile {
     }
 }
 
+impl ShardFile for BasinsFile {
+    const KIND: &'static str = "basins";
+    const RUNS: &'static str = "basin estimates";
+    const DEFINED_BY: &'static str =
+        "scenario, condition, backend, settings, samples, seed or shard count";
+
+    fn stored_hashes(&self) -> (&str, &str) {
+        (&self.definition_hash, &self.checksum)
+    }
+
+    fn computed_hashes(&self) -> (String, String) {
+        (hash_of(&self.definition), self.checksum())
+    }
+
+    fn shard(&self) -> Option<Shard> {
+        self.shard
+    }
+}
+
 fn shares(counts: &[usize], samples: usize) -> Vec<ShareLine> {
     shares_from_counts(counts, samples)
         .into_iter()
@@ -138,26 +157,7 @@ pub fn write(sc: &Scenario, o: &BasinsOptions, shard: Option<Shard>, out: &Path)
 
 /// `trilimb merge` of basins files (their formats already checked).
 pub fn merge(texts: &[(&Path, String, String)], out: &Path) -> Result<()> {
-    let mut files = Vec::with_capacity(texts.len());
-    for (f, _, text) in texts {
-        let b: BasinsFile = serde_json::from_str(text)
-            .map_err(|e| InputError(format!("{}: not a basins file: {e}", f.display())))?;
-        verify(
-            f,
-            (&b.definition_hash, &b.checksum),
-            (hash_of(&b.definition), b.checksum()),
-        )?;
-        files.push((*f, b));
-    }
-    let runs: Vec<(&Path, &str, Option<Shard>)> = files
-        .iter()
-        .map(|(f, b)| (*f, b.definition_hash.as_str(), b.shard))
-        .collect();
-    check_one_run(
-        &runs,
-        "basin estimates",
-        "scenario, condition, backend, settings, samples, seed or shard count",
-    )?;
+    let files: Vec<(&Path, BasinsFile)> = read_one_run(texts)?;
     let first = &files[0].1;
     let labels = first.definition["labels"].as_array().map_or(0, Vec::len);
     let samples = first.samples().unwrap_or(0);

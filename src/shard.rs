@@ -10,6 +10,7 @@
 //! signatures: whoever edits a file can recompute them.
 
 use crate::InputError;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use trilimb_commands::stamp::content_hash;
@@ -63,12 +64,57 @@ pub fn checksum(definition_hash: &str, shard: Option<Shard>, results: &impl Seri
     hash_of(&(definition_hash, shard, results))
 }
 
+/// A file holding one shard of a run (or all of it), as `merge` reads it.
+pub trait ShardFile: DeserializeOwned {
+    /// The file's kind, for "not a … file" ("sweep").
+    const KIND: &'static str;
+    /// Its runs, for "shards of different …" ("sweeps").
+    const RUNS: &'static str;
+    /// What its definition covers, for the same message.
+    const DEFINED_BY: &'static str;
+    /// The stored `definition_hash` and `checksum`.
+    fn stored_hashes(&self) -> (&str, &str);
+    /// The same two hashes computed from the contents.
+    fn computed_hashes(&self) -> (String, String);
+    /// The shard it holds (`None`: all of the run).
+    fn shard(&self) -> Option<Shard>;
+}
+
+/// Parses each of `texts` (path, format, text) as a `T`, refuses one whose
+/// stored hashes do not match its contents, and checks that together they
+/// are the shards of one run, every shard once (naming the missing ones).
+pub fn read_one_run<'p, T: ShardFile>(
+    texts: &[(&'p Path, String, String)],
+) -> Result<Vec<(&'p Path, T)>, InputError> {
+    let mut files = Vec::with_capacity(texts.len());
+    for (f, _, text) in texts {
+        let file: T = serde_json::from_str(text)
+            .map_err(|e| InputError(format!("{}: not a {} file: {e}", f.display(), T::KIND)))?;
+        verify(f, file.stored_hashes(), file.computed_hashes())?;
+        files.push((*f, file));
+    }
+    let (first_path, first) = &files[0];
+    let same_run = |t: &T| {
+        t.stored_hashes().0 == first.stored_hashes().0
+            && t.shard().map(|s| s.count) == first.shard().map(|s| s.count)
+    };
+    if let Some((f, _)) = files[1..].iter().find(|(_, t)| !same_run(t)) {
+        return Err(InputError(format!(
+            "{} and {} are shards of different {} (their {} differ)",
+            first_path.display(),
+            f.display(),
+            T::RUNS,
+            T::DEFINED_BY
+        )));
+    }
+    let paths: Vec<&Path> = files.iter().map(|(f, _)| *f).collect();
+    let shards: Vec<Option<Shard>> = files.iter().map(|(_, t)| t.shard()).collect();
+    check_complete(&paths, &shards)?;
+    Ok(files)
+}
+
 /// Refuses a file whose stored hashes do not match its contents.
-pub fn verify(
-    path: &Path,
-    stored: (&str, &str),
-    computed: (String, String),
-) -> Result<(), InputError> {
+fn verify(path: &Path, stored: (&str, &str), computed: (String, String)) -> Result<(), InputError> {
     let (definition, sum) = stored;
     if definition != computed.0 {
         return Err(InputError(format!(
@@ -83,30 +129,6 @@ pub fn verify(
         )));
     }
     Ok(())
-}
-
-/// Checks that `files` (each with its definition hash and shard) are the
-/// shards of one run, every shard once; names the missing ones. For the
-/// message, `kind` names the runs ("sweeps") and `defined_by` what their
-/// definition covers.
-pub fn check_one_run(
-    files: &[(&Path, &str, Option<Shard>)],
-    kind: &str,
-    defined_by: &str,
-) -> Result<(), InputError> {
-    let (first_path, first_hash, first_shard) = files[0];
-    if let Some((f, _, _)) = files[1..].iter().find(|(_, hash, shard)| {
-        *hash != first_hash || shard.map(|s| s.count) != first_shard.map(|s| s.count)
-    }) {
-        return Err(InputError(format!(
-            "{} and {} are shards of different {kind} (their {defined_by} differ)",
-            first_path.display(),
-            f.display()
-        )));
-    }
-    let paths: Vec<&Path> = files.iter().map(|(f, _, _)| *f).collect();
-    let shards: Vec<Option<Shard>> = files.iter().map(|(_, _, s)| *s).collect();
-    check_complete(&paths, &shards)
 }
 
 /// Checks that `shards` (the shard of each file, in order) are all `count`

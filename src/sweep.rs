@@ -12,7 +12,7 @@
 
 use crate::InputError;
 use crate::progress::progress;
-use crate::shard::{Shard, check_one_run, checksum, hash_of, parse_shard, verify};
+use crate::shard::{Shard, ShardFile, checksum, hash_of, parse_shard, read_one_run};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -124,6 +124,24 @@ impl SweepFile {
         self.definition_hash = self.definition_hash();
         self.checksum = self.checksum();
         self
+    }
+}
+
+impl ShardFile for SweepFile {
+    const KIND: &'static str = "sweep";
+    const RUNS: &'static str = "sweeps";
+    const DEFINED_BY: &'static str = "scenario, seed, backend, method, parameters or shard count";
+
+    fn stored_hashes(&self) -> (&str, &str) {
+        (&self.definition_hash, &self.checksum)
+    }
+
+    fn computed_hashes(&self) -> (String, String) {
+        (self.definition_hash(), self.checksum())
+    }
+
+    fn shard(&self) -> Option<Shard> {
+        self.shard
     }
 }
 
@@ -446,26 +464,7 @@ pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
 }
 
 fn merge_sweeps(texts: &[(&Path, String, String)], out: &Path) -> Result<()> {
-    let mut shards = Vec::with_capacity(texts.len());
-    for (f, _, text) in texts {
-        let s: SweepFile = serde_json::from_str(text)
-            .map_err(|e| InputError(format!("{}: not a sweep file: {e}", f.display())))?;
-        verify(
-            f,
-            (&s.definition_hash, &s.checksum),
-            (s.definition_hash(), s.checksum()),
-        )?;
-        shards.push((*f, s));
-    }
-    let runs: Vec<(&Path, &str, Option<Shard>)> = shards
-        .iter()
-        .map(|(f, s)| (*f, s.definition_hash.as_str(), s.shard))
-        .collect();
-    check_one_run(
-        &runs,
-        "sweeps",
-        "scenario, seed, backend, method, parameters or shard count",
-    )?;
+    let shards: Vec<(&Path, SweepFile)> = read_one_run(texts)?;
     let first = &shards[0].1;
     let mut records: Vec<SweepRecord> =
         shards.iter().flat_map(|(_, s)| s.records.clone()).collect();
