@@ -16,6 +16,7 @@ mod paths;
 mod precision;
 mod progress;
 mod report;
+mod serve;
 mod shard;
 mod stamp;
 mod statics;
@@ -228,6 +229,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The explorer: a local web app to move the activations and watch the
+    /// equilibria, the limb and the statics answer change (docs/serve.md).
+    /// It listens on loopback unless --host says otherwise; Ctrl-C stops it.
+    Serve {
+        /// Built-in scenario names or scenario files' paths (default: every
+        /// built-in scenario). Nothing else is read.
+        scenarios: Vec<String>,
+        /// The port (0: any free one).
+        #[arg(long, default_value_t = 8000)]
+        port: u16,
+        /// The address to listen on: 127.0.0.1 (loopback) unless told;
+        /// 0.0.0.0 or :: opens it to the network.
+        #[arg(long, default_value = "127.0.0.1")]
+        host: String,
+    },
     /// Regenerate the report: the paper's figures, the cross-backend
     /// sections, index.html and results.json.
     Report {
@@ -396,6 +412,11 @@ fn run(cli: Cli) -> Result<()> {
         } => statics::map(&scenario, fixed.as_deref(), grid, margin, json),
         Command::Report { out, quick, json } => report::report(&out, quick, json),
         Command::Bench { quick, json } => bench::bench(quick, json),
+        Command::Serve {
+            scenarios,
+            port,
+            host,
+        } => serve::serve(&scenarios, &host, port),
         Command::Sweep {
             scenario,
             backend,

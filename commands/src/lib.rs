@@ -24,6 +24,7 @@ pub mod basins;
 pub mod compare;
 pub mod continuation;
 pub mod equilibria;
+pub mod explore;
 pub mod linearize;
 mod parse;
 pub mod simulate;

@@ -65,7 +65,49 @@ pub fn record(
     aims: &[String],
     margin: Option<f64>,
 ) -> Result<StaticsRecord> {
-    let theta = parse_degrees(target, "--target")?;
+    record_at(sc, parse_degrees(target, "--target")?, aims, margin)
+}
+
+/// The explorer's statics options: a target posture, aims and a margin, as
+/// `statics` takes them.
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StaticsOptions {
+    /// The target joint angles (°), one per joint.
+    pub target_deg: Vec<f64>,
+    /// Aims as `--aim` spells them (`effort`, `stiffness=50`, …); none:
+    /// effort.
+    pub aims: Vec<String>,
+    /// The stability margin on λmin(K) (N·m/rad); default as `statics`.
+    pub margin: Option<f64>,
+}
+
+/// [`record`] with the explorer's options (`POST /api/statics`).
+pub fn record_for(sc: &Scenario, opts: &StaticsOptions) -> Result<StaticsRecord> {
+    let n = sc.model().n();
+    if opts.target_deg.len() != n || opts.target_deg.iter().any(|t| !t.is_finite()) {
+        return Err(CommandError::input(format!(
+            "target_deg: {n} finite angles needed (°), one per joint; got {}",
+            opts.target_deg.len()
+        )));
+    }
+    if opts.aims.len() > 8 {
+        return Err(CommandError::input(format!(
+            "aims: {} given; at most 8",
+            opts.aims.len()
+        )));
+    }
+    let theta = opts.target_deg.iter().map(|t| t.to_radians()).collect();
+    record_at(sc, theta, &opts.aims, opts.margin)
+}
+
+/// [`record`] at `theta` (rad).
+pub fn record_at(
+    sc: &Scenario,
+    theta: Vec<f64>,
+    aims: &[String],
+    margin: Option<f64>,
+) -> Result<StaticsRecord> {
     let aims = if aims.is_empty() {
         vec![Aim::Effort { weight: 1.0 }]
     } else {

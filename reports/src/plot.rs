@@ -11,7 +11,7 @@ use std::path::Path;
 use std::sync::Once;
 
 /// A line segment between two points.
-pub(crate) type Segment = [(f64, f64); 2];
+pub(crate) use trilimb_analysis::nullcline::Segment;
 
 /// A labelled polyline.
 pub(crate) type Series = (String, Vec<(f64, f64)>);
@@ -350,52 +350,6 @@ pub(crate) fn range_of(values: impl IntoIterator<Item = f64>) -> Range<f64> {
     padded(lo, hi)
 }
 
-/// Zero contour of `f` sampled on the grid `xs × ys` (`f[j][i]` at
-/// `(xs[i], ys[j])`), by marching squares with linear interpolation along
-/// cell edges: line segments, in no particular order. A cell with a
-/// non-finite corner contributes nothing.
-pub(crate) fn zero_contour(xs: &[f64], ys: &[f64], f: &[Vec<f64>]) -> Vec<Segment> {
-    let mut out = Vec::new();
-    for j in 0..ys.len().saturating_sub(1) {
-        for i in 0..xs.len().saturating_sub(1) {
-            // Corners counter-clockwise from (i, j).
-            let c = [
-                (xs[i], ys[j], f[j][i]),
-                (xs[i + 1], ys[j], f[j][i + 1]),
-                (xs[i + 1], ys[j + 1], f[j + 1][i + 1]),
-                (xs[i], ys[j + 1], f[j + 1][i]),
-            ];
-            if c.iter().any(|p| !p.2.is_finite()) {
-                continue;
-            }
-            let mut crossings = Vec::with_capacity(4);
-            for k in 0..4 {
-                let (a, b) = (c[k], c[(k + 1) % 4]);
-                if (a.2 < 0.0) != (b.2 < 0.0) {
-                    let t = a.2 / (a.2 - b.2);
-                    crossings.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
-                }
-            }
-            match crossings.len() {
-                2 => out.push([crossings[0], crossings[1]]),
-                4 => {
-                    // A saddle cell: pair by the centre's sign.
-                    let centre = c.iter().map(|p| p.2).sum::<f64>() / 4.0;
-                    if (centre < 0.0) == (c[0].2 < 0.0) {
-                        out.push([crossings[0], crossings[3]]);
-                        out.push([crossings[1], crossings[2]]);
-                    } else {
-                        out.push([crossings[0], crossings[1]]);
-                        out.push([crossings[2], crossings[3]]);
-                    }
-                }
-                _ => {}
-            }
-        }
-    }
-    out
-}
-
 /// The upper envelope of a time series: the largest `y` in each of `bins`
 /// equal spans of `x` (at the span's largest-`y` point), so that a long
 /// oscillating record reads as its amplitude. Shorter series pass through.
@@ -455,40 +409,5 @@ mod tests {
         assert_eq!(tick(1e-7), "0");
         assert_eq!(power_of_ten(-3.0), "1e-3");
         assert_eq!(power_of_ten(0.5), "3.2e0");
-    }
-
-    #[test]
-    fn the_zero_contour_of_a_plane_is_its_zero_line() {
-        // f = x + 2y − 1: every segment end lies on x + 2y = 1.
-        let xs = linspace(-1.0, 1.0, 21);
-        let ys = linspace(-1.0, 1.0, 17);
-        let f: Vec<Vec<f64>> = ys
-            .iter()
-            .map(|&y| xs.iter().map(|&x| x + 2.0 * y - 1.0).collect())
-            .collect();
-        let segs = zero_contour(&xs, &ys, &f);
-        assert!(segs.len() > 10);
-        for s in &segs {
-            for &(x, y) in s {
-                assert!((x + 2.0 * y - 1.0).abs() < 1e-12);
-            }
-        }
-    }
-
-    #[test]
-    fn the_zero_contour_of_a_circle_stays_near_it() {
-        let xs = linspace(-2.0, 2.0, 81);
-        let f: Vec<Vec<f64>> = xs
-            .iter()
-            .map(|&y| xs.iter().map(|&x| x * x + y * y - 1.0).collect())
-            .collect();
-        let segs = zero_contour(&xs, &xs, &f);
-        for s in &segs {
-            for &(x, y) in s {
-                assert!(((x * x + y * y).sqrt() - 1.0).abs() < 2e-3);
-            }
-        }
-        // A closed curve: every end point is shared by two segments.
-        assert!(segs.len() > 50);
     }
 }

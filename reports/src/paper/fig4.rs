@@ -210,19 +210,19 @@ pub(super) fn family(
     title: String,
     label: &'static str,
     acts: Vec<(f64, [f64; 2])>,
-) -> Family {
+) -> Result<Family, ReportError> {
     let theta_range = (20.0, 340.0);
     let omega_range = (-0.6, 0.6);
-    Family {
+    Ok(Family {
         title,
         curves: acts
             .par_iter()
-            .map(|&(a, act)| (a, nullcline(model, act, theta_range, omega_range)))
-            .collect(),
+            .map(|&(a, act)| Ok((a, nullcline(model, act, theta_range, omega_range)?)))
+            .collect::<Result<_, ReportError>>()?,
         label,
         theta_range,
         omega_range,
-    }
+    })
 }
 
 /// Fig 4: bistability of the asymmetric joint.
@@ -253,13 +253,13 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
         "B: nullclines, aA = aB = a".into(),
         "a",
         tenths.iter().map(|&a| (a, [a, a])).collect(),
-    );
+    )?;
     let fe = family(
         model,
         "E: nullclines, aB = 0.5".into(),
         "aA",
         tenths.iter().map(|&a| (a, [a, 0.5])).collect(),
-    );
+    )?;
     let report: JointReport = joint_report(&sc)?;
     let imb = report.imbalanced.first().ok_or_else(|| ReportError::Plot {
         figure: "fig4".into(),

@@ -1,13 +1,14 @@
 //! Phase portraits of a one-joint scenario: trajectories, the ω-nullcline
 //! and the equilibria, one panel per condition (Figs 3 and 4).
 
-use crate::plot::{self, Chart, DrawResult, Segment, colour, legend, linspace};
+use crate::plot::{self, Chart, DrawResult, Segment, colour, legend};
 use crate::{ReportError, degs, sig};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use rayon::prelude::*;
 use serde_json::json;
 use trilimb_analysis::equilibria::{Equilibrium, joint_equilibria};
+use trilimb_analysis::nullcline::omega_nullcline;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, LimbModel, LimbState, Reduced, Trajectory};
 
@@ -28,34 +29,18 @@ pub(super) struct Portrait {
     pub(super) theta_range: (f64, f64),
 }
 
-/// The ω-nullcline `τ(θ, ω) = 0` of joint 0 over a grid, in (θ°, ω).
+/// The ω-nullcline `τ(θ, ω) = 0` of joint 0 over a 241 × 161 grid, in (θ°, ω).
 pub(super) fn nullcline(
     model: &LimbModel,
     act: [f64; 2],
     theta_range: (f64, f64),
     omega_range: (f64, f64),
-) -> Vec<Segment> {
-    let pair = &model.joints()[0];
-    let (lo, hi) = pair.joint_range();
-    let eps = 1e-3 * (hi - lo);
-    let ts = linspace(
-        theta_range.0.to_radians().max(lo + eps),
-        theta_range.1.to_radians().min(hi - eps),
-        241,
-    );
-    let ws = linspace(omega_range.0, omega_range.1, 161);
-    let f: Vec<Vec<f64>> = ws
-        .iter()
-        .map(|&w| {
-            ts.iter()
-                .map(|&t| pair.torque(t, w, act, [&[], &[]]))
-                .collect()
-        })
-        .collect();
-    plot::zero_contour(&ts, &ws, &f)
+) -> Result<Vec<Segment>, ReportError> {
+    let theta = (theta_range.0.to_radians(), theta_range.1.to_radians());
+    Ok(omega_nullcline(model, act, theta, omega_range, (241, 161))?
         .into_iter()
         .map(|[a, b]| [(a.0.to_degrees(), a.1), (b.0.to_degrees(), b.1)])
-        .collect()
+        .collect())
 }
 
 pub(super) fn simulate_from(
@@ -100,7 +85,7 @@ pub(super) fn portrait(
     let eq = joint_equilibria(sc.model(), &act)?;
     let p = Portrait {
         title,
-        nullcline: nullcline(sc.model(), act[0], theta_range, (-w, w)),
+        nullcline: nullcline(sc.model(), act[0], theta_range, (-w, w))?,
         trajectories,
         equilibria: eq
             .iter()

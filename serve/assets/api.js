@@ -1,0 +1,57 @@
+// The server's endpoints (docs/serve.md), and a helper that keeps one
+// request of a kind in flight and sends only the latest settings after it:
+// a slider drag asks for as many answers as the server can give, no more.
+
+export async function scenarios() {
+  const r = await fetch("/api/scenarios");
+  if (!r.ok) throw new Error(`the scenario list failed: HTTP ${r.status}`);
+  return r.json();
+}
+
+export async function post(scenario, what, body) {
+  const r = await fetch(`/api/scenarios/${encodeURIComponent(scenario)}/${what}`, {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify(body),
+  });
+  let data;
+  try {
+    data = await r.json();
+  } catch {
+    throw new Error(`HTTP ${r.status}: the answer is not JSON`);
+  }
+  if (!r.ok) throw new Error(data.error || `HTTP ${r.status}`);
+  return data;
+}
+
+// `latest(fn)` returns `ask(args)`: calls `fn(args)` now if nothing is in
+// flight, else remembers `args` (dropping older ones) and calls with them
+// when the current call ends. `fn` returns a promise.
+export function latest(fn) {
+  let busy = false;
+  let pending = null;
+  const run = async (args) => {
+    busy = true;
+    try {
+      await fn(args);
+    } finally {
+      busy = false;
+      if (pending !== null) {
+        const next = pending;
+        pending = null;
+        run(next);
+      }
+    }
+  };
+  return (args) => {
+    if (busy) pending = args;
+    else run(args);
+  };
+}
+
+// Shows `message` in the element `id` (an error line), or clears it.
+export function status(id, message) {
+  const e = document.getElementById(id);
+  e.textContent = message || "";
+  e.hidden = !message;
+}

@@ -1,0 +1,163 @@
+//! The endpoints (docs/serve.md): the page and its scripts, the scenario
+//! list, and one POST per computation, each a JSON body of the matching
+//! options struct of `trilimb_commands::explore` or `statics`.
+
+use crate::{App, assets};
+use axum::Router;
+use axum::body::Body;
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use trilimb_backends::scenario::Scenario;
+use trilimb_commands::explore::{self, joint, limb};
+use trilimb_commands::{CommandError, statics};
+
+/// The app's routes.
+pub fn router(app: Arc<App>) -> Router {
+    Router::new()
+        .route("/", get(|| async { assets::page("index.html") }))
+        .route("/assets/{file}", get(asset))
+        .route("/api/scenarios", get(scenarios))
+        .route(
+            "/api/scenarios/{name}/joint",
+            post(|s, p, b| compute(s, p, b, joint::view)),
+        )
+        .route(
+            "/api/scenarios/{name}/joint/trajectory",
+            post(|s, p, b| compute(s, p, b, joint::trajectory)),
+        )
+        .route(
+            "/api/scenarios/{name}/limb/equilibria",
+            post(|s, p, b| compute(s, p, b, limb::equilibria)),
+        )
+        .route(
+            "/api/scenarios/{name}/limb/release",
+            post(|s, p, b| compute(s, p, b, limb::release)),
+        )
+        .route(
+            "/api/scenarios/{name}/statics",
+            post(|s, p, b| compute(s, p, b, statics::record_for)),
+        )
+        .fallback(|| async { error(StatusCode::NOT_FOUND, "no such page or endpoint") })
+        .with_state(app)
+}
+
+async fn asset(Path(file): Path<String>) -> Response {
+    assets::page(&file)
+}
+
+async fn scenarios(State(app): State<Arc<App>>) -> Response {
+    let list: Vec<explore::ScenarioInfo> =
+        app.scenarios.iter().map(|s| explore::info(s)).collect();
+    json(StatusCode::OK, &list)
+}
+
+/// `{"error": message}` with `status`.
+pub(crate) fn error(status: StatusCode, message: &str) -> Response {
+    json(status, &serde_json::json!({ "error": message }))
+}
+
+fn json(status: StatusCode, value: &impl Serialize) -> Response {
+    match serde_json::to_vec(value) {
+        Ok(body) => (
+            status,
+            [
+                (header::CONTENT_TYPE, "application/json"),
+                (header::CACHE_CONTROL, "no-store"),
+            ],
+            body,
+        )
+            .into_response(),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
+/// Reads the body (at most the limit), parses it as `O`, waits for a slot,
+/// and runs `f` on the scenario in a blocking thread within the time limit.
+async fn compute<O, R>(
+    State(app): State<Arc<App>>,
+    Path(name): Path<String>,
+    body: Body,
+    f: fn(&Scenario, &O) -> trilimb_commands::Result<R>,
+) -> Response
+where
+    O: DeserializeOwned + Send + 'static,
+    R: Serialize + Send + 'static,
+{
+    let limit = app.limits.body_bytes;
+    let Ok(bytes) = axum::body::to_bytes(body, limit).await else {
+        return error(
+            StatusCode::BAD_REQUEST,
+            &format!("the request body is over {limit} bytes, or could not be read"),
+        );
+    };
+    let options: O = match serde_json::from_slice(&bytes) {
+        Ok(o) => o,
+        Err(e) => {
+            return error(
+                StatusCode::BAD_REQUEST,
+                &format!("the request body is not valid options: {e}"),
+            );
+        }
+    };
+    let Some(sc) = app.scenario(&name) else {
+        let known: Vec<&str> = app.scenarios.iter().map(|s| s.name()).collect();
+        return error(
+            StatusCode::BAD_REQUEST,
+            &format!(
+                "unknown scenario `{}` (known: {})",
+                name.chars().take(64).collect::<String>(),
+                known.join(", ")
+            ),
+        );
+    };
+    // A bounded queue: beyond it, or after the wait, the server is busy.
+    if app.waiting.fetch_add(1, Ordering::SeqCst) >= app.limits.queued {
+        app.waiting.fetch_sub(1, Ordering::SeqCst);
+        return busy("the server is busy: too many requests waiting; try again");
+    }
+    let permit = tokio::time::timeout(app.limits.wait, app.slots.clone().acquire_owned()).await;
+    app.waiting.fetch_sub(1, Ordering::SeqCst);
+    let Ok(Ok(permit)) = permit else {
+        return busy("the server is busy: no computing slot came free in time; try again");
+    };
+    let task = tokio::task::spawn_blocking(move || {
+        // The slot is held until the computation ends, even after a
+        // time-out answered the request.
+        let _permit = permit;
+        f(&sc, &options)
+    });
+    match tokio::time::timeout(app.limits.compute, task).await {
+        Err(_) => busy(&format!(
+            "the computation took longer than {} s; try a shorter run",
+            app.limits.compute.as_secs_f64()
+        )),
+        Ok(Err(_)) => error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "the computation failed unexpectedly (a bug: please report it)",
+        ),
+        Ok(Ok(Ok(record))) => json(StatusCode::OK, &record),
+        Ok(Ok(Err(e))) => command_error(&e),
+    }
+}
+
+fn busy(message: &str) -> Response {
+    let mut r = error(StatusCode::SERVICE_UNAVAILABLE, message);
+    r.headers_mut()
+        .insert(header::RETRY_AFTER, header::HeaderValue::from_static("1"));
+    r
+}
+
+fn command_error(e: &CommandError) -> Response {
+    let status = if e.is_input() {
+        StatusCode::BAD_REQUEST
+    } else {
+        StatusCode::INTERNAL_SERVER_ERROR
+    };
+    error(status, &e.to_string())
+}
