@@ -68,6 +68,76 @@ struct BenchRecord {
     scaling: Scaling,
 }
 
+/// The explorer's answers (`trilimb serve`, docs/serve.md) against its
+/// response budgets: a one-joint slider move (the whole joint view: balance,
+/// equilibria, nullcline, bifurcation diagram), the limb's equilibria, a
+/// 10-s release on the reference backend, and a statics drag (solve and
+/// the check on every backend). The computation only: HTTP adds well under
+/// a millisecond on loopback (the load test in serve/tests/load.rs).
+fn explorer(m: &mut Vec<Measurement>, min: Duration) -> Result<()> {
+    use trilimb_commands::explore::{joint, limb};
+    let fig4 = Scenario::builtin("fig4")?;
+    let mut a = 0.1;
+    let t = time_per_call(min, || {
+        a = if a > 0.9 { 0.1 } else { a + 0.01 };
+        let opts = joint::JointOptions {
+            a_a: a,
+            a_b: a,
+            ..Default::default()
+        };
+        black_box(joint::view(&fig4, &opts).expect("fig4's joint view"));
+    });
+    m.push(measurement(
+        "explorer: one-joint slider move (fig4)",
+        t * 1e3,
+        "ms",
+        Some(50.0),
+    ));
+    let exp2 = Scenario::builtin("exp2")?;
+    let extreme = limb::LimbOptions {
+        activations: exp2.condition("extreme")?.schedule.at(0.0),
+    };
+    let t = time_per_call(min, || {
+        black_box(limb::equilibria(&exp2, &extreme).expect("exp2's equilibria"));
+    });
+    m.push(measurement(
+        "explorer: limb equilibria (exp2 extreme)",
+        t * 1e3,
+        "ms",
+        Some(300.0),
+    ));
+    let release = limb::ReleaseOptions {
+        activations: extreme.activations.clone(),
+        theta_deg: vec![110.0, 220.0, 225.0],
+        duration: Some(10.0),
+        ..Default::default()
+    };
+    let t = time_per_call(min, || {
+        black_box(limb::release(&exp2, &release).expect("exp2's release"));
+    });
+    m.push(measurement(
+        "explorer: 10-s release (exp2 extreme, reduced)",
+        t * 1e3,
+        "ms",
+        Some(30.0),
+    ));
+    let exp1 = Scenario::builtin("exp1")?;
+    let target = trilimb_commands::statics::StaticsOptions {
+        target_deg: vec![137.0, 219.0, 134.0],
+        ..Default::default()
+    };
+    let t = time_per_call(min, || {
+        black_box(trilimb_commands::statics::record_for(&exp1, &target).expect("exp1's statics"));
+    });
+    m.push(measurement(
+        "explorer: statics drag, solve and verify (exp1)",
+        t * 1e3,
+        "ms",
+        None,
+    ));
+    Ok(())
+}
+
 /// Seconds per call of `f`: the median over 5 batches of at least `min`.
 fn time_per_call(min: Duration, mut f: impl FnMut()) -> f64 {
     f();
@@ -490,6 +560,7 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         "s",
         (!quick).then_some(10.0),
     ));
+    explorer(&mut m, min)?;
     // Basins of attraction (Exp 2 extreme, reduced, default settings).
     let basins = Basins::new(exp2.model(), &Reduced, &act, &BasinSettings::default())?;
     let grid = if quick { 20 } else { 200 };

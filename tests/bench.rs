@@ -13,6 +13,7 @@ fn bench_reports_every_budget_and_the_scaling_table() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let m = v["measurements"].as_array().unwrap();
+    assert!(m.len() > 20, "{} measurements", m.len());
     for x in m {
         let value = x["value"].as_f64().unwrap();
         assert!(value.is_finite() && value > 0.0, "{x}");
@@ -29,6 +30,9 @@ fn bench_reports_every_budget_and_the_scaling_table() {
         "joint equilibria (fig4 balanced)",
         "fig 5A map (branches, folds, cusp)",
         "statics: one solve (exp1)",
+        "explorer: one-joint slider move (fig4)",
+        "explorer: limb equilibria (exp2 extreme)",
+        "explorer: 10-s release (exp2 extreme, reduced)",
     ] {
         assert!(
             budgeted.contains(&name),
@@ -43,7 +47,9 @@ fn bench_reports_every_budget_and_the_scaling_table() {
         assert!(m.iter().any(|x| x["name"] == b), "{b} missing");
     }
     assert_eq!(v["scaling"]["links"], serde_json::json!([3, 5, 10, 20, 50]));
-    for b in v["scaling"]["backends"].as_array().unwrap() {
+    let scaled = v["scaling"]["backends"].as_array().unwrap();
+    assert_eq!(scaled.len(), 2, "reduced and newton-euler");
+    for b in scaled {
         assert_eq!(b["rhs_ns"].as_array().unwrap().len(), 5);
         assert!(b["wall_growth"].as_f64().unwrap().is_finite());
     }

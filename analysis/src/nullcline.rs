@@ -163,7 +163,10 @@ mod tests {
             .fold(f64::INFINITY, f64::min);
         assert!(near < 0.02, "{near}");
         let scale = (0..50)
-            .map(|k| pair.torque(2.0 + 0.046 * k as f64, 0.5, act, [&[], &[]]).abs())
+            .map(|k| {
+                pair.torque(2.0 + 0.046 * k as f64, 0.5, act, [&[], &[]])
+                    .abs()
+            })
             .fold(0.0, f64::max);
         for &(t, w) in segs.iter().flatten() {
             assert!(pair.torque(t, w, act, [&[], &[]]).abs() < 1e-2 * scale);
@@ -173,7 +176,9 @@ mod tests {
     #[test]
     fn the_nullcline_refuses_a_limb_and_a_bad_grid() {
         let sc = trilimb_backends::scenario::Scenario::builtin("exp1").unwrap();
-        assert!(omega_nullcline(sc.model(), [0.1, 0.1], (0.0, 6.0), (-1.0, 1.0), (10, 10)).is_err());
+        assert!(
+            omega_nullcline(sc.model(), [0.1, 0.1], (0.0, 6.0), (-1.0, 1.0), (10, 10)).is_err()
+        );
         let sc = trilimb_backends::scenario::Scenario::builtin("fig3").unwrap();
         assert!(omega_nullcline(sc.model(), [0.1, 0.1], (0.0, 6.0), (-1.0, 1.0), (1, 10)).is_err());
     }

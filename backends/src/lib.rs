@@ -58,13 +58,14 @@ pub use settle::{CaptureRegion, SettleStop};
 pub(crate) use solver::check_method;
 pub use solver::{MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method, SolverSettings};
 pub use trajectory::{Cost, Diagnostics, RunStatus, Trajectory};
+pub use trilimb_muscles::Num;
 
 /// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes
 /// are [`RunStatus`] values instead.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BackendError {
     /// `field` got `value`, outside `allowed`.
-    #[error("{field} = {value} is out of range: must be {allowed}")]
+    #[error("{field} = {} is out of range: must be {allowed}", Num(*value))]
     InvalidParameter {
         /// Dotted path of the field (`links[1].mass`, `initial.theta[0]`).
         field: String,

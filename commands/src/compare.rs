@@ -193,7 +193,7 @@ pub fn record(
     if let Some(d) = duration {
         sc = sc
             .with_duration(d)
-            .map_err(|e| CommandError::input(format!("--duration = {d}: {e}")))?;
+            .map_err(|e| CommandError::input(format!("--duration: {e}")))?;
     }
     let variants = variants(&sc, backends)?;
     let c = compare(&sc, &variants, &|| progress(1))?;

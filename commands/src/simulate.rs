@@ -54,7 +54,7 @@ impl Plan {
         if let Some(d) = duration {
             sc = sc
                 .with_duration(d)
-                .map_err(|e| CommandError::input(format!("--duration = {d}: {e}")))?;
+                .map_err(|e| CommandError::input(format!("--duration: {e}")))?;
         }
         let backends = if backend == "all" {
             all_backends()

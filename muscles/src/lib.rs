@@ -38,11 +38,28 @@ pub use voigt::{Voigt, VoigtParams};
 
 use std::fmt::Debug;
 
+/// A number as an error message shows it: as Rust writes it when that is
+/// short (`0.5`, `-1`, `NaN`), else in short scientific form (`1e300`,
+/// `2.5e-7`), never as hundreds of digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v.is_finite() && v != 0.0 && !(1e-4..1e9).contains(&v.abs()) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
+    }
+}
+
 /// Errors in setting up a muscle: a parameter outside its allowed range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MuscleError {
     /// `name` got `value`, which is outside `allowed`.
-    #[error("{name} = {value} is out of range: must be {allowed}")]
+    #[error("{name} = {} is out of range: must be {allowed}", Num(*value))]
     InvalidParameter {
         /// The parameter's name as docs/model.md §1 writes it (`Fmax`, `kl`, `xmin`, …).
         name: &'static str,
@@ -186,5 +203,23 @@ pub fn check_activation(a: f64) -> Result<(), MuscleError> {
             value: a,
             allowed: "in [0, 1]",
         })
+    }
+}
+
+#[cfg(test)]
+mod num_tests {
+    use super::Num;
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(Num(1e300).to_string(), "1e300");
+        assert_eq!(Num(-1e300).to_string(), "-1e300");
+        assert_eq!(Num(0.5).to_string(), "0.5");
+        assert_eq!(Num(-1.0).to_string(), "-1");
+        assert_eq!(Num(1e8).to_string(), "100000000");
+        assert_eq!(Num(f64::NAN).to_string(), "NaN");
+        assert_eq!(Num(f64::INFINITY).to_string(), "inf");
+        assert_eq!(Num(-2.5e-7).to_string(), "-2.5e-7");
+        assert_eq!(Num(0.0).to_string(), "0");
     }
 }

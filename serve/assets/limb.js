@@ -86,6 +86,12 @@ export class LimbView {
       // Earlier starts, coloured by the stable posture they ended at: a
       // basin map that grows with every release.
       decorate: (chart) => {
+        // The stable postures' own (θ₁, θ₂), numbered as in the figure.
+        const stable = (this.equilibria?.equilibria || []).filter((e) => e.stable);
+        stable.forEach((e, k) => {
+          const t = chart.text(e.angles_deg[0], e.angles_deg[1], String(k + 1), "posture-label");
+          t.style.fill = COLOURS[k % COLOURS.length];
+        });
         for (const h of this.history) {
           const dot = chart.dot(h.start[0], h.start[1], "history", 4);
           dot.style.fill = h.posture >= 0 ? COLOURS[h.posture % COLOURS.length] : "#999";
@@ -128,6 +134,7 @@ export class LimbView {
       $("limb-summary").textContent =
         `postures, ${v.equilibria.length - v.stable_count} unstable equilibria (deflated Newton, ${v.starts} starts)`;
       this.drawSticks();
+      this.picker.draw();
     } catch (e) {
       status("limb-error", e.message);
     }
@@ -229,8 +236,8 @@ export class LimbView {
     const lines = r.runs.map((run) => {
       const k = stable.findIndex((e) => distance(e.angles_deg, run.final_deg) < 2);
       const where = k >= 0 ? `stable posture ${k + 1} of ${stable.length}` : "no stable posture within 2°";
-      const gap = run.max_gap_m !== null ? `, largest joint gap ${gap(run.max_gap_m)}` : "";
-      return `${run.backend} (${run.status}, ${(run.wall_s * 1e3).toFixed(0)} ms): ended at (${run.final_deg.map((a) => fmt(a)).join("°, ")}°), ${where}${gap}`;
+      const gapNote = run.max_gap_m !== null ? `, largest joint gap ${gap(run.max_gap_m)}` : "";
+      return `${run.backend} (${run.status}, ${(run.wall_s * 1e3).toFixed(0)} ms): ended at (${run.final_deg.map((a) => fmt(a)).join("°, ")}°), ${where}${gapNote}`;
     });
     const result = $("limb-result");
     result.textContent = lines.join(" · ");

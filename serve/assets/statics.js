@@ -85,7 +85,7 @@ export class PosturePicker {
       xr: this.range(0), yr: this.range(1), xlabel: "joint 1 θ₁ (°)", ylabel: "joint 2 θ₂ (°)", w: 360, h: 320,
     });
     this.on.decorate?.(this.chart);
-    this.chart.dot(this.theta[0], this.theta[1], "start", 6);
+    this.chart.dot(this.theta[0], this.theta[1], "cursor", 7);
   }
 }
 

@@ -7,14 +7,46 @@ use axum::response::{IntoResponse, Response};
 
 /// `(name, content type, text)` of every file the page uses.
 const FILES: &[(&str, &str, &str)] = &[
-    ("index.html", "text/html; charset=utf-8", include_str!("../assets/index.html")),
-    ("style.css", "text/css; charset=utf-8", include_str!("../assets/style.css")),
-    ("app.js", "text/javascript; charset=utf-8", include_str!("../assets/app.js")),
-    ("api.js", "text/javascript; charset=utf-8", include_str!("../assets/api.js")),
-    ("plot.js", "text/javascript; charset=utf-8", include_str!("../assets/plot.js")),
-    ("joint.js", "text/javascript; charset=utf-8", include_str!("../assets/joint.js")),
-    ("limb.js", "text/javascript; charset=utf-8", include_str!("../assets/limb.js")),
-    ("statics.js", "text/javascript; charset=utf-8", include_str!("../assets/statics.js")),
+    (
+        "index.html",
+        "text/html; charset=utf-8",
+        include_str!("../assets/index.html"),
+    ),
+    (
+        "style.css",
+        "text/css; charset=utf-8",
+        include_str!("../assets/style.css"),
+    ),
+    (
+        "app.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/app.js"),
+    ),
+    (
+        "api.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/api.js"),
+    ),
+    (
+        "plot.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/plot.js"),
+    ),
+    (
+        "joint.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/joint.js"),
+    ),
+    (
+        "limb.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/limb.js"),
+    ),
+    (
+        "statics.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/statics.js"),
+    ),
 ];
 
 /// The embedded file `name`, or 404.

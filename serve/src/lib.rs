@@ -114,6 +114,11 @@ impl App {
         Self::new(all, limits)
     }
 
+    /// Computing slots free now (of [`Limits::concurrent`]).
+    pub fn free_slots(&self) -> usize {
+        self.slots.available_permits()
+    }
+
     fn scenario(&self, name: &str) -> Option<Arc<Scenario>> {
         self.scenarios.iter().find(|s| s.name() == name).cloned()
     }
@@ -152,7 +157,7 @@ impl Config {
     }
 }
 
-/// Serves `app` at `config` until Ctrl-C; `ready` is called with the URL
+/// Serves `app` at `config` until Ctrl-C or SIGTERM; `ready` is called with the URL
 /// once the socket is bound.
 pub fn run(app: Arc<App>, config: &Config, ready: impl FnOnce(&str)) -> Result<(), ServeError> {
     let addr = config.address()?;
@@ -161,6 +166,25 @@ pub fn run(app: Arc<App>, config: &Config, ready: impl FnOnce(&str)) -> Result<(
         .enable_all()
         .build()?;
     rt.block_on(async move {
+        // Ctrl-C (and, on Unix, SIGTERM) end the server gracefully. The
+        // handlers are in place before the URL is printed: a signal sent as
+        // soon as the server is up stops it cleanly.
+        #[cfg(unix)]
+        let shutdown = {
+            use tokio::signal::unix::{SignalKind, signal};
+            let mut int = signal(SignalKind::interrupt())?;
+            let mut term = signal(SignalKind::terminate())?;
+            async move {
+                tokio::select! {
+                    _ = int.recv() => {}
+                    _ = term.recv() => {}
+                }
+            }
+        };
+        #[cfg(not(unix))]
+        let shutdown = async {
+            let _ = tokio::signal::ctrl_c().await;
+        };
         let listener = tokio::net::TcpListener::bind(addr).await?;
         let bound = listener.local_addr()?;
         let host = match bound.ip() {
@@ -169,9 +193,7 @@ pub fn run(app: Arc<App>, config: &Config, ready: impl FnOnce(&str)) -> Result<(
         };
         ready(&format!("http://{host}:{}/", bound.port()));
         axum::serve(listener, router(app))
-            .with_graceful_shutdown(async {
-                let _ = tokio::signal::ctrl_c().await;
-            })
+            .with_graceful_shutdown(shutdown)
             .await?;
         Ok(())
     })

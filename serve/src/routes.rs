@@ -52,8 +52,7 @@ async fn asset(Path(file): Path<String>) -> Response {
 }
 
 async fn scenarios(State(app): State<Arc<App>>) -> Response {
-    let list: Vec<explore::ScenarioInfo> =
-        app.scenarios.iter().map(|s| explore::info(s)).collect();
+    let list: Vec<explore::ScenarioInfo> = app.scenarios.iter().map(|s| explore::info(s)).collect();
     json(StatusCode::OK, &list)
 }
 
@@ -116,15 +115,26 @@ where
             ),
         );
     };
-    // A bounded queue: beyond it, or after the wait, the server is busy.
-    if app.waiting.fetch_add(1, Ordering::SeqCst) >= app.limits.queued {
-        app.waiting.fetch_sub(1, Ordering::SeqCst);
-        return busy("the server is busy: too many requests waiting; try again");
-    }
-    let permit = tokio::time::timeout(app.limits.wait, app.slots.clone().acquire_owned()).await;
-    app.waiting.fetch_sub(1, Ordering::SeqCst);
-    let Ok(Ok(permit)) = permit else {
-        return busy("the server is busy: no computing slot came free in time; try again");
+    // A free slot, else a place in a bounded queue: beyond it, or after
+    // the wait, the server is busy.
+    let permit = match app.slots.clone().try_acquire_owned() {
+        Ok(p) => p,
+        Err(_) => {
+            if app.waiting.fetch_add(1, Ordering::SeqCst) >= app.limits.queued {
+                app.waiting.fetch_sub(1, Ordering::SeqCst);
+                return busy("the server is busy: too many requests waiting; try again");
+            }
+            let p = tokio::time::timeout(app.limits.wait, app.slots.clone().acquire_owned()).await;
+            app.waiting.fetch_sub(1, Ordering::SeqCst);
+            match p {
+                Ok(Ok(p)) => p,
+                _ => {
+                    return busy(
+                        "the server is busy: no computing slot came free in time; try again",
+                    );
+                }
+            }
+        }
     };
     let task = tokio::task::spawn_blocking(move || {
         // The slot is held until the computation ends, even after a

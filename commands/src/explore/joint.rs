@@ -366,7 +366,10 @@ mod tests {
         let t = trajectory(&fig4(), &opts).unwrap();
         assert_eq!(t.status, "finished");
         let end = t.points.last().unwrap();
-        assert!((end[0] - 76.0).abs() < 1.0 && end[1].abs() < 1e-2, "{end:?}");
+        assert!(
+            (end[0] - 76.0).abs() < 1.0 && end[1].abs() < 1e-2,
+            "{end:?}"
+        );
         assert!(t.points.len() <= super::super::MAX_SAMPLES + 1);
     }
 
@@ -384,6 +387,10 @@ mod tests {
         });
         assert!(e.to_string().contains("1e300"), "{e}");
         let exp1 = Scenario::builtin("exp1").unwrap();
-        assert!(view(&exp1, &JointOptions::default()).unwrap_err().is_input());
+        assert!(
+            view(&exp1, &JointOptions::default())
+                .unwrap_err()
+                .is_input()
+        );
     }
 }

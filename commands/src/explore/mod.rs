@@ -216,27 +216,14 @@ pub(crate) fn sample_interval(sc: &Scenario, duration: f64, at_most: f64) -> f64
         .max(duration / MAX_SAMPLES as f64)
 }
 
-/// A number as a user would write it: plain when short, else in short
-/// scientific form (`1e300`, not 300 digits).
-pub fn short(v: f64) -> String {
-    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
+/// A number as a message shows it (`1e300`, not 300 digits).
+pub(crate) fn short(v: f64) -> String {
+    trilimb_backends::Num(v).to_string()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn numbers_are_shown_short() {
-        assert_eq!(short(1e300), "1e300");
-        assert_eq!(short(0.5), "0.5");
-        assert_eq!(short(f64::NAN), "NaN");
-        assert_eq!(short(-2.5e-7), "-2.5e-7");
-    }
 
     #[test]
     fn parameters_are_the_optima_the_file_gives() {
@@ -257,6 +244,11 @@ mod tests {
         assert!(e.contains("not a parameter"), "{e}");
         let e = set("muscles.A.x0", f64::NAN).unwrap_err().to_string();
         assert!(e.contains("out of range"), "{e}");
-        assert!(set("muscles.B.x0", 1e300).unwrap_err().to_string().contains("1e300"));
+        assert!(
+            set("muscles.B.x0", 1e300)
+                .unwrap_err()
+                .to_string()
+                .contains("1e300")
+        );
     }
 }
