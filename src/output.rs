@@ -221,15 +221,23 @@ pub fn list(json: bool) -> Result<()> {
         return print_json(&rec);
     }
     println!("scenarios:");
+    let plural = |n: usize, word: &str| format!("{n} {word}{}", if n == 1 { "" } else { "s" });
+    // The names' column is as wide as the longest name (`fig4-tendon`).
+    let width = rec
+        .scenarios
+        .iter()
+        .map(|s| s.name.len())
+        .max()
+        .unwrap_or(0);
     for s in &rec.scenarios {
         println!(
-            "  {:<6} {} ({} links, {} initial posture{}, {} s)\n         conditions: {}",
+            "  {:<width$} {} ({}, {}, {} s)\n  {:<width$} conditions: {}",
             s.name,
             s.title,
-            s.links,
-            s.initial_postures,
-            if s.initial_postures == 1 { "" } else { "s" },
+            plural(s.links, "link"),
+            plural(s.initial_postures, "initial posture"),
             s.duration_s,
+            "",
             s.conditions.join(", ")
         );
     }

@@ -131,35 +131,95 @@ fn verify(path: &Path, stored: (&str, &str), computed: (String, String)) -> Resu
     Ok(())
 }
 
+/// The most missing shards a message names one by one.
+const NAMED_MISSING: usize = 20;
+
 /// Checks that `shards` (the shard of each file, in order) are all `count`
-/// shards of one run, each once; names the missing ones.
+/// shards of one run, each once; names the missing ones. A shard read from
+/// a file is checked like `--shard` (`1 ≤ K ≤ N`): the file's hashes may
+/// have been recomputed after an edit, so nothing here trusts its numbers,
+/// and nothing is allocated or counted by `N`.
 fn check_complete(files: &[&Path], shards: &[Option<Shard>]) -> Result<(), InputError> {
     let count = shards[0].map_or(1, |s| s.count);
-    let mut seen: Vec<Option<&Path>> = vec![None; count];
+    let mut seen: std::collections::BTreeMap<usize, &Path> = std::collections::BTreeMap::new();
     for (f, s) in files.iter().zip(shards) {
         let k = s.map_or(1, |s| s.index);
-        if let Some(first) = seen[k - 1] {
+        if k == 0 || k > count {
+            return Err(InputError(format!(
+                "{}: shard {k}/{count} is not a shard: expected K/N with 1 ≤ K ≤ N",
+                f.display()
+            )));
+        }
+        if let Some(first) = seen.insert(k, f) {
             return Err(InputError(format!(
                 "merge: shard {k}/{count} given twice ({} and {})",
                 first.display(),
                 f.display()
             )));
         }
-        seen[k - 1] = Some(f);
     }
-    let missing: Vec<String> = (1..=count)
-        .filter(|k| seen[k - 1].is_none())
-        .map(|k| k.to_string())
-        .collect();
-    if !missing.is_empty() {
+    let total_missing = count - seen.len();
+    if total_missing > 0 {
+        // Every file is a distinct shard in 1..=count, so the first
+        // NAMED_MISSING gaps lie within the first files + NAMED_MISSING.
+        let missing: Vec<String> = (1..=count)
+            .filter(|k| !seen.contains_key(k))
+            .take(NAMED_MISSING)
+            .map(|k| k.to_string())
+            .collect();
+        let more = total_missing - missing.len();
+        let named = if more > 0 {
+            format!("{} and {more} more", missing.join(", "))
+        } else {
+            missing.join(", ")
+        };
         return Err(InputError(format!(
-            "merge: shard{} {} of {count} missing; rerun {} and merge again",
-            if missing.len() == 1 { "" } else { "s" },
-            missing.join(", "),
-            if missing.len() == 1 { "it" } else { "them" }
+            "merge: shard{} {named} of {count} missing; rerun {} and merge again",
+            if total_missing == 1 { "" } else { "s" },
+            if total_missing == 1 { "it" } else { "them" }
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod complete_tests {
+    use super::*;
+
+    fn check(shards: &[(usize, usize)]) -> Result<(), InputError> {
+        let paths: Vec<std::path::PathBuf> = (0..shards.len())
+            .map(|k| format!("shard-{k}.json").into())
+            .collect();
+        let files: Vec<&Path> = paths.iter().map(|p| p.as_path()).collect();
+        let shards: Vec<Option<Shard>> = shards
+            .iter()
+            .map(|&(index, count)| Some(Shard { index, count }))
+            .collect();
+        check_complete(&files, &shards)
+    }
+
+    // A shard file whose index was edited and its checksums recomputed
+    // made merge panic (exit 101) by indexing `seen[k − 1]`.
+    #[test]
+    fn an_impossible_shard_from_a_file_is_refused_not_a_panic() {
+        for bad in [[(0, 4)], [(5, 4)], [(1, 0)]] {
+            let e = check(&bad).unwrap_err().0;
+            assert!(e.contains("is not a shard"), "{e}");
+        }
+        let e = check(&[(1, 4), (7, 4)]).unwrap_err().0;
+        assert!(e.contains("7/4 is not a shard"), "{e}");
+    }
+
+    #[test]
+    fn a_huge_count_neither_allocates_nor_lists_every_missing_shard() {
+        let e = check(&[(3, usize::MAX)]).unwrap_err().0;
+        assert!(e.contains("shards 1, 2, 4,"), "{e}");
+        assert!(e.contains(&format!("and {} more", usize::MAX - 21)), "{e}");
+        assert!(e.len() < 300, "{e}");
+        assert!(check(&[(2, 2), (1, 2)]).is_ok());
+        let e = check(&[(1, 4), (4, 4)]).unwrap_err().0;
+        assert!(e.contains("shards 2, 3 of 4 missing"), "{e}");
+    }
 }
 
 #[cfg(test)]

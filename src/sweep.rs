@@ -322,14 +322,8 @@ pub fn sweep(
             if overrides.is_empty() {
                 Ok::<_, InputError>(sc.clone())
             } else {
-                // Overrides re-read the file's text: the method again.
-                let s = sc
-                    .with_overrides(&overrides)
-                    .map_err(|e| InputError(format!("--param: {e}")))?;
-                Ok(match method {
-                    Some(m) => s.with_method(m),
-                    None => s,
-                })
+                sc.with_overrides(&overrides)
+                    .map_err(|e| InputError(format!("--param: {e}")))
             }
         })
         .collect::<Result<Vec<_>, _>>()?;

@@ -243,3 +243,58 @@ fn a_closed_stdout_pipe_is_not_a_panic() {
     assert_ne!(out.status.code(), Some(101), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn list_text_says_link_for_one_and_aligns_every_name() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .arg("list")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        !text.contains("1 links") && !text.contains(" 1 initial postures"),
+        "{text}"
+    );
+    assert!(text.contains("(1 link, 1 initial posture,"), "{text}");
+    // Every scenario's title starts in one column, and so does every
+    // conditions line: the names' column fits the longest (`fig4-tendon`).
+    let lines: Vec<&str> = text.lines().collect();
+    let names = trilimb_backends::scenario::builtin_names();
+    let title_columns: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            let line = lines
+                .iter()
+                .find(|l| l.trim_start().starts_with(&format!("{n} ")))
+                .unwrap_or_else(|| panic!("{n} not listed: {text}"));
+            line.len() - line[2 + n.len()..].trim_start().len()
+        })
+        .collect();
+    assert!(
+        title_columns.windows(2).all(|w| w[0] == w[1]),
+        "{title_columns:?}\n{text}"
+    );
+    let conditions: Vec<usize> = lines
+        .iter()
+        .filter(|l| l.trim_start().starts_with("conditions:"))
+        .map(|l| l.len() - l.trim_start().len())
+        .collect();
+    assert_eq!(conditions.len(), names.len());
+    assert!(
+        conditions.iter().all(|&c| c == title_columns[0]),
+        "{conditions:?}\n{text}"
+    );
+}
+
+#[test]
+fn a_huge_number_is_shown_short_and_once() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(["simulate", "fig3", "--duration", "1e300"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.matches("1e300").count(), 1, "{err}");
+    assert!(err.len() < 160 && !err.contains("00000000000"), "{err}");
+}

@@ -392,6 +392,15 @@ const SUBCOMMANDS: &[Subcommand] = &[
         base: &["bench", "--quick", "--nope"],
         slots: &[],
     },
+    // A server runs until stopped (tests/serve_cli.rs starts and stops it).
+    Subcommand {
+        base: &["serve", "fig4", "--port", "0", "--nope"],
+        slots: &[
+            ("", Kind::Scenario),
+            ("--host", Kind::Name),
+            ("--port", Kind::Count),
+        ],
+    },
 ];
 
 fn pick<'a, T>(rng: &mut SplitMix64, items: &'a [T]) -> &'a T {
@@ -578,7 +587,14 @@ fn fuzz(dir: &Path, seed: u64, count: usize) -> (Vec<String>, BTreeMap<i32, usiz
             Ok((code, stdout, stderr)) => {
                 let code = code.unwrap_or(-1);
                 *codes.entry(code).or_insert(0) += 1;
-                if ![0, 2, 3].contains(&code) {
+                // Exit 3 is `compare --check`'s alone (a backend graded fail).
+                let check = v
+                    .args
+                    .first()
+                    .is_some_and(|a| a.to_str() == Some("compare"))
+                    && v.args.iter().any(|a| a.to_str() == Some("--check"));
+                let allowed: &[i32] = if check { &[0, 2, 3] } else { &[0, 2] };
+                if !allowed.contains(&code) {
                     failures.push(format!("{shown}: exit {code}: {stderr}"));
                 } else if code != 0 && !stdout.is_empty() {
                     failures.push(format!("{shown}: exit {code} with output on stdout"));

@@ -156,7 +156,9 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
                 .all(|q| q["rhs_per_run"].as_f64().unwrap() > 0.0)
         );
     }
-    for g in p["default_method_guard"].as_array().unwrap() {
+    let guard = p["default_method_guard"].as_array().unwrap();
+    assert!(!guard.is_empty(), "no default-method guard");
+    for g in guard {
         assert_eq!(g["within"], true, "{g}");
     }
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();

@@ -60,6 +60,7 @@ impl RawScenario {
             continuation,
             compare: self.compare.map(|c| c.backends).unwrap_or_default(),
             tables: Arc::new(tables),
+            edits: super::Edits::default(),
         })
     }
 

@@ -122,6 +122,19 @@ pub struct Scenario {
     compare: Vec<String>,
     /// The raw `[model]` and `[muscles]` tables, for [`Self::model_family`].
     tables: Arc<family::ModelTables>,
+    /// What the `with_*` methods changed since the file was read, so that
+    /// [`Self::with_overrides`], which rebuilds from the file's text, keeps it.
+    edits: Edits,
+}
+
+/// The changes the `with_*` methods made to a loaded scenario.
+#[derive(Debug, Clone, Default)]
+struct Edits {
+    method: Option<Method>,
+    duration: Option<f64>,
+    postures: Option<usize>,
+    /// The model was replaced ([`Scenario::with_model`]).
+    model: bool,
 }
 
 impl Scenario {
@@ -290,7 +303,10 @@ impl Scenario {
     /// The scenario with fields set to values, e.g.
     /// `[("muscles.A.x0", 2.0), ("model.mass[1]", 0.5)]`: dotted paths into
     /// the TOML file, `[k]` indexing an array. The result is validated like a
-    /// file. This is how analyses vary any scenario parameter.
+    /// file. This is how analyses vary any scenario parameter. A method,
+    /// duration or posture count set earlier by a `with_*` method is kept;
+    /// after [`Self::with_model`] it is an error, as the overrides would
+    /// rebuild the model that call replaced.
     pub fn with_overrides(&self, overrides: &[(&str, f64)]) -> Result<Scenario, BackendError> {
         let err = |problem: FieldError| BackendError::Scenario {
             location: self.origin.clone(),
@@ -302,11 +318,29 @@ impl Scenario {
         for (path, value) in overrides {
             keys::set_path(&mut root, path, *value).map_err(err)?;
         }
+        if self.edits.model {
+            return Err(BackendError::Setup(
+                "with_overrides rebuilds the model from the file, and this scenario's model was replaced (with_model): set the fields before replacing the model".into(),
+            ));
+        }
         let text = toml::to_string(&root).map_err(|e| syntax(e.to_string()))?;
         let raw: RawScenario = Value::Table(root)
             .try_into()
             .map_err(|e: toml::de::Error| syntax(e.message().to_string()))?;
-        raw.build(&text, &self.origin).map_err(err)
+        let mut sc = raw.build(&text, &self.origin).map_err(err)?;
+        // What the with_* methods changed, again, in the same way, unless
+        // an override (the later change) sets the same thing.
+        let overridden = |prefix: &str| overrides.iter().any(|(p, _)| p.starts_with(prefix));
+        if let Some(m) = self.edits.method {
+            sc = sc.with_method(m);
+        }
+        if let (Some(d), false) = (self.edits.duration, overridden("simulation.duration")) {
+            sc = sc.with_duration(d)?;
+        }
+        if let (Some(n), false) = (self.edits.postures, overridden("initial")) {
+            sc = sc.with_postures(n);
+        }
+        Ok(sc)
     }
 
     /// The scenario's model as the numeric fields `parameters` (dotted
@@ -377,6 +411,7 @@ impl Scenario {
         let s = &self.simulation;
         crate::check_sampling(duration, s.sample_interval, s.store_every, self.model.n())?;
         self.simulation.duration = duration;
+        self.edits.duration = Some(duration);
         Ok(self)
     }
 
@@ -384,12 +419,14 @@ impl Scenario {
     /// the file says.
     pub fn with_method(mut self, method: Method) -> Self {
         self.simulation.solver.method = Some(method);
+        self.edits.method = Some(method);
         self
     }
 
     /// A copy with only the first `count` initial postures (at least one).
     pub fn with_postures(mut self, count: usize) -> Self {
         self.initial.truncate(count.max(1));
+        self.edits.postures = Some(self.edits.postures.map_or(count, |n| n.min(count)).max(1));
         self
     }
 
@@ -403,6 +440,7 @@ impl Scenario {
             )));
         }
         self.model = model;
+        self.edits.model = true;
         Ok(self)
     }
 }
@@ -416,6 +454,33 @@ pub fn builtin_names() -> Vec<&'static str> {
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    // with_overrides re-read the file's text and dropped these silently.
+    #[test]
+    fn overrides_keep_the_method_duration_and_postures_set_before() {
+        let sc = Scenario::builtin("exp2")
+            .unwrap()
+            .with_method(Method::Tsit45)
+            .with_duration(2.5)
+            .unwrap()
+            .with_postures(7);
+        let o = sc.with_overrides(&[("muscles.kpe", 0.2)]).unwrap();
+        assert_eq!(o.simulation().solver.method, Some(Method::Tsit45));
+        assert_eq!(o.simulation().duration, 2.5);
+        assert_eq!(o.initial_states().len(), 7);
+        assert_eq!(o.initial_states(), sc.initial_states());
+        // Twice over, the same.
+        let oo = o.with_overrides(&[("muscles.kpe", 0.3)]).unwrap();
+        assert_eq!(oo.simulation().duration, 2.5);
+        assert_eq!(oo.initial_states().len(), 7);
+        // A later override of the same field wins.
+        let d = sc.with_overrides(&[("simulation.duration", 4.0)]).unwrap();
+        assert_eq!(d.simulation().duration, 4.0);
+        // After with_model, overrides would rebuild the replaced model.
+        let m = sc.model().with_joint_springs(2.0, 2.0).unwrap();
+        let replaced = sc.with_model(m).unwrap();
+        assert!(replaced.with_overrides(&[("muscles.kpe", 0.2)]).is_err());
+    }
 
     #[test]
     fn every_builtin_scenario_loads() {
