@@ -19,6 +19,7 @@
 use crate::AnalysisError;
 use crate::compare::Comparison;
 use serde::{Deserialize, Serialize};
+use trilimb_backends::Num;
 
 /// Tolerance bands. `Default` holds the documented defaults; a TOML file
 /// with any subset of the fields overrides them (unknown keys are errors).
@@ -75,13 +76,13 @@ impl Tolerances {
     fn validate(&self) -> Result<(), AnalysisError> {
         for (name, v) in self.fields() {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(AnalysisError::out_of_range(name, v, "finite and ≥ 0"));
+                return Err(AnalysisError::out_of_range(name, Num(v), "finite and ≥ 0"));
             }
         }
         if self.warn_factor < 1.0 {
             return Err(AnalysisError::out_of_range(
                 "warn_factor",
-                self.warn_factor,
+                Num(self.warn_factor),
                 "≥ 1",
             ));
         }

@@ -198,7 +198,9 @@ impl EquilibriumSet {
     }
 }
 
-fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
+/// Checks activations for `n` joints: `n` pairs `[aA, aB]`, each value in
+/// [0, 1] (the equilibria's and the explorer's check).
+pub fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
     if act.len() != n {
         return Err(AnalysisError::Setup(format!(
             "{} activation pairs for {n} joints",
@@ -211,7 +213,7 @@ fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
                 let muscle = if m == 0 { "aA" } else { "aB" };
                 return Err(AnalysisError::out_of_range(
                     format!("activation {muscle}[{j}]"),
-                    x,
+                    trilimb_backends::Num(x),
                     "in [0, 1]",
                 ));
             }

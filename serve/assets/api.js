@@ -55,3 +55,28 @@ export function status(id, message) {
   e.textContent = message || "";
   e.hidden = !message;
 }
+
+// What every view shares: its scenario selector, the latest-only request
+// of its `fetch(body)`, and a first `load()` when its tab is first shown.
+export class View {
+  constructor(select, byName) {
+    this.select = select;
+    this.byName = byName;
+    this.started = false;
+    this.ask = latest((body) => this.fetch(body));
+    select.addEventListener("change", () => this.load());
+  }
+
+  start() {
+    if (!this.started) {
+      this.started = true;
+      this.load();
+    }
+  }
+
+  // The chosen scenario's summary (`GET /api/scenarios`), kept as `info`.
+  scenario() {
+    this.info = this.byName(this.select.value);
+    return this.info;
+  }
+}

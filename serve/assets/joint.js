@@ -2,7 +2,7 @@
 // equilibria with their eigenvalues, the phase portrait and the
 // bifurcation diagram along co-contraction out (POST …/joint).
 
-import { latest, post, status } from "./api.js";
+import { View, post, status } from "./api.js";
 import { Chart } from "./plot.js";
 
 const $ = (id) => document.getElementById(id);
@@ -31,14 +31,10 @@ function runs(points) {
   return out;
 }
 
-export class JointView {
+export class JointView extends View {
   constructor(select, byName) {
-    this.select = select;
-    this.byName = byName;
-    this.started = false;
+    super(select, byName);
     this.params = {};
-    this.ask = latest((body) => this.fetch(body));
-    select.addEventListener("change", () => this.load());
     $("cocontraction").addEventListener("input", (e) => {
       $("joint-aA").value = e.target.value;
       $("joint-aB").value = e.target.value;
@@ -53,16 +49,8 @@ export class JointView {
     $("joint-portrait").addEventListener("click", (e) => this.release(e));
   }
 
-  start() {
-    if (!this.started) {
-      this.started = true;
-      this.load();
-    }
-  }
-
   load() {
-    const info = this.byName(this.select.value);
-    this.info = info;
+    const info = this.scenario();
     const [a, b] = info.conditions[0].activations[0];
     $("joint-aA").value = a;
     $("joint-aB").value = b;

@@ -3,7 +3,7 @@
 // in the posture plane is released on the chosen backends and animated
 // (POST …/limb/release), with Newton–Euler's joint gaps.
 
-import { latest, post, status } from "./api.js";
+import { View, post, status } from "./api.js";
 import { Chart, reach, stick } from "./plot.js";
 import { PosturePicker } from "./statics.js";
 
@@ -23,27 +23,15 @@ function distance(a, b) {
   return Math.max(...a.map((x, k) => Math.abs(x - b[k])));
 }
 
-export class LimbView {
+export class LimbView extends View {
   constructor(select, byName) {
-    this.select = select;
-    this.byName = byName;
-    this.started = false;
+    super(select, byName);
     this.frame = null;
-    this.ask = latest((body) => this.fetch(body));
-    select.addEventListener("change", () => this.load());
     $("limb-release").addEventListener("click", () => this.release());
   }
 
-  start() {
-    if (!this.started) {
-      this.started = true;
-      this.load();
-    }
-  }
-
   load() {
-    const info = this.byName(this.select.value);
-    this.info = info;
+    const info = this.scenario();
     this.stopAnimation();
     const presets = $("limb-conditions");
     presets.replaceChildren();

@@ -3,7 +3,7 @@
 // every backend, or why no activations can (POST …/statics). Also the
 // posture picker the limb view shares.
 
-import { latest, post, status } from "./api.js";
+import { View, post, status } from "./api.js";
 import { Chart, reach, stick } from "./plot.js";
 
 const $ = (id) => document.getElementById(id);
@@ -89,28 +89,16 @@ export class PosturePicker {
   }
 }
 
-export class StaticsView {
+export class StaticsView extends View {
   constructor(select, byName) {
-    this.select = select;
-    this.byName = byName;
-    this.started = false;
-    this.ask = latest((body) => this.fetch(body));
-    select.addEventListener("change", () => this.load());
+    super(select, byName);
     for (const id of ["statics-effort", "statics-stiff-on", "statics-damp-on", "statics-stiffness", "statics-damping"]) {
       $(id).addEventListener("change", () => this.changed());
     }
   }
 
-  start() {
-    if (!this.started) {
-      this.started = true;
-      this.load();
-    }
-  }
-
   load() {
-    const info = this.byName(this.select.value);
-    this.info = info;
+    const info = this.scenario();
     this.picker = new PosturePicker($("statics-plane"), $("statics-target"), info, info.initial_deg, "statics", {
       move: () => this.changed(),
       done: () => this.changed(),

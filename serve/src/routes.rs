@@ -8,7 +8,7 @@ use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
+use axum::routing::{MethodRouter, get, post};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::sync::Arc;
@@ -23,28 +23,35 @@ pub fn router(app: Arc<App>) -> Router {
         .route("/", get(|| async { assets::page("index.html") }))
         .route("/assets/{file}", get(asset))
         .route("/api/scenarios", get(scenarios))
-        .route(
-            "/api/scenarios/{name}/joint",
-            post(|s, p, b| compute(s, p, b, joint::view)),
-        )
+        .route("/api/scenarios/{name}/joint", endpoint(joint::view))
         .route(
             "/api/scenarios/{name}/joint/trajectory",
-            post(|s, p, b| compute(s, p, b, joint::trajectory)),
+            endpoint(joint::trajectory),
         )
         .route(
             "/api/scenarios/{name}/limb/equilibria",
-            post(|s, p, b| compute(s, p, b, limb::equilibria)),
+            endpoint(limb::equilibria),
         )
         .route(
             "/api/scenarios/{name}/limb/release",
-            post(|s, p, b| compute(s, p, b, limb::release)),
+            endpoint(limb::release),
         )
         .route(
             "/api/scenarios/{name}/statics",
-            post(|s, p, b| compute(s, p, b, statics::record_for)),
+            endpoint(statics::record_for),
         )
         .fallback(|| async { error(StatusCode::NOT_FOUND, "no such page or endpoint") })
         .with_state(app)
+}
+
+/// A computation as a POST endpoint: its options in the body, its record
+/// out (see [`compute`]).
+fn endpoint<O, R>(f: fn(&Scenario, &O) -> trilimb_commands::Result<R>) -> MethodRouter<Arc<App>>
+where
+    O: DeserializeOwned + Send + 'static,
+    R: Serialize + Send + 'static,
+{
+    post(move |app, name, body| compute(app, name, body, f))
 }
 
 async fn asset(Path(file): Path<String>) -> Response {

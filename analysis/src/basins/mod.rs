@@ -32,6 +32,7 @@ use crate::equilibria::{Equilibrium, SearchSettings, limb_equilibria};
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::Instant;
+use trilimb_backends::Num;
 use trilimb_backends::scenario::SplitMix64;
 use trilimb_backends::{
     ActivationSchedule, Backend, CaptureRegion, LimbModel, LimbState, Run, RunStatus, SettleStop,
@@ -138,7 +139,7 @@ impl BasinSettings {
         let bad = |field: &str, value: f64, allowed: &str| {
             Err(AnalysisError::out_of_range(
                 format!("basins: {field}"),
-                value,
+                Num(value),
                 allowed,
             ))
         };

@@ -61,7 +61,7 @@ impl JointOptions {
                 sc.model().n()
             )));
         }
-        check_activations(&[self.activation()], 1, "activations")?;
+        check_activations(&[self.activation()], 1)?;
         if !(self.omega_max.is_finite() && self.omega_max > 0.0 && self.omega_max <= MAX_OMEGA) {
             return Err(CommandError::input(format!(
                 "omega_max = {} is out of range: must be in (0, {MAX_OMEGA}] (rad/s)",
@@ -380,7 +380,7 @@ mod tests {
             a_a: f64::NAN,
             ..JointOptions::default()
         });
-        assert!(e.is_input() && e.to_string().contains("aA[1] = NaN"), "{e}");
+        assert!(e.is_input() && e.to_string().contains("aA[0] = NaN"), "{e}");
         let e = bad(JointOptions {
             omega_max: 1e300,
             ..JointOptions::default()

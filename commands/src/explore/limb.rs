@@ -32,7 +32,7 @@ impl LimbOptions {
         if self.activations.is_empty() {
             return Ok(sc.conditions()[0].schedule.at(0.0));
         }
-        check_activations(&self.activations, sc.model().n(), "activations")?;
+        check_activations(&self.activations, sc.model().n())?;
         Ok(self.activations.clone())
     }
 }

@@ -172,28 +172,9 @@ pub fn with_parameters(sc: &Scenario, values: &BTreeMap<String, f64>) -> Result<
     Ok(sc.with_overrides(&set)?)
 }
 
-/// Checks one activation per muscle pair and joint: `n` pairs, each value
-/// in [0, 1]. `what` names the option in the message.
-pub fn check_activations(act: &[[f64; 2]], n: usize, what: &str) -> Result<()> {
-    if act.len() != n {
-        return Err(CommandError::input(format!(
-            "{what}: {} activation pairs given; the limb has {n} joints",
-            act.len()
-        )));
-    }
-    for (j, a) in act.iter().enumerate() {
-        for (m, &x) in a.iter().enumerate() {
-            if !(x.is_finite() && (0.0..=1.0).contains(&x)) {
-                let muscle = if m == 0 { "aA" } else { "aB" };
-                return Err(CommandError::input(format!(
-                    "{what}: {muscle}[{}] = {} is out of range: must be in [0, 1]",
-                    j + 1,
-                    short(x)
-                )));
-            }
-        }
-    }
-    Ok(())
+/// Checks one `[aA, aB]` per joint, each in [0, 1], as the equilibria do.
+pub(crate) fn check_activations(act: &[[f64; 2]], n: usize) -> Result<()> {
+    Ok(trilimb_analysis::equilibria::check_activations(act, n)?)
 }
 
 /// Checks a run's duration (s): finite, > 0 and at most [`MAX_DURATION_S`].
