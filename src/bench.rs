@@ -15,6 +15,7 @@ use trilimb_analysis::basins::{BasinSettings, Basins, SliceSpec};
 use trilimb_analysis::bifurcation::joint_report;
 use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
 use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, posture_map};
+use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
     Backend, LinearSolve, Method, NewtonEuler, NewtonEulerEquations, RapierImpulse,
@@ -241,7 +242,7 @@ fn growth(n: &[usize], y: &[f64]) -> f64 {
 fn scaling(min: Duration) -> Result<Scaling> {
     let links = vec![3, 5, 10, 20, 50];
     let mut out = Vec::new();
-    for backend in ["reduced", "newton-euler"] {
+    for backend in [REFERENCE, "newton-euler"] {
         let mut rhs_ns = Vec::new();
         let mut per_s = Vec::new();
         let mut wall = Vec::new();
@@ -250,7 +251,7 @@ fn scaling(min: Duration) -> Result<Scaling> {
             let run = sc.run("cocontract")?;
             let act = run.activation.at(0.0);
             let omega = vec![0.1; n];
-            let ns = if backend == "reduced" {
+            let ns = if backend == REFERENCE {
                 let eq = ReducedEquations::new(sc.model());
                 let mut y = run.initial.theta.clone();
                 y.extend(&omega);
@@ -268,7 +269,7 @@ fn scaling(min: Duration) -> Result<Scaling> {
                     let _ = eq.derivative(black_box(&act), black_box(&z), &mut dz);
                 })
             };
-            let b: Box<dyn Backend> = if backend == "reduced" {
+            let b: Box<dyn Backend> = if backend == REFERENCE {
                 Box::new(Reduced)
             } else {
                 Box::new(NewtonEuler::default())

@@ -188,7 +188,7 @@ enum Command {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
         /// Backend name.
-        #[arg(long, default_value = "reduced")]
+        #[arg(long, default_value = trilimb_backends::REFERENCE)]
         backend: String,
         /// A parameter grid axis, FIELD=LO:HI:COUNT (repeatable; the last
         /// varies fastest), e.g. muscles.A.x0=2.0:3.0:11; COUNT in

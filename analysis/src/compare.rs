@@ -11,6 +11,7 @@
 use crate::postures::distinct_postures;
 use crate::{AnalysisError, PostureGroup};
 use rayon::prelude::*;
+use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
     ActivationSchedule, Backend, LimbModel, Method, Run, RunStatus, SolverSettings, Trajectory,
@@ -382,7 +383,7 @@ pub fn compare(
     variants: &[Variant],
     tick: &(dyn Fn() + Sync),
 ) -> Result<Comparison, AnalysisError> {
-    let reference = Variant::parse("reduced")?;
+    let reference = Variant::parse(REFERENCE)?;
     let conditions: Vec<String> = scenario
         .conditions()
         .iter()
@@ -390,7 +391,7 @@ pub fn compare(
         .collect();
     // The reference first; a variant that is the plain reference is not run twice.
     let all: Vec<&Variant> = std::iter::once(&reference)
-        .chain(variants.iter().filter(|v| v.name != "reduced"))
+        .chain(variants.iter().filter(|v| v.name != REFERENCE))
         .collect();
     // Every (variant, condition, posture) run, plus one passive run per variant.
     struct Job<'a> {
@@ -559,7 +560,7 @@ pub fn compare(
         .collect();
     Ok(Comparison {
         scenario: scenario.name().to_string(),
-        reference: "reduced".into(),
+        reference: REFERENCE.into(),
         variants: out_variants,
         passive,
         eigen_decay_rate,

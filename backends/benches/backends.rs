@@ -25,7 +25,7 @@ fn rhs(c: &mut Criterion) {
     let mut y = run.initial.theta.clone();
     y.extend(omega);
     let mut dy = vec![0.0; reduced.dim()];
-    g.bench_function("reduced", |b| {
+    g.bench_function(trilimb_backends::REFERENCE, |b| {
         b.iter(|| reduced.derivative(black_box(&act), black_box(&y), &mut dy))
     });
 

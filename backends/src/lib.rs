@@ -218,6 +218,11 @@ pub fn all_backends() -> Vec<Box<dyn Backend>> {
     ]
 }
 
+/// The reference backend's name: `reduced`, the exact equations in joint
+/// coordinates (docs/model.md §4b), which `compare` and the report judge
+/// every other backend against. Code names the reference only through this.
+pub const REFERENCE: &str = "reduced";
+
 /// Whether this build has the MuJoCo backend (cargo feature `mujoco`).
 pub const HAS_MUJOCO: bool = cfg!(feature = "mujoco");
 

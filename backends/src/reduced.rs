@@ -34,7 +34,7 @@ impl Reduced {
 
 impl Backend for Reduced {
     fn name(&self) -> &'static str {
-        "reduced"
+        crate::REFERENCE
     }
 
     fn default_method(&self) -> Option<Method> {

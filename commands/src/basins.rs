@@ -10,6 +10,7 @@ use trilimb_analysis::basins::{
     self, BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
 };
 use trilimb_backends::Backend;
+use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 
 /// `basins`' options, as the CLI's flags name them; [`Default`] holds the
@@ -50,7 +51,7 @@ impl Default for BasinsOptions {
     fn default() -> Self {
         Self {
             condition: String::new(),
-            backend: "reduced".into(),
+            backend: REFERENCE.into(),
             grid: 50,
             samples: 10_000,
             axes: "1,2".into(),

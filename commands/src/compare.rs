@@ -7,6 +7,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_analysis::compare::{Comparison, Variant, compare};
 use trilimb_analysis::conformance::{Grade, GradeRow, Tolerances, grade, worst};
+use trilimb_backends::REFERENCE;
 use trilimb_backends::all_backends;
 use trilimb_backends::scenario::Scenario;
 
@@ -243,7 +244,7 @@ pub fn default_variants(sc: &Scenario) -> Vec<String> {
 /// How many runs `record` makes with these variants (for a progress bar).
 pub fn run_count(sc: &Scenario, variants: &[Variant]) -> usize {
     let runs_per_variant = sc.conditions().len() * sc.initial_states().len() + 1;
-    (variants.iter().filter(|v| v.name != "reduced").count() + 1) * runs_per_variant
+    (variants.iter().filter(|v| v.name != REFERENCE).count() + 1) * runs_per_variant
 }
 
 #[cfg(test)]

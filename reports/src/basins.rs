@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
 use trilimb_analysis::basins::{BasinSettings, BasinSlice, Basins, Outcome, SliceSpec, tally};
+use trilimb_backends::REFERENCE;
 use trilimb_backends::Reduced;
 use trilimb_backends::scenario::Scenario;
 
@@ -358,7 +359,7 @@ pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), Repor
     let results = BasinsResults {
         scenario: "exp2",
         condition,
-        backend: "reduced",
+        backend: REFERENCE,
         settings: RunSettings {
             rtol: settings.solver.rtol,
             atol: settings.solver.atol,

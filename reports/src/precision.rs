@@ -11,6 +11,7 @@ use crate::{Context, FigureFile, ReportError, Section, sig};
 use plotters::prelude::SeriesLabelPosition;
 use serde::Serialize;
 use trilimb_analysis::precision::{PointOutcome, PrecisionSettings, WorkPrecision, work_precision};
+use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, Method, NewtonEuler, Reduced};
 
@@ -116,7 +117,7 @@ fn panels(
 ) -> Vec<LinePanel> {
     let mut out = Vec::new();
     let floor = 1e-12;
-    for backend in ["reduced", "newton-euler"] {
+    for backend in [REFERENCE, "newton-euler"] {
         for (cost_label, wall) in [
             ("right-hand sides per run", false),
             ("wall ms per run (one core)", true),

@@ -15,6 +15,7 @@ use trilimb_analysis::equilibria::{SearchSettings, equilibrium_at, limb_equilibr
 use trilimb_analysis::statics::{
     Aim, MapCell, StaticsSettings, StaticsSolver, StaticsStatus, posture_map, verify,
 };
+use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{ReducedEquations, Trajectory};
 
@@ -36,7 +37,7 @@ pub(crate) use statics::statics;
 
 /// Backends at their default settings, reference first.
 const BACKENDS: [&str; 4] = [
-    "reduced",
+    REFERENCE,
     "newton-euler",
     "rapier-multibody",
     "rapier-impulse",
@@ -79,7 +80,7 @@ fn run_comparison(
         .iter()
         .map(|s| Variant::parse(s))
         .collect::<Result<Vec<_>, _>>()?;
-    let others = variants.iter().filter(|v| v.name != "reduced").count();
+    let others = variants.iter().filter(|v| v.name != REFERENCE).count();
     let per_variant = sc.conditions().len() * sc.initial_states().len() + 1;
     ctx.progress
         .begin(sc.name(), ((others + 1) * per_variant) as u64);

@@ -7,6 +7,7 @@ use crate::plot::{colour, save};
 use crate::{Context, FigureFile, ReportError, Section, degs, sig};
 use plotters::prelude::*;
 use serde_json::json;
+use trilimb_backends::REFERENCE;
 
 /// Fig 6: Exp 1's trajectories and tip heights.
 pub(crate) fn fig6(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
@@ -114,7 +115,7 @@ pub(crate) fn fig6(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         html: h,
         figures: vec![f],
         results: json!({
-            "backend": "reduced",
+            "backend": REFERENCE,
             "conditions": cond_json,
             "same_final_posture": same_final,
             "damping_grows_with_cocontraction": damping_grows,

@@ -8,6 +8,7 @@ use crate::{Context, FigureFile, ReportError, Section, degs, sig};
 use plotters::prelude::*;
 use serde_json::json;
 use trilimb_analysis::bifurcation::{ContinuationReport, continuation_report};
+use trilimb_backends::REFERENCE;
 
 /// Fig 7: Exp 2's initial and final postures.
 pub(crate) fn fig7(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
@@ -96,7 +97,7 @@ pub(crate) fn fig7(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         html: h,
         figures: vec![f],
         results: json!({
-            "backend": "reduced",
+            "backend": REFERENCE,
             "runs_per_condition": sc.initial_states().len(),
             "first_fold_medium_to_extreme_s": first_fold.map(sig),
             "initial_deg": sc.initial_states().iter().map(|s| degs(&s.theta)).collect::<Vec<_>>(),
