@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use trilimb_analysis::distinct_postures;
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{Backend, Method, Run, RunStatus, Trajectory, all_backends};
+use trilimb_backends::{Backend, BackendError, Method, Run, RunStatus, Trajectory, all_backends};
 
 /// One simulation of a batch.
 pub struct Job {
@@ -34,7 +34,7 @@ pub struct Plan {
 }
 
 /// The outcome of one job: its trajectory, or the setup error that stopped it.
-pub type Outcome = std::result::Result<Trajectory, String>;
+pub type Outcome = std::result::Result<Trajectory, BackendError>;
 
 impl Plan {
     /// `simulate`'s options on a loaded scenario: backends (`all` or a
@@ -117,9 +117,7 @@ impl Plan {
         self.jobs
             .par_iter()
             .map(|job| {
-                let r = self.backends[job.backend]
-                    .simulate(self.scenario.model(), &job.run)
-                    .map_err(|e| e.to_string());
+                let r = self.backends[job.backend].simulate(self.scenario.model(), &job.run);
                 progress(1);
                 r
             })
@@ -250,7 +248,7 @@ pub fn run_record(plan: &Plan, job: &Job, out: &Outcome) -> RunRecord {
             gap_fraction_below_1mm: None,
             energy_drift: None,
             status: "error".into(),
-            detail: e.clone(),
+            detail: e.to_string(),
             t_end_s: 0.0,
             method: None,
             wall_s: 0.0,
