@@ -166,8 +166,8 @@ def test_bad_input_raises_value_error_with_the_cli_message():
     cases = [
         (lambda: trilimb.scenario("no-such-scenario"), "no-such-scenario"),
         (lambda: trilimb.simulate("exp1", backend="bullet"), "unknown backend `bullet`"),
-        (lambda: trilimb.simulate("exp1", duration=-1.0), "--duration = -1"),
-        (lambda: trilimb.simulate("exp1", duration=math.nan), "--duration = NaN"),
+        (lambda: trilimb.simulate("exp1", duration=-1.0), "--duration: duration = -1"),
+        (lambda: trilimb.simulate("exp1", duration=math.nan), "--duration: duration = NaN"),
         (lambda: trilimb.simulate("exp1", method="euler"), "--method"),
         (lambda: trilimb.linearize("exp1", at=[1.0, 2.0]), "--at has 2 angles"),
         (lambda: trilimb.basins("exp2", "extreme", samples=-1), "--samples = -1"),
