@@ -74,7 +74,7 @@ struct BenchRecord {
 /// equilibria, nullcline, bifurcation diagram), the limb's equilibria, a
 /// 10-s release on the reference backend, and a statics drag (solve and
 /// the check on every backend). The computation only: HTTP adds well under
-/// a millisecond on loopback (the load test in serve/tests/load.rs).
+/// a millisecond on loopback (the load test in serve/tests/server/load.rs).
 fn explorer(m: &mut Vec<Measurement>, min: Duration) -> Result<()> {
     use trilimb_commands::explore::{joint, limb};
     let fig4 = Scenario::builtin("fig4")?;

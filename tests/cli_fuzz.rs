@@ -392,7 +392,7 @@ const SUBCOMMANDS: &[Subcommand] = &[
         base: &["bench", "--quick", "--nope"],
         slots: &[],
     },
-    // A server runs until stopped (tests/serve_cli.rs starts and stops it).
+    // A server runs until stopped (tests/cli.rs starts and stops it).
     Subcommand {
         base: &["serve", "fig4", "--port", "0", "--nope"],
         slots: &[
