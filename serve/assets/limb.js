@@ -13,12 +13,12 @@ const fmt = (v, d = 1) => Number(v).toFixed(d);
 const COLOURS = ["#1f5fbf", "#d9730d", "#2a9d4a", "#8e44ad", "#b8860b", "#c0392b", "#17a2b8", "#6c757d"];
 const BACKEND_COLOURS = ["#111111", "#e83e8c", "#20c997", "#fd7e14", "#6610f2"];
 
-// The largest joint-angle difference between two postures (°).
 // A joint gap in nm or µm, three digits.
 function gap(m) {
   return m < 1e-6 ? `${(m * 1e9).toPrecision(3)} nm` : `${(m * 1e6).toPrecision(3)} µm`;
 }
 
+// The largest joint-angle difference between two postures (°).
 function distance(a, b) {
   return Math.max(...a.map((x, k) => Math.abs(x - b[k])));
 }
@@ -221,19 +221,18 @@ export class LimbView extends View {
 
   finish(r) {
     const stable = (this.equilibria?.equilibria || []).filter((e) => e.stable);
-    const lines = r.runs.map((run) => {
-      const k = stable.findIndex((e) => distance(e.angles_deg, run.final_deg) < 2);
-      const where = k >= 0 ? `stable posture ${k + 1} of ${stable.length}` : "no stable posture within 2°";
+    // Each run's stable posture (index), or −1 when none is within 2°.
+    const ends = r.runs.map((run) => stable.findIndex((e) => distance(e.angles_deg, run.final_deg) < 2));
+    const lines = r.runs.map((run, i) => {
+      const where = ends[i] >= 0 ? `stable posture ${ends[i] + 1} of ${stable.length}` : "no stable posture within 2°";
       const gapNote = run.max_gap_m !== null ? `, largest joint gap ${gap(run.max_gap_m)}` : "";
       return `${run.backend} (${run.status}, ${(run.wall_s * 1e3).toFixed(0)} ms): ended at (${run.final_deg.map((a) => fmt(a)).join("°, ")}°), ${where}${gapNote}`;
     });
     const result = $("limb-result");
     result.textContent = lines.join(" · ");
-    const ends = r.runs.map((run) => stable.findIndex((e) => distance(e.angles_deg, run.final_deg) < 2));
-    const first = ends[0];
-    result.dataset.posture = first >= 0 ? String(first + 1) : "none";
+    result.dataset.posture = ends[0] >= 0 ? String(ends[0] + 1) : "none";
     result.dataset.postures = ends.map((k) => (k >= 0 ? String(k + 1) : "none")).join(",");
-    this.history.push({ start: [r.start_deg[0], r.start_deg[1]], posture: first });
+    this.history.push({ start: [r.start_deg[0], r.start_deg[1]], posture: ends[0] });
     this.picker.draw();
     result.dataset.done = "1";
     delete result.dataset.animating;
