@@ -1,7 +1,7 @@
 //! One joint (Figs 3–5, or a user's one-joint scenario) at chosen
 //! activations and muscle optima: what the explorer's joint view draws.
 
-use super::{check_activations, check_duration, sample_interval, short, with_parameters};
+use super::{check_activations, check_duration, constant_run, with_parameters};
 use crate::equilibria::EquilibriumRecord;
 use crate::{CommandError, Result};
 use serde::{Deserialize, Serialize};
@@ -10,7 +10,7 @@ use trilimb_analysis::bifurcation::path_branches;
 use trilimb_analysis::equilibria::joint_equilibria;
 use trilimb_analysis::nullcline::omega_nullcline;
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{ActivationSchedule, Backend, LimbState, Reduced};
+use trilimb_backends::{Backend, LimbState, Num, Reduced};
 
 /// Samples of the torque balance over the joint's range.
 const BALANCE_SAMPLES: usize = 361;
@@ -65,7 +65,7 @@ impl JointOptions {
         if !(self.omega_max.is_finite() && self.omega_max > 0.0 && self.omega_max <= MAX_OMEGA) {
             return Err(CommandError::input(format!(
                 "omega_max = {} is out of range: must be in (0, {MAX_OMEGA}] (rad/s)",
-                short(self.omega_max)
+                Num(self.omega_max)
             )));
         }
         with_parameters(sc, &self.parameters)
@@ -266,20 +266,15 @@ pub fn trajectory(sc: &Scenario, opts: &TrajectoryOptions) -> Result<PhaseTrajec
     if !opts.theta_deg.is_finite() || !opts.omega.is_finite() || opts.omega.abs() > MAX_OMEGA {
         return Err(CommandError::input(format!(
             "start ({}°, {} rad/s) is out of range: the angle must be finite, |ω| ≤ {MAX_OMEGA}",
-            short(opts.theta_deg),
-            short(opts.omega)
+            Num(opts.theta_deg),
+            Num(opts.omega)
         )));
     }
-    let mut run = sc.run(&sc.conditions()[0].name)?;
-    run.initial = LimbState {
+    let initial = LimbState {
         omega: vec![opts.omega],
         ..LimbState::at_rest(vec![opts.theta_deg.to_radians()])
     };
-    run.activation = ActivationSchedule::constant(vec![opts.joint.activation()])?;
-    run.duration = duration;
-    run.sample_interval = sample_interval(&sc, duration, 0.05);
-    run.store_every = 1;
-    run.stop = None;
+    let run = constant_run(&sc, initial, vec![opts.joint.activation()], duration, 0.05)?;
     Reduced
         .check(sc.model(), &run)
         .map_err(|e| CommandError::input(e.to_string()))?;

@@ -2,7 +2,7 @@
 //! equilibria, and a release from a start posture on one backend or
 //! several, sampled for animation.
 
-use super::{check_activations, check_duration, sample_interval, short};
+use super::{check_activations, check_duration, constant_run};
 use crate::equilibria::EquilibriumRecord;
 use crate::parse::backend_option;
 use crate::{CommandError, Result, degrees};
@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use trilimb_analysis::equilibria::{SearchSettings, limb_equilibria};
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{ActivationSchedule, Backend, LimbState, Reduced, all_backends};
+use trilimb_backends::{Backend, LimbState, Num, Reduced, all_backends};
 
 /// The most backends one release may run.
 const MAX_BACKENDS: usize = 8;
@@ -149,7 +149,7 @@ pub fn release(sc: &Scenario, opts: &ReleaseOptions) -> Result<Release> {
             "theta_deg: {n} finite angles needed (°), one per joint; got [{}]",
             opts.theta_deg
                 .iter()
-                .map(|&t| short(t))
+                .map(|&t| Num(t).to_string())
                 .collect::<Vec<_>>()
                 .join(", ")
         )));
@@ -172,13 +172,8 @@ pub fn release(sc: &Scenario, opts: &ReleaseOptions) -> Result<Release> {
         .duration
         .unwrap_or_else(|| sc.simulation().duration.min(super::MAX_DURATION_S));
     check_duration(duration)?;
-    let mut run = sc.run(&sc.conditions()[0].name)?;
-    run.initial = LimbState::at_rest(opts.theta_deg.iter().map(|t| t.to_radians()).collect());
-    run.activation = ActivationSchedule::constant(act.clone())?;
-    run.duration = duration;
-    run.sample_interval = sample_interval(sc, duration, FRAME_S);
-    run.store_every = 1;
-    run.stop = None;
+    let initial = LimbState::at_rest(opts.theta_deg.iter().map(|t| t.to_radians()).collect());
+    let run = constant_run(sc, initial, act.clone(), duration, FRAME_S)?;
     for b in &backends {
         b.check(sc.model(), &run)
             .map_err(|e| CommandError::input(format!("{}: {e}", b.name())))?;

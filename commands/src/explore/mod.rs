@@ -21,6 +21,7 @@ use crate::{CommandError, Result};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{ActivationSchedule, LimbState, Num, Run};
 
 /// What the explorer shows of a scenario before any request: its shape,
 /// conditions and tunable parameters (`GET /api/scenarios`).
@@ -162,9 +163,9 @@ pub fn with_parameters(sc: &Scenario, values: &BTreeMap<String, f64>) -> Result<
         if !(v.is_finite() && (p.min..=p.max).contains(&v)) {
             return Err(CommandError::input(format!(
                 "parameters: {path} = {} is out of range: must be in [{}, {}] (rad)",
-                short(v),
-                short(p.min),
-                short(p.max)
+                Num(v),
+                Num(p.min),
+                Num(p.max)
             )));
         }
         set.push((path.as_str(), v));
@@ -182,24 +183,35 @@ pub fn check_duration(d: f64) -> Result<()> {
     if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
         return Err(CommandError::input(format!(
             "duration = {} is out of range: must be in (0, {MAX_DURATION_S}] (s)",
-            short(d)
+            Num(d)
         )));
     }
     Ok(())
 }
 
-/// The sampling interval of a run of `duration` s: the scenario's, widened
-/// so that the run returns at most [`MAX_SAMPLES`] samples.
-pub(crate) fn sample_interval(sc: &Scenario, duration: f64, at_most: f64) -> f64 {
-    sc.simulation()
+/// A run of `sc` from `initial` at constant activations `act` for
+/// `duration` s, with the scenario's solver settings, sampled at the
+/// scenario's interval or every `at_most` s if shorter, widened so that the
+/// run returns at most [`MAX_SAMPLES`] samples.
+pub(crate) fn constant_run(
+    sc: &Scenario,
+    initial: LimbState,
+    act: Vec<[f64; 2]>,
+    duration: f64,
+    at_most: f64,
+) -> Result<Run> {
+    let mut run = sc.run(&sc.conditions()[0].name)?;
+    run.initial = initial;
+    run.activation = ActivationSchedule::constant(act)?;
+    run.duration = duration;
+    run.sample_interval = sc
+        .simulation()
         .sample_interval
         .min(at_most)
-        .max(duration / MAX_SAMPLES as f64)
-}
-
-/// A number as a message shows it (`1e300`, not 300 digits).
-pub(crate) fn short(v: f64) -> String {
-    trilimb_backends::Num(v).to_string()
+        .max(duration / MAX_SAMPLES as f64);
+    run.store_every = 1;
+    run.stop = None;
+    Ok(run)
 }
 
 #[cfg(test)]
