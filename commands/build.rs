@@ -29,7 +29,7 @@ fn main() {
     println!("cargo:rustc-env=TRILIMB_GIT_COMMIT={commit}");
     println!("cargo:rustc-env=TRILIMB_GIT_DIRTY={dirty}");
     // `name@version` of the numerical crates, every version the lock holds
-    // (mujoco-rs is dropped at run time from a build without the backend).
+    // (an engine's own crates, `Registration::crates`, are dropped at run time from a build without it).
     let lock = std::fs::read_to_string(lock_path).unwrap_or_default();
     let wanted = [
         "rapier2d-f64",

@@ -420,7 +420,7 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
             150.0,
         ),
     ] {
-        let default = b.default_method();
+        let default = b.capabilities().default_method();
         let methods: Vec<Method> = if quick {
             default.into_iter().collect()
         } else {

@@ -153,18 +153,82 @@ struct ListRecord {
     methods: Vec<&'static str>,
     /// The method each adaptive backend uses unless told otherwise.
     default_methods: Vec<DefaultMethod>,
-    /// The optional backends, and whether this build has them.
-    optional: Vec<OptionalBackend>,
+    /// Every registered engine, what it can do, or why this build or
+    /// machine lacks it.
+    engines: Vec<EngineListing>,
 }
 
 #[derive(Serialize)]
-struct OptionalBackend {
-    backend: &'static str,
-    in_this_build: bool,
-    /// Its own settings (`@integrator=`), with the default first.
-    settings: String,
-    /// How to build it in.
-    enable: &'static str,
+struct EngineListing {
+    name: &'static str,
+    available: bool,
+    /// Its capabilities, when available.
+    #[serde(flatten)]
+    capabilities: Option<CapabilityListing>,
+    /// Why not, and the setup commands, when not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    missing: Option<Missing>,
+}
+
+#[derive(Serialize)]
+struct CapabilityListing {
+    /// `adaptive` or `fixed-step`.
+    stepping: &'static str,
+    /// The methods it takes (empty when fixed-step).
+    methods: Vec<&'static str>,
+    /// Whether it integrates muscles' internal states.
+    muscle_state: bool,
+    /// `exact` or `gaps`.
+    joints: &'static str,
+    /// Its own settings, `key = value (default), …`.
+    settings: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct Missing {
+    reason: String,
+    setup: &'static str,
+}
+
+impl EngineListing {
+    fn of(r: &trilimb_backends::Registration) -> Self {
+        use trilimb_backends::{Joints, Stepping};
+        match (r.build)() {
+            Ok(b) => {
+                let c = b.capabilities();
+                let (stepping, methods) = match c.stepping {
+                    Stepping::Adaptive { methods, .. } => {
+                        ("adaptive", methods.iter().map(|m| m.as_str()).collect())
+                    }
+                    Stepping::FixedStep => ("fixed-step", Vec::new()),
+                };
+                Self {
+                    name: r.name,
+                    available: true,
+                    capabilities: Some(CapabilityListing {
+                        stepping,
+                        methods,
+                        muscle_state: c.muscle_state,
+                        joints: match c.joints {
+                            Joints::Exact => "exact",
+                            Joints::Gaps => "gaps",
+                        },
+                        settings: c.settings.iter().map(|s| s.describe()).collect(),
+                    }),
+                    missing: None,
+                }
+            }
+            Err(u) => Self {
+                name: r.name,
+                available: false,
+                capabilities: None,
+                missing: Some(Missing {
+                    reason: u.reason,
+                    setup: u.setup,
+                }),
+            },
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -206,16 +270,14 @@ pub fn list(json: bool) -> Result<()> {
             .filter_map(|b| {
                 Some(DefaultMethod {
                     backend: b.name(),
-                    method: b.default_method()?.as_str(),
+                    method: b.capabilities().default_method()?.as_str(),
                 })
             })
             .collect(),
-        optional: vec![OptionalBackend {
-            backend: "mujoco",
-            in_this_build: trilimb_backends::HAS_MUJOCO,
-            settings: "integrator = rk4 (default), euler, implicit, implicitfast; dt".into(),
-            enable: "bash scripts/setup-mujoco.sh, then cargo build --release --features mujoco",
-        }],
+        engines: trilimb_backends::engines::REGISTRY
+            .iter()
+            .map(EngineListing::of)
+            .collect(),
     };
     if json {
         return print_json(&rec);
@@ -249,17 +311,23 @@ pub fn list(json: bool) -> Result<()> {
     for d in &rec.default_methods {
         println!("  default on {}: {}", d.backend, d.method);
     }
-    for o in &rec.optional {
-        if o.in_this_build {
+    println!("engines:");
+    for e in &rec.engines {
+        if let Some(c) = &e.capabilities {
+            let settings: String = c.settings.iter().map(|s| format!("; @{s}")).collect();
             println!(
-                "optional backend {} (MuJoCo 3.17.0): in this build; @{}",
-                o.backend, o.settings
+                "  {}: {}, joints {}, {} muscle state{settings}",
+                e.name,
+                c.stepping,
+                c.joints,
+                if c.muscle_state {
+                    "integrates"
+                } else {
+                    "refuses"
+                },
             );
-        } else {
-            println!(
-                "optional backend {} (MuJoCo 3.17.0): not in this build; {}",
-                o.backend, o.enable
-            );
+        } else if let Some(m) = &e.missing {
+            println!("  {}: not available ({}); {}", e.name, m.reason, m.setup);
         }
     }
     Ok(())

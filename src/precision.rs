@@ -19,7 +19,7 @@ pub fn run(
     let chosen: Vec<Box<dyn trilimb_backends::Backend>> = match backends {
         None => all_backends()
             .into_iter()
-            .filter(|b| b.default_method().is_some())
+            .filter(|b| b.capabilities().is_adaptive())
             .collect(),
         Some(list) => list
             .split(',')
@@ -27,7 +27,7 @@ pub fn run(
             .filter(|s| !s.is_empty())
             .map(|name| {
                 trilimb_commands::backend_option(name, &[]).and_then(|b| {
-                    if b.default_method().is_some() {
+                    if b.capabilities().is_adaptive() {
                         Ok(b)
                     } else {
                         Err(trilimb_commands::CommandError::input(format!(

@@ -20,7 +20,12 @@ fn simulate_exp1_on_all_backends_prints_the_documented_schema() {
     let v = json(&["simulate", "exp1", "--backend", "all", "--json"]);
     assert_eq!(v["scenario"], "exp1");
     let runs = v["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 4 * 3, "4 backends × 3 conditions");
+    let engines = trilimb_backends::all_backends();
+    assert_eq!(
+        runs.len(),
+        engines.len() * 3,
+        "every backend × 3 conditions"
+    );
     for r in runs {
         for key in [
             "backend",
@@ -45,11 +50,21 @@ fn simulate_exp1_on_all_backends_prints_the_documented_schema() {
             .collect();
         assert!(fin.iter().all(|x| (0.0..360.0).contains(x)));
         assert!(r["rhs_evals"].as_u64().unwrap() > 100);
-        match r["backend"].as_str().unwrap() {
-            "reduced" | "rapier-multibody" => assert!(r["max_gap_m"].is_null()),
-            "newton-euler" => assert!(r["max_gap_m"].as_f64().unwrap() < 1e-6),
-            "rapier-impulse" => assert!(r["max_gap_m"].as_f64().unwrap() < 1e-3),
-            other => panic!("unexpected backend {other}"),
+        // Exact joints report no gap; joints that open report one, within
+        // the engine's slack (Newton–Euler's springs hold it under 1e-6 m,
+        // rapier's impulse joints under 1e-3 m).
+        let name = r["backend"].as_str().unwrap();
+        let b = engines.iter().find(|b| b.name() == name).unwrap();
+        match b.capabilities().joints {
+            trilimb_backends::Joints::Exact => assert!(r["max_gap_m"].is_null(), "{r}"),
+            trilimb_backends::Joints::Gaps => {
+                let bound = if b.capabilities().is_adaptive() {
+                    1e-6
+                } else {
+                    1e-3
+                };
+                assert!(r["max_gap_m"].as_f64().unwrap() < bound, "{r}");
+            }
         }
         // Active runs do not conserve energy: no drift figure.
         assert!(r["energy_drift"].is_null());
@@ -121,8 +136,12 @@ fn passive_runs_report_their_energy_drift() {
             .expect("a passive run has a drift figure");
         // Adaptive backends to their tolerance; rapier's first-order step
         // loses ~1e-4 J of the swing's 0.04 J in 100 s (0.27 %).
-        let rapier = r["backend"].as_str().unwrap().starts_with("rapier");
-        let bound = if rapier { 1e-3 } else { 1e-4 };
+        let name = r["backend"].as_str().unwrap();
+        let adaptive = trilimb_backends::backend_by_name(name)
+            .unwrap()
+            .capabilities()
+            .is_adaptive();
+        let bound = if adaptive { 1e-4 } else { 1e-3 };
         assert!(drift < bound, "{r}");
     }
 }
@@ -163,15 +182,27 @@ fn list_names_every_scenario_condition_and_backend() {
     for i in 3..6 {
         assert_eq!(conds(i), ["medium", "strong", "extreme"]);
     }
-    assert_eq!(
-        v["backends"],
-        serde_json::json!([
-            "reduced",
-            "newton-euler",
-            "rapier-multibody",
-            "rapier-impulse"
-        ])
-    );
+    let names: Vec<&str> = trilimb_backends::all_backends()
+        .iter()
+        .map(|b| b.name())
+        .collect();
+    assert_eq!(v["backends"], serde_json::json!(names));
+    assert_eq!(names[0], trilimb_backends::REFERENCE);
+    // Every registered engine is listed, with its capabilities or with why
+    // this build lacks it and the setup command.
+    let engines = v["engines"].as_array().unwrap();
+    assert_eq!(engines.len(), trilimb_backends::engines::REGISTRY.len());
+    for e in engines {
+        let name = e["name"].as_str().unwrap();
+        if e["available"].as_bool().unwrap() {
+            assert!(names.contains(&name), "{e}");
+            assert!(["adaptive", "fixed-step"].contains(&e["stepping"].as_str().unwrap()));
+            assert!(["exact", "gaps"].contains(&e["joints"].as_str().unwrap()));
+        } else {
+            assert!(!names.contains(&name), "{e}");
+            assert!(!e["missing"]["setup"].as_str().unwrap().is_empty(), "{e}");
+        }
+    }
 }
 
 #[test]

@@ -164,14 +164,15 @@ fn held_stably_a_unique_target_is_verified_on_every_backend() {
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved);
     let v = verify(sc.model(), &theta, &s.activation, 3.0).unwrap();
-    assert_eq!(v.max_dev.len(), 4);
+    assert_eq!(v.max_dev.len(), trilimb_backends::all_backends().len());
     for (name, dev) in &v.max_dev {
         // Held from rest exactly at the equilibrium: only round-off moves it
         // (rapier: its first-order step's own equilibrium error).
-        let bound = if name.starts_with("rapier") {
-            1e-3
-        } else {
+        let b = trilimb_backends::backend_by_name(name).unwrap();
+        let bound = if b.capabilities().is_adaptive() {
             1e-6
+        } else {
+            1e-3
         };
         assert!(*dev < bound, "{name}: {dev}");
     }

@@ -5,7 +5,7 @@
 //! keys `rtol`, `atol`, `dt`, `substeps` (solver) and `ks`, `kd` (the
 //! model's joint-springs), e.g. `newton-euler@ks=0,kd=0` (the paper's
 //! drifting Appendix-A method) or `rapier-multibody@dt=0.001`; and a
-//! backend's own settings ([`Backend::with_setting`]), such as
+//! backend's own settings ([`Backend::with_setting`], declared in [`trilimb_backends::Capabilities::settings`]), such as
 //! `mujoco@integrator=euler`.
 
 use crate::postures::distinct_postures;
@@ -15,7 +15,6 @@ use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
     ActivationSchedule, Backend, LimbModel, Method, Run, RunStatus, SolverSettings, Trajectory,
-    backend_by_name,
 };
 
 /// A backend with optional settings.
@@ -38,16 +37,25 @@ impl Variant {
             Some((n, s)) => (n, s),
             None => (spec, ""),
         };
-        let backend = backend_by_name(name).ok_or_else(|| {
-            AnalysisError::Setup(format!(
-                "unknown backend `{name}` in `{spec}` (known: {})",
-                trilimb_backends::all_backends()
-                    .iter()
-                    .map(|b| b.name())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))
-        })?;
+        let backend = match trilimb_backends::engines::engine(name) {
+            Some(Ok(b)) => b,
+            Some(Err(missing)) => {
+                return Err(AnalysisError::Setup(format!(
+                    "`{spec}`: {} (set it up: {})",
+                    missing.reason, missing.setup
+                )));
+            }
+            None => {
+                return Err(AnalysisError::Setup(format!(
+                    "unknown backend `{name}` in `{spec}` (known: {})",
+                    trilimb_backends::engines::REGISTRY
+                        .iter()
+                        .map(|r| r.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+        };
         let mut v = Self {
             name: spec.to_string(),
             backend,
@@ -63,24 +71,37 @@ impl Variant {
             let (key, value) = kv.split_once('=').ok_or_else(|| {
                 AnalysisError::Setup(format!("`{kv}` in `{spec}`: expected key=value"))
             })?;
-            if let Some(configured) = v.backend.with_setting(key, value) {
-                v.backend = configured.map_err(|source| AnalysisError::Variant {
-                    variant: spec.to_string(),
-                    source: Box::new(source),
+            let caps = v.backend.capabilities();
+            if let Some(setting) = caps.setting(key) {
+                if !setting.choices.contains(&value) {
+                    return Err(AnalysisError::Setup(format!(
+                        "`{kv}` in `{spec}`: {name} takes {}",
+                        setting.describe()
+                    )));
+                }
+                v.backend = v.backend.with_setting(key, value).map_err(|source| {
+                    AnalysisError::Variant {
+                        variant: spec.to_string(),
+                        source: Box::new(source),
+                    }
                 })?;
                 continue;
             }
             if key == "method" {
-                if v.backend.default_method().is_none() {
+                let trilimb_backends::Stepping::Adaptive { methods, .. } = caps.stepping else {
                     return Err(AnalysisError::Setup(format!(
                         "`{kv}` in `{spec}`: {name} is a fixed-step backend and has no choice of method (set dt and substeps)"
                     )));
+                };
+                let method = value
+                    .parse::<Method>()
+                    .map_err(|e| AnalysisError::Setup(format!("`{kv}` in `{spec}`: {e}")))?;
+                if !methods.contains(&method) {
+                    return Err(AnalysisError::Setup(format!(
+                        "`{kv}` in `{spec}`: {name} does not take {method}"
+                    )));
                 }
-                v.method = Some(
-                    value
-                        .parse::<Method>()
-                        .map_err(|e| AnalysisError::Setup(format!("`{kv}` in `{spec}`: {e}")))?,
-                );
+                v.method = Some(method);
                 continue;
             }
             let x: f64 = value.parse().map_err(|_| {
@@ -109,11 +130,10 @@ impl Variant {
                 "ks" => ks = Some(x),
                 "kd" => kd = Some(x),
                 other => {
-                    let own: String = v
-                        .backend
-                        .variant_settings()
+                    let own: String = caps
+                        .settings
                         .iter()
-                        .map(|k| format!(", {k}"))
+                        .map(|s| format!(", {}", s.key))
                         .collect();
                     return Err(AnalysisError::Setup(format!(
                         "`{other}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd{own})"

@@ -166,7 +166,7 @@ fn max_dev(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Runs the study. Only adaptive backends (those with a
-/// [`Backend::default_method`]) are measured; others are refused.
+/// [`Capabilities::default_method`](trilimb_backends::Capabilities::default_method)) are measured; others are refused.
 pub fn work_precision(
     sc: &Scenario,
     backends: &[&dyn Backend],
@@ -203,7 +203,7 @@ pub fn work_precision(
     // Every run of every backend checked before any runs (a method that
     // cannot take this model, say, is refused up front).
     for &b in backends {
-        if b.default_method().is_none() {
+        if !b.capabilities().is_adaptive() {
             return Err(AnalysisError::Setup(format!(
                 "work-precision: {} is a fixed-step backend (it has no tolerance to vary)",
                 b.name()

@@ -22,6 +22,16 @@ impl<'m> MuscleDrive<'m> {
         }
     }
 
+    /// The run's initial muscle state, or the muscles' rest state at the
+    /// run's start if it gives none.
+    pub(crate) fn initial_state(&self, run: &crate::Run) -> Vec<f64> {
+        if self.n_states == 0 || !run.initial.muscle_state.is_empty() {
+            run.initial.muscle_state.clone()
+        } else {
+            self.initial_states(&run.initial.theta, &run.activation.at(0.0))
+        }
+    }
+
     /// Number of muscle state variables.
     pub(crate) fn n_states(&self) -> usize {
         self.n_states

@@ -5,10 +5,14 @@
 //! [`RunStatus`]. Setup mistakes are [`BackendError`]s; numerical outcomes
 //! (a joint limit reached, the step size underflowing) are statuses.
 //!
-//! Backends (their CLI names): [`Reduced`] (`reduced`, docs/model.md §4b, the
-//! reference), [`NewtonEuler`] (`newton-euler`, docs/model.md §4a, the paper's method
-//! with joint-springs), [`RapierMultibody`] (`rapier-multibody`) and
-//! [`RapierImpulse`] (`rapier-impulse`), docs/model.md §4c.
+//! The engines live one folder each under [`engines`], which holds the one
+//! registry ([`engines::REGISTRY`]) every consumer iterates, and each
+//! declares what it can do ([`Capabilities`]): [`Reduced`] (`reduced`,
+//! docs/model.md §4b, the reference, [`REFERENCE`]), [`NewtonEuler`]
+//! (`newton-euler`, docs/model.md §4a, the paper's method with
+//! joint-springs), [`RapierMultibody`] (`rapier-multibody`) and
+//! [`RapierImpulse`] (`rapier-impulse`), docs/model.md §4c, and MuJoCo
+//! (`mujoco`, cargo feature `mujoco`); docs/backends.md.
 //!
 //! # Conventions
 //! Joint angle `θ_i = π + ψ_i − ψ_{i−1}` (rad) in `(0, 2π)`, `ψ₀ = −π/2`:
@@ -28,14 +32,10 @@
 #![warn(missing_docs)]
 
 mod dynamics;
+pub mod engines;
 mod integrate;
 pub mod model;
-#[cfg(feature = "mujoco")]
-pub mod mujoco;
-mod newton_euler;
-mod rapier;
 mod record;
-mod reduced;
 mod run;
 pub mod scenario;
 pub mod schedule;
@@ -43,12 +43,17 @@ mod settle;
 mod solver;
 mod trajectory;
 
-pub use model::{BaseAnchor, LimbModel, Link};
 #[cfg(feature = "mujoco")]
-pub use mujoco::Mujoco;
-pub use newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
-pub use rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
-pub use reduced::{Linearization, Reduced, ReducedEquations};
+pub use engines::mujoco;
+#[cfg(feature = "mujoco")]
+pub use engines::mujoco::Mujoco;
+pub use engines::newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEulerEquations};
+pub use engines::rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
+pub use engines::reduced::{Linearization, Reduced, ReducedEquations};
+pub use engines::{
+    Capabilities, Joints, Registration, Setting, Stepping, Unavailable, all_backends,
+};
+pub use model::{BaseAnchor, LimbModel, Link};
 pub use run::{
     MAX_DURATION, MAX_SAMPLES, MAX_STORED_VALUES, Run, check_sampling, check_stored_total,
     stored_samples,
@@ -152,70 +157,59 @@ impl LimbState {
 /// Contract: the returned trajectory's joint angles follow the convention of docs/model.md §4;
 /// samples are at multiples of `run.sample_interval` from 0 (and at the end);
 /// the run never steps across a breakpoint of the schedule; a numerical
-/// failure is a [`RunStatus`], with the samples up to it, never a NaN.
+/// failure is a [`RunStatus`], with the samples up to it, never a NaN. What
+/// the engine can do it declares in [`Backend::capabilities`], and it
+/// registers in [`engines::REGISTRY`].
 ///
 /// ```
-/// use trilimb_backends::{Backend, LimbModel, Run, Trajectory, BackendError};
+/// use trilimb_backends::{Backend, BackendError, Capabilities, Joints, LimbModel, Run, Stepping, Trajectory};
 /// /// A backend that holds the limb still (for illustration only).
 /// struct Frozen;
 /// impl Backend for Frozen {
 ///     fn name(&self) -> &'static str { "frozen" }
+///     fn capabilities(&self) -> Capabilities {
+///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, settings: &[] }
+///     }
 ///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
 ///         run.validate(model)?;
 ///         Err(BackendError::Setup("frozen limbs do not move".into()))
 ///     }
 /// }
 /// assert_eq!(Frozen.name(), "frozen");
+/// assert_eq!(Frozen.capabilities().default_method(), None);
 /// ```
 pub trait Backend: Send + Sync {
-    /// The name the CLI shows (`reduced`, `newton-euler`, …).
+    /// The name the CLI shows (`reduced`, `newton-euler`, …), as registered.
     fn name(&self) -> &'static str;
+    /// What the engine can do.
+    fn capabilities(&self) -> Capabilities;
     /// Simulates `model` as `run` asks.
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError>;
-    /// The integration method a run gets when its settings name none;
-    /// `None` for fixed-step backends, which have no choice of method.
-    fn default_method(&self) -> Option<Method> {
-        None
-    }
     /// The method a run with `settings` is integrated with: the settings'
-    /// own, or the backend's default; `None` on fixed-step backends.
+    /// own, or the engine's default; `None` on fixed-step engines.
     fn method_for(&self, settings: &SolverSettings) -> Option<Method> {
-        self.default_method().map(|d| settings.method.unwrap_or(d))
+        self.capabilities()
+            .default_method()
+            .map(|d| settings.method.unwrap_or(d))
     }
     /// Checks `run` against `model` without simulating: what `simulate`
     /// would refuse, it refuses here, so that a batch can check every job
-    /// before it runs any. Default [`Run::validate`]; fixed-step backends
-    /// also check their step count ([`Run::validate_fixed_step`]).
+    /// before it runs any. Default [`Run::validate`] and
+    /// [`Capabilities::check_model`]; fixed-step engines also check their
+    /// step count ([`Run::validate_fixed_step`]).
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        run.validate(model)
+        run.validate(model)?;
+        self.capabilities().check_model(self.name(), model)
     }
-    /// This backend with one of its own settings changed: a `compare`
-    /// variant's `@key=value` for a key the backend has beyond the solver
-    /// settings (MuJoCo's `integrator`). `None` if it has no setting `key`;
-    /// `Some(Err)` if `value` is not one it takes.
-    fn with_setting(
-        &self,
-        _key: &str,
-        _value: &str,
-    ) -> Option<Result<Box<dyn Backend>, BackendError>> {
-        None
+    /// This engine with its own setting `key` (one of
+    /// [`Capabilities::settings`], its value one of the setting's choices)
+    /// set to `value`. Engines with settings override it.
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        Err(BackendError::Setup(format!(
+            "{}: it has no setting `{key}` (to set it to `{value}`)",
+            self.name()
+        )))
     }
-    /// The keys [`Backend::with_setting`] takes, for error messages.
-    fn variant_settings(&self) -> &'static [&'static str] {
-        &[]
-    }
-}
-
-/// Every backend, in the order reports list them (the reference first).
-pub fn all_backends() -> Vec<Box<dyn Backend>> {
-    vec![
-        Box::new(Reduced),
-        Box::new(NewtonEuler::default()),
-        Box::new(RapierMultibody),
-        Box::new(RapierImpulse),
-        #[cfg(feature = "mujoco")]
-        Box::new(Mujoco::default()),
-    ]
 }
 
 /// The reference backend's name: `reduced`, the exact equations in joint
@@ -223,26 +217,8 @@ pub fn all_backends() -> Vec<Box<dyn Backend>> {
 /// every other backend against. Code names the reference only through this.
 pub const REFERENCE: &str = "reduced";
 
-/// Whether this build has the MuJoCo backend (cargo feature `mujoco`).
-pub const HAS_MUJOCO: bool = cfg!(feature = "mujoco");
-
-/// The variants of the optional backends this build has, which a default
-/// comparison adds to a scenario's own `[compare]` list: MuJoCo's four
-/// integrators with the `mujoco` feature, none without.
-pub fn optional_variants() -> &'static [&'static str] {
-    if HAS_MUJOCO {
-        &[
-            "mujoco",
-            "mujoco@integrator=euler",
-            "mujoco@integrator=implicit",
-            "mujoco@integrator=implicitfast",
-        ]
-    } else {
-        &[]
-    }
-}
-
-/// The backend with CLI name `name`.
+/// The engine with CLI name `name`, if this build and machine have it
+/// ([`engines::engine`] says why not).
 pub fn backend_by_name(name: &str) -> Option<Box<dyn Backend>> {
-    all_backends().into_iter().find(|b| b.name() == name)
+    engines::engine(name)?.ok()
 }

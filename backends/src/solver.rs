@@ -7,7 +7,7 @@ use crate::BackendError;
 /// `newton-euler`). Each is adaptive, with a continuous output for
 /// sampling; `docs/solvers.md` compares their cost and accuracy on this
 /// model and says why each backend has the default it has
-/// ([`Backend::default_method`]).
+/// ([`Capabilities::default_method`](crate::Capabilities::default_method)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Method {
     /// Dormand–Prince 5(4), explicit, with Hairer's 4th-order dense output
@@ -97,7 +97,7 @@ impl std::str::FromStr for Method {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
     /// Integration method of the adaptive backends; `None` (the default)
-    /// uses the backend's own default ([`Backend::default_method`]).
+    /// uses the backend's own default ([`Capabilities::default_method`](crate::Capabilities::default_method)).
     /// Fixed-step backends ignore it.
     pub method: Option<Method>,
     /// Relative tolerance, default `1e-6`.

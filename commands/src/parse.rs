@@ -2,7 +2,7 @@
 
 use crate::{CommandError, Result};
 use std::path::Path;
-use trilimb_backends::{Backend, Method, all_backends, backend_by_name};
+use trilimb_backends::{Backend, Method, engines};
 
 /// Radians to degrees, element by element.
 pub fn degrees(v: &[f64]) -> Vec<f64> {
@@ -36,17 +36,24 @@ pub fn parse_method(name: &str) -> Result<Method> {
 /// error listing the known ones (after `also`, names the command accepts
 /// besides the backends).
 pub fn backend_option(name: &str, also: &[&str]) -> Result<Box<dyn Backend>> {
-    backend_by_name(name).ok_or_else(|| {
-        let known: Vec<&str> = also
-            .iter()
-            .copied()
-            .chain(all_backends().iter().map(|b| b.name()))
-            .collect();
-        CommandError::input(format!(
-            "--backend: unknown backend `{name}` (known: {})",
-            known.join(", ")
-        ))
-    })
+    match engines::engine(name) {
+        Some(Ok(b)) => Ok(b),
+        Some(Err(missing)) => Err(CommandError::input(format!(
+            "--backend: {name} is not available: {} (set it up: {})",
+            missing.reason, missing.setup
+        ))),
+        None => {
+            let known: Vec<&str> = also
+                .iter()
+                .copied()
+                .chain(engines::REGISTRY.iter().map(|r| r.name))
+                .collect();
+            Err(CommandError::input(format!(
+                "--backend: unknown backend `{name}` (known: {})",
+                known.join(", ")
+            )))
+        }
+    }
 }
 
 /// Reads a regular file of at most `limit` bytes as UTF-8 text; anything

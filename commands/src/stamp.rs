@@ -38,10 +38,16 @@ pub fn describe(sc: &Scenario) -> Value {
 
 /// The build's part of the stamp.
 pub fn build() -> Value {
+    // The crates of the engines this build lacks computed nothing.
+    let missing_crates: Vec<&str> = trilimb_backends::engines::REGISTRY
+        .iter()
+        .filter(|r| (r.build)().is_err())
+        .flat_map(|r| r.crates.iter().copied())
+        .collect();
     let crates: serde_json::Map<String, Value> = env!("TRILIMB_CRATES")
         .split_whitespace()
         .filter_map(|c| c.split_once('@'))
-        .filter(|(n, _)| *n != "mujoco-rs" || trilimb_backends::HAS_MUJOCO)
+        .filter(|(n, _)| !missing_crates.contains(n))
         .fold(serde_json::Map::new(), |mut m, (n, v)| {
             let entry = m.entry(n.to_string()).or_insert_with(|| json!([]));
             if let Some(a) = entry.as_array_mut() {

@@ -43,7 +43,7 @@ def cli_json(command):
     listing = json.loads(
         subprocess.run([str(CLI), "list", "--json"], capture_output=True, check=True).stdout
     )
-    extra = [o["backend"] for o in listing["optional"] if o["in_this_build"]]
+    extra = sorted(set(listing["backends"]) - set(trilimb.backends()))
     assert not extra, (
         f"{CLI} was built with {extra}, the package without: "
         "run `cargo build --release` for the default build"

@@ -13,7 +13,7 @@ use serde::Serialize;
 use trilimb_analysis::precision::{PointOutcome, PrecisionSettings, WorkPrecision, work_precision};
 use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{Backend, Method, NewtonEuler, Reduced};
+use trilimb_backends::{Backend, Method};
 
 /// The accuracy guard on the default methods at the scenarios' rtol 1e-6
 /// (issue 15): Exp 1's whole transient within 1e-3° of the reference, its
@@ -201,7 +201,12 @@ fn table(w: &WorkPrecision) -> String {
 /// The section.
 pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
     let quick = ctx.options.quick;
-    let backends: [&dyn Backend; 2] = [&Reduced, &NewtonEuler::default()];
+    // Every adaptive engine (a fixed-step one has no tolerance to vary).
+    let owned: Vec<Box<dyn Backend>> = trilimb_backends::all_backends()
+        .into_iter()
+        .filter(|b| b.capabilities().is_adaptive())
+        .collect();
+    let backends: Vec<&dyn Backend> = owned.iter().map(|b| b.as_ref()).collect();
     let settings = PrecisionSettings {
         rtols: if quick {
             vec![1e-3, 1e-6, 1e-9]
@@ -266,7 +271,7 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
     let guard: Vec<GuardRecord> = backends
         .iter()
         .filter_map(|b| {
-            let m = b.default_method()?;
+            let m = b.capabilities().default_method()?;
             let p = w1
                 .line(b.name(), m)
                 .into_iter()

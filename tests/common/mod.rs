@@ -1,40 +1,41 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use trilimb_backends::{Backend, NewtonEuler, Reduced, Trajectory};
+use trilimb_backends::{Backend, Trajectory, all_backends};
 
-/// The adaptive backends, which integrate the same equations to a
-/// tolerance, so that known-answer tests run in one loop over them
-/// (diffsol's habit).
+/// The adaptive engines of the registry, which integrate the same
+/// equations to a tolerance, so that known-answer tests run in one loop
+/// over them (diffsol's habit). No test names an engine: a new one is
+/// picked up by its capabilities.
 pub fn backends() -> Vec<Box<dyn Backend>> {
-    vec![Box::new(Reduced), Box::new(NewtonEuler::default())]
+    all_backends()
+        .into_iter()
+        .filter(|b| b.capabilities().is_adaptive())
+        .collect()
 }
 
-/// Every backend, the fixed-step rapier ones included, each with the
-/// accuracy a test may expect of it relative to the adaptive ones, declared
-/// here once: 1 for the adaptive backends (tolerance-controlled), 1e4 for
-/// rapier's first-order 1/240-s step (its Exp 1 deviation from `reduced` is
-/// about 1°, against 1e-4° for Newton–Euler), and for MuJoCo with the
-/// `mujoco` feature.
+/// The accuracy a test may expect of an engine relative to the adaptive
+/// ones, from how it steps: 1 for the adaptive engines
+/// (tolerance-controlled), 1e4 for a fixed step (rapier's first-order
+/// 1/240-s step deviates from `reduced` by about 1° on Exp 1, MuJoCo's RK4
+/// at 1/240 s by 0.025°, against 1e-4° for Newton–Euler).
+pub fn slack(b: &dyn Backend) -> f64 {
+    if b.capabilities().is_adaptive() {
+        1.0
+    } else {
+        1e4
+    }
+}
+
+/// Every engine this build has, each with its [`slack`].
 pub fn every_backend() -> Vec<(Box<dyn Backend>, f64)> {
-    let table: Vec<(Box<dyn Backend>, f64)> = vec![
-        (Box::new(Reduced), 1.0),
-        (Box::new(NewtonEuler::default()), 1.0),
-        (Box::new(trilimb_backends::RapierMultibody), 1e4),
-        (Box::new(trilimb_backends::RapierImpulse), 1e4),
-        // MuJoCo's RK4 at 1/240 s: 0.025° on Exp 1's transient, against
-        // 4e-6° for Newton–Euler (`trilimb compare exp1`).
-        #[cfg(feature = "mujoco")]
-        (Box::new(trilimb_backends::Mujoco::default()), 1e4),
-    ];
-    // A new backend needs its line here.
-    let names: Vec<&str> = table.iter().map(|(b, _)| b.name()).collect();
-    let all: Vec<&str> = trilimb_backends::all_backends()
-        .iter()
-        .map(|b| b.name())
-        .collect();
-    assert_eq!(names, all, "every backend has a declared tolerance");
-    table
+    all_backends()
+        .into_iter()
+        .map(|b| {
+            let s = slack(b.as_ref());
+            (b, s)
+        })
+        .collect()
 }
 
 /// Largest joint-angle difference (rad) between two trajectories sampled at
@@ -93,13 +94,18 @@ pub fn methods() -> Vec<(trilimb_backends::Method, f64)> {
     ]
 }
 
-/// Every adaptive backend × method, with the method's slack: the table the
-/// known-answer tests loop over.
+/// Every adaptive engine × each method it takes, with the method's slack:
+/// the table the known-answer tests loop over.
 pub fn adaptive() -> Vec<(Box<dyn Backend>, trilimb_backends::Method, f64)> {
     let mut out: Vec<(Box<dyn Backend>, _, _)> = Vec::new();
     for (m, slack) in methods() {
-        out.push((Box::new(Reduced), m, slack));
-        out.push((Box::new(NewtonEuler::default()), m, slack));
+        for b in backends() {
+            if let trilimb_backends::Stepping::Adaptive { methods, .. } = b.capabilities().stepping
+                && methods.contains(&m)
+            {
+                out.push((b, m, slack));
+            }
+        }
     }
     out
 }

@@ -267,19 +267,29 @@ impl Scenario {
         &self.compare
     }
 
-    /// The scenario's own `[compare]` list, with the optional backends this
-    /// build has after it ([`crate::optional_variants`]); empty when the
-    /// file gives no list.
+    /// The scenario's own `[compare]` list, followed by every other engine
+    /// this build has that the list does not name (the reference aside),
+    /// each with its default comparison variants
+    /// ([`crate::Capabilities::comparison_variants`]); empty when the file
+    /// gives no list.
     pub fn compare_variants(&self) -> Vec<String> {
         if self.compare.is_empty() {
             return Vec::new();
         }
-        self.compare
-            .iter()
-            .map(String::as_str)
-            .chain(crate::optional_variants().iter().copied())
-            .map(str::to_string)
-            .collect()
+        let named = |engine: &str| {
+            engine == crate::REFERENCE
+                || self
+                    .compare
+                    .iter()
+                    .any(|v| v.split('@').next() == Some(engine))
+        };
+        let mut out = self.compare.clone();
+        for b in crate::all_backends() {
+            if !named(b.name()) {
+                out.extend(b.capabilities().comparison_variants(b.name()));
+            }
+        }
+        out
     }
 
     /// The continuation analysis the scenario asks for.

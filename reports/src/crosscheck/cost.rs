@@ -16,7 +16,10 @@ pub(crate) fn cost(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         ("exp2", &runs.exp2_cmp, &runs.exp2),
         ("drift", &runs.drift_cmp, &runs.drift),
     ] {
-        for b in BACKENDS.iter().chain(DRIFT_VARIANTS.iter().skip(1).take(1)) {
+        for b in backends()
+            .iter()
+            .chain(DRIFT_VARIANTS.iter().skip(1).take(1))
+        {
             let Some(rs) = c.results_of(b) else { continue };
             let evals: u64 = rs.iter().map(|r| r.rhs_evals).sum();
             let count: usize = rs.iter().map(|r| r.statuses.len()).sum();

@@ -9,7 +9,8 @@ pub(crate) fn damping(_ctx: &Context, runs: &Runs) -> Result<Section, ReportErro
     let eq = ReducedEquations::new(sc.model());
     let mut rows = Vec::new();
     let mut out = Vec::new();
-    let mut rates: Vec<Vec<Option<f64>>> = vec![Vec::new(); BACKENDS.len()];
+    let names = backends();
+    let mut rates: Vec<Vec<Option<f64>>> = vec![Vec::new(); names.len()];
     for r in c.reference_results() {
         let act = sc.condition(&r.condition)?.schedule.at(0.0);
         let e = equilibrium_at(&eq, &act, &r.example.final_state.theta)?;
@@ -20,7 +21,7 @@ pub(crate) fn damping(_ctx: &Context, runs: &Runs) -> Result<Section, ReportErro
             slowest.map_or("—".into(), |l| html::complex(l.re, l.im)),
         ];
         let mut fitted = serde_json::Map::new();
-        for (k, b) in BACKENDS.iter().enumerate() {
+        for (k, b) in names.iter().enumerate() {
             let rate = c
                 .results_of(b)
                 .and_then(|rs| condition(rs, &r.condition))
@@ -38,8 +39,8 @@ pub(crate) fn damping(_ctx: &Context, runs: &Runs) -> Result<Section, ReportErro
         }));
     }
     let mut headers = vec!["condition", "−Re λ slowest (1/s)", "slowest eigenvalue"];
-    headers.extend(BACKENDS.iter().copied());
-    let growing: Vec<&str> = BACKENDS
+    headers.extend(names.iter().copied());
+    let growing: Vec<&str> = names
         .iter()
         .zip(&rates)
         .filter(|(_, r)| {
@@ -51,8 +52,8 @@ pub(crate) fn damping(_ctx: &Context, runs: &Runs) -> Result<Section, ReportErro
     let mut h = html::para(&format!(
         "Co-contraction as damping: the decay rate of the settling motion fitted to each backend's Exp 1 run (slope of the log distance to the final posture), beside the slowest mode of the reference's linearisation at that posture. The fitted rate grows from medium to strong to extreme co-contraction on {} of {} backends{}.",
         growing.len(),
-        BACKENDS.len(),
-        if growing.len() == BACKENDS.len() {
+        names.len(),
+        if growing.len() == names.len() {
             ""
         } else {
             " (see the table)"

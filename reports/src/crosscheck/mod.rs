@@ -35,13 +35,14 @@ pub(crate) use drift::drift;
 pub(crate) use equilibria::equilibria;
 pub(crate) use statics::statics;
 
-/// Backends at their default settings, reference first.
-const BACKENDS: [&str; 4] = [
-    REFERENCE,
-    "newton-euler",
-    "rapier-multibody",
-    "rapier-impulse",
-];
+/// Every engine this build has, at its defaults, the reference first (the
+/// registry's order).
+fn backends() -> Vec<&'static str> {
+    trilimb_backends::all_backends()
+        .iter()
+        .map(|b| b.name())
+        .collect()
+}
 
 /// Exp 2 on other methods than the backends' defaults (graded in the
 /// conformance section).
@@ -103,13 +104,12 @@ impl Runs {
         if quick {
             exp2 = exp2.with_postures(20);
         }
-        // The backends, and the implicit methods beside the default, so
-        // that the conformance grades cover them on Exp 2's postures too.
-        // MuJoCo (with the feature) at its default, RK4.
-        let specs: Vec<String> = BACKENDS[1..]
+        // The engines at their defaults, and the implicit methods beside
+        // the default, so that the conformance grades cover them on Exp 2's
+        // postures too.
+        let specs: Vec<String> = backends()[1..]
             .iter()
             .chain(&EXP2_METHOD_VARIANTS)
-            .chain(trilimb_backends::optional_variants().first())
             .map(|s| s.to_string())
             .collect();
         let exp2_cmp = run_comparison(ctx, &exp2, &specs)?;

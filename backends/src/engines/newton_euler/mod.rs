@@ -20,11 +20,11 @@
 //! ([`LinearSolve::BlockSchur`]). [`LinearSolve::DenseLu`] solves the full
 //! system by LU instead, as a check and a benchmark baseline.
 
+use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{Dynamics, integrate};
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
 use crate::record::Observation;
-use crate::reduced::initial_muscle_state;
 use crate::{Backend, BackendError, LimbModel, LimbState, Method, Run, Trajectory};
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 use std::cell::RefCell;
@@ -41,6 +41,13 @@ pub enum LinearSolve {
     /// Dense LU of the whole system: `O(n³)`, allocates; a baseline.
     DenseLu,
 }
+
+/// `newton-euler`'s entry in the registry.
+pub(crate) const REGISTRATION: Registration = Registration {
+    name: "newton-euler",
+    build: || Ok(Box::new(NewtonEuler::default())),
+    crates: &[],
+};
 
 /// The Newton–Euler backend with joint-springs (`newton-euler`). The
 /// joint-spring constants `ks`, `kd` are the model's
@@ -67,11 +74,19 @@ pub struct BodyState {
 
 impl Backend for NewtonEuler {
     fn name(&self) -> &'static str {
-        "newton-euler"
+        REGISTRATION.name
     }
 
-    fn default_method(&self) -> Option<Method> {
-        Some(Self::DEFAULT_METHOD)
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            stepping: Stepping::Adaptive {
+                default: Self::DEFAULT_METHOD,
+                methods: super::ALL_METHODS,
+            },
+            muscle_state: true,
+            joints: Joints::Gaps,
+            settings: &[],
+        }
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
@@ -140,7 +155,7 @@ impl NewtonEuler {
         let start = Instant::now();
         let eq = NewtonEulerEquations::new(model, self.solve);
         let mut y = NewtonEulerEquations::state_of(bodies);
-        y.extend(initial_muscle_state(&eq.drive, run));
+        y.extend(eq.drive.initial_state(run));
         let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
         let mut traj = integrate(&eq, method, y, run);
         traj.cost.wall_s = start.elapsed().as_secs_f64();

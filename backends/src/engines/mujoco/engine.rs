@@ -1,21 +1,4 @@
-//! `mujoco`: the limb in MuJoCo 3.17 (through mujoco-rs 7.0, feature
-//! `mujoco`), integrated by one of MuJoCo's integrators
-//! (`mujoco@integrator=rk4|euler|implicit|implicitfast`, RK4 by default) at
-//! the run's fixed step `dt` (docs/backends.md).
-//!
-//! The model is generated from the [`LimbModel`] (`xml.rs`): a planar chain
-//! of hinges with the exact masses and inertias, gravity, and no contacts,
-//! limits or MuJoCo damping. The muscle torques, and the model's `kf`, `kτ`
-//! damping, are generalised forces added by MuJoCo's passive-force callback
-//! (`callback.rs`), which MuJoCo calls in every forward pass — once per
-//! stage of RK4 — so the torques see each stage's state and time, not the
-//! state at the step's start (as `qfrc_applied` would hold them).
-//!
-//! As on every backend, a run that reaches a muscle's range ends with
-//! `joint_limit`; a state MuJoCo finds diverging (its bad-`qpos`, `qvel` or
-//! `qacc` warnings, after which it resets the state) ends the run with
-//! `step_size_underflow`, as a non-finite state does on rapier. Muscles
-//! with internal state (Hill fibres, activation dynamics) are refused.
+//! The MuJoCo engine itself (built with the cargo feature `mujoco`).
 
 mod actuator;
 mod callback;
@@ -24,6 +7,7 @@ mod xml;
 pub use actuator::{ActuatorJoint, MuscleGeometry};
 pub use xml::Integrator;
 
+use crate::engines::{Capabilities, Joints, Setting, Stepping};
 use crate::record::{Observation, Recorder};
 use crate::{
     Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
@@ -55,7 +39,21 @@ impl Default for Mujoco {
 
 impl Backend for Mujoco {
     fn name(&self) -> &'static str {
-        "mujoco"
+        super::REGISTRATION.name
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        static SETTINGS: [Setting; 1] = [Setting {
+            key: "integrator",
+            choices: &["rk4", "euler", "implicit", "implicitfast"],
+            default: "rk4",
+        }];
+        Capabilities {
+            stepping: Stepping::FixedStep,
+            muscle_state: false,
+            joints: Joints::Exact,
+            settings: &SETTINGS,
+        }
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
@@ -77,30 +75,17 @@ impl Backend for Mujoco {
                 }
             }
         }
-        if model.muscle_state_layout().0 > 0 {
-            return Err(BackendError::Setup(
-                "mujoco: muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use reduced or newton-euler".into(),
-            ));
-        }
-        Ok(())
+        self.capabilities().check_model(self.name(), model)
     }
 
-    fn with_setting(
-        &self,
-        key: &str,
-        value: &str,
-    ) -> Option<Result<Box<dyn Backend>, BackendError>> {
-        (key == "integrator").then(|| match value.parse::<Integrator>() {
-            Ok(integrator) => Ok(Box::new(Mujoco { integrator }) as Box<dyn Backend>),
-            Err(()) => Err(BackendError::Setup(format!(
-                "mujoco: unknown integrator `{value}` (known: {})",
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        match (key, value.parse::<Integrator>()) {
+            ("integrator", Ok(integrator)) => Ok(Box::new(Mujoco { integrator })),
+            _ => Err(BackendError::Setup(format!(
+                "mujoco: no setting `{key}={value}` (known: integrator = {})",
                 Integrator::names()
             ))),
-        })
-    }
-
-    fn variant_settings(&self) -> &'static [&'static str] {
-        &["integrator"]
+        }
     }
 }
 

@@ -13,6 +13,7 @@ mod jacobian;
 
 pub use derivatives::Linearization;
 
+use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{Dynamics, integrate};
 use crate::model::BASE_ORIENTATION;
@@ -21,6 +22,13 @@ use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run,
 use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::time::Instant;
+
+/// The reference's entry in the registry.
+pub(crate) const REGISTRATION: Registration = Registration {
+    name: crate::REFERENCE,
+    build: || Ok(Box::new(Reduced)),
+    crates: &[],
+};
 
 /// The reduced-coordinate reference backend (`reduced`).
 #[derive(Debug, Clone, Copy, Default)]
@@ -37,8 +45,16 @@ impl Backend for Reduced {
         crate::REFERENCE
     }
 
-    fn default_method(&self) -> Option<Method> {
-        Some(Self::DEFAULT_METHOD)
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            stepping: Stepping::Adaptive {
+                default: Self::DEFAULT_METHOD,
+                methods: super::ALL_METHODS,
+            },
+            muscle_state: true,
+            joints: Joints::Exact,
+            settings: &[],
+        }
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
@@ -54,7 +70,7 @@ impl Backend for Reduced {
         let mut y = Vec::with_capacity(eq.dim());
         y.extend_from_slice(&run.initial.theta);
         y.extend_from_slice(&run.initial.omega);
-        y.extend(initial_muscle_state(&eq.drive, run));
+        y.extend(eq.drive.initial_state(run));
         let mut traj = integrate(
             &eq,
             self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
@@ -63,15 +79,6 @@ impl Backend for Reduced {
         );
         traj.cost.wall_s = start.elapsed().as_secs_f64();
         Ok(traj)
-    }
-}
-
-/// The run's initial muscle state, or the muscles' rest state if none given.
-pub(crate) fn initial_muscle_state(drive: &MuscleDrive, run: &Run) -> Vec<f64> {
-    if drive.n_states() == 0 || !run.initial.muscle_state.is_empty() {
-        run.initial.muscle_state.clone()
-    } else {
-        drive.initial_states(&run.initial.theta, &run.activation.at(0.0))
     }
 }
 

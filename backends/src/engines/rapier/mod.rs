@@ -24,6 +24,7 @@ use rapier2d as rapier;
 #[cfg(not(feature = "rapier-f32"))]
 use rapier2d_f64 as rapier;
 
+use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
 use crate::record::{Observation, Recorder};
@@ -49,12 +50,41 @@ pub struct RapierMultibody;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RapierImpulse;
 
+/// `rapier-multibody`'s entry in the registry.
+pub(crate) const MULTIBODY: Registration = Registration {
+    name: "rapier-multibody",
+    build: || Ok(Box::new(RapierMultibody)),
+    crates: &[],
+};
+
+/// `rapier-impulse`'s entry in the registry.
+pub(crate) const IMPULSE: Registration = Registration {
+    name: "rapier-impulse",
+    build: || Ok(Box::new(RapierImpulse)),
+    crates: &[],
+};
+
+/// The rapier engines: fixed-step, first-order, muscle states stepped with
+/// the bodies; the multibody's joints are exact (reduced coordinates), the
+/// impulse joints open by a gap.
+const fn capabilities(joints: Joints) -> Capabilities {
+    Capabilities {
+        stepping: Stepping::FixedStep,
+        muscle_state: true,
+        joints,
+        settings: &[],
+    }
+}
+
 impl Backend for RapierMultibody {
     fn name(&self) -> &'static str {
-        "rapier-multibody"
+        MULTIBODY.name
+    }
+    fn capabilities(&self) -> Capabilities {
+        capabilities(Joints::Exact)
     }
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        simulate(model, run, Joints::Multibody)
+        simulate(model, run, JointKind::Multibody)
     }
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate_fixed_step(model)
@@ -63,10 +93,13 @@ impl Backend for RapierMultibody {
 
 impl Backend for RapierImpulse {
     fn name(&self) -> &'static str {
-        "rapier-impulse"
+        IMPULSE.name
+    }
+    fn capabilities(&self) -> Capabilities {
+        capabilities(Joints::Gaps)
     }
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        simulate(model, run, Joints::Impulse)
+        simulate(model, run, JointKind::Impulse)
     }
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate_fixed_step(model)
@@ -74,7 +107,7 @@ impl Backend for RapierImpulse {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Joints {
+enum JointKind {
     Multibody,
     Impulse,
 }
@@ -92,7 +125,7 @@ struct Chain {
 fn build(
     model: &LimbModel,
     initial: &LimbState,
-    joints: Joints,
+    joints: JointKind,
     run: &Run,
 ) -> Result<Chain, BackendError> {
     let n = model.n();
@@ -143,7 +176,7 @@ fn build(
             .local_anchor2(anchor2)
             .contacts_enabled(false);
         match joints {
-            Joints::Multibody => {
+            JointKind::Multibody => {
                 handle = world.insert_multibody_joint(parent, links[i], joint);
                 if handle.is_none() {
                     return Err(BackendError::Setup(
@@ -151,12 +184,12 @@ fn build(
                     ));
                 }
             }
-            Joints::Impulse => {
+            JointKind::Impulse => {
                 world.insert_impulse_joint(parent, links[i], joint);
             }
         }
     }
-    if let (Joints::Multibody, Some(h)) = (joints, handle) {
+    if let (JointKind::Multibody, Some(h)) = (joints, handle) {
         let bodies = &mut world.bodies;
         let (mb, _) = world
             .multibody_joints
@@ -243,15 +276,15 @@ impl Snapshot {
     }
 }
 
-fn simulate(model: &LimbModel, run: &Run, joints: Joints) -> Result<Trajectory, BackendError> {
+fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajectory, BackendError> {
     run.validate_fixed_step(model)?;
     let start = Instant::now();
     let n = model.n();
     let drive = MuscleDrive::new(model);
-    let mut states = crate::reduced::initial_muscle_state(&drive, run);
+    let mut states = drive.initial_state(run);
     let mut chain = build(model, &run.initial, joints, run)?;
     let dt = crate::run::fixed_dt(run);
-    let has_gaps = joints == Joints::Impulse;
+    let has_gaps = joints == JointKind::Impulse;
     let mut rec = Recorder::new(n, has_gaps, run.store_every);
     let mut obs = Observation::new(n, has_gaps);
     let mut sample = |rec: &mut Recorder, t: f64, snap: &Snapshot, states: &[f64], last: bool| {

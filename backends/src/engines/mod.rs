@@ -1,0 +1,236 @@
+//! The engines, one folder each, and the one registry of them.
+//!
+//! Every consumer (`list`, `compare`'s default variants, conformance, the
+//! report's sections, `bench`, work-precision, the stamp, the Python
+//! package, the tests) iterates [`REGISTRY`] and reads each engine's
+//! [`Capabilities`]; none names an engine. Adding one is a folder here, its
+//! line in [`REGISTRY`] and its entry in docs/backends.md. An optional engine
+//! (a cargo feature, a run-time dependency) registers the same way: its
+//! `build` says why it is missing, and how to set it up.
+
+pub mod mujoco;
+pub(crate) mod newton_euler;
+pub(crate) mod rapier;
+pub(crate) mod reduced;
+
+use crate::{Backend, BackendError, LimbModel, Method};
+
+/// Every engine trilimb knows, in the order reports list them, the
+/// reference ([`crate::REFERENCE`]) first. One line per engine.
+pub static REGISTRY: &[Registration] = &[
+    reduced::REGISTRATION,
+    newton_euler::REGISTRATION,
+    rapier::MULTIBODY,
+    rapier::IMPULSE,
+    mujoco::REGISTRATION,
+];
+
+/// An engine's entry in the [`REGISTRY`].
+#[derive(Debug, Clone, Copy)]
+pub struct Registration {
+    /// The CLI name (`newton-euler`).
+    pub name: &'static str,
+    /// Builds the engine at its defaults, or says why this build or machine
+    /// lacks it.
+    pub build: fn() -> Result<Box<dyn Backend>, Unavailable>,
+    /// The crates only this engine computes with (`mujoco-rs`): the
+    /// reproducibility stamp lists them only when the engine is available.
+    pub crates: &'static [&'static str],
+}
+
+/// Why an engine is missing, and how to get it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Unavailable {
+    /// One line: what is missing (`this build has no MuJoCo: …`).
+    pub reason: String,
+    /// The commands that set it up.
+    pub setup: &'static str,
+}
+
+/// What an engine can do, declared by the engine
+/// ([`Backend::capabilities`]) and read by everything that must know.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capabilities {
+    /// How it steps.
+    pub stepping: Stepping,
+    /// Whether it integrates the muscles' internal states (Hill fibre
+    /// lengths, activation dynamics); if not, it refuses such muscles.
+    pub muscle_state: bool,
+    /// How its joints hold.
+    pub joints: Joints,
+    /// Its own settings beyond the solver's (`mujoco@integrator=euler`).
+    pub settings: &'static [Setting],
+}
+
+impl Capabilities {
+    /// The method a run gets when its settings name none; `None` on a
+    /// fixed-step engine.
+    pub fn default_method(&self) -> Option<Method> {
+        match self.stepping {
+            Stepping::Adaptive { default, .. } => Some(default),
+            Stepping::FixedStep => None,
+        }
+    }
+
+    /// Whether it is tolerance-controlled.
+    pub fn is_adaptive(&self) -> bool {
+        matches!(self.stepping, Stepping::Adaptive { .. })
+    }
+
+    /// Its setting `key`, if it has one.
+    pub fn setting(&self, key: &str) -> Option<&'static Setting> {
+        self.settings.iter().find(|s| s.key == key)
+    }
+
+    /// Refuses a `model` whose muscles have internal state when the engine
+    /// cannot integrate it.
+    pub fn check_model(&self, engine: &str, model: &LimbModel) -> Result<(), BackendError> {
+        if !self.muscle_state && model.muscle_state_layout().0 > 0 {
+            return Err(BackendError::Setup(format!(
+                "{engine}: muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use {}",
+                engines_with(|c| c.muscle_state).join(" or ")
+            )));
+        }
+        Ok(())
+    }
+
+    /// The variants a default comparison runs of the engine: it at its
+    /// defaults, then at every other value of each choice setting
+    /// (`mujoco`, `mujoco@integrator=euler`, …).
+    pub fn comparison_variants(&self, engine: &str) -> Vec<String> {
+        let mut out = vec![engine.to_string()];
+        for s in self.settings {
+            for v in s.choices.iter().filter(|v| **v != s.default) {
+                out.push(format!("{engine}@{}={v}", s.key));
+            }
+        }
+        out
+    }
+}
+
+/// How an engine steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stepping {
+    /// Adaptive, tolerance-controlled, with a choice of method.
+    Adaptive {
+        /// The method a run gets unless it names one.
+        default: Method,
+        /// The methods it takes.
+        methods: &'static [Method],
+    },
+    /// A fixed step (`dt`, `substeps`), no choice of method.
+    FixedStep,
+}
+
+/// How an engine's joints hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Joints {
+    /// In joint coordinates: the joints cannot open.
+    Exact,
+    /// Held by constraints or springs: the joints open by a small gap,
+    /// which the trajectory reports.
+    Gaps,
+}
+
+/// One of an engine's own settings: a key with a fixed set of values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Setting {
+    /// The key (`integrator`).
+    pub key: &'static str,
+    /// The values it takes.
+    pub choices: &'static [&'static str],
+    /// The value at the engine's defaults.
+    pub default: &'static str,
+}
+
+impl Setting {
+    /// `integrator = rk4 (default), euler, …`, for `list` and messages.
+    pub fn describe(&self) -> String {
+        let values: Vec<String> = self
+            .choices
+            .iter()
+            .map(|v| {
+                if *v == self.default {
+                    format!("{v} (default)")
+                } else {
+                    v.to_string()
+                }
+            })
+            .collect();
+        format!("{} = {}", self.key, values.join(", "))
+    }
+}
+
+/// The registered engine called `name`, built, or why it is missing;
+/// `None` if no engine has that name.
+pub fn engine(name: &str) -> Option<Result<Box<dyn Backend>, Unavailable>> {
+    REGISTRY
+        .iter()
+        .find(|r| r.name == name)
+        .map(|r| (r.build)())
+}
+
+/// Every engine this build and machine have, in [`REGISTRY`] order.
+pub fn all_backends() -> Vec<Box<dyn Backend>> {
+    REGISTRY.iter().filter_map(|r| (r.build)().ok()).collect()
+}
+
+/// The engines this build has that `pred` accepts, by name.
+fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
+    all_backends()
+        .iter()
+        .filter(|b| pred(&b.capabilities()))
+        .map(|b| b.name())
+        .collect()
+}
+
+/// The registered engines this build or machine lacks, with why.
+pub fn unavailable() -> Vec<(&'static str, Unavailable)> {
+    REGISTRY
+        .iter()
+        .filter_map(|r| (r.build)().err().map(|u| (r.name, u)))
+        .collect()
+}
+
+/// The methods an adaptive engine of this crate takes: all of them.
+pub(crate) const ALL_METHODS: &[Method] = &Method::ALL;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_registry_starts_with_the_reference_and_names_are_unique() {
+        assert_eq!(REGISTRY[0].name, crate::REFERENCE);
+        let mut names: Vec<_> = REGISTRY.iter().map(|r| r.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), REGISTRY.len());
+        for b in all_backends() {
+            let r = REGISTRY.iter().find(|r| r.name == b.name());
+            assert!(
+                r.is_some(),
+                "{} is built under its registered name",
+                b.name()
+            );
+        }
+    }
+
+    #[test]
+    fn comparison_variants_list_every_non_default_choice() {
+        static S: [Setting; 1] = [Setting {
+            key: "integrator",
+            choices: &["rk4", "euler"],
+            default: "rk4",
+        }];
+        let c = Capabilities {
+            stepping: Stepping::FixedStep,
+            muscle_state: false,
+            joints: Joints::Exact,
+            settings: &S,
+        };
+        assert_eq!(c.comparison_variants("m"), ["m", "m@integrator=euler"]);
+        assert_eq!(S[0].describe(), "integrator = rk4 (default), euler");
+        assert_eq!(c.default_method(), None);
+    }
+}
