@@ -284,22 +284,9 @@ fn a_killed_report_leaves_the_previous_one_intact_and_the_next_run_cleans_up() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(700));
-    let finished_first = child.try_wait().unwrap().is_some();
-    child.kill().ok();
-    child.wait().unwrap();
-    if finished_first {
-        eprintln!("the report finished within 0.7 s; nothing to interrupt");
-        return;
-    }
-    assert_eq!(
-        std::fs::read_to_string(out.join("index.html")).unwrap(),
-        "the previous report"
-    );
-    let entries: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
-    assert_eq!(entries.len(), 2, "the killed report wrote into the output");
-    // Its staging directory is still there; the next run removes it and
-    // replaces the previous report.
+    // Killed while it writes: as soon as its staging directory exists (the
+    // report takes seconds after that; one that ended first fails the test,
+    // rather than passing without interrupting anything).
     let staging = |d: &Path| {
         std::fs::read_dir(d)
             .unwrap()
@@ -311,6 +298,33 @@ fn a_killed_report_leaves_the_previous_one_intact_and_the_next_run_cleans_up() {
             })
             .count()
     };
+    let started = std::time::Instant::now();
+    while staging(dir.path()) == 0 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the report ended before it staged anything"
+        );
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "no staging directory after 60 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the report ended within 0.2 s of staging: nothing left to interrupt"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("index.html")).unwrap(),
+        "the previous report"
+    );
+    let entries: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
+    assert_eq!(entries.len(), 2, "the killed report wrote into the output");
+    // Its staging directory is still there; the next run removes it and
+    // replaces the previous report.
     assert_eq!(staging(dir.path()), 1);
     let o = report(&out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -106,6 +106,15 @@ pub enum BackendError {
         /// Why not.
         problem: scenario::FileError,
     },
+    /// An integration method refused the problem before its first step
+    /// (diffsol's builder or start-up).
+    #[error("{method} refused the problem: {problem}")]
+    Solver {
+        /// The method.
+        method: Method,
+        /// Its message.
+        problem: String,
+    },
     /// Anything else inconsistent in the set-up (sizes that do not match, an
     /// unknown name).
     #[error("{0}")]

@@ -115,7 +115,10 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
         c.apply(v, y);
     };
     let init = |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(y0);
-    let failed = StepFailure::Underflow { t: t0 };
+    // Building the problem and starting the method check the set-up
+    // (sizes, tolerances, the stop time), which the run has validated
+    // already: a refusal here is a set-up error, not a numerical outcome.
+    let refused = |e: DiffsolError| StepFailure::Setup(e.to_string());
     let mut problem = OdeBuilder::<Mat>::new()
         .t0(t0)
         .rtol(s.rtol)
@@ -123,7 +126,7 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
         .rhs_implicit(f, jv)
         .init(init, n)
         .build()
-        .map_err(|_| failed)?;
+        .map_err(refused)?;
     problem.ode_options.max_number_timesteps = s.max_steps as usize;
     // The smallest step that still advances time at the piece's end (the
     // underflow test of Hairer's codes, 0.1 h ≤ ε t): diffsol's default, ε
@@ -134,8 +137,8 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
     let zeros = || NalgebraVec::<f64>::zeros(n, ctx);
     macro_rules! drive {
         ($solver:expr) => {{
-            let mut solver = $solver.map_err(|_| failed)?;
-            solver.set_stop_time(t1).map_err(|_| failed)?;
+            let mut solver = $solver.map_err(refused)?;
+            solver.set_stop_time(t1).map_err(refused)?;
             let mut stepper = DiffsolStepper {
                 solver,
                 dense: RefCell::new(zeros()),
@@ -150,20 +153,75 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
         DiffsolMethod::Bdf => drive!(problem.bdf::<Lu>()),
         DiffsolMethod::Esdirk34 => {
             let tableau = Tableau::<f64>::esdirk34();
-            let state = problem.rk_state(&tableau).map_err(|_| failed)?;
+            let state = problem.rk_state(&tableau).map_err(refused)?;
             drive!(problem.sdirk_solver::<Lu, Mat>(state, tableau))
         }
         DiffsolMethod::TrBdf2 => {
             let tableau = Tableau::<f64>::tr_bdf2();
-            let state = problem.rk_state(&tableau).map_err(|_| failed)?;
+            let state = problem.rk_state(&tableau).map_err(refused)?;
             drive!(problem.sdirk_solver::<Lu, Mat>(state, tableau))
         }
         DiffsolMethod::Tsit45 => {
             let tableau = Tableau::<f64>::tsit45();
-            let state = problem.rk_state(&tableau).map_err(|_| failed)?;
+            let state = problem.rk_state(&tableau).map_err(refused)?;
             drive!(problem.explicit_rk_solver::<Mat>(state, tableau))
         }
     };
     *jacobians += cache.borrow().count;
     Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::PieceRhs;
+    use crate::scenario::Scenario;
+    use crate::{Backend, Reduced, ReducedEquations};
+
+    #[test]
+    fn a_problem_diffsol_refuses_is_a_setup_error_not_an_underflow() {
+        let sc = Scenario::builtin("fig3").unwrap();
+        let run = sc.run("a0").unwrap();
+        let eq = ReducedEquations::new(sc.model());
+        let segment = run.activation.segments().next().unwrap();
+        let rhs = PieceRhs::new(&eq, &segment);
+        let y0: Vec<f64> = run
+            .initial
+            .theta
+            .iter()
+            .chain(&run.initial.omega)
+            .copied()
+            .collect();
+        let mut jacobians = 0;
+        // A piece that ends before it starts: diffsol refuses the stop time.
+        for method in [
+            DiffsolMethod::Bdf,
+            DiffsolMethod::Esdirk34,
+            DiffsolMethod::Tsit45,
+        ] {
+            let r = with_stepper(
+                method,
+                &rhs,
+                1.0,
+                0.5,
+                &y0,
+                &run.solver,
+                &mut jacobians,
+                |_| (),
+            );
+            assert!(matches!(r, Err(StepFailure::Setup(_))), "{method:?}: {r:?}");
+        }
+        // The same set-up with a proper piece steps.
+        let r = with_stepper(
+            DiffsolMethod::Bdf,
+            &rhs,
+            0.0,
+            0.5,
+            &y0,
+            &run.solver,
+            &mut jacobians,
+            |s| s.step(),
+        );
+        assert!(matches!(r, Ok(Ok(_))), "{r:?}");
+    }
 }

@@ -21,7 +21,7 @@ use implicit::DiffsolMethod;
 
 use crate::record::{Observation, Recorder};
 use crate::schedule::Segment;
-use crate::{Cost, LimbState, Method, Run, RunStatus, SolverSettings, Trajectory};
+use crate::{BackendError, Cost, LimbState, Method, Run, RunStatus, SolverSettings, Trajectory};
 use std::cell::{Cell, RefCell};
 
 /// A backend's equations in first-order form.
@@ -111,12 +111,15 @@ impl<'d, D: Dynamics> PieceRhs<'d, D> {
 }
 
 /// Why a method gave up on a piece.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(crate) enum StepFailure {
     /// The step size fell below what the time's precision resolves, at `t`.
     Underflow { t: f64 },
     /// The step budget of the piece is spent, at `t`.
     MaxSteps { t: f64 },
+    /// The method refused the problem before its first step (diffsol's
+    /// builder or start-up): a set-up error, with its message.
+    Setup(String),
 }
 
 /// One method integrating one smooth piece `[t0, t1]`.
@@ -175,13 +178,15 @@ fn sample_count(run: &Run) -> usize {
 }
 
 /// Integrates `dynamics` from `y0` with `method` as `run` asks. The caller
-/// has validated `run`; wall time is the caller's to measure.
+/// has validated `run`; wall time is the caller's to measure. A method that
+/// refuses the problem is a [`BackendError::Solver`]; everything that
+/// happens once it steps is the trajectory's status.
 pub(crate) fn integrate<D: Dynamics>(
     dynamics: &D,
     method: Method,
     y0: Vec<f64>,
     run: &Run,
-) -> Trajectory {
+) -> Result<Trajectory, BackendError> {
     let n_samples = sample_count(run);
     let mut rec = Recorder::new(dynamics.n(), dynamics.has_gaps(), run.store_every);
     let mut obs = Observation::new(dynamics.n(), dynamics.has_gaps());
@@ -277,6 +282,9 @@ pub(crate) fn integrate<D: Dynamics>(
                 }
             }
             Err(StepFailure::MaxSteps { t }) => status = RunStatus::MaxSteps { t },
+            Err(StepFailure::Setup(problem)) => {
+                return Err(BackendError::Solver { method, problem });
+            }
         }
         if !status.is_finished() {
             // End the trajectory with the state where the run stopped.
@@ -291,7 +299,7 @@ pub(crate) fn integrate<D: Dynamics>(
     traj.status = status;
     traj.cost = cost;
     traj.method = Some(method);
-    traj
+    Ok(traj)
 }
 
 /// The step bookkeeping of Hairer's codes, shared by the methods written

@@ -157,7 +157,7 @@ impl NewtonEuler {
         let mut y = NewtonEulerEquations::state_of(bodies);
         y.extend(eq.drive.initial_state(run));
         let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
-        let mut traj = integrate(&eq, method, y, run);
+        let mut traj = integrate(&eq, method, y, run)?;
         traj.cost.wall_s = start.elapsed().as_secs_f64();
         Ok(traj)
     }

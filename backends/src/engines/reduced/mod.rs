@@ -76,7 +76,7 @@ impl Backend for Reduced {
             self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
             y,
             run,
-        );
+        )?;
         traj.cost.wall_s = start.elapsed().as_secs_f64();
         Ok(traj)
     }
