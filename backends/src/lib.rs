@@ -34,6 +34,7 @@
 mod dynamics;
 pub mod engines;
 mod integrate;
+mod linalg;
 pub mod model;
 mod record;
 mod run;

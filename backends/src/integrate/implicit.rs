@@ -174,9 +174,9 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ReducedEquations;
     use crate::integrate::PieceRhs;
     use crate::scenario::Scenario;
-    use crate::{Backend, Reduced, ReducedEquations};
 
     #[test]
     fn a_problem_diffsol_refuses_is_a_setup_error_not_an_underflow() {

@@ -20,6 +20,7 @@
 use super::jacobian::JacobianCache;
 use super::{Dynamics, PieceRhs, StepClock, StepFailure, Stepper, error_norm, initial_step};
 use crate::SolverSettings;
+use crate::linalg::{lu_factorise, lu_solve};
 
 const STAGES: usize = 8;
 const GAMMA: f64 = 0.21193756319429014;
@@ -366,63 +367,6 @@ impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
     }
 }
 
-/// LU factorisation with partial pivoting of the row-major `n × n` matrix
-/// `a`, in place; `false` if it is singular or not finite.
-fn lu_factorise(a: &mut [f64], pivots: &mut [usize], n: usize) -> bool {
-    for col in 0..n {
-        let mut p = col;
-        let mut best = a[col * n + col].abs();
-        for r in col + 1..n {
-            let v = a[r * n + col].abs();
-            if v > best {
-                best = v;
-                p = r;
-            }
-        }
-        if !(best > 0.0 && best.is_finite()) {
-            return false;
-        }
-        pivots[col] = p;
-        if p != col {
-            for j in 0..n {
-                a.swap(col * n + j, p * n + j);
-            }
-        }
-        let inv = 1.0 / a[col * n + col];
-        for r in col + 1..n {
-            let l = a[r * n + col] * inv;
-            a[r * n + col] = l;
-            if l != 0.0 {
-                for j in col + 1..n {
-                    a[r * n + j] -= l * a[col * n + j];
-                }
-            }
-        }
-    }
-    true
-}
-
-/// Solves `A x = b` in place with the factors of [`lu_factorise`].
-fn lu_solve(lu: &[f64], pivots: &[usize], b: &mut [f64], n: usize) {
-    for (i, &p) in pivots.iter().enumerate().take(n) {
-        b.swap(i, p);
-    }
-    for i in 0..n {
-        let mut sum = b[i];
-        for j in 0..i {
-            sum -= lu[i * n + j] * b[j];
-        }
-        b[i] = sum;
-    }
-    for i in (0..n).rev() {
-        let mut sum = b[i];
-        for j in i + 1..n {
-            sum -= lu[i * n + j] * b[j];
-        }
-        b[i] = sum / lu[i * n + i];
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -485,23 +429,5 @@ mod tests {
             d.steps().0
         );
         assert!(r.jacobians() >= rodas, "one Jacobian per step");
-    }
-
-    #[test]
-    fn lu_solves_a_system_that_needs_pivoting() {
-        // A zero in the first pivot position forces a row swap.
-        let a0 = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
-        let x = [1.0, 2.0, 3.0];
-        let mut b = [0.0; 3];
-        for i in 0..3 {
-            b[i] = (0..3).map(|j| a0[i * 3 + j] * x[j]).sum();
-        }
-        let mut a = a0;
-        let mut piv = [0; 3];
-        assert!(lu_factorise(&mut a, &mut piv, 3));
-        lu_solve(&a, &piv, &mut b, 3);
-        for (got, want) in b.iter().zip(x) {
-            assert!((got - want).abs() < 1e-14, "{got} vs {want}");
-        }
     }
 }

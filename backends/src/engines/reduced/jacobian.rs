@@ -8,8 +8,9 @@
 //! `θ_m` moves every `ψ_k` with `k ≥ m` (so its column is a suffix sum of
 //! the `ψ` columns), and `θ̈_i = ψ̈_i − ψ̈_{i−1}`.
 
-use super::{ReducedEquations, cholesky_factor, cholesky_substitute};
+use super::ReducedEquations;
 use crate::integrate::Dynamics;
+use crate::linalg::{cholesky_factor, cholesky_substitute};
 use crate::model::BASE_ORIENTATION;
 use std::f64::consts::PI;
 

@@ -16,6 +16,7 @@ pub use derivatives::Linearization;
 use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{Dynamics, integrate};
+use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
 use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run, Trajectory};
@@ -208,50 +209,6 @@ impl<'m> ReducedEquations<'m> {
     }
 }
 
-/// Solves `A x = b` in place for a symmetric positive-definite `n × n` row-major
-/// `A` (overwritten by its Cholesky factor); `b` becomes `x`.
-fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) {
-    cholesky_factor(a, n);
-    cholesky_substitute(a, b, n);
-}
-
-/// The Cholesky factor `L` of the SPD row-major `a`, in its lower triangle.
-pub(crate) fn cholesky_factor(a: &mut [f64], n: usize) {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-}
-
-/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_factor`].
-pub(crate) fn cholesky_substitute(a: &[f64], b: &mut [f64], n: usize) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-}
-
 impl Dynamics for ReducedEquations<'_> {
     fn n(&self) -> usize {
         self.n
@@ -328,7 +285,7 @@ impl Dynamics for ReducedEquations<'_> {
             }
             s.rhs[i] = q;
         }
-        cholesky_solve(&mut s.mass, &mut s.rhs, n);
+        linalg::cholesky_solve(&mut s.mass, &mut s.rhs, n);
         dtheta.copy_from_slice(omega);
         let mut prev = 0.0;
         for (d, &psi_ddot) in domega.iter_mut().zip(&s.rhs) {
@@ -384,23 +341,5 @@ impl Dynamics for ReducedEquations<'_> {
 
     fn joint_state(&self, y: &[f64], x: &mut [f64]) {
         x.copy_from_slice(y);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::cholesky_solve;
-
-    #[test]
-    fn cholesky_solves_a_spd_system() {
-        let mut a = vec![4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
-        let x = [1.0, -2.0, 0.5];
-        let mut b: Vec<f64> = (0..3)
-            .map(|i| (0..3).map(|j| a[i * 3 + j] * x[j]).sum())
-            .collect();
-        cholesky_solve(&mut a, &mut b, 3);
-        for i in 0..3 {
-            assert!((b[i] - x[i]).abs() < 1e-14);
-        }
     }
 }
