@@ -6,7 +6,10 @@ mod common;
 use std::f64::consts::PI;
 use std::sync::Arc;
 use trilimb_backends::{ActivationSchedule, LimbModel, LimbState, Link, Run, SolverSettings};
-use trilimb_muscles::{AntagonistPair, ForcePartials, Muscle, MuscleInput, Voigt, VoigtParams};
+use trilimb_muscles::{
+    AntagonistPair, ForcePartials, Muscle, MuscleInput, MuscleSpec, MuscleState, StatePartials,
+    Voigt, VoigtParams,
+};
 
 /// A Voigt muscle driven through first-order activation dynamics:
 /// state `s` obeys `ds/dt = (a − s)/τ` and replaces `a` in the force.
@@ -42,6 +45,20 @@ impl Muscle for Lagged {
     fn passive_energy(&self, x: f64, _state: &[f64]) -> f64 {
         self.voigt.passive_energy(x, &[])
     }
+    /// At rest the state equals the activation: the Voigt muscle's.
+    fn static_force(&self, x: f64, a: f64) -> ForcePartials {
+        self.voigt.static_force(x, a)
+    }
+    fn state(&self) -> Option<&dyn MuscleState> {
+        Some(self)
+    }
+    /// A model defined here, outside trilimb_muscles: no spec.
+    fn spec(&self) -> Option<MuscleSpec> {
+        None
+    }
+}
+
+impl MuscleState for Lagged {
     fn state_dim(&self) -> usize {
         1
     }
@@ -50,6 +67,13 @@ impl Muscle for Lagged {
     }
     fn initial_state(&self, _x: f64, _a: f64, state: &mut [f64]) {
         state[0] = 0.0; // at rest, fully relaxed
+    }
+    fn state_partials(&self, u: &MuscleInput, out: &mut StatePartials) {
+        out.force_d_state[0] = self.voigt.partials(&Self::input(u)).d_activation;
+        out.rate_d_length[0] = 0.0;
+        out.rate_d_velocity[0] = 0.0;
+        out.rate_d_activation[0] = 1.0 / self.tau;
+        out.rate_d_state[0] = -1.0 / self.tau;
     }
 }
 
@@ -131,6 +155,35 @@ fn every_backend_integrates_a_muscles_internal_state() {
     for (name, f, tol) in &finals[1..] {
         for (a, b) in finals[0].1.iter().zip(f) {
             assert!((a - b).abs() < *tol, "{name}: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn every_builtin_muscle_has_a_spec_that_rebuilds_it() {
+    // What an engine that cannot call Rust would do: rebuild each muscle
+    // from its spec, sent as JSON, and get the same forces bit for bit.
+    for (name, _) in trilimb_backends::scenario::BUILTIN {
+        let sc = trilimb_backends::scenario::Scenario::builtin(name).unwrap();
+        for (j, pair) in sc.model().joints().iter().enumerate() {
+            for m in [pair.flexor(), pair.extensor()] {
+                let spec = m
+                    .spec()
+                    .unwrap_or_else(|| panic!("{name} joint {j}: no spec"));
+                let text = serde_json::to_string(&spec).unwrap();
+                let rebuilt = serde_json::from_str::<MuscleSpec>(&text)
+                    .unwrap()
+                    .build()
+                    .unwrap();
+                assert_eq!(rebuilt.state_dim(), m.state_dim(), "{name}: {text}");
+                let (lo, hi) = m.length_range();
+                for k in 1..8 {
+                    let x = lo + (hi - lo) * k as f64 / 8.0;
+                    for a in [0.0, 0.3, 1.0] {
+                        assert_eq!(m.static_force(x, a), rebuilt.static_force(x, a), "{name}");
+                    }
+                }
+            }
         }
     }
 }

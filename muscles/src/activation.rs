@@ -2,7 +2,9 @@
 //! input activation into an excitation and integrates the activation as a
 //! state.
 
-use crate::{ForcePartials, Muscle, MuscleError, MuscleInput, StatePartials};
+use crate::{
+    ForcePartials, Muscle, MuscleError, MuscleInput, MuscleSpec, MuscleState, StatePartials,
+};
 
 /// First-order activation dynamics around any muscle: the muscle's input
 /// activation becomes an excitation `u`, and the activation `a` is a state
@@ -39,6 +41,11 @@ impl<M: Muscle> ActivationDynamics<M> {
             tau_act,
             tau_deact,
         })
+    }
+
+    /// The inner muscle's number of states.
+    fn inner_dim(&self) -> usize {
+        self.inner.state().map_or(0, |s| s.state_dim())
     }
 
     fn inner_input<'a>(u: &MuscleInput<'a>) -> MuscleInput<'a> {
@@ -94,21 +101,6 @@ impl<M: Muscle> Muscle for ActivationDynamics<M> {
             .passive_energy(length, state.get(1..).unwrap_or(&[]))
     }
 
-    fn state_dim(&self) -> usize {
-        1 + self.inner.state_dim()
-    }
-
-    fn state_rate(&self, u: &MuscleInput, rate: &mut [f64]) {
-        rate[0] = self.rate(u.activation, u.state[0]).0;
-        self.inner.state_rate(&Self::inner_input(u), &mut rate[1..]);
-    }
-
-    fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]) {
-        state[0] = activation;
-        self.inner
-            .initial_state(length, activation, &mut state[1..]);
-    }
-
     fn static_force(&self, length: f64, activation: f64) -> ForcePartials {
         self.inner.static_force(length, activation)
     }
@@ -117,13 +109,48 @@ impl<M: Muscle> Muscle for ActivationDynamics<M> {
         self.inner.static_tension(length, activation)
     }
 
+    fn state(&self) -> Option<&dyn MuscleState> {
+        Some(self)
+    }
+
+    fn spec(&self) -> Option<MuscleSpec> {
+        Some(MuscleSpec::ActivationDynamics {
+            tau_act: self.tau_act,
+            tau_deact: self.tau_deact,
+            inner: Box::new(self.inner.spec()?),
+        })
+    }
+}
+
+/// The activation `a`, then the inner muscle's state.
+impl<M: Muscle> MuscleState for ActivationDynamics<M> {
+    fn state_dim(&self) -> usize {
+        1 + self.inner_dim()
+    }
+
+    fn state_rate(&self, u: &MuscleInput, rate: &mut [f64]) {
+        rate[0] = self.rate(u.activation, u.state[0]).0;
+        if let Some(inner) = self.inner.state() {
+            inner.state_rate(&Self::inner_input(u), &mut rate[1..]);
+        }
+    }
+
+    fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]) {
+        state[0] = activation;
+        if let Some(inner) = self.inner.state() {
+            inner.initial_state(length, activation, &mut state[1..]);
+        }
+    }
+
     fn state_partials(&self, u: &MuscleInput, out: &mut StatePartials) {
         let m = self.state_dim();
         let ui = Self::inner_input(u);
         let p = self.inner.partials(&ui);
         let (_, dr_de, dr_da) = self.rate(u.activation, u.state[0]);
         let mut inner = StatePartials::zeros(m - 1);
-        self.inner.state_partials(&ui, &mut inner);
+        if let Some(s) = self.inner.state() {
+            s.state_partials(&ui, &mut inner);
+        }
         // Force: ∂F/∂a_state is the inner muscle's ∂F/∂a.
         out.force_d_state[0] = p.d_activation;
         out.force_d_state[1..].copy_from_slice(&inner.force_d_state);

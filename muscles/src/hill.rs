@@ -39,10 +39,14 @@
 use crate::curves::{
     COTH_1, force_length, force_velocity, parallel_elastic, parallel_elastic_energy,
 };
-use crate::{ForcePartials, Muscle, MuscleError, MuscleInput, StatePartials, Voigt, VoigtParams};
+use crate::{
+    ForcePartials, Muscle, MuscleError, MuscleInput, MuscleSpec, MuscleState, StatePartials, Voigt,
+    VoigtParams,
+};
 
 /// Parameters of a Hill musculotendon.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct HillParams {
     /// The fibre: the Voigt muscle's curves and range (docs/model.md §1).
     pub fibre: VoigtParams,
@@ -297,26 +301,6 @@ impl Muscle for Hill {
                 + parallel_elastic_energy(s, f.kpe, f.xmin, f.xmax))
     }
 
-    fn state_dim(&self) -> usize {
-        1
-    }
-
-    fn state_rate(&self, u: &MuscleInput, rate: &mut [f64]) {
-        let s = u.state[0];
-        let f = &self.p.fibre;
-        // Outside its range the fibre's force is undefined: NaN makes the
-        // integrator reject the step (as for a joint outside its range).
-        rate[0] = if s > f.xmin && s < f.xmax {
-            self.fibre_velocity(s, u.length, u.activation).0
-        } else {
-            f64::NAN
-        };
-    }
-
-    fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]) {
-        state[0] = self.rest_fibre_length(length, activation);
-    }
-
     /// The series combination at the rest fibre length `s*`:
     /// `dF/dx = Fmax kT′ kF / (kT′ + kF)` with the fibre's stiffness
     /// `kF = a fl′(s*) + fpe′(s*)`, and `dF/da = Fmax kT′ fl(s*) / (kT′ + kF)`.
@@ -346,6 +330,37 @@ impl Muscle for Hill {
 
     fn static_tension(&self, length: f64, activation: f64) -> f64 {
         self.static_force(length, activation).force
+    }
+
+    fn state(&self) -> Option<&dyn MuscleState> {
+        Some(self)
+    }
+
+    fn spec(&self) -> Option<MuscleSpec> {
+        Some(MuscleSpec::Hill(self.p))
+    }
+}
+
+/// The fibre length `s`.
+impl MuscleState for Hill {
+    fn state_dim(&self) -> usize {
+        1
+    }
+
+    fn state_rate(&self, u: &MuscleInput, rate: &mut [f64]) {
+        let s = u.state[0];
+        let f = &self.p.fibre;
+        // Outside its range the fibre's force is undefined: NaN makes the
+        // integrator reject the step (as for a joint outside its range).
+        rate[0] = if s > f.xmin && s < f.xmax {
+            self.fibre_velocity(s, u.length, u.activation).0
+        } else {
+            f64::NAN
+        };
+    }
+
+    fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]) {
+        state[0] = self.rest_fibre_length(length, activation);
     }
 
     fn state_partials(&self, u: &MuscleInput, out: &mut StatePartials) {

@@ -10,10 +10,12 @@
 //!   The net opening torque is `τ = r (F_B − F_A)` ([`AntagonistPair`]).
 //!
 //! # Extending
-//! A new muscle model implements [`Muscle`]. A model with internal state (a
-//! series-elastic muscle's fibre length, say) reports [`Muscle::state_dim`] and
-//! its [`Muscle::state_rate`]; the backends integrate that state alongside the
-//! skeleton without any change to their API.
+//! A new muscle model is its file here and its variant of [`MuscleSpec`]: it
+//! implements [`Muscle`] (force, partials, range, passive energy, the force
+//! at rest, its spec). A model with internal state (a series-elastic
+//! muscle's fibre length, say) also implements [`MuscleState`] and returns
+//! it from [`Muscle::state`]; the backends integrate that state alongside
+//! the skeleton without any change to their API.
 //!
 //! ```
 //! use trilimb_muscles::{Muscle, MuscleInput, Voigt, VoigtParams};
@@ -29,11 +31,13 @@ mod activation;
 pub mod curves;
 mod hill;
 mod pair;
+mod spec;
 mod voigt;
 
 pub use activation::ActivationDynamics;
 pub use hill::{Hill, HillParams};
 pub use pair::{AntagonistPair, TorquePartials};
+pub use spec::MuscleSpec;
 pub use voigt::{Voigt, VoigtParams};
 
 use std::fmt::Debug;
@@ -138,8 +142,13 @@ impl StatePartials {
 ///   stored in the muscle's conservative elements, with `∂E/∂x` equal to the
 ///   force at zero activation. A passive limb conserves the sum of these
 ///   (times moment arms) plus its mechanical energy.
-/// * A muscle with internal state has `state_dim() > 0` and its state obeys
-///   `ds/dt = state_rate(input)`; the backends integrate it.
+/// * [`static_force`](Muscle::static_force) is the tension at rest with any
+///   internal state in its equilibrium: every model writes its own, so a
+///   model with state cannot inherit the stateless answer.
+/// * A muscle with internal state returns it from
+///   [`state`](Muscle::state) ([`MuscleState`]); the backends integrate it.
+/// * [`spec`](Muscle::spec) gives the parameters that rebuild the muscle
+///   ([`MuscleSpec::build`]), for engines that cannot call Rust.
 pub trait Muscle: Send + Sync + Debug {
     /// Tension `F` (N).
     fn force(&self, input: &MuscleInput) -> f64;
@@ -150,47 +159,62 @@ pub trait Muscle: Send + Sync + Debug {
     fn length_range(&self) -> (f64, f64);
     /// Energy stored in the conservative (passive elastic) elements, N·rad.
     fn passive_energy(&self, length: f64, state: &[f64]) -> f64;
-    /// Number of internal state variables (0 for a Voigt muscle).
-    fn state_dim(&self) -> usize {
-        0
-    }
-    /// Time derivative of the internal state; writes `state_dim()` values.
-    fn state_rate(&self, _input: &MuscleInput, _rate: &mut [f64]) {}
-    /// The internal state in equilibrium at rest at `length` and `activation`;
-    /// writes `state_dim()` values.
-    fn initial_state(&self, _length: f64, _activation: f64, _state: &mut [f64]) {}
     /// The tension at rest (`v = 0`) with the internal state in its
     /// equilibrium for `length` and `activation`, and its total derivatives
     /// along that equilibrium (`d_velocity` is 0): what the static analyses
-    /// (equilibria, continuation, folds) see. Default: [`partials`](Muscle::partials)
-    /// at `v = 0`, for muscles without state.
-    fn static_force(&self, length: f64, activation: f64) -> ForcePartials {
-        let p = self.partials(&MuscleInput {
-            length,
-            velocity: 0.0,
-            activation,
-            state: &[],
-        });
-        ForcePartials {
-            d_velocity: 0.0,
-            ..p
-        }
-    }
+    /// (equilibria, continuation, folds) see.
+    fn static_force(&self, length: f64, activation: f64) -> ForcePartials;
     /// [`static_force`](Muscle::static_force)'s tension alone (N), for the
-    /// static balance's residual. Default: [`force`](Muscle::force) at
-    /// `v = 0`, for muscles without state.
+    /// static balance's residual; a model may compute it more cheaply.
     fn static_tension(&self, length: f64, activation: f64) -> f64 {
-        self.force(&MuscleInput {
-            length,
-            velocity: 0.0,
-            activation,
-            state: &[],
-        })
+        self.static_force(length, activation).force
     }
+    /// The internal state's dynamics; `None` for a muscle without state.
+    fn state(&self) -> Option<&dyn MuscleState>;
+    /// The model and parameters that rebuild this muscle; `None` for a
+    /// model [`MuscleSpec`] does not hold (one defined outside this crate),
+    /// which runs only on engines that call Rust.
+    fn spec(&self) -> Option<MuscleSpec>;
+}
+
+/// The internal state of a muscle that has one (a Hill fibre's length, an
+/// activation): `ds/dt = state_rate(input)`, with the force read at `s`.
+pub trait MuscleState {
+    /// Number of state variables, `> 0`.
+    fn state_dim(&self) -> usize;
+    /// Time derivative of the state; writes `state_dim()` values.
+    fn state_rate(&self, input: &MuscleInput, rate: &mut [f64]);
+    /// The state in equilibrium at rest at `length` and `activation`;
+    /// writes `state_dim()` values.
+    fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]);
     /// The analytic partials of the force in the state and of the state's
     /// rate, written into `out` (sized by [`StatePartials::zeros`]).
-    /// Default: nothing (no state).
-    fn state_partials(&self, _input: &MuscleInput, _out: &mut StatePartials) {}
+    fn state_partials(&self, input: &MuscleInput, out: &mut StatePartials);
+}
+
+impl dyn Muscle + '_ {
+    /// Number of internal state variables (0 without state).
+    pub fn state_dim(&self) -> usize {
+        self.state().map_or(0, |s| s.state_dim())
+    }
+    /// [`MuscleState::state_rate`]; nothing without state.
+    pub fn state_rate(&self, input: &MuscleInput, rate: &mut [f64]) {
+        if let Some(s) = self.state() {
+            s.state_rate(input, rate);
+        }
+    }
+    /// [`MuscleState::initial_state`]; nothing without state.
+    pub fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]) {
+        if let Some(s) = self.state() {
+            s.initial_state(length, activation, state);
+        }
+    }
+    /// [`MuscleState::state_partials`]; nothing without state.
+    pub fn state_partials(&self, input: &MuscleInput, out: &mut StatePartials) {
+        if let Some(s) = self.state() {
+            s.state_partials(input, out);
+        }
+    }
 }
 
 /// Checks that an activation lies in `[0, 1]` (and is not NaN).

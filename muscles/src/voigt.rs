@@ -4,11 +4,12 @@
 use crate::curves::{
     default_kl, force_length, force_velocity, parallel_elastic, parallel_elastic_energy,
 };
-use crate::{ForcePartials, Muscle, MuscleError, MuscleInput};
+use crate::{ForcePartials, Muscle, MuscleError, MuscleInput, MuscleSpec, MuscleState};
 use std::f64::consts::PI;
 
 /// Parameters of one Voigt muscle, all in the muscle's **own** coordinate.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VoigtParams {
     /// Maximal isometric force `Fmax` (N), `> 0`.
     pub fmax: f64,
@@ -145,6 +146,37 @@ impl Muscle for Voigt {
 
     fn passive_energy(&self, length: f64, _state: &[f64]) -> f64 {
         self.p.fmax * parallel_elastic_energy(length, self.p.kpe, self.p.xmin, self.p.xmax)
+    }
+
+    /// Without state, the partials at `v = 0`.
+    fn static_force(&self, length: f64, activation: f64) -> ForcePartials {
+        let p = self.partials(&MuscleInput {
+            length,
+            velocity: 0.0,
+            activation,
+            state: &[],
+        });
+        ForcePartials {
+            d_velocity: 0.0,
+            ..p
+        }
+    }
+
+    fn static_tension(&self, length: f64, activation: f64) -> f64 {
+        self.force(&MuscleInput {
+            length,
+            velocity: 0.0,
+            activation,
+            state: &[],
+        })
+    }
+
+    fn state(&self) -> Option<&dyn MuscleState> {
+        None
+    }
+
+    fn spec(&self) -> Option<MuscleSpec> {
+        Some(MuscleSpec::Voigt(self.p))
     }
 }
 

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 use toml::Value;
 use trilimb_muscles::{
-    ActivationDynamics, AntagonistPair, Hill, HillParams, Muscle, MuscleError, Voigt, VoigtParams,
+    AntagonistPair, HillParams, Muscle, MuscleError, MuscleSpec, Voigt, VoigtParams,
     curves::default_kl,
 };
 
@@ -252,34 +252,31 @@ impl RawMuscles {
                 };
                 format!("{}{name}{idx}", prefixes[m])
             };
-            let fa = Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
-            let fb = Voigt::new(pb).map_err(|e| describe(&e, &field(1, name_of(&e))))?;
-            let muscle = |voigt: Voigt, fibre: VoigtParams| -> Built<Arc<dyn Muscle>> {
-                let m: Arc<dyn Muscle> = match (&hill, &activation_dynamics) {
-                    (None, None) => Arc::new(voigt),
-                    (None, Some((ta, td))) => Arc::new(
-                        ActivationDynamics::new(voigt, ta[j], td[j]).map_err(|e| in_muscles(&e))?,
-                    ),
-                    (Some((k, toe, beta)), dynamics) => {
-                        let h = Hill::new(HillParams {
-                            fibre,
-                            tendon_stiffness: k[j],
-                            tendon_toe_force: toe[j],
-                            fibre_damping: beta[j],
-                        })
-                        .map_err(|e| in_muscles(&e))?;
-                        match dynamics {
-                            None => Arc::new(h),
-                            Some((ta, td)) => Arc::new(
-                                ActivationDynamics::new(h, ta[j], td[j])
-                                    .map_err(|e| in_muscles(&e))?,
-                            ),
-                        }
-                    }
+            // The fibres first, so that their errors name the field that
+            // set them; then the whole muscle from its spec.
+            Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
+            Voigt::new(pb).map_err(|e| describe(&e, &field(1, name_of(&e))))?;
+            let muscle = |fibre: VoigtParams| -> Built<Arc<dyn Muscle>> {
+                let base = match &hill {
+                    None => MuscleSpec::Voigt(fibre),
+                    Some((k, toe, beta)) => MuscleSpec::Hill(HillParams {
+                        fibre,
+                        tendon_stiffness: k[j],
+                        tendon_toe_force: toe[j],
+                        fibre_damping: beta[j],
+                    }),
                 };
-                Ok(m)
+                let spec = match &activation_dynamics {
+                    None => base,
+                    Some((ta, td)) => MuscleSpec::ActivationDynamics {
+                        tau_act: ta[j],
+                        tau_deact: td[j],
+                        inner: Box::new(base),
+                    },
+                };
+                spec.build().map_err(|e| in_muscles(&e))
             };
-            let (fa, fb) = (muscle(fa, pa)?, muscle(fb, pb)?);
+            let (fa, fb) = (muscle(pa)?, muscle(pb)?);
             let r = 0.5 * length[j] * phi[j].sin();
             let pair = AntagonistPair::new(fa, fb, r).map_err(|_| {
                 FieldError::invalid(
