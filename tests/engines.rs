@@ -1,0 +1,382 @@
+//! Known-answer problems × every engine, as diffsol's `test_models` does.
+//!
+//! Each problem declares once its reference (a closed form, or the
+//! reference engine's run) and the tolerance an adaptive engine must meet;
+//! each engine's slack follows from its declared stepping
+//! ([`common::slack`]), and each problem says which capabilities it needs.
+//! Every engine of the registry this build has runs every problem that
+//! applies to it: no line here names an engine, so a new one is tested by
+//! all of them. Each test prints its table of measured errors (`cargo test
+//! --release --test engines -- --nocapture`).
+
+mod common;
+
+use std::f64::consts::PI;
+use std::sync::{Arc, OnceLock};
+use trilimb_analysis::basins::{BasinSettings, Basins};
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{
+    Backend, Capabilities, Joints, LimbState, REFERENCE, Run, RunStatus, SettleStop, Trajectory,
+    all_backends, backend_by_name,
+};
+
+/// A known-answer problem.
+struct Problem {
+    name: &'static str,
+    /// Whether it applies to an engine with these capabilities.
+    applies: fn(&Capabilities) -> bool,
+    /// The largest error an adaptive engine may have; an engine's slack
+    /// multiplies it.
+    tolerance: f64,
+    /// The engine's error against the problem's reference, or why the run
+    /// does not answer the problem at all.
+    error: fn(&dyn Backend) -> Result<f64, String>,
+}
+
+/// Runs `problem` on every engine it applies to and fails, with the whole
+/// table, if any engine misses its tolerance.
+fn cross(problem: &Problem) {
+    let mut table = Vec::new();
+    let mut failed = Vec::new();
+    for engine in all_backends() {
+        if !(problem.applies)(&engine.capabilities()) {
+            table.push(format!("  {:<18} (does not apply)", engine.name()));
+            continue;
+        }
+        let bound = problem.tolerance * common::slack(engine.as_ref());
+        let line = match (problem.error)(engine.as_ref()) {
+            Ok(e) if e <= bound => format!("  {:<18} {e:.3e} ≤ {bound:.1e}", engine.name()),
+            Ok(e) => {
+                failed.push(engine.name());
+                format!("  {:<18} {e:.3e} > {bound:.1e}  FAILED", engine.name())
+            }
+            Err(why) => {
+                failed.push(engine.name());
+                format!("  {:<18} FAILED: {why}", engine.name())
+            }
+        };
+        table.push(line);
+    }
+    let table = table.join("\n");
+    eprintln!("{}:\n{table}", problem.name);
+    assert!(
+        table.lines().any(|l| !l.contains("does not apply")),
+        "{}: no engine ran it",
+        problem.name
+    );
+    assert!(failed.is_empty(), "{}:\n{table}", problem.name);
+}
+
+fn any(_: &Capabilities) -> bool {
+    true
+}
+
+fn reference() -> Box<dyn Backend> {
+    backend_by_name(REFERENCE).expect("the reference is always built")
+}
+
+fn finished(t: &Trajectory) -> Result<(), String> {
+    if t.status.is_finished() {
+        Ok(())
+    } else {
+        Err(format!("ended with {}", t.status))
+    }
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn builtin(name: &str) -> Scenario {
+    Scenario::builtin(name).unwrap()
+}
+
+/// Exp 1 (docs/model.md §5): each condition's posture after 10 s, against
+/// the reference's (rad).
+fn exp1_posture(engine: &dyn Backend) -> Result<f64, String> {
+    static REF: OnceLock<Vec<Vec<f64>>> = OnceLock::new();
+    let sc = builtin("exp1");
+    let reference = REF.get_or_init(|| {
+        sc.conditions()
+            .iter()
+            .map(|c| {
+                let t = reference()
+                    .simulate(sc.model(), &sc.run(&c.name).unwrap())
+                    .unwrap();
+                t.final_state.theta
+            })
+            .collect()
+    });
+    let mut worst: f64 = 0.0;
+    for (c, r) in sc.conditions().iter().zip(reference) {
+        let t = engine
+            .simulate(sc.model(), &sc.run(&c.name).unwrap())
+            .map_err(|e| e.to_string())?;
+        finished(&t)?;
+        worst = worst.max(max_abs_diff(&t.final_state.theta, r));
+    }
+    Ok(worst)
+}
+
+/// Fig 3 (docs/model.md §3): the co-contracted joint released 0.01 rad from
+/// its optimum follows the linearisation `δx(t) = e^{At} δx(0)` up to the
+/// O(δ²) nonlinearity; the error is the largest deviation over 30 s, in
+/// units of δ.
+fn fig3_eigen_decay(engine: &dyn Backend) -> Result<f64, String> {
+    let sc = builtin("fig3");
+    let delta = 0.01;
+    let lin = trilimb_backends::ReducedEquations::new(sc.model())
+        .linearize(&[[0.5, 0.5]], &[PI], &[0.0])
+        .unwrap();
+    let mut run = sc.run("a0.5").unwrap();
+    run.initial.theta = vec![PI + delta];
+    run.duration = 30.0;
+    run.solver.rtol = 1e-10;
+    run.solver.atol = 1e-12;
+    let t = engine
+        .simulate(sc.model(), &run)
+        .map_err(|e| e.to_string())?;
+    finished(&t)?;
+    let x0 = nalgebra::DVector::from_vec(vec![delta, 0.0]);
+    let worst = (0..t.len())
+        .map(|k| {
+            let predicted = (&lin.a * t.time[k]).exp() * &x0;
+            (t.theta_at(k)[0] - PI - predicted[0]).abs()
+        })
+        .fold(0.0, f64::max);
+    Ok(worst / delta)
+}
+
+/// A passive, undamped joint (Fig 3 at a = 0, released 90° from the
+/// optimum) conserves its energy: the largest `|E(t) − E(0)|` over 100 s,
+/// relative to the swing's energy `E(0) − E(π)`.
+fn passive_energy(engine: &dyn Backend) -> Result<f64, String> {
+    let sc = builtin("fig3");
+    let run = sc.run("a0").unwrap();
+    let t = engine
+        .simulate(sc.model(), &run)
+        .map_err(|e| e.to_string())?;
+    finished(&t)?;
+    let mut at_rest = run.clone();
+    at_rest.initial = LimbState::at_rest(vec![PI]);
+    at_rest.duration = run.sample_interval;
+    let rest = reference().simulate(sc.model(), &at_rest).unwrap();
+    let swing = t.diagnostics.initial_energy - rest.diagnostics.initial_energy;
+    if swing <= 0.0 {
+        return Err(format!("no swing: E(0) − E(π) = {swing} J"));
+    }
+    Ok(t.diagnostics.max_energy_error / swing)
+}
+
+/// Joint gaps (docs/model.md §7) on Exp 1's extreme condition: an engine
+/// with exact joints reports none; one whose joints open reports its largest
+/// gap (m).
+fn joint_gaps(engine: &dyn Backend) -> Result<f64, String> {
+    let sc = builtin("exp1");
+    let t = engine
+        .simulate(sc.model(), &sc.run("extreme").unwrap())
+        .map_err(|e| e.to_string())?;
+    finished(&t)?;
+    match (engine.capabilities().joints, t.diagnostics.max_gap) {
+        (Joints::Exact, None) => Ok(0.0),
+        (Joints::Gaps, Some(g)) if g.is_finite() => Ok(g),
+        (joints, gap) => Err(format!("declares {joints:?} joints, reports gap {gap:?}")),
+    }
+}
+
+/// A strong flexor pulls the joint through its range (tests/pulled_through.toml):
+/// the run ends with `joint_limit` on joint 1, on its last state inside the
+/// range; the error is the limit's time against the reference's (s).
+fn joint_limit(engine: &dyn Backend) -> Result<f64, String> {
+    static REF: OnceLock<f64> = OnceLock::new();
+    let sc = Scenario::from_toml(common::PULLED_THROUGH, "limit.toml").unwrap();
+    let run = sc.run("flex").unwrap();
+    let limit_time = |t: &Trajectory| match t.status {
+        RunStatus::JointLimit { t: at, joint: 0 } => Ok(at),
+        other => Err(format!("expected a joint limit on joint 1, got {other}")),
+    };
+    let reference =
+        *REF.get_or_init(|| limit_time(&reference().simulate(sc.model(), &run).unwrap()).unwrap());
+    let t = engine
+        .simulate(sc.model(), &run)
+        .map_err(|e| e.to_string())?;
+    let at = limit_time(&t)?;
+    let lo = 0.3 * PI;
+    let last = t.final_state.theta[0];
+    if !(last > lo) || t.theta.iter().chain(&t.omega).any(|x| !x.is_finite()) {
+        return Err(format!(
+            "ends at θ = {last}, outside the range or not finite"
+        ));
+    }
+    Ok((at - reference).abs())
+}
+
+/// A schedule that swaps the muscles every second (the drift scenario, 12 s):
+/// no step crosses a breakpoint, so the posture after ten switches agrees
+/// with the reference's (rad).
+fn breakpoints(engine: &dyn Backend) -> Result<f64, String> {
+    static REF: OnceLock<Vec<f64>> = OnceLock::new();
+    let sc = builtin("drift").with_duration(12.0).unwrap();
+    let run = sc.run("medium").unwrap();
+    let reference = REF.get_or_init(|| {
+        let t = reference().simulate(sc.model(), &run).unwrap();
+        t.final_state.theta
+    });
+    let t = engine
+        .simulate(sc.model(), &run)
+        .map_err(|e| e.to_string())?;
+    finished(&t)?;
+    Ok(max_abs_diff(&t.final_state.theta, reference))
+}
+
+/// Early stop: Exp 2's extreme limb released straight enters a capture
+/// region of one of its six attractors and the run ends there, at the first
+/// step end inside it; the error is that time against the reference's (s),
+/// and a different attractor fails the problem.
+fn early_stop(engine: &dyn Backend) -> Result<f64, String> {
+    static REF: OnceLock<(Arc<SettleStop>, usize, f64)> = OnceLock::new();
+    let sc = builtin("exp2");
+    let mut run = sc.run("extreme").unwrap();
+    run.duration = 30.0;
+    run.initial = LimbState::at_rest(vec![PI, PI, PI]);
+    let (stop, region, at) = REF.get_or_init(|| {
+        let act = run.activation.at(0.0);
+        let engine = reference();
+        let b = Basins::new(sc.model(), &*engine, &act, &BasinSettings::default()).unwrap();
+        let stop = Arc::new(SettleStop {
+            regions: b.attractors().iter().map(|a| a.region.clone()).collect(),
+        });
+        run.stop = Some(stop.clone());
+        let t = reference().simulate(sc.model(), &run).unwrap();
+        let RunStatus::Settled { t: at, region } = t.status else {
+            panic!("the reference did not settle: {}", t.status);
+        };
+        (stop, region, at)
+    });
+    run.stop = Some(stop.clone());
+    let t = engine
+        .simulate(sc.model(), &run)
+        .map_err(|e| e.to_string())?;
+    let RunStatus::Settled { t: t_in, region: r } = t.status else {
+        return Err(format!("did not settle: {}", t.status));
+    };
+    if r != *region {
+        return Err(format!("settled in region {r}, the reference in {region}"));
+    }
+    if t.time.last().copied() != Some(t_in) {
+        return Err("the trajectory does not end where it settled".into());
+    }
+    Ok((t_in - at).abs())
+}
+
+/// Determinism: the same run twice, and on two threads at once, gives the
+/// same trajectory bit for bit; the error is 1 if any value differs.
+fn determinism(engine: &dyn Backend) -> Result<f64, String> {
+    let sc = builtin("exp1");
+    let run: Run = sc.run("strong").unwrap();
+    let once = || engine.simulate(sc.model(), &run).map_err(|e| e.to_string());
+    let first = once()?;
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(once);
+        let b = s.spawn(once);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    let bits = |t: &Trajectory| -> Vec<u64> {
+        t.time
+            .iter()
+            .chain(&t.theta)
+            .chain(&t.omega)
+            .chain(&t.final_state.theta)
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    let same = [a?, b?]
+        .iter()
+        .all(|t| bits(t) == bits(&first) && t.status == first.status);
+    Ok(if same { 0.0 } else { 1.0 })
+}
+
+#[test]
+fn exp1_posture_on_every_engine() {
+    cross(&Problem {
+        name: "Exp 1's posture after 10 s against the reference (rad)",
+        applies: any,
+        tolerance: 1e-5,
+        error: exp1_posture,
+    });
+}
+
+#[test]
+fn fig3_eigen_decay_on_every_engine() {
+    cross(&Problem {
+        name: "Fig 3's decay against the linearisation (units of the 0.01-rad release)",
+        applies: any,
+        tolerance: 1e-2,
+        error: fig3_eigen_decay,
+    });
+}
+
+#[test]
+fn passive_energy_on_every_engine() {
+    cross(&Problem {
+        name: "a passive joint's energy error over 100 s (share of the swing's energy)",
+        applies: any,
+        tolerance: 1e-3,
+        error: passive_energy,
+    });
+}
+
+#[test]
+fn joint_gaps_on_every_engine() {
+    cross(&Problem {
+        name: "joint gaps on Exp 1 extreme (m; none where the joints are exact)",
+        applies: any,
+        tolerance: 1e-6,
+        error: joint_gaps,
+    });
+}
+
+#[test]
+fn joint_limit_on_every_engine() {
+    cross(&Problem {
+        name: "the time a joint reaches its limit, against the reference (s)",
+        applies: any,
+        tolerance: 1e-4,
+        error: joint_limit,
+    });
+}
+
+#[test]
+fn breakpoints_on_every_engine() {
+    cross(&Problem {
+        name: "the posture after ten schedule switches, against the reference (rad)",
+        applies: any,
+        tolerance: 1e-5,
+        error: breakpoints,
+    });
+}
+
+#[test]
+fn early_stop_on_every_engine() {
+    cross(&Problem {
+        name: "the time a released limb enters its attractor's capture region (s)",
+        applies: any,
+        // Entry is checked at the end of each accepted step, so its time is
+        // good to about one step (Newton–Euler's are ~5 ms here).
+        tolerance: 2e-2,
+        error: early_stop,
+    });
+}
+
+#[test]
+fn determinism_on_every_engine() {
+    cross(&Problem {
+        name: "the same run, again and on two threads at once (1 if any bit differs)",
+        applies: any,
+        tolerance: 0.0,
+        error: determinism,
+    });
+}
