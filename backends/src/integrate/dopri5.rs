@@ -6,7 +6,10 @@
 //! right-hand sides (`docs/solvers.md`); this one allocates nothing per
 //! step, and a test checks it against `ode_solvers` step for step.
 
-use super::{Dynamics, PieceRhs, StepClock, StepFailure, Stepper, error_norm, initial_step};
+use super::{
+    Dynamics, PieceRhs, StepClock, StepEnd, StepFailure, StepStats, Stepper, error_norm,
+    initial_step,
+};
 use crate::SolverSettings;
 
 // The Dormand–Prince tableau (Hairer I, Table II.5.2).
@@ -114,7 +117,7 @@ impl<'p, 'd, D: Dynamics> Dopri5<'p, 'd, D> {
 }
 
 impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
-    fn step(&mut self) -> Result<bool, StepFailure> {
+    fn step(&mut self) -> Result<StepEnd, StepFailure> {
         let expo = 0.2 - BETA * 0.75;
         loop {
             let (h, last) = self.clock.begin()?;
@@ -177,7 +180,7 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
                 self.clock.accept(h, last, h_new);
                 std::mem::swap(&mut self.y, &mut self.y_new);
                 self.k.swap(0, 6);
-                return Ok(last);
+                return Ok(StepEnd::at(last));
             }
             // Rejected (a NaN error, a stage outside a joint's range, counts
             // as rejected): shrink.
@@ -208,8 +211,13 @@ impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
         }
     }
 
-    fn steps(&self) -> (u64, u64) {
-        self.clock.steps()
+    fn stats(&self) -> StepStats {
+        let (steps, rejected) = self.clock.steps();
+        StepStats {
+            steps,
+            rejected,
+            jacobians: 0,
+        }
     }
 }
 
@@ -255,7 +263,7 @@ mod tests {
         let rhs = PieceRhs::new(&ode, &segment);
         let mut mine = Dopri5::new(&rhs, 0.0, 20.0, &[2.0, 0.0], &s);
         let mut times = vec![0.0];
-        while !mine.step().unwrap() {
+        while mine.step().unwrap() == StepEnd::Inside {
             times.push(mine.t());
         }
         times.push(mine.t());
@@ -278,8 +286,8 @@ mod tests {
             ode_solvers::dop_shared::OutputType::Sparse,
         );
         let stats = theirs.integrate().unwrap();
-        assert_eq!(mine.steps().0, stats.accepted_steps as u64);
-        assert_eq!(mine.steps().1, stats.rejected_steps as u64);
+        assert_eq!(mine.stats().steps, stats.accepted_steps as u64);
+        assert_eq!(mine.stats().rejected, stats.rejected_steps as u64);
         let end = theirs.y_out().last().unwrap();
         for (a, b) in mine.y().iter().zip(end.iter()) {
             assert!((a - b).abs() < 1e-12, "{a} vs {b}");

@@ -10,7 +10,7 @@
 //! only (SDIRK and ERK cannot reach further back).
 
 use super::jacobian::JacobianCache;
-use super::{Dynamics, PieceRhs, StepFailure, Stepper};
+use super::{Dynamics, PieceRhs, StepEnd, StepFailure, StepStats, Stepper};
 use crate::SolverSettings;
 use diffsol::error::{DiffsolError, OdeSolverError};
 use diffsol::{
@@ -23,15 +23,17 @@ type Mat = NalgebraMat<f64>;
 type Lu = NalgebraLU<f64>;
 
 /// A diffsol solver as a [`Stepper`].
-struct DiffsolStepper<'a, Eqn, S> {
+struct DiffsolStepper<'a, 'c, Eqn, S> {
     solver: S,
+    /// The Jacobians the solver formed (through its `J·v` closure).
+    cache: &'c RefCell<JacobianCache>,
     dense: RefCell<NalgebraVec<f64>>,
     y: Vec<f64>,
     t: f64,
     _problem: std::marker::PhantomData<&'a Eqn>,
 }
 
-impl<Eqn, S> DiffsolStepper<'_, Eqn, S> {
+impl<Eqn, S> DiffsolStepper<'_, '_, Eqn, S> {
     fn failure(&self, e: &DiffsolError) -> StepFailure {
         match e {
             DiffsolError::OdeSolverError(OdeSolverError::TooManyTimesteps { time, .. }) => {
@@ -45,17 +47,20 @@ impl<Eqn, S> DiffsolStepper<'_, Eqn, S> {
     }
 }
 
-impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
+impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, '_, Eqn, S>
 where
     Eqn: diffsol::OdeEquations<T = f64, V = NalgebraVec<f64>> + 'a,
     S: OdeSolverMethod<'a, Eqn>,
 {
-    fn step(&mut self) -> Result<bool, StepFailure> {
+    fn step(&mut self) -> Result<StepEnd, StepFailure> {
         let reason = self.solver.step().map_err(|e| self.failure(&e))?;
         let state = self.solver.state();
         self.t = state.t;
         self.y.copy_from_slice(state.y.inner().as_slice());
-        Ok(matches!(reason, OdeSolverStopReason::TstopReached))
+        Ok(StepEnd::at(matches!(
+            reason,
+            OdeSolverStopReason::TstopReached
+        )))
     }
 
     fn t(&self) -> f64 {
@@ -75,12 +80,13 @@ where
         }
     }
 
-    fn steps(&self) -> (u64, u64) {
+    fn stats(&self) -> StepStats {
         let s = self.solver.get_statistics();
-        (
-            s.number_of_steps as u64,
-            s.number_of_error_test_failures as u64,
-        )
+        StepStats {
+            steps: s.number_of_steps as u64,
+            rejected: s.number_of_error_test_failures as u64,
+            jacobians: self.cache.borrow().count,
+        }
     }
 }
 
@@ -93,8 +99,7 @@ pub(crate) enum DiffsolMethod {
     Tsit45,
 }
 
-/// Runs `body` with `method` started on the piece `[t0, t1]` from `y0`;
-/// `jacobians` counts the Jacobians formed.
+/// Runs `body` with `method` started on the piece `[t0, t1]` from `y0`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn with_stepper<D: Dynamics, R>(
     method: DiffsolMethod,
@@ -103,7 +108,6 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
     t1: f64,
     y0: &[f64],
     s: &SolverSettings,
-    jacobians: &mut u64,
     body: impl FnOnce(&mut dyn Stepper) -> R,
 ) -> Result<R, StepFailure> {
     let n = rhs.dim();
@@ -141,6 +145,7 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
             solver.set_stop_time(t1).map_err(refused)?;
             let mut stepper = DiffsolStepper {
                 solver,
+                cache: &cache,
                 dense: RefCell::new(zeros()),
                 y: y0.to_vec(),
                 t: t0,
@@ -167,7 +172,6 @@ pub(crate) fn with_stepper<D: Dynamics, R>(
             drive!(problem.explicit_rk_solver::<Mat>(state, tableau))
         }
     };
-    *jacobians += cache.borrow().count;
     Ok(result)
 }
 
@@ -192,36 +196,19 @@ mod tests {
             .chain(&run.initial.omega)
             .copied()
             .collect();
-        let mut jacobians = 0;
         // A piece that ends before it starts: diffsol refuses the stop time.
         for method in [
             DiffsolMethod::Bdf,
             DiffsolMethod::Esdirk34,
             DiffsolMethod::Tsit45,
         ] {
-            let r = with_stepper(
-                method,
-                &rhs,
-                1.0,
-                0.5,
-                &y0,
-                &run.solver,
-                &mut jacobians,
-                |_| (),
-            );
+            let r = with_stepper(method, &rhs, 1.0, 0.5, &y0, &run.solver, |_| ());
             assert!(matches!(r, Err(StepFailure::Setup(_))), "{method:?}: {r:?}");
         }
         // The same set-up with a proper piece steps.
-        let r = with_stepper(
-            DiffsolMethod::Bdf,
-            &rhs,
-            0.0,
-            0.5,
-            &y0,
-            &run.solver,
-            &mut jacobians,
-            |s| s.step(),
-        );
+        let r = with_stepper(DiffsolMethod::Bdf, &rhs, 0.0, 0.5, &y0, &run.solver, |s| {
+            s.step()
+        });
         assert!(matches!(r, Ok(Ok(_))), "{r:?}");
     }
 }

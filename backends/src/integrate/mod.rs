@@ -36,12 +36,12 @@ pub(crate) trait Dynamics {
     /// outside its range (then `dy` is unspecified).
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize>;
     /// The Jacobian `∂f/∂y` at `y`, column-major into `jac` (`dim²` values),
-    /// if the backend has it in closed form: `Some(Ok(()))`; `Some(Err(j))`
-    /// if joint `j` is outside its range; `None` to have the implicit methods
-    /// use forward differences of [`Dynamics::rhs`].
-    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> Option<Result<(), usize>> {
+    /// if the backend has it in closed form; [`ClosedForm::Unavailable`] to
+    /// have the implicit methods use forward differences of
+    /// [`Dynamics::rhs`].
+    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> ClosedForm {
         let _ = (act, y, jac);
-        None
+        ClosedForm::Unavailable
     }
     /// Fills `obs` from state `y`.
     fn observe(&self, y: &[f64], obs: &mut Observation);
@@ -50,6 +50,17 @@ pub(crate) trait Dynamics {
     /// The joint-coordinate state `x = [θ, ω, s]` of `y`, into `x`
     /// (`2n + S` values). Allocates nothing.
     fn joint_state(&self, y: &[f64], x: &mut [f64]);
+}
+
+/// What [`Dynamics::jacobian`] gave.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ClosedForm {
+    /// The Jacobian is in `jac`.
+    Formed,
+    /// Joint `0` (from 0) is outside its range; `jac` is unspecified.
+    OutsideRange(usize),
+    /// The backend has no closed form here.
+    Unavailable,
 }
 
 /// The right-hand side of one smooth piece as every method sees it: the
@@ -99,9 +110,9 @@ impl<'d, D: Dynamics> PieceRhs<'d, D> {
         let mut act = self.act.borrow_mut();
         self.segment.at(t, &mut act);
         match self.dynamics.jacobian(&act, y, jac) {
-            None => false,
-            Some(Ok(())) => true,
-            Some(Err(j)) => {
+            ClosedForm::Unavailable => false,
+            ClosedForm::Formed => true,
+            ClosedForm::OutsideRange(j) => {
                 self.limit.set(Some(j));
                 jac.fill(f64::NAN);
                 true
@@ -122,18 +133,49 @@ pub(crate) enum StepFailure {
     Setup(String),
 }
 
+/// Where an accepted step ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum StepEnd {
+    /// Inside the piece: more steps to take.
+    Inside,
+    /// At the piece's end `t1`.
+    PieceEnd,
+}
+
+impl StepEnd {
+    /// [`StepEnd::PieceEnd`] if `last`.
+    pub(crate) fn at(last: bool) -> Self {
+        if last {
+            StepEnd::PieceEnd
+        } else {
+            StepEnd::Inside
+        }
+    }
+}
+
+/// What a method has done on its piece so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct StepStats {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Jacobians formed (implicit methods).
+    pub jacobians: u64,
+}
+
 /// One method integrating one smooth piece `[t0, t1]`.
 pub(crate) trait Stepper {
-    /// Takes one accepted step; `Ok(true)` once the step ends at `t1`.
-    fn step(&mut self) -> Result<bool, StepFailure>;
+    /// Takes one accepted step and says where it ended.
+    fn step(&mut self) -> Result<StepEnd, StepFailure>;
     /// The time the last accepted step ended at.
     fn t(&self) -> f64;
     /// The state there.
     fn y(&self) -> &[f64];
     /// The state at `t` inside the last accepted step, into `out`.
     fn interpolate(&self, t: f64, out: &mut [f64]);
-    /// Accepted and rejected steps so far.
-    fn steps(&self) -> (u64, u64);
+    /// What it has done so far.
+    fn stats(&self) -> StepStats;
 }
 
 /// Runs `body` with `method` started on the piece `[t0, t1]` from `y0`.
@@ -145,23 +187,21 @@ fn with_stepper<D: Dynamics, R>(
     t1: f64,
     y0: &[f64],
     settings: &SolverSettings,
-    jacobians: &mut u64,
     body: impl FnOnce(&mut dyn Stepper) -> R,
 ) -> Result<R, StepFailure> {
     let diffsol = match method {
         Method::Dopri5 => return Ok(body(&mut dopri5::Dopri5::new(rhs, t0, t1, y0, settings))),
         Method::Rodas5P => {
-            let mut stepper = rosenbrock::Rosenbrock::new(rhs, t0, t1, y0, settings);
-            let result = body(&mut stepper);
-            *jacobians += stepper.jacobians();
-            return Ok(result);
+            return Ok(body(&mut rosenbrock::Rosenbrock::new(
+                rhs, t0, t1, y0, settings,
+            )));
         }
         Method::Bdf => DiffsolMethod::Bdf,
         Method::Esdirk34 => DiffsolMethod::Esdirk34,
         Method::TrBdf2 => DiffsolMethod::TrBdf2,
         Method::Tsit45 => DiffsolMethod::Tsit45,
     };
-    implicit::with_stepper(diffsol, rhs, t0, t1, y0, settings, jacobians, body)
+    implicit::with_stepper(diffsol, rhs, t0, t1, y0, settings, body)
 }
 
 /// The `k`-th sample time: `k · dt`, the last one clamped to the duration.
@@ -215,7 +255,6 @@ pub(crate) fn integrate<D: Dynamics>(
         let t1 = segment.t1.min(run.duration);
         let rhs = PieceRhs::new(dynamics, &segment);
         start_state.copy_from_slice(&y);
-        let mut jacobians = 0;
         let mut t_reached = segment.t0;
         let outcome = with_stepper(
             method,
@@ -224,12 +263,11 @@ pub(crate) fn integrate<D: Dynamics>(
             t1,
             &start_state,
             &run.solver,
-            &mut jacobians,
             |stepper| {
                 let outcome = loop {
                     match stepper.step() {
                         Err(failure) => break Err(failure),
-                        Ok(done) => {
+                        Ok(end) => {
                             rhs.limit.set(None);
                             let t = stepper.t();
                             t_reached = t;
@@ -256,22 +294,22 @@ pub(crate) fn integrate<D: Dynamics>(
                                     break Ok(Some(RunStatus::Settled { t, region }));
                                 }
                             }
-                            if done {
+                            if end == StepEnd::PieceEnd {
                                 break Ok(None);
                             }
                         }
                     }
                 };
-                let (steps, rejected) = stepper.steps();
-                cost.steps += steps;
-                cost.rejected += rejected;
+                let stats = stepper.stats();
+                cost.steps += stats.steps;
+                cost.rejected += stats.rejected;
+                cost.jacobians += stats.jacobians;
                 y.copy_from_slice(stepper.y());
                 outcome
             },
         )
         .and_then(|outcome| outcome);
         cost.rhs_evals += rhs.evals.get();
-        cost.jacobians += jacobians;
         match outcome {
             Ok(None) => {}
             Ok(Some(settled)) => status = settled,

@@ -18,7 +18,10 @@
 //! closed form where it has one, forward differences otherwise.
 
 use super::jacobian::JacobianCache;
-use super::{Dynamics, PieceRhs, StepClock, StepFailure, Stepper, error_norm, initial_step};
+use super::{
+    Dynamics, PieceRhs, StepClock, StepEnd, StepFailure, StepStats, Stepper, error_norm,
+    initial_step,
+};
 use crate::SolverSettings;
 use crate::linalg::{lu_factorise, lu_solve};
 
@@ -229,10 +232,6 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
     }
 
     /// Jacobians formed.
-    pub(crate) fn jacobians(&self) -> u64 {
-        self.jac.count
-    }
-
     /// Forms and factorises `W = I/(hγ) − J`; `false` if it is singular or
     /// not finite (then the step is rejected and shrunk).
     fn factorise(&mut self, h: f64) -> bool {
@@ -311,7 +310,7 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
 }
 
 impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
-    fn step(&mut self) -> Result<bool, StepFailure> {
+    fn step(&mut self) -> Result<StepEnd, StepFailure> {
         loop {
             let (h, last) = self.clock.begin()?;
             let err = self.attempt(h);
@@ -338,7 +337,7 @@ impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
                 if !last {
                     self.rhs.eval(self.clock.t, &self.y, &mut self.f);
                 }
-                return Ok(last);
+                return Ok(StepEnd::at(last));
             }
             self.clock.reject(h_new);
         }
@@ -362,8 +361,13 @@ impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
         }
     }
 
-    fn steps(&self) -> (u64, u64) {
-        self.clock.steps()
+    fn stats(&self) -> StepStats {
+        let (steps, rejected) = self.clock.steps();
+        StepStats {
+            steps,
+            rejected,
+            jacobians: self.jac.count,
+        }
     }
 }
 
@@ -413,21 +417,21 @@ mod tests {
             r.interpolate(t_mid, &mut mid);
             worst = worst.max((mid[0] - exact(t_mid, slope)).abs());
             worst = worst.max((r.y()[0] - exact(r.t(), slope)).abs());
-            if done {
+            if done == StepEnd::PieceEnd {
                 break;
             }
         }
         assert!(worst < 1e-7, "worst error {worst:e}");
         // L-stable: the −1000 mode does not limit the step. An explicit
         // method's stability bound (h < 3.3/1000) needs hundreds of steps.
-        let rodas = r.steps().0;
+        let rodas = r.stats().steps;
         let mut d = Dopri5::new(&rhs, 0.0, 2.0, &[1.0, 1.0], &s);
-        while !d.step().unwrap() {}
+        while d.step().unwrap() == StepEnd::Inside {}
         assert!(
-            rodas * 5 < d.steps().0,
+            rodas * 5 < d.stats().steps,
             "Rodas5P {rodas} steps, Dopri5 {}",
-            d.steps().0
+            d.stats().steps
         );
-        assert!(r.jacobians() >= rodas, "one Jacobian per step");
+        assert!(r.stats().jacobians >= rodas, "one Jacobian per step");
     }
 }

@@ -15,7 +15,7 @@ pub use derivatives::Linearization;
 
 use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{Dynamics, integrate};
+use crate::integrate::{ClosedForm, Dynamics, integrate};
 use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
@@ -225,10 +225,13 @@ impl Dynamics for ReducedEquations<'_> {
     /// The closed form of [`ReducedEquations::linearize_at`]'s `A`:
     /// allocation-free for muscles without state ([`jacobian::voigt`]),
     /// through `linearize_at` otherwise.
-    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> Option<Result<(), usize>> {
+    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> ClosedForm {
         let n = self.n;
         if self.drive.n_states() == 0 {
-            return Some(jacobian::voigt(self, act, y, jac));
+            return match jacobian::voigt(self, act, y, jac) {
+                Ok(()) => ClosedForm::Formed,
+                Err(j) => ClosedForm::OutsideRange(j),
+            };
         }
         let (theta, rest) = y.split_at(n);
         let (omega, states) = rest.split_at(n);
@@ -236,10 +239,10 @@ impl Dynamics for ReducedEquations<'_> {
             Ok(lin) => {
                 // nalgebra stores column-major, as the methods expect.
                 jac.copy_from_slice(lin.a.as_slice());
-                Some(Ok(()))
+                ClosedForm::Formed
             }
-            Err(EvalError::OutOfRange(j)) => Some(Err(j)),
-            Err(_) => None,
+            Err(EvalError::OutOfRange(j)) => ClosedForm::OutsideRange(j),
+            Err(_) => ClosedForm::Unavailable,
         }
     }
 
