@@ -206,7 +206,7 @@ fn joint_limit(engine: &dyn Backend) -> Result<f64, String> {
     let at = limit_time(&t)?;
     let lo = 0.3 * PI;
     let last = t.final_state.theta[0];
-    if !(last > lo) || t.theta.iter().chain(&t.omega).any(|x| !x.is_finite()) {
+    if last.is_nan() || last <= lo || t.theta.iter().chain(&t.omega).any(|x| !x.is_finite()) {
         return Err(format!(
             "ends at θ = {last}, outside the range or not finite"
         ));
