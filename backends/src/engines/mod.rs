@@ -192,8 +192,34 @@ pub fn unavailable() -> Vec<(&'static str, Unavailable)> {
         .collect()
 }
 
-/// The methods an adaptive engine of this crate takes: all of them.
-pub(crate) const ALL_METHODS: &[Method] = &Method::ALL;
+/// An adaptive engine of this crate: every method, `default` unless a run
+/// names one, muscle states integrated, no settings of its own.
+pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
+    Capabilities {
+        stepping: Stepping::Adaptive {
+            default,
+            methods: &Method::ALL,
+        },
+        muscle_state: true,
+        joints,
+        settings: &[],
+    }
+}
+
+/// The check of an adaptive engine of this crate: the run, then `method`'s
+/// limit on a state of `body_states` values per link plus the muscles'.
+pub(crate) fn check_adaptive(
+    model: &LimbModel,
+    run: &crate::Run,
+    method: Method,
+    body_states: usize,
+) -> Result<(), BackendError> {
+    run.validate(model)?;
+    crate::check_method(
+        method,
+        body_states * model.n() + model.muscle_state_layout().0,
+    )
+}
 
 #[cfg(test)]
 mod tests {

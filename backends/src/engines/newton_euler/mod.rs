@@ -20,7 +20,7 @@
 //! ([`LinearSolve::BlockSchur`]). [`LinearSolve::DenseLu`] solves the full
 //! system by LU instead, as a check and a benchmark baseline.
 
-use super::{Capabilities, Joints, Registration, Stepping};
+use super::{Capabilities, Joints, Registration};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{Dynamics, integrate};
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
@@ -78,21 +78,12 @@ impl Backend for NewtonEuler {
     }
 
     fn capabilities(&self) -> Capabilities {
-        Capabilities {
-            stepping: Stepping::Adaptive {
-                default: Self::DEFAULT_METHOD,
-                methods: super::ALL_METHODS,
-            },
-            muscle_state: true,
-            joints: Joints::Gaps,
-            settings: &[],
-        }
+        super::adaptive(Self::DEFAULT_METHOD, Joints::Gaps)
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        run.validate(model)?;
         let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
-        crate::check_method(method, 6 * model.n() + model.muscle_state_layout().0)
+        super::check_adaptive(model, run, method, 6)
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {

@@ -13,7 +13,7 @@ mod jacobian;
 
 pub use derivatives::Linearization;
 
-use super::{Capabilities, Joints, Registration, Stepping};
+use super::{Capabilities, Joints, Registration};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{ClosedForm, Dynamics, integrate};
 use crate::linalg;
@@ -47,21 +47,12 @@ impl Backend for Reduced {
     }
 
     fn capabilities(&self) -> Capabilities {
-        Capabilities {
-            stepping: Stepping::Adaptive {
-                default: Self::DEFAULT_METHOD,
-                methods: super::ALL_METHODS,
-            },
-            muscle_state: true,
-            joints: Joints::Exact,
-            settings: &[],
-        }
+        super::adaptive(Self::DEFAULT_METHOD, Joints::Exact)
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        run.validate(model)?;
         let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
-        crate::check_method(method, 2 * model.n() + model.muscle_state_layout().0)
+        super::check_adaptive(model, run, method, 2)
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
