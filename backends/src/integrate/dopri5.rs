@@ -7,8 +7,7 @@
 //! step, and a test checks it against `ode_solvers` step for step.
 
 use super::{
-    Dynamics, PieceRhs, StepClock, StepEnd, StepFailure, StepStats, Stepper, error_norm,
-    initial_step,
+    Ode, PieceRhs, StepClock, StepEnd, StepFailure, StepStats, Stepper, error_norm, initial_step,
 };
 use crate::SolverSettings;
 
@@ -75,7 +74,7 @@ pub(crate) struct Dopri5<'p, 'd, D> {
     fac_old: f64,
 }
 
-impl<'p, 'd, D: Dynamics> Dopri5<'p, 'd, D> {
+impl<'p, 'd, D: Ode> Dopri5<'p, 'd, D> {
     pub(crate) fn new(
         rhs: &'p PieceRhs<'d, D>,
         t0: f64,
@@ -116,7 +115,7 @@ impl<'p, 'd, D: Dynamics> Dopri5<'p, 'd, D> {
     }
 }
 
-impl<D: Dynamics> Stepper for Dopri5<'_, '_, D> {
+impl<D: Ode> Stepper for Dopri5<'_, '_, D> {
     fn step(&mut self) -> Result<StepEnd, StepFailure> {
         let expo = 0.2 - BETA * 0.75;
         loop {

@@ -10,7 +10,7 @@
 //! only (SDIRK and ERK cannot reach further back).
 
 use super::jacobian::JacobianCache;
-use super::{Dynamics, PieceRhs, StepEnd, StepFailure, StepStats, Stepper};
+use super::{Ode, PieceRhs, StepEnd, StepFailure, StepStats, Stepper};
 use crate::SolverSettings;
 use diffsol::error::{DiffsolError, OdeSolverError};
 use diffsol::{
@@ -101,7 +101,7 @@ pub(crate) enum DiffsolMethod {
 
 /// Runs `body` with `method` started on the piece `[t0, t1]` from `y0`.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn with_stepper<D: Dynamics, R>(
+pub(crate) fn with_stepper<D: Ode, R>(
     method: DiffsolMethod,
     rhs: &PieceRhs<'_, D>,
     t0: f64,

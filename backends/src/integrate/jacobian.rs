@@ -1,10 +1,10 @@
 //! The Jacobian `∂f/∂y` the implicit methods factorise: the backend's
-//! closed form where it has one ([`Dynamics::jacobian`]), forward
+//! closed form where it has one ([`Ode::jacobian`](super::Ode::jacobian)), forward
 //! differences of the right-hand side otherwise. Cached on `(t, y)`, so
 //! that diffsol, which asks for `J·v` one unit vector at a time, costs one
 //! Jacobian per factorisation.
 
-use super::{Dynamics, PieceRhs};
+use super::{Ode, PieceRhs};
 
 /// A dense Jacobian, column-major, and the point it was taken at.
 pub(crate) struct JacobianCache {
@@ -36,7 +36,7 @@ impl JacobianCache {
     }
 
     /// `J(t, y)`, column-major (`J[i + n j] = ∂f_i/∂y_j`).
-    pub(crate) fn at<D: Dynamics>(&mut self, rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) -> &[f64] {
+    pub(crate) fn at<D: Ode>(&mut self, rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) -> &[f64] {
         if !(self.valid && self.at_t == t && self.at_y == y) {
             self.form(rhs, t, y);
         }
@@ -45,7 +45,7 @@ impl JacobianCache {
 
     /// Forms `J(t, y)`; `f0 = f(t, y)` is evaluated here for the
     /// differences unless `f0` is given.
-    pub(crate) fn form<D: Dynamics>(&mut self, rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) {
+    pub(crate) fn form<D: Ode>(&mut self, rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) {
         self.count += 1;
         self.at_t = t;
         self.at_y.copy_from_slice(y);

@@ -24,25 +24,29 @@ use crate::schedule::Segment;
 use crate::{BackendError, Cost, LimbState, Method, Run, RunStatus, SolverSettings, Trajectory};
 use std::cell::{Cell, RefCell};
 
-/// A backend's equations in first-order form.
-pub(crate) trait Dynamics {
-    /// Number of joints.
+/// A backend's equations in first-order form: what the methods integrate.
+pub(crate) trait Ode {
+    /// Number of joints (the activations' length).
     fn n(&self) -> usize;
     /// Length of the state vector.
     fn dim(&self) -> usize;
-    /// Whether the backend's joints can open (it reports gaps).
-    fn has_gaps(&self) -> bool;
     /// `dy = f(t, y)` under activations `act`; `Err(j)` if joint `j` is
     /// outside its range (then `dy` is unspecified).
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize>;
     /// The Jacobian `∂f/∂y` at `y`, column-major into `jac` (`dim²` values),
     /// if the backend has it in closed form; [`ClosedForm::Unavailable`] to
-    /// have the implicit methods use forward differences of
-    /// [`Dynamics::rhs`].
+    /// have the implicit methods use forward differences of [`Ode::rhs`].
     fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> ClosedForm {
         let _ = (act, y, jac);
         ClosedForm::Unavailable
     }
+}
+
+/// What a run records of a backend's state: the samples, the limb state at
+/// the end, and the joint-coordinate state a capture region is tested on.
+pub(crate) trait Observe {
+    /// Whether the backend's joints can open (it reports gaps).
+    fn has_gaps(&self) -> bool;
     /// Fills `obs` from state `y`.
     fn observe(&self, y: &[f64], obs: &mut Observation);
     /// The joint-coordinate state of `y`.
@@ -52,7 +56,7 @@ pub(crate) trait Dynamics {
     fn joint_state(&self, y: &[f64], x: &mut [f64]);
 }
 
-/// What [`Dynamics::jacobian`] gave.
+/// What [`Ode::jacobian`] gave.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum ClosedForm {
     /// The Jacobian is in `jac`.
@@ -74,7 +78,7 @@ pub(crate) struct PieceRhs<'d, D> {
     evals: Cell<u64>,
 }
 
-impl<'d, D: Dynamics> PieceRhs<'d, D> {
+impl<'d, D: Ode> PieceRhs<'d, D> {
     fn new(dynamics: &'d D, segment: &'d Segment) -> Self {
         Self {
             dynamics,
@@ -180,7 +184,7 @@ pub(crate) trait Stepper {
 
 /// Runs `body` with `method` started on the piece `[t0, t1]` from `y0`.
 #[allow(clippy::too_many_arguments)]
-fn with_stepper<D: Dynamics, R>(
+fn with_stepper<D: Ode, R>(
     method: Method,
     rhs: &PieceRhs<'_, D>,
     t0: f64,
@@ -221,7 +225,7 @@ fn sample_count(run: &Run) -> usize {
 /// has validated `run`; wall time is the caller's to measure. A method that
 /// refuses the problem is a [`BackendError::Solver`]; everything that
 /// happens once it steps is the trajectory's status.
-pub(crate) fn integrate<D: Dynamics>(
+pub(crate) fn integrate<D: Ode + Observe>(
     dynamics: &D,
     method: Method,
     y0: Vec<f64>,
@@ -452,7 +456,7 @@ pub(crate) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], s: &SolverSettings
 /// Hairer's initial step size (`hinit` of DOPRI5 and RODAS) for a method
 /// of order `order` on `[t0, t1]`, from `f0 = f(t0, y0)`; it spends one
 /// more right-hand side.
-pub(crate) fn initial_step<D: Dynamics>(
+pub(crate) fn initial_step<D: Ode>(
     rhs: &PieceRhs<'_, D>,
     (t0, t1): (f64, f64),
     y0: &[f64],
@@ -495,7 +499,7 @@ pub(crate) fn initial_step<D: Dynamics>(
     (100.0 * h).min(h1).min(hmax)
 }
 
-/// A small ODE as a [`Dynamics`], for the methods' unit tests.
+/// A small ODE as an [`Ode`], for the methods' unit tests.
 #[cfg(test)]
 pub(crate) struct TestOde {
     /// `dy = f(act, y)`.
@@ -505,19 +509,23 @@ pub(crate) struct TestOde {
 }
 
 #[cfg(test)]
-impl Dynamics for TestOde {
+impl Ode for TestOde {
     fn n(&self) -> usize {
         1
     }
     fn dim(&self) -> usize {
         self.dim
     }
-    fn has_gaps(&self) -> bool {
-        false
-    }
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         (self.f)(act, y, dy);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+impl Observe for TestOde {
+    fn has_gaps(&self) -> bool {
+        false
     }
     fn observe(&self, _: &[f64], _: &mut Observation) {}
     fn limb_state(&self, y: &[f64]) -> LimbState {

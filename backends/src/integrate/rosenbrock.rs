@@ -19,8 +19,7 @@
 
 use super::jacobian::JacobianCache;
 use super::{
-    Dynamics, PieceRhs, StepClock, StepEnd, StepFailure, StepStats, Stepper, error_norm,
-    initial_step,
+    Ode, PieceRhs, StepClock, StepEnd, StepFailure, StepStats, Stepper, error_norm, initial_step,
 };
 use crate::SolverSettings;
 use crate::linalg::{lu_factorise, lu_solve};
@@ -197,7 +196,7 @@ pub(crate) struct Rosenbrock<'p, 'd, D> {
     dense: [Vec<f64>; 3],
 }
 
-impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
+impl<'p, 'd, D: Ode> Rosenbrock<'p, 'd, D> {
     pub(crate) fn new(
         rhs: &'p PieceRhs<'d, D>,
         t0: f64,
@@ -309,7 +308,7 @@ impl<'p, 'd, D: Dynamics> Rosenbrock<'p, 'd, D> {
     }
 }
 
-impl<D: Dynamics> Stepper for Rosenbrock<'_, '_, D> {
+impl<D: Ode> Stepper for Rosenbrock<'_, '_, D> {
     fn step(&mut self) -> Result<StepEnd, StepFailure> {
         loop {
             let (h, last) = self.clock.begin()?;

@@ -201,7 +201,7 @@ fn simulate(
     let mut sample = |rec: &mut Recorder, t: f64, theta: &[f64], omega: &[f64], last: bool| {
         y[..n].copy_from_slice(theta);
         y[n..].copy_from_slice(omega);
-        crate::integrate::Dynamics::observe(&equations, &y, &mut obs);
+        crate::integrate::Observe::observe(&equations, &y, &mut obs);
         rec.record(t, &obs, last);
     };
     let mut status = RunStatus::Finished;

@@ -22,7 +22,7 @@
 
 use super::{Capabilities, Joints, Registration};
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{Dynamics, integrate};
+use crate::integrate::{Observe, Ode, integrate};
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
 use crate::record::Observation;
 use crate::{Backend, BackendError, LimbModel, LimbState, Method, Run, Trajectory};
@@ -250,7 +250,7 @@ impl<'m> NewtonEulerEquations<'m> {
     /// Allocates nothing with [`LinearSolve::BlockSchur`]. `Err(j)` if joint
     /// `j` is outside its muscles' range.
     pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
-        Dynamics::rhs(self, act, y, dy)
+        Ode::rhs(self, act, y, dy)
     }
 
     /// The state's parts: `(c, ψ, v, ω, muscle states)`.
@@ -400,17 +400,13 @@ fn inverse2(m: &Matrix2<f64>) -> Matrix2<f64> {
     Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)]) / det
 }
 
-impl Dynamics for NewtonEulerEquations<'_> {
+impl Ode for NewtonEulerEquations<'_> {
     fn n(&self) -> usize {
         self.n
     }
 
     fn dim(&self) -> usize {
         NewtonEulerEquations::dim(self)
-    }
-
-    fn has_gaps(&self) -> bool {
-        true
     }
 
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
@@ -466,6 +462,12 @@ impl Dynamics for NewtonEulerEquations<'_> {
             dvel[2 * n + i] = s.alpha0[i] + torque / self.inertia[i];
         }
         Ok(())
+    }
+}
+
+impl Observe for NewtonEulerEquations<'_> {
+    fn has_gaps(&self) -> bool {
+        true
     }
 
     fn observe(&self, y: &[f64], obs: &mut Observation) {

@@ -9,7 +9,7 @@
 //! the `ψ` columns), and `θ̈_i = ψ̈_i − ψ̈_{i−1}`.
 
 use super::ReducedEquations;
-use crate::integrate::Dynamics;
+use crate::integrate::Ode;
 use crate::linalg::{cholesky_factor, cholesky_substitute};
 use crate::model::BASE_ORIENTATION;
 use std::f64::consts::PI;
@@ -133,7 +133,7 @@ pub(crate) fn voigt(
 #[cfg(test)]
 mod tests {
     use crate::ReducedEquations;
-    use crate::integrate::Dynamics;
+    use crate::integrate::Ode;
     use crate::scenario::Scenario;
 
     #[test]

@@ -15,7 +15,7 @@ pub use derivatives::Linearization;
 
 use super::{Capabilities, Joints, Registration};
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{ClosedForm, Dynamics, integrate};
+use crate::integrate::{ClosedForm, Observe, Ode, integrate};
 use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
@@ -182,7 +182,7 @@ impl<'m> ReducedEquations<'m> {
     /// Allocates nothing. `Err(j)` if joint `j` is outside its muscles'
     /// range (then `dy` is unspecified).
     pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
-        Dynamics::rhs(self, act, y, dy)
+        Ode::rhs(self, act, y, dy)
     }
 
     /// Centre of link `k` and its distal tip, from orientations.
@@ -200,17 +200,13 @@ impl<'m> ReducedEquations<'m> {
     }
 }
 
-impl Dynamics for ReducedEquations<'_> {
+impl Ode for ReducedEquations<'_> {
     fn n(&self) -> usize {
         self.n
     }
 
     fn dim(&self) -> usize {
         ReducedEquations::dim(self)
-    }
-
-    fn has_gaps(&self) -> bool {
-        false
     }
 
     /// The closed form of [`ReducedEquations::linearize_at`]'s `A`:
@@ -287,6 +283,12 @@ impl Dynamics for ReducedEquations<'_> {
             prev = psi_ddot;
         }
         Ok(())
+    }
+}
+
+impl Observe for ReducedEquations<'_> {
+    fn has_gaps(&self) -> bool {
+        false
     }
 
     fn observe(&self, y: &[f64], obs: &mut Observation) {
