@@ -104,6 +104,17 @@ impl Variant {
                 v.method = Some(method);
                 continue;
             }
+            const NUMERIC: [&str; 6] = ["rtol", "atol", "dt", "substeps", "ks", "kd"];
+            if !NUMERIC.contains(&key) {
+                let own: String = caps
+                    .settings
+                    .iter()
+                    .map(|s| format!(", {}", s.key))
+                    .collect();
+                return Err(AnalysisError::Setup(format!(
+                    "`{key}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd{own})"
+                )));
+            }
             let x: f64 = value.parse().map_err(|_| {
                 AnalysisError::Setup(format!("`{kv}` in `{spec}`: `{value}` is not a number"))
             })?;
@@ -128,17 +139,7 @@ impl Variant {
                 }
                 "substeps" => v.substeps = Some(x as usize),
                 "ks" => ks = Some(x),
-                "kd" => kd = Some(x),
-                other => {
-                    let own: String = caps
-                        .settings
-                        .iter()
-                        .map(|s| format!(", {}", s.key))
-                        .collect();
-                    return Err(AnalysisError::Setup(format!(
-                        "`{other}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd{own})"
-                    )));
-                }
+                _ => kd = Some(x),
             }
         }
         if ks.is_some() || kd.is_some() {
@@ -585,4 +586,41 @@ pub fn compare(
         passive,
         eigen_decay_rate,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Variant;
+
+    fn refusal(spec: &str) -> String {
+        match Variant::parse(spec) {
+            Ok(_) => panic!("{spec} was accepted"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn a_variant_is_checked_against_the_engines_capabilities() {
+        // A key the engine does not have is named as unknown, whatever its
+        // value, with the keys it has.
+        let e = refusal("rapier-impulse@integrator=rk4");
+        assert!(
+            e.contains("`integrator`") && e.contains("unknown setting"),
+            "{e}"
+        );
+        assert!(refusal("reduced@rtl=1e-6").contains("unknown setting"));
+        // A fixed-step engine has no choice of method.
+        assert!(refusal("rapier-impulse@method=bdf").contains("fixed-step"));
+        assert!(refusal("reduced@method=euler").contains("euler"));
+        assert!(refusal("reduced@rtol=abc").contains("not a number"));
+        assert!(refusal("reduced@rtol=-1").contains("out of range"));
+        assert!(refusal("nosuch").contains("unknown backend `nosuch`"));
+        for ok in [
+            "reduced",
+            "newton-euler@ks=0,kd=0",
+            "reduced@method=bdf,rtol=1e-8",
+        ] {
+            assert!(Variant::parse(ok).is_ok(), "{ok}");
+        }
+    }
 }
