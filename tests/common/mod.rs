@@ -16,9 +16,10 @@ pub fn backends() -> Vec<Box<dyn Backend>> {
 
 /// The accuracy a test may expect of an engine relative to the adaptive
 /// ones, from how it steps: 1 for the adaptive engines
-/// (tolerance-controlled), 1e4 for a fixed step (rapier's first-order
-/// 1/240-s step deviates from `reduced` by about 1° on Exp 1, MuJoCo's RK4
-/// at 1/240 s by 0.025°, against 1e-4° for Newton–Euler).
+/// (tolerance-controlled), 1e4 for a fixed step (over Exp 1's transient
+/// rapier's first-order 1/240-s step deviates from `reduced` by about 1°,
+/// MuJoCo's RK4 at 1/240 s by 0.025°, against 1e-4° for Newton–Euler; the
+/// settled postures agree far closer, `tests/engines.rs` prints them).
 pub fn slack(b: &dyn Backend) -> f64 {
     if b.capabilities().is_adaptive() {
         1.0
