@@ -184,14 +184,6 @@ fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
         .collect()
 }
 
-/// The registered engines this build or machine lacks, with why.
-pub fn unavailable() -> Vec<(&'static str, Unavailable)> {
-    REGISTRY
-        .iter()
-        .filter_map(|r| (r.build)().err().map(|u| (r.name, u)))
-        .collect()
-}
-
 /// An adaptive engine of this crate: every method, `default` unless a run
 /// names one, muscle states integrated, no settings of its own.
 pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
