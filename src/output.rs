@@ -263,7 +263,7 @@ pub fn list(json: bool) -> Result<()> {
     }
     let rec = ListRecord {
         scenarios,
-        backends: all_backends().iter().map(|b| b.name()).collect(),
+        backends: trilimb_backends::engine_names(),
         methods: Method::ALL.iter().map(|m| m.as_str()).collect(),
         default_methods: all_backends()
             .iter()

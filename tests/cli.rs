@@ -182,10 +182,7 @@ fn list_names_every_scenario_condition_and_backend() {
     for i in 3..6 {
         assert_eq!(conds(i), ["medium", "strong", "extreme"]);
     }
-    let names: Vec<&str> = trilimb_backends::all_backends()
-        .iter()
-        .map(|b| b.name())
-        .collect();
+    let names = trilimb_backends::engine_names();
     assert_eq!(v["backends"], serde_json::json!(names));
     assert_eq!(names[0], trilimb_backends::REFERENCE);
     // Every registered engine is listed, with its capabilities or with why

@@ -52,7 +52,7 @@ pub use engines::newton_euler::{BodyState, LinearSolve, NewtonEuler, NewtonEuler
 pub use engines::rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
 pub use engines::reduced::{Linearization, Reduced, ReducedEquations};
 pub use engines::{
-    Capabilities, Joints, Registration, Setting, Stepping, Unavailable, all_backends,
+    Capabilities, Joints, Registration, Setting, Stepping, Unavailable, all_backends, engine_names,
 };
 pub use model::{BaseAnchor, LimbModel, Link};
 pub use run::{

@@ -10,7 +10,10 @@
 //!   The net opening torque is `τ = r (F_B − F_A)` ([`AntagonistPair`]).
 //!
 //! # Extending
-//! A new muscle model is its file here and its variant of [`MuscleSpec`]: it
+//! A new muscle model is its file in `models/` and, in `models/mod.rs`, its
+//! `mod` line and its variant of [`MuscleSpec`] with the arm of
+//! [`MuscleSpec::build`] that makes it (a scenario then names it in
+//! `[[muscles.joints]]`, docs/scenarios.md). It
 //! implements [`Muscle`] (force, partials, range, passive energy, the force
 //! at rest, its spec). A model with internal state (a series-elastic
 //! muscle's fibre length, say) also implements [`MuscleState`] and returns
@@ -27,18 +30,12 @@
 
 #![warn(missing_docs)]
 
-mod activation;
 pub mod curves;
-mod hill;
+mod models;
 mod pair;
-mod spec;
-mod voigt;
 
-pub use activation::ActivationDynamics;
-pub use hill::{Hill, HillParams};
+pub use models::{ActivationDynamics, Hill, HillParams, MuscleSpec, Voigt, VoigtParams};
 pub use pair::{AntagonistPair, TorquePartials};
-pub use spec::MuscleSpec;
-pub use voigt::{Voigt, VoigtParams};
 
 use std::fmt::Debug;
 

@@ -391,10 +391,7 @@ fn basins<'py>(
 /// The backends this build has, by name.
 #[pyfunction]
 fn backends() -> Vec<&'static str> {
-    trilimb_backends::all_backends()
-        .iter()
-        .map(|b| b.name())
-        .collect()
+    trilimb_backends::engine_names()
 }
 
 /// trilimb: a muscle-driven three-link limb (Heitmann, Ferns & Breakspear

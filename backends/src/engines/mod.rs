@@ -175,6 +175,12 @@ pub fn all_backends() -> Vec<Box<dyn Backend>> {
     REGISTRY.iter().filter_map(|r| (r.build)().ok()).collect()
 }
 
+/// The names of every engine this build and machine have, in [`REGISTRY`]
+/// order.
+pub fn engine_names() -> Vec<&'static str> {
+    engines_with(|_| true)
+}
+
 /// The engines this build has that `pred` accepts, by name.
 fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
     all_backends()

@@ -465,6 +465,94 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
+    /// Fig 4 with its muscles given as specs, in `[[muscles.joints]]`.
+    fn fig4_spec(flexor: &str, extensor: &str, extra: &str) -> String {
+        let fig4 = BUILTIN.iter().find(|(n, _)| *n == "fig4").unwrap().1;
+        let (head, rest) = fig4.split_once("[muscles]").unwrap();
+        let (_, tail) = rest.split_once("[initial]").unwrap();
+        format!(
+            "{head}[muscles]\npair = \"spec\"\nphi = 0.2\n{extra}\n[[muscles.joints]]\nflexor = {flexor}\nextensor = {extensor}\n\n[initial]{tail}"
+        )
+    }
+
+    const FIG4_VOIGT: &str = r#"{ voigt = { fmax = 1, x0 = "pi - 1", xmin = 0, xmax = "2*pi", kl = 4.2865, kpe = 0.1, kv = 2 } }"#;
+
+    #[test]
+    fn muscles_given_as_specs_are_the_table_s_muscles() {
+        let table = Scenario::builtin("fig4").unwrap();
+        let kl = table.model().joints()[0]
+            .flexor()
+            .spec()
+            .unwrap()
+            .fibre()
+            .kl;
+        let voigt = FIG4_VOIGT.replace("4.2865", &format!("{kl:e}"));
+        let spec = Scenario::from_toml(&fig4_spec(&voigt, &voigt, ""), "spec.toml").unwrap();
+        let (a, b) = (&table.model().joints()[0], &spec.model().joints()[0]);
+        assert_eq!(a.flexor().spec(), b.flexor().spec());
+        assert_eq!(a.extensor().spec(), b.extensor().spec());
+        assert_eq!(a.moment_arm(), b.moment_arm());
+        for theta in [1.0, PI, 4.5] {
+            let [ta, tb] = [a, b].map(|p| p.torque(theta, 0.3, [0.5, 0.2], [&[], &[]]));
+            assert_eq!(ta.to_bits(), tb.to_bits());
+        }
+        // Any model: a Hill flexor behind activation dynamics, a Voigt extensor.
+        let hill = r#"{ activation_dynamics = { tau_act = 0.01, tau_deact = 0.04, inner = { hill = { fibre = { fmax = 1, x0 = 2.1, xmin = 0, xmax = 6.2, kl = 4, kpe = 0.1, kv = 2 }, tendon_stiffness = 5, tendon_toe_force = 0.1, fibre_damping = 0.1 } } } }"#;
+        let mixed = Scenario::from_toml(&fig4_spec(hill, &voigt, ""), "spec.toml").unwrap();
+        let j = &mixed.model().joints()[0];
+        assert_eq!(j.flexor().state_dim(), 2);
+        assert_eq!(j.extensor().state_dim(), 0);
+    }
+
+    #[test]
+    fn a_bad_muscle_spec_names_its_field() {
+        let err = |flexor: &str, extra: &str| {
+            Scenario::from_toml(&fig4_spec(flexor, FIG4_VOIGT, extra), "spec.toml")
+                .unwrap_err()
+                .to_string()
+        };
+        let cases = [
+            (
+                FIG4_VOIGT.replace("fmax = 1", "fmax = -1"),
+                "",
+                "muscles.joints[0].flexor: Fmax = -1 is out of range: must be > 0",
+            ),
+            (
+                FIG4_VOIGT.replace("voigt", "tendon"),
+                "",
+                "muscles.joints[0].flexor: not a muscle spec",
+            ),
+            (
+                FIG4_VOIGT.replace("kpe", "kpee"),
+                "",
+                "muscles.joints[0].flexor: not a muscle spec",
+            ),
+            (
+                FIG4_VOIGT.replace("\"pi - 1\"", "\"pi -\""),
+                "",
+                "muscles.joints[0].flexor.voigt.x0",
+            ),
+            (
+                FIG4_VOIGT.to_string(),
+                "kpe = 0.2",
+                "muscles.kpe: pair = \"spec\" gives every muscle parameter",
+            ),
+        ];
+        for (flexor, extra, want) in cases {
+            let e = err(&flexor, extra);
+            assert!(
+                e.contains("spec.toml") && e.contains(want),
+                "{e}\nwants {want}"
+            );
+        }
+        let none =
+            fig4_spec(FIG4_VOIGT, FIG4_VOIGT, "").replace("[[muscles.joints]]", "[muscles.x]");
+        let e = Scenario::from_toml(&none, "spec.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("muscles"), "{e}");
+    }
+
     // with_overrides re-read the file's text and dropped these silently.
     #[test]
     fn overrides_keep_the_method_duration_and_postures_set_before() {

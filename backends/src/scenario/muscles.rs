@@ -4,7 +4,7 @@
 
 use super::error::{Built, FieldError};
 use super::raw::{RawMuscle, RawMuscleModel, RawMuscles, RawPair};
-use super::values::{check, non_negative, per_item, positive};
+use super::values::{check, non_negative, number, per_item, positive};
 use std::f64::consts::PI;
 use std::sync::Arc;
 use toml::Value;
@@ -77,9 +77,117 @@ fn common(
     Ok(c)
 }
 
+/// A muscle's spec and the muscle built from it.
+type SpecAndMuscle = (MuscleSpec, Arc<dyn Muscle>);
+
 impl RawMuscles {
     pub(super) fn build(&self, n: usize, length: &[f64]) -> Built<Vec<AntagonistPair>> {
-        let hill = match self.model {
+        let phi = per_item(self.phi.as_ref(), "muscles.phi", n, 0.2)?;
+        check("muscles.phi", &phi, |p| p > 0.0 && p < PI, "in (0, π) rad")?;
+        let muscles = if self.pair == RawPair::Spec {
+            self.specs_given(n)?
+        } else {
+            self.specs_of_table(n)?
+        };
+        let mut pairs = Vec::with_capacity(n);
+        for (j, [(sa, fa), (sb, fb)]) in muscles.into_iter().enumerate() {
+            let (pa, pb) = (sa.fibre(), sb.fibre());
+            let r = 0.5 * length[j] * phi[j].sin();
+            let pair = AntagonistPair::new(fa, fb, r).map_err(|_| {
+                FieldError::invalid(
+                    "muscles",
+                    format!(
+                        "joint {}: the flexor's range ({:.4}, {:.4}) and the extensor's range reflected to joint angles ({:.4}, {:.4}) do not overlap",
+                        j + 1,
+                        pa.xmin,
+                        pa.xmax,
+                        2.0 * PI - pb.xmax,
+                        2.0 * PI - pb.xmin
+                    ),
+                )
+            })?;
+            pairs.push(pair);
+        }
+        Ok(pairs)
+    }
+
+    /// `pair = "spec"`: each joint's flexor and extensor from
+    /// `[[muscles.joints]]`, any model `MuscleSpec` has; of the table's
+    /// other fields only `phi` applies.
+    fn specs_given(&self, n: usize) -> Built<Vec<[SpecAndMuscle; 2]>> {
+        let given = [
+            ("model", self.model.is_some()),
+            ("Fmax", self.fmax.is_some()),
+            ("kpe", self.kpe.is_some()),
+            ("kv", self.kv.is_some()),
+            ("kl", self.kl.is_some()),
+            ("theta0", self.theta0.is_some()),
+            ("theta_min", self.theta_min.is_some()),
+            ("theta_max", self.theta_max.is_some()),
+            ("kT", self.k_t.is_some()),
+            ("tendon_toe", self.tendon_toe.is_some()),
+            ("beta", self.beta.is_some()),
+            ("tau_act", self.tau_act.is_some()),
+            ("tau_deact", self.tau_deact.is_some()),
+            ("A", self.a.is_some()),
+            ("B", self.b.is_some()),
+        ];
+        if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
+            return Err(FieldError::invalid(
+                format!("muscles.{name}"),
+                "pair = \"spec\" gives every muscle parameter in [[muscles.joints]]; of the [muscles] table only phi applies",
+            ));
+        }
+        let joints = self.joints.as_deref().unwrap_or_default();
+        if joints.len() != n {
+            return Err(FieldError::invalid(
+                "muscles.joints",
+                format!(
+                    "pair = \"spec\" needs one [[muscles.joints]] per joint: {n}, found {}",
+                    joints.len()
+                ),
+            ));
+        }
+        let one = |v: &Value, field: String| -> Built<SpecAndMuscle> {
+            let spec: MuscleSpec =
+                numbers(v, &field)?
+                    .try_into()
+                    .map_err(|e: toml::de::Error| {
+                        FieldError::invalid(
+                            field.clone(),
+                            format!(
+                                "not a muscle spec ({}): a table named by its model",
+                                e.message().trim()
+                            ),
+                        )
+                    })?;
+            let m = spec
+                .build()
+                .map_err(|e| FieldError::invalid(field, e.to_string()))?;
+            Ok((spec, m))
+        };
+        joints
+            .iter()
+            .enumerate()
+            .map(|(j, m)| {
+                Ok([
+                    one(&m.flexor, format!("muscles.joints[{j}].flexor"))?,
+                    one(&m.extensor, format!("muscles.joints[{j}].extensor"))?,
+                ])
+            })
+            .collect()
+    }
+
+    /// `pair = "identical"` or `"per_muscle"`: the flat table, one model for
+    /// every muscle.
+    fn specs_of_table(&self, n: usize) -> Built<Vec<[SpecAndMuscle; 2]>> {
+        if self.joints.is_some() {
+            return Err(FieldError::invalid(
+                "muscles.joints",
+                "[[muscles.joints]] belongs to pair = \"spec\"",
+            ));
+        }
+        let hill = match self.model.unwrap_or_default() {
             RawMuscleModel::Voigt => {
                 for (v, name) in [
                     (&self.k_t, "kT"),
@@ -152,8 +260,6 @@ impl RawMuscles {
                 ));
             }
         };
-        let phi = per_item(self.phi.as_ref(), "muscles.phi", n, 0.2)?;
-        check("muscles.phi", &phi, |p| p > 0.0 && p < PI, "in (0, π) rad")?;
         let shared = common(
             "muscles.",
             n,
@@ -200,7 +306,7 @@ impl RawMuscles {
                 }
                 ["muscles.", "muscles."]
             }
-            RawPair::PerMuscle => {
+            RawPair::PerMuscle | RawPair::Spec => {
                 if self.theta0.is_some() || self.theta_min.is_some() || self.theta_max.is_some() {
                     return Err(FieldError::invalid(
                         "muscles",
@@ -236,7 +342,7 @@ impl RawMuscles {
                 ["muscles.A.", "muscles.B."]
             }
         };
-        let mut pairs = Vec::with_capacity(n);
+        let mut muscles = Vec::with_capacity(n);
         for (j, [pa, pb]) in params.into_iter().enumerate() {
             let field = |m: usize, name: &str| {
                 let name = match (self.pair, name) {
@@ -256,7 +362,7 @@ impl RawMuscles {
             // set them; then the whole muscle from its spec.
             Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
             Voigt::new(pb).map_err(|e| describe(&e, &field(1, name_of(&e))))?;
-            let muscle = |fibre: VoigtParams| -> Built<Arc<dyn Muscle>> {
+            let muscle = |fibre: VoigtParams| -> Built<SpecAndMuscle> {
                 let base = match &hill {
                     None => MuscleSpec::Voigt(fibre),
                     Some((k, toe, beta)) => MuscleSpec::Hill(HillParams {
@@ -274,27 +380,27 @@ impl RawMuscles {
                         inner: Box::new(base),
                     },
                 };
-                spec.build().map_err(|e| in_muscles(&e))
+                let m = spec.build().map_err(|e| in_muscles(&e))?;
+                Ok((spec, m))
             };
-            let (fa, fb) = (muscle(pa)?, muscle(pb)?);
-            let r = 0.5 * length[j] * phi[j].sin();
-            let pair = AntagonistPair::new(fa, fb, r).map_err(|_| {
-                FieldError::invalid(
-                    "muscles",
-                    format!(
-                        "joint {}: the flexor's range ({:.4}, {:.4}) and the extensor's range reflected to joint angles ({:.4}, {:.4}) do not overlap",
-                        j + 1,
-                        pa.xmin,
-                        pa.xmax,
-                        2.0 * PI - pb.xmax,
-                        2.0 * PI - pb.xmin
-                    ),
-                )
-            })?;
-            pairs.push(pair);
+            muscles.push([muscle(pa)?, muscle(pb)?]);
         }
-        Ok(pairs)
+        Ok(muscles)
     }
+}
+
+/// `v` with every leaf a number: a number or an expression string is
+/// evaluated (`x0 = "pi - 1"`), tables are walked, anything else is refused
+/// under its field.
+fn numbers(v: &Value, field: &str) -> Built<Value> {
+    Ok(match v {
+        Value::Table(t) => Value::Table(
+            t.iter()
+                .map(|(k, v)| Ok((k.clone(), numbers(v, &format!("{field}.{k}"))?)))
+                .collect::<Built<_>>()?,
+        ),
+        v => Value::Float(number(v, field)?),
+    })
 }
 
 fn name_of(e: &MuscleError) -> &'static str {

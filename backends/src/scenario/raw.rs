@@ -88,13 +88,15 @@ pub(super) enum RawPair {
     Identical,
     /// Given per muscle, each in its own coordinate.
     PerMuscle,
+    /// Each joint's two muscles given as muscle specs, any model, in
+    /// `[[muscles.joints]]`.
+    Spec,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawMuscles {
-    #[serde(default)]
-    pub(super) model: RawMuscleModel,
+    pub(super) model: Option<RawMuscleModel>,
     pub(super) pair: RawPair,
     pub(super) phi: Option<Value>,
     #[serde(rename = "Fmax")]
@@ -119,6 +121,17 @@ pub(super) struct RawMuscles {
     pub(super) a: Option<RawMuscle>,
     #[serde(rename = "B")]
     pub(super) b: Option<RawMuscle>,
+    /// `pair = "spec"` only: each joint's two muscles as specs.
+    pub(super) joints: Option<Vec<RawJointMuscles>>,
+}
+
+/// One joint's muscles as `trilimb_muscles::MuscleSpec`s, in their own
+/// coordinates (flexor x = θ, extensor x = 2π − θ).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawJointMuscles {
+    pub(super) flexor: Value,
+    pub(super) extensor: Value,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -89,9 +89,9 @@ pub fn info(sc: &Scenario) -> ScenarioInfo {
             .collect(),
         initial_deg: crate::degrees(&sc.initial_states()[0].theta),
         parameters: parameters(sc),
-        backends: trilimb_backends::all_backends()
-            .iter()
-            .map(|b| b.name().to_string())
+        backends: trilimb_backends::engine_names()
+            .into_iter()
+            .map(String::from)
             .collect(),
     }
 }

@@ -10,7 +10,7 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
     let mut panels = Vec::new();
     let floor = 1e-12;
     for r in reference {
-        let series = backends()[1..]
+        let series = engine_names()[1..]
             .iter()
             .filter_map(|b| {
                 let mine = condition(c.results_of(b)?, &r.condition)?;
@@ -97,7 +97,7 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
     let mut summary = String::from(
         "The same scenario on every backend, each measured against reduced coordinates (the reference: exact joints, adaptive Dormand–Prince at rtol 1e-6). Largest joint-angle difference over time and in the final posture, over all conditions:",
     );
-    for b in &backends()[1..] {
+    for b in &engine_names()[1..] {
         if let (Some(m), Some(fin)) = (worst(b, |r| r.max_dev), worst(b, |r| r.final_dev)) {
             summary.push_str(&format!(" {b} {m:.2e}° and {fin:.2e}°;"));
         }

@@ -16,7 +16,7 @@ pub(crate) fn cost(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         ("exp2", &runs.exp2_cmp, &runs.exp2),
         ("drift", &runs.drift_cmp, &runs.drift),
     ] {
-        for b in backends()
+        for b in engine_names()
             .iter()
             .chain(DRIFT_VARIANTS.iter().skip(1).take(1))
         {

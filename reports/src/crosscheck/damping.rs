@@ -9,7 +9,7 @@ pub(crate) fn damping(_ctx: &Context, runs: &Runs) -> Result<Section, ReportErro
     let eq = ReducedEquations::new(sc.model());
     let mut rows = Vec::new();
     let mut out = Vec::new();
-    let names = backends();
+    let names = engine_names();
     let mut rates: Vec<Vec<Option<f64>>> = vec![Vec::new(); names.len()];
     for r in c.reference_results() {
         let act = sc.condition(&r.condition)?.schedule.at(0.0);

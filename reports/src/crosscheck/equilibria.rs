@@ -9,7 +9,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
     let sc = &runs.exp2;
     let mut rows = Vec::new();
     let mut out = Vec::new();
-    for b in backends() {
+    for b in engine_names() {
         let Some(rs) = c.results_of(b) else { continue };
         for r in rs {
             let unfinished = r.statuses.iter().filter(|s| !s.is_finished()).count();

@@ -15,8 +15,8 @@ use trilimb_analysis::equilibria::{SearchSettings, equilibrium_at, limb_equilibr
 use trilimb_analysis::statics::{
     Aim, MapCell, StaticsSettings, StaticsSolver, StaticsStatus, posture_map, verify,
 };
-use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{REFERENCE, engine_names};
 use trilimb_backends::{ReducedEquations, Trajectory};
 
 mod agreement;
@@ -34,15 +34,6 @@ pub(crate) use damping::damping;
 pub(crate) use drift::drift;
 pub(crate) use equilibria::equilibria;
 pub(crate) use statics::statics;
-
-/// Every engine this build has, at its defaults, the reference first (the
-/// registry's order).
-fn backends() -> Vec<&'static str> {
-    trilimb_backends::all_backends()
-        .iter()
-        .map(|b| b.name())
-        .collect()
-}
 
 /// Exp 2 on other methods than the backends' defaults (graded in the
 /// conformance section).
@@ -107,7 +98,7 @@ impl Runs {
         // The engines at their defaults, and the implicit methods beside
         // the default, so that the conformance grades cover them on Exp 2's
         // postures too.
-        let specs: Vec<String> = backends()[1..]
+        let specs: Vec<String> = engine_names()[1..]
             .iter()
             .chain(&EXP2_METHOD_VARIANTS)
             .map(|s| s.to_string())

@@ -1,9 +1,19 @@
-//! [`MuscleSpec`]: a muscle as data, its model and parameters, serialisable,
-//! so that whatever cannot call Rust (an engine behind a Python process, a
-//! results file) can rebuild the muscle, and the scenario loader builds every
-//! muscle through one function.
+//! The muscle models, one file each, and their registry [`MuscleSpec`]: a
+//! muscle as data, its model and parameters, serialisable, so that whatever
+//! cannot call Rust (an engine behind a Python process, a results file) can
+//! rebuild the muscle, and the scenario loader builds every muscle through
+//! one function. A new model is its file here, its `mod` line, its variant
+//! and its arm of [`MuscleSpec::build`].
 
-use crate::{ActivationDynamics, Hill, HillParams, Muscle, MuscleError, Voigt, VoigtParams};
+mod activation;
+mod hill;
+mod voigt;
+
+pub use activation::ActivationDynamics;
+pub use hill::{Hill, HillParams};
+pub use voigt::{Voigt, VoigtParams};
+
+use crate::{Muscle, MuscleError};
 use std::sync::Arc;
 
 /// A muscle model and its parameters (docs/model.md §1). Serialised with
