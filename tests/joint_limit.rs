@@ -110,3 +110,49 @@ fn a_muscle_force_that_turns_singular_mid_run_is_a_joint_limit_not_a_nan() {
         );
     }
 }
+
+/// The limit is an event located on the continuous output: at rtol 1e-6
+/// (atol 1e-14) the crossing time agrees with a run at rtol 1e-12 to what
+/// the solution itself is worth (measured: 8e-9 s on `reduced`, 9e-8 s on
+/// `newton-euler`; ending in step-size underflow, as the driver used to,
+/// was 8e-7 s off on `reduced`), and the run ends on the range's edge.
+#[test]
+fn a_joint_limit_is_located_on_the_continuous_output() {
+    let at = |rtol: f64, backend: &dyn trilimb_backends::Backend| {
+        let text = common::PULLED_THROUGH.replace(
+            "[simulation]",
+            &format!("[simulation]\nrtol = {rtol:e}\natol = 1e-14"),
+        );
+        let sc = Scenario::from_toml(&text, "limit.toml").unwrap();
+        let t = backend
+            .simulate(sc.model(), &sc.run("flex").unwrap())
+            .unwrap();
+        let RunStatus::JointLimit { t: at, joint: 0 } = t.status else {
+            panic!(
+                "{}: expected joint 1's limit, got {}",
+                backend.name(),
+                t.status
+            );
+        };
+        (at, t.final_state.theta[0], t.cost.rhs_evals)
+    };
+    let lo = 0.3 * std::f64::consts::PI;
+    let engines = common::backends();
+    assert!(!engines.is_empty());
+    let reference = at(1e-12, engines[0].as_ref()).0;
+    for b in &engines {
+        let (t, theta, rhs) = at(1e-6, b.as_ref());
+        eprintln!(
+            "{}: limit at {t:.12} s, {:.1e} s from the reference, θ − lo = {:.1e} rad, {rhs} rhs",
+            b.name(),
+            t - reference,
+            theta - lo
+        );
+        assert!(
+            (t - reference).abs() < 2e-7,
+            "{}: {t} vs {reference}",
+            b.name()
+        );
+        assert!(theta > lo && theta - lo < 1e-9, "{}: θ = {theta}", b.name());
+    }
+}

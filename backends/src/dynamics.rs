@@ -47,7 +47,10 @@ impl<'m> MuscleDrive<'m> {
     }
 
     /// Opening torque of every joint into `tau`, and the muscles' state rates
-    /// into `state_rate`. `Err(j)` if joint `j` is outside its range.
+    /// into `state_rate`. `Err(j)` if joint `j` (the first) is outside its
+    /// range; the torques are computed all the same, by the muscles'
+    /// formulas continued beyond their range (finite or not), so that an
+    /// integrator can step across a limit and locate it on its dense output.
     #[inline]
     pub(crate) fn torques(
         &self,
@@ -58,9 +61,10 @@ impl<'m> MuscleDrive<'m> {
         tau: &mut [f64],
         state_rate: &mut [f64],
     ) -> Result<(), usize> {
+        let mut outside = None;
         for (j, pair) in self.model.joints().iter().enumerate() {
-            if !pair.admits(theta[j]) {
-                return Err(j);
+            if outside.is_none() && !pair.admits(theta[j]) {
+                outside = Some(j);
             }
             let s = self.slices(j, states);
             tau[j] = pair.torque(theta[j], omega[j], act[j], s);
@@ -68,7 +72,7 @@ impl<'m> MuscleDrive<'m> {
         if self.n_states > 0 {
             self.state_rates(theta, omega, act, states, state_rate);
         }
-        Ok(())
+        outside.map_or(Ok(()), Err)
     }
 
     fn state_rates(

@@ -5,6 +5,15 @@
 //! [`RunStatus`] values. A run with a [`SettleStop`](crate::SettleStop)
 //! ends after the first accepted step inside a capture region.
 //!
+//! A joint limit is an event: the equations are continued beyond the
+//! muscles' range, and when an accepted step ends outside it the crossing
+//! is located on the step's continuous output by bisection, to
+//! [`LIMIT_TIME_TOL`]; the run ends there, on its last state inside the
+//! range, with [`RunStatus::JointLimit`]. Where the continued equations are
+//! not finite (a singular passive force) the step is rejected and shrunk
+//! instead, and a limit reached that way ends in step-size underflow at the
+//! limit, reported the same.
+//!
 //! The methods ([`Method`]) sit behind one small trait, [`Stepper`]: take an
 //! accepted step, report where it ended, interpolate inside it. Each method
 //! is its own file: [`dopri5`] (written here, allocation-free), [`rosenbrock`]
@@ -31,7 +40,8 @@ pub(crate) trait Ode {
     /// Length of the state vector.
     fn dim(&self) -> usize;
     /// `dy = f(t, y)` under activations `act`; `Err(j)` if joint `j` is
-    /// outside its range (then `dy` is unspecified).
+    /// outside its range (then `dy` is the equations continued beyond it,
+    /// possibly not finite).
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize>;
     /// The Jacobian `∂f/∂y` at `y`, column-major into `jac` (`dim²` values),
     /// if the backend has it in closed form; [`ClosedForm::Unavailable`] to
@@ -54,6 +64,61 @@ pub(crate) trait Observe {
     /// The joint-coordinate state `x = [θ, ω, s]` of `y`, into `x`
     /// (`2n + S` values). Allocates nothing.
     fn joint_state(&self, y: &[f64], x: &mut [f64]);
+    /// The open range `(lo, hi)` (rad) of joint `j`'s angle, where its
+    /// muscles are defined.
+    fn joint_range(&self, j: usize) -> (f64, f64);
+}
+
+/// How closely a joint limit's crossing time is located (s, relative to
+/// `max(1, t)`): far below what the continuous output resolves.
+pub const LIMIT_TIME_TOL: f64 = 1e-12;
+
+/// The joint state's distance inside the joints' ranges (rad, `> 0` inside)
+/// and the joint nearest its limit.
+fn range_margin<D: Observe>(dynamics: &D, n: usize, x: &[f64]) -> (f64, usize) {
+    (0..n)
+        .map(|j| {
+            let (lo, hi) = dynamics.joint_range(j);
+            ((x[j] - lo).min(hi - x[j]), j)
+        })
+        .fold(
+            (f64::INFINITY, 0),
+            |best, m| if m.0 < best.0 { m } else { best },
+        )
+}
+
+/// The first time in the accepted step `[t0, t1]` at which a joint leaves
+/// its range, given that it is outside at `t1` and inside at `t0`: the
+/// bisection of the continuous output to [`LIMIT_TIME_TOL`]. Returns the
+/// bracket's inside end, its state in `y`, and the joint.
+fn locate_limit<D: Observe>(
+    dynamics: &D,
+    n: usize,
+    stepper: &dyn Stepper,
+    (mut a, mut b): (f64, f64),
+    y: &mut [f64],
+    x: &mut [f64],
+) -> (f64, usize) {
+    dynamics.joint_state(stepper.y(), x);
+    let mut joint = range_margin(dynamics, n, x).1;
+    let tol = LIMIT_TIME_TOL * b.abs().max(1.0);
+    while b - a > tol {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        stepper.interpolate(m, y);
+        dynamics.joint_state(y, x);
+        let (margin, j) = range_margin(dynamics, n, x);
+        if margin > 0.0 {
+            a = m;
+        } else {
+            b = m;
+            joint = j;
+        }
+    }
+    stepper.interpolate(a, y);
+    (a, joint)
 }
 
 /// What [`Ode::jacobian`] gave.
@@ -94,17 +159,20 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
         self.dynamics.dim()
     }
 
-    /// `dy = f(t, y)`. Outside a joint's range `dy` is NaN: every method
-    /// rejects such a step and shrinks it, so no accepted state ever leaves
-    /// the range, and a limit the true solution reaches ends in step-size
-    /// underflow there, reported as [`RunStatus::JointLimit`].
+    /// `dy = f(t, y)`. Outside a joint's range `dy` is the equations
+    /// continued beyond it, so a step can cross the limit and the driver
+    /// locate it; where they are not finite `dy` is NaN, every method
+    /// rejects the step and shrinks it, and a limit reached that way ends in
+    /// step-size underflow there, reported as [`RunStatus::JointLimit`].
     pub(crate) fn eval(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         self.evals.set(self.evals.get() + 1);
         let mut act = self.act.borrow_mut();
         self.segment.at(t, &mut act);
         if let Err(j) = self.dynamics.rhs(&act, y, dy) {
             self.limit.set(Some(j));
-            dy.fill(f64::NAN);
+            if !dy.iter().all(|d| d.is_finite()) {
+                dy.fill(f64::NAN);
+            }
         }
     }
 
@@ -243,10 +311,8 @@ pub(crate) fn integrate<D: Ode + Observe>(
     let mut y = y0;
     let mut scratch = vec![0.0; y.len()];
     let mut start_state = vec![0.0; y.len()];
-    let mut joint = match run.stop {
-        Some(_) => vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()],
-        None => Vec::new(),
-    };
+    let mut joint = vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()];
+    let mut at_limit = vec![0.0; y.len()];
     let mut next = 0; // index of the next sample to take
 
     sample(&mut rec, 0.0, &y, n_samples == 1);
@@ -268,12 +334,27 @@ pub(crate) fn integrate<D: Ode + Observe>(
             &start_state,
             &run.solver,
             |stepper| {
+                let mut limit = None;
                 let outcome = loop {
+                    let t_start = t_reached;
                     match stepper.step() {
                         Err(failure) => break Err(failure),
                         Ok(end) => {
+                            let mut t = stepper.t();
                             rhs.limit.set(None);
-                            let t = stepper.t();
+                            dynamics.joint_state(stepper.y(), &mut joint);
+                            if range_margin(dynamics, dynamics.n(), &joint).0 <= 0.0 {
+                                let (t_limit, j) = locate_limit(
+                                    dynamics,
+                                    dynamics.n(),
+                                    stepper,
+                                    (t_start, t),
+                                    &mut at_limit,
+                                    &mut joint,
+                                );
+                                limit = Some(j);
+                                t = t_limit;
+                            }
                             t_reached = t;
                             // Samples inside this step; the one at its end
                             // is the accepted state itself.
@@ -283,14 +364,20 @@ pub(crate) fn integrate<D: Ode + Observe>(
                                 if ts > t + tol {
                                     break;
                                 }
-                                let last = next + 1 == n_samples;
-                                if ts >= t - tol {
+                                let last = next + 1 == n_samples && limit.is_none();
+                                if limit.is_some() && ts >= t {
+                                    break;
+                                }
+                                if ts >= t - tol && limit.is_none() {
                                     sample(&mut rec, ts, stepper.y(), last);
                                 } else {
                                     stepper.interpolate(ts, &mut scratch);
                                     sample(&mut rec, ts, &scratch, last);
                                 }
                                 next += 1;
+                            }
+                            if let Some(joint) = limit {
+                                break Ok(Some(RunStatus::JointLimit { t, joint }));
                             }
                             if let Some(stop) = run.stop.as_deref() {
                                 dynamics.joint_state(stepper.y(), &mut joint);
@@ -308,7 +395,11 @@ pub(crate) fn integrate<D: Ode + Observe>(
                 cost.steps += stats.steps;
                 cost.rejected += stats.rejected;
                 cost.jacobians += stats.jacobians;
-                y.copy_from_slice(stepper.y());
+                y.copy_from_slice(if limit.is_some() {
+                    &at_limit
+                } else {
+                    stepper.y()
+                });
                 outcome
             },
         )
@@ -532,6 +623,10 @@ impl Observe for TestOde {
         LimbState::at_rest(vec![y[0]])
     }
     fn joint_state(&self, y: &[f64], x: &mut [f64]) {
-        x.copy_from_slice(y);
+        let k = x.len().min(y.len());
+        x[..k].copy_from_slice(&y[..k]);
+    }
+    fn joint_range(&self, _: usize) -> (f64, f64) {
+        (f64::NEG_INFINITY, f64::INFINITY)
     }
 }

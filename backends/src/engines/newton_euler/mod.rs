@@ -248,7 +248,8 @@ impl<'m> NewtonEulerEquations<'m> {
 
     /// `dy = dy/dt` at state `y` under activations `[a_A, a_B]` per joint.
     /// Allocates nothing with [`LinearSolve::BlockSchur`]. `Err(j)` if joint
-    /// `j` is outside its muscles' range.
+    /// `j` is outside its muscles' range (then `dy` is the equations
+    /// continued beyond it, possibly not finite).
     pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         Ode::rhs(self, act, y, dy)
     }
@@ -419,8 +420,9 @@ impl Ode for NewtonEulerEquations<'_> {
 
         self.levers(psi, &mut s.rp, &mut s.rq);
         Self::joint_coordinates(psi, w, &mut s.theta, &mut s.omega);
-        self.drive
-            .torques(&s.theta, &s.omega, act, states, &mut s.tau[..n], dstates)?;
+        let range = self
+            .drive
+            .torques(&s.theta, &s.omega, act, states, &mut s.tau[..n], dstates);
         s.tau[n] = 0.0;
 
         let g = Vector2::from(self.model.gravity());
@@ -461,7 +463,7 @@ impl Ode for NewtonEulerEquations<'_> {
             let torque = perp(&s.rp[i]).dot(&s.force[i]) - perp(&s.rq[i]).dot(&s.force[i + 1]);
             dvel[2 * n + i] = s.alpha0[i] + torque / self.inertia[i];
         }
-        Ok(())
+        range
     }
 }
 
@@ -509,5 +511,9 @@ impl Observe for NewtonEulerEquations<'_> {
         let (omega, states) = rest.split_at_mut(n);
         Self::joint_coordinates(&y[2 * n..3 * n], &y[5 * n..6 * n], theta, omega);
         states.copy_from_slice(&y[6 * n..]);
+    }
+
+    fn joint_range(&self, j: usize) -> (f64, f64) {
+        self.model.joints()[j].joint_range()
     }
 }

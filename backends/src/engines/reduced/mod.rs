@@ -180,7 +180,8 @@ impl<'m> ReducedEquations<'m> {
 
     /// `dy = dy/dt` at state `y` under activations `[a_A, a_B]` per joint.
     /// Allocates nothing. `Err(j)` if joint `j` is outside its muscles'
-    /// range (then `dy` is unspecified).
+    /// range (then `dy` is the equations continued beyond it, possibly not
+    /// finite).
     pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         Ode::rhs(self, act, y, dy)
     }
@@ -241,8 +242,9 @@ impl Ode for ReducedEquations<'_> {
         let s = &mut *guard;
         let (dtheta, drest) = dy.split_at_mut(n);
         let (domega, dstates) = drest.split_at_mut(n);
-        self.drive
-            .torques(theta, omega, act, states, &mut s.tau[..n], dstates)?;
+        let range = self
+            .drive
+            .torques(theta, omega, act, states, &mut s.tau[..n], dstates);
         s.tau[n] = 0.0;
 
         let mut psi = BASE_ORIENTATION;
@@ -282,7 +284,7 @@ impl Ode for ReducedEquations<'_> {
             *d = psi_ddot - prev;
             prev = psi_ddot;
         }
-        Ok(())
+        range
     }
 }
 
@@ -337,5 +339,9 @@ impl Observe for ReducedEquations<'_> {
 
     fn joint_state(&self, y: &[f64], x: &mut [f64]) {
         x.copy_from_slice(y);
+    }
+
+    fn joint_range(&self, j: usize) -> (f64, f64) {
+        self.model.joints()[j].joint_range()
     }
 }
