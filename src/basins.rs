@@ -91,12 +91,7 @@ pub fn basins(o: &Args) -> Result<()> {
     let sc = crate::stamp::load(&o.scenario)?;
     let options = o.options();
     if let Some(out) = &o.out {
-        let shard = o
-            .shard
-            .as_deref()
-            .map(crate::shard::parse_shard)
-            .transpose()?;
-        return crate::basins_file::write(&sc, &options, shard, out);
+        return crate::sweep::basins(&sc, &options, o.shard.as_deref(), out);
     }
     let bar = progress(
         o.grid.saturating_mul(o.grid).saturating_add(o.samples) as u64,

@@ -7,7 +7,6 @@
 
 mod analyze;
 mod basins;
-mod basins_file;
 mod bench;
 mod compare;
 mod linearize;
@@ -17,7 +16,6 @@ mod precision;
 mod progress;
 mod report;
 mod serve;
-mod shard;
 mod stamp;
 mod statics;
 mod sweep;

@@ -5,7 +5,6 @@
 use serde_json::Value;
 use std::sync::Mutex;
 use trilimb_backends::scenario::Scenario;
-pub use trilimb_commands::stamp::content_hash;
 
 /// The scenarios this process loaded, in load order.
 static SCENARIOS: Mutex<Vec<Value>> = Mutex::new(Vec::new());

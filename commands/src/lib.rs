@@ -21,15 +21,19 @@
 #![warn(missing_docs)]
 
 pub mod basins;
+pub mod basins_file;
 pub mod compare;
 pub mod continuation;
 pub mod equilibria;
 pub mod explore;
 pub mod linearize;
+pub mod merge;
 mod parse;
+pub mod shard;
 pub mod simulate;
 pub mod stamp;
 pub mod statics;
+pub mod sweep;
 
 pub use parse::{backend_option, degrees, parse_degrees, parse_method, read_text};
 

@@ -388,6 +388,63 @@ fn basins<'py>(
     record_dict(py, &rec, stamp(command, &[&sc]))
 }
 
+/// Run a parameter sweep, or one shard of it (`trilimb sweep`).
+///
+/// params: the grid's axes, each as `--param` takes it,
+/// "FIELD=LO:HI:COUNT" or "FIELD=VALUE" (the last varies fastest). shard:
+/// "K/N" runs only jobs K−1, K−1+N, …. method overrides the scenario's.
+/// Returns the file `trilimb sweep --out` writes, as a dict: its records in
+/// job order and, unsharded, the distinct postures per point; `merge`
+/// combines shards. The file holds nothing that varies from run to run, so
+/// it has no stamp.
+#[pyfunction]
+#[pyo3(signature = (scenario, params, backend = trilimb_backends::REFERENCE, shard = None, method = None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    params: Vec<String>,
+    backend: &str,
+    shard: Option<&str>,
+    method: Option<&str>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (mut sc, _) = PyScenario::resolve(scenario)?;
+    if let Some(m) = method {
+        sc = sc.with_method(parse_method(m).map_err(command_error)?);
+    }
+    let params = params
+        .iter()
+        .map(|p| trilimb_commands::sweep::parse_param(p))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(command_error)?;
+    let shard = shard
+        .map(trilimb_commands::shard::parse_shard)
+        .transpose()
+        .map_err(command_error)?;
+    let file = py
+        .detach(|| trilimb_commands::sweep::run(&sc, backend, params, shard, &no_progress))
+        .map_err(command_error)?;
+    file_dict(py, &file)
+}
+
+/// Merge the shard files of one sweep or one basin estimate (`trilimb
+/// merge`): paths in, the merged file as a dict (what the unsharded command
+/// writes). Refuses files edited since they were written, shards of
+/// different runs, and a missing or repeated shard, naming it.
+#[pyfunction]
+fn merge<'py>(py: Python<'py>, files: Vec<std::path::PathBuf>) -> PyResult<Bound<'py, PyAny>> {
+    let merged = py
+        .detach(|| trilimb_commands::merge::merge(&files))
+        .map_err(command_error)?;
+    file_dict(py, &merged)
+}
+
+/// A sharded file's contents as Python values.
+fn file_dict<'py>(py: Python<'py>, file: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
+    let v = serde_json::to_value(file)
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    convert::to_py(py, &v)
+}
+
 /// The backends this build has, by name.
 #[pyfunction]
 fn backends() -> Vec<&'static str> {
@@ -415,5 +472,7 @@ fn _trilimb(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(statics, m)?)?;
     m.add_function(wrap_pyfunction!(statics_map, m)?)?;
     m.add_function(wrap_pyfunction!(basins, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     Ok(())
 }

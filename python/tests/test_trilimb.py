@@ -292,10 +292,37 @@ def test_a_scenario_file_and_overrides_run_like_the_cli(tmp_path):
     assert r["equilibria"][0]["angles_deg"] != base["equilibria"][0]["angles_deg"]
 
 
+def test_sweep_and_merge_write_what_the_cli_writes(tmp_path):
+    params = ["muscles.kpe=0.1:0.2:2"]
+    whole = trilimb.sweep("fig4", params)
+    assert whole["jobs_total"] == 4 and len(whole["records"]) == 4
+    assert whole["summary"] and whole["shard"] is None
+    cli = tmp_path / "cli.json"
+    subprocess.run(
+        [str(CLI), "sweep", "fig4", "--param", params[0], "--out", str(cli)],
+        capture_output=True, check=True,
+    )
+    assert whole == json.loads(cli.read_text())
+    # Two shards from Python, merged by Python: the whole sweep again.
+    paths = []
+    for k in (1, 2):
+        shard = trilimb.sweep("fig4", params, shard=f"{k}/2")
+        assert shard["shard"] == {"index": k, "count": 2} and shard["summary"] is None
+        path = tmp_path / f"shard-{k}.json"
+        path.write_text(json.dumps(shard))
+        paths.append(path)
+    assert trilimb.merge(paths) == whole
+    with pytest.raises(ValueError, match="shard 2 of 2 missing"):
+        trilimb.merge(paths[:1])
+    with pytest.raises(ValueError, match="--param"):
+        trilimb.sweep("fig4", ["muscles.kpe=0.1:0.2"])
+
+
 def test_help_and_docstrings_are_there():
     for f in [
         trilimb.simulate, trilimb.compare, trilimb.equilibria, trilimb.continuation,
         trilimb.linearize, trilimb.statics, trilimb.statics_map, trilimb.basins,
+        trilimb.sweep, trilimb.merge,
         trilimb.scenario, trilimb.scenarios, trilimb.backends,
     ]:
         assert f.__doc__ and len(f.__doc__) > 20, f.__name__

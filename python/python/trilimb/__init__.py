@@ -29,11 +29,13 @@ from ._trilimb import (
     continuation,
     equilibria,
     linearize,
+    merge,
     scenario,
     scenarios,
     simulate,
     statics,
     statics_map,
+    sweep,
 )
 
 __all__ = [
@@ -47,9 +49,11 @@ __all__ = [
     "continuation",
     "equilibria",
     "linearize",
+    "merge",
     "scenario",
     "scenarios",
     "simulate",
     "statics",
     "statics_map",
+    "sweep",
 ]

@@ -159,3 +159,16 @@ def basins(
     full_runs: bool = False,
 ) -> Record:
     """Basins of attraction: a slice and Monte-Carlo shares (``trilimb basins``)."""
+
+def sweep(
+    scenario: ScenarioLike,
+    params: Sequence[str],
+    backend: str = ...,
+    shard: Optional[str] = None,
+    method: Optional[str] = None,
+) -> Record:
+    """A parameter sweep or one shard of it: the file ``trilimb sweep --out`` writes
+    (``backend`` defaults to the reference engine, as on the CLI)."""
+
+def merge(files: Sequence[Union[str, PathLike[str]]]) -> Record:
+    """Shard files merged: the file the unsharded ``sweep`` or ``basins --out`` writes."""

@@ -10,16 +10,14 @@
 //! unsharded `--out` run writes. A file holds nothing that varies from run
 //! to run (no wall times).
 
-use crate::InputError;
-use crate::progress::progress;
+use crate::basins::BasinsOptions;
 use crate::shard::{Shard, ShardFile, checksum, hash_of, read_one_run};
-use anyhow::Result;
+use crate::{CommandError, Progress, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::Path;
 use trilimb_analysis::basins::shares_from_counts;
 use trilimb_backends::scenario::Scenario;
-use trilimb_commands::basins::BasinsOptions;
 
 /// The file format's name and version.
 pub const FORMAT: &str = "trilimb-basins-1";
@@ -28,9 +26,13 @@ pub const FORMAT: &str = "trilimb-basins-1";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShareLine {
+    /// The outcome's label (`E1`, …, `joint_limit`).
     pub outcome: String,
+    /// Samples with this outcome.
     pub count: usize,
+    /// Their share of all the samples.
     pub share: f64,
+    /// Its Wilson 95 % interval.
     pub ci95: [f64; 2],
 }
 
@@ -39,14 +41,16 @@ pub struct ShareLine {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BasinsFile {
+    /// [`FORMAT`].
     pub format: String,
     /// What was estimated: `basins --json`'s record without its slice and
     /// estimate (scenario, condition, backend, activations, settings,
     /// labels, attractors, unstable equilibria), with the scenario's
     /// content hash, the sample count and the seed.
     pub definition: Value,
-    /// FNV-1a 64 of `definition` (see `crate::shard`).
+    /// FNV-1a 64 of `definition` (see [`crate::shard`]).
     pub definition_hash: String,
+    /// The shard this file holds; `None`: all of the samples.
     pub shard: Option<Shard>,
     /// This file's samples per outcome, in `definition.labels` order.
     pub counts: Vec<usize>,
@@ -109,34 +113,36 @@ fn shares(counts: &[usize], samples: usize) -> Vec<ShareLine> {
         .collect()
 }
 
-/// `trilimb basins … --out FILE [--shard K/N]`.
-pub fn write(sc: &Scenario, o: &BasinsOptions, shard: Option<Shard>, out: &Path) -> Result<()> {
-    crate::paths::check_file(out, "--out")?;
+/// `trilimb basins … --out FILE [--shard K/N]`: the Monte-Carlo estimate
+/// of `o`, or its `shard`, as the file the CLI writes. `progress` is called
+/// with the samples classified.
+pub fn estimate(
+    sc: &Scenario,
+    o: &BasinsOptions,
+    shard: Option<Shard>,
+    progress: Progress,
+) -> Result<BasinsFile> {
     if o.samples == 0 {
-        return Err(InputError(
-            "--out writes the Monte-Carlo estimate: give --samples N with N >= 1".into(),
-        )
-        .into());
+        return Err(CommandError::input(
+            "--out writes the Monte-Carlo estimate: give --samples N with N >= 1",
+        ));
     }
     // The file holds the estimate only: no slice is computed.
     let options = BasinsOptions {
         grid: 0,
         ..o.clone()
     };
-    let setup = trilimb_commands::basins::setup(sc, &options)?;
+    let setup = crate::basins::setup(sc, &options)?;
     let basins = setup.basins(sc)?;
-    let mut definition = serde_json::to_value(setup.header(sc, &basins))?;
+    let mut definition = serde_json::to_value(setup.header(sc, &basins))
+        .map_err(|e| CommandError::input(format!("the basins record: {e}")))?;
     definition["scenario_hash"] = Value::from(crate::stamp::content_hash(sc.text()));
     definition["samples"] = Value::from(o.samples);
     definition["seed"] = Value::from(o.seed);
     let [index, count] = shard.map_or([1, 1], |s| [s.index, s.count]);
-    let size = shard.map_or(o.samples, |s| s.size(o.samples));
-    let bar = progress(size as u64, "samples");
-    let counts =
-        basins.monte_carlo_counts(o.samples, o.seed, [index, count], &|d| bar.inc(d as u64));
-    bar.finish_and_clear();
-    let (counts, _cost) = counts?;
-    let file = BasinsFile {
+    let (counts, _cost) =
+        basins.monte_carlo_counts(o.samples, o.seed, [index, count], &|d| progress(d as u64))?;
+    Ok(BasinsFile {
         format: FORMAT.into(),
         definition,
         definition_hash: String::new(),
@@ -145,18 +151,12 @@ pub fn write(sc: &Scenario, o: &BasinsOptions, shard: Option<Shard>, out: &Path)
         counts,
         checksum: String::new(),
     }
-    .sealed();
-    crate::sweep::write_json(out, &file)?;
-    eprintln!(
-        "{size} of {} samples written to {}",
-        o.samples,
-        out.display()
-    );
-    Ok(())
+    .sealed())
 }
 
-/// `trilimb merge` of basins files (their formats already checked).
-pub fn merge(texts: &[(&Path, String, String)], out: &Path) -> Result<()> {
+/// The shards of one estimate (path and text each, their formats checked)
+/// merged into the file the unsharded estimate writes.
+pub(crate) fn merge(texts: &[(&Path, String)]) -> Result<BasinsFile> {
     let files: Vec<(&Path, BasinsFile)> = read_one_run(texts)?;
     let first = &files[0].1;
     let labels = first.definition["labels"].as_array().map_or(0, Vec::len);
@@ -164,36 +164,27 @@ pub fn merge(texts: &[(&Path, String, String)], out: &Path) -> Result<()> {
     let mut total = vec![0usize; labels];
     for (f, b) in &files {
         if b.counts.len() != labels {
-            return Err(InputError(format!(
+            return Err(CommandError::input(format!(
                 "{}: {} counts for {labels} outcomes",
                 f.display(),
                 b.counts.len()
-            ))
-            .into());
+            )));
         }
         for (t, c) in total.iter_mut().zip(&b.counts) {
             *t += c;
         }
     }
     if total.iter().sum::<usize>() != samples {
-        return Err(InputError(format!(
+        return Err(CommandError::input(format!(
             "merge: the shards count {} samples, not the {samples} of the estimate",
             total.iter().sum::<usize>()
-        ))
-        .into());
+        )));
     }
-    let merged = BasinsFile {
+    Ok(BasinsFile {
         shard: None,
         shares: Some(shares(&total, samples)),
         counts: total,
         ..first.clone()
     }
-    .sealed();
-    crate::sweep::write_json(out, &merged)?;
-    eprintln!(
-        "{samples} samples from {} files merged into {}",
-        files.len(),
-        out.display()
-    );
-    Ok(())
+    .sealed())
 }

@@ -9,18 +9,20 @@
 //! hand-edited record, a shard of another sweep, a truncated copy), not
 //! signatures: whoever edits a file can recompute them.
 
-use crate::InputError;
+use crate::stamp::content_hash;
+use crate::{CommandError, Result};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use trilimb_commands::stamp::content_hash;
 
 /// The shard a file holds, `index` of `count` (1-based). Shard `K/N` takes
 /// the items (jobs, samples) whose number is `K − 1` modulo `N`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shard {
+    /// `K`, from 1.
     pub index: usize,
+    /// `N`, at least 1.
     pub count: usize,
 }
 
@@ -37,9 +39,9 @@ impl Shard {
 }
 
 /// Parses `K/N` with `1 ≤ K ≤ N`.
-pub fn parse_shard(spec: &str) -> Result<Shard, InputError> {
+pub fn parse_shard(spec: &str) -> Result<Shard> {
     let err = || {
-        InputError(format!(
+        CommandError::input(format!(
             "--shard `{spec}`: expected K/N with 1 ≤ K ≤ N, e.g. 3/16"
         ))
     };
@@ -80,16 +82,15 @@ pub trait ShardFile: DeserializeOwned {
     fn shard(&self) -> Option<Shard>;
 }
 
-/// Parses each of `texts` (path, format, text) as a `T`, refuses one whose
+/// Parses each of `texts` (path, text) as a `T`, refuses one whose
 /// stored hashes do not match its contents, and checks that together they
 /// are the shards of one run, every shard once (naming the missing ones).
-pub fn read_one_run<'p, T: ShardFile>(
-    texts: &[(&'p Path, String, String)],
-) -> Result<Vec<(&'p Path, T)>, InputError> {
+pub fn read_one_run<'p, T: ShardFile>(texts: &[(&'p Path, String)]) -> Result<Vec<(&'p Path, T)>> {
     let mut files = Vec::with_capacity(texts.len());
-    for (f, _, text) in texts {
-        let file: T = serde_json::from_str(text)
-            .map_err(|e| InputError(format!("{}: not a {} file: {e}", f.display(), T::KIND)))?;
+    for (f, text) in texts {
+        let file: T = serde_json::from_str(text).map_err(|e| {
+            CommandError::input(format!("{}: not a {} file: {e}", f.display(), T::KIND))
+        })?;
         verify(f, file.stored_hashes(), file.computed_hashes())?;
         files.push((*f, file));
     }
@@ -99,7 +100,7 @@ pub fn read_one_run<'p, T: ShardFile>(
             && t.shard().map(|s| s.count) == first.shard().map(|s| s.count)
     };
     if let Some((f, _)) = files[1..].iter().find(|(_, t)| !same_run(t)) {
-        return Err(InputError(format!(
+        return Err(CommandError::input(format!(
             "{} and {} are shards of different {} (their {} differ)",
             first_path.display(),
             f.display(),
@@ -114,16 +115,16 @@ pub fn read_one_run<'p, T: ShardFile>(
 }
 
 /// Refuses a file whose stored hashes do not match its contents.
-fn verify(path: &Path, stored: (&str, &str), computed: (String, String)) -> Result<(), InputError> {
+fn verify(path: &Path, stored: (&str, &str), computed: (String, String)) -> Result<()> {
     let (definition, sum) = stored;
     if definition != computed.0 {
-        return Err(InputError(format!(
+        return Err(CommandError::input(format!(
             "{}: its definition does not match its definition_hash (edited by hand?); rerun the shard",
             path.display()
         )));
     }
     if sum != computed.1 {
-        return Err(InputError(format!(
+        return Err(CommandError::input(format!(
             "{}: its results do not match its checksum (edited by hand or truncated?); rerun the shard",
             path.display()
         )));
@@ -139,19 +140,19 @@ const NAMED_MISSING: usize = 20;
 /// a file is checked like `--shard` (`1 ≤ K ≤ N`): the file's hashes may
 /// have been recomputed after an edit, so nothing here trusts its numbers,
 /// and nothing is allocated or counted by `N`.
-fn check_complete(files: &[&Path], shards: &[Option<Shard>]) -> Result<(), InputError> {
+fn check_complete(files: &[&Path], shards: &[Option<Shard>]) -> Result<()> {
     let count = shards[0].map_or(1, |s| s.count);
     let mut seen: std::collections::BTreeMap<usize, &Path> = std::collections::BTreeMap::new();
     for (f, s) in files.iter().zip(shards) {
         let k = s.map_or(1, |s| s.index);
         if k == 0 || k > count {
-            return Err(InputError(format!(
+            return Err(CommandError::input(format!(
                 "{}: shard {k}/{count} is not a shard: expected K/N with 1 ≤ K ≤ N",
                 f.display()
             )));
         }
         if let Some(first) = seen.insert(k, f) {
-            return Err(InputError(format!(
+            return Err(CommandError::input(format!(
                 "merge: shard {k}/{count} given twice ({} and {})",
                 first.display(),
                 f.display()
@@ -173,7 +174,7 @@ fn check_complete(files: &[&Path], shards: &[Option<Shard>]) -> Result<(), Input
         } else {
             missing.join(", ")
         };
-        return Err(InputError(format!(
+        return Err(CommandError::input(format!(
             "merge: shard{} {named} of {count} missing; rerun {} and merge again",
             if total_missing == 1 { "" } else { "s" },
             if total_missing == 1 { "it" } else { "them" }
@@ -186,7 +187,7 @@ fn check_complete(files: &[&Path], shards: &[Option<Shard>]) -> Result<(), Input
 mod complete_tests {
     use super::*;
 
-    fn check(shards: &[(usize, usize)]) -> Result<(), InputError> {
+    fn check(shards: &[(usize, usize)]) -> Result<()> {
         let paths: Vec<std::path::PathBuf> = (0..shards.len())
             .map(|k| format!("shard-{k}.json").into())
             .collect();
@@ -203,21 +204,21 @@ mod complete_tests {
     #[test]
     fn an_impossible_shard_from_a_file_is_refused_not_a_panic() {
         for bad in [[(0, 4)], [(5, 4)], [(1, 0)]] {
-            let e = check(&bad).unwrap_err().0;
+            let e = check(&bad).unwrap_err().to_string();
             assert!(e.contains("is not a shard"), "{e}");
         }
-        let e = check(&[(1, 4), (7, 4)]).unwrap_err().0;
+        let e = check(&[(1, 4), (7, 4)]).unwrap_err().to_string();
         assert!(e.contains("7/4 is not a shard"), "{e}");
     }
 
     #[test]
     fn a_huge_count_neither_allocates_nor_lists_every_missing_shard() {
-        let e = check(&[(3, usize::MAX)]).unwrap_err().0;
+        let e = check(&[(3, usize::MAX)]).unwrap_err().to_string();
         assert!(e.contains("shards 1, 2, 4,"), "{e}");
         assert!(e.contains(&format!("and {} more", usize::MAX - 21)), "{e}");
         assert!(e.len() < 300, "{e}");
         assert!(check(&[(2, 2), (1, 2)]).is_ok());
-        let e = check(&[(1, 4), (4, 4)]).unwrap_err().0;
+        let e = check(&[(1, 4), (4, 4)]).unwrap_err().to_string();
         assert!(e.contains("shards 2, 3 of 4 missing"), "{e}");
     }
 }
@@ -261,10 +262,14 @@ mod tests {
     fn missing_and_repeated_shards_are_named() {
         let p = |s: &'static str| Path::new(s);
         let sh = |index| Some(Shard { index, count: 4 });
-        let e = check_complete(&[p("a"), p("b")], &[sh(1), sh(4)]).unwrap_err();
-        assert!(e.0.contains("shards 2, 3 of 4 missing"), "{}", e.0);
-        let e = check_complete(&[p("a"), p("b")], &[sh(1), sh(1)]).unwrap_err();
-        assert!(e.0.contains("shard 1/4 given twice"), "{}", e.0);
+        let e = check_complete(&[p("a"), p("b")], &[sh(1), sh(4)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shards 2, 3 of 4 missing"), "{e}");
+        let e = check_complete(&[p("a"), p("b")], &[sh(1), sh(1)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shard 1/4 given twice"), "{e}");
         assert!(check_complete(&[p("a")], &[None]).is_ok());
     }
 }
