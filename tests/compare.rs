@@ -109,7 +109,10 @@ fn compare_drift_sets_joint_springs_against_the_plain_method() {
         );
     }
     // Every variant ran a passive run too.
-    assert_eq!(v["passive"].as_object().unwrap().len(), 7);
+    assert_eq!(
+        v["passive"].as_object().unwrap().len(),
+        b.as_object().unwrap().len()
+    );
 }
 
 #[test]

@@ -123,7 +123,7 @@ fn every_backend_integrates_a_muscles_internal_state() {
         stop: None,
     };
     let mut finals = Vec::new();
-    for (backend, slack) in common::every_backend() {
+    for (backend, slack) in common::every_backend_for(&model, &run) {
         let name = backend.name();
         let t = backend.simulate(&model, &run).unwrap();
         assert!(t.status.is_finished(), "{name}: {}", t.status);

@@ -325,7 +325,10 @@ fn statics_cli_prints_the_documented_schema_and_verifies() {
     for (got, want) in a.iter().zip([0.3, 0.1, 0.3]) {
         assert!((got - want).abs() < 1e-3, "{a:?}");
     }
-    assert_eq!(v["verified"].as_object().unwrap().len(), 4);
+    assert_eq!(
+        v["verified"].as_object().unwrap().len(),
+        trilimb_backends::engine_names().len()
+    );
     assert_eq!(v["unique"], true);
     // A well-posed problem without an answer: status infeasible, exit 0.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))

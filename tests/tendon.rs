@@ -108,7 +108,7 @@ fn every_backend_integrates_the_fibre_state() {
                 .simulate(sc.model(), &run)
                 .unwrap();
             assert!(reference.status.is_finished(), "{name}");
-            for (backend, slack) in common::every_backend() {
+            for (backend, slack) in common::every_backend_for(sc.model(), &run) {
                 let t = backend.simulate(sc.model(), &run).unwrap();
                 let b = backend.name();
                 assert!(t.status.is_finished(), "{name}, {b}: {}", t.status);

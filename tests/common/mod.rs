@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use trilimb_backends::{Backend, Trajectory, all_backends};
+use trilimb_backends::{Backend, LimbModel, Run, Trajectory, all_backends};
 
 /// The adaptive engines of the registry, which integrate the same
 /// equations to a tolerance, so that known-answer tests run in one loop
@@ -26,6 +26,28 @@ pub fn slack(b: &dyn Backend) -> f64 {
     } else {
         1e4
     }
+}
+
+/// The engines of [`every_backend`] that can run `model`: those whose
+/// capabilities say they integrate muscle states, if it has any. Each of
+/// the others is checked to refuse it, as its capabilities promise.
+pub fn every_backend_for(model: &LimbModel, run: &Run) -> Vec<(Box<dyn Backend>, f64)> {
+    let stateful = model.muscle_state_layout().0 > 0;
+    every_backend()
+        .into_iter()
+        .filter(|(b, _)| {
+            let runs = b.capabilities().muscle_state || !stateful;
+            if !runs {
+                let e = b.check(model, run).expect_err(b.name());
+                assert!(
+                    e.to_string().contains("internal state"),
+                    "{}: {e}",
+                    b.name()
+                );
+            }
+            runs
+        })
+        .collect()
 }
 
 /// Every engine this build has, each with its [`slack`].

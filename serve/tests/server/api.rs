@@ -202,7 +202,10 @@ async fn statics_solves_a_posture_and_says_why_another_is_unreachable() {
     .await;
     assert_eq!(s, StatusCode::OK, "{v}");
     assert_eq!(v["status"], "solved");
-    assert_eq!(v["verified"].as_object().unwrap().len(), 4);
+    assert_eq!(
+        v["verified"].as_object().unwrap().len(),
+        trilimb_backends::engine_names().len()
+    );
     let (s, v) = post(
         &app,
         "/api/scenarios/exp1/statics",
