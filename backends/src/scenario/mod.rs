@@ -464,6 +464,7 @@ pub fn builtin_names() -> Vec<&'static str> {
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+    use trilimb_muscles::MuscleSpec;
 
     /// Fig 4 with its muscles given as specs, in `[[muscles.joints]]`.
     fn fig4_spec(flexor: &str, extensor: &str, extra: &str) -> String {
@@ -480,12 +481,10 @@ mod tests {
     #[test]
     fn muscles_given_as_specs_are_the_table_s_muscles() {
         let table = Scenario::builtin("fig4").unwrap();
-        let kl = table.model().joints()[0]
-            .flexor()
-            .spec()
-            .unwrap()
-            .fibre()
-            .kl;
+        let Some(MuscleSpec::Voigt(fibre)) = table.model().joints()[0].flexor().spec() else {
+            panic!("fig4's muscles are Voigt muscles");
+        };
+        let kl = fibre.kl;
         let voigt = FIG4_VOIGT.replace("4.2865", &format!("{kl:e}"));
         let spec = Scenario::from_toml(&fig4_spec(&voigt, &voigt, ""), "spec.toml").unwrap();
         let (a, b) = (&table.model().joints()[0], &spec.model().joints()[0]);

@@ -77,9 +77,6 @@ fn common(
     Ok(c)
 }
 
-/// A muscle's spec and the muscle built from it.
-type SpecAndMuscle = (MuscleSpec, Arc<dyn Muscle>);
-
 impl RawMuscles {
     pub(super) fn build(&self, n: usize, length: &[f64]) -> Built<Vec<AntagonistPair>> {
         let phi = per_item(self.phi.as_ref(), "muscles.phi", n, 0.2)?;
@@ -90,8 +87,8 @@ impl RawMuscles {
             self.specs_of_table(n)?
         };
         let mut pairs = Vec::with_capacity(n);
-        for (j, [(sa, fa), (sb, fb)]) in muscles.into_iter().enumerate() {
-            let (pa, pb) = (sa.fibre(), sb.fibre());
+        for (j, [fa, fb]) in muscles.into_iter().enumerate() {
+            let (pa, pb) = (fa.length_range(), fb.length_range());
             let r = 0.5 * length[j] * phi[j].sin();
             let pair = AntagonistPair::new(fa, fb, r).map_err(|_| {
                 FieldError::invalid(
@@ -99,10 +96,10 @@ impl RawMuscles {
                     format!(
                         "joint {}: the flexor's range ({:.4}, {:.4}) and the extensor's range reflected to joint angles ({:.4}, {:.4}) do not overlap",
                         j + 1,
-                        pa.xmin,
-                        pa.xmax,
-                        2.0 * PI - pb.xmax,
-                        2.0 * PI - pb.xmin
+                        pa.0,
+                        pa.1,
+                        2.0 * PI - pb.1,
+                        2.0 * PI - pb.0
                     ),
                 )
             })?;
@@ -114,7 +111,7 @@ impl RawMuscles {
     /// `pair = "spec"`: each joint's flexor and extensor from
     /// `[[muscles.joints]]`, any model `MuscleSpec` has; of the table's
     /// other fields only `phi` applies.
-    fn specs_given(&self, n: usize) -> Built<Vec<[SpecAndMuscle; 2]>> {
+    fn specs_given(&self, n: usize) -> Built<Vec<[Arc<dyn Muscle>; 2]>> {
         let given = [
             ("model", self.model.is_some()),
             ("Fmax", self.fmax.is_some()),
@@ -148,7 +145,7 @@ impl RawMuscles {
                 ),
             ));
         }
-        let one = |v: &Value, field: String| -> Built<SpecAndMuscle> {
+        let one = |v: &Value, field: String| -> Built<Arc<dyn Muscle>> {
             let spec: MuscleSpec =
                 numbers(v, &field)?
                     .try_into()
@@ -161,10 +158,8 @@ impl RawMuscles {
                             ),
                         )
                     })?;
-            let m = spec
-                .build()
-                .map_err(|e| FieldError::invalid(field, e.to_string()))?;
-            Ok((spec, m))
+            spec.build()
+                .map_err(|e| FieldError::invalid(field, e.to_string()))
         };
         joints
             .iter()
@@ -180,7 +175,7 @@ impl RawMuscles {
 
     /// `pair = "identical"` or `"per_muscle"`: the flat table, one model for
     /// every muscle.
-    fn specs_of_table(&self, n: usize) -> Built<Vec<[SpecAndMuscle; 2]>> {
+    fn specs_of_table(&self, n: usize) -> Built<Vec<[Arc<dyn Muscle>; 2]>> {
         if self.joints.is_some() {
             return Err(FieldError::invalid(
                 "muscles.joints",
@@ -362,7 +357,7 @@ impl RawMuscles {
             // set them; then the whole muscle from its spec.
             Voigt::new(pa).map_err(|e| describe(&e, &field(0, name_of(&e))))?;
             Voigt::new(pb).map_err(|e| describe(&e, &field(1, name_of(&e))))?;
-            let muscle = |fibre: VoigtParams| -> Built<SpecAndMuscle> {
+            let muscle = |fibre: VoigtParams| -> Built<Arc<dyn Muscle>> {
                 let base = match &hill {
                     None => MuscleSpec::Voigt(fibre),
                     Some((k, toe, beta)) => MuscleSpec::Hill(HillParams {
@@ -380,8 +375,7 @@ impl RawMuscles {
                         inner: Box::new(base),
                     },
                 };
-                let m = spec.build().map_err(|e| in_muscles(&e))?;
-                Ok((spec, m))
+                spec.build().map_err(|e| in_muscles(&e))
             };
             muscles.push([muscle(pa)?, muscle(pb)?]);
         }

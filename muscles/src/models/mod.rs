@@ -70,15 +70,6 @@ impl MuscleSpec {
             },
         })
     }
-
-    /// The Voigt fibre at the core of the model.
-    pub fn fibre(&self) -> &VoigtParams {
-        match self {
-            MuscleSpec::Voigt(p) => p,
-            MuscleSpec::Hill(p) => &p.fibre,
-            MuscleSpec::ActivationDynamics { inner, .. } => inner.fibre(),
-        }
-    }
 }
 
 #[cfg(test)]
