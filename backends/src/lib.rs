@@ -209,7 +209,7 @@ pub trait Backend: Send + Sync {
     /// step count ([`Run::validate_fixed_step`]).
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate(model)?;
-        self.capabilities().check_model(self.name(), model)
+        self.capabilities().check_model(model)
     }
     /// This engine with its own setting `key` (one of
     /// [`Capabilities::settings`], its value one of the setting's choices)

@@ -83,11 +83,12 @@ impl Capabilities {
     }
 
     /// Refuses a `model` whose muscles have internal state when the engine
-    /// cannot integrate it.
-    pub fn check_model(&self, engine: &str, model: &LimbModel) -> Result<(), BackendError> {
+    /// cannot integrate it. The message names the engines that can, not
+    /// this one: its caller does.
+    pub fn check_model(&self, model: &LimbModel) -> Result<(), BackendError> {
         if !self.muscle_state && model.muscle_state_layout().0 > 0 {
             return Err(BackendError::Setup(format!(
-                "{engine}: muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use {}",
+                "muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use {}",
                 engines_with(|c| c.muscle_state).join(" or ")
             )));
         }

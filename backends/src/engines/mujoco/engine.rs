@@ -75,7 +75,7 @@ impl Backend for Mujoco {
                 }
             }
         }
-        self.capabilities().check_model(self.name(), model)
+        self.capabilities().check_model(model)
     }
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
