@@ -8,13 +8,26 @@ use trilimb_muscles::AntagonistPair;
 #[derive(Debug, Clone)]
 pub(crate) struct MuscleDrive<'m> {
     model: &'m LimbModel,
-    layout: Vec<[usize; 2]>,
+    /// Each joint's (flexor, extensor) state ranges in the muscle state,
+    /// computed once: the right-hand side reads them without asking the
+    /// muscles.
+    layout: Vec<[std::ops::Range<usize>; 2]>,
     n_states: usize,
 }
 
 impl<'m> MuscleDrive<'m> {
     pub(crate) fn new(model: &'m LimbModel) -> Self {
-        let (n_states, layout) = model.muscle_state_layout();
+        let (n_states, offsets) = model.muscle_state_layout();
+        let layout = offsets
+            .iter()
+            .zip(model.joints())
+            .map(|(&[a, b], p)| {
+                [
+                    a..a + p.flexor().state_dim(),
+                    b..b + p.extensor().state_dim(),
+                ]
+            })
+            .collect();
         Self {
             model,
             layout,
@@ -38,12 +51,8 @@ impl<'m> MuscleDrive<'m> {
     }
 
     fn slices<'s>(&self, j: usize, states: &'s [f64]) -> [&'s [f64]; 2] {
-        let p = &self.model.joints()[j];
-        let [a, b] = self.layout[j];
-        [
-            &states[a..a + p.flexor().state_dim()],
-            &states[b..b + p.extensor().state_dim()],
-        ]
+        let [a, b] = &self.layout[j];
+        [&states[a.clone()], &states[b.clone()]]
     }
 
     /// Opening torque of every joint into `tau`, and the muscles' state rates
@@ -85,11 +94,10 @@ impl<'m> MuscleDrive<'m> {
     ) {
         for (j, pair) in self.model.joints().iter().enumerate() {
             let s = self.slices(j, states);
-            let [a, b] = self.layout[j];
-            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
+            let [a, b] = self.layout[j].clone();
             let [ua, ub] = AntagonistPair::muscle_inputs(theta[j], omega[j], act[j], s);
-            pair.flexor().state_rate(&ua, &mut rate[a..a + da]);
-            pair.extensor().state_rate(&ub, &mut rate[b..b + db]);
+            pair.flexor().state_rate(&ua, &mut rate[a]);
+            pair.extensor().state_rate(&ub, &mut rate[b]);
         }
     }
 
@@ -107,14 +115,12 @@ impl<'m> MuscleDrive<'m> {
     pub(crate) fn initial_states(&self, theta: &[f64], act: &[[f64; 2]]) -> Vec<f64> {
         let mut s = vec![0.0; self.n_states];
         for (j, pair) in self.model.joints().iter().enumerate() {
-            let [a, b] = self.layout[j];
-            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
-            pair.flexor()
-                .initial_state(theta[j], act[j][0], &mut s[a..a + da]);
+            let [a, b] = self.layout[j].clone();
+            pair.flexor().initial_state(theta[j], act[j][0], &mut s[a]);
             pair.extensor().initial_state(
                 AntagonistPair::extensor_length(theta[j]),
                 act[j][1],
-                &mut s[b..b + db],
+                &mut s[b],
             );
         }
         s

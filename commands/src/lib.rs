@@ -22,6 +22,7 @@
 
 pub mod basins;
 pub mod basins_file;
+pub mod bench;
 pub mod compare;
 pub mod continuation;
 pub mod equilibria;
