@@ -1,6 +1,7 @@
 //! Build-time facts for the reproducibility stamp: the git commit (and
-//! whether the tree had uncommitted changes) and the versions of the crates
-//! that compute the results, read from the workspace's Cargo.lock.
+//! whether the tree had uncommitted changes) and the versions of the
+//! workspace's crates, read from its Cargo.lock (the stamp picks those that
+//! compute the results).
 
 use std::path::Path;
 use std::process::Command;
@@ -28,26 +29,16 @@ fn main() {
         .unwrap_or(false);
     println!("cargo:rustc-env=TRILIMB_GIT_COMMIT={commit}");
     println!("cargo:rustc-env=TRILIMB_GIT_DIRTY={dirty}");
-    // `name@version` of the numerical crates, every version the lock holds
-    // (an engine's own crates, `Registration::crates`, are dropped at run time from a build without it).
+    // `name@version` of every crate the lock holds; the stamp keeps the
+    // numerical ones and the crates of the engines this build has
+    // (`src/stamp.rs`, `Registration::crates`).
     let lock = std::fs::read_to_string(lock_path).unwrap_or_default();
-    let wanted = [
-        "rapier2d-f64",
-        "rapier2d",
-        "clarabel",
-        "diffsol",
-        "nalgebra",
-        "plotters",
-        "mujoco-rs",
-    ];
     let mut found: Vec<String> = Vec::new();
     let mut name = None;
     for line in lock.lines() {
         if let Some(n) = line.strip_prefix("name = ") {
             name = Some(n.trim_matches('"').to_string());
-        } else if let (Some(v), Some(n)) = (line.strip_prefix("version = "), name.take())
-            && wanted.contains(&n.as_str())
-        {
+        } else if let (Some(v), Some(n)) = (line.strip_prefix("version = "), name.take()) {
             found.push(format!("{n}@{}", v.trim_matches('"')));
         }
     }

@@ -36,18 +36,22 @@ pub fn describe(sc: &Scenario) -> Value {
     })
 }
 
+/// The crates that compute results whatever the engine: the solvers, the
+/// linear algebra, the figures. Each engine adds its own
+/// (`Registration::crates`) when this build has it.
+const NUMERICAL_CRATES: [&str; 4] = ["clarabel", "diffsol", "nalgebra", "plotters"];
+
 /// The build's part of the stamp.
 pub fn build() -> Value {
-    // The crates of the engines this build lacks computed nothing.
-    let missing_crates: Vec<&str> = trilimb_backends::engines::REGISTRY
+    let engine_crates = trilimb_backends::engines::REGISTRY
         .iter()
-        .filter(|r| (r.build)().is_err())
-        .flat_map(|r| r.crates.iter().copied())
-        .collect();
+        .filter(|r| (r.build)().is_ok())
+        .flat_map(|r| r.crates.iter().copied());
+    let wanted: Vec<&str> = NUMERICAL_CRATES.into_iter().chain(engine_crates).collect();
     let crates: serde_json::Map<String, Value> = env!("TRILIMB_CRATES")
         .split_whitespace()
         .filter_map(|c| c.split_once('@'))
-        .filter(|(n, _)| !missing_crates.contains(n))
+        .filter(|(n, _)| wanted.contains(n))
         .fold(serde_json::Map::new(), |mut m, (n, v)| {
             let entry = m.entry(n.to_string()).or_insert_with(|| json!([]));
             if let Some(a) = entry.as_array_mut() {

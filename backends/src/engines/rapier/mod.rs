@@ -50,18 +50,22 @@ pub struct RapierMultibody;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RapierImpulse;
 
+/// The crates the rapier engines compute with (the f64 engine; `rapier2d`
+/// with the `rapier-f32` feature).
+const RAPIER_CRATES: &[&str] = &["rapier2d-f64", "rapier2d"];
+
 /// `rapier-multibody`'s entry in the registry.
 pub(crate) const MULTIBODY: Registration = Registration {
     name: "rapier-multibody",
     build: || Ok(Box::new(RapierMultibody)),
-    crates: &[],
+    crates: RAPIER_CRATES,
 };
 
 /// `rapier-impulse`'s entry in the registry.
 pub(crate) const IMPULSE: Registration = Registration {
     name: "rapier-impulse",
     build: || Ok(Box::new(RapierImpulse)),
-    crates: &[],
+    crates: RAPIER_CRATES,
 };
 
 /// The rapier engines: fixed-step, first-order, muscle states stepped with
