@@ -64,28 +64,14 @@ pub(crate) trait Observe {
     /// The joint-coordinate state `x = [θ, ω, s]` of `y`, into `x`
     /// (`2n + S` values). Allocates nothing.
     fn joint_state(&self, y: &[f64], x: &mut [f64]);
-    /// The open range `(lo, hi)` (rad) of joint `j`'s angle, where its
-    /// muscles are defined.
-    fn joint_range(&self, j: usize) -> (f64, f64);
+    /// The first joint whose angle `theta[j]` lies outside its muscles'
+    /// range ([`LimbModel::first_joint_out_of_range`](crate::LimbModel::first_joint_out_of_range)).
+    fn outside_range(&self, theta: &[f64]) -> Option<usize>;
 }
 
 /// How closely a joint limit's crossing time is located (s, relative to
 /// `max(1, t)`): far below what the continuous output resolves.
 pub const LIMIT_TIME_TOL: f64 = 1e-12;
-
-/// The joint state's distance inside the joints' ranges (rad, `> 0` inside)
-/// and the joint nearest its limit.
-fn range_margin<D: Observe>(dynamics: &D, n: usize, x: &[f64]) -> (f64, usize) {
-    (0..n)
-        .map(|j| {
-            let (lo, hi) = dynamics.joint_range(j);
-            ((x[j] - lo).min(hi - x[j]), j)
-        })
-        .fold(
-            (f64::INFINITY, 0),
-            |best, m| if m.0 < best.0 { m } else { best },
-        )
-}
 
 /// The first time in the accepted step `[t0, t1]` at which a joint leaves
 /// its range, given that it is outside at `t1` and inside at `t0`: the
@@ -100,7 +86,7 @@ fn locate_limit<D: Observe>(
     x: &mut [f64],
 ) -> (f64, usize) {
     dynamics.joint_state(stepper.y(), x);
-    let mut joint = range_margin(dynamics, n, x).1;
+    let mut joint = dynamics.outside_range(&x[..n]).unwrap_or(0);
     let tol = LIMIT_TIME_TOL * b.abs().max(1.0);
     while b - a > tol {
         let m = 0.5 * (a + b);
@@ -109,12 +95,12 @@ fn locate_limit<D: Observe>(
         }
         stepper.interpolate(m, y);
         dynamics.joint_state(y, x);
-        let (margin, j) = range_margin(dynamics, n, x);
-        if margin > 0.0 {
-            a = m;
-        } else {
-            b = m;
-            joint = j;
+        match dynamics.outside_range(&x[..n]) {
+            None => a = m,
+            Some(j) => {
+                b = m;
+                joint = j;
+            }
         }
     }
     stepper.interpolate(a, y);
@@ -343,7 +329,7 @@ pub(crate) fn integrate<D: Ode + Observe>(
                             let mut t = stepper.t();
                             rhs.limit.set(None);
                             dynamics.joint_state(stepper.y(), &mut joint);
-                            if range_margin(dynamics, dynamics.n(), &joint).0 <= 0.0 {
+                            if dynamics.outside_range(&joint[..dynamics.n()]).is_some() {
                                 let (t_limit, j) = locate_limit(
                                     dynamics,
                                     dynamics.n(),
@@ -379,11 +365,13 @@ pub(crate) fn integrate<D: Ode + Observe>(
                             if let Some(joint) = limit {
                                 break Ok(Some(RunStatus::JointLimit { t, joint }));
                             }
-                            if let Some(stop) = run.stop.as_deref() {
-                                dynamics.joint_state(stepper.y(), &mut joint);
-                                if let Some(region) = stop.region_containing(&joint) {
-                                    break Ok(Some(RunStatus::Settled { t, region }));
-                                }
+                            // `joint` still holds the accepted state's joint state.
+                            if let Some(region) = run
+                                .stop
+                                .as_deref()
+                                .and_then(|s| s.region_containing(&joint))
+                            {
+                                break Ok(Some(RunStatus::Settled { t, region }));
                             }
                             if end == StepEnd::PieceEnd {
                                 break Ok(None);
@@ -626,7 +614,7 @@ impl Observe for TestOde {
         let k = x.len().min(y.len());
         x[..k].copy_from_slice(&y[..k]);
     }
-    fn joint_range(&self, _: usize) -> (f64, f64) {
-        (f64::NEG_INFINITY, f64::INFINITY)
+    fn outside_range(&self, _: &[f64]) -> Option<usize> {
+        None
     }
 }

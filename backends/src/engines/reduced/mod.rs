@@ -341,7 +341,7 @@ impl Observe for ReducedEquations<'_> {
         x.copy_from_slice(y);
     }
 
-    fn joint_range(&self, j: usize) -> (f64, f64) {
-        self.model.joints()[j].joint_range()
+    fn outside_range(&self, theta: &[f64]) -> Option<usize> {
+        self.model.first_joint_out_of_range(theta)
     }
 }
