@@ -160,7 +160,7 @@ fn unknown_names_and_bad_options_exit_2() {
         ),
         (
             vec!["simulate", "exp1", "--condition", "mild"],
-            "no condition `mild`",
+            "unknown condition `mild`",
         ),
         (vec!["simulate", "exp1", "--duration", "-1"], "--duration"),
         (vec!["simulate", "exp1", "--duration", "nan"], "--duration"),

@@ -26,6 +26,13 @@ fn refused(dir: &Path, args: &[&str], named: &[&str]) {
     for n in named {
         assert!(err.contains(n), "{args:?}: `{n}` not in {err}");
     }
+    // Said once: an error's message is not repeated by its source.
+    let start: String = err.trim().chars().skip("error: ".len()).take(40).collect();
+    assert_eq!(
+        err.matches(&start).count(),
+        1,
+        "{args:?}: said twice: {err}"
+    );
 }
 
 #[test]
@@ -55,7 +62,7 @@ fn step_counts_that_cannot_finish_are_refused_up_front() {
             "--duration",
             "1",
         ],
-        &["dt", "max_steps", "10000000"],
+        &["dt", "max_steps", "1e7"],
     );
     refused(
         dir.path(),

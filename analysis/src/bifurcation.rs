@@ -227,11 +227,11 @@ pub struct JointReport {
 pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
     let model = scenario.model();
     if model.n() != 1 {
-        return Err(AnalysisError::Setup(format!(
-            "the joint analysis needs a one-joint scenario; `{}` has {} joints",
-            scenario.name(),
-            model.n()
-        )));
+        return Err(AnalysisError::NotApplicable {
+            analysis: "the joint analysis",
+            needs: "a one-joint scenario",
+            found: format!("`{}` has {} joints", scenario.name(), model.n()),
+        });
     }
     let balanced = path_branches(model, "balanced", vec![[0.0, 0.0]], vec![[1.0, 1.0]])?;
     let mut held: Vec<f64> = Vec::new();
@@ -377,15 +377,22 @@ pub fn cusp_vs_parameter(
 ) -> Result<CuspReport, AnalysisError> {
     let first = parameters
         .first()
-        .ok_or_else(|| AnalysisError::Setup("no parameter to vary".into()))?;
+        .ok_or_else(|| AnalysisError::SizeMismatch {
+            what: "the parameters to vary".into(),
+            got: 0,
+            expected: 1,
+            rule: "at least one",
+        })?;
     let p0 = scenario.field_value(first)?;
     let base = joint_report(scenario)?;
-    let cusp = base.cusps.first().ok_or_else(|| {
-        AnalysisError::Setup(format!(
-            "`{}` has no cusp at {first} = {p0} to start from",
-            scenario.name()
-        ))
-    })?;
+    let cusp = base
+        .cusps
+        .first()
+        .ok_or_else(|| AnalysisError::NotApplicable {
+            analysis: "the cusp continuation",
+            needs: "a cusp to start from",
+            found: format!("`{}` has none at {first} = {p0}", scenario.name()),
+        })?;
     let problem = CuspCurve::new(ScenarioFamily::new(scenario, parameters)?);
     let (lo, hi) = scenario.model().joints()[0].joint_range();
     let settings = Settings {

@@ -33,6 +33,16 @@ pub struct Variant {
 impl Variant {
     /// Parses `name[@key=value,…]`.
     pub fn parse(spec: &str) -> Result<Self, AnalysisError> {
+        Self::parse_settings(spec).map_err(|e| match e {
+            AnalysisError::Variant { .. } => e,
+            e => AnalysisError::Variant {
+                variant: spec.to_string(),
+                problem: Box::new(e),
+            },
+        })
+    }
+
+    fn parse_settings(spec: &str) -> Result<Self, AnalysisError> {
         let (name, settings) = match spec.split_once('@') {
             Some((n, s)) => (n, s),
             None => (spec, ""),
@@ -40,20 +50,22 @@ impl Variant {
         let backend = match trilimb_backends::engines::engine(name) {
             Some(Ok(b)) => b,
             Some(Err(missing)) => {
-                return Err(AnalysisError::Setup(format!(
-                    "`{spec}`: {} (set it up: {})",
-                    missing.reason, missing.setup
-                )));
+                return Err(AnalysisError::Unavailable {
+                    engine: name.to_string(),
+                    reason: missing.reason,
+                    setup: missing.setup,
+                });
             }
             None => {
-                return Err(AnalysisError::Setup(format!(
-                    "unknown backend `{name}` in `{spec}` (known: {})",
-                    trilimb_backends::engines::REGISTRY
+                return Err(AnalysisError::Unknown {
+                    kind: "backend",
+                    name: name.to_string(),
+                    known: trilimb_backends::engines::REGISTRY
                         .iter()
                         .map(|r| r.name)
                         .collect::<Vec<_>>()
-                        .join(", ")
-                )));
+                        .join(", "),
+                });
             }
         };
         let mut v = Self {
@@ -68,38 +80,38 @@ impl Variant {
         };
         let (mut ks, mut kd) = (None, None);
         for kv in settings.split(',').filter(|s| !s.is_empty()) {
-            let (key, value) = kv.split_once('=').ok_or_else(|| {
-                AnalysisError::Setup(format!("`{kv}` in `{spec}`: expected key=value"))
+            let (key, value) = kv.split_once('=').ok_or_else(|| AnalysisError::Malformed {
+                text: format!("`{kv}`"),
+                problem: "expected key=value".into(),
             })?;
             let caps = v.backend.capabilities();
             if let Some(setting) = caps.setting(key) {
                 if !setting.choices.contains(&value) {
-                    return Err(AnalysisError::Setup(format!(
-                        "`{kv}` in `{spec}`: {name} takes {}",
-                        setting.describe()
-                    )));
+                    return Err(AnalysisError::out_of_range(
+                        key,
+                        value,
+                        format!("{} on {name}", setting.describe()),
+                    ));
                 }
-                v.backend = v.backend.with_setting(key, value).map_err(|source| {
-                    AnalysisError::Variant {
-                        variant: spec.to_string(),
-                        source: Box::new(source),
-                    }
-                })?;
+                v.backend = v.backend.with_setting(key, value)?;
                 continue;
             }
             if key == "method" {
                 let trilimb_backends::Stepping::Adaptive { methods, .. } = caps.stepping else {
-                    return Err(AnalysisError::Setup(format!(
-                        "`{kv}` in `{spec}`: {name} is a fixed-step backend and has no choice of method (set dt and substeps)"
-                    )));
+                    return Err(AnalysisError::NotApplicable {
+                        analysis: "`method=`",
+                        needs: "an adaptive backend (a fixed-step one takes dt and substeps)",
+                        found: format!("{name} is fixed-step"),
+                    });
                 };
-                let method = value
-                    .parse::<Method>()
-                    .map_err(|e| AnalysisError::Setup(format!("`{kv}` in `{spec}`: {e}")))?;
+                let method = value.parse::<Method>()?;
                 if !methods.contains(&method) {
-                    return Err(AnalysisError::Setup(format!(
-                        "`{kv}` in `{spec}`: {name} does not take {method}"
-                    )));
+                    let names: Vec<&str> = methods.iter().map(|m| m.as_str()).collect();
+                    return Err(AnalysisError::out_of_range(
+                        "method",
+                        method,
+                        format!("one of {} on {name}", names.join(", ")),
+                    ));
                 }
                 v.method = Some(method);
                 continue;
@@ -111,31 +123,37 @@ impl Variant {
                     .iter()
                     .map(|s| format!(", {}", s.key))
                     .collect();
-                return Err(AnalysisError::Setup(format!(
-                    "`{key}` in `{spec}`: unknown setting (known: method, rtol, atol, dt, substeps, ks, kd{own})"
-                )));
+                return Err(AnalysisError::Unknown {
+                    kind: "setting",
+                    name: key.to_string(),
+                    known: format!("method, rtol, atol, dt, substeps, ks, kd{own}"),
+                });
             }
-            let x: f64 = value.parse().map_err(|_| {
-                AnalysisError::Setup(format!("`{kv}` in `{spec}`: `{value}` is not a number"))
+            let x: f64 = value.parse().map_err(|_| AnalysisError::Malformed {
+                text: format!("`{kv}`"),
+                problem: format!("`{value}` is not a number"),
             })?;
             // Joint-spring constants may be 0 (the plain method); solver
             // settings must be positive.
             let spring = matches!(key, "ks" | "kd");
             if !(x.is_finite() && (x > 0.0 || (spring && x == 0.0))) {
                 let allowed = if spring { ">= 0" } else { "> 0" };
-                return Err(AnalysisError::Setup(format!(
-                    "`{kv}` in `{spec}` is out of range: must be {allowed} and finite"
-                )));
+                return Err(AnalysisError::out_of_range(
+                    key,
+                    value,
+                    format!("{allowed} and finite"),
+                ));
             }
             match key {
                 "rtol" => v.rtol = Some(x),
                 "atol" => v.atol = Some(x),
                 "dt" => v.dt = Some(x),
                 "substeps" if x.fract() != 0.0 || x > u32::MAX as f64 => {
-                    return Err(AnalysisError::Setup(format!(
-                        "`{kv}` in `{spec}`: substeps must be a whole number in [1, {}]",
-                        trilimb_backends::MAX_SUBSTEPS
-                    )));
+                    return Err(AnalysisError::out_of_range(
+                        key,
+                        value,
+                        format!("a whole number in [1, {}]", trilimb_backends::MAX_SUBSTEPS),
+                    ));
                 }
                 "substeps" => v.substeps = Some(x as usize),
                 "ks" => ks = Some(x),
@@ -150,12 +168,7 @@ impl Variant {
         // each run as adjusted before it runs any.
         let mut run_settings = SolverSettings::default();
         v.adjust_settings(&mut run_settings);
-        run_settings
-            .validate()
-            .map_err(|source| AnalysisError::Variant {
-                variant: spec.to_string(),
-                source: Box::new(source),
-            })?;
+        run_settings.validate()?;
         Ok(v)
     }
 
@@ -180,7 +193,7 @@ impl Variant {
                 base.with_joint_springs(ks, kd)
                     .map_err(|source| AnalysisError::Variant {
                         variant: self.name.clone(),
-                        source: Box::new(source),
+                        problem: Box::new(source.into()),
                     })?
             }
             None => base.clone(),
@@ -456,7 +469,7 @@ pub fn compare(
             .check(j.model, &j.run)
             .map_err(|source| AnalysisError::Variant {
                 variant: all[j.variant].name.clone(),
-                source: Box::new(source),
+                problem: Box::new(source.into()),
             })?;
     }
     // Every trajectory is kept to be measured against the reference.
@@ -469,7 +482,7 @@ pub fn compare(
                 .simulate(j.model, &j.run)
                 .map_err(|source| AnalysisError::Variant {
                     variant: all[j.variant].name.clone(),
-                    source: Box::new(source),
+                    problem: Box::new(source.into()),
                 });
             tick();
             r

@@ -65,10 +65,15 @@ impl Tolerances {
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, AnalysisError> {
         let in_file = |e: AnalysisError| AnalysisError::InFile {
             origin: origin.to_string(),
-            source: Box::new(e),
+            problem: Box::new(e),
         };
-        let t: Tolerances = toml::from_str(text)
-            .map_err(|e| in_file(AnalysisError::Setup(e.message().trim().to_string())))?;
+        let t: Tolerances = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+            in_file(AnalysisError::Malformed {
+                text: line.map_or("the file".into(), |l| format!("line {l}")),
+                problem: e.message().trim().to_string(),
+            })
+        })?;
         t.validate().map_err(in_file)?;
         Ok(t)
     }

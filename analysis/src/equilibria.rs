@@ -53,10 +53,11 @@ pub fn joint_equilibria(
     act: &[[f64; 2]],
 ) -> Result<Vec<Equilibrium>, AnalysisError> {
     if model.n() != 1 {
-        return Err(AnalysisError::Setup(format!(
-            "joint equilibria need a one-joint model; this one has {} joints",
-            model.n()
-        )));
+        return Err(AnalysisError::NotApplicable {
+            analysis: "the joint equilibria",
+            needs: "a one-joint model",
+            found: format!("this one has {} joints", model.n()),
+        });
     }
     check_activations(act, 1)?;
     let eq = ReducedEquations::new(model);
@@ -202,10 +203,12 @@ impl EquilibriumSet {
 /// [0, 1] (the equilibria's and the explorer's check).
 pub fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
     if act.len() != n {
-        return Err(AnalysisError::Setup(format!(
-            "{} activation pairs for {n} joints",
-            act.len()
-        )));
+        return Err(AnalysisError::SizeMismatch {
+            what: "the activations".into(),
+            got: act.len(),
+            expected: n,
+            rule: "a pair per joint",
+        });
     }
     for (j, a) in act.iter().enumerate() {
         for (m, &x) in a.iter().enumerate() {

@@ -47,10 +47,11 @@ pub fn check_analysis_links(
     what: &str,
 ) -> Result<(), AnalysisError> {
     if model.n() > MAX_ANALYSIS_LINKS {
-        return Err(AnalysisError::Setup(format!(
-            "{what}: model.links = {} is out of range for this analysis: at most {MAX_ANALYSIS_LINKS} (simulation takes up to 1000)",
-            model.n()
-        )));
+        return Err(AnalysisError::out_of_range(
+            format!("{what}: model.links"),
+            model.n(),
+            format!("at most {MAX_ANALYSIS_LINKS} for this analysis (simulation takes up to 1000)"),
+        ));
     }
     Ok(())
 }
@@ -69,25 +70,100 @@ pub enum AnalysisError {
         allowed: String,
     },
     /// A settings file (`--tolerances`) is malformed or out of range.
-    #[error("{origin}: {source}")]
+    #[error("{origin}: {problem}")]
     InFile {
         /// The file.
         origin: String,
-        /// What is wrong in it.
-        source: Box<AnalysisError>,
+        /// What is wrong in it (not a `source`: the message already says
+        /// it, and a source would print it twice).
+        problem: Box<AnalysisError>,
     },
-    /// One variant of a comparison (`newton-euler@ks=-1`) cannot run.
-    #[error("`{variant}`: {source}")]
+    /// One variant of a comparison (`newton-euler@ks=-1`) is malformed or
+    /// cannot run.
+    #[error("`{variant}`: {problem}")]
     Variant {
         /// The variant, as written.
         variant: String,
-        /// Why not (boxed: it keeps every `Result<_, AnalysisError>` small).
-        source: Box<BackendError>,
+        /// Why not (boxed: it keeps every `Result<_, AnalysisError>` small;
+        /// not a `source`, which would print it twice).
+        problem: Box<AnalysisError>,
     },
-    /// Any other inconsistency of the inputs (sizes that do not match, a
-    /// model the analysis does not apply to), said in words.
-    #[error("{0}")]
-    Setup(String),
+    /// Two inputs that must agree in size do not.
+    #[error("{what}: {got} given, {expected} needed ({rule})")]
+    SizeMismatch {
+        /// The input (`the target's joint angles`).
+        what: String,
+        /// Its size.
+        got: usize,
+        /// The size it must have.
+        expected: usize,
+        /// What fixes that size (`one per joint`).
+        rule: &'static str,
+    },
+    /// A name that is not one of the known ones.
+    #[error("unknown {kind} `{name}` (known: {known})")]
+    Unknown {
+        /// What kind of name (`backend`, `setting`).
+        kind: &'static str,
+        /// The name given.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
+    /// A text that does not parse.
+    #[error("{text}: {problem}")]
+    Malformed {
+        /// The text as given, quoted, or where it is (`line 3`).
+        text: String,
+        /// What is wrong, in words (`expected key=value`).
+        problem: String,
+    },
+    /// The analysis does not apply to this model or engine.
+    #[error("{analysis} needs {needs}; {found}")]
+    NotApplicable {
+        /// The analysis (`the ω-nullcline`).
+        analysis: &'static str,
+        /// What it needs (`a one-joint model`).
+        needs: &'static str,
+        /// What it was given (`this one has 3 joints`).
+        found: String,
+    },
+    /// An engine that this build or machine does not have.
+    #[error("{engine} is not available: {reason} (set it up: {setup})")]
+    Unavailable {
+        /// The engine's name.
+        engine: String,
+        /// Why not.
+        reason: String,
+        /// The commands that set it up.
+        setup: &'static str,
+    },
+    /// An optimisation solver refused the problem before solving it.
+    #[error("{solver}: {problem}")]
+    Solver {
+        /// The solver (`clarabel`).
+        solver: &'static str,
+        /// Its message.
+        problem: String,
+    },
+    /// No capture region can be built around an equilibrium.
+    #[error("no capture region at the equilibrium {equilibrium}: {reason}")]
+    NoCaptureRegion {
+        /// Its joint angles, in degrees, as shown.
+        equilibrium: String,
+        /// Why not.
+        reason: &'static str,
+    },
+    /// A run the analysis needs did not finish.
+    #[error("{what} on {backend} did not finish ({status})")]
+    RunFailed {
+        /// The run (`the work-precision reference run`).
+        what: &'static str,
+        /// The engine.
+        backend: &'static str,
+        /// How it ended.
+        status: trilimb_backends::RunStatus,
+    },
     /// The model could not be evaluated.
     #[error(transparent)]
     Eval(#[from] EvalError),
@@ -108,7 +184,14 @@ impl AnalysisError {
             Self::InvalidParameter { .. }
             | Self::InFile { .. }
             | Self::Variant { .. }
-            | Self::Setup(_)
+            | Self::SizeMismatch { .. }
+            | Self::Unknown { .. }
+            | Self::Malformed { .. }
+            | Self::NotApplicable { .. }
+            | Self::Unavailable { .. }
+            | Self::Solver { .. }
+            | Self::NoCaptureRegion { .. }
+            | Self::RunFailed { .. }
             | Self::Backend(_) => true,
             Self::Eval(_) | Self::Continuation(_) => false,
         }

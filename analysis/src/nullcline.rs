@@ -23,22 +23,26 @@ pub fn omega_nullcline(
     grid: (usize, usize),
 ) -> Result<Vec<Segment>, AnalysisError> {
     if model.n() != 1 {
-        return Err(AnalysisError::Setup(format!(
-            "the ω-nullcline needs a one-joint model; this one has {} joints",
-            model.n()
-        )));
+        return Err(AnalysisError::NotApplicable {
+            analysis: "the ω-nullcline",
+            needs: "a one-joint model",
+            found: format!("this one has {} joints", model.n()),
+        });
     }
     let pair = &model.joints()[0];
     if pair.flexor().state_dim() + pair.extensor().state_dim() > 0 {
-        return Err(AnalysisError::Setup(
-            "the ω-nullcline needs muscles without internal state (a Hill tendon or activation dynamics has a state beside θ and ω)".into(),
-        ));
+        return Err(AnalysisError::NotApplicable {
+            analysis: "the ω-nullcline",
+            needs: "muscles without internal state",
+            found: "a Hill tendon or activation dynamics has a state beside θ and ω".into(),
+        });
     }
     if grid.0 < 2 || grid.1 < 2 || grid.0 > 4000 || grid.1 > 4000 {
-        return Err(AnalysisError::Setup(format!(
-            "the ω-nullcline's grid = {:?} is out of range: each axis must be in [2, 4000]",
-            grid
-        )));
+        return Err(AnalysisError::out_of_range(
+            "the ω-nullcline's grid",
+            format!("{grid:?}"),
+            "each axis in [2, 4000]",
+        ));
     }
     let (lo, hi) = pair.joint_range();
     let eps = 1e-3 * (hi - lo);

@@ -51,33 +51,40 @@ impl Default for PrecisionSettings {
 
 impl PrecisionSettings {
     fn validate(&self) -> Result<(), AnalysisError> {
-        let bad = |m: String| Err(AnalysisError::Setup(m));
+        let bad = |field: &str, value: String, allowed: String| {
+            Err(AnalysisError::out_of_range(
+                format!("work-precision: {field}"),
+                value,
+                allowed,
+            ))
+        };
         if self.rtols.is_empty() || self.rtols.len() > 20 {
-            return bad(format!(
-                "work-precision: {} tolerances; 1 to 20 allowed",
-                self.rtols.len()
-            ));
+            return bad(
+                "the number of tolerances",
+                self.rtols.len().to_string(),
+                "1 to 20".into(),
+            );
         }
         if let Some(r) = self.rtols.iter().find(|r| !(1e-12..=1e-1).contains(*r)) {
-            return bad(format!(
-                "work-precision: rtol = {r:e} is out of range: must be in [1e-12, 1e-1]"
-            ));
+            return bad("rtol", format!("{r:e}"), "in [1e-12, 1e-1]".into());
         }
         let tightest = self.rtols.iter().copied().fold(f64::INFINITY, f64::min);
         if !(self.reference_rtol >= 1e-14 && self.reference_rtol < tightest) {
-            return bad(format!(
-                "work-precision: reference rtol = {:e} must be in [1e-14, {tightest:e}) (below every point's)",
-                self.reference_rtol
-            ));
+            return bad(
+                "reference rtol",
+                format!("{:e}", self.reference_rtol),
+                format!("in [1e-14, {tightest:e}) (below every point's)"),
+            );
         }
         if self.methods.is_empty() {
-            return bad("work-precision: no method given".into());
+            return bad("the number of methods", "0".into(), ">= 1".into());
         }
         if !(self.probe_time.is_finite() && self.probe_time > 0.0) {
-            return bad(format!(
-                "work-precision: probe time = {} must be > 0",
-                self.probe_time
-            ));
+            return bad(
+                "probe time",
+                self.probe_time.to_string(),
+                "> 0 and finite".into(),
+            );
         }
         Ok(())
     }
@@ -204,10 +211,11 @@ pub fn work_precision(
     // cannot take this model, say, is refused up front).
     for &b in backends {
         if !b.capabilities().is_adaptive() {
-            return Err(AnalysisError::Setup(format!(
-                "work-precision: {} is a fixed-step backend (it has no tolerance to vary)",
-                b.name()
-            )));
+            return Err(AnalysisError::NotApplicable {
+                analysis: "the work-precision study",
+                needs: "adaptive backends (it varies their tolerance)",
+                found: format!("{} is fixed-step", b.name()),
+            });
         }
         for &method in &settings.methods {
             for r in &with(method, settings.reference_rtol) {
@@ -222,11 +230,11 @@ pub fn work_precision(
     for &b in backends {
         let reference = simulate(b, &reference_runs)?;
         if let Some(t) = reference.iter().find(|t| !t.status.is_finished()) {
-            return Err(AnalysisError::Setup(format!(
-                "work-precision: the reference run on {} did not finish ({}); the study needs it",
-                b.name(),
-                t.status
-            )));
+            return Err(AnalysisError::RunFailed {
+                what: "the work-precision reference run",
+                backend: b.name(),
+                status: t.status,
+            });
         }
         for &method in &settings.methods {
             for &rtol in &settings.rtols {

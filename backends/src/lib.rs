@@ -80,14 +80,6 @@ pub enum BackendError {
         /// The allowed range, in words.
         allowed: &'static str,
     },
-    /// A muscle parameter is out of range.
-    #[error("{field}: {source}")]
-    Muscle {
-        /// Where the muscle sits (`joints[0].A`).
-        field: String,
-        /// What is wrong with it.
-        source: trilimb_muscles::MuscleError,
-    },
     /// A scenario file is malformed or out of range: `location` is the file
     /// (with `:line:col` for syntax errors), `problem` names the field, its
     /// value and the allowed range.
@@ -116,10 +108,81 @@ pub enum BackendError {
         /// Its message.
         problem: String,
     },
-    /// Anything else inconsistent in the set-up (sizes that do not match, an
-    /// unknown name).
-    #[error("{0}")]
-    Setup(String),
+    /// Two inputs that must agree in size do not.
+    #[error("{what}: {got} given, {expected} needed ({rule})")]
+    SizeMismatch {
+        /// The input (`initial.theta`, `keyframes[2].activation`).
+        what: String,
+        /// Its size.
+        got: usize,
+        /// The size it must have.
+        expected: usize,
+        /// What fixes that size (`one per joint`).
+        rule: &'static str,
+    },
+    /// A name that is not one of the known ones.
+    #[error("unknown {kind} `{name}` (known: {known})")]
+    Unknown {
+        /// What kind of name (`method`, `built-in scenario`).
+        kind: String,
+        /// The name given.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
+    /// An input that breaks a rule no single value holds (an empty
+    /// schedule, a capture region whose metric is not positive definite).
+    #[error("{what}: {rule}")]
+    Invalid {
+        /// The input.
+        what: &'static str,
+        /// The rule it breaks.
+        rule: &'static str,
+    },
+    /// A joint angle of the initial state outside its muscles' range.
+    #[error(
+        "initial.theta[{joint}] = {:.4}° is outside joint {}'s range ({:.4}°, {:.4}°)",
+        .angle.to_degrees(), .joint + 1, .lo.to_degrees(), .hi.to_degrees()
+    )]
+    JointOutOfRange {
+        /// The joint, counting from 0.
+        joint: usize,
+        /// Its angle (rad).
+        angle: f64,
+        /// The lower end of the range (rad).
+        lo: f64,
+        /// The upper end of the range (rad).
+        hi: f64,
+    },
+    /// A run or batch larger than a budget that keeps memory and time
+    /// bounded.
+    #[error("{what}: {count:.3e}, beyond the budget of {limit:e} ({hint})")]
+    TooLarge {
+        /// What is counted, with what it follows from.
+        what: String,
+        /// The count.
+        count: f64,
+        /// The budget.
+        limit: f64,
+        /// How to get under it.
+        hint: &'static str,
+    },
+    /// The engine cannot hold this model.
+    #[error("{what} are not supported on this backend; use {instead}")]
+    Unsupported {
+        /// What it cannot hold (`muscles with internal state (…)`).
+        what: &'static str,
+        /// The engines that can, or what to do instead.
+        instead: String,
+    },
+    /// The engine's own library refused the limb.
+    #[error("{engine} refused the limb: {problem}")]
+    Engine {
+        /// The engine.
+        engine: &'static str,
+        /// Its message.
+        problem: String,
+    },
 }
 
 /// Why a model's equations could not be evaluated at a point.
@@ -182,7 +245,7 @@ impl LimbState {
 ///     }
 ///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
 ///         run.validate(model)?;
-///         Err(BackendError::Setup("frozen limbs do not move".into()))
+///         Err(BackendError::Engine { engine: "frozen", problem: "frozen limbs do not move".into() })
 ///     }
 /// }
 /// assert_eq!(Frozen.name(), "frozen");
@@ -215,10 +278,11 @@ pub trait Backend: Send + Sync {
     /// [`Capabilities::settings`], its value one of the setting's choices)
     /// set to `value`. Engines with settings override it.
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        Err(BackendError::Setup(format!(
-            "{}: it has no setting `{key}` (to set it to `{value}`)",
-            self.name()
-        )))
+        Err(BackendError::Unknown {
+            kind: format!("setting of {} (to set to `{value}`)", self.name()),
+            name: key.to_string(),
+            known: "none".into(),
+        })
     }
 }
 

@@ -226,7 +226,7 @@ impl LimbModelBuilder {
             })
         };
         if m.links.is_empty() {
-            return Err(BackendError::Setup("a limb needs at least one link".into()));
+            return bad("links (their count)", 0.0, ">= 1");
         }
         for (i, l) in m.links.iter().enumerate() {
             if !(l.mass.is_finite() && l.mass > 0.0) {

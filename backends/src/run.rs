@@ -1,7 +1,9 @@
 //! One simulation request ([`Run`]) and the limits a request must keep
 //! (duration, samples, stored values), checked before any work.
 
-use crate::{ActivationSchedule, BackendError, LimbModel, LimbState, SettleStop, SolverSettings};
+use crate::{
+    ActivationSchedule, BackendError, LimbModel, LimbState, Num, SettleStop, SolverSettings,
+};
 use std::sync::Arc;
 
 /// One simulation request.
@@ -39,36 +41,54 @@ impl Run {
                 allowed,
             })
         };
-        if self.initial.theta.len() != n || self.initial.omega.len() != n {
-            return Err(BackendError::Setup(format!(
-                "the initial state has {} angles and {} rates; the limb has {n} joints",
-                self.initial.theta.len(),
-                self.initial.omega.len()
-            )));
-        }
-        if self.activation.n_joints() != n {
-            return Err(BackendError::Setup(format!(
-                "the activation schedule drives {} joints; the limb has {n}",
-                self.activation.n_joints()
-            )));
-        }
+        let size = |what: &str, got: usize, expected: usize, rule: &'static str| {
+            if got == expected {
+                Ok(())
+            } else {
+                Err(BackendError::SizeMismatch {
+                    what: what.to_string(),
+                    got,
+                    expected,
+                    rule,
+                })
+            }
+        };
+        size(
+            "initial.theta",
+            self.initial.theta.len(),
+            n,
+            "one per joint",
+        )?;
+        size(
+            "initial.omega",
+            self.initial.omega.len(),
+            n,
+            "one per joint",
+        )?;
+        size(
+            "the activation schedule",
+            self.activation.n_joints(),
+            n,
+            "a pair of activations per joint",
+        )?;
         let (n_states, _) = model.muscle_state_layout();
-        if !self.initial.muscle_state.is_empty() && self.initial.muscle_state.len() != n_states {
-            return Err(BackendError::Setup(format!(
-                "the initial muscle state has {} values; the muscles have {n_states}",
-                self.initial.muscle_state.len()
-            )));
+        if !self.initial.muscle_state.is_empty() {
+            size(
+                "initial.muscle_state",
+                self.initial.muscle_state.len(),
+                n_states,
+                "the muscles' internal states, or none",
+            )?;
         }
         for (j, (&t, p)) in self.initial.theta.iter().zip(model.joints()).enumerate() {
             if !p.admits(t) {
                 let (lo, hi) = p.joint_range();
-                return Err(BackendError::Setup(format!(
-                    "initial.theta[{j}] = {:.4}° is outside joint {}'s range ({:.4}°, {:.4}°)",
-                    t.to_degrees(),
-                    j + 1,
-                    lo.to_degrees(),
-                    hi.to_degrees()
-                )));
+                return Err(BackendError::JointOutOfRange {
+                    joint: j,
+                    angle: t,
+                    lo,
+                    hi,
+                });
             }
         }
         for (j, &w) in self.initial.omega.iter().enumerate() {
@@ -94,10 +114,12 @@ impl Run {
         if let Some(stop) = &self.stop {
             let dim = 2 * n + n_states;
             if let Some(r) = stop.regions.iter().find(|r| r.dim() != dim) {
-                return Err(BackendError::Setup(format!(
-                    "a capture region is {}-dimensional; this limb's state [θ, ω, muscle states] has {dim} values",
-                    r.dim()
-                )));
+                size(
+                    "a capture region",
+                    r.dim(),
+                    dim,
+                    "the limb's state [θ, ω, muscle states]",
+                )?;
             }
         }
         Ok(())
@@ -118,10 +140,16 @@ impl Run {
         let steps = self.fixed_steps();
         let budget = f64::from(self.solver.max_steps);
         if steps > budget {
-            return Err(BackendError::Setup(format!(
-                "dt = {:e} s over {} s is {steps:.3e} steps, beyond the step budget max_steps = {} (raise dt or max_steps, or shorten the run)",
-                self.solver.dt, self.duration, self.solver.max_steps
-            )));
+            return Err(BackendError::TooLarge {
+                what: format!(
+                    "the steps of dt = {} s over {} s",
+                    Num(self.solver.dt),
+                    Num(self.duration)
+                ),
+                count: steps,
+                limit: budget,
+                hint: "max_steps; raise dt or max_steps, or shorten the run",
+            });
         }
         Ok(())
     }
@@ -158,15 +186,28 @@ pub fn check_sampling(
     }
     let samples = duration / sample_interval;
     if samples > MAX_SAMPLES {
-        return Err(BackendError::Setup(format!(
-            "sample_interval = {sample_interval} s gives {samples:.3e} samples over {duration} s: at most 1e10 (raise sample_interval)"
-        )));
+        return Err(BackendError::TooLarge {
+            what: format!(
+                "the samples of sample_interval = {} s over {} s",
+                Num(sample_interval),
+                Num(duration)
+            ),
+            count: samples,
+            limit: MAX_SAMPLES,
+            hint: "raise sample_interval",
+        });
     }
     let values = stored_samples(duration, sample_interval, store_every) * n as f64;
     if values > MAX_STORED_VALUES {
-        return Err(BackendError::Setup(format!(
-            "{values:.3e} stored values (samples × {n} joints) over {duration} s: at most 5e7 (raise store_every or sample_interval, or shorten the run)"
-        )));
+        return Err(BackendError::TooLarge {
+            what: format!(
+                "the stored values (samples × {n} joints) over {} s",
+                Num(duration)
+            ),
+            count: values,
+            limit: MAX_STORED_VALUES,
+            hint: "raise store_every or sample_interval, or shorten the run",
+        });
     }
     Ok(())
 }
@@ -183,9 +224,12 @@ pub fn check_stored_total<'a>(
         count += 1;
     }
     if values > MAX_STORED_VALUES {
-        return Err(BackendError::Setup(format!(
-            "{count} runs would store {values:.3e} values (samples × {n} joints) together: at most 5e7 (fewer runs, a shorter duration, or a larger sample_interval or store_every)"
-        )));
+        return Err(BackendError::TooLarge {
+            what: format!("the values {count} runs store together (samples × {n} joints)"),
+            count: values,
+            limit: MAX_STORED_VALUES,
+            hint: "fewer runs, a shorter duration, or a larger sample_interval or store_every",
+        });
     }
     Ok(())
 }

@@ -88,9 +88,10 @@ impl ActivationSchedule {
             })
         };
         let Some(first) = keyframes.first() else {
-            return Err(BackendError::Setup(
-                "an activation schedule needs at least one keyframe".into(),
-            ));
+            return Err(BackendError::Invalid {
+                what: "an activation schedule",
+                rule: "it needs at least one keyframe",
+            });
         };
         if first.t != 0.0 {
             return bad("keyframes[0].t".into(), first.t, "= 0");
@@ -98,10 +99,12 @@ impl ActivationSchedule {
         let n = first.activation.len();
         for (k, kf) in keyframes.iter().enumerate() {
             if kf.activation.len() != n {
-                return Err(BackendError::Setup(format!(
-                    "keyframes[{k}] has {} joints, keyframes[0] has {n}",
-                    kf.activation.len()
-                )));
+                return Err(BackendError::SizeMismatch {
+                    what: format!("keyframes[{k}].activation"),
+                    got: kf.activation.len(),
+                    expected: n,
+                    rule: "as many joints as keyframes[0]",
+                });
             }
             if k > 0 && !(kf.t > keyframes[k - 1].t && kf.t.is_finite()) {
                 return bad(

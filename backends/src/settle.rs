@@ -32,11 +32,16 @@ impl CaptureRegion {
     pub fn new(centre: Vec<f64>, metric: &DMatrix<f64>, level: f64) -> Result<Self, BackendError> {
         let d = centre.len();
         if metric.nrows() != d || metric.ncols() != d {
-            return Err(BackendError::Setup(format!(
-                "a capture region around a {d}-dimensional state needs a {d}×{d} metric, not {}×{}",
-                metric.nrows(),
-                metric.ncols()
-            )));
+            return Err(BackendError::SizeMismatch {
+                what: format!(
+                    "a capture region's metric ({}×{})",
+                    metric.nrows(),
+                    metric.ncols()
+                ),
+                got: metric.nrows().max(metric.ncols()),
+                expected: d,
+                rule: "rows and columns, one per value of the centre",
+            });
         }
         if !(level.is_finite() && level > 0.0) {
             return Err(BackendError::InvalidParameter {
@@ -45,10 +50,9 @@ impl CaptureRegion {
                 allowed: "> 0 and finite",
             });
         }
-        let not_spd = || {
-            BackendError::Setup(
-                "a capture region needs a finite centre and a positive definite metric".into(),
-            )
+        let not_spd = || BackendError::Invalid {
+            what: "a capture region",
+            rule: "it needs a finite centre and a positive definite metric",
         };
         if centre.iter().chain(metric.iter()).any(|v| !v.is_finite()) {
             return Err(not_spd());

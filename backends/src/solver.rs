@@ -84,11 +84,10 @@ impl std::str::FromStr for Method {
         Method::ALL
             .into_iter()
             .find(|m| m.as_str() == s)
-            .ok_or_else(|| {
-                BackendError::Setup(format!(
-                    "unknown method '{s}': expected {}",
-                    Method::names()
-                ))
+            .ok_or_else(|| BackendError::Unknown {
+                kind: "method".into(),
+                name: s.to_string(),
+                known: Method::names(),
             })
     }
 }
@@ -124,9 +123,12 @@ pub const MAX_IMPLICIT_STATES: usize = 600;
 /// Checks that `method` can integrate a state of `states` values.
 pub(crate) fn check_method(method: Method, states: usize) -> Result<(), BackendError> {
     if method.is_implicit() && states > MAX_IMPLICIT_STATES {
-        return Err(BackendError::Setup(format!(
-            "method {method} factorises a dense Jacobian of the {states} states; at most {MAX_IMPLICIT_STATES} (use dopri5 or tsit45 for so large a limb)"
-        )));
+        return Err(BackendError::TooLarge {
+            what: format!("the states whose dense Jacobian {method} factorises"),
+            count: states as f64,
+            limit: MAX_IMPLICIT_STATES as f64,
+            hint: "use dopri5 or tsit45 for so large a limb",
+        });
     }
     Ok(())
 }

@@ -81,11 +81,9 @@ pub fn capture_region(
         .chain(states.iter().copied())
         .collect();
     let mut best: Option<(f64, DMatrix<f64>, f64)> = None;
-    let no_lyapunov = || {
-        AnalysisError::Setup(format!(
-            "basins: no Lyapunov function at the equilibrium {} (state dimension {d}, at most 40)",
-            degrees(theta)
-        ))
+    let no_lyapunov = || AnalysisError::NoCaptureRegion {
+        equilibrium: degrees(theta),
+        reason: "no Lyapunov function (the state may have at most 40 values)",
     };
     let operator = Lyapunov::new(&lin.a).ok_or_else(no_lyapunov)?;
     for w in RATE_WEIGHTS {
@@ -105,10 +103,10 @@ pub fn capture_region(
         }
     }
     let Some((_, p, radius)) = best else {
-        return Err(AnalysisError::Setup(format!(
-            "basins: the equilibrium {} is not asymptotically stable, or V̇ is not negative next to it; no capture region",
-            degrees(theta)
-        )));
+        return Err(AnalysisError::NoCaptureRegion {
+            equilibrium: degrees(theta),
+            reason: "it is not asymptotically stable, or V̇ is not negative next to it",
+        });
     };
     let level = (settings.safety * radius).powi(2);
     // Reach at rest: the section ω = 0, s = s* is δθᵀ P_θθ δθ ≤ c.

@@ -568,29 +568,33 @@ impl<'a> Basins<'a> {
         let n = self.model.n();
         let [a, b] = spec.axes;
         if a >= n || b >= n || a == b {
-            return Err(AnalysisError::Setup(format!(
-                "basins: the slice's axes must be two different joints of 1..={n}, not {} and {}",
-                a + 1,
-                b + 1
-            )));
+            return Err(AnalysisError::out_of_range(
+                "basins: the slice's axes",
+                format!("{} and {}", a + 1, b + 1),
+                format!("two different joints of 1..={n}"),
+            ));
         }
         if spec.fixed.len() != n {
-            return Err(AnalysisError::Setup(format!(
-                "basins: the slice fixes {} joint angles; the limb has {n} joints",
-                spec.fixed.len()
-            )));
+            return Err(AnalysisError::SizeMismatch {
+                what: "the slice's fixed joint angles".into(),
+                got: spec.fixed.len(),
+                expected: n,
+                rule: "one per joint",
+            });
         }
         check_grid(spec.grid)?;
         for (j, (&t, pair)) in spec.fixed.iter().zip(self.model.joints()).enumerate() {
             if j != a && j != b && !pair.admits(t) {
                 let (lo, hi) = pair.joint_range();
-                return Err(AnalysisError::Setup(format!(
-                    "basins: the fixed angle of joint {} is {:.4}°, outside its range ({:.4}°, {:.4}°)",
-                    j + 1,
-                    t.to_degrees(),
-                    lo.to_degrees(),
-                    hi.to_degrees()
-                )));
+                return Err(AnalysisError::out_of_range(
+                    format!("basins: the fixed angle of joint {}", j + 1),
+                    format!("{:.4}°", t.to_degrees()),
+                    format!(
+                        "inside its muscles' range ({:.4}°, {:.4}°)",
+                        lo.to_degrees(),
+                        hi.to_degrees()
+                    ),
+                ));
             }
         }
         let cells = |j: usize| -> Vec<f64> {

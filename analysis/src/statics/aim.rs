@@ -41,14 +41,19 @@ impl Aim {
     /// Parses `effort`, `cocontraction=X`, `least-cocontraction`,
     /// `stiffness=K`, `damping=D`, each optionally with `:W` (a weight).
     pub fn parse(spec: &str) -> Result<Self, AnalysisError> {
-        let bad = |m: String| AnalysisError::Setup(format!("--aim {spec}: {m}"));
+        let not_number = |what: &str| AnalysisError::Malformed {
+            text: format!("--aim {spec}"),
+            problem: format!("{what} is not a number"),
+        };
         let (body, weight) = match spec.split_once(':') {
             Some((b, w)) => {
-                let w: f64 = w
-                    .parse()
-                    .map_err(|_| bad(format!("weight `{w}` is not a number")))?;
+                let w: f64 = w.parse().map_err(|_| not_number("the weight after `:`"))?;
                 if !(w.is_finite() && w > 0.0) {
-                    return Err(bad(format!("weight {w} is out of range: must be > 0")));
+                    return Err(AnalysisError::out_of_range(
+                        format!("--aim {spec}: the weight"),
+                        w,
+                        "> 0 and finite",
+                    ));
                 }
                 (b, w)
             }
@@ -59,15 +64,22 @@ impl Aim {
                 n,
                 Some(
                     v.parse::<f64>()
-                        .map_err(|_| bad(format!("`{v}` is not a number")))?,
+                        .map_err(|_| not_number("the value after `=`"))?,
                 ),
             ),
             None => (body, None),
         };
         let need = |range: &str, ok: &dyn Fn(f64) -> bool| -> Result<f64, AnalysisError> {
-            let v = value.ok_or_else(|| bad(format!("`{name}` needs a value: {name}=X")))?;
+            let v = value.ok_or_else(|| AnalysisError::Malformed {
+                text: format!("--aim {spec}"),
+                problem: format!("expected {name}=X (it needs a value)"),
+            })?;
             if !(v.is_finite() && ok(v)) {
-                return Err(bad(format!("{v} is out of range: must be {range}")));
+                return Err(AnalysisError::out_of_range(
+                    format!("--aim {spec}: {name}"),
+                    v,
+                    range,
+                ));
             }
             Ok(v)
         };
@@ -87,9 +99,12 @@ impl Aim {
                 min: need(">= 0 (N·m·s/rad)", &|v| v >= 0.0)?,
             },
             other => {
-                return Err(bad(format!(
-                    "unknown aim `{other}` (known: effort, cocontraction=X, least-cocontraction, stiffness=K, damping=D)"
-                )));
+                return Err(AnalysisError::Unknown {
+                    kind: "aim",
+                    name: other.to_string(),
+                    known: "effort, cocontraction=X, least-cocontraction, stiffness=K, damping=D"
+                        .into(),
+                });
             }
         })
     }

@@ -267,13 +267,13 @@ impl StaticsSolver {
                     && solver.update_b(&b).is_ok();
                 if !updated {
                     self.cache[i].1 = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
-                        .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+                        .map_err(clarabel_refused)?;
                 }
                 i
             }
             None => {
                 let solver = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
-                    .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+                    .map_err(clarabel_refused)?;
                 self.cache.push((structure, solver));
                 self.cache.len() - 1
             }
@@ -348,10 +348,17 @@ fn psd_qp(
         SupportedConeT::NonnegativeConeT(rows.len()),
         SupportedConeT::PSDTriangleConeT(n),
     ];
-    let mut solver = DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings())
-        .map_err(|e| AnalysisError::Setup(format!("clarabel: {e}")))?;
+    let mut solver =
+        DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings()).map_err(clarabel_refused)?;
     solver.solve();
     Ok((solver.solution.status, solver.solution.x.clone()))
+}
+
+fn clarabel_refused(e: impl std::fmt::Display) -> AnalysisError {
+    AnalysisError::Solver {
+        solver: "clarabel",
+        problem: e.to_string(),
+    }
 }
 
 fn validate(
@@ -363,45 +370,56 @@ fn validate(
     crate::check_analysis_links(model, "statics")?;
     let n = model.n();
     if theta.len() != n {
-        return Err(AnalysisError::Setup(format!(
-            "the target has {} joint angles; the limb has {n} joints",
-            theta.len()
-        )));
+        return Err(AnalysisError::SizeMismatch {
+            what: "the target's joint angles".into(),
+            got: theta.len(),
+            expected: n,
+            rule: "one per joint",
+        });
     }
     if model.muscle_state_layout().0 > 0 {
-        return Err(AnalysisError::Setup(
-            "inverse statics needs muscles whose force at rest is affine in activation (Voigt); this model's muscles have internal state (a tendon or activation dynamics)".into(),
-        ));
+        return Err(AnalysisError::NotApplicable {
+            analysis: "inverse statics",
+            needs: "muscles whose force at rest is affine in activation (Voigt)",
+            found: "this model's muscles have internal state (a tendon or activation dynamics)"
+                .into(),
+        });
     }
     if let Some(j) = model.first_joint_out_of_range(theta) {
         let (lo, hi) = model.joints()[j].joint_range();
-        return Err(AnalysisError::Setup(format!(
-            "target joint {} = {:.4}° is out of range: must be inside its muscles' range ({:.4}°, {:.4}°)",
-            j + 1,
-            theta[j].to_degrees(),
-            lo.to_degrees(),
-            hi.to_degrees()
-        )));
+        return Err(AnalysisError::out_of_range(
+            format!("target joint {}", j + 1),
+            format!("{:.4}°", theta[j].to_degrees()),
+            format!(
+                "inside its muscles' range ({:.4}°, {:.4}°)",
+                lo.to_degrees(),
+                hi.to_degrees()
+            ),
+        ));
     }
     if !(s.margin.is_finite() && s.margin >= 0.0) {
-        return Err(AnalysisError::Setup(format!(
-            "margin = {} is out of range: must be >= 0 (N·m/rad)",
-            s.margin
-        )));
+        return Err(AnalysisError::out_of_range(
+            "margin",
+            s.margin,
+            ">= 0 (N·m/rad)",
+        ));
     }
     if let Some(b) = &s.bounds {
         if b.len() != 2 * n {
-            return Err(AnalysisError::Setup(format!(
-                "{} activation bounds for {} muscles",
-                b.len(),
-                2 * n
-            )));
+            return Err(AnalysisError::SizeMismatch {
+                what: "the activation bounds".into(),
+                got: b.len(),
+                expected: 2 * n,
+                rule: "one per muscle",
+            });
         }
         for (k, [lo, hi]) in b.iter().enumerate() {
             if !(0.0 <= *lo && lo <= hi && *hi <= 1.0) {
-                return Err(AnalysisError::Setup(format!(
-                    "bounds[{k}] = [{lo}, {hi}] is out of range: must satisfy 0 <= lo <= hi <= 1"
-                )));
+                return Err(AnalysisError::out_of_range(
+                    format!("bounds[{k}]"),
+                    format!("[{lo}, {hi}]"),
+                    "0 <= lo <= hi <= 1",
+                ));
             }
         }
     }
@@ -412,17 +430,21 @@ fn validate(
             | Aim::LeastCoContraction { weight } => *weight,
             Aim::MinStiffness { min } | Aim::MinDamping { min } => {
                 if !(min.is_finite() && *min >= 0.0) {
-                    return Err(AnalysisError::Setup(format!(
-                        "{aim:?}: the minimum must be >= 0"
-                    )));
+                    return Err(AnalysisError::out_of_range(
+                        format!("{aim:?}: the minimum"),
+                        min,
+                        ">= 0 and finite",
+                    ));
                 }
                 1.0
             }
         };
         if !(w.is_finite() && w > 0.0) {
-            return Err(AnalysisError::Setup(format!(
-                "{aim:?}: the weight must be > 0"
-            )));
+            return Err(AnalysisError::out_of_range(
+                format!("{aim:?}: the weight"),
+                w,
+                "> 0 and finite",
+            ));
         }
     }
     Ok(())

@@ -87,10 +87,10 @@ impl Capabilities {
     /// this one: its caller does.
     pub fn check_model(&self, model: &LimbModel) -> Result<(), BackendError> {
         if !self.muscle_state && model.muscle_state_layout().0 > 0 {
-            return Err(BackendError::Setup(format!(
-                "muscles with internal state (Hill fibres, activation dynamics) are not supported on this backend; use {}",
-                engines_with(|c| c.muscle_state).join(" or ")
-            )));
+            return Err(BackendError::Unsupported {
+                what: "muscles with internal state (Hill fibres, activation dynamics)",
+                instead: engines_with(|c| c.muscle_state).join(" or "),
+            });
         }
         Ok(())
     }

@@ -140,12 +140,15 @@ struct Edits {
 impl Scenario {
     /// The built-in scenario `name`.
     pub fn builtin(name: &str) -> Result<Self, BackendError> {
-        let (n, text) = BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
-            BackendError::Setup(format!(
-                "no built-in scenario `{name}` (built-in: {})",
-                builtin_names().join(", ")
-            ))
-        })?;
+        let (n, text) =
+            BUILTIN
+                .iter()
+                .find(|(n, _)| *n == name)
+                .ok_or_else(|| BackendError::Unknown {
+                    kind: "built-in scenario".into(),
+                    name: name.to_string(),
+                    known: builtin_names().join(", "),
+                })?;
         Self::from_toml(text, &format!("{n}.toml"))
     }
 
@@ -329,9 +332,10 @@ impl Scenario {
             keys::set_path(&mut root, path, *value).map_err(err)?;
         }
         if self.edits.model {
-            return Err(BackendError::Setup(
-                "with_overrides rebuilds the model from the file, and this scenario's model was replaced (with_model): set the fields before replacing the model".into(),
-            ));
+            return Err(BackendError::Invalid {
+                what: "with_overrides after with_model",
+                rule: "with_overrides rebuilds the model from the file, which would drop the replaced model: set the fields before replacing the model",
+            });
         }
         let text = toml::to_string(&root).map_err(|e| syntax(e.to_string()))?;
         let raw: RawScenario = Value::Table(root)
@@ -371,16 +375,18 @@ impl Scenario {
         self.conditions
             .iter()
             .find(|c| c.name == name)
-            .ok_or_else(|| {
-                BackendError::Setup(format!(
-                    "scenario `{}` has no condition `{name}` (conditions: {})",
-                    self.name,
+            .ok_or_else(|| BackendError::Unknown {
+                kind: "condition".into(),
+                name: name.to_string(),
+                known: format!(
+                    "{} in `{}`",
                     self.conditions
                         .iter()
                         .map(|c| c.name.as_str())
                         .collect::<Vec<_>>()
-                        .join(", ")
-                ))
+                        .join(", "),
+                    self.name
+                ),
             })
     }
 
@@ -443,11 +449,12 @@ impl Scenario {
     /// A copy with another model (same joint count), e.g. other joint-springs.
     pub fn with_model(mut self, model: LimbModel) -> Result<Self, BackendError> {
         if model.n() != self.model.n() {
-            return Err(BackendError::Setup(format!(
-                "the new model has {} joints, the scenario {}",
-                model.n(),
-                self.model.n()
-            )));
+            return Err(BackendError::SizeMismatch {
+                what: "the new model's joints".into(),
+                got: model.n(),
+                expected: self.model.n(),
+                rule: "the scenario's joints",
+            });
         }
         self.model = model;
         self.edits.model = true;

@@ -81,10 +81,11 @@ impl Backend for Mujoco {
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
         match (key, value.parse::<Integrator>()) {
             ("integrator", Ok(integrator)) => Ok(Box::new(Mujoco { integrator })),
-            _ => Err(BackendError::Setup(format!(
-                "mujoco: no setting `{key}={value}` (known: integrator = {})",
-                Integrator::names()
-            ))),
+            _ => Err(BackendError::Unknown {
+                kind: "setting of mujoco".into(),
+                name: format!("{key}={value}"),
+                known: format!("integrator = {}", Integrator::names()),
+            }),
         }
     }
 }
@@ -107,14 +108,18 @@ impl Sim {
         let model = MjModel::from_xml_string(text).map_err(|e| {
             let e = e.to_string();
             let e = e.split_whitespace().collect::<Vec<_>>().join(" ");
-            BackendError::Setup(format!("mujoco refused the limb's model: {e}"))
+            BackendError::Engine {
+                engine: "mujoco",
+                problem: e,
+            }
         })?;
         // SAFETY: the model is valid; the data is deleted in `drop`.
         let data = unsafe { mj_makeData(model.ffi()) };
         if data.is_null() {
-            return Err(BackendError::Setup(
-                "mujoco could not allocate the model's data".into(),
-            ));
+            return Err(BackendError::Engine {
+                engine: "mujoco",
+                problem: "it could not allocate the model's data".into(),
+            });
         }
         Ok(Self { model, data })
     }

@@ -137,11 +137,12 @@ impl NewtonEuler {
     ) -> Result<Trajectory, BackendError> {
         self.check(model, run)?;
         if bodies.len() != model.n() {
-            return Err(BackendError::Setup(format!(
-                "{} body states given for a limb of {} links",
-                bodies.len(),
-                model.n()
-            )));
+            return Err(BackendError::SizeMismatch {
+                what: "the body states".into(),
+                got: bodies.len(),
+                expected: model.n(),
+                rule: "one per link",
+            });
         }
         let start = Instant::now();
         let eq = NewtonEulerEquations::new(model, self.solve);

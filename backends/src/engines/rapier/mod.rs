@@ -183,9 +183,10 @@ fn build(
             JointKind::Multibody => {
                 handle = world.insert_multibody_joint(parent, links[i], joint);
                 if handle.is_none() {
-                    return Err(BackendError::Setup(
-                        "rapier refused a multibody joint".into(),
-                    ));
+                    return Err(BackendError::Engine {
+                        engine: "rapier",
+                        problem: format!("it refused the multibody joint of link {}", i + 1),
+                    });
                 }
             }
             JointKind::Impulse => {
@@ -198,7 +199,10 @@ fn build(
         let (mb, _) = world
             .multibody_joints
             .get_mut(h)
-            .ok_or_else(|| BackendError::Setup("the multibody vanished".into()))?;
+            .ok_or_else(|| BackendError::Engine {
+                engine: "rapier",
+                problem: "the multibody vanished".into(),
+            })?;
         mb.forward_kinematics(bodies, true);
         // Joint coordinates: relative rotations, q_1 = ψ_1 (the ground frame
         // is unrotated), q_i = ψ_i − ψ_{i−1} = θ_i − π; rates q̇_i = θ̇_i.
@@ -209,10 +213,13 @@ fn build(
             .map(|(i, t)| (t - PI + if i == 0 { BASE_ORIENTATION } else { 0.0 }) as Real)
             .collect();
         if mb.ndofs() != n {
-            return Err(BackendError::Setup(format!(
-                "the rapier multibody has {} degrees of freedom, the limb {n}",
-                mb.ndofs()
-            )));
+            return Err(BackendError::Engine {
+                engine: "rapier",
+                problem: format!(
+                    "its multibody has {} degrees of freedom, the limb {n}",
+                    mb.ndofs()
+                ),
+            });
         }
         mb.apply_displacements(&q);
         for (i, w) in initial.omega.iter().enumerate() {

@@ -53,9 +53,12 @@ impl ActuatorJoint {
         );
         for (name, m, gear) in [("A", a, r), ("B", b, -r)] {
             if !(m.x0 > 0.0 && m.xmin < m.xmax && m.fmax > 0.0) {
-                return Err(BackendError::Setup(format!(
-                    "muscle {name}: x0 > 0, xmin < xmax and Fmax > 0 are needed, not {m:?}"
-                )));
+                return Err(BackendError::Engine {
+                    engine: "mujoco",
+                    problem: format!(
+                        "muscle {name}: x0 > 0, xmin < xmax and Fmax > 0 are needed, not {m:?}"
+                    ),
+                });
             }
             // The actuator's length is gear · q, with q = θ − π = ±(x − π).
             let (l0, l1) = (r * (m.xmin - PI), r * (m.xmax - PI));
