@@ -5,26 +5,18 @@
 use crate::output::print_json;
 use anyhow::Result;
 use trilimb_commands::continuation::{self, ContinuationRecord};
-use trilimb_commands::equilibria;
+use trilimb_commands::equilibria::{EquilibriaOptions, EquilibriaOutput};
 
 /// `trilimb equilibria`.
-pub fn equilibria(scenario: &str, condition: Option<&str>, json: bool) -> Result<()> {
+pub fn equilibria(scenario: &str, options: &EquilibriaOptions, json: bool) -> Result<()> {
     let sc = crate::stamp::load(scenario)?;
-    let records = match condition {
-        Some(c) => {
-            let r = equilibria::record(&sc, c)?;
-            if json {
-                return print_json(&r);
-            }
-            vec![r]
-        }
-        None => {
-            let all = equilibria::all_conditions(&sc)?;
-            if json {
-                return print_json(&all);
-            }
-            all.conditions
-        }
+    let out = options.record(&sc)?;
+    if json {
+        return print_json(&out);
+    }
+    let records = match out {
+        EquilibriaOutput::One(r) => vec![r],
+        EquilibriaOutput::All(all) => all.conditions,
     };
     for r in &records {
         println!(

@@ -8,51 +8,13 @@ use crate::progress::progress;
 use anyhow::Result;
 use trilimb_commands::basins::{BasinsOptions, BasinsRecord, CostRecord};
 
-/// `trilimb basins`' options; the defaults are [`BasinsOptions`]'.
+/// `trilimb basins`' flags: the command's options, and the CLI's own.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Built-in scenario name or path to a scenario file.
     scenario: String,
-    /// The condition (constant activations).
-    #[arg(long)]
-    condition: String,
-    /// Backend name.
-    #[arg(long, default_value_t = BasinsOptions::default().backend)]
-    backend: String,
-    /// Cells per axis of the slice, at most 2000 (0: no slice).
-    #[arg(long, default_value_t = BasinsOptions::default().grid)]
-    grid: usize,
-    /// Monte-Carlo samples over the admissible box, at most 1e8 (0: none).
-    #[arg(long, default_value_t = BasinsOptions::default().samples)]
-    samples: usize,
-    /// The slice's two joints, 1-based.
-    #[arg(long, default_value_t = BasinsOptions::default().axes)]
-    axes: String,
-    /// Every joint's angle in degrees (the axes' are ignored); default:
-    /// the middle of each joint's range.
-    #[arg(long, allow_hyphen_values = true)]
-    fixed: Option<String>,
-    /// Seed of the Monte-Carlo samples.
-    #[arg(long, default_value_t = BasinsOptions::default().seed)]
-    seed: u64,
-    /// Longest simulated time per run (s), at most 1e8; default 60, or 30
-    /// time constants of the slowest attractor's slowest mode if longer.
-    #[arg(long, allow_negative_numbers = true)]
-    max_duration: Option<f64>,
-    /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
-    #[arg(long, default_value_t = BasinsOptions::default().rtol, allow_negative_numbers = true)]
-    rtol: f64,
-    /// Integration method of the runs (adaptive backends): dopri5, tsit45,
-    /// bdf, esdirk34, tr-bdf2 or rodas5p (default: the backend's own).
-    #[arg(long)]
-    method: Option<String>,
-    /// Capture regions' radius as a fraction of the estimate, in (0, 1].
-    #[arg(long, default_value_t = BasinsOptions::default().safety, allow_negative_numbers = true)]
-    safety: f64,
-    /// Run every start the full --max-duration (no early stop) and classify
-    /// its final state.
-    #[arg(long)]
-    full_runs: bool,
+    #[command(flatten)]
+    options: BasinsOptions,
     /// Write the Monte-Carlo estimate to this file (JSON, atomically)
     /// instead of printing: counts per outcome, and the shares with their
     /// intervals when unsharded. No slice is computed. Merge shards with
@@ -67,37 +29,21 @@ pub struct Args {
     json: bool,
 }
 
-impl Args {
-    fn options(&self) -> BasinsOptions {
-        BasinsOptions {
-            condition: self.condition.clone(),
-            backend: self.backend.clone(),
-            grid: self.grid,
-            samples: self.samples,
-            axes: self.axes.clone(),
-            fixed: self.fixed.clone(),
-            seed: self.seed,
-            max_duration: self.max_duration,
-            rtol: self.rtol,
-            method: self.method.clone(),
-            safety: self.safety,
-            full_runs: self.full_runs,
-        }
-    }
-}
-
 /// `trilimb basins`.
 pub fn basins(o: &Args) -> Result<()> {
     let sc = crate::stamp::load(&o.scenario)?;
-    let options = o.options();
+    let options = &o.options;
     if let Some(out) = &o.out {
-        return crate::sweep::basins(&sc, &options, o.shard.as_deref(), out);
+        return crate::sweep::basins(&sc, options, o.shard.as_deref(), out);
     }
     let bar = progress(
-        o.grid.saturating_mul(o.grid).saturating_add(o.samples) as u64,
+        options
+            .grid
+            .saturating_mul(options.grid)
+            .saturating_add(options.samples) as u64,
         "basins",
     );
-    let rec = trilimb_commands::basins::record(&sc, &options, &|d| bar.inc(d));
+    let rec = trilimb_commands::basins::record(&sc, options, &|d| bar.inc(d));
     bar.finish_and_clear();
     let rec = rec?;
     if o.json {

@@ -4,30 +4,23 @@
 use crate::output::print_json;
 use crate::progress::progress;
 use anyhow::Result;
-use trilimb_analysis::conformance::{Grade, Tolerances};
-use trilimb_commands::compare;
+use trilimb_analysis::conformance::Grade;
+use trilimb_commands::compare::{self, CompareOptions};
 
 fn fmt_opt(v: Option<f64>, f: impl Fn(f64) -> String) -> String {
     v.map_or("—".into(), f)
 }
 
 /// `trilimb compare`.
-pub fn run(
-    scenario: &str,
-    backends: Option<&str>,
-    duration: Option<f64>,
-    tolerances: Option<&std::path::Path>,
-    check: bool,
-    json: bool,
-) -> Result<()> {
-    let tolerances = match tolerances {
-        None => Tolerances::default(),
-        Some(p) => compare::tolerances_file(p)?,
-    };
+pub fn run(scenario: &str, options: &CompareOptions, check: bool, json: bool) -> Result<()> {
+    let tolerances = options.tolerances()?;
     let sc = crate::stamp::load(scenario)?;
+    let backends = options.backends.as_deref();
     let count = compare::variants(&sc, backends).map_or(0, |v| compare::run_count(&sc, &v));
     let bar = progress(count as u64, sc.name());
-    let rec = compare::record(&sc, backends, duration, &tolerances, &|d| bar.inc(d));
+    let rec = compare::record(&sc, backends, options.duration, &tolerances, &|d| {
+        bar.inc(d)
+    });
     bar.finish_and_clear();
     let rec = rec?;
     let verdict = || -> Result<()> {

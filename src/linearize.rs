@@ -5,11 +5,12 @@
 
 use crate::output::print_json;
 use anyhow::Result;
+use trilimb_commands::linearize::LinearizeOptions;
 
 /// `trilimb linearize`.
-pub fn linearize(scenario: &str, condition: Option<&str>, at: &str, json: bool) -> Result<()> {
+pub fn linearize(scenario: &str, options: &LinearizeOptions, json: bool) -> Result<()> {
     let sc = crate::stamp::load(scenario)?;
-    let rec = trilimb_commands::linearize::record(&sc, condition, at)?;
+    let rec = trilimb_commands::linearize::record(&sc, options.condition.as_deref(), &options.at)?;
     if json {
         return print_json(&rec);
     }

@@ -46,22 +46,8 @@ enum Command {
     Simulate {
         /// Built-in scenario name (see `list`) or path to a scenario file.
         scenario: String,
-        /// Backend name, or `all`.
-        #[arg(long, default_value = "all")]
-        backend: String,
-        /// Only this condition (default: every condition).
-        #[arg(long)]
-        condition: Option<String>,
-        /// Simulated time in seconds, overriding the scenario's: at most
-        /// 1e8, 5e7 stored values (samples × joints) over all runs, and on
-        /// fixed-step backends at most max_steps (1e7) steps per run.
-        #[arg(long, allow_negative_numbers = true)]
-        duration: Option<f64>,
-        /// Integration method of the adaptive backends, overriding the
-        /// scenario's: dopri5, tsit45, bdf, esdirk34, tr-bdf2 or rodas5p
-        /// (default: each backend's own, see `trilimb list`).
-        #[arg(long)]
-        method: Option<String>,
+        #[command(flatten)]
+        options: trilimb_commands::simulate::SimulateOptions,
         /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
@@ -70,21 +56,8 @@ enum Command {
     Compare {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
-        /// Comma-separated backend variants, `name[@key=value,…]` with keys
-        /// rtol in [1e-14, 1), atol in [1e-300, inf), dt > 0, substeps a
-        /// whole number in [1, 1000], ks and kd in [0, 1e12] (default: the
-        /// scenario's `[compare] backends`, else every backend); at most 64
-        /// variants. A fixed-step run may take at most max_steps (1e7)
-        /// steps.
-        #[arg(long)]
-        backends: Option<String>,
-        /// Simulated time in seconds, overriding the scenario's (limits as
-        /// for `simulate`).
-        #[arg(long, allow_negative_numbers = true)]
-        duration: Option<f64>,
-        /// Tolerance bands (a TOML file; defaults in docs/json.md).
-        #[arg(long)]
-        tolerances: Option<PathBuf>,
+        #[command(flatten)]
+        options: trilimb_commands::compare::CompareOptions,
         /// Exit with code 3 if any backend fails a tolerance band.
         #[arg(long)]
         check: bool,
@@ -106,9 +79,8 @@ enum Command {
     Equilibria {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
-        /// Only this condition (default: every condition).
-        #[arg(long)]
-        condition: Option<String>,
+        #[command(flatten)]
+        options: trilimb_commands::equilibria::EquilibriaOptions,
         /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
@@ -118,13 +90,8 @@ enum Command {
     Linearize {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
-        /// Condition whose activations to use (default: the first).
-        #[arg(long)]
-        condition: Option<String>,
-        /// `equilibrium` (the stable one nearest the scenario's first
-        /// posture) or joint angles in degrees, comma-separated (at rest).
-        #[arg(long, default_value = "equilibrium", allow_hyphen_values = true)]
-        at: String,
+        #[command(flatten)]
+        options: trilimb_commands::linearize::LinearizeOptions,
         /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
@@ -142,20 +109,11 @@ enum Command {
     },
     /// Inverse statics: the activations that hold a target posture, stably.
     Statics {
-        /// Target joint angles in degrees, comma-separated.
-        #[arg(long, allow_hyphen_values = true)]
-        target: String,
         /// Scenario whose limb to use.
-        #[arg(long, default_value = "exp1")]
+        #[arg(long, default_value = STATICS_SCENARIO)]
         scenario: String,
-        /// Aims (repeatable): effort, cocontraction=X (mean activation),
-        /// least-cocontraction, stiffness=K, damping=D; `:W` adds a weight.
-        #[arg(long)]
-        aim: Vec<String>,
-        /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the
-        /// limb's largest muscle torque per unit activation.
-        #[arg(long, allow_negative_numbers = true)]
-        margin: Option<f64>,
+        #[command(flatten)]
+        options: trilimb_commands::statics::StaticsOptions,
         /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
@@ -163,19 +121,10 @@ enum Command {
     /// A posture map: which targets over joints 1–2 are feasible, stable, unique.
     StaticsMap {
         /// Scenario whose limb to use.
-        #[arg(long, default_value = "exp1")]
+        #[arg(long, default_value = STATICS_SCENARIO)]
         scenario: String,
-        /// Angles of every joint in degrees (joints 1–2 are varied);
-        /// default: the scenario's initial posture.
-        #[arg(long, allow_hyphen_values = true)]
-        fixed: Option<String>,
-        /// Grid points per axis, in [2, 1000].
-        #[arg(long, default_value_t = 50)]
-        grid: usize,
-        /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the
-        /// limb's largest muscle torque per unit activation.
-        #[arg(long, allow_negative_numbers = true)]
-        margin: Option<f64>,
+        #[command(flatten)]
+        options: trilimb_commands::statics::StaticsMapOptions,
         /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
@@ -185,22 +134,8 @@ enum Command {
     Sweep {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
-        /// Backend name.
-        #[arg(long, default_value = trilimb_backends::REFERENCE)]
-        backend: String,
-        /// A parameter grid axis, FIELD=LO:HI:COUNT (repeatable; the last
-        /// varies fastest), e.g. muscles.A.x0=2.0:3.0:11; COUNT in
-        /// [1, 100000], and at most 1e6 jobs (points × conditions ×
-        /// postures) in all.
-        #[arg(long, allow_hyphen_values = true)]
-        param: Vec<String>,
-        /// Run only shard K of N (1-based): jobs K−1, K−1+N, K−1+2N, …
-        #[arg(long)]
-        shard: Option<String>,
-        /// Integration method of the adaptive backends, overriding the
-        /// scenario's (as for `simulate`).
-        #[arg(long)]
-        method: Option<String>,
+        #[command(flatten)]
+        options: trilimb_commands::sweep::SweepOptions,
         /// Output file (JSON, written atomically): a new file in an
         /// existing directory, or an existing file to replace.
         #[arg(long)]
@@ -258,6 +193,11 @@ enum Command {
         json: bool,
     },
 }
+
+/// The scenario `statics` and `statics-map` use unless `--scenario` names
+/// another (the CLI's only default outside the commands' options: in
+/// Python the scenario is the first argument).
+const STATICS_SCENARIO: &str = "exp1";
 
 /// `compare --check` found a backend outside a tolerance band: exit code 3.
 #[derive(Debug)]
@@ -344,70 +284,46 @@ fn run(cli: Cli) -> Result<()> {
         Command::List { json } => output::list(json),
         Command::Simulate {
             scenario,
-            backend,
-            condition,
-            duration,
-            method,
+            options,
             json,
-        } => output::simulate(
-            &scenario,
-            &backend,
-            condition.as_deref(),
-            duration,
-            method.as_deref(),
-            json,
-        ),
+        } => output::simulate(&scenario, &options, json),
         Command::Compare {
             scenario,
-            backends,
+            options,
             work_precision: true,
             postures,
             json,
             ..
-        } => precision::run(&scenario, backends.as_deref(), postures, json),
+        } => precision::run(&scenario, options.backends.as_deref(), postures, json),
         Command::Compare {
             scenario,
-            backends,
-            duration,
-            tolerances,
+            options,
             check,
             json,
             ..
-        } => compare::run(
-            &scenario,
-            backends.as_deref(),
-            duration,
-            tolerances.as_deref(),
-            check,
-            json,
-        ),
+        } => compare::run(&scenario, &options, check, json),
         Command::Equilibria {
             scenario,
-            condition,
+            options,
             json,
-        } => analyze::equilibria(&scenario, condition.as_deref(), json),
+        } => analyze::equilibria(&scenario, &options, json),
         Command::Basins(args) => basins::basins(&args),
         Command::Continuation { scenario, json } => analyze::continuation(&scenario, json),
         Command::Linearize {
             scenario,
-            condition,
-            at,
+            options,
             json,
-        } => linearize::linearize(&scenario, condition.as_deref(), &at, json),
+        } => linearize::linearize(&scenario, &options, json),
         Command::Statics {
-            target,
             scenario,
-            aim,
-            margin,
+            options,
             json,
-        } => statics::statics(&scenario, &target, &aim, margin, json),
+        } => statics::statics(&scenario, &options, json),
         Command::StaticsMap {
             scenario,
-            fixed,
-            grid,
-            margin,
+            options,
             json,
-        } => statics::map(&scenario, fixed.as_deref(), grid, margin, json),
+        } => statics::map(&scenario, &options, json),
         Command::Report { out, quick, json } => report::report(&out, quick, json),
         Command::Bench { quick, json } => bench::bench(quick, json),
         Command::Serve {
@@ -417,18 +333,9 @@ fn run(cli: Cli) -> Result<()> {
         } => serve::serve(&scenarios, &host, port),
         Command::Sweep {
             scenario,
-            backend,
-            param,
-            shard,
-            method,
+            options,
             out,
-        } => {
-            let method = method
-                .as_deref()
-                .map(trilimb_commands::parse_method)
-                .transpose()?;
-            sweep::sweep(&scenario, &backend, &param, shard.as_deref(), method, &out)
-        }
+        } => sweep::sweep(&scenario, &options, &out),
         Command::Merge { files, out } => sweep::merge(&files, &out),
     }
 }

@@ -9,20 +9,15 @@ use std::io::Write as _;
 use trilimb_backends::scenario::{BUILTIN, Scenario};
 use trilimb_backends::{Method, all_backends};
 use trilimb_commands::parse_method;
-use trilimb_commands::simulate::{self, Outcome, Plan};
+use trilimb_commands::simulate::{self, Outcome, Plan, SimulateOptions};
 
 /// `trilimb simulate`: a scenario on its backends, as a table or JSON.
-pub fn simulate(
-    scenario: &str,
-    backend: &str,
-    condition: Option<&str>,
-    duration: Option<f64>,
-    method: Option<&str>,
-    json: bool,
-) -> Result<()> {
-    let method = method.map(parse_method).transpose()?;
+pub fn simulate(scenario: &str, options: &SimulateOptions, json: bool) -> Result<()> {
+    if let Some(m) = &options.method {
+        parse_method(m)?;
+    }
     let sc = crate::stamp::load(scenario)?;
-    let plan = Plan::new(sc, backend, condition, duration, method)?;
+    let plan = Plan::from_options(sc, options)?;
     crate::stamp::record(&plan.scenario);
     let bar = progress(plan.jobs.len() as u64, plan.scenario.name());
     let results = plan.execute(&|d| bar.inc(d));

@@ -3,17 +3,12 @@
 
 use crate::output::print_json;
 use anyhow::Result;
+use trilimb_commands::statics::{StaticsMapOptions, StaticsOptions};
 
 /// `trilimb statics`.
-pub fn statics(
-    scenario: &str,
-    target: &str,
-    aims: &[String],
-    margin: Option<f64>,
-    json: bool,
-) -> Result<()> {
+pub fn statics(scenario: &str, options: &StaticsOptions, json: bool) -> Result<()> {
     let sc = crate::stamp::load(scenario)?;
-    let rec = trilimb_commands::statics::record(&sc, target, aims, margin)?;
+    let rec = options.record(&sc)?;
     if json {
         return print_json(&rec);
     }
@@ -61,15 +56,10 @@ fn fmt(v: &[f64]) -> String {
 }
 
 /// `trilimb statics-map`.
-pub fn map(
-    scenario: &str,
-    fixed: Option<&str>,
-    grid: usize,
-    margin: Option<f64>,
-    json: bool,
-) -> Result<()> {
+pub fn map(scenario: &str, options: &StaticsMapOptions, json: bool) -> Result<()> {
     let sc = crate::stamp::load(scenario)?;
-    let rec = trilimb_commands::statics::map_record(&sc, fixed, grid, margin)?;
+    let rec = options.record(&sc)?;
+    let grid = options.grid;
     if json {
         return print_json(&rec);
     }

@@ -8,9 +8,9 @@ use crate::progress::progress;
 use anyhow::Result;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use trilimb_backends::Method;
 use trilimb_commands::basins::BasinsOptions;
 use trilimb_commands::shard::parse_shard;
+use trilimb_commands::sweep::SweepOptions;
 use trilimb_commands::{basins_file, merge, sweep};
 
 /// Writes `value` as pretty JSON to `path`, atomically.
@@ -21,26 +21,17 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 }
 
 /// `trilimb sweep`.
-pub fn sweep(
-    scenario: &str,
-    backend: &str,
-    params: &[String],
-    shard: Option<&str>,
-    method: Option<Method>,
-    out: &Path,
-) -> Result<()> {
+pub fn sweep(scenario: &str, options: &SweepOptions, out: &Path) -> Result<()> {
+    if let Some(m) = &options.method {
+        trilimb_commands::parse_method(m)?;
+    }
     crate::paths::check_file(out, "--out")?;
-    let mut sc = crate::stamp::load(scenario)?;
-    if let Some(m) = method {
-        sc = sc.with_method(m);
+    let sc = crate::stamp::load(scenario)?;
+    let (sc, params, shard) = options.plan(&sc)?;
+    if options.method.is_some() {
         crate::stamp::record(&sc);
     }
-    let params = params
-        .iter()
-        .map(|p| sweep::parse_param(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    let shard = shard.map(parse_shard).transpose()?;
-    let plan = sweep::plan(&sc, backend, params, shard)?;
+    let plan = sweep::plan(&sc, &options.backend, params, shard)?;
     let bar = progress(plan.len() as u64, sc.name());
     let file = plan.run(&|d| bar.inc(d));
     bar.finish_and_clear();

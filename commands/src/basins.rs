@@ -13,38 +13,63 @@ use trilimb_backends::Backend;
 use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 
-/// `basins`' options, as the CLI's flags name them; [`Default`] holds the
-/// CLI's defaults.
-#[derive(Debug, Clone)]
+/// `basins`' options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
 pub struct BasinsOptions {
     /// The condition (constant activations).
+    #[cfg_attr(feature = "cli", arg(long))]
     pub condition: String,
     /// Backend name.
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().backend))]
     pub backend: String,
     /// Cells per axis of the slice, at most 2000 (0: no slice).
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().grid))]
     pub grid: usize,
     /// Monte-Carlo samples over the admissible box, at most 1e8 (0: none).
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().samples))]
     pub samples: usize,
     /// The slice's two joints, 1-based, `I,J`.
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().axes))]
+    #[serde(deserialize_with = "crate::options::commas")]
     pub axes: String,
     /// Every joint's angle in degrees, comma-separated (the axes' are
-    /// ignored); `None`: the middle of each joint's range.
+    /// ignored); default: the middle of each joint's range.
+    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
+    #[serde(deserialize_with = "crate::options::optional_commas")]
     pub fixed: Option<String>,
     /// Seed of the Monte-Carlo samples.
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().seed))]
     pub seed: u64,
-    /// Longest simulated time per run (s), at most 1e8; `None`: 60, or 30
+    /// Longest simulated time per run (s), at most 1e8; default 60, or 30
     /// time constants of the slowest attractor's slowest mode if longer.
+    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
     pub max_duration: Option<f64>,
     /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, default_value_t = BasinsOptions::default().rtol, allow_negative_numbers = true)
+    )]
     pub rtol: f64,
-    /// Integration method of the runs (adaptive backends); `None`: the
-    /// backend's own.
+    /// Integration method of the runs (adaptive backends): dopri5, tsit45,
+    /// bdf, esdirk34, tr-bdf2 or rodas5p (default: the backend's own).
+    #[cfg_attr(feature = "cli", arg(long))]
     pub method: Option<String>,
     /// Capture regions' radius as a fraction of the estimate, in (0, 1].
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, default_value_t = BasinsOptions::default().safety, allow_negative_numbers = true)
+    )]
     pub safety: f64,
-    /// Run every start the full duration (no early stop) and classify its
-    /// final state.
+    /// Run every start the full --max-duration (no early stop) and classify
+    /// its final state.
+    #[cfg_attr(feature = "cli", arg(long))]
     pub full_runs: bool,
+}
+
+impl crate::options::Options for BasinsOptions {
+    const COMMAND: &'static str = "basins";
 }
 
 impl Default for BasinsOptions {

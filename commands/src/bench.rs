@@ -482,7 +482,7 @@ fn explorer(
             Done::ONE
         },
     ));
-    let target = crate::statics::StaticsOptions {
+    let target = crate::statics::StaticsRequest {
         target_deg: vec![137.0, 219.0, 134.0],
         ..Default::default()
     };

@@ -179,6 +179,54 @@ fn comparison_record(c: &Comparison, duration: f64, tolerances: &Tolerances) -> 
     }
 }
 
+/// `compare`'s options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct CompareOptions {
+    /// Comma-separated backend variants, `name[@key=value,…]` with keys
+    /// rtol in [1e-14, 1), atol in [1e-300, inf), dt > 0, substeps a whole
+    /// number in [1, 1000], ks and kd in [0, 1e12] (default: the
+    /// scenario's `[compare] backends`, else every backend); at most 64
+    /// variants. A fixed-step run may take at most max_steps (1e7) steps.
+    #[cfg_attr(feature = "cli", arg(long))]
+    #[serde(deserialize_with = "crate::options::optional_commas")]
+    pub backends: Option<String>,
+    /// Simulated time in seconds, overriding the scenario's (limits as for
+    /// `simulate`).
+    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    pub duration: Option<f64>,
+    /// Tolerance bands (a TOML file; defaults in docs/json.md).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub tolerances: Option<std::path::PathBuf>,
+}
+
+impl crate::options::Options for CompareOptions {
+    const COMMAND: &'static str = "compare";
+}
+
+impl CompareOptions {
+    /// The tolerance bands: the file's, or the defaults.
+    pub fn tolerances(&self) -> Result<Tolerances> {
+        match &self.tolerances {
+            None => Ok(Tolerances::default()),
+            Some(p) => tolerances_file(p),
+        }
+    }
+
+    /// [`record`] with these options.
+    pub fn record(&self, sc: &Scenario, progress: Progress<'_>) -> Result<CompareRecord> {
+        let bands = self.tolerances()?;
+        record(
+            sc,
+            self.backends.as_deref(),
+            self.duration,
+            &bands,
+            progress,
+        )
+    }
+}
+
 /// Runs `sc` on the variants `backends` lists (`name[@key=value,…]`,
 /// comma-separated; `None`: the scenario's `[compare] backends`, else every
 /// backend) and grades them against `tolerances`. `duration` (s) overrides

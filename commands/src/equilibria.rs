@@ -62,6 +62,40 @@ pub struct AllConditions {
     pub conditions: Vec<EquilibriaRecord>,
 }
 
+/// `equilibria`'s options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct EquilibriaOptions {
+    /// Only this condition (default: every condition).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub condition: Option<String>,
+}
+
+impl crate::options::Options for EquilibriaOptions {
+    const COMMAND: &'static str = "equilibria";
+}
+
+/// `equilibria --json`: one condition's record, or every condition's.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+pub enum EquilibriaOutput {
+    /// With `--condition`.
+    One(EquilibriaRecord),
+    /// Without.
+    All(AllConditions),
+}
+
+impl EquilibriaOptions {
+    /// The record these options ask for.
+    pub fn record(&self, sc: &Scenario) -> Result<EquilibriaOutput> {
+        Ok(match &self.condition {
+            Some(c) => EquilibriaOutput::One(record(sc, c)?),
+            None => EquilibriaOutput::All(all_conditions(sc)?),
+        })
+    }
+}
+
 /// The equilibria of `condition` (its activations at t = 0).
 pub fn record(sc: &Scenario, condition: &str) -> Result<EquilibriaRecord> {
     let c = sc.condition(condition)?;

@@ -29,6 +29,7 @@ pub mod equilibria;
 pub mod explore;
 pub mod linearize;
 pub mod merge;
+pub mod options;
 mod parse;
 pub mod shard;
 pub mod simulate;

@@ -61,6 +61,37 @@ fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>> {
     Ok(v)
 }
 
+/// `linearize`'s options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct LinearizeOptions {
+    /// Condition whose activations to use (default: the first).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub condition: Option<String>,
+    /// `equilibrium` (the stable one nearest the scenario's first posture)
+    /// or joint angles in degrees, comma-separated (at rest).
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, default_value_t = LinearizeOptions::default().at, allow_hyphen_values = true)
+    )]
+    #[serde(deserialize_with = "crate::options::commas")]
+    pub at: String,
+}
+
+impl Default for LinearizeOptions {
+    fn default() -> Self {
+        Self {
+            condition: None,
+            at: "equilibrium".into(),
+        }
+    }
+}
+
+impl crate::options::Options for LinearizeOptions {
+    const COMMAND: &'static str = "linearize";
+}
+
 /// The linearisation at `at`: `equilibrium` (the stable one nearest the
 /// scenario's first posture, else the nearest) or joint angles in degrees,
 /// comma-separated; under `condition` (default: the first).

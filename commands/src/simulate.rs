@@ -33,10 +33,64 @@ pub struct Plan {
     pub jobs: Vec<Job>,
 }
 
+/// `simulate`'s options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct SimulateOptions {
+    /// Backend name, or `all`.
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = SimulateOptions::default().backend))]
+    pub backend: String,
+    /// Only this condition (default: every condition).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub condition: Option<String>,
+    /// Simulated time in seconds, overriding the scenario's: at most 1e8,
+    /// 5e7 stored values (samples × joints) over all runs, and on
+    /// fixed-step backends at most max_steps (1e7) steps per run.
+    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    pub duration: Option<f64>,
+    /// Integration method of the adaptive backends, overriding the
+    /// scenario's: dopri5, tsit45, bdf, esdirk34, tr-bdf2 or rodas5p
+    /// (default: each backend's own, see `trilimb list`).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub method: Option<String>,
+}
+
+impl Default for SimulateOptions {
+    fn default() -> Self {
+        Self {
+            backend: "all".into(),
+            condition: None,
+            duration: None,
+            method: None,
+        }
+    }
+}
+
+impl crate::options::Options for SimulateOptions {
+    const COMMAND: &'static str = "simulate";
+}
+
 /// The outcome of one job: its trajectory, or the setup error that stopped it.
 pub type Outcome = std::result::Result<Trajectory, BackendError>;
 
 impl Plan {
+    /// The plan of `options` on a loaded scenario.
+    pub fn from_options(scenario: Scenario, options: &SimulateOptions) -> Result<Self> {
+        let method = options
+            .method
+            .as_deref()
+            .map(crate::parse_method)
+            .transpose()?;
+        Self::new(
+            scenario,
+            &options.backend,
+            options.condition.as_deref(),
+            options.duration,
+            method,
+        )
+    }
+
     /// `simulate`'s options on a loaded scenario: backends (`all` or a
     /// name), one condition or all, and the duration (s) and integration
     /// method overriding the scenario's.

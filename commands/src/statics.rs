@@ -68,11 +68,82 @@ pub fn record(
     record_at(sc, parse_degrees(target, "--target")?, aims, margin)
 }
 
-/// The explorer's statics options: a target posture, aims and a margin, as
-/// `statics` takes them.
+/// `statics`' options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct StaticsOptions {
+    /// Target joint angles in degrees, comma-separated.
+    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
+    #[serde(deserialize_with = "crate::options::commas")]
+    pub target: String,
+    /// Aims (repeatable): effort, cocontraction=X (mean activation),
+    /// least-cocontraction, stiffness=K, damping=D; `:W` adds a weight
+    /// (default: effort).
+    #[cfg_attr(feature = "cli", arg(long = "aim", value_name = "AIM"))]
+    pub aims: Vec<String>,
+    /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the limb's
+    /// largest muscle torque per unit activation.
+    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    pub margin: Option<f64>,
+}
+
+impl crate::options::Options for StaticsOptions {
+    const COMMAND: &'static str = "statics";
+}
+
+impl StaticsOptions {
+    /// [`record`] with these options.
+    pub fn record(&self, sc: &Scenario) -> Result<StaticsRecord> {
+        record(sc, &self.target, &self.aims, self.margin)
+    }
+}
+
+/// `statics-map`'s options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct StaticsMapOptions {
+    /// Angles of every joint in degrees (joints 1–2 are varied); default:
+    /// the scenario's initial posture.
+    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
+    #[serde(deserialize_with = "crate::options::optional_commas")]
+    pub fixed: Option<String>,
+    /// Grid points per axis, in [2, 1000].
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = StaticsMapOptions::default().grid))]
+    pub grid: usize,
+    /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the limb's
+    /// largest muscle torque per unit activation.
+    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    pub margin: Option<f64>,
+}
+
+impl Default for StaticsMapOptions {
+    fn default() -> Self {
+        Self {
+            fixed: None,
+            grid: 50,
+            margin: None,
+        }
+    }
+}
+
+impl crate::options::Options for StaticsMapOptions {
+    const COMMAND: &'static str = "statics-map";
+}
+
+impl StaticsMapOptions {
+    /// [`map_record`] with these options.
+    pub fn record(&self, sc: &Scenario) -> Result<MapRecord> {
+        map_record(sc, self.fixed.as_deref(), self.grid, self.margin)
+    }
+}
+
+/// The explorer's statics request (`POST /api/statics`): a target
+/// posture, aims and a margin, as `statics` takes them.
 #[derive(Debug, Clone, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct StaticsOptions {
+pub struct StaticsRequest {
     /// The target joint angles (°), one per joint.
     pub target_deg: Vec<f64>,
     /// Aims as `--aim` spells them (`effort`, `stiffness=50`, …); none:
@@ -83,7 +154,7 @@ pub struct StaticsOptions {
 }
 
 /// [`record`] with the explorer's options (`POST /api/statics`).
-pub fn record_for(sc: &Scenario, opts: &StaticsOptions) -> Result<StaticsRecord> {
+pub fn record_for(sc: &Scenario, opts: &StaticsRequest) -> Result<StaticsRecord> {
     let n = sc.model().n();
     if opts.target_deg.len() != n || opts.target_deg.iter().any(|t| !t.is_finite()) {
         return Err(CommandError::input(format!(

@@ -270,6 +270,75 @@ fn summarise(records: &[SweepRecord]) -> Vec<SweepSummary> {
         .collect()
 }
 
+/// `sweep`'s options ([`crate::options`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(default, deny_unknown_fields)]
+pub struct SweepOptions {
+    /// Backend name.
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = SweepOptions::default().backend))]
+    pub backend: String,
+    /// A parameter grid axis, FIELD=LO:HI:COUNT or FIELD=VALUE (repeatable;
+    /// the last varies fastest), e.g. muscles.A.x0=2.0:3.0:11; COUNT in
+    /// [1, 100000], and at most 1e6 jobs (points × conditions × postures)
+    /// in all.
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "param", value_name = "PARAM", allow_hyphen_values = true)
+    )]
+    pub params: Vec<String>,
+    /// Run only shard K of N (1-based): jobs K−1, K−1+N, K−1+2N, …
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub shard: Option<String>,
+    /// Integration method of the adaptive backends, overriding the
+    /// scenario's (as for `simulate`).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub method: Option<String>,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        Self {
+            backend: trilimb_backends::REFERENCE.into(),
+            params: Vec::new(),
+            shard: None,
+            method: None,
+        }
+    }
+}
+
+impl crate::options::Options for SweepOptions {
+    const COMMAND: &'static str = "sweep";
+}
+
+impl SweepOptions {
+    /// The sweep these options ask for, checked and laid out on `sc`: the
+    /// method applied, every `--param` and the shard parsed.
+    pub fn plan(&self, sc: &Scenario) -> Result<(Scenario, Vec<Param>, Option<Shard>)> {
+        let mut sc = sc.clone();
+        if let Some(m) = &self.method {
+            sc = sc.with_method(crate::parse_method(m)?);
+        }
+        let params = self
+            .params
+            .iter()
+            .map(|p| parse_param(p))
+            .collect::<Result<Vec<_>>>()?;
+        let shard = self
+            .shard
+            .as_deref()
+            .map(crate::shard::parse_shard)
+            .transpose()?;
+        Ok((sc, params, shard))
+    }
+
+    /// Runs the sweep on `sc`: [`run`] with these options.
+    pub fn run(&self, sc: &Scenario, progress: Progress) -> Result<SweepFile> {
+        let (sc, params, shard) = self.plan(sc)?;
+        run(&sc, &self.backend, params, shard, progress)
+    }
+}
+
 /// `trilimb sweep`: the jobs of `params`' grid (every point × condition ×
 /// initial posture of `sc`) on `backend`, or those of `shard`, as the file
 /// the CLI writes. `progress` is called once per finished job.

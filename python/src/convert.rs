@@ -97,8 +97,54 @@ pub fn bad_option(message: String) -> PyErr {
     PyValueError::new_err(message)
 }
 
-/// A count given as a Python int: negative → `ValueError` naming `flag`.
-pub fn count(v: i64, flag: &str) -> PyResult<usize> {
-    usize::try_from(v)
-        .map_err(|_| bad_option(format!("{flag} = {v} is out of range: must be >= 0")))
+/// A Python value as JSON, for a command's options: `None`, bools,
+/// numbers (numpy's too), strings, paths (`os.PathLike`), sequences
+/// (numpy arrays too) and dicts. Anything else is a `ValueError` naming
+/// the keyword `key`.
+pub fn from_py(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Value> {
+    if v.is_none() {
+        return Ok(Value::Null);
+    }
+    if v.is_instance_of::<pyo3::types::PyBool>() {
+        return Ok(Value::Bool(v.extract()?));
+    }
+    if let Ok(i) = v.extract::<i64>() {
+        return Ok(Value::from(i));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return serde_json::Number::from_f64(x)
+            .map(Value::Number)
+            .ok_or_else(|| {
+                bad_option(format!(
+                    "{} = {} is out of range: must be finite",
+                    trilimb_commands::options::flag(key),
+                    trilimb_backends::Num(x)
+                ))
+            });
+    }
+    if let Ok(s) = v.extract::<String>() {
+        return Ok(Value::String(s));
+    }
+    if let Ok(p) = v.extract::<std::path::PathBuf>() {
+        return Ok(Value::String(p.display().to_string()));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut m = serde_json::Map::new();
+        for (k, x) in d.iter() {
+            m.insert(k.extract()?, from_py(&x, key)?);
+        }
+        return Ok(Value::Object(m));
+    }
+    if let Ok(items) = v.extract::<Vec<Bound<'_, PyAny>>>() {
+        return items
+            .iter()
+            .map(|x| from_py(x, key))
+            .collect::<PyResult<Vec<_>>>()
+            .map(Value::Array);
+    }
+    Err(bad_option(format!(
+        "{}: a {} is not a value it takes",
+        trilimb_commands::options::flag(key),
+        v.get_type().name()?
+    )))
 }

@@ -156,7 +156,7 @@ def test_trajectory_arrays_have_documented_shapes_and_dtypes():
 
 
 def test_a_bad_condition_is_a_value_error_naming_it():
-    with pytest.raises(ValueError, match="no condition `nope`"):
+    with pytest.raises(ValueError, match="unknown condition `nope`"):
         trilimb.simulate("exp1", condition="nope")
     with pytest.raises(ValueError, match="nope"):
         trilimb.equilibria("exp1", condition="nope")
@@ -167,7 +167,7 @@ def test_bad_input_raises_value_error_with_the_cli_message():
         (lambda: trilimb.scenario("no-such-scenario"), "no-such-scenario"),
         (lambda: trilimb.simulate("exp1", backend="bullet"), "unknown backend `bullet`"),
         (lambda: trilimb.simulate("exp1", duration=-1.0), "--duration: duration = -1"),
-        (lambda: trilimb.simulate("exp1", duration=math.nan), "--duration: duration = NaN"),
+        (lambda: trilimb.simulate("exp1", duration=math.nan), "--duration = NaN is out of range"),
         (lambda: trilimb.simulate("exp1", method="euler"), "--method"),
         (lambda: trilimb.linearize("exp1", at=[1.0, 2.0]), "--at has 2 angles"),
         (lambda: trilimb.basins("exp2", "extreme", samples=-1), "--samples = -1"),
@@ -330,6 +330,36 @@ def test_help_and_docstrings_are_there():
     assert "numpy" in trilimb.Trajectory.__doc__
     stubs = Path(trilimb.__file__).parent / "_trilimb.pyi"
     assert stubs.is_file() and (Path(trilimb.__file__).parent / "py.typed").is_file()
+
+
+def test_each_commands_keywords_are_its_cli_flags_with_the_clis_defaults():
+    import ast
+
+    stubs = Path(trilimb.__file__).parent / "_trilimb.pyi"
+    tree = ast.parse(stubs.read_text())
+    signatures = {f.name: f.args for f in tree.body if isinstance(f, ast.FunctionDef)}
+    for name, default_of in [
+        ("simulate", "simulate"), ("compare", "compare"), ("equilibria", "equilibria"),
+        ("linearize", "linearize"), ("statics", "statics"), ("statics_map", "statics-map"),
+        ("basins", "basins"), ("sweep", "sweep"),
+    ]:
+        defaults = trilimb.options(default_of)
+        args = signatures[name]
+        stubbed = [a.arg for a in args.args[1:] + args.kwonlyargs]
+        assert sorted(stubbed) == sorted(defaults), name
+        # Every keyword the library declares is taken, and one it does not
+        # declare is refused, naming it.
+        with pytest.raises(ValueError, match="unknown option `nosuch`"):
+            getattr(trilimb, name)("fig4", *(["x"] * (len(args.args) - 1)), nosuch=1)
+    assert trilimb.options("statics-map")["grid"] == 50
+    assert trilimb.options("basins")["backend"] == "reduced"
+    assert trilimb.options("simulate")["backend"] == "all"
+    with pytest.raises(ValueError, match="--grid"):
+        trilimb.statics_map("exp1", grid=-1)
+    with pytest.raises(ValueError, match="--grid"):
+        trilimb.statics_map("exp1", grid=2.5)
+    with pytest.raises(ValueError, match="unknown command"):
+        trilimb.options("nosuch")
 
 
 def test_the_quickstart_example_runs_and_prints_the_branch_point(tmp_path):

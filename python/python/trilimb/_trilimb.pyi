@@ -97,24 +97,30 @@ def scenarios() -> List[str]:
 def backends() -> List[str]:
     """The backends this build has."""
 
+# Each command's keywords are its CLI flags, declared once in the Rust
+# library (trilimb-commands' options structs): `trilimb.options("basins")`
+# gives them with their defaults, and a test checks these stubs against it.
+
 def simulate(
     scenario: ScenarioLike,
-    backend: str = "all",
-    condition: Optional[str] = None,
-    duration: Optional[float] = None,
-    method: Optional[str] = None,
+    *,
+    backend: str = ...,
+    condition: Optional[str] = ...,
+    duration: Optional[float] = ...,
+    method: Optional[str] = ...,
 ) -> Simulation:
     """Simulate on one backend or all (``trilimb simulate``)."""
 
 def compare(
     scenario: ScenarioLike,
-    backends: Union[None, str, Sequence[str]] = None,
-    duration: Optional[float] = None,
-    tolerances: Union[None, str, "PathLike[str]"] = None,
+    *,
+    backends: Union[None, str, Sequence[str]] = ...,
+    duration: Optional[float] = ...,
+    tolerances: Union[None, str, "PathLike[str]"] = ...,
 ) -> Record:
     """Every backend variant against ``reduced`` (``trilimb compare``)."""
 
-def equilibria(scenario: ScenarioLike, condition: Optional[str] = None) -> Record:
+def equilibria(scenario: ScenarioLike, *, condition: Optional[str] = ...) -> Record:
     """Equilibria at rest with their stability (``trilimb equilibria``)."""
 
 def continuation(scenario: ScenarioLike) -> Record:
@@ -122,53 +128,60 @@ def continuation(scenario: ScenarioLike) -> Record:
 
 def linearize(
     scenario: ScenarioLike,
-    condition: Optional[str] = None,
-    at: Optional[Angles] = None,
+    *,
+    condition: Optional[str] = ...,
+    at: Angles = ...,
 ) -> Record:
     """A = ∂f/∂x and B = ∂f/∂a (numpy) with the modes (``trilimb linearize``)."""
 
 def statics(
     scenario: ScenarioLike,
     target: Angles,
-    aims: Optional[Sequence[str]] = None,
-    margin: Optional[float] = None,
+    *,
+    aims: Sequence[str] = ...,
+    margin: Optional[float] = ...,
 ) -> Record:
     """The activations that hold ``target`` (degrees), stably (``trilimb statics``)."""
 
 def statics_map(
     scenario: ScenarioLike,
-    fixed: Optional[Angles] = None,
-    grid: int = 50,
-    margin: Optional[float] = None,
+    *,
+    fixed: Optional[Angles] = ...,
+    grid: int = ...,
+    margin: Optional[float] = ...,
 ) -> Record:
     """Feasible, stable, unique targets over joints 1–2 (``trilimb statics-map``)."""
 
 def basins(
     scenario: ScenarioLike,
     condition: str,
-    backend: Optional[str] = None,
-    grid: Optional[int] = None,
-    samples: Optional[int] = None,
-    axes: Optional[Tuple[int, int]] = None,
-    fixed: Optional[Angles] = None,
-    seed: Optional[int] = None,
-    max_duration: Optional[float] = None,
-    rtol: Optional[float] = None,
-    method: Optional[str] = None,
-    safety: Optional[float] = None,
-    full_runs: bool = False,
+    *,
+    backend: str = ...,
+    grid: int = ...,
+    samples: int = ...,
+    axes: Union[str, Tuple[int, int]] = ...,
+    fixed: Optional[Angles] = ...,
+    seed: int = ...,
+    max_duration: Optional[float] = ...,
+    rtol: float = ...,
+    method: Optional[str] = ...,
+    safety: float = ...,
+    full_runs: bool = ...,
 ) -> Record:
     """Basins of attraction: a slice and Monte-Carlo shares (``trilimb basins``)."""
 
 def sweep(
     scenario: ScenarioLike,
     params: Sequence[str],
+    *,
     backend: str = ...,
-    shard: Optional[str] = None,
-    method: Optional[str] = None,
+    shard: Optional[str] = ...,
+    method: Optional[str] = ...,
 ) -> Record:
-    """A parameter sweep or one shard of it: the file ``trilimb sweep --out`` writes
-    (``backend`` defaults to the reference engine, as on the CLI)."""
+    """A parameter sweep or one shard of it: the file ``trilimb sweep --out`` writes."""
 
 def merge(files: Sequence[Union[str, PathLike[str]]]) -> Record:
     """Shard files merged: the file the unsharded ``sweep`` or ``basins --out`` writes."""
+
+def options(command: str) -> Dict[str, Any]:
+    """A command's keywords with their defaults, as its CLI flags take them."""
