@@ -7,7 +7,8 @@
 use crate::{CommandError, Progress, Result, degrees, parse_degrees};
 use serde::Serialize;
 use trilimb_analysis::basins::{
-    self, BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, SliceSpec, tally,
+    self, BasinCost, BasinSettings, BasinShares, BasinSlice, Basins, Outcome, ShareRecord,
+    SliceSpec, tally,
 };
 use trilimb_backends::Backend;
 use trilimb_backends::REFERENCE;
@@ -167,19 +168,6 @@ pub struct SliceRecord {
     pub cost: CostRecord,
 }
 
-/// One outcome's share of the samples.
-#[derive(Serialize)]
-pub struct ShareRecord {
-    /// The outcome's label.
-    pub outcome: String,
-    /// Samples with this outcome.
-    pub count: usize,
-    /// Their fraction of the samples.
-    pub share: f64,
-    /// The 95 % Wilson interval of the share.
-    pub ci95: [f64; 2],
-}
-
 /// The Monte-Carlo estimate of the basins' shares.
 #[derive(Serialize)]
 pub struct MonteCarloRecord {
@@ -282,16 +270,7 @@ fn mc_record(m: &BasinShares) -> MonteCarloRecord {
     MonteCarloRecord {
         samples: m.samples,
         seed: m.seed,
-        shares: m
-            .shares
-            .iter()
-            .map(|s| ShareRecord {
-                outcome: s.outcome.label(),
-                count: s.count,
-                share: s.share,
-                ci95: s.ci95,
-            })
-            .collect(),
+        shares: m.shares.iter().map(ShareRecord::from).collect(),
         cost: CostRecord::from(&m.cost),
     }
 }

@@ -16,25 +16,11 @@ use crate::{CommandError, Progress, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::Path;
-use trilimb_analysis::basins::shares_from_counts;
+use trilimb_analysis::basins::{ShareRecord, shares_from_counts};
 use trilimb_backends::scenario::Scenario;
 
 /// The file format's name and version.
 pub const FORMAT: &str = "trilimb-basins-1";
-
-/// One outcome's share, in a complete file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ShareLine {
-    /// The outcome's label (`E1`, …, `joint_limit`).
-    pub outcome: String,
-    /// Samples with this outcome.
-    pub count: usize,
-    /// Their share of all the samples.
-    pub share: f64,
-    /// Its Wilson 95 % interval.
-    pub ci95: [f64; 2],
-}
 
 /// A basins file: one shard of the samples, or all of them (`shard: null`,
 /// with the shares).
@@ -55,7 +41,7 @@ pub struct BasinsFile {
     /// This file's samples per outcome, in `definition.labels` order.
     pub counts: Vec<usize>,
     /// Only in a complete file: each outcome's share of all the samples.
-    pub shares: Option<Vec<ShareLine>>,
+    pub shares: Option<Vec<ShareRecord>>,
     /// FNV-1a 64 of the definition hash, the shard, the counts and the shares.
     pub checksum: String,
 }
@@ -101,15 +87,10 @@ impl ShardFile for BasinsFile {
     }
 }
 
-fn shares(counts: &[usize], samples: usize) -> Vec<ShareLine> {
+fn shares(counts: &[usize], samples: usize) -> Vec<ShareRecord> {
     shares_from_counts(counts, samples)
         .into_iter()
-        .map(|s| ShareLine {
-            outcome: s.outcome.label(),
-            count: s.count,
-            share: s.share,
-            ci95: s.ci95,
-        })
+        .map(|s| ShareRecord::from(&s))
         .collect()
 }
 

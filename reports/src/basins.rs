@@ -14,7 +14,9 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
-use trilimb_analysis::basins::{BasinSettings, BasinSlice, Basins, Outcome, SliceSpec, tally};
+use trilimb_analysis::basins::{
+    BasinSettings, BasinSlice, Basins, Outcome, ShareRecord, SliceSpec, tally,
+};
 use trilimb_backends::REFERENCE;
 use trilimb_backends::Reduced;
 use trilimb_backends::scenario::Scenario;
@@ -223,22 +225,12 @@ pub(crate) struct SliceRecord {
     rhs_per_run: f64,
 }
 
-/// One outcome's Monte-Carlo share.
-#[derive(Debug, Clone, Serialize)]
-pub(crate) struct ShareRecord {
-    outcome: String,
-    count: usize,
-    #[serde(serialize_with = "rounded::value")]
-    share: f64,
-    #[serde(serialize_with = "rounded::values")]
-    ci95: [f64; 2],
-}
-
 /// The Monte-Carlo estimate of the shares of the admissible box.
 #[derive(Debug, Clone, Serialize)]
 pub(crate) struct MonteCarloRecord {
     samples: usize,
     seed: u64,
+    #[serde(serialize_with = "rounded::all")]
     shares: Vec<ShareRecord>,
     #[serde(serialize_with = "rounded::value")]
     mean_simulated_s: f64,
@@ -404,16 +396,7 @@ pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), Repor
         monte_carlo: MonteCarloRecord {
             samples,
             seed: mc.seed,
-            shares: mc
-                .shares
-                .iter()
-                .map(|s| ShareRecord {
-                    outcome: s.outcome.label(),
-                    count: s.count,
-                    share: s.share,
-                    ci95: s.ci95,
-                })
-                .collect(),
+            shares: mc.shares.iter().map(ShareRecord::from).collect(),
             mean_simulated_s: mc.cost.simulated_s / mc.cost.runs as f64,
             rhs_per_run: mc.cost.rhs_evals as f64 / mc.cost.runs as f64,
         },

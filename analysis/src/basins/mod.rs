@@ -25,7 +25,7 @@ mod capture;
 mod shares;
 
 pub use capture::{RATE_WEIGHTS, capture_region, lyapunov};
-pub use shares::{tally, wilson95};
+pub use shares::{ShareRecord, tally, wilson95};
 
 use crate::AnalysisError;
 use crate::equilibria::{Equilibrium, SearchSettings, limb_equilibria};

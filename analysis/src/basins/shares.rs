@@ -50,3 +50,31 @@ mod tests {
         assert!((hi - 0.0370).abs() < 5e-4, "{hi}");
     }
 }
+
+/// One outcome's share of the Monte-Carlo samples, as every output writes
+/// it (`basins --json`'s `monte_carlo.shares`, the basins file, the
+/// report's `results.json`): the [`Share`](super::Share) with its outcome
+/// by label.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShareRecord {
+    /// The outcome's label (`E1`, …, `joint_limit`, `unsettled`, `failed`).
+    pub outcome: String,
+    /// Samples with this outcome.
+    pub count: usize,
+    /// Their fraction of the samples.
+    pub share: f64,
+    /// The 95 % Wilson interval of the share.
+    pub ci95: [f64; 2],
+}
+
+impl From<&super::Share> for ShareRecord {
+    fn from(s: &super::Share) -> Self {
+        Self {
+            outcome: s.outcome.label(),
+            count: s.count,
+            share: s.share,
+            ci95: s.ci95,
+        }
+    }
+}
