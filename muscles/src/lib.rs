@@ -174,6 +174,36 @@ pub trait Muscle: Send + Sync + Debug {
     fn spec(&self) -> Option<MuscleSpec>;
 }
 
+/// A shared muscle is the muscle: what a scenario builds
+/// ([`MuscleSpec::build`]) can be wrapped, as activation dynamics wraps
+/// whichever model it drives.
+impl<M: Muscle + ?Sized> Muscle for std::sync::Arc<M> {
+    fn force(&self, input: &MuscleInput) -> f64 {
+        (**self).force(input)
+    }
+    fn partials(&self, input: &MuscleInput) -> ForcePartials {
+        (**self).partials(input)
+    }
+    fn length_range(&self) -> (f64, f64) {
+        (**self).length_range()
+    }
+    fn passive_energy(&self, length: f64, state: &[f64]) -> f64 {
+        (**self).passive_energy(length, state)
+    }
+    fn static_force(&self, length: f64, activation: f64) -> ForcePartials {
+        (**self).static_force(length, activation)
+    }
+    fn static_tension(&self, length: f64, activation: f64) -> f64 {
+        (**self).static_tension(length, activation)
+    }
+    fn state(&self) -> Option<&dyn MuscleState> {
+        (**self).state()
+    }
+    fn spec(&self) -> Option<MuscleSpec> {
+        (**self).spec()
+    }
+}
+
 /// The internal state of a muscle that has one (a Hill fibre's length, an
 /// activation): `ds/dt = state_rate(input)`, with the force read at `s`.
 pub trait MuscleState {

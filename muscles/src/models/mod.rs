@@ -3,7 +3,8 @@
 //! cannot call Rust (an engine behind a Python process, a results file) can
 //! rebuild the muscle, and the scenario loader builds every muscle through
 //! one function. A new model is its file here, its `mod` line, its variant
-//! and its arm of [`MuscleSpec::build`].
+//! and its arm of [`MuscleSpec::build`]; activation dynamics drives it
+//! with no more code.
 
 mod activation;
 mod hill;
@@ -49,25 +50,21 @@ impl MuscleSpec {
                 tau_act,
                 tau_deact,
                 inner,
-            } => match inner.as_ref() {
-                MuscleSpec::Voigt(p) => Arc::new(ActivationDynamics::new(
-                    Voigt::new(*p)?,
-                    *tau_act,
-                    *tau_deact,
-                )?),
-                MuscleSpec::Hill(p) => Arc::new(ActivationDynamics::new(
-                    Hill::new(*p)?,
-                    *tau_act,
-                    *tau_deact,
-                )?),
-                MuscleSpec::ActivationDynamics { .. } => {
+            } => {
+                if let MuscleSpec::ActivationDynamics { .. } = inner.as_ref() {
                     return Err(MuscleError::InvalidParameter {
                         name: "inner",
                         value: f64::NAN,
                         allowed: "a muscle without activation dynamics of its own",
                     });
                 }
-            },
+                // Any other model, as built: a new model needs no arm here.
+                Arc::new(ActivationDynamics::new(
+                    inner.build()?,
+                    *tau_act,
+                    *tau_deact,
+                )?)
+            }
         })
     }
 }
