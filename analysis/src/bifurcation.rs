@@ -375,14 +375,14 @@ pub fn cusp_vs_parameter(
     parameters: &[String],
     range: (f64, f64),
 ) -> Result<CuspReport, AnalysisError> {
-    let first = parameters
-        .first()
-        .ok_or_else(|| AnalysisError::SizeMismatch {
+    let first = parameters.first().ok_or_else(|| {
+        AnalysisError::Backend(trilimb_backends::BackendError::SizeMismatch {
             what: "the parameters to vary".into(),
             got: 0,
             expected: 1,
             rule: "at least one",
-        })?;
+        })
+    })?;
     let p0 = scenario.field_value(first)?;
     let base = joint_report(scenario)?;
     let cusp = base

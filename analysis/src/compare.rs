@@ -57,15 +57,17 @@ impl Variant {
                 });
             }
             None => {
-                return Err(AnalysisError::Unknown {
-                    kind: "backend",
-                    name: name.to_string(),
-                    known: trilimb_backends::engines::REGISTRY
-                        .iter()
-                        .map(|r| r.name)
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                });
+                return Err(AnalysisError::Backend(
+                    trilimb_backends::BackendError::Unknown {
+                        kind: "backend".into(),
+                        name: name.to_string(),
+                        known: trilimb_backends::engines::REGISTRY
+                            .iter()
+                            .map(|r| r.name)
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    },
+                ));
             }
         };
         let mut v = Self {
@@ -123,11 +125,13 @@ impl Variant {
                     .iter()
                     .map(|s| format!(", {}", s.key))
                     .collect();
-                return Err(AnalysisError::Unknown {
-                    kind: "setting",
-                    name: key.to_string(),
-                    known: format!("method, rtol, atol, dt, substeps, ks, kd{own}"),
-                });
+                return Err(AnalysisError::Backend(
+                    trilimb_backends::BackendError::Unknown {
+                        kind: "setting".into(),
+                        name: key.to_string(),
+                        known: format!("method, rtol, atol, dt, substeps, ks, kd{own}"),
+                    },
+                ));
             }
             let x: f64 = value.parse().map_err(|_| AnalysisError::Malformed {
                 text: format!("`{kv}`"),

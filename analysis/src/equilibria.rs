@@ -203,12 +203,14 @@ impl EquilibriumSet {
 /// [0, 1] (the equilibria's and the explorer's check).
 pub fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
     if act.len() != n {
-        return Err(AnalysisError::SizeMismatch {
-            what: "the activations".into(),
-            got: act.len(),
-            expected: n,
-            rule: "a pair per joint",
-        });
+        return Err(AnalysisError::Backend(
+            trilimb_backends::BackendError::SizeMismatch {
+                what: "the activations".into(),
+                got: act.len(),
+                expected: n,
+                rule: "a pair per joint",
+            },
+        ));
     }
     for (j, a) in act.iter().enumerate() {
         for (m, &x) in a.iter().enumerate() {

@@ -88,28 +88,6 @@ pub enum AnalysisError {
         /// not a `source`, which would print it twice).
         problem: Box<AnalysisError>,
     },
-    /// Two inputs that must agree in size do not.
-    #[error("{what}: {got} given, {expected} needed ({rule})")]
-    SizeMismatch {
-        /// The input (`the target's joint angles`).
-        what: String,
-        /// Its size.
-        got: usize,
-        /// The size it must have.
-        expected: usize,
-        /// What fixes that size (`one per joint`).
-        rule: &'static str,
-    },
-    /// A name that is not one of the known ones.
-    #[error("unknown {kind} `{name}` (known: {known})")]
-    Unknown {
-        /// What kind of name (`backend`, `setting`).
-        kind: &'static str,
-        /// The name given.
-        name: String,
-        /// The known names, comma-separated.
-        known: String,
-    },
     /// A text that does not parse.
     #[error("{text}: {problem}")]
     Malformed {
@@ -184,8 +162,6 @@ impl AnalysisError {
             Self::InvalidParameter { .. }
             | Self::InFile { .. }
             | Self::Variant { .. }
-            | Self::SizeMismatch { .. }
-            | Self::Unknown { .. }
             | Self::Malformed { .. }
             | Self::NotApplicable { .. }
             | Self::Unavailable { .. }

@@ -575,12 +575,14 @@ impl<'a> Basins<'a> {
             ));
         }
         if spec.fixed.len() != n {
-            return Err(AnalysisError::SizeMismatch {
-                what: "the slice's fixed joint angles".into(),
-                got: spec.fixed.len(),
-                expected: n,
-                rule: "one per joint",
-            });
+            return Err(AnalysisError::Backend(
+                trilimb_backends::BackendError::SizeMismatch {
+                    what: "the slice's fixed joint angles".into(),
+                    got: spec.fixed.len(),
+                    expected: n,
+                    rule: "one per joint",
+                },
+            ));
         }
         check_grid(spec.grid)?;
         for (j, (&t, pair)) in spec.fixed.iter().zip(self.model.joints()).enumerate() {

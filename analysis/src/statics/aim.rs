@@ -99,12 +99,15 @@ impl Aim {
                 min: need(">= 0 (N·m·s/rad)", &|v| v >= 0.0)?,
             },
             other => {
-                return Err(AnalysisError::Unknown {
-                    kind: "aim",
-                    name: other.to_string(),
-                    known: "effort, cocontraction=X, least-cocontraction, stiffness=K, damping=D"
-                        .into(),
-                });
+                return Err(AnalysisError::Backend(
+                    trilimb_backends::BackendError::Unknown {
+                        kind: "aim".into(),
+                        name: other.to_string(),
+                        known:
+                            "effort, cocontraction=X, least-cocontraction, stiffness=K, damping=D"
+                                .into(),
+                    },
+                ));
             }
         })
     }

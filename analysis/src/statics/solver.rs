@@ -370,12 +370,14 @@ fn validate(
     crate::check_analysis_links(model, "statics")?;
     let n = model.n();
     if theta.len() != n {
-        return Err(AnalysisError::SizeMismatch {
-            what: "the target's joint angles".into(),
-            got: theta.len(),
-            expected: n,
-            rule: "one per joint",
-        });
+        return Err(AnalysisError::Backend(
+            trilimb_backends::BackendError::SizeMismatch {
+                what: "the target's joint angles".into(),
+                got: theta.len(),
+                expected: n,
+                rule: "one per joint",
+            },
+        ));
     }
     if model.muscle_state_layout().0 > 0 {
         return Err(AnalysisError::NotApplicable {
@@ -406,12 +408,14 @@ fn validate(
     }
     if let Some(b) = &s.bounds {
         if b.len() != 2 * n {
-            return Err(AnalysisError::SizeMismatch {
-                what: "the activation bounds".into(),
-                got: b.len(),
-                expected: 2 * n,
-                rule: "one per muscle",
-            });
+            return Err(AnalysisError::Backend(
+                trilimb_backends::BackendError::SizeMismatch {
+                    what: "the activation bounds".into(),
+                    got: b.len(),
+                    expected: 2 * n,
+                    rule: "one per muscle",
+                },
+            ));
         }
         for (k, [lo, hi]) in b.iter().enumerate() {
             if !(0.0 <= *lo && lo <= hi && *hi <= 1.0) {
