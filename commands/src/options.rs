@@ -99,8 +99,9 @@ fn plain(v: &Value) -> String {
 }
 
 /// Options from keywords (a JSON object, keyword → value): the defaults,
-/// with each keyword given replacing its field. An unknown keyword, or a
-/// value of the wrong type, is an input error naming the keyword's flag.
+/// with each keyword given replacing its field; `null` (Python's `None`)
+/// keeps the default. An unknown keyword, or a value of the wrong type, is
+/// an input error naming the keyword's flag.
 pub fn from_keywords<T: Options>(keywords: Map<String, Value>) -> Result<T> {
     let Value::Object(mut all) = defaults::<T>() else {
         return Err(CommandError::input("options without defaults"));
@@ -113,6 +114,9 @@ pub fn from_keywords<T: Options>(keywords: Map<String, Value>) -> Result<T> {
                 T::COMMAND,
                 known.join(", ")
             )));
+        }
+        if value.is_null() {
+            continue;
         }
         // Each keyword checked alone, so that an error names it.
         let mut one = match defaults::<T>() {
@@ -230,6 +234,10 @@ mod tests {
             e.contains("unknown option `gird`") && e.contains("grid"),
             "{e}"
         );
+        // None is the default, whatever the option's type.
+        let o: StaticsMapOptions =
+            from_keywords(keywords(json!({"grid": null, "fixed": null}))).unwrap();
+        assert_eq!(o, StaticsMapOptions::default());
         let e = from_keywords::<StaticsMapOptions>(keywords(json!({"grid": -1})))
             .unwrap_err()
             .to_string();

@@ -358,6 +358,8 @@ def test_each_commands_keywords_are_its_cli_flags_with_the_clis_defaults():
         trilimb.statics_map("exp1", grid=-1)
     with pytest.raises(ValueError, match="--grid"):
         trilimb.statics_map("exp1", grid=2.5)
+    # None keeps the default, as the old signatures' `=None` did.
+    assert trilimb.statics_map("exp1", grid=None, fixed=None, margin=None)["grid"] == 50
     with pytest.raises(ValueError, match="unknown command"):
         trilimb.options("nosuch")
 
