@@ -36,10 +36,31 @@ fn every_path_the_docs_quote_exists() {
             files.push(p);
         }
     }
+    // What is generated, not kept (`reports/out/`, `.browser/`): the
+    // .gitignore's folders, absent from a fresh clone.
+    let ignored: Vec<String> = std::fs::read_to_string(root.join(".gitignore"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            l.trim()
+                .trim_start_matches('/')
+                .trim_end_matches('/')
+                .to_string()
+        })
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect();
+    let generated = |path: &str| {
+        ignored
+            .iter()
+            .any(|i| path == i || path.starts_with(&format!("{i}/")))
+    };
     let (mut checked, mut missing) = (0, Vec::new());
     for file in &files {
         let text = std::fs::read_to_string(file).unwrap();
         for path in quoted_paths(&text) {
+            if generated(path) {
+                continue;
+            }
             checked += 1;
             // A path is the repository's, or relative to the document.
             let here = file.parent().unwrap().join(path);
