@@ -23,11 +23,20 @@ pub fn simulate(scenario: &str, options: &SimulateOptions, json: bool) -> Result
     let results = plan.execute(&|d| bar.inc(d));
     bar.finish_and_clear();
     if json {
-        print_json(&simulate::record(&plan, &results))
+        print_json(&simulate::record(&plan, &results))?;
     } else {
         print!("{}", simulation_table(&plan, &results));
-        Ok(())
     }
+    // A run its engine could not carry out (an engine process that died or
+    // hung) is a failure of the command, after every other run's result.
+    let failed = results.iter().filter(|r| r.is_err()).count();
+    if failed > 0 {
+        anyhow::bail!(
+            "{failed} of {} runs failed (their records say why)",
+            results.len()
+        );
+    }
+    Ok(())
 }
 
 /// `reduced@bdf`: a backend with the method its runs used.
@@ -195,6 +204,7 @@ impl EngineListing {
                     Stepping::Adaptive { methods, .. } => {
                         ("adaptive", methods.iter().map(|m| m.as_str()).collect())
                     }
+                    Stepping::OwnIntegrators => ("adaptive", Vec::new()),
                     Stepping::FixedStep => ("fixed-step", Vec::new()),
                 };
                 Self {

@@ -88,7 +88,7 @@ impl Variant {
             })?;
             let caps = v.backend.capabilities();
             if let Some(setting) = caps.setting(key) {
-                if !setting.choices.contains(&value) {
+                if !setting.admits(value) {
                     return Err(AnalysisError::out_of_range(
                         key,
                         value,

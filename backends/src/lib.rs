@@ -183,6 +183,16 @@ pub enum BackendError {
         /// Its message.
         problem: String,
     },
+    /// An engine that runs in another process (OpenSim's Python worker)
+    /// failed: it would not start, died, hung past its timeout or printed
+    /// something that is not an answer.
+    #[error("{engine} failed: {problem}")]
+    Worker {
+        /// The engine.
+        engine: &'static str,
+        /// What happened.
+        problem: String,
+    },
 }
 
 /// Why a model's equations could not be evaluated at a point.

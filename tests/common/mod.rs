@@ -15,16 +15,20 @@ pub fn backends() -> Vec<Box<dyn Backend>> {
 }
 
 /// The accuracy a test may expect of an engine relative to the adaptive
-/// ones, from how it steps: 1 for the adaptive engines
-/// (tolerance-controlled), 1e4 for a fixed step (over Exp 1's transient
-/// rapier's first-order 1/240-s step deviates from `reduced` by about 1°,
-/// MuJoCo's RK4 at 1/240 s by 0.025°, against 1e-4° for Newton–Euler; the
-/// settled postures agree far closer, `tests/engines.rs` prints them).
+/// ones, from how it steps: 1 for trilimb's adaptive methods, whose error
+/// norm is the run's `rtol`/`atol` mix; 10 for an engine with its own
+/// integrators (OpenSim's accuracy is its own weighted norm: at the drift
+/// scenario's loose rtol 1e-3 its posture after ten switches is 1.2e-5 rad
+/// from the reference's, at 1e-10 within 1e-9 rad); 1e4 for a fixed step
+/// (over Exp 1's transient rapier's first-order 1/240-s step deviates from
+/// `reduced` by about 1°, MuJoCo's RK4 at 1/240 s by 0.025°, against 1e-4°
+/// for Newton–Euler; the settled postures agree far closer,
+/// `tests/engines.rs` prints them).
 pub fn slack(b: &dyn Backend) -> f64 {
-    if b.capabilities().is_adaptive() {
-        1.0
-    } else {
-        1e4
+    match b.capabilities().stepping {
+        trilimb_backends::Stepping::Adaptive { .. } => 1.0,
+        trilimb_backends::Stepping::OwnIntegrators => 10.0,
+        trilimb_backends::Stepping::FixedStep => 1e4,
     }
 }
 

@@ -10,6 +10,7 @@
 
 pub mod mujoco;
 pub(crate) mod newton_euler;
+pub mod opensim;
 pub(crate) mod rapier;
 pub(crate) mod reduced;
 
@@ -23,6 +24,7 @@ pub static REGISTRY: &[Registration] = &[
     rapier::MULTIBODY,
     rapier::IMPULSE,
     mujoco::REGISTRATION,
+    opensim::REGISTRATION,
 ];
 
 /// An engine's entry in the [`REGISTRY`].
@@ -68,13 +70,16 @@ impl Capabilities {
     pub fn default_method(&self) -> Option<Method> {
         match self.stepping {
             Stepping::Adaptive { default, .. } => Some(default),
-            Stepping::FixedStep => None,
+            Stepping::OwnIntegrators | Stepping::FixedStep => None,
         }
     }
 
     /// Whether it is tolerance-controlled.
     pub fn is_adaptive(&self) -> bool {
-        matches!(self.stepping, Stepping::Adaptive { .. })
+        matches!(
+            self.stepping,
+            Stepping::Adaptive { .. } | Stepping::OwnIntegrators
+        )
     }
 
     /// Its setting `key`, if it has one.
@@ -119,6 +124,10 @@ pub enum Stepping {
         /// The methods it takes.
         methods: &'static [Method],
     },
+    /// Adaptive, tolerance-controlled (by the run's `rtol` unless a
+    /// setting of its own says otherwise), with the engine's own
+    /// integrators (a setting), not trilimb's methods.
+    OwnIntegrators,
     /// A fixed step (`dt`, `substeps`), no choice of method.
     FixedStep,
 }
@@ -133,20 +142,32 @@ pub enum Joints {
     Gaps,
 }
 
-/// One of an engine's own settings: a key with a fixed set of values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// One of an engine's own settings: a key with a fixed set of values, or
+/// a number in a range.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setting {
     /// The key (`integrator`).
     pub key: &'static str,
-    /// The values it takes.
+    /// The values it takes: a set of names, or an empty set for a number
+    /// in `range`.
     pub choices: &'static [&'static str],
-    /// The value at the engine's defaults.
+    /// The value at the engine's defaults, as written (`rk4`; for a number,
+    /// what it follows from, `the run's rtol`).
     pub default: &'static str,
+    /// For a number: its closed range `[min, max]`.
+    pub range: Option<(f64, f64)>,
 }
 
 impl Setting {
-    /// `integrator = rk4 (default), euler, …`, for `list` and messages.
+    /// `integrator = rk4 (default), euler, …` or `accuracy = a number in
+    /// [1e-14, 0.1] (default: the run's rtol)`, for `list` and messages.
     pub fn describe(&self) -> String {
+        if let Some((lo, hi)) = self.range {
+            return format!(
+                "{} = a number in [{lo:e}, {hi:e}] (default: {})",
+                self.key, self.default
+            );
+        }
         let values: Vec<String> = self
             .choices
             .iter()
@@ -159,6 +180,14 @@ impl Setting {
             })
             .collect();
         format!("{} = {}", self.key, values.join(", "))
+    }
+
+    /// Whether `value` is one this setting takes.
+    pub fn admits(&self, value: &str) -> bool {
+        match self.range {
+            Some((lo, hi)) => value.parse::<f64>().is_ok_and(|x| (lo..=hi).contains(&x)),
+            None => self.choices.contains(&value),
+        }
     }
 }
 
@@ -247,6 +276,7 @@ mod tests {
             key: "integrator",
             choices: &["rk4", "euler"],
             default: "rk4",
+            range: None,
         }];
         let c = Capabilities {
             stepping: Stepping::FixedStep,
@@ -256,6 +286,18 @@ mod tests {
         };
         assert_eq!(c.comparison_variants("m"), ["m", "m@integrator=euler"]);
         assert_eq!(S[0].describe(), "integrator = rk4 (default), euler");
+        assert!(S[0].admits("euler") && !S[0].admits("rk5"));
+        let number = Setting {
+            key: "accuracy",
+            choices: &[],
+            default: "the run's rtol",
+            range: Some((1e-14, 0.1)),
+        };
+        assert!(number.admits("1e-10") && !number.admits("1") && !number.admits("x"));
+        assert_eq!(
+            number.describe(),
+            "accuracy = a number in [1e-14, 1e-1] (default: the run's rtol)"
+        );
         assert_eq!(c.default_method(), None);
     }
 }

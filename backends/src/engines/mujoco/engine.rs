@@ -47,6 +47,7 @@ impl Backend for Mujoco {
             key: "integrator",
             choices: &["rk4", "euler", "implicit", "implicitfast"],
             default: "rk4",
+            range: None,
         }];
         Capabilities {
             stepping: Stepping::FixedStep,

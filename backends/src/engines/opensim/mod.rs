@@ -1,0 +1,355 @@
+//! `opensim`: the limb in OpenSim 4.6, integrated by its `Manager`
+//! (docs/backends.md). Optional: available after
+//! `bash scripts/setup-opensim.sh`, which makes a Python venv under
+//! `.opensim/` with `opensim==4.6` from PyPI. The wheel has no C++ headers,
+//! so the engine is a pool of Python workers (`worker.py` beside this file,
+//! one per thread, started once per command) speaking JSON lines
+//! (`worker.rs`).
+//!
+//! The model is generated from the [`LimbModel`]: pin joints whose
+//! coordinate is `q = θ − π`, each link a body with its mass and the rod's
+//! inertia `m L²/12` about its centre, gravity, and for `kf`, `kτ` a
+//! damping-only bushing between the ground and each centre of mass. Each
+//! joint's muscle pair is one `ExpressionBasedCoordinateForce`, the
+//! opening torque `r (F_B − F_A)` written from the muscles' [`MuscleSpec`]
+//! (fl, fv, fpe), rebuilt for each piece of the activation schedule. Only
+//! Voigt muscles fit such an expression: Hill tendons and activation
+//! dynamics are refused, and so is a ramped schedule (an expression sees
+//! `q` and `q̇`, not time).
+//!
+//! Settings: `opensim@integrator=rk-merson|rk-feldberg|rk3|cpodes|
+//! semi-explicit-euler2|verlet` (Runge–Kutta–Merson by default) and
+//! `opensim@accuracy=…` (default: the run's `rtol`). Samples are taken on
+//! the run's grid by integrating to each sample time. A joint reaching its
+//! muscles' range, or the state entering a capture region, is located by
+//! bisection between samples (to 1e-10 s), since OpenSim reports neither.
+
+mod worker;
+
+use super::{Capabilities, Joints, Registration, Setting, Stepping, Unavailable};
+use crate::record::{Observation, Recorder};
+use crate::{
+    Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
+};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+use trilimb_muscles::MuscleSpec;
+
+/// The OpenSim release the worker speaks to (scripts/setup-opensim.sh
+/// installs it).
+pub const OPENSIM_VERSION: &str = "4.6";
+
+/// The environment variable naming the Python interpreter to run the
+/// worker with, instead of `.opensim/venv/bin/python`.
+pub const PYTHON_VAR: &str = "TRILIMB_OPENSIM_PYTHON";
+
+/// OpenSim's entry in the registry: available where the venv is set up.
+pub(crate) const REGISTRATION: Registration = Registration {
+    name: "opensim",
+    build,
+    crates: &[],
+};
+
+const SETUP: &str = "bash scripts/setup-opensim.sh";
+
+fn build() -> Result<Box<dyn Backend>, Unavailable> {
+    python()?;
+    Ok(Box::new(OpenSim::default()))
+}
+
+/// The Python that runs the worker: [`PYTHON_VAR`], or the venv that
+/// scripts/setup-opensim.sh made (which marks it `.opensim/ready` once
+/// `import opensim` works). Cheap: nothing is started.
+pub(crate) fn python() -> Result<PathBuf, Unavailable> {
+    if let Some(p) = std::env::var_os(PYTHON_VAR) {
+        let p = PathBuf::from(p);
+        return if p.is_file() {
+            Ok(p)
+        } else {
+            Err(Unavailable {
+                reason: format!("{PYTHON_VAR} = {} is not a file", p.display()),
+                setup: SETUP,
+            })
+        };
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap_or(Path::new("."));
+    let python = root.join(".opensim/venv/bin/python");
+    if root.join(".opensim/ready").is_file() && python.is_file() {
+        Ok(python)
+    } else {
+        Err(Unavailable {
+            reason: "OpenSim is not set up on this machine (no .opensim/ready)".into(),
+            setup: SETUP,
+        })
+    }
+}
+
+/// OpenSim's integrators, by the names variants use.
+const INTEGRATORS: [&str; 6] = [
+    "rk-merson",
+    "rk-feldberg",
+    "rk3",
+    "cpodes",
+    "semi-explicit-euler2",
+    "verlet",
+];
+
+static SETTINGS: [Setting; 2] = [
+    Setting {
+        key: "integrator",
+        choices: &INTEGRATORS,
+        default: "rk-merson",
+        range: None,
+    },
+    Setting {
+        key: "accuracy",
+        choices: &[],
+        default: "the run's rtol",
+        range: Some((1e-14, 0.1)),
+    },
+];
+
+/// The OpenSim backend with its settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenSim {
+    /// One of the integrator names above.
+    integrator: &'static str,
+    /// The Manager's accuracy; `None`: the run's `rtol`.
+    accuracy: Option<f64>,
+}
+
+impl Default for OpenSim {
+    fn default() -> Self {
+        Self {
+            integrator: INTEGRATORS[0],
+            accuracy: None,
+        }
+    }
+}
+
+impl Backend for OpenSim {
+    fn name(&self) -> &'static str {
+        REGISTRATION.name
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            stepping: Stepping::OwnIntegrators,
+            muscle_state: false,
+            joints: Joints::Exact,
+            settings: &SETTINGS,
+        }
+    }
+
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        run.validate(model)?;
+        self.capabilities().check_model(model)?;
+        model_request(model)?;
+        pieces(run)?;
+        Ok(())
+    }
+
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        self.check(model, run)?;
+        simulate(self, model, run)
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        let mut out = self.clone();
+        match key {
+            "integrator" => match INTEGRATORS.iter().find(|i| **i == value) {
+                Some(i) => out.integrator = i,
+                None => {
+                    return Err(BackendError::Unknown {
+                        kind: "integrator of opensim".into(),
+                        name: value.into(),
+                        known: INTEGRATORS.join(", "),
+                    });
+                }
+            },
+            "accuracy" => match value.parse::<f64>() {
+                Ok(x) if SETTINGS[1].admits(value) => out.accuracy = Some(x),
+                _ => {
+                    return Err(BackendError::InvalidParameter {
+                        field: "opensim@accuracy".into(),
+                        value: value.parse().unwrap_or(f64::NAN),
+                        allowed: "in [1e-14, 0.1]",
+                    });
+                }
+            },
+            _ => {
+                return Err(BackendError::Unknown {
+                    kind: "setting of opensim".into(),
+                    name: key.into(),
+                    known: "integrator, accuracy".into(),
+                });
+            }
+        }
+        Ok(Box::new(out))
+    }
+}
+
+/// A Voigt muscle's parameters as the worker reads them, or the refusal.
+fn muscle(m: &dyn trilimb_muscles::Muscle) -> Result<Value, BackendError> {
+    match m.spec() {
+        Some(spec @ MuscleSpec::Voigt(_)) => {
+            serde_json::to_value(spec).map_err(|e| BackendError::Engine {
+                engine: REGISTRATION.name,
+                problem: e.to_string(),
+            })
+        }
+        _ => Err(BackendError::Unsupported {
+            what: "muscles other than Voigt's (Hill tendons, activation dynamics, a model without a spec)",
+            instead: "an engine that calls Rust (`trilimb list`)".into(),
+        }),
+    }
+}
+
+/// The limb as the worker builds it.
+pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
+    let joints = model
+        .joints()
+        .iter()
+        .map(|p| {
+            let (lo, hi) = p.joint_range();
+            Ok(json!({
+                "r": p.moment_arm(),
+                "flexor": muscle(p.flexor())?,
+                "extensor": muscle(p.extensor())?,
+                "range": [lo, hi],
+            }))
+        })
+        .collect::<Result<Vec<_>, BackendError>>()?;
+    Ok(json!({
+        "links": model.links().iter().map(|l| json!({"mass": l.mass, "length": l.length})).collect::<Vec<_>>(),
+        "base_offset": model.base_offset(),
+        "gravity": model.gravity(),
+        "kf": model.kf(),
+        "ktau": model.ktau(),
+        "joints": joints,
+    }))
+}
+
+/// The schedule's pieces up to the run's end, each with its constant
+/// activations; a ramp is refused.
+fn pieces(run: &Run) -> Result<Vec<Value>, BackendError> {
+    let mut out = Vec::new();
+    for seg in run.activation.segments() {
+        if seg.t0 >= run.duration {
+            break;
+        }
+        if seg.slope.iter().flatten().any(|s| *s != 0.0) {
+            return Err(BackendError::Unsupported {
+                what: "ramped activation schedules (an OpenSim expression sees q and q̇, not time)",
+                instead: "a schedule that holds each piece, or another engine".into(),
+            });
+        }
+        out.push(json!({"t0": seg.t0, "t1": seg.t1.min(run.duration), "a": seg.a0}));
+    }
+    Ok(out)
+}
+
+fn simulate(engine: &OpenSim, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+    let start = std::time::Instant::now();
+    let n = model.n();
+    let regions: Vec<Value> = run
+        .stop
+        .iter()
+        .flat_map(|s| &s.regions)
+        .map(|r| {
+            json!({
+                "centre": r.centre(),
+                "metric": r.metric().transpose().as_slice(),
+                "level": r.level(),
+            })
+        })
+        .collect();
+    let request = json!({
+        "kind": "simulate",
+        "model": model_request(model)?,
+        "run": {
+            "theta0": run.initial.theta,
+            "omega0": run.initial.omega,
+            "duration": run.duration,
+            "sample_interval": run.sample_interval,
+            "pieces": pieces(run)?,
+            "accuracy": engine.accuracy.unwrap_or(run.solver.rtol),
+            "integrator": engine.integrator,
+            "max_steps": run.solver.max_steps,
+            "regions": regions,
+        },
+    });
+    let answer = worker::ask(&request)?;
+    let garbled = |what: &str| BackendError::Worker {
+        engine: REGISTRATION.name,
+        problem: format!("its answer has no valid `{what}`"),
+    };
+    let floats =
+        |v: &Value| -> Option<Vec<f64>> { v.as_array()?.iter().map(|x| x.as_f64()).collect() };
+    let rows = |key: &str| -> Result<Vec<Vec<f64>>, BackendError> {
+        answer[key]
+            .as_array()
+            .and_then(|a| a.iter().map(floats).collect::<Option<Vec<_>>>())
+            .filter(|r| r.iter().all(|x| x.len() == n))
+            .ok_or_else(|| garbled(key))
+    };
+    let time = floats(&answer["t"]).ok_or_else(|| garbled("t"))?;
+    let (theta, omega) = (rows("theta")?, rows("omega")?);
+    if theta.len() != time.len() || omega.len() != time.len() || time.is_empty() {
+        return Err(garbled("t"));
+    }
+    let end = &answer["end"];
+    let at = end["t"].as_f64();
+    let status = match end["status"].as_str() {
+        Some("finished") => RunStatus::Finished,
+        Some("joint_limit") => RunStatus::JointLimit {
+            t: at.ok_or_else(|| garbled("end.t"))?,
+            joint: end["joint"].as_u64().ok_or_else(|| garbled("end.joint"))? as usize,
+        },
+        Some("settled") => RunStatus::Settled {
+            t: at.ok_or_else(|| garbled("end.t"))?,
+            region: end["region"]
+                .as_u64()
+                .ok_or_else(|| garbled("end.region"))? as usize,
+        },
+        Some("failed") => {
+            let problem = end["problem"].as_str().unwrap_or("");
+            let t = at.ok_or_else(|| garbled("end.t"))?;
+            if problem.to_lowercase().contains("step") && problem.to_lowercase().contains("limit") {
+                RunStatus::MaxSteps { t }
+            } else {
+                RunStatus::StepSizeUnderflow { t }
+            }
+        }
+        _ => return Err(garbled("end.status")),
+    };
+    let equations = ReducedEquations::new(model);
+    let mut rec = Recorder::new(n, false, run.store_every);
+    let mut obs = Observation::new(n, false);
+    let mut y = vec![0.0; 2 * n];
+    let last = time.len() - 1;
+    for (k, &t) in time.iter().enumerate() {
+        y[..n].copy_from_slice(&theta[k]);
+        y[n..].copy_from_slice(&omega[k]);
+        crate::integrate::Observe::observe(&equations, &y, &mut obs);
+        rec.record(t, &obs, k == last);
+    }
+    let mut traj = rec.finish();
+    traj.final_state = LimbState {
+        theta: theta[last].clone(),
+        omega: omega[last].clone(),
+        muscle_state: Vec::new(),
+    };
+    traj.status = status;
+    let count = |key: &str| answer["cost"][key].as_u64().unwrap_or(0);
+    traj.cost = Cost {
+        rhs_evals: count("rhs_evals"),
+        steps: count("steps"),
+        rejected: count("rejected"),
+        jacobians: 0,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    Ok(traj)
+}

@@ -1,0 +1,430 @@
+"""The `opensim` engine's worker (docs/backends.md): the limb of a trilimb run
+in OpenSim 4.6, integrated by its Manager, and OpenSim's StaticOptimization
+of a posture. trilimb starts one worker per thread and keeps it for the
+command; each request is one JSON line on stdin, each answer one JSON line
+on stdout (an answer of the form {"error": "..."} is a refusal of that
+request; the worker goes on). Nothing else is printed on stdout.
+
+Requests (`kind`):
+
+  hello       -> {"opensim": version}
+  simulate    {model, run}
+              -> {"t": [...], "theta": [[...]], "omega": [[...]],
+                  "end": {"status": "finished" | "joint_limit" | "settled" |
+                          "failed", "t", "joint", "region", "problem"},
+                  "cost": {"rhs_evals", "steps", "rejected"}, "wall_s"}
+  statics     {model, postures: [[theta...]], bounds: [lo, hi]}
+              -> {"activation": [[[aA, aB], ...], ...], "wall_s"}
+
+model: {"links": [{"mass", "length"}], "base_offset", "gravity": [gx, gy],
+        "kf", "ktau", "joints": [{"r", "flexor": spec, "extensor": spec}]}
+spec:  {"voigt": {"fmax", "x0", "xmin", "xmax", "kl", "kpe", "kv"}}
+run:   {"theta0", "omega0", "duration", "sample_interval",
+        "pieces": [{"t0", "t1", "a": [[aA, aB], ...]}], "accuracy",
+        "integrator", "max_steps", "regions": [{"centre", "metric", "level"}]}
+
+Conventions (docs/model.md sections 2 and 4): OpenSim's coordinate of
+joint i is q = theta - pi, so that q = 0 hangs straight; the flexor A's own
+length and rate are (theta, omega), the extensor B's (2 pi - theta, -omega);
+the torque opening the joint is r (F_B - F_A), one
+ExpressionBasedCoordinateForce per joint, rebuilt for each piece of the
+activation schedule (its expression holds the piece's activations as
+numbers). Link damping kf, ktau is a BushingForce between the ground and
+each link's centre of mass with damping only: force -kf v, torque -ktau psi'.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import opensim as osim
+
+COTH1 = 1.0 / math.tanh(1.0)
+PI = repr(math.pi)
+
+
+def num(y):
+    """A number as OpenSim's expression grammar reads it: every digit of
+    the double (`repr`), no `pi` (the grammar has none)."""
+    y = float(y)
+    if not math.isfinite(y):
+        raise ValueError(f"a parameter is not finite ({y})")
+    return repr(y)
+
+
+def voigt(spec, x, v, a):
+    """The Voigt muscle's tension (docs/model.md section 1) as an expression
+    in its own length `x` and rate `v`, at activation `a`:
+    Fmax (a fl(x) fv(v) + fpe(x))."""
+    if set(spec) != {"voigt"}:
+        raise ValueError(f"opensim holds only Voigt muscles, not {sorted(spec)}")
+    m = spec["voigt"]
+    fl = f"exp(-(({x})-{num(m['x0'])})^2/{num(m['kl'])})"
+    fv = f"{num(COTH1)}*tanh(exp({num(m['kv'])}*({v})))"
+    fpe = f"(-{num(m['kpe'])}*(({x})-{num(m['xmin'])})/(({x})-{num(m['xmax'])}))"
+    return f"{num(m['fmax'])}*({num(a)}*{fl}*{fv}+{fpe})"
+
+
+def pair_expression(joint, a_a, a_b):
+    """The opening torque r (F_B - F_A) in OpenSim's q = theta - pi, qdot."""
+    fa = voigt(joint["flexor"], f"q+{PI}", "qdot", a_a)
+    fb = voigt(joint["extensor"], f"{PI}-q", "-qdot", a_b)
+    return f"{num(joint['r'])}*(({fb})-({fa}))"
+
+
+def build(model_req, activation):
+    """The limb as an OpenSim model at constant `activation`, and its
+    coordinates. Bodies: origin at the proximal pivot, centre of mass
+    L/2 along the link (-y when q = 0), inertia m L^2/12 about it; link 1's
+    pivot is `base_offset` from its centre (-L/2 at the tip, 0 at the
+    centre)."""
+    model = osim.Model()
+    gx, gy = model_req["gravity"]
+    model.setGravity(osim.Vec3(gx, gy, 0.0))
+    ground = model.getGround()
+    parent = ground
+    coords = []
+    links = model_req["links"]
+    b = model_req["base_offset"]
+    for i, link in enumerate(links):
+        m, length = link["mass"], link["length"]
+        inertia = m * length * length / 12.0
+        com = b if i == 0 else -0.5 * length
+        body = osim.Body(f"link{i}", m, osim.Vec3(0, com, 0), osim.Inertia(inertia, inertia, inertia))
+        model.addBody(body)
+        if i == 0:
+            pivot = 0.0
+        elif i == 1:
+            pivot = -(0.5 * links[0]["length"] - b)
+        else:
+            pivot = -links[i - 1]["length"]
+        joint = osim.PinJoint(f"joint{i}", parent, osim.Vec3(0, pivot, 0), osim.Vec3(0, 0, 0),
+                              body, osim.Vec3(0, 0, 0), osim.Vec3(0, 0, 0))
+        model.addJoint(joint)
+        coord = joint.updCoordinate()
+        coord.setName(f"q{i}")
+        # trilimb ends the run at the muscles' range; OpenSim's own range
+        # and clamping stay out of the way.
+        coord.setRangeMin(-100.0)
+        coord.setRangeMax(100.0)
+        coord.setDefaultClamped(False)
+        coords.append(coord)
+        kf, ktau = model_req["kf"], model_req["ktau"]
+        if kf > 0 or ktau > 0:
+            frame = osim.PhysicalOffsetFrame(f"com{i}", body, osim.Transform(osim.Vec3(0, com, 0)))
+            body.addComponent(frame)
+            zero = osim.Vec3(0, 0, 0)
+            bushing = osim.BushingForce(f"damping{i}", ground, frame, zero, zero,
+                                        osim.Vec3(kf, kf, kf), osim.Vec3(ktau, ktau, ktau))
+            model.addForce(bushing)
+        parent = body
+    for i, (joint, (a_a, a_b)) in enumerate(zip(model_req["joints"], activation)):
+        force = osim.ExpressionBasedCoordinateForce(f"q{i}", pair_expression(joint, a_a, a_b))
+        force.setName(f"pair{i}")
+        model.addForce(force)
+    return model, coords
+
+
+INTEGRATORS = {
+    "rk-merson": "RungeKuttaMerson",
+    "rk-feldberg": "RungeKuttaFeldberg",
+    "rk3": "RungeKutta3",
+    "cpodes": "CPodes",
+    "semi-explicit-euler2": "SemiExplicitEuler2",
+    "verlet": "Verlet",
+}
+
+
+LOG = None  # the StringLogSink that main() installs
+
+
+class Counts:
+    """The integrators' work, read off the Manager's log (OpenSim's Python
+    API does not expose its integrator): right-hand sides (realizations),
+    accepted and attempted steps, summed over the run's Managers."""
+
+    def __init__(self):
+        self.done = [0, 0, 0]
+        self.current = [0, 0, 0]
+
+    def read(self):
+        if LOG is None:
+            return
+        text = LOG.getString()
+        LOG.clear()
+        for line in text.splitlines():
+            if "number of realizations:" in line:
+                self.current[0] = int(line.rsplit(":", 1)[1])
+            elif "number of steps taken / attempted:" in line:
+                taken, attempted = line.rsplit(":", 1)[1].split("/")
+                self.current[1], self.current[2] = int(taken), int(attempted)
+
+    def next_manager(self):
+        self.read()
+        self.done = [a + b for a, b in zip(self.done, self.current)]
+        self.current = [0, 0, 0]
+
+    def total(self):
+        self.next_manager()
+        rhs, taken, attempted = self.done
+        return {"rhs_evals": rhs, "steps": taken, "rejected": attempted - taken}
+
+
+class Piece:
+    """One piece of the schedule: the model at its activations, and a
+    Manager that continues from a state."""
+
+    def __init__(self, model_req, run, activation):
+        self.model, self.coords = build(model_req, activation)
+        self.state = self.model.initSystem()
+        self.run = run
+
+    def manager(self, t, q, u):
+        s = self.state
+        s.setTime(t)
+        for c, qi, ui in zip(self.coords, q, u):
+            c.setValue(s, qi, False)
+            c.setSpeedValue(s, ui)
+        self.model.realizeVelocity(s)
+        mgr = osim.Manager(self.model)
+        mgr.setIntegratorMethod(getattr(osim.Manager, "IntegratorMethod_" + INTEGRATORS[self.run["integrator"]]))
+        mgr.setIntegratorAccuracy(self.run["accuracy"])
+        mgr.setIntegratorInternalStepLimit(int(self.run["max_steps"]))
+        mgr.initialize(s)
+        return mgr
+
+    def read(self, s):
+        return ([c.getValue(s) for c in self.coords], [c.getSpeedValue(s) for c in self.coords])
+
+
+def joint_outside(ranges, q):
+    """The first joint whose angle theta = q + pi is not strictly inside its
+    range, or None."""
+    for j, (qi, (lo, hi)) in enumerate(zip(q, ranges)):
+        th = qi + math.pi
+        if not (lo < th < hi):
+            return j
+    return None
+
+
+def region_containing(regions, q, u):
+    x = np.array([qi + math.pi for qi in q] + list(u))
+    for k, r in enumerate(regions):
+        d = x - r["centre"]
+        if d @ r["metric"] @ d <= r["level"]:
+            return k
+    return None
+
+
+def simulate(req):
+    start = time.perf_counter()
+    model_req, run = req["model"], req["run"]
+    ranges = [tuple(j["range"]) for j in model_req["joints"]]
+    regions = [
+        {"centre": np.array(r["centre"]), "metric": np.array(r["metric"]).reshape(len(r["centre"]), -1),
+         "level": r["level"]}
+        for r in run.get("regions", [])
+    ]
+    si, end = run["sample_interval"], run["duration"]
+    ts, thetas, omegas = [0.0], [list(run["theta0"])], [list(run["omega0"])]
+    q = [th - math.pi for th in run["theta0"]]
+    u = list(run["omega0"])
+    t = 0.0
+    counts = Counts()
+    k = 1
+    outcome = {"status": "finished"}
+
+    def bad_at(piece, t0, q0, u0, t1):
+        """What is wrong at t1 reached from (t0, q0, u0): a joint out of
+        range, a region entered, an integrator failure, or None; and the
+        state there."""
+        try:
+            mgr = piece.manager(t0, q0, u0)
+            s = mgr.integrate(t1)
+        except Exception as e:  # OpenSim raises RuntimeError on failure
+            return ("failed", str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__), None
+        q1, u1 = piece.read(s)
+        if not all(math.isfinite(x) for x in q1 + u1):
+            return ("failed", "the state is not finite"), None
+        j = joint_outside(ranges, q1)
+        if j is not None:
+            return ("joint_limit", j), (q1, u1)
+        r = region_containing(regions, q1, u1)
+        if r is not None:
+            return ("settled", r), (q1, u1)
+        return None, (q1, u1)
+
+    for p in run["pieces"]:
+        if p["t0"] >= end:
+            break
+        t1 = min(p["t1"], end)
+        piece = Piece(model_req, run, p["a"])
+        counts.next_manager()
+        mgr = piece.manager(t, q, u)
+        while t < t1 - 1e-12 * max(t1, 1.0):
+            sample_t = min(k * si, end)
+            target = min(sample_t, t1)
+            try:
+                s = mgr.integrate(target)
+                counts.read()
+                q1, u1 = piece.read(s)
+                problem = None
+                if not all(math.isfinite(x) for x in q1 + u1):
+                    problem = "failed"
+                elif joint_outside(ranges, q1) is not None or region_containing(regions, q1, u1) is not None:
+                    problem = "event"
+            except Exception:
+                problem = "failed"
+            if problem is not None:
+                # Locate the event between the last good state (t, q, u)
+                # and `target` by bisection, from fresh Managers.
+                lo, hi = t, target
+                counts.next_manager()
+                what, _ = bad_at(piece, t, q, u, hi)
+                good = (q, u)
+                while hi - lo > 1e-10 * max(1.0, hi):
+                    mid = 0.5 * (lo + hi)
+                    w, st = bad_at(piece, t, q, u, mid)
+                    if w is None:
+                        lo, good = mid, st
+                    else:
+                        hi, what = mid, w
+                if what is None:
+                    what = ("failed", "the integrator failed")
+                kind, detail = what
+                if kind == "settled":
+                    # The run ends on the first state inside the region.
+                    _, st = bad_at(piece, t, q, u, hi)
+                    ts.append(hi)
+                    thetas.append([x + math.pi for x in st[0]])
+                    omegas.append(list(st[1]))
+                    outcome = {"status": "settled", "t": hi, "region": detail}
+                else:
+                    # The run ends on its last state inside the range.
+                    if lo > ts[-1]:
+                        ts.append(lo)
+                        thetas.append([x + math.pi for x in good[0]])
+                        omegas.append(list(good[1]))
+                    if kind == "joint_limit":
+                        outcome = {"status": "joint_limit", "t": 0.5 * (lo + hi), "joint": detail}
+                    else:
+                        outcome = {"status": "failed", "t": lo, "problem": detail}
+                return answer(ts, thetas, omegas, outcome, counts.total(), start)
+            t, q, u = target, q1, u1
+            if t == sample_t:
+                ts.append(t)
+                thetas.append([x + math.pi for x in q])
+                omegas.append(list(u))
+                k += 1
+    return answer(ts, thetas, omegas, outcome, counts.total(), start)
+
+
+def answer(ts, thetas, omegas, outcome, cost, start):
+    return {"t": ts, "theta": thetas, "omega": omegas, "end": outcome, "cost": cost,
+            "wall_s": time.perf_counter() - start}
+
+
+def fl(spec, x):
+    m = spec["voigt"]
+    return math.exp(-((x - m["x0"]) ** 2) / m["kl"])
+
+
+def statics(req):
+    """OpenSim's StaticOptimization at each posture: an AnalyzeTool over a
+    constant coordinates file, with the passive forces and gravity in the
+    model and two CoordinateActuators per joint, the flexor's of optimal
+    force r Fmax_A fl_A(theta*) pulling q down (control in [-1, 0], its
+    activation minus the control), the extensor's r Fmax_B fl_B(2 pi -
+    theta*) pulling it up (control in [0, 1]). At rest fv = 1, so this is
+    the Voigt pair exactly; the least sum of squared controls is the
+    least-effort answer."""
+    import os
+    import tempfile
+
+    start = time.perf_counter()
+    model_req = req["model"]
+    out = []
+    with tempfile.TemporaryDirectory(prefix="trilimb-opensim-") as tmp:
+        for theta in req["postures"]:
+            model, coords = build(model_req, [[0.0, 0.0]] * len(theta))
+            labels = []
+            for i, (joint, th) in enumerate(zip(model_req["joints"], theta)):
+                r = joint["r"]
+                for side, spec, x, lo, hi in (("A", joint["flexor"], th, -1.0, 0.0),
+                                              ("B", joint["extensor"], 2 * math.pi - th, 0.0, 1.0)):
+                    act = osim.CoordinateActuator(f"q{i}")
+                    act.setName(f"{side}{i}")
+                    act.setOptimalForce(r * spec["voigt"]["fmax"] * fl(spec, x))
+                    act.setMinControl(lo)
+                    act.setMaxControl(hi)
+                    model.addForce(act)
+                    labels.append(f"{side}{i}")
+            model.finalizeConnections()
+            path = os.path.join(tmp, "posture.sto")
+            with open(path, "w") as f:
+                f.write("posture\nversion=1\nnRows=11\nnColumns=%d\ninDegrees=no\nendheader\n" % (len(theta) + 1))
+                f.write("time\t" + "\t".join(f"q{i}" for i in range(len(theta))) + "\n")
+                for t in [0.01 * k for k in range(11)]:
+                    f.write("\t".join(repr(v) for v in [t] + [th - math.pi for th in theta]) + "\n")
+            so = osim.StaticOptimization()
+            so.setUseModelForceSet(True)
+            so.setActivationExponent(2.0)
+            so.setConvergenceCriterion(req.get("convergence", 1e-12))
+            so.setMaxIterations(1000)
+            so.setStartTime(0.05)
+            so.setEndTime(0.05)
+            model.addAnalysis(so)
+            tool = osim.AnalyzeTool(model)
+            tool.setName("statics")
+            tool.setCoordinatesFileName(path)
+            tool.setLowpassCutoffFrequency(-1)
+            tool.setStatesFromMotion(model.initSystem(), osim.Storage(path), False)
+            tool.setInitialTime(0.05)
+            tool.setFinalTime(0.05)
+            tool.setResultsDir(tmp)
+            tool.setPrintResultFiles(False)
+            tool.run()
+            table = so.getActivationStorage()
+            names = table.getColumnLabels()
+            cols = [names.get(k) for k in range(names.getSize())]
+            last = table.getStateVector(table.getSize() - 1).getData()
+            values = {c: last.get(k - 1) for k, c in enumerate(cols) if k > 0}
+            out.append([[-values[f"A{i}"], values[f"B{i}"]] for i in range(len(theta))])
+    return {"activation": out, "wall_s": time.perf_counter() - start}
+
+
+def hello(_req):
+    return {"opensim": osim.__version__}
+
+
+HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics}
+
+
+def main():
+    global LOG
+    # Answers go to the stdout trilimb reads; whatever else is printed
+    # there (OpenSim's console log) goes to stderr.
+    protocol = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    osim.Logger.removeFileSink()
+    LOG = osim.StringLogSink()
+    osim.Logger.addSink(LOG)
+    osim.Logger.setLevelString("info")
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        try:
+            req = json.loads(line)
+            reply = HANDLERS[req["kind"]](req)
+        except Exception as e:  # one line back, whatever went wrong
+            reply = {"error": f"{type(e).__name__}: {e}".strip()}
+        protocol.write(json.dumps(reply) + "\n")
+        protocol.flush()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,246 @@
+//! The `opensim` engine (docs/backends.md): its worker's failures are clear
+//! errors, never hangs (these run everywhere, on stand-in workers), and,
+//! where scripts/setup-opensim.sh has run, its answers against the
+//! reference's. The known-answer problems × engines (tests/engines.rs) run
+//! on it too, picked up from the registry.
+
+mod common;
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use trilimb_analysis::distinct_postures;
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::schedule::{Interpolation, Keyframe};
+use trilimb_backends::{ActivationSchedule, Backend, REFERENCE, backend_by_name, engines};
+
+/// A stand-in for OpenSim's Python: a shell script that ignores its
+/// arguments (`-u -c <worker>`) and does `body`.
+fn stand_in(dir: &Path, name: &str, body: &str) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let p = dir.join(name);
+    std::fs::write(&p, format!("#!/bin/sh\n{body}\n")).unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+/// `trilimb simulate exp1 --backend opensim` with the worker's Python
+/// `python` and a timeout of 2 s: (exit code, stdout, stderr, seconds).
+fn simulate_with(python: &Path) -> (i32, String, String, f64) {
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args([
+            "simulate",
+            "exp1",
+            "--backend",
+            "opensim",
+            "--duration",
+            "0.1",
+        ])
+        .env(engines::opensim::PYTHON_VAR, python)
+        .env("TRILIMB_OPENSIM_TIMEOUT", "2")
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        start.elapsed().as_secs_f64(),
+    )
+}
+
+#[test]
+fn a_worker_that_dies_hangs_or_prints_garbage_is_a_clear_error() {
+    let dir = tempdir();
+    let hello = r#"read line; echo '{"opensim": "4.6.0"}'"#;
+    let cases = [
+        (
+            "dies",
+            "echo 'ModuleNotFoundError: No module named opensim' >&2; exit 3".to_string(),
+            "its worker ended (exit status: 3): ModuleNotFoundError: No module named opensim",
+        ),
+        (
+            "hangs",
+            "exec sleep 60".to_string(),
+            "did not answer within 2 s and was stopped (TRILIMB_OPENSIM_TIMEOUT",
+        ),
+        (
+            "garbage",
+            "read line; echo 'Hello from a banner'; exec sleep 60".to_string(),
+            "its worker printed `Hello from a banner`, which is not an answer",
+        ),
+        (
+            "other-version",
+            r#"read line; echo '{"opensim": "4.5"}'; exec sleep 60"#.to_string(),
+            "is not OpenSim 4.6's worker",
+        ),
+        (
+            "dies-mid-run",
+            format!("{hello}; read line; echo 'Segmentation fault' >&2; exit 139"),
+            "its worker ended (exit status: 139): Segmentation fault",
+        ),
+        (
+            "hangs-mid-run",
+            format!("{hello}; exec sleep 60"),
+            "did not answer within 2 s",
+        ),
+        (
+            "garbage-mid-run",
+            format!("{hello}; read line; echo '{{\"t\": [0.0]'; exec sleep 60"),
+            "which is not an answer",
+        ),
+        (
+            "wrong-answer",
+            format!(r#"{hello}; while read line; do echo '{{"t": "soon"}}'; done"#),
+            "its answer has no valid `t`",
+        ),
+    ];
+    for (name, body, says) in cases {
+        let python = stand_in(&dir, name, &body);
+        let (code, stdout, stderr, secs) = simulate_with(&python);
+        let all = format!("{stdout}{stderr}");
+        assert!(
+            all.contains(says),
+            "{name}: expected `{says}` in (exit {code}):\n{all}"
+        );
+        assert!(code == 1 || code == 2, "{name}: exit {code}\n{all}");
+        assert!(!all.contains("panicked"), "{name}: {all}");
+        // Three conditions, each at most one 2-s timeout (and the start).
+        assert!(secs < 20.0, "{name}: took {secs} s");
+    }
+}
+
+#[test]
+fn a_missing_python_says_how_to_set_opensim_up() {
+    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args(["simulate", "exp1", "--backend", "opensim"])
+        .env(engines::opensim::PYTHON_VAR, "/nonexistent/python")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("is not a file") && err.contains("bash scripts/setup-opensim.sh"),
+        "{err}"
+    );
+}
+
+/// The engine, or why this machine lacks it (printed: the test then checks
+/// nothing more).
+fn opensim() -> Option<Box<dyn Backend>> {
+    match engines::engine("opensim").expect("registered") {
+        Ok(b) => Some(b),
+        Err(missing) => {
+            eprintln!("skipped: {} ({} sets it up)", missing.reason, missing.setup);
+            None
+        }
+    }
+}
+
+#[test]
+fn muscles_an_expression_cannot_hold_are_refused_in_one_line() {
+    let Some(engine) = opensim() else { return };
+    let sc = Scenario::builtin("fig4-tendon").unwrap();
+    let run = sc.run(&sc.conditions()[0].name).unwrap();
+    let e = engine.check(sc.model(), &run).unwrap_err().to_string();
+    assert!(e.contains("not supported") && !e.contains('\n'), "{e}");
+    let sc = Scenario::builtin("fig3").unwrap();
+    let mut run = sc.run("a0.25").unwrap();
+    let key = |t: f64, a: f64, interpolation| Keyframe {
+        t,
+        activation: vec![[a, a]],
+        interpolation,
+    };
+    run.activation = ActivationSchedule::new(
+        vec![
+            key(0.0, 0.0, Interpolation::Linear),
+            key(1.0, 0.5, Interpolation::Hold),
+        ],
+        None,
+    )
+    .unwrap();
+    let e = engine.check(sc.model(), &run).unwrap_err().to_string();
+    assert!(e.contains("ramped") && !e.contains('\n'), "{e}");
+}
+
+#[test]
+fn exp1_at_accuracy_1e_10_ends_within_1e_4_degrees_of_the_reference() {
+    let Some(engine) = opensim() else { return };
+    let engine = engine.with_setting("accuracy", "1e-10").unwrap();
+    let reference = backend_by_name(REFERENCE).unwrap();
+    let sc = Scenario::builtin("exp1").unwrap();
+    for c in sc.conditions() {
+        let mut run = sc.run(&c.name).unwrap();
+        let ours = engine.simulate(sc.model(), &run).unwrap();
+        assert!(ours.status.is_finished(), "{}: {}", c.name, ours.status);
+        run.solver.rtol = 1e-12;
+        run.solver.atol = 1e-14;
+        let exact = reference.simulate(sc.model(), &run).unwrap();
+        let worst = common::max_angle_difference(&ours, &exact).to_degrees();
+        let end = ours
+            .final_state
+            .theta
+            .iter()
+            .zip(&exact.final_state.theta)
+            .map(|(a, b)| (a - b).abs().to_degrees())
+            .fold(0.0, f64::max);
+        eprintln!("exp1 {}: end {end:.2e}°, over the run {worst:.2e}°", c.name);
+        assert!(end < 1e-4, "{}: {end}°", c.name);
+        assert!(worst < 1e-4, "{}: {worst}° over the run", c.name);
+    }
+}
+
+#[test]
+fn exp2_extreme_finds_the_six_postures_with_the_reference_groups() {
+    let Some(engine) = opensim() else { return };
+    let sc = Scenario::builtin("exp2").unwrap();
+    let reference = backend_by_name(REFERENCE).unwrap();
+    // The first 24 of the 200 postures (all 200 take about a minute).
+    let postures: Vec<_> = sc.initial_states().iter().take(24).cloned().collect();
+    let finals = |b: &dyn Backend| -> Vec<Vec<f64>> {
+        postures
+            .iter()
+            .map(|p| {
+                let mut run = sc.run("extreme").unwrap();
+                run.initial = p.clone();
+                let t = b.simulate(sc.model(), &run).unwrap();
+                assert!(t.status.is_finished(), "{}: {}", b.name(), t.status);
+                t.final_state.theta
+            })
+            .collect()
+    };
+    let (ours, theirs) = (finals(engine.as_ref()), finals(reference.as_ref()));
+    let worst = ours
+        .iter()
+        .zip(&theirs)
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    let groups = |f: &[Vec<f64>]| {
+        let mut g: Vec<usize> = distinct_postures(f, 1e-3)
+            .iter()
+            .map(|g| g.members.len())
+            .collect();
+        g.sort_unstable();
+        g
+    };
+    eprintln!(
+        "exp2 extreme, {} postures: groups {:?} (reference {:?}), largest final difference {:.2e}°",
+        postures.len(),
+        groups(&ours),
+        groups(&theirs),
+        worst.to_degrees()
+    );
+    assert_eq!(groups(&ours), groups(&theirs));
+    assert!(worst < 1e-3 * PI / 180.0, "{worst} rad");
+}
+
+fn tempdir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("trilimb-opensim-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
