@@ -28,11 +28,16 @@ pub fn simulate(scenario: &str, options: &SimulateOptions, json: bool) -> Result
         print!("{}", simulation_table(&plan, &results));
     }
     // A run its engine could not carry out (an engine process that died or
-    // hung) is a failure of the command, after every other run's result.
-    let failed = results.iter().filter(|r| r.is_err()).count();
+    // hung) is a failure of the command (exit 1), after every other run's
+    // result; a run an engine refused as set up stays a row of the table,
+    // as before.
+    let failed = results
+        .iter()
+        .filter(|r| matches!(r, Err(trilimb_backends::BackendError::Worker { .. })))
+        .count();
     if failed > 0 {
         anyhow::bail!(
-            "{failed} of {} runs failed (their records say why)",
+            "{failed} of {} runs failed in their engine's process (their records say why)",
             results.len()
         );
     }
@@ -186,6 +191,8 @@ struct CapabilityListing {
     joints: &'static str,
     /// Its own settings, `key = value (default), …`.
     settings: Vec<String>,
+    /// Whether it has its own static optimisation (`statics --compare-with`).
+    static_optimization: bool,
 }
 
 #[derive(Serialize)]
@@ -219,6 +226,7 @@ impl EngineListing {
                             Joints::Gaps => "gaps",
                         },
                         settings: c.settings.iter().map(|s| s.describe()).collect(),
+                        static_optimization: c.static_optimization,
                     }),
                     missing: None,
                 }
@@ -321,7 +329,7 @@ pub fn list(json: bool) -> Result<()> {
         if let Some(c) = &e.capabilities {
             let settings: String = c.settings.iter().map(|s| format!("; @{s}")).collect();
             println!(
-                "  {}: {}, joints {}, {} muscle state{settings}",
+                "  {}: {}, joints {}, {} muscle state{}{settings}",
                 e.name,
                 c.stepping,
                 c.joints,
@@ -329,6 +337,11 @@ pub fn list(json: bool) -> Result<()> {
                     "integrates"
                 } else {
                     "refuses"
+                },
+                if c.static_optimization {
+                    ", its own static optimisation (statics --compare-with)"
+                } else {
+                    ""
                 },
             );
         } else if let Some(m) = &e.missing {

@@ -19,7 +19,7 @@ pub fn run(
     let chosen: Vec<Box<dyn trilimb_backends::Backend>> = match backends {
         None => all_backends()
             .into_iter()
-            .filter(|b| b.capabilities().is_adaptive())
+            .filter(|b| !b.capabilities().methods().is_empty())
             .collect(),
         Some(list) => list
             .split(',')
@@ -27,11 +27,11 @@ pub fn run(
             .filter(|s| !s.is_empty())
             .map(|name| {
                 trilimb_commands::backend_option(name, &[]).and_then(|b| {
-                    if b.capabilities().is_adaptive() {
+                    if !b.capabilities().methods().is_empty() {
                         Ok(b)
                     } else {
                         Err(trilimb_commands::CommandError::input(format!(
-                            "--backends: {name} is a fixed-step backend; the work-precision study varies the tolerance of the adaptive ones"
+                            "--backends: {name} takes none of trilimb's methods; the work-precision study varies the tolerance and method of the adaptive backends that do"
                         )))
                     }
                 })

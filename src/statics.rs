@@ -45,6 +45,44 @@ pub fn statics(scenario: &str, options: &StaticsOptions, json: bool) -> Result<(
             rec.returns_from_perturbation == Some(true)
         );
     }
+    if let Some(le) = &rec.least_effort {
+        println!(
+            "least effort, {} against trilimb's effort-only QP:",
+            le.engine
+        );
+        let pair = |a: &Option<Vec<f64>>, b: &Option<Vec<f64>>| match (a, b) {
+            (Some(a), Some(b)) => format!("aA = [{}], aB = [{}]", fmt(a), fmt(b)),
+            _ => "no answer".to_string(),
+        };
+        println!(
+            "  {:<9} {}  ({:.3} s)",
+            le.engine,
+            pair(&le.activations_a, &le.activations_b),
+            le.engine_s
+        );
+        println!(
+            "  {:<9} {}  ({:.4} s)",
+            "QP",
+            pair(&le.qp_activations_a, &le.qp_activations_b),
+            le.qp_s
+        );
+        if let Some(d) = le.max_difference {
+            println!("  largest difference {d:.2e}");
+        }
+        if let (Some(stable), Some(z), Some(back)) = (le.stable, le.damping_ratio, le.settles_back)
+        {
+            println!(
+                "  at {}'s answer: {}, least damping ratio {z:.4}; released 1° off, {}",
+                le.engine,
+                if stable { "stable" } else { "UNSTABLE" },
+                if back {
+                    "settles back"
+                } else {
+                    "does NOT settle back"
+                }
+            );
+        }
+    }
     Ok(())
 }
 
@@ -88,5 +126,21 @@ pub fn map(scenario: &str, options: &StaticsMapOptions, json: bool) -> Result<()
     println!(
         "  (joint 1 → right, joint 2 ↑; '.' infeasible, 'x' unstable, 'b' stable but multistable, 'U' unique)"
     );
+    if let Some(le) = &rec.least_effort {
+        println!(
+            "least effort, {} against trilimb's effort-only QP: both hold {}, only the QP {}, only {} {}; largest activation difference {:.2e}",
+            le.engine, le.both, le.qp_only, le.engine, le.engine_only, le.max_difference
+        );
+        println!(
+            "  {}'s {} answers in trilimb's forward model: {} unstable, {} do not settle back from 1° off; {} {:.2} s, QP {:.3} s",
+            le.engine,
+            le.answered,
+            le.unstable,
+            le.not_settling_back,
+            le.engine,
+            le.engine_s,
+            le.qp_s
+        );
+    }
     Ok(())
 }

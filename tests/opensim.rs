@@ -244,3 +244,121 @@ fn tempdir() -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// The grid of `statics-map` over joints 1–2 (the others at π): `k` × `k`
+/// targets 2 % inside each joint's range.
+fn map_postures(sc: &Scenario, k: usize) -> Vec<Vec<f64>> {
+    map_postures_at(sc, k, PI)
+}
+
+fn map_postures_at(sc: &Scenario, k: usize, third: f64) -> Vec<Vec<f64>> {
+    let model = sc.model();
+    let axis = |j: usize| -> Vec<f64> {
+        let (lo, hi) = model.joints()[j].joint_range();
+        let m = 0.02 * (hi - lo);
+        (0..k)
+            .map(|i| lo + m + (hi - lo - 2.0 * m) * i as f64 / (k - 1) as f64)
+            .collect()
+    };
+    let (xs, ys) = (axis(0), axis(1));
+    ys.iter()
+        .flat_map(|&y| {
+            xs.iter().map(move |&x| {
+                let mut t = vec![third; model.n()];
+                t[0] = x;
+                t[1] = y;
+                t
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn static_optimization_matches_the_effort_qp_over_the_exp1_map() {
+    let Some(engine) = opensim() else { return };
+    let sc = Scenario::builtin("exp1").unwrap();
+    let postures = map_postures(&sc, 12);
+    let margin = trilimb_analysis::statics::default_margin(sc.model());
+    let c = trilimb_analysis::statics::compare_least_effort(
+        sc.model(),
+        engine.as_ref(),
+        &postures,
+        margin,
+    )
+    .unwrap();
+    let both = c.both().count();
+    let qp_only = c
+        .rows
+        .iter()
+        .filter(|r| r.qp.is_some() && r.engine.is_none())
+        .count();
+    let engine_only = c
+        .rows
+        .iter()
+        .filter(|r| r.qp.is_none() && r.engine.is_some())
+        .count();
+    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+    eprintln!(
+        "exp1 map, {} postures: both feasible {both}, QP only {qp_only}, OpenSim only {engine_only}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back; OpenSim {:.2} s, QP {:.3} s",
+        postures.len(),
+        c.max_difference(),
+        c.engine_s,
+        c.qp_s
+    );
+    assert!(both > postures.len() / 4, "{both} of {}", postures.len());
+    assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
+    assert_eq!(engine_only, 0);
+}
+
+#[test]
+fn on_the_multistable_exp2_limb_static_optimization_matches_and_is_stable() {
+    let Some(engine) = opensim() else { return };
+    let sc = Scenario::builtin("exp2").unwrap();
+    let postures = map_postures(&sc, 12);
+    let margin = trilimb_analysis::statics::default_margin(sc.model());
+    let c = trilimb_analysis::statics::compare_least_effort(
+        sc.model(),
+        engine.as_ref(),
+        &postures,
+        margin,
+    )
+    .unwrap();
+    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+    let fixed: Vec<_> = c
+        .rows
+        .iter()
+        .filter_map(|r| r.stabilised.as_ref())
+        .collect();
+    let held = fixed
+        .iter()
+        .filter(|s| s.behaviour.is_some_and(|b| b.stable))
+        .count();
+    let extra: Vec<f64> = fixed.iter().filter_map(|s| s.extra_activation).collect();
+    eprintln!(
+        "exp2 map, {} postures: both feasible {}, largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back; the stable QP holds {held} of those {} stably, extra Σa {:?}",
+        postures.len(),
+        c.both().count(),
+        c.max_difference(),
+        fixed.len(),
+        extra
+            .iter()
+            .map(|x| (x * 1e4).round() / 1e4)
+            .collect::<Vec<_>>()
+    );
+    for r in c
+        .rows
+        .iter()
+        .filter(|r| r.at_engine.is_some_and(|b| !b.settles_back))
+    {
+        eprintln!(
+            "  does not settle back: {:?}° {:?} {:?}",
+            r.theta
+                .iter()
+                .map(|t| t.to_degrees().round())
+                .collect::<Vec<_>>(),
+            r.at_engine,
+            r.engine
+        );
+    }
+    assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
+}

@@ -53,7 +53,7 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
     all
 }
 
-const SECTIONS: [&str; 17] = [
+const SECTIONS: [&str; 18] = [
     "fig2",
     "fig3",
     "fig4",
@@ -68,6 +68,7 @@ const SECTIONS: [&str; 17] = [
     "conformance",
     "cost",
     "mujoco",
+    "opensim",
     "precision",
     "statics",
     "tendon",
@@ -168,7 +169,18 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
             "index.html lacks {s}"
         );
     }
-    for f in FIGURES {
+    // OpenSim's section has its figure where OpenSim is set up, and says
+    // how to set it up where not.
+    let opensim = trilimb_backends::engines::engine("opensim")
+        .unwrap()
+        .is_ok();
+    assert_eq!(results["opensim"]["available"], opensim);
+    let figures: Vec<&str> = FIGURES
+        .iter()
+        .copied()
+        .chain(opensim.then_some("opensim_statics"))
+        .collect();
+    for f in figures {
         let svg = std::fs::read_to_string(out.join(format!("{f}.svg"))).unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{f}.svg: {e}"));
         assert_eq!(doc.root_element().tag_name().name(), "svg");

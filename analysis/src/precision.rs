@@ -210,11 +210,19 @@ pub fn work_precision(
     // Every run of every backend checked before any runs (a method that
     // cannot take this model, say, is refused up front).
     for &b in backends {
-        if !b.capabilities().is_adaptive() {
+        if b.capabilities().methods().is_empty() {
             return Err(AnalysisError::NotApplicable {
                 analysis: "the work-precision study",
-                needs: "adaptive backends (it varies their tolerance)",
-                found: format!("{} is fixed-step", b.name()),
+                needs: "adaptive backends with trilimb's methods (it varies their tolerance and method)",
+                found: format!(
+                    "{} is {}",
+                    b.name(),
+                    if b.capabilities().is_adaptive() {
+                        "adaptive with its own integrators"
+                    } else {
+                        "fixed-step"
+                    }
+                ),
             });
         }
         for &method in &settings.methods {

@@ -251,7 +251,7 @@ impl LimbState {
 /// impl Backend for Frozen {
 ///     fn name(&self) -> &'static str { "frozen" }
 ///     fn capabilities(&self) -> Capabilities {
-///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, settings: &[] }
+///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, settings: &[], static_optimization: false }
 ///     }
 ///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
 ///         run.validate(model)?;
@@ -283,6 +283,24 @@ pub trait Backend: Send + Sync {
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
         run.validate(model)?;
         self.capabilities().check_model(model)
+    }
+    /// The engine's own least-effort static optimisation, where
+    /// [`Capabilities::static_optimization`] says it has one: at each
+    /// posture (joint angles, rad, inside every joint's range), the
+    /// activations `[a_A, a_B]` per joint in `[0, 1]` with the least
+    /// `Σ a²` that balance gravity and the passive forces at rest, or
+    /// `None` where it found none. The default refuses.
+    fn static_optimization(
+        &self,
+        model: &LimbModel,
+        postures: &[Vec<f64>],
+    ) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
+        let _ = (model, postures);
+        Err(BackendError::Unsupported {
+            what: "static optimisations of an engine's own",
+            instead: engines::engines_with(|c| c.static_optimization).join(" or ")
+                + " (or trilimb's `statics`)",
+        })
     }
     /// This engine with its own setting `key` (one of
     /// [`Capabilities::settings`], its value one of the setting's choices)

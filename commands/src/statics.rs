@@ -5,7 +5,7 @@ use crate::{CommandError, Result, degrees, parse_degrees};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_analysis::statics::{
-    Aim, StaticsSettings, StaticsSolver, StaticsStatus, posture_map, verify,
+    Aim, StaticsSettings, StaticsSolver, StaticsStatus, compare_least_effort, posture_map, verify,
 };
 use trilimb_backends::scenario::Scenario;
 
@@ -53,6 +53,41 @@ pub struct StaticsRecord {
     pub unique: Option<bool>,
     /// Whether the limb returns from ±5° (solved only).
     pub returns_from_perturbation: Option<bool>,
+    /// With `--compare-with ENGINE`: that engine's own least-effort static
+    /// optimisation at the target, beside the effort-only QP.
+    pub least_effort: Option<LeastEffortRecord>,
+}
+
+/// An engine's least-effort answer beside trilimb's effort-only QP, at one
+/// posture (`statics --compare-with`).
+#[derive(Serialize)]
+pub struct LeastEffortRecord {
+    /// The engine (`opensim`).
+    pub engine: String,
+    /// Its activations of each joint's muscle A, or `null` if it found none.
+    pub activations_a: Option<Vec<f64>>,
+    /// Its activations of each joint's muscle B.
+    pub activations_b: Option<Vec<f64>>,
+    /// Its answer's largest torque residual in trilimb's statics (N·m).
+    pub residual_torque: Option<f64>,
+    /// The effort-only QP's (no stability constraint) activations of A.
+    pub qp_activations_a: Option<Vec<f64>>,
+    /// The effort-only QP's activations of B.
+    pub qp_activations_b: Option<Vec<f64>>,
+    /// The largest difference between the two answers.
+    pub max_difference: Option<f64>,
+    /// trilimb's linearisation at the engine's answer: every eigenvalue in
+    /// the left half-plane.
+    pub stable: Option<bool>,
+    /// Its least damping ratio `−Re λ / |λ|`.
+    pub damping_ratio: Option<f64>,
+    /// Released 1° off on each joint alone, the limb settles back to
+    /// within 0.1°.
+    pub settles_back: Option<bool>,
+    /// The engine's time (s).
+    pub engine_s: f64,
+    /// The QP's time (s).
+    pub qp_s: f64,
 }
 
 /// Inverse statics at `target` (joint angles in degrees, comma-separated)
@@ -86,6 +121,11 @@ pub struct StaticsOptions {
     /// largest muscle torque per unit activation.
     #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
     pub margin: Option<f64>,
+    /// An engine with its own static optimisation (`opensim`), whose
+    /// least-effort answer is set beside the effort-only QP's, with
+    /// trilimb's linearisation at it (`trilimb list` says which have one).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "ENGINE"))]
+    pub compare_with: Option<String>,
 }
 
 impl crate::options::Options for StaticsOptions {
@@ -95,7 +135,12 @@ impl crate::options::Options for StaticsOptions {
 impl StaticsOptions {
     /// [`record`] with these options.
     pub fn record(&self, sc: &Scenario) -> Result<StaticsRecord> {
-        record(sc, &self.target, &self.aims, self.margin)
+        let mut rec = record(sc, &self.target, &self.aims, self.margin)?;
+        if let Some(engine) = &self.compare_with {
+            let theta: Vec<f64> = rec.target_deg.iter().map(|t| t.to_radians()).collect();
+            rec.least_effort = Some(least_effort(sc, engine, &theta, rec.margin)?);
+        }
+        Ok(rec)
     }
 }
 
@@ -116,6 +161,11 @@ pub struct StaticsMapOptions {
     /// largest muscle torque per unit activation.
     #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
     pub margin: Option<f64>,
+    /// An engine with its own static optimisation (`opensim`): its
+    /// least-effort answers over the map beside the effort-only QP's, with
+    /// trilimb's linearisation at them.
+    #[cfg_attr(feature = "cli", arg(long, value_name = "ENGINE"))]
+    pub compare_with: Option<String>,
 }
 
 impl Default for StaticsMapOptions {
@@ -124,6 +174,7 @@ impl Default for StaticsMapOptions {
             fixed: None,
             grid: 50,
             margin: None,
+            compare_with: None,
         }
     }
 }
@@ -135,7 +186,34 @@ impl crate::options::Options for StaticsMapOptions {
 impl StaticsMapOptions {
     /// [`map_record`] with these options.
     pub fn record(&self, sc: &Scenario) -> Result<MapRecord> {
-        map_record(sc, self.fixed.as_deref(), self.grid, self.margin)
+        // The engine is found (or refused) before the map is computed.
+        let engine = self.compare_with.as_deref().map(engine_named).transpose()?;
+        let mut rec = map_record(sc, self.fixed.as_deref(), self.grid, self.margin)?;
+        if let Some(engine) = engine {
+            let postures: Vec<Vec<f64>> = rec
+                .cells
+                .iter()
+                .map(|c| c.angles_deg.iter().map(|t| t.to_radians()).collect())
+                .collect();
+            let c = compare_least_effort(sc.model(), engine.as_ref(), &postures, rec.margin)?;
+            let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+            let count = |f: &dyn Fn(&trilimb_analysis::statics::LeastEffortRow) -> bool| {
+                c.rows.iter().filter(|r| f(r)).count()
+            };
+            rec.least_effort = Some(MapLeastEffortRecord {
+                engine: c.engine.clone(),
+                both: c.both().count(),
+                qp_only: count(&|r| r.qp.is_some() && r.engine.is_none()),
+                engine_only: count(&|r| r.qp.is_none() && r.engine.is_some()),
+                max_difference: c.max_difference(),
+                answered,
+                unstable,
+                not_settling_back: unsettled,
+                engine_s: c.engine_s,
+                qp_s: c.qp_s,
+            });
+        }
+        Ok(rec)
     }
 }
 
@@ -215,6 +293,7 @@ pub fn record_at(
         stable_equilibria: None,
         unique: None,
         returns_from_perturbation: None,
+        least_effort: None,
     };
     if s.status == StaticsStatus::Solved {
         let v = verify(sc.model(), &theta, &s.activation, 3.0)?;
@@ -235,6 +314,65 @@ pub fn record_at(
         rec.returns_from_perturbation = Some(v.returns_from_perturbation);
     }
     Ok(rec)
+}
+
+/// The engine `--compare-with` names, with its own static optimisation.
+fn engine_named(engine: &str) -> Result<Box<dyn trilimb_backends::Backend>> {
+    let b = match trilimb_backends::engines::engine(engine) {
+        Some(Ok(b)) => b,
+        Some(Err(missing)) => {
+            return Err(CommandError::input(format!(
+                "--compare-with {engine}: {} (set it up with `{}`)",
+                missing.reason, missing.setup
+            )));
+        }
+        None => {
+            return Err(CommandError::input(format!(
+                "--compare-with: unknown engine `{engine}` (known: {})",
+                trilimb_backends::engines::REGISTRY
+                    .iter()
+                    .map(|r| r.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    };
+    if !b.capabilities().static_optimization {
+        return Err(CommandError::input(format!(
+            "--compare-with {engine}: it has no static optimisation of its own (`trilimb list` names those that do)"
+        )));
+    }
+    Ok(b)
+}
+
+/// `engine`'s least-effort answer at `theta` (rad) beside the QP's.
+fn least_effort(
+    sc: &Scenario,
+    engine: &str,
+    theta: &[f64],
+    margin: f64,
+) -> Result<LeastEffortRecord> {
+    let backend = engine_named(engine)?;
+    let c = compare_least_effort(sc.model(), backend.as_ref(), &[theta.to_vec()], margin)?;
+    let row = &c.rows[0];
+    let split = |a: &Option<Vec<[f64; 2]>>, k: usize| {
+        a.as_ref()
+            .map(|a| a.iter().map(|p| p[k]).collect::<Vec<_>>())
+    };
+    Ok(LeastEffortRecord {
+        engine: c.engine.clone(),
+        activations_a: split(&row.engine, 0),
+        activations_b: split(&row.engine, 1),
+        residual_torque: row.engine_residual,
+        qp_activations_a: split(&row.qp, 0),
+        qp_activations_b: split(&row.qp, 1),
+        max_difference: row.difference,
+        stable: row.at_engine.map(|b| b.stable),
+        damping_ratio: row.at_engine.map(|b| b.damping_ratio),
+        settles_back: row.at_engine.map(|b| b.settles_back),
+        engine_s: c.engine_s,
+        qp_s: c.qp_s,
+    })
 }
 
 /// One target of the posture map.
@@ -271,8 +409,38 @@ pub struct MapRecord {
     pub unique: usize,
     /// Wall time (s).
     pub wall_s: f64,
+    /// The stability margin used (N·m/rad).
+    pub margin: f64,
     /// The cells, row by row.
     pub cells: Vec<MapCellRecord>,
+    /// With `--compare-with ENGINE`: its least-effort answers over the map.
+    pub least_effort: Option<MapLeastEffortRecord>,
+}
+
+/// An engine's least-effort answers over a posture map, beside the
+/// effort-only QP's (`statics-map --compare-with`).
+#[derive(Serialize)]
+pub struct MapLeastEffortRecord {
+    /// The engine (`opensim`).
+    pub engine: String,
+    /// Targets both hold.
+    pub both: usize,
+    /// Targets only the QP holds.
+    pub qp_only: usize,
+    /// Targets only the engine holds.
+    pub engine_only: usize,
+    /// The largest activation difference where both hold the target.
+    pub max_difference: f64,
+    /// Targets the engine answered.
+    pub answered: usize,
+    /// Of those, answers unstable by trilimb's linearisation.
+    pub unstable: usize,
+    /// Of those, answers the limb does not settle back to from 1° off.
+    pub not_settling_back: usize,
+    /// The engine's time (s).
+    pub engine_s: f64,
+    /// The QP's time (s).
+    pub qp_s: f64,
 }
 
 /// The posture map over joints 1–2 on a `grid` × `grid` grid, the other
@@ -331,6 +499,8 @@ pub fn map_record(
         stable: cells.iter().filter(|c| c.stable).count(),
         unique: cells.iter().filter(|c| c.unique).count(),
         wall_s,
+        margin,
+        least_effort: None,
         cells: cells
             .iter()
             .map(|c| MapCellRecord {

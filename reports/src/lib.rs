@@ -16,6 +16,7 @@ mod basins;
 mod crosscheck;
 mod html;
 mod mujoco;
+mod opensim;
 mod paper;
 mod plot;
 mod precision;
@@ -151,7 +152,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 17] = [
+    let builders: [(&str, Build); 18] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -166,6 +167,7 @@ pub fn generate(
         ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),
         ("mujoco", |c, _| mujoco::mujoco(c)),
+        ("opensim", |c, _| opensim::opensim(c)),
         ("precision", |c, _| precision::precision(c)),
         ("statics", crosscheck::statics),
         ("tendon", |c, _| tendon::tendon(c)),

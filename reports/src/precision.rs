@@ -201,10 +201,11 @@ fn table(w: &WorkPrecision) -> String {
 /// The section.
 pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
     let quick = ctx.options.quick;
-    // Every adaptive engine (a fixed-step one has no tolerance to vary).
+    // Every engine with trilimb's methods (a fixed-step one has no
+    // tolerance to vary, one with its own integrators none of the methods).
     let owned: Vec<Box<dyn Backend>> = trilimb_backends::all_backends()
         .into_iter()
-        .filter(|b| b.capabilities().is_adaptive())
+        .filter(|b| !b.capabilities().methods().is_empty())
         .collect();
     let backends: Vec<&dyn Backend> = owned.iter().map(|b| b.as_ref()).collect();
     let settings = PrecisionSettings {

@@ -34,14 +34,19 @@
 mod affine;
 mod aim;
 mod infeasibility;
+mod least_effort;
 mod map;
 mod solver;
 mod verify;
 
 pub use aim::Aim;
 pub use infeasibility::Infeasibility;
+pub use least_effort::{
+    AnswerBehaviour, LeastEffortComparison, LeastEffortRow, Stabilised, compare_least_effort,
+};
 pub use map::{MapCell, posture_map};
 pub use solver::StaticsSolver;
+use verify::returns_from_perturbation;
 pub use verify::{Verification, verify};
 
 use clarabel::solver::SolverStatus;

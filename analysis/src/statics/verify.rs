@@ -79,32 +79,62 @@ pub fn verify(
     };
     let is_target = |e: &Vec<f64>| e.iter().zip(theta).all(|(a, b)| (a - b).abs() < 1e-6);
     let unique = stable.len() == 1 && is_target(&stable[0]);
-    let five = 5f64.to_radians();
-    let mut returns = true;
-    'joints: for j in 0..n {
-        for sign in [-1.0, 1.0] {
-            let mut start = theta.to_vec();
-            start[j] += sign * five;
-            if model.first_joint_out_of_range(&start).is_some() {
-                continue;
-            }
-            let t = trilimb_backends::Reduced.simulate(model, &run_from(start, 20.0))?;
-            let back = t.status.is_finished()
-                && t.final_state
-                    .theta
-                    .iter()
-                    .zip(theta)
-                    .all(|(a, b)| (a - b).abs() < 0.1f64.to_radians());
-            if !back {
-                returns = false;
-                break 'joints;
-            }
-        }
-    }
+    let returns = returns_from_perturbation(
+        model,
+        theta,
+        act,
+        5f64.to_radians(),
+        0.1f64.to_radians(),
+        20.0,
+    )?;
     Ok(Verification {
         max_dev,
         stable_equilibria: stable.len(),
         unique,
         returns_from_perturbation: returns,
     })
+}
+
+/// Whether the reference, released from `theta` moved by `±size` (rad) on
+/// each joint alone (both signs; a start outside the range is skipped) at
+/// rest under `act`, ends within `within` (rad) of `theta` on every joint
+/// after `duration` s.
+pub(crate) fn returns_from_perturbation(
+    model: &LimbModel,
+    theta: &[f64],
+    act: &[[f64; 2]],
+    size: f64,
+    within: f64,
+    duration: f64,
+) -> Result<bool, AnalysisError> {
+    let schedule = trilimb_backends::ActivationSchedule::constant(act.to_vec())?;
+    for j in 0..model.n() {
+        for sign in [-1.0, 1.0] {
+            let mut start = theta.to_vec();
+            start[j] += sign * size;
+            if model.first_joint_out_of_range(&start).is_some() {
+                continue;
+            }
+            let run = Run {
+                initial: LimbState::at_rest(start),
+                activation: schedule.clone(),
+                duration,
+                sample_interval: 0.01,
+                store_every: 1,
+                solver: Default::default(),
+                stop: None,
+            };
+            let t = trilimb_backends::Reduced.simulate(model, &run)?;
+            let back = t.status.is_finished()
+                && t.final_state
+                    .theta
+                    .iter()
+                    .zip(theta)
+                    .all(|(a, b)| (a - b).abs() < within);
+            if !back {
+                return Ok(false);
+            }
+        }
+    }
+    Ok(true)
 }

@@ -62,6 +62,9 @@ pub struct Capabilities {
     pub joints: Joints,
     /// Its own settings beyond the solver's (`mujoco@integrator=euler`).
     pub settings: &'static [Setting],
+    /// Whether it has its own least-effort static optimisation
+    /// ([`Backend::static_optimization`]), to set beside trilimb's QP.
+    pub static_optimization: bool,
 }
 
 impl Capabilities {
@@ -71,6 +74,16 @@ impl Capabilities {
         match self.stepping {
             Stepping::Adaptive { default, .. } => Some(default),
             Stepping::OwnIntegrators | Stepping::FixedStep => None,
+        }
+    }
+
+    /// The trilimb methods it takes (`@method=`, the work-precision
+    /// study); none on a fixed-step engine or one with its own
+    /// integrators.
+    pub fn methods(&self) -> &'static [Method] {
+        match self.stepping {
+            Stepping::Adaptive { methods, .. } => methods,
+            Stepping::OwnIntegrators | Stepping::FixedStep => &[],
         }
     }
 
@@ -212,7 +225,7 @@ pub fn engine_names() -> Vec<&'static str> {
 }
 
 /// The engines this build has that `pred` accepts, by name.
-fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
+pub(crate) fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
     all_backends()
         .iter()
         .filter(|b| pred(&b.capabilities()))
@@ -231,6 +244,7 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
         muscle_state: true,
         joints,
         settings: &[],
+        static_optimization: false,
     }
 }
 
@@ -283,6 +297,7 @@ mod tests {
             muscle_state: false,
             joints: Joints::Exact,
             settings: &S,
+            static_optimization: false,
         };
         assert_eq!(c.comparison_variants("m"), ["m", "m@integrator=euler"]);
         assert_eq!(S[0].describe(), "integrator = rk4 (default), euler");

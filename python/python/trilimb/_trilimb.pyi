@@ -140,8 +140,10 @@ def statics(
     *,
     aims: Sequence[str] = ...,
     margin: Optional[float] = ...,
+    compare_with: Optional[str] = ...,
 ) -> Record:
-    """The activations that hold ``target`` (degrees), stably (``trilimb statics``)."""
+    """The activations that hold ``target`` (degrees), stably (``trilimb statics``);
+    ``compare_with="opensim"`` sets an engine's own least-effort answer beside it."""
 
 def statics_map(
     scenario: ScenarioLike,
@@ -149,8 +151,10 @@ def statics_map(
     fixed: Optional[Angles] = ...,
     grid: int = ...,
     margin: Optional[float] = ...,
+    compare_with: Optional[str] = ...,
 ) -> Record:
-    """Feasible, stable, unique targets over joints 1–2 (``trilimb statics-map``)."""
+    """Feasible, stable, unique targets over joints 1–2 (``trilimb statics-map``);
+    ``compare_with="opensim"`` sets an engine's own least-effort answers beside them."""
 
 def basins(
     scenario: ScenarioLike,

@@ -54,6 +54,7 @@ impl Backend for Mujoco {
             muscle_state: false,
             joints: Joints::Exact,
             settings: &SETTINGS,
+            static_optimization: false,
         }
     }
 

@@ -140,6 +140,7 @@ impl Backend for OpenSim {
             muscle_state: false,
             joints: Joints::Exact,
             settings: &SETTINGS,
+            static_optimization: true,
         }
     }
 
@@ -154,6 +155,14 @@ impl Backend for OpenSim {
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
         self.check(model, run)?;
         simulate(self, model, run)
+    }
+
+    fn static_optimization(
+        &self,
+        model: &LimbModel,
+        postures: &[Vec<f64>],
+    ) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
+        static_optimization(model, postures)
     }
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
@@ -352,4 +361,98 @@ fn simulate(engine: &OpenSim, model: &LimbModel, run: &Run) -> Result<Trajectory
         wall_s: start.elapsed().as_secs_f64(),
     };
     Ok(traj)
+}
+
+/// OpenSim's StaticOptimization at each posture (an `AnalyzeTool` with
+/// two `CoordinateActuator`s per joint, worker.py's `statics`), in one
+/// request per worker: the postures are split between the threads.
+fn static_optimization(
+    model: &LimbModel,
+    postures: &[Vec<f64>],
+) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
+    let n = model.n();
+    for (k, p) in postures.iter().enumerate() {
+        if p.len() != n {
+            return Err(BackendError::SizeMismatch {
+                what: format!("posture {k}"),
+                got: p.len(),
+                expected: n,
+                rule: "one angle per joint",
+            });
+        }
+        if let Some(j) = model.first_joint_out_of_range(p) {
+            let (lo, hi) = model.joints()[j].joint_range();
+            return Err(BackendError::JointOutOfRange {
+                joint: j,
+                angle: p[j],
+                lo,
+                hi,
+            });
+        }
+    }
+    let request = model_request(model)?;
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let chunk = postures.len().div_ceil(threads).max(1);
+    type Answers = Vec<Option<Vec<[f64; 2]>>>;
+    let parts: Vec<Result<Answers, BackendError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = postures
+            .chunks(chunk)
+            .map(|part| {
+                let request = &request;
+                s.spawn(move || {
+                    let answer = worker::ask(&json!({
+                        "kind": "statics",
+                        "model": request,
+                        "postures": part,
+                    }))?;
+                    let garbled = || BackendError::Worker {
+                        engine: REGISTRATION.name,
+                        problem: "its statics answer has no valid `activation`".into(),
+                    };
+                    let rows = answer["activation"].as_array().ok_or_else(garbled)?;
+                    if rows.len() != part.len() {
+                        return Err(garbled());
+                    }
+                    rows.iter()
+                        .map(|row| {
+                            if row.is_null() {
+                                return Ok(None);
+                            }
+                            let pairs = row.as_array().ok_or_else(garbled)?;
+                            let act = pairs
+                                .iter()
+                                .map(|p| {
+                                    let a = p[0].as_f64()?;
+                                    let b = p[1].as_f64()?;
+                                    // OpenSim's controls keep their sign
+                                    // (`-0.0` on a bound): activations
+                                    // are the magnitudes.
+                                    Some([a.abs(), b.abs()])
+                                })
+                                .collect::<Option<Vec<_>>>()
+                                .filter(|a| a.len() == n)
+                                .ok_or_else(garbled)?;
+                            Ok(Some(act))
+                        })
+                        .collect()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(BackendError::Worker {
+                        engine: REGISTRATION.name,
+                        problem: "a thread asking it panicked".into(),
+                    })
+                })
+            })
+            .collect()
+    });
+    let mut out = Vec::with_capacity(postures.len());
+    for p in parts {
+        out.extend(p?);
+    }
+    Ok(out)
 }

@@ -37,6 +37,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -280,14 +281,18 @@ def simulate(req):
                 problem = "failed"
             if problem is not None:
                 # Locate the event between the last good state (t, q, u)
-                # and `target` by bisection, from fresh Managers.
+                # and `target` by bisection, each half integrated by a
+                # fresh Manager from the latest good state: a joint limit
+                # to 1e-10 s, a capture region (which the other engines
+                # check at their step ends) to 1e-6 s.
                 lo, hi = t, target
                 counts.next_manager()
                 what, _ = bad_at(piece, t, q, u, hi)
                 good = (q, u)
-                while hi - lo > 1e-10 * max(1.0, hi):
+                width = 1e-6 if what is not None and what[0] == "settled" else 1e-10
+                while hi - lo > width * max(1.0, hi):
                     mid = 0.5 * (lo + hi)
-                    w, st = bad_at(piece, t, q, u, mid)
+                    w, st = bad_at(piece, lo, good[0], good[1], mid)
                     if w is None:
                         lo, good = mid, st
                     else:
@@ -297,7 +302,7 @@ def simulate(req):
                 kind, detail = what
                 if kind == "settled":
                     # The run ends on the first state inside the region.
-                    _, st = bad_at(piece, t, q, u, hi)
+                    _, st = bad_at(piece, lo, good[0], good[1], hi)
                     ts.append(hi)
                     thetas.append([x + math.pi for x in st[0]])
                     omegas.append(list(st[1]))
@@ -340,60 +345,65 @@ def statics(req):
     activation minus the control), the extensor's r Fmax_B fl_B(2 pi -
     theta*) pulling it up (control in [0, 1]). At rest fv = 1, so this is
     the Voigt pair exactly; the least sum of squared controls is the
-    least-effort answer."""
-    import os
-    import tempfile
+    least-effort answer. A posture OpenSim finds no answer for is null."""
 
     start = time.perf_counter()
     model_req = req["model"]
     out = []
     with tempfile.TemporaryDirectory(prefix="trilimb-opensim-") as tmp:
         for theta in req["postures"]:
-            model, coords = build(model_req, [[0.0, 0.0]] * len(theta))
-            labels = []
-            for i, (joint, th) in enumerate(zip(model_req["joints"], theta)):
-                r = joint["r"]
-                for side, spec, x, lo, hi in (("A", joint["flexor"], th, -1.0, 0.0),
-                                              ("B", joint["extensor"], 2 * math.pi - th, 0.0, 1.0)):
-                    act = osim.CoordinateActuator(f"q{i}")
-                    act.setName(f"{side}{i}")
-                    act.setOptimalForce(r * spec["voigt"]["fmax"] * fl(spec, x))
-                    act.setMinControl(lo)
-                    act.setMaxControl(hi)
-                    model.addForce(act)
-                    labels.append(f"{side}{i}")
-            model.finalizeConnections()
-            path = os.path.join(tmp, "posture.sto")
-            with open(path, "w") as f:
-                f.write("posture\nversion=1\nnRows=11\nnColumns=%d\ninDegrees=no\nendheader\n" % (len(theta) + 1))
-                f.write("time\t" + "\t".join(f"q{i}" for i in range(len(theta))) + "\n")
-                for t in [0.01 * k for k in range(11)]:
-                    f.write("\t".join(repr(v) for v in [t] + [th - math.pi for th in theta]) + "\n")
-            so = osim.StaticOptimization()
-            so.setUseModelForceSet(True)
-            so.setActivationExponent(2.0)
-            so.setConvergenceCriterion(req.get("convergence", 1e-12))
-            so.setMaxIterations(1000)
-            so.setStartTime(0.05)
-            so.setEndTime(0.05)
-            model.addAnalysis(so)
-            tool = osim.AnalyzeTool(model)
-            tool.setName("statics")
-            tool.setCoordinatesFileName(path)
-            tool.setLowpassCutoffFrequency(-1)
-            tool.setStatesFromMotion(model.initSystem(), osim.Storage(path), False)
-            tool.setInitialTime(0.05)
-            tool.setFinalTime(0.05)
-            tool.setResultsDir(tmp)
-            tool.setPrintResultFiles(False)
-            tool.run()
-            table = so.getActivationStorage()
-            names = table.getColumnLabels()
-            cols = [names.get(k) for k in range(names.getSize())]
-            last = table.getStateVector(table.getSize() - 1).getData()
-            values = {c: last.get(k - 1) for k, c in enumerate(cols) if k > 0}
-            out.append([[-values[f"A{i}"], values[f"B{i}"]] for i in range(len(theta))])
+            try:
+                out.append(static_optimization(model_req, theta, tmp))
+            except Exception:  # OpenSim found no answer at this posture
+                out.append(None)
     return {"activation": out, "wall_s": time.perf_counter() - start}
+
+
+def static_optimization(model_req, theta, tmp):
+    """One posture's StaticOptimization (see `statics`): the activations
+    [[aA, aB], ...] per joint."""
+    model, _ = build(model_req, [[0.0, 0.0]] * len(theta))
+    for i, (joint, th) in enumerate(zip(model_req["joints"], theta)):
+        r = joint["r"]
+        for side, spec, x, lo, hi in (("A", joint["flexor"], th, -1.0, 0.0),
+                                      ("B", joint["extensor"], 2 * math.pi - th, 0.0, 1.0)):
+            act = osim.CoordinateActuator(f"q{i}")
+            act.setName(f"{side}{i}")
+            act.setOptimalForce(r * spec["voigt"]["fmax"] * fl(spec, x))
+            act.setMinControl(lo)
+            act.setMaxControl(hi)
+            model.addForce(act)
+    model.finalizeConnections()
+    path = os.path.join(tmp, "posture.sto")
+    with open(path, "w") as f:
+        f.write("posture\nversion=1\nnRows=11\nnColumns=%d\ninDegrees=no\nendheader\n" % (len(theta) + 1))
+        f.write("time\t" + "\t".join(f"q{i}" for i in range(len(theta))) + "\n")
+        for t in [0.01 * k for k in range(11)]:
+            f.write("\t".join(repr(v) for v in [t] + [th - math.pi for th in theta]) + "\n")
+    so = osim.StaticOptimization()
+    so.setUseModelForceSet(True)
+    so.setActivationExponent(2.0)
+    so.setConvergenceCriterion(1e-12)
+    so.setMaxIterations(1000)
+    so.setStartTime(0.05)
+    so.setEndTime(0.05)
+    model.addAnalysis(so)
+    tool = osim.AnalyzeTool(model)
+    tool.setName("statics")
+    tool.setCoordinatesFileName(path)
+    tool.setLowpassCutoffFrequency(-1)
+    tool.setStatesFromMotion(model.initSystem(), osim.Storage(path), False)
+    tool.setInitialTime(0.05)
+    tool.setFinalTime(0.05)
+    tool.setResultsDir(tmp)
+    tool.setPrintResultFiles(False)
+    tool.run()
+    table = so.getActivationStorage()
+    names = table.getColumnLabels()
+    cols = [names.get(k) for k in range(names.getSize())]
+    last = table.getStateVector(table.getSize() - 1).getData()
+    values = {c: last.get(k - 1) for k, c in enumerate(cols) if k > 0}
+    return [[-values[f"A{i}"], values[f"B{i}"]] for i in range(len(theta))]
 
 
 def hello(_req):

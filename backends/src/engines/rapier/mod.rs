@@ -77,6 +77,7 @@ const fn capabilities(joints: Joints) -> Capabilities {
         muscle_state: true,
         joints,
         settings: &[],
+        static_optimization: false,
     }
 }
 
