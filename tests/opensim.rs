@@ -362,3 +362,36 @@ fn on_the_multistable_exp2_limb_static_optimization_matches_and_is_stable() {
     }
     assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
 }
+
+#[test]
+fn link_damping_is_a_bushing_that_matches_the_reference() {
+    let Some(engine) = opensim() else { return };
+    let text = trilimb_backends::scenario::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "exp1")
+        .unwrap()
+        .1
+        .replace("kf = 0.0", "kf = 0.7")
+        .replace("ktau = 0.0", "ktau = 0.3");
+    let sc = Scenario::from_toml(&text, "damped.toml").unwrap();
+    assert!(sc.model().kf() > 0.0 && sc.model().ktau() > 0.0);
+    let engine = engine.with_setting("accuracy", "1e-10").unwrap();
+    let reference = backend_by_name(REFERENCE).unwrap();
+    let mut run = sc.run("medium").unwrap();
+    run.duration = 3.0;
+    let ours = engine.simulate(sc.model(), &run).unwrap();
+    run.solver.rtol = 1e-12;
+    run.solver.atol = 1e-14;
+    let exact = reference.simulate(sc.model(), &run).unwrap();
+    let worst = common::max_angle_difference(&ours, &exact).to_degrees();
+    // Without the damping the transient differs by degrees.
+    let undamped = reference
+        .simulate(Scenario::builtin("exp1").unwrap().model(), &run)
+        .unwrap();
+    let effect = common::max_angle_difference(&undamped, &exact).to_degrees();
+    eprintln!(
+        "kf = 0.7, kτ = 0.3: {worst:.2e}° from the reference over 3 s (the damping itself moves it {effect:.2}°)"
+    );
+    assert!(effect > 0.1, "{effect}");
+    assert!(worst < 1e-6, "{worst}°");
+}
