@@ -126,6 +126,8 @@ def test_exp2_basin_shares_sum_to_one_with_intervals_around_them():
 def test_trajectory_arrays_have_documented_shapes_and_dtypes():
     sim = trilimb.simulate("exp1", condition="medium")
     assert len(sim) == len(trilimb.backends())
+    listing = cli_json(["list", "--json"])
+    joints = {e["name"]: e["joints"] for e in listing["engines"] if e["available"]}
     for run in sim:
         n = len(run.t)
         assert n == 1001  # 10 s sampled every 0.01 s
@@ -139,7 +141,9 @@ def test_trajectory_arrays_have_documented_shapes_and_dtypes():
             a = getattr(run, name)
             assert isinstance(a, np.ndarray) and a.dtype == np.float64, name
             assert a.shape == shape, (run.backend, name, a.shape)
-        exact = run.backend in ("reduced", "rapier-multibody")
+        # Engines whose joints are exact (the CLI's `list --json` says
+        # which) report no gaps.
+        exact = joints[run.backend] == "exact"
         assert run.gaps.shape == ((n, 0) if exact else (n, 3)), run.backend
         assert run.status == "finished"
         # The arrays are the record's numbers: radians here, degrees there.
