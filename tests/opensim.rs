@@ -273,56 +273,43 @@ fn map_postures_at(sc: &Scenario, k: usize, third: f64) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// OpenSim's least-effort answers over `scenario`'s 12 × 12 map beside
+/// the QP's.
+fn compare_map(
+    engine: &dyn Backend,
+    scenario: &str,
+) -> (usize, trilimb_analysis::statics::LeastEffortComparison) {
+    let sc = Scenario::builtin(scenario).unwrap();
+    let postures = map_postures(&sc, 12);
+    let margin = trilimb_analysis::statics::default_margin(sc.model());
+    let c = trilimb_analysis::statics::compare_least_effort(sc.model(), engine, &postures, margin)
+        .unwrap();
+    (postures.len(), c)
+}
+
 #[test]
 fn static_optimization_matches_the_effort_qp_over_the_exp1_map() {
     let Some(engine) = opensim() else { return };
-    let sc = Scenario::builtin("exp1").unwrap();
-    let postures = map_postures(&sc, 12);
-    let margin = trilimb_analysis::statics::default_margin(sc.model());
-    let c = trilimb_analysis::statics::compare_least_effort(
-        sc.model(),
-        engine.as_ref(),
-        &postures,
-        margin,
-    )
-    .unwrap();
+    let (postures, c) = compare_map(engine.as_ref(), "exp1");
     let both = c.both().count();
-    let qp_only = c
-        .rows
-        .iter()
-        .filter(|r| r.qp.is_some() && r.engine.is_none())
-        .count();
-    let engine_only = c
-        .rows
-        .iter()
-        .filter(|r| r.qp.is_none() && r.engine.is_some())
-        .count();
+    let (qp_only, engine_only) = (c.qp_only(), c.engine_only());
     let (answered, unstable, unsettled) = c.unstable_and_unsettled();
     eprintln!(
-        "exp1 map, {} postures: both feasible {both}, QP only {qp_only}, OpenSim only {engine_only}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back; OpenSim {:.2} s, QP {:.3} s",
-        postures.len(),
+        "exp1 map, {postures} postures: both feasible {both}, QP only {qp_only}, OpenSim only {engine_only}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back; OpenSim {:.2} s, QP {:.3} s",
         c.max_difference(),
         c.engine_s,
         c.qp_s
     );
-    assert!(both > postures.len() / 4, "{both} of {}", postures.len());
+    assert!(both > postures / 4, "{both} of {postures}");
     assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
-    assert_eq!(engine_only, 0);
+    assert_eq!((engine_only, qp_only), (0, 0));
+    assert_eq!((unstable, unsettled), (0, 0));
 }
 
 #[test]
 fn on_the_multistable_exp2_limb_static_optimization_matches_and_is_stable() {
     let Some(engine) = opensim() else { return };
-    let sc = Scenario::builtin("exp2").unwrap();
-    let postures = map_postures(&sc, 12);
-    let margin = trilimb_analysis::statics::default_margin(sc.model());
-    let c = trilimb_analysis::statics::compare_least_effort(
-        sc.model(),
-        engine.as_ref(),
-        &postures,
-        margin,
-    )
-    .unwrap();
+    let (postures, c) = compare_map(engine.as_ref(), "exp2");
     let (answered, unstable, unsettled) = c.unstable_and_unsettled();
     let fixed: Vec<_> = c
         .rows
@@ -335,8 +322,7 @@ fn on_the_multistable_exp2_limb_static_optimization_matches_and_is_stable() {
         .count();
     let extra: Vec<f64> = fixed.iter().filter_map(|s| s.extra_activation).collect();
     eprintln!(
-        "exp2 map, {} postures: both feasible {}, largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back; the stable QP holds {held} of those {} stably, extra Σa {:?}",
-        postures.len(),
+        "exp2 map, {postures} postures: both feasible {}, largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back; the stable QP holds {held} of those {} stably, extra Σa {:?}",
         c.both().count(),
         c.max_difference(),
         fixed.len(),
@@ -361,6 +347,12 @@ fn on_the_multistable_exp2_limb_static_optimization_matches_and_is_stable() {
         );
     }
     assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
+    assert_eq!((c.engine_only(), c.qp_only()), (0, 0));
+    // The finding docs/backends.md states: least effort, one muscle per
+    // joint, is stable and settles back everywhere on this map, though the
+    // limb is multistable under co-contraction.
+    assert!(answered > postures / 4, "{answered} of {postures}");
+    assert_eq!((unstable, unsettled), (0, 0));
 }
 
 #[test]

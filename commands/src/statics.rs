@@ -197,14 +197,11 @@ impl StaticsMapOptions {
                 .collect();
             let c = compare_least_effort(sc.model(), engine.as_ref(), &postures, rec.margin)?;
             let (answered, unstable, unsettled) = c.unstable_and_unsettled();
-            let count = |f: &dyn Fn(&trilimb_analysis::statics::LeastEffortRow) -> bool| {
-                c.rows.iter().filter(|r| f(r)).count()
-            };
             rec.least_effort = Some(MapLeastEffortRecord {
                 engine: c.engine.clone(),
                 both: c.both().count(),
-                qp_only: count(&|r| r.qp.is_some() && r.engine.is_none()),
-                engine_only: count(&|r| r.qp.is_none() && r.engine.is_some()),
+                qp_only: c.qp_only(),
+                engine_only: c.engine_only(),
                 max_difference: c.max_difference(),
                 answered,
                 unstable,

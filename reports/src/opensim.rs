@@ -129,16 +129,8 @@ fn map_record(scenario: &'static str, grid: usize, c: &LeastEffortComparison) ->
         grid,
         postures: c.rows.len(),
         both_feasible: c.both().count(),
-        qp_only: c
-            .rows
-            .iter()
-            .filter(|r| r.qp.is_some() && r.engine.is_none())
-            .count(),
-        opensim_only: c
-            .rows
-            .iter()
-            .filter(|r| r.qp.is_none() && r.engine.is_some())
-            .count(),
+        qp_only: c.qp_only(),
+        opensim_only: c.engine_only(),
         max_difference: c.max_difference(),
         answered,
         unstable,

@@ -92,6 +92,22 @@ impl LeastEffortComparison {
         self.rows.iter().filter(|r| r.difference.is_some())
     }
 
+    /// Postures only the QP holds.
+    pub fn qp_only(&self) -> usize {
+        self.rows
+            .iter()
+            .filter(|r| r.qp.is_some() && r.engine.is_none())
+            .count()
+    }
+
+    /// Postures only the engine holds.
+    pub fn engine_only(&self) -> usize {
+        self.rows
+            .iter()
+            .filter(|r| r.qp.is_none() && r.engine.is_some())
+            .count()
+    }
+
     /// The largest activation difference where both answered.
     pub fn max_difference(&self) -> f64 {
         self.both().filter_map(|r| r.difference).fold(0.0, f64::max)
