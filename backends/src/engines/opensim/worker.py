@@ -3,7 +3,8 @@ in OpenSim 4.6, integrated by its Manager, and OpenSim's StaticOptimization
 of a posture. trilimb starts one worker per thread and keeps it for the
 command; each request is one JSON line on stdin, each answer one JSON line
 on stdout (an answer of the form {"error": "..."} is a refusal of that
-request; the worker goes on). Nothing else is printed on stdout.
+request; the worker goes on). Nothing else reaches that stdout: OpenSim's
+own console log is sent to stderr.
 
 Requests (`kind`):
 
@@ -13,11 +14,13 @@ Requests (`kind`):
                   "end": {"status": "finished" | "joint_limit" | "settled" |
                           "failed", "t", "joint", "region", "problem"},
                   "cost": {"rhs_evals", "steps", "rejected"}, "wall_s"}
-  statics     {model, postures: [[theta...]], bounds: [lo, hi]}
-              -> {"activation": [[[aA, aB], ...], ...], "wall_s"}
+  statics     {model, postures: [[theta...]]}
+              -> {"activation": [[[aA, aB], ...] or null, ...], "wall_s"}
+              (null: OpenSim found no answer at that posture)
 
 model: {"links": [{"mass", "length"}], "base_offset", "gravity": [gx, gy],
-        "kf", "ktau", "joints": [{"r", "flexor": spec, "extensor": spec}]}
+        "kf", "ktau", "joints": [{"r", "flexor": spec, "extensor": spec,
+                                  "range": [lo, hi]}]}
 spec:  {"voigt": {"fmax", "x0", "xmin", "xmax", "kl", "kpe", "kv"}}
 run:   {"theta0", "omega0", "duration", "sample_interval",
         "pieces": [{"t0", "t1", "a": [[aA, aB], ...]}], "accuracy",
