@@ -246,31 +246,12 @@ fn tempdir() -> PathBuf {
 }
 
 /// The grid of `statics-map` over joints 1–2 (the others at π): `k` × `k`
-/// targets 2 % inside each joint's range.
+/// targets.
 fn map_postures(sc: &Scenario, k: usize) -> Vec<Vec<f64>> {
-    map_postures_at(sc, k, PI)
-}
-
-fn map_postures_at(sc: &Scenario, k: usize, third: f64) -> Vec<Vec<f64>> {
+    use trilimb_analysis::statics::{map_axis, map_targets};
     let model = sc.model();
-    let axis = |j: usize| -> Vec<f64> {
-        let (lo, hi) = model.joints()[j].joint_range();
-        let m = 0.02 * (hi - lo);
-        (0..k)
-            .map(|i| lo + m + (hi - lo - 2.0 * m) * i as f64 / (k - 1) as f64)
-            .collect()
-    };
-    let (xs, ys) = (axis(0), axis(1));
-    ys.iter()
-        .flat_map(|&y| {
-            xs.iter().map(move |&x| {
-                let mut t = vec![third; model.n()];
-                t[0] = x;
-                t[1] = y;
-                t
-            })
-        })
-        .collect()
+    let (xs, ys) = (map_axis(model, 0, k), map_axis(model, 1, k));
+    map_targets(&vec![PI; model.n()], [(0, &xs), (1, &ys)])
 }
 
 /// OpenSim's least-effort answers over `scenario`'s 12 × 12 map beside

@@ -36,10 +36,17 @@ pub fn parse_method(name: &str) -> Result<Method> {
 /// error listing the known ones (after `also`, names the command accepts
 /// besides the backends).
 pub fn backend_option(name: &str, also: &[&str]) -> Result<Box<dyn Backend>> {
+    engine_option("--backend", name, also)
+}
+
+/// The engine the option `flag` names: one this build and machine have
+/// (else an input error with its setup command), or an unknown name, an
+/// input error listing the known ones (after `also`).
+pub fn engine_option(flag: &str, name: &str, also: &[&str]) -> Result<Box<dyn Backend>> {
     match engines::engine(name) {
         Some(Ok(b)) => Ok(b),
         Some(Err(missing)) => Err(CommandError::input(format!(
-            "--backend: {name} is not available: {} (set it up: {})",
+            "{flag}: {name} is not available: {} (set it up: {})",
             missing.reason, missing.setup
         ))),
         None => {
@@ -49,7 +56,7 @@ pub fn backend_option(name: &str, also: &[&str]) -> Result<Box<dyn Backend>> {
                 .chain(engines::REGISTRY.iter().map(|r| r.name))
                 .collect();
             Err(CommandError::input(format!(
-                "--backend: unknown backend `{name}` (known: {})",
+                "{flag}: unknown backend `{name}` (known: {})",
                 known.join(", ")
             )))
         }

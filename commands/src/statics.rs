@@ -5,7 +5,8 @@ use crate::{CommandError, Result, degrees, parse_degrees};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_analysis::statics::{
-    Aim, StaticsSettings, StaticsSolver, StaticsStatus, compare_least_effort, posture_map, verify,
+    Aim, StaticsSettings, StaticsSolver, StaticsStatus, check_static_optimization,
+    compare_least_effort, map_axis, posture_map, verify,
 };
 use trilimb_backends::scenario::Scenario;
 
@@ -313,32 +314,11 @@ pub fn record_at(
     Ok(rec)
 }
 
-/// The engine `--compare-with` names, with its own static optimisation.
+/// The engine `--compare-with` names, with its own static optimisation
+/// (checked here, before a map is computed).
 fn engine_named(engine: &str) -> Result<Box<dyn trilimb_backends::Backend>> {
-    let b = match trilimb_backends::engines::engine(engine) {
-        Some(Ok(b)) => b,
-        Some(Err(missing)) => {
-            return Err(CommandError::input(format!(
-                "--compare-with {engine}: {} (set it up with `{}`)",
-                missing.reason, missing.setup
-            )));
-        }
-        None => {
-            return Err(CommandError::input(format!(
-                "--compare-with: unknown engine `{engine}` (known: {})",
-                trilimb_backends::engines::REGISTRY
-                    .iter()
-                    .map(|r| r.name)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )));
-        }
-    };
-    if !b.capabilities().static_optimization {
-        return Err(CommandError::input(format!(
-            "--compare-with {engine}: it has no static optimisation of its own (`trilimb list` names those that do)"
-        )));
-    }
+    let b = crate::parse::engine_option("--compare-with", engine, &[])?;
+    check_static_optimization(b.as_ref())?;
     Ok(b)
 }
 
@@ -477,13 +457,7 @@ pub fn map_record(
             fixed.len()
         )));
     }
-    let axis = |j: usize| -> Vec<f64> {
-        let (lo, hi) = sc.model().joints()[j].joint_range();
-        let m = 0.02 * (hi - lo);
-        (0..grid)
-            .map(|k| lo + m + (hi - lo - 2.0 * m) * k as f64 / (grid - 1) as f64)
-            .collect()
-    };
+    let axis = |j: usize| map_axis(sc.model(), j, grid);
     let start = std::time::Instant::now();
     let cells = posture_map(sc.model(), &fixed, [(0, axis(0)), (1, axis(1))], margin)?;
     let wall_s = start.elapsed().as_secs_f64();

@@ -11,7 +11,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
-use trilimb_analysis::statics::{LeastEffortComparison, compare_least_effort, default_margin};
+use trilimb_analysis::statics::{
+    LeastEffortComparison, compare_least_effort, default_margin, map_axis, map_targets,
+};
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, REFERENCE, backend_by_name};
 
@@ -92,27 +94,12 @@ struct Results {
     maps: Vec<MapRecord>,
 }
 
-/// The map's postures: joints 1–2 over a `k` × `k` grid 2 % inside their
-/// ranges, the others at π (as the statics section's map).
+/// The map's postures: joints 1–2 over a `k` × `k` grid, the others at
+/// π (as the statics section's map).
 fn postures(sc: &Scenario, k: usize) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
     let model = sc.model();
-    let axis = |j: usize| -> Vec<f64> {
-        let (lo, hi) = model.joints()[j].joint_range();
-        let m = 0.02 * (hi - lo);
-        plot::linspace(lo + m, hi - m, k)
-    };
-    let (xs, ys) = (axis(0), axis(1));
-    let all = ys
-        .iter()
-        .flat_map(|&y| {
-            xs.iter().map(move |&x| {
-                let mut t = vec![PI; model.n()];
-                t[0] = x;
-                t[1] = y;
-                t
-            })
-        })
-        .collect();
+    let (xs, ys) = (map_axis(model, 0, k), map_axis(model, 1, k));
+    let all = map_targets(&vec![PI; model.n()], [(0, &xs), (1, &ys)]);
     (xs, ys, all)
 }
 

@@ -7,7 +7,7 @@
 
 use super::{Aim, StaticsSettings, StaticsSolver, StaticsStatus, returns_from_perturbation};
 use crate::AnalysisError;
-use crate::stability::eigenvalues;
+use crate::stability::{Mode, classify, eigenvalues};
 use std::time::Instant;
 use trilimb_backends::{Backend, LimbModel, ReducedEquations};
 
@@ -46,8 +46,9 @@ pub struct LeastEffortRow {
 /// How a set of activations behaves at its posture.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnswerBehaviour {
-    /// Every eigenvalue of trilimb's linearisation has a negative real
-    /// part.
+    /// trilimb's linearisation is asymptotically stable
+    /// ([`classify`](crate::stability::classify): every eigenvalue's real
+    /// part negative beyond round-off).
     pub stable: bool,
     /// The least damping ratio `−Re λ / |λ|` over its eigenvalues
     /// (negative where a mode grows).
@@ -135,13 +136,7 @@ pub fn compare_least_effort(
 ) -> Result<LeastEffortComparison, AnalysisError> {
     use rayon::prelude::*;
     crate::check_analysis_links(model, "statics")?;
-    if !engine.capabilities().static_optimization {
-        return Err(AnalysisError::NotApplicable {
-            analysis: "a least-effort comparison",
-            needs: "an engine with its own static optimisation (`trilimb list`)",
-            found: format!("{} has none", engine.name()),
-        });
-    }
+    check_static_optimization(engine)?;
     let t = Instant::now();
     let theirs = engine.static_optimization(model, postures)?;
     let engine_s = t.elapsed().as_secs_f64();
@@ -225,6 +220,20 @@ pub fn compare_least_effort(
     })
 }
 
+/// Refuses an engine without a static optimisation of its own
+/// ([`Capabilities::static_optimization`](trilimb_backends::Capabilities::static_optimization)).
+pub fn check_static_optimization(engine: &dyn Backend) -> Result<(), AnalysisError> {
+    if engine.capabilities().static_optimization {
+        Ok(())
+    } else {
+        Err(AnalysisError::NotApplicable {
+            analysis: "a least-effort comparison",
+            needs: "an engine with its own static optimisation (`trilimb list`)",
+            found: format!("{} has none", engine.name()),
+        })
+    }
+}
+
 /// The largest `|r_i|` of the static balance at `theta` under `act` (N·m).
 fn max_residual(model: &LimbModel, theta: &[f64], act: &[[f64; 2]]) -> Result<f64, AnalysisError> {
     let mut r = vec![0.0; model.n()];
@@ -245,13 +254,10 @@ fn behaviour(
         .linearize(act, theta, &vec![0.0; model.n()])
         .map_err(AnalysisError::Eval)?;
     let eig = eigenvalues(&lin.a);
-    let stable = eig.iter().all(|l| l.re < 0.0);
+    let stable = classify(&eig).is_stable();
     let damping_ratio = eig
         .iter()
-        .map(|l| {
-            let m = l.norm();
-            if m == 0.0 { 0.0 } else { -l.re / m }
-        })
+        .map(|&l| Mode::of(l).damping_ratio)
         .fold(f64::INFINITY, f64::min);
     // Long enough for the slowest mode to shrink a 1° release below 0.01°
     // (e^-5), so that a lightly damped answer is not mistaken for one the

@@ -22,6 +22,32 @@ pub struct MapCell {
     pub min_cocontraction: Option<f64>,
 }
 
+/// A map axis: `grid` ≥ 2 angles (rad) evenly over joint `j`'s range, 2 %
+/// of the range inside each end (where the parallel element is singular).
+pub fn map_axis(model: &LimbModel, j: usize, grid: usize) -> Vec<f64> {
+    let (lo, hi) = model.joints()[j].joint_range();
+    let m = 0.02 * (hi - lo);
+    (0..grid)
+        .map(|k| lo + m + (hi - lo - 2.0 * m) * k as f64 / (grid - 1) as f64)
+        .collect()
+}
+
+/// The targets of a map, row by row (joint `j` outer): every `(x, y)` of
+/// the axes for joints `i` and `j`, the others at `fixed`.
+pub fn map_targets(fixed: &[f64], axes: [(usize, &[f64]); 2]) -> Vec<Vec<f64>> {
+    let [(i, xs), (j, ys)] = axes;
+    ys.iter()
+        .flat_map(|&y| {
+            xs.iter().map(move |&x| {
+                let mut t = fixed.to_vec();
+                t[i] = x;
+                t[j] = y;
+                t
+            })
+        })
+        .collect()
+}
+
 /// The posture map: joints `i` and `j` over grids, the others at `fixed`.
 pub fn posture_map(
     model: &LimbModel,
@@ -32,17 +58,7 @@ pub fn posture_map(
     use rayon::prelude::*;
     crate::check_analysis_links(model, "statics")?;
     let [(i, xs), (j, ys)] = axes;
-    let targets: Vec<Vec<f64>> = ys
-        .iter()
-        .flat_map(|&y| {
-            xs.iter().map(move |&x| {
-                let mut t = fixed.to_vec();
-                t[i] = x;
-                t[j] = y;
-                t
-            })
-        })
-        .collect();
+    let targets = map_targets(fixed, [(i, &xs), (j, &ys)]);
     let stable_settings = StaticsSettings {
         margin,
         ..StaticsSettings::default()

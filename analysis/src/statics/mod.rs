@@ -42,9 +42,10 @@ mod verify;
 pub use aim::Aim;
 pub use infeasibility::Infeasibility;
 pub use least_effort::{
-    AnswerBehaviour, LeastEffortComparison, LeastEffortRow, Stabilised, compare_least_effort,
+    AnswerBehaviour, LeastEffortComparison, LeastEffortRow, Stabilised, check_static_optimization,
+    compare_least_effort,
 };
-pub use map::{MapCell, posture_map};
+pub use map::{MapCell, map_axis, map_targets, posture_map};
 pub use solver::StaticsSolver;
 use verify::returns_from_perturbation;
 pub use verify::{Verification, verify};

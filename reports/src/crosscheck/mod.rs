@@ -13,7 +13,7 @@ use std::time::Instant;
 use trilimb_analysis::compare::{Comparison, ConditionResult, Variant, compare};
 use trilimb_analysis::equilibria::{SearchSettings, equilibrium_at, limb_equilibria};
 use trilimb_analysis::statics::{
-    Aim, MapCell, StaticsSettings, StaticsSolver, StaticsStatus, posture_map, verify,
+    Aim, MapCell, StaticsSettings, StaticsSolver, StaticsStatus, map_axis, posture_map, verify,
 };
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{REFERENCE, engine_names};

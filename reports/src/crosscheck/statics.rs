@@ -253,12 +253,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
         });
     }
     let grid = if ctx.options.quick { 12 } else { 40 };
-    let axis = |j: usize| -> Vec<f64> {
-        let (lo, hi) = model.joints()[j].joint_range();
-        let m = 0.02 * (hi - lo);
-        plot::linspace(lo + m, hi - m, grid)
-    };
-    let (xs, ys) = (axis(0), axis(1));
+    let (xs, ys) = (map_axis(model, 0, grid), map_axis(model, 1, grid));
     let fixed = vec![std::f64::consts::PI; model.n()];
     let t = Instant::now();
     let cells = posture_map(

@@ -145,16 +145,12 @@ impl Backend for OpenSim {
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        run.validate(model)?;
-        self.capabilities().check_model(model)?;
-        model_request(model)?;
-        pieces(run)?;
-        Ok(())
+        self.prepare(model, run).map(|_| ())
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        self.check(model, run)?;
-        simulate(self, model, run)
+        let (limb, pieces) = self.prepare(model, run)?;
+        simulate(self, model, run, limb, pieces)
     }
 
     fn static_optimization(
@@ -197,6 +193,16 @@ impl Backend for OpenSim {
             }
         }
         Ok(Box::new(out))
+    }
+}
+
+impl OpenSim {
+    /// [`Backend::check`]'s refusals, and what passing them gives: the
+    /// limb and the schedule's pieces as the worker reads them.
+    fn prepare(&self, model: &LimbModel, run: &Run) -> Result<(Value, Vec<Value>), BackendError> {
+        run.validate(model)?;
+        self.capabilities().check_model(model)?;
+        Ok((model_request(model)?, pieces(run)?))
     }
 }
 
@@ -260,7 +266,13 @@ fn pieces(run: &Run) -> Result<Vec<Value>, BackendError> {
     Ok(out)
 }
 
-fn simulate(engine: &OpenSim, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+fn simulate(
+    engine: &OpenSim,
+    model: &LimbModel,
+    run: &Run,
+    limb: Value,
+    pieces: Vec<Value>,
+) -> Result<Trajectory, BackendError> {
     let start = std::time::Instant::now();
     let n = model.n();
     let regions: Vec<Value> = run
@@ -277,13 +289,13 @@ fn simulate(engine: &OpenSim, model: &LimbModel, run: &Run) -> Result<Trajectory
         .collect();
     let request = json!({
         "kind": "simulate",
-        "model": model_request(model)?,
+        "model": limb,
         "run": {
             "theta0": run.initial.theta,
             "omega0": run.initial.omega,
             "duration": run.duration,
             "sample_interval": run.sample_interval,
-            "pieces": pieces(run)?,
+            "pieces": pieces,
             "accuracy": engine.accuracy.unwrap_or(run.solver.rtol),
             "integrator": engine.integrator,
             "max_steps": run.solver.max_steps,
