@@ -219,10 +219,14 @@ fn scaling(min: Duration) -> Result<Scaling> {
 }
 
 /// `trilimb bench`.
-pub fn bench(quick: bool, json: bool) -> Result<()> {
+pub fn bench(quick: bool, json: bool, only: Option<&str>) -> Result<()> {
     let min = Duration::from_millis(if quick { 2 } else { 20 });
+    let wanted = |name: &str| only.is_none_or(|o| name.contains(o));
     let mut m = Vec::new();
     for mut hp in hot_paths(quick)? {
+        if !wanted(&hp.name) {
+            continue;
+        }
         let mut done = Done::ONE;
         let seconds = match hp.timing {
             Timing::PerCall => time_per_call(min, || done = (hp.call)()),
@@ -250,7 +254,7 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         }
     }
     // The full report, into a scratch directory (full runs only: a minute).
-    if !quick {
+    if !quick && wanted("the full report") {
         let dir = tempfile::tempdir()?;
         let t = time_once(|| {
             trilimb_reports::generate(
@@ -266,7 +270,14 @@ pub fn bench(quick: bool, json: bool) -> Result<()> {
         quick,
         threads: rayon::current_num_threads(),
         measurements: m,
-        scaling: scaling(min)?,
+        scaling: if wanted("scaling") {
+            scaling(min)?
+        } else {
+            Scaling {
+                links: Vec::new(),
+                backends: Vec::new(),
+            }
+        },
     };
     if json {
         return print_json(&record);

@@ -161,6 +161,11 @@ enum Command {
         /// Print JSON on stdout (schema in docs/json.md).
         #[arg(long)]
         json: bool,
+        /// Time only the hot paths whose name contains this text (the
+        /// report and the scaling table only if it is in `the full
+        /// report` or `scaling`).
+        #[arg(long, value_name = "TEXT")]
+        only: Option<String>,
     },
     /// The explorer: a local web app to move the activations and watch the
     /// equilibria, the limb and the statics answer change (docs/serve.md).
@@ -325,7 +330,7 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => statics::map(&scenario, &options, json),
         Command::Report { out, quick, json } => report::report(&out, quick, json),
-        Command::Bench { quick, json } => bench::bench(quick, json),
+        Command::Bench { quick, json, only } => bench::bench(quick, json, only.as_deref()),
         Command::Serve {
             scenarios,
             port,

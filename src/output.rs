@@ -165,6 +165,9 @@ struct ListRecord {
     /// Every registered engine, what it can do, or why this build or
     /// machine lacks it.
     engines: Vec<EngineListing>,
+    /// The code batches of runs run in SIMD lanes: `avx2+fma` or
+    /// `portable` (docs/solvers.md, "Lanes").
+    simd: &'static str,
 }
 
 #[derive(Serialize)]
@@ -291,6 +294,7 @@ pub fn list(json: bool) -> Result<()> {
             .iter()
             .map(EngineListing::of)
             .collect(),
+        simd: trilimb_backends::lanes::simd_path().name(),
     };
     if json {
         return print_json(&rec);
@@ -348,5 +352,9 @@ pub fn list(json: bool) -> Result<()> {
             println!("  {}: not available ({}); {}", e.name, m.reason, m.setup);
         }
     }
+    println!(
+        "SIMD lanes: {} (TRILIMB_SIMD=portable forces the portable path)",
+        rec.simd
+    );
     Ok(())
 }

@@ -38,21 +38,21 @@ struct Problem {
 fn cross(problem: &Problem) {
     let mut table = Vec::new();
     let mut failed = Vec::new();
-    for engine in all_backends() {
+    for (name, engine) in engines() {
         if !(problem.applies)(&engine.capabilities()) {
-            table.push(format!("  {:<18} (does not apply)", engine.name()));
+            table.push(format!("  {name:<22} (does not apply)"));
             continue;
         }
         let bound = problem.tolerance * common::slack(engine.as_ref());
         let line = match (problem.error)(engine.as_ref()) {
-            Ok(e) if e <= bound => format!("  {:<18} {e:.3e} ≤ {bound:.1e}", engine.name()),
+            Ok(e) if e <= bound => format!("  {name:<22} {e:.3e} ≤ {bound:.1e}"),
             Ok(e) => {
-                failed.push(engine.name());
-                format!("  {:<18} {e:.3e} > {bound:.1e}  FAILED", engine.name())
+                failed.push(name.clone());
+                format!("  {name:<22} {e:.3e} > {bound:.1e}  FAILED")
             }
             Err(why) => {
-                failed.push(engine.name());
-                format!("  {:<18} FAILED: {why}", engine.name())
+                failed.push(name.clone());
+                format!("  {name:<22} FAILED: {why}")
             }
         };
         table.push(line);
@@ -65,6 +65,25 @@ fn cross(problem: &Problem) {
         problem.name
     );
     assert!(failed.is_empty(), "{}:\n{table}", problem.name);
+}
+
+/// Every engine of the registry this build has, and for an engine that
+/// runs in SIMD lanes also its scalar path (`@lanes=off`): every problem
+/// checks the lanes against the scalar reference and both against the
+/// problem's answer.
+fn engines() -> Vec<(String, Box<dyn Backend>)> {
+    let mut out = Vec::new();
+    for engine in all_backends() {
+        let scalar = engine
+            .capabilities()
+            .setting("lanes")
+            .map(|_| engine.with_setting("lanes", "off").unwrap());
+        out.push((engine.name().to_string(), engine));
+        if let Some(s) = scalar {
+            out.push((format!("{}@lanes=off", s.name()), s));
+        }
+    }
+    out
 }
 
 fn any(_: &Capabilities) -> bool {

@@ -53,6 +53,24 @@ fn right_hand_sides_do_not_allocate() {
     });
     assert_eq!(n, 0, "reduced allocated {n} times");
 
+    // The same equations in SIMD lanes.
+    use trilimb_backends::lanes::{F64x8, LANES};
+    let y4: Vec<F64x8> = y
+        .iter()
+        .map(|v| F64x8(std::array::from_fn(|l| v + 1e-3 * l as f64)))
+        .collect();
+    let mut dy4 = y4.clone();
+    let a4: Vec<[F64x8; 2]> = act
+        .iter()
+        .map(|p| [F64x8::splat(p[0]), F64x8::splat(p[1])])
+        .collect();
+    let n = allocations_during(|| {
+        for _ in 0..1000 {
+            reduced.derivative_lanes(&a4, &y4, &mut dy4);
+        }
+    });
+    assert_eq!(n, 0, "reduced in {LANES} lanes allocated {n} times");
+
     let ne = NewtonEulerEquations::new(model, LinearSolve::BlockSchur);
     let bodies = NewtonEuler::bodies_from_joints(model, theta, &[0.3, -0.2, 0.1]);
     let y = NewtonEulerEquations::state_of(&bodies);
@@ -121,6 +139,46 @@ fn the_methods_written_here_allocate_nothing_per_step() {
             );
         }
     }
+}
+
+#[test]
+fn a_batch_in_lanes_allocates_nothing_per_step() {
+    // Twice the simulated time, many more steps in every lane, the same
+    // allocations: the batch's vectors and each run's trajectory only. The
+    // scalar path (`@lanes=off`) is checked the same way.
+    use trilimb_backends::{Backend, Reduced};
+    let sc = Scenario::builtin("exp2").unwrap();
+    let batch = |duration: f64| {
+        let mut runs = sc.runs("extreme").unwrap();
+        runs.truncate(19);
+        for r in &mut runs {
+            r.duration = duration;
+            r.sample_interval = duration;
+        }
+        let mut steps = 0;
+        let n = allocations_during(|| {
+            for t in Reduced.simulate_batch(sc.model(), &runs) {
+                steps += t.unwrap().cost.steps;
+            }
+        });
+        (n, steps)
+    };
+    let ((short, s1), (long, s2)) = (batch(2.0), batch(4.0));
+    assert!(s2 > s1 + s1 / 4, "{s1} vs {s2} steps");
+    assert_eq!(
+        short, long,
+        "{short} allocations over {s1} steps, {long} over {s2}"
+    );
+    let scalar = Reduced.with_setting("lanes", "off").unwrap();
+    let exp1 = Scenario::builtin("exp1").unwrap();
+    let m = trilimb_backends::Method::Dopri5;
+    let (short, s1) = run_allocations(scalar.as_ref(), &exp1, m, 5.0);
+    let (long, s2) = run_allocations(scalar.as_ref(), &exp1, m, 10.0);
+    assert!(s2 > s1 + s1 / 2, "{s1} vs {s2} steps");
+    assert_eq!(
+        short, long,
+        "the scalar path: {short} vs {long} allocations"
+    );
 }
 
 #[test]

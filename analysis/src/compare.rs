@@ -10,7 +10,6 @@
 
 use crate::postures::distinct_postures;
 use crate::{AnalysisError, PostureGroup};
-use rayon::prelude::*;
 use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
@@ -478,20 +477,21 @@ pub fn compare(
     }
     // Every trajectory is kept to be measured against the reference.
     trilimb_backends::check_stored_total(scenario.model().n(), jobs.iter().map(|j| &j.run))?;
-    let outs: Vec<Result<Trajectory, AnalysisError>> = jobs
-        .par_iter()
-        .map(|j| {
-            let r = all[j.variant]
-                .backend
-                .simulate(j.model, &j.run)
-                .map_err(|source| AnalysisError::Variant {
+    let batch: Vec<_> = jobs
+        .iter()
+        .map(|j| (all[j.variant].backend.as_ref(), j.model, &j.run))
+        .collect();
+    let outs: Vec<Result<Trajectory, AnalysisError>> =
+        trilimb_backends::simulate_all(&batch, &|k| (0..k).for_each(|_| tick()))
+            .into_iter()
+            .zip(&jobs)
+            .map(|(r, j)| {
+                r.map_err(|source| AnalysisError::Variant {
                     variant: all[j.variant].name.clone(),
                     problem: Box::new(source.into()),
-                });
-            tick();
-            r
-        })
-        .collect();
+                })
+            })
+            .collect();
     let mut trajs: Vec<Trajectory> = Vec::with_capacity(outs.len());
     for o in outs {
         trajs.push(o?);

@@ -16,7 +16,6 @@
 //! error figures: a method that cannot reach a tolerance says so.
 
 use crate::AnalysisError;
-use rayon::prelude::*;
 use serde::Serialize;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, Method, Run, Trajectory};
@@ -200,9 +199,10 @@ pub fn work_precision(
             .collect()
     };
     let simulate = |b: &dyn Backend, batch: &[Run]| -> Result<Vec<Trajectory>, AnalysisError> {
-        batch
-            .par_iter()
-            .map(|r| b.simulate(sc.model(), r).map_err(AnalysisError::from))
+        let jobs: Vec<_> = batch.iter().map(|r| (b, sc.model(), r)).collect();
+        trilimb_backends::simulate_all(&jobs, &|_| {})
+            .into_iter()
+            .map(|t| t.map_err(AnalysisError::from))
             .collect()
     };
     let reference_method = Method::Dopri5;

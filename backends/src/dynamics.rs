@@ -2,7 +2,8 @@
 //! internal state, and the passive energy.
 
 use crate::LimbModel;
-use trilimb_muscles::AntagonistPair;
+use trilimb_muscles::lanes::LANES;
+use trilimb_muscles::{AntagonistPair, F64x8, Real};
 
 /// Drives a limb's joints from its muscles.
 #[derive(Debug, Clone)]
@@ -13,6 +14,8 @@ pub(crate) struct MuscleDrive<'m> {
     /// muscles.
     layout: Vec<[std::ops::Range<usize>; 2]>,
     n_states: usize,
+    /// Each joint's open range `(lo, hi)` (rad), computed once.
+    ranges: Vec<(f64, f64)>,
 }
 
 impl<'m> MuscleDrive<'m> {
@@ -32,6 +35,7 @@ impl<'m> MuscleDrive<'m> {
             model,
             layout,
             n_states,
+            ranges: model.joints().iter().map(|p| p.joint_range()).collect(),
         }
     }
 
@@ -55,6 +59,31 @@ impl<'m> MuscleDrive<'m> {
         [&states[a.clone()], &states[b.clone()]]
     }
 
+    /// The first joint whose angle `theta[j]` is outside its muscles'
+    /// range, from the ranges computed once (no call into the muscles).
+    #[inline]
+    pub(crate) fn outside(&self, theta: &[f64]) -> Option<usize> {
+        self.ranges
+            .iter()
+            .zip(theta)
+            .position(|(&(lo, hi), &t)| !(t > lo && t < hi))
+    }
+
+    /// [`outside`](Self::outside) of each lane of joint angles.
+    #[inline]
+    pub(crate) fn outside_lanes(&self, theta: &[F64x8]) -> [Option<usize>; LANES] {
+        let mut first = [None; LANES];
+        for (j, (&(lo, hi), t)) in self.ranges.iter().zip(theta).enumerate() {
+            for (l, f) in first.iter_mut().enumerate() {
+                let x = t.lane(l);
+                if f.is_none() && !(x > lo && x < hi) {
+                    *f = Some(j);
+                }
+            }
+        }
+        first
+    }
+
     /// Opening torque of every joint into `tau`, and the muscles' state rates
     /// into `state_rate`. `Err(j)` if joint `j` (the first) is outside its
     /// range; the torques are computed all the same, by the muscles'
@@ -70,34 +99,54 @@ impl<'m> MuscleDrive<'m> {
         tau: &mut [f64],
         state_rate: &mut [f64],
     ) -> Result<(), usize> {
-        let mut outside = None;
-        for (j, pair) in self.model.joints().iter().enumerate() {
-            if outside.is_none() && !pair.admits(theta[j]) {
-                outside = Some(j);
-            }
-            let s = self.slices(j, states);
-            tau[j] = pair.torque(theta[j], omega[j], act[j], s);
-        }
-        if self.n_states > 0 {
-            self.state_rates(theta, omega, act, states, state_rate);
-        }
-        outside.map_or(Ok(()), Err)
+        self.torques_of(theta, omega, act, states, tau, state_rate);
+        self.outside(theta).map_or(Ok(()), Err)
     }
 
-    fn state_rates(
+    /// [`torques`](Self::torques) in any number type, without the range
+    /// check: one run in `f64`, eight in lanes ([`trilimb_muscles::lanes`]).
+    #[inline(always)]
+    pub(crate) fn torques_of<T: Real>(
         &self,
-        theta: &[f64],
-        omega: &[f64],
-        act: &[[f64; 2]],
-        states: &[f64],
-        rate: &mut [f64],
+        theta: &[T],
+        omega: &[T],
+        act: &[[T; 2]],
+        states: &[T],
+        tau: &mut [T],
+        state_rate: &mut [T],
     ) {
+        let none: [&[T]; 2] = [&[], &[]];
         for (j, pair) in self.model.joints().iter().enumerate() {
-            let s = self.slices(j, states);
-            let [a, b] = self.layout[j].clone();
-            let [ua, ub] = AntagonistPair::muscle_inputs(theta[j], omega[j], act[j], s);
-            pair.flexor().state_rate(&ua, &mut rate[a]);
-            pair.extensor().state_rate(&ub, &mut rate[b]);
+            let s = if self.n_states == 0 {
+                none
+            } else {
+                let [a, b] = &self.layout[j];
+                [&states[a.clone()], &states[b.clone()]]
+            };
+            tau[j] = pair.torque_of(theta[j], omega[j], act[j], s);
+        }
+        if self.n_states > 0 {
+            for (j, pair) in self.model.joints().iter().enumerate() {
+                let [a, b] = self.layout[j].clone();
+                let (s_a, s_b) = (&states[a.clone()], &states[b.clone()]);
+                let (rate_a, rate_b) = state_rate.split_at_mut(b.start);
+                T::muscle_state_rate(
+                    pair.flexor(),
+                    theta[j],
+                    omega[j],
+                    act[j][0],
+                    s_a,
+                    &mut rate_a[a],
+                );
+                T::muscle_state_rate(
+                    pair.extensor(),
+                    T::splat(2.0 * std::f64::consts::PI) - theta[j],
+                    -omega[j],
+                    act[j][1],
+                    s_b,
+                    &mut rate_b[..b.end - b.start],
+                );
+            }
         }
     }
 

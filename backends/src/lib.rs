@@ -64,7 +64,7 @@ pub use settle::{CaptureRegion, SettleStop};
 pub(crate) use solver::check_method;
 pub use solver::{MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method, SolverSettings};
 pub use trajectory::{Cost, Diagnostics, RunStatus, Trajectory};
-pub use trilimb_muscles::Num;
+pub use trilimb_muscles::{Num, lanes};
 
 /// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes
 /// are [`RunStatus`] values instead.
@@ -275,6 +275,19 @@ pub trait Backend: Send + Sync {
             .default_method()
             .map(|d| settings.method.unwrap_or(d))
     }
+    /// Simulates `model` for each of `runs`, results in order: each is what
+    /// [`simulate`](Backend::simulate) gives for that run alone, bit for
+    /// bit (but for `cost.wall_s`, which a batch shares among its runs).
+    /// The default runs them one by one; an engine that integrates runs in
+    /// SIMD lanes overrides it. Callers run batches in parallel with
+    /// [`simulate_all`].
+    fn simulate_batch(
+        &self,
+        model: &LimbModel,
+        runs: &[Run],
+    ) -> Vec<Result<Trajectory, BackendError>> {
+        runs.iter().map(|r| self.simulate(model, r)).collect()
+    }
     /// Checks `run` against `model` without simulating: what `simulate`
     /// would refuse, it refuses here, so that a batch can check every job
     /// before it runs any. Default [`Run::validate`] and
@@ -312,6 +325,51 @@ pub trait Backend: Send + Sync {
             known: "none".into(),
         })
     }
+}
+
+/// Runs per batch of [`simulate_all`]: enough to keep four lanes full to
+/// the end of a batch, few enough that two threads share the work.
+pub const BATCH: usize = 64;
+
+/// Simulates every job `(backend, model, run)`, in parallel (rayon),
+/// consecutive jobs of one backend and model together in batches of up to
+/// [`BATCH`] ([`Backend::simulate_batch`]); results in job order, and
+/// `tick(k)` after each batch of `k` runs. The results do not depend on
+/// the thread count or on how the jobs fall into batches.
+pub fn simulate_all(
+    jobs: &[(&dyn Backend, &LimbModel, &Run)],
+    tick: &(dyn Fn(u64) + Sync),
+) -> Vec<Result<Trajectory, BackendError>> {
+    use rayon::prelude::*;
+    let mut batches: Vec<std::ops::Range<usize>> = Vec::new();
+    let mut start = 0;
+    // One engine: the same object, by address and type (a type's vtable).
+    // The address alone would not do: every boxed unit-struct engine has
+    // the same dangling address. Equal pointers are one engine; a vtable
+    // duplicated across codegen units only splits a batch.
+    #[allow(ambiguous_wide_pointer_comparisons)]
+    let same_engine = |a: &dyn Backend, b: &dyn Backend| std::ptr::eq(a, b);
+    for i in 1..=jobs.len() {
+        let same = i < jobs.len()
+            && same_engine(jobs[i].0, jobs[start].0)
+            && std::ptr::eq(jobs[i].1, jobs[start].1)
+            && i - start < BATCH;
+        if !same {
+            batches.push(start..i);
+            start = i;
+        }
+    }
+    let done: Vec<Vec<Result<Trajectory, BackendError>>> = batches
+        .par_iter()
+        .map(|r| {
+            let (backend, model, _) = jobs[r.start];
+            let runs: Vec<Run> = jobs[r.clone()].iter().map(|j| j.2.clone()).collect();
+            let out = backend.simulate_batch(model, &runs);
+            tick(out.len() as u64);
+            out
+        })
+        .collect();
+    done.into_iter().flatten().collect()
 }
 
 /// The reference backend's name: `reduced`, the exact equations in joint

@@ -4,47 +4,72 @@
 //! partial pivoting for Rosenbrock's iteration matrix `I/(hγ) − J`.
 //! Analyses that hold nalgebra matrices (the linearisation) use nalgebra's.
 
+use trilimb_muscles::Real;
+
 /// Solves `A x = b` in place for a symmetric positive-definite `n × n` row-major
-/// `A` (overwritten by its Cholesky factor); `b` becomes `x`.
-pub(crate) fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) {
+/// `A` (overwritten by its Cholesky factor); `b` becomes `x`. In any number
+/// type: eight lanes solve eight systems.
+#[inline(always)]
+pub(crate) fn cholesky_solve<T: Real>(a: &mut [T], b: &mut [T], n: usize) {
     cholesky_factor(a, n);
     cholesky_substitute(a, b, n);
 }
 
 /// The Cholesky factor `L` of the SPD row-major `a`, in its lower triangle.
-pub(crate) fn cholesky_factor(a: &mut [f64], n: usize) {
+/// Where the number type multiplies by reciprocals
+/// ([`Real::MULTIPLY_BY_RECIPROCAL`]), the diagonal holds `1 / L_jj`
+/// instead, for [`cholesky_substitute`].
+#[inline(always)]
+pub(crate) fn cholesky_factor<T: Real>(a: &mut [T], n: usize) {
     for j in 0..n {
         let mut d = a[j * n + j];
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
+        let inv = if T::MULTIPLY_BY_RECIPROCAL {
+            T::splat(1.0) / d
+        } else {
+            d
+        };
+        a[j * n + j] = inv;
         for i in j + 1..n {
             let mut s = a[i * n + j];
             for k in 0..j {
                 s -= a[i * n + k] * a[j * n + k];
             }
-            a[i * n + j] = s / d;
+            a[i * n + j] = if T::MULTIPLY_BY_RECIPROCAL {
+                s * inv
+            } else {
+                s / d
+            };
         }
     }
 }
 
 /// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_factor`].
-pub(crate) fn cholesky_substitute(a: &[f64], b: &mut [f64], n: usize) {
+#[inline(always)]
+pub(crate) fn cholesky_substitute<T: Real>(a: &[T], b: &mut [T], n: usize) {
+    let pivot = |s: T, p: T| {
+        if T::MULTIPLY_BY_RECIPROCAL {
+            s * p
+        } else {
+            s / p
+        }
+    };
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
             s -= a[i * n + k] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = pivot(s, a[i * n + i]);
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
             s -= a[k * n + i] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = pivot(s, a[i * n + i]);
     }
 }
 

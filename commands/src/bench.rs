@@ -10,16 +10,16 @@
 
 use crate::Result;
 use crate::explore::{joint, limb};
-use rayon::prelude::*;
 use std::hint::black_box;
 use trilimb_analysis::basins::{BasinSettings, Basins, SliceSpec};
 use trilimb_analysis::bifurcation::joint_report;
 use trilimb_analysis::equilibria::{SearchSettings, joint_equilibria, limb_equilibria};
 use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, posture_map};
+use trilimb_backends::lanes::{F64x8, LANES, simd_path};
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
     LinearSolve, Method, NewtonEuler, NewtonEulerEquations, REFERENCE, Reduced, ReducedEquations,
-    Run, all_backends,
+    Run, all_backends, simulate_all,
 };
 
 /// How a hot path is timed.
@@ -158,6 +158,30 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
+    // The same right-hand side in four lanes, per lane.
+    let lanes = ReducedEquations::new(exp2.model());
+    let mut y4 = vec![F64x8::splat(0.0); lanes.dim()];
+    for (k, v) in extreme.initial.theta.iter().chain(&omega).enumerate() {
+        y4[k] = F64x8(std::array::from_fn(|l| v + 1e-3 * l as f64));
+    }
+    let mut dy4 = y4.clone();
+    let a4: Vec<[F64x8; 2]> = act
+        .iter()
+        .map(|p| [F64x8::splat(p[0]), F64x8::splat(p[1])])
+        .collect();
+    h.push(path(
+        format!("rhs: reduced, {LANES} lanes ({})", simd_path().name()),
+        "ns",
+        None,
+        Timing::PerCall,
+        move || {
+            lanes.derivative_lanes(black_box(&a4), black_box(&y4), &mut dy4);
+            Done {
+                items: LANES as u64,
+                run_cpu_s: 0.0,
+            }
+        },
+    ));
     let bodies = NewtonEuler::bodies_from_joints(exp2.model(), &extreme.initial.theta, &omega);
     let z = NewtonEulerEquations::state_of(&bodies);
     for (name, solve) in [
@@ -286,9 +310,13 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
                 goal.filter(|_| is_default).map(|g| g.1),
                 long,
                 move || {
-                    let cpu: f64 = with_method
-                        .par_iter()
-                        .map(|r| b.simulate(exp2.model(), r).expect("exp2 runs").cost.wall_s)
+                    let jobs: Vec<_> = with_method
+                        .iter()
+                        .map(|r| (b.as_ref(), exp2.model(), r))
+                        .collect();
+                    let cpu: f64 = simulate_all(&jobs, &|_| {})
+                        .into_iter()
+                        .map(|t| t.expect("exp2 runs").cost.wall_s)
                         .sum();
                     Done {
                         items: 1,

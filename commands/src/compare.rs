@@ -283,6 +283,7 @@ pub fn default_variants(sc: &Scenario) -> Vec<String> {
         all_backends()
             .iter()
             .map(|b| b.name().to_string())
+            .chain(trilimb_backends::scenario::reference_variants())
             .collect()
     } else {
         sc.compare_variants()

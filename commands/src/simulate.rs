@@ -3,7 +3,6 @@
 //! (`simulate --json`, docs/json.md).
 
 use crate::{CommandError, Progress, Result, degrees, parse::backend_option};
-use rayon::prelude::*;
 use serde::Serialize;
 use trilimb_analysis::distinct_postures;
 use trilimb_backends::scenario::Scenario;
@@ -168,14 +167,13 @@ impl Plan {
     /// Runs every job in parallel; results come back in job order.
     /// `progress` is called once per finished run.
     pub fn execute(&self, progress: Progress<'_>) -> Vec<Outcome> {
-        self.jobs
-            .par_iter()
-            .map(|job| {
-                let r = self.backends[job.backend].simulate(self.scenario.model(), &job.run);
-                progress(1);
-                r
-            })
-            .collect()
+        let model = self.scenario.model();
+        let jobs: Vec<_> = self
+            .jobs
+            .iter()
+            .map(|j| (self.backends[j.backend].as_ref(), model, &j.run))
+            .collect();
+        trilimb_backends::simulate_all(&jobs, progress)
     }
 }
 

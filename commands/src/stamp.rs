@@ -64,6 +64,7 @@ pub fn build() -> Value {
         "commit": env!("TRILIMB_GIT_COMMIT"),
         "dirty": env!("TRILIMB_GIT_DIRTY") == "true",
         "crates": crates,
+        "simd": trilimb_backends::lanes::simd_path().name(),
     })
 }
 

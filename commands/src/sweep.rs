@@ -13,10 +13,10 @@
 
 use crate::shard::{Shard, ShardFile, checksum, hash_of, read_one_run};
 use crate::{CommandError, Progress, Result, degrees};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use trilimb_analysis::distinct_postures;
+use trilimb_backends::Run;
 use trilimb_backends::scenario::Scenario;
 
 /// The file format's name and version.
@@ -487,33 +487,45 @@ impl Plan<'_> {
         let (sc, shard) = (*sc, *shard);
         let jobs_total = jobs.len();
         let mine: Vec<&Job> = self.mine().collect();
-        let records = mine
-            .par_iter()
+        // Each job's run, then all of them in batches (SIMD lanes where
+        // the engine has them), consecutive jobs of one point together.
+        let runs = mine
+            .iter()
             .map(|j| {
-                let s = &scenarios[j.point];
-                let run = s.runs(&j.condition)?.swap_remove(j.posture);
-                let initial_deg = degrees(&run.initial.theta);
+                Ok(scenarios[j.point]
+                    .runs(&j.condition)?
+                    .swap_remove(j.posture))
+            })
+            .collect::<Result<Vec<Run>, trilimb_backends::BackendError>>()?;
+        let batch: Vec<_> = mine
+            .iter()
+            .zip(&runs)
+            .map(|(j, r)| (b.as_ref(), scenarios[j.point].model(), r))
+            .collect();
+        let records: Vec<SweepRecord> = trilimb_backends::simulate_all(&batch, progress)
+            .into_iter()
+            .zip(mine.iter().zip(&runs))
+            .map(|(t, (j, run))| {
                 let mut r = SweepRecord {
                     index: j.index,
                     params: points[j.point].clone(),
                     condition: j.condition.clone(),
                     posture: j.posture,
-                    initial_deg,
+                    initial_deg: degrees(&run.initial.theta),
                     final_deg: None,
                     status: "error".into(),
                     t_end_s: 0.0,
                     rhs_evals: 0,
                 };
-                if let Ok(t) = b.simulate(s.model(), &run) {
+                if let Ok(t) = t {
                     r.final_deg = Some(degrees(&t.final_state.theta));
                     r.status = t.status.as_str().to_string();
                     r.t_end_s = t.time.last().copied().unwrap_or(0.0);
                     r.rhs_evals = t.cost.rhs_evals;
                 }
-                progress(1);
-                Ok(r)
+                r
             })
-            .collect::<Result<Vec<_>, trilimb_backends::BackendError>>()?;
+            .collect();
         let complete = shard.is_none();
         let file = SweepFile {
             format: FORMAT.into(),

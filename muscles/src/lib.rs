@@ -31,9 +31,11 @@
 #![warn(missing_docs)]
 
 pub mod curves;
+pub mod lanes;
 mod models;
 mod pair;
 
+pub use lanes::{F64x8, LaneInput, Real};
 pub use models::{ActivationDynamics, Hill, HillParams, MuscleSpec, Voigt, VoigtParams};
 pub use pair::{AntagonistPair, TorquePartials};
 
@@ -172,6 +174,20 @@ pub trait Muscle: Send + Sync + Debug {
     /// model [`MuscleSpec`] does not hold (one defined outside this crate),
     /// which runs only on engines that call Rust.
     fn spec(&self) -> Option<MuscleSpec>;
+    /// [`force`](Muscle::force) of eight independent inputs, one per lane
+    /// ([`lanes`]): lane `i` of the result is the tension at lane `i` of
+    /// the input, whatever the other lanes hold. The default evaluates
+    /// lane by lane through [`force`](Muscle::force), so every model runs
+    /// in lanes; a model overrides it with vector arithmetic (within a few
+    /// ulp of `force`, not bit for bit: the lanes' `exp` is not libm's).
+    fn force_lanes(&self, input: &LaneInput) -> F64x8 {
+        let mut buf = [0.0; lanes::MAX_LANE_STATE];
+        let mut out = F64x8::default();
+        for i in 0..lanes::LANES {
+            out.set_lane(i, self.force(&input.lane(i, &mut buf)));
+        }
+        out
+    }
 }
 
 /// A shared muscle is the muscle: what a scenario builds
@@ -201,6 +217,9 @@ impl<M: Muscle + ?Sized> Muscle for std::sync::Arc<M> {
     }
     fn spec(&self) -> Option<MuscleSpec> {
         (**self).spec()
+    }
+    fn force_lanes(&self, input: &LaneInput) -> F64x8 {
+        (**self).force_lanes(input)
     }
 }
 
@@ -234,6 +253,21 @@ impl dyn Muscle + '_ {
     pub fn initial_state(&self, length: f64, activation: f64, state: &mut [f64]) {
         if let Some(s) = self.state() {
             s.initial_state(length, activation, state);
+        }
+    }
+    /// [`MuscleState::state_rate`] of the lanes, lane by lane; nothing
+    /// without state. `rate` holds `state_dim()` vectors.
+    pub fn state_rate_lanes(&self, input: &LaneInput, rate: &mut [F64x8]) {
+        if let Some(s) = self.state() {
+            let mut buf = [0.0; lanes::MAX_LANE_STATE];
+            let mut r = [0.0; lanes::MAX_LANE_STATE];
+            let dim = rate.len();
+            for i in 0..lanes::LANES {
+                s.state_rate(&input.lane(i, &mut buf), &mut r[..dim]);
+                for (out, v) in rate.iter_mut().zip(&r[..dim]) {
+                    out.set_lane(i, *v);
+                }
+            }
         }
     }
     /// [`MuscleState::state_partials`]; nothing without state.

@@ -1,6 +1,6 @@
 //! The antagonist pair of docs/model.md §2: a flexor and an extensor across one joint.
 
-use crate::{Muscle, MuscleError, MuscleInput};
+use crate::{Muscle, MuscleError, MuscleInput, Real};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
@@ -150,6 +150,28 @@ impl AntagonistPair {
     pub fn torque(&self, theta: f64, omega: f64, activation: [f64; 2], state: [&[f64]; 2]) -> f64 {
         let [ua, ub] = Self::muscle_inputs(theta, omega, activation, state);
         self.moment_arm * (self.extensor.force(&ub) - self.flexor.force(&ua))
+    }
+
+    /// [`torque`](Self::torque) in any number type ([`Real`]): `f64` gives
+    /// `torque`'s bits, [`crate::F64x8`] four joints' torques at once
+    /// through [`Muscle::force_lanes`].
+    #[inline(always)]
+    pub fn torque_of<T: Real>(
+        &self,
+        theta: T,
+        omega: T,
+        activation: [T; 2],
+        state: [&[T]; 2],
+    ) -> T {
+        let fb = T::muscle_force(
+            self.extensor.as_ref(),
+            T::splat(2.0 * PI) - theta,
+            -omega,
+            activation[1],
+            state[1],
+        );
+        let fa = T::muscle_force(self.flexor.as_ref(), theta, omega, activation[0], state[0]);
+        (fb - fa) * self.moment_arm
     }
 
     /// Torque and its analytic partials.

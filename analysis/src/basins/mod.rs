@@ -441,26 +441,45 @@ impl<'a> Basins<'a> {
 
     /// Runs from rest at `theta` (rad) and classifies where it ends.
     pub fn classify(&self, theta: &[f64]) -> Result<Classified, AnalysisError> {
-        let mut run = self.template.clone();
-        run.initial = LimbState::at_rest(theta.to_vec());
-        let traj = self.backend.simulate(self.model, &run)?;
-        let mut cost = BasinCost {
-            runs: 1,
-            captured: 0,
-            simulated_s: traj.time.last().copied().unwrap_or(0.0),
-            rhs_evals: traj.cost.rhs_evals,
-            wall_s: 0.0,
-        };
-        let outcome = match traj.status {
-            RunStatus::Settled { region, .. } => {
-                cost.captured = 1;
-                Outcome::Attractor(region)
-            }
-            RunStatus::Finished => self.final_outcome(&traj.final_state),
-            RunStatus::JointLimit { .. } => Outcome::JointLimit,
-            RunStatus::StepSizeUnderflow { .. } | RunStatus::MaxSteps { .. } => Outcome::Failed,
-        };
-        Ok(Classified { outcome, cost })
+        Ok(self
+            .classify_batch(std::slice::from_ref(&theta.to_vec()))?
+            .remove(0))
+    }
+
+    /// [`classify`](Self::classify) of every start, as one batch of runs
+    /// ([`Backend::simulate_batch`]: in SIMD lanes where the engine has
+    /// them); the same answers, in order.
+    pub fn classify_batch(&self, thetas: &[Vec<f64>]) -> Result<Vec<Classified>, AnalysisError> {
+        let runs: Vec<Run> = thetas
+            .iter()
+            .map(|theta| {
+                let mut run = self.template.clone();
+                run.initial = LimbState::at_rest(theta.clone());
+                run
+            })
+            .collect();
+        let mut out = Vec::with_capacity(runs.len());
+        for traj in self.backend.simulate_batch(self.model, &runs) {
+            let traj = traj?;
+            let mut cost = BasinCost {
+                runs: 1,
+                captured: 0,
+                simulated_s: traj.time.last().copied().unwrap_or(0.0),
+                rhs_evals: traj.cost.rhs_evals,
+                wall_s: 0.0,
+            };
+            let outcome = match traj.status {
+                RunStatus::Settled { region, .. } => {
+                    cost.captured = 1;
+                    Outcome::Attractor(region)
+                }
+                RunStatus::Finished => self.final_outcome(&traj.final_state),
+                RunStatus::JointLimit { .. } => Outcome::JointLimit,
+                RunStatus::StepSizeUnderflow { .. } | RunStatus::MaxSteps { .. } => Outcome::Failed,
+            };
+            out.push(Classified { outcome, cost });
+        }
+        Ok(out)
     }
 
     /// A finished run's outcome: the attractor whose capture region holds
@@ -510,8 +529,10 @@ impl<'a> Basins<'a> {
             .map(|c| {
                 let mut outcomes = Vec::with_capacity(CHUNK);
                 let mut cost = BasinCost::default();
-                for i in c * CHUNK..((c + 1) * CHUNK).min(count) {
-                    let r = self.classify(&start(i))?;
+                let starts: Vec<Vec<f64>> = (c * CHUNK..((c + 1) * CHUNK).min(count))
+                    .map(start)
+                    .collect();
+                for r in self.classify_batch(&starts)? {
                     outcomes.push(r.outcome);
                     cost.add(&r.cost);
                 }

@@ -248,6 +248,34 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
     }
 }
 
+/// The `lanes` setting of an engine that integrates Dopri5 runs in SIMD
+/// lanes: `on` (its default) or `off`, the scalar driver, one run at a
+/// time, kept as the reference the lanes are checked against.
+pub(crate) const fn lanes_setting(default: &'static str) -> Setting {
+    Setting {
+        key: "lanes",
+        choices: &["on", "off"],
+        default,
+        range: None,
+    }
+}
+
+/// The error for a setting `key=value` an engine does not take, naming
+/// the settings it does.
+pub(crate) fn unknown_setting(
+    engine: &str,
+    caps: &Capabilities,
+    key: &str,
+    value: &str,
+) -> BackendError {
+    let known: Vec<String> = caps.settings.iter().map(Setting::describe).collect();
+    BackendError::Unknown {
+        kind: format!("setting of {engine}"),
+        name: format!("{key}={value}"),
+        known: known.join("; "),
+    }
+}
+
 /// The check of an adaptive engine of this crate: the run, then `method`'s
 /// limit on a state of `body_states` values per link plus the muscles'.
 pub(crate) fn check_adaptive(

@@ -24,7 +24,10 @@
 mod dopri5;
 mod implicit;
 mod jacobian;
+mod lanes;
 mod rosenbrock;
+
+pub(crate) use lanes::{LaneOde, integrate_lanes};
 
 use implicit::DiffsolMethod;
 

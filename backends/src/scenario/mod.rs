@@ -273,7 +273,8 @@ impl Scenario {
     /// The scenario's own `[compare]` list, followed by every other engine
     /// this build has that the list does not name (the reference aside),
     /// each with its default comparison variants
-    /// ([`crate::Capabilities::comparison_variants`]); empty when the file
+    /// ([`crate::Capabilities::comparison_variants`]), and the reference's
+    /// own other variants ([`reference_variants`]); empty when the file
     /// gives no list.
     pub fn compare_variants(&self) -> Vec<String> {
         if self.compare.is_empty() {
@@ -292,6 +293,7 @@ impl Scenario {
                 out.extend(b.capabilities().comparison_variants(b.name()));
             }
         }
+        out.extend(reference_variants());
         out
     }
 
@@ -603,4 +605,15 @@ mod tests {
         assert!((lo - 0.4 * PI).abs() < 1e-12 && (hi - 1.7 * PI).abs() < 1e-12);
         assert!((p.moment_arm() - 0.5 * 0.2_f64.sin()).abs() < 1e-15);
     }
+}
+
+/// The reference's variants other than itself (`reduced@lanes=off`, its
+/// scalar path): every default comparison sets them beside the others.
+pub fn reference_variants() -> Vec<String> {
+    crate::backend_by_name(crate::REFERENCE)
+        .map(|b| b.capabilities().comparison_variants(b.name()))
+        .unwrap_or_default()
+        .into_iter()
+        .skip(1)
+        .collect()
 }

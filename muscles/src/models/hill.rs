@@ -403,6 +403,31 @@ mod tests {
     }
 
     #[test]
+    fn the_default_lane_method_is_the_scalar_force_lane_by_lane() {
+        use crate::F64x8;
+        use crate::lanes::{LANES, LaneInput};
+        let m = Hill::new(HillParams::new(crate::VoigtParams::default(), 30.0)).unwrap();
+        let s = [F64x8(std::array::from_fn(|l| 3.0 + 0.01 * l as f64))];
+        let u = LaneInput {
+            length: F64x8(std::array::from_fn(|l| 3.1 + 0.02 * l as f64)),
+            velocity: F64x8(std::array::from_fn(|l| 0.1 * l as f64 - 0.2)),
+            activation: F64x8::splat(0.4),
+            state: &s,
+        };
+        let f = m.force_lanes(&u);
+        let mut rate = [F64x8::splat(0.0)];
+        (&m as &dyn Muscle).state_rate_lanes(&u, &mut rate);
+        let mut buf = [0.0; crate::lanes::MAX_LANE_STATE];
+        for l in 0..LANES {
+            let one = u.lane(l, &mut buf);
+            assert_eq!(f.lane(l).to_bits(), m.force(&one).to_bits());
+            let mut r = [0.0];
+            (&m as &dyn Muscle).state_rate(&one, &mut r);
+            assert_eq!(rate[0].lane(l).to_bits(), r[0].to_bits());
+        }
+    }
+
+    #[test]
     fn the_tendon_curve_is_c1_and_its_energy_integrates_it() {
         let (k, toe) = (20.0, 0.1);
         let d_toe = 2.0 * toe / k;

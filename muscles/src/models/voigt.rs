@@ -2,9 +2,11 @@
 //! elastic element, no series elasticity.
 
 use crate::curves::{
-    default_kl, force_length, force_velocity, parallel_elastic, parallel_elastic_energy,
+    COTH_1, default_kl, force_length, force_velocity, parallel_elastic, parallel_elastic_energy,
 };
-use crate::{ForcePartials, Muscle, MuscleError, MuscleInput, MuscleSpec, MuscleState};
+use crate::{
+    F64x8, ForcePartials, LaneInput, Muscle, MuscleError, MuscleInput, MuscleSpec, MuscleState,
+};
 use std::f64::consts::PI;
 
 /// Parameters of one Voigt muscle, all in the muscle's **own** coordinate.
@@ -178,6 +180,25 @@ impl Muscle for Voigt {
     fn spec(&self) -> Option<MuscleSpec> {
         Some(MuscleSpec::Voigt(self.p))
     }
+
+    /// `Fmax (a fl fv + fpe)` in vector arithmetic, with
+    /// `fv = coth 1 · (1 − 2 / (e^{2E} + 1))`, `E = e^{kv v}`: `tanh` by
+    /// one `exp` and a division, exact to a few ulp of `fv`'s scale (its
+    /// cancellation as `fv → 0` costs absolute, not relative, accuracy).
+    fn force_lanes(&self, u: &LaneInput) -> F64x8 {
+        crate::lanes::dispatch(
+            #[inline(always)]
+            || {
+                let p = &self.p;
+                let d = u.length - p.x0;
+                let fl = (d * d * (-1.0 / p.kl)).exp();
+                let e = (u.velocity * p.kv).exp();
+                let fv = COTH_1 * (1.0 - 2.0 / ((e * 2.0).exp() + 1.0));
+                let fpe = -p.kpe * (u.length - p.xmin) / (u.length - p.xmax);
+                p.fmax * (u.activation * fl).mul_add(fv, fpe)
+            },
+        )
+    }
 }
 
 #[cfg(test)]
@@ -192,6 +213,40 @@ mod tests {
             activation,
             state: &[],
         }
+    }
+
+    #[test]
+    fn lanes_give_the_scalar_force_to_a_few_ulp() {
+        use crate::lanes::LANES;
+        let m = Voigt::new(VoigtParams {
+            x0: 0.95 * PI,
+            xmin: 0.3 * PI,
+            xmax: 1.6 * PI,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..2000 {
+            let t = k as f64 / 2000.0;
+            let x = F64x8(std::array::from_fn(|l| {
+                0.3 * PI + 1.3 * PI * (t + l as f64 * 0.1).fract().clamp(1e-3, 0.999)
+            }));
+            let v = F64x8(std::array::from_fn(|l| 40.0 * (t - 0.5) + l as f64));
+            let a = F64x8(std::array::from_fn(|l| (t + 0.3 * l as f64).fract()));
+            let f = m.force_lanes(&LaneInput {
+                length: x,
+                velocity: v,
+                activation: a,
+                state: &[],
+            });
+            for l in 0..LANES {
+                let exact = m.force(&input(x.lane(l), v.lane(l), a.lane(l)));
+                // Relative to the force's scale (fv's cancellation near 0
+                // costs absolute, not relative, accuracy).
+                worst = worst.max((f.lane(l) - exact).abs() / exact.abs().max(1.0));
+            }
+        }
+        assert!(worst < 2e-15, "worst {worst:e}");
     }
 
     #[test]

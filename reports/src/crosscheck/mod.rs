@@ -95,13 +95,14 @@ impl Runs {
         if quick {
             exp2 = exp2.with_postures(20);
         }
-        // The engines at their defaults, and the implicit methods beside
-        // the default, so that the conformance grades cover them on Exp 2's
-        // postures too.
+        // The engines at their defaults, the implicit methods beside the
+        // default, so that the conformance grades cover them on Exp 2's
+        // postures too, and the reference's scalar path beside its lanes.
         let specs: Vec<String> = engine_names()[1..]
             .iter()
             .chain(&EXP2_METHOD_VARIANTS)
             .map(|s| s.to_string())
+            .chain(trilimb_backends::scenario::reference_variants())
             .collect();
         let exp2_cmp = run_comparison(ctx, &exp2, &specs)?;
         let drift = Scenario::builtin("drift")?.with_duration(if quick {

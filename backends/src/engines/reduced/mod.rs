@@ -13,9 +13,9 @@ mod jacobian;
 
 pub use derivatives::Linearization;
 
-use super::{Capabilities, Joints, Registration};
+use super::{Capabilities, Joints, Registration, Setting};
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{ClosedForm, Observe, Ode, integrate};
+use crate::integrate::{ClosedForm, LaneOde, Observe, Ode, integrate, integrate_lanes};
 use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
@@ -23,6 +23,8 @@ use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run,
 use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::time::Instant;
+use trilimb_muscles::lanes::{LANES, dispatch};
+use trilimb_muscles::{F64x8, Real};
 
 /// The reference's entry in the registry.
 pub(crate) const REGISTRATION: Registration = Registration {
@@ -47,7 +49,7 @@ impl Backend for Reduced {
     }
 
     fn capabilities(&self) -> Capabilities {
-        super::adaptive(Self::DEFAULT_METHOD, Joints::Exact)
+        capabilities("on")
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
@@ -56,34 +58,146 @@ impl Backend for Reduced {
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        self.check(model, run)?;
-        let start = Instant::now();
-        let eq = ReducedEquations::new(model);
+        simulate_runs(self, model, std::slice::from_ref(run), true)
+            .pop()
+            .expect("one result per run")
+    }
+
+    fn simulate_batch(
+        &self,
+        model: &LimbModel,
+        runs: &[Run],
+    ) -> Vec<Result<Trajectory, BackendError>> {
+        simulate_runs(self, model, runs, true)
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        match (key, value) {
+            ("lanes", "on") => Ok(Box::new(Reduced)),
+            ("lanes", "off") => Ok(Box::new(ScalarPath)),
+            _ => Err(super::unknown_setting(
+                self.name(),
+                &self.capabilities(),
+                key,
+                value,
+            )),
+        }
+    }
+}
+
+/// `reduced@lanes=off`: the same equations and methods, each run alone
+/// through the scalar driver (libm's elementary functions): the reference
+/// the lanes are checked against (docs/solvers.md, "Lanes").
+#[derive(Debug, Clone, Copy, Default)]
+struct ScalarPath;
+
+impl Backend for ScalarPath {
+    fn name(&self) -> &'static str {
+        crate::REFERENCE
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        capabilities("off")
+    }
+
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        Reduced.check(model, run)
+    }
+
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        simulate_runs(&Reduced, model, std::slice::from_ref(run), false)
+            .pop()
+            .expect("one result per run")
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        Reduced.with_setting(key, value)
+    }
+}
+
+/// The reference's capabilities, with `lanes` at `lanes` (`on` or `off`).
+fn capabilities(lanes: &'static str) -> Capabilities {
+    static ON: [Setting; 1] = [super::lanes_setting("on")];
+    static OFF: [Setting; 1] = [super::lanes_setting("off")];
+    Capabilities {
+        settings: if lanes == "on" { &ON } else { &OFF },
+        ..super::adaptive(Reduced::DEFAULT_METHOD, Joints::Exact)
+    }
+}
+
+/// Every run of `runs`, in order: Dopri5 runs in lanes (if `lanes`), the
+/// others one by one through the scalar driver.
+fn simulate_runs(
+    engine: &Reduced,
+    model: &LimbModel,
+    runs: &[Run],
+    lanes: bool,
+) -> Vec<Result<Trajectory, BackendError>> {
+    let eq = ReducedEquations::new(model);
+    let initial = |run: &Run| {
         let mut y = Vec::with_capacity(eq.dim());
         y.extend_from_slice(&run.initial.theta);
         y.extend_from_slice(&run.initial.omega);
         y.extend(eq.drive.initial_state(run));
-        let mut traj = integrate(
-            &eq,
-            self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
-            y,
-            run,
-        )?;
-        traj.cost.wall_s = start.elapsed().as_secs_f64();
-        Ok(traj)
+        y
+    };
+    let mut out: Vec<Option<Result<Trajectory, BackendError>>> =
+        runs.iter().map(|_| None).collect();
+    let mut batch = Vec::new();
+    let mut batch_index = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        if let Err(e) = engine.check(model, run) {
+            out[i] = Some(Err(e));
+            continue;
+        }
+        let method = engine
+            .method_for(&run.solver)
+            .unwrap_or(Reduced::DEFAULT_METHOD);
+        if lanes && method == Method::Dopri5 {
+            batch.push((initial(run), run));
+            batch_index.push(i);
+        } else {
+            let start = Instant::now();
+            out[i] = Some(integrate(&eq, method, initial(run), run).map(|mut traj| {
+                traj.cost.wall_s = start.elapsed().as_secs_f64();
+                traj
+            }));
+        }
     }
+    for (i, traj) in batch_index.into_iter().zip(integrate_lanes(&eq, &batch)) {
+        out[i] = Some(Ok(traj));
+    }
+    out.into_iter()
+        .map(|r| r.expect("every run has a result"))
+        .collect()
 }
 
-/// Scratch space so that a right-hand side allocates nothing.
+/// Scratch space so that a right-hand side allocates nothing, in the
+/// number type it runs in (`f64`, or lanes).
 #[derive(Debug, Clone)]
-struct Scratch {
-    psi: Vec<f64>,
-    psi_dot: Vec<f64>,
-    sin: Vec<f64>,
-    cos: Vec<f64>,
-    mass: Vec<f64>,
-    rhs: Vec<f64>,
-    tau: Vec<f64>,
+struct Scratch<T> {
+    psi: Vec<T>,
+    psi_dot: Vec<T>,
+    sin: Vec<T>,
+    cos: Vec<T>,
+    mass: Vec<T>,
+    rhs: Vec<T>,
+    tau: Vec<T>,
+}
+
+impl<T: Real> Scratch<T> {
+    fn new(n: usize) -> Self {
+        let zeros = |k| vec![T::splat(0.0); k];
+        Scratch {
+            psi: zeros(n),
+            psi_dot: zeros(n),
+            sin: zeros(n),
+            cos: zeros(n),
+            mass: zeros(n * n),
+            rhs: zeros(n),
+            tau: zeros(n + 1),
+        }
+    }
 }
 
 /// The chain's equations of motion in first-order form, with constant
@@ -103,7 +217,9 @@ pub struct ReducedEquations<'m> {
     lever: Vec<f64>,
     /// Pivot-to-distal-tip length `l_i` (m).
     reach: Vec<f64>,
-    scratch: RefCell<Scratch>,
+    scratch: RefCell<Scratch<f64>>,
+    lane_scratch: RefCell<Scratch<F64x8>>,
+    observe_scratch: RefCell<ObserveScratch>,
     jac_scratch: RefCell<jacobian::Scratch>,
 }
 
@@ -160,14 +276,14 @@ impl<'m> ReducedEquations<'m> {
             nu,
             lever,
             reach: l,
-            scratch: RefCell::new(Scratch {
+            scratch: RefCell::new(Scratch::new(n)),
+            lane_scratch: RefCell::new(Scratch::new(n)),
+            observe_scratch: RefCell::new(ObserveScratch {
                 psi: vec![0.0; n],
                 psi_dot: vec![0.0; n],
                 sin: vec![0.0; n],
                 cos: vec![0.0; n],
-                mass: vec![0.0; n * n],
-                rhs: vec![0.0; n],
-                tau: vec![0.0; n + 1],
+                centres: vec![[0.0; 2]; n],
             }),
             jac_scratch: RefCell::new(jacobian::Scratch::new(n)),
         }
@@ -186,19 +302,36 @@ impl<'m> ReducedEquations<'m> {
         Ode::rhs(self, act, y, dy)
     }
 
-    /// Centre of link `k` and its distal tip, from orientations.
-    fn positions(&self, psi: &[f64], centres: &mut [[f64; 2]], tips: &mut [[f64; 2]]) {
+    /// [`derivative`](Self::derivative) of eight states at once, one per
+    /// lane ([`trilimb_muscles::lanes`]), without the range check.
+    pub fn derivative_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+        LaneOde::rhs_lanes(self, act, y, dy);
+    }
+
+    /// Centre of link `k` and its distal tip, from the sines and cosines
+    /// of the orientations.
+    fn positions(&self, sin: &[f64], cos: &[f64], centres: &mut [[f64; 2]], tips: &mut [[f64; 2]]) {
         let links = self.model.links();
         let b = self.model.base_offset();
         let mut q = [0.0, 0.0];
         for k in 0..self.n {
-            let e = [psi[k].cos(), psi[k].sin()];
+            let e = [cos[k], sin[k]];
             let h = if k == 0 { -b } else { 0.5 * links[k].length };
             centres[k] = [q[0] + h * e[0], q[1] + h * e[1]];
             q = [q[0] + self.reach[k] * e[0], q[1] + self.reach[k] * e[1]];
             tips[k] = q;
         }
     }
+}
+
+/// Scratch space so that a sample allocates nothing.
+#[derive(Debug, Clone)]
+struct ObserveScratch {
+    psi: Vec<f64>,
+    psi_dot: Vec<f64>,
+    sin: Vec<f64>,
+    cos: Vec<f64>,
+    centres: Vec<[f64; 2]>,
 }
 
 impl Ode for ReducedEquations<'_> {
@@ -235,20 +368,41 @@ impl Ode for ReducedEquations<'_> {
     }
 
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+        self.rhs_of(act, y, dy, &mut self.scratch.borrow_mut());
+        self.drive.outside(&y[..self.n]).map_or(Ok(()), Err)
+    }
+}
+
+impl LaneOde for ReducedEquations<'_> {
+    fn rhs_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+        let mut s = self.lane_scratch.borrow_mut();
+        dispatch(
+            #[inline(always)]
+            || self.rhs_of(act, y, dy, &mut s),
+        );
+    }
+
+    fn outside_lanes(&self, y: &[F64x8]) -> [Option<usize>; LANES] {
+        self.drive.outside_lanes(&y[..self.n])
+    }
+}
+
+impl ReducedEquations<'_> {
+    /// The right-hand side in any number type: the one implementation of
+    /// the equations, for one run (`f64`) and for eight in lanes.
+    #[inline(always)]
+    fn rhs_of<T: Real>(&self, act: &[[T; 2]], y: &[T], dy: &mut [T], s: &mut Scratch<T>) {
         let n = self.n;
         let (theta, rest) = y.split_at(n);
         let (omega, states) = rest.split_at(n);
-        let mut guard = self.scratch.borrow_mut();
-        let s = &mut *guard;
         let (dtheta, drest) = dy.split_at_mut(n);
         let (domega, dstates) = drest.split_at_mut(n);
-        let range = self
-            .drive
-            .torques(theta, omega, act, states, &mut s.tau[..n], dstates);
-        s.tau[n] = 0.0;
+        self.drive
+            .torques_of(theta, omega, act, states, &mut s.tau[..n], dstates);
+        s.tau[n] = T::splat(0.0);
 
-        let mut psi = BASE_ORIENTATION;
-        let mut psi_dot = 0.0;
+        let mut psi = T::splat(BASE_ORIENTATION);
+        let mut psi_dot = T::splat(0.0);
         for i in 0..n {
             psi += theta[i] - PI;
             psi_dot += omega[i];
@@ -262,29 +416,28 @@ impl Ode for ReducedEquations<'_> {
         let (kf, ktau) = (self.model.kf(), self.model.ktau());
         for i in 0..n {
             // g · e'(ψ_i), e'(ψ) = (−sin ψ, cos ψ)
-            let g_dot = -gx * s.sin[i] + gy * s.cos[i];
-            let mut q = s.tau[i] - s.tau[i + 1] + self.lever[i] * g_dot - ktau * s.psi_dot[i];
+            let g_dot = s.sin[i] * -gx + s.cos[i] * gy;
+            let mut q = s.tau[i] - s.tau[i + 1] + g_dot * self.lever[i] - s.psi_dot[i] * ktau;
             for j in 0..n {
                 // cos(ψ_i − ψ_j), sin(ψ_i − ψ_j)
                 let c = s.cos[i] * s.cos[j] + s.sin[i] * s.sin[j];
                 let sn = s.sin[i] * s.cos[j] - s.cos[i] * s.sin[j];
                 let mu = self.mu[i * n + j];
-                s.mass[i * n + j] = mu * c + if i == j { self.inertia[i] } else { 0.0 };
-                q -= mu * sn * s.psi_dot[j] * s.psi_dot[j];
+                s.mass[i * n + j] = c * mu + if i == j { self.inertia[i] } else { 0.0 };
+                q -= sn * mu * s.psi_dot[j] * s.psi_dot[j];
                 if kf != 0.0 {
-                    q -= kf * self.nu[i * n + j] * c * s.psi_dot[j];
+                    q -= c * (kf * self.nu[i * n + j]) * s.psi_dot[j];
                 }
             }
             s.rhs[i] = q;
         }
         linalg::cholesky_solve(&mut s.mass, &mut s.rhs, n);
         dtheta.copy_from_slice(omega);
-        let mut prev = 0.0;
+        let mut prev = T::splat(0.0);
         for (d, &psi_ddot) in domega.iter_mut().zip(&s.rhs) {
             *d = psi_ddot - prev;
             prev = psi_ddot;
         }
-        range
     }
 }
 
@@ -299,22 +452,23 @@ impl Observe for ReducedEquations<'_> {
         let (omega, states) = rest.split_at(n);
         obs.theta.copy_from_slice(theta);
         obs.omega.copy_from_slice(omega);
-        let mut psi = vec![0.0; n];
-        self.model.orientations(theta, &mut psi);
-        let mut psi_dot = vec![0.0; n];
+        let mut guard = self.observe_scratch.borrow_mut();
+        let o = &mut *guard;
+        self.model.orientations(theta, &mut o.psi);
         let mut acc = 0.0;
-        for i in 0..n {
-            acc += omega[i];
-            psi_dot[i] = acc;
+        for (i, w) in omega.iter().enumerate() {
+            acc += w;
+            o.psi_dot[i] = acc;
+            (o.sin[i], o.cos[i]) = o.psi[i].sin_cos();
         }
-        let mut centres = vec![[0.0; 2]; n];
-        self.positions(&psi, &mut centres, &mut obs.tips);
+        self.positions(&o.sin, &o.cos, &mut o.centres, &mut obs.tips);
         let mut kinetic = 0.0;
         for i in 0..n {
             for j in 0..n {
-                let m = self.mu[i * n + j] * (psi[i] - psi[j]).cos()
-                    + if i == j { self.inertia[i] } else { 0.0 };
-                kinetic += 0.5 * psi_dot[i] * m * psi_dot[j];
+                // cos(ψ_i − ψ_j)
+                let c = o.cos[i] * o.cos[j] + o.sin[i] * o.sin[j];
+                let m = self.mu[i * n + j] * c + if i == j { self.inertia[i] } else { 0.0 };
+                kinetic += 0.5 * o.psi_dot[i] * m * o.psi_dot[j];
             }
         }
         let [gx, gy] = self.model.gravity();
@@ -322,7 +476,7 @@ impl Observe for ReducedEquations<'_> {
             .model
             .links()
             .iter()
-            .zip(&centres)
+            .zip(&o.centres)
             .map(|(l, c)| -l.mass * (gx * c[0] + gy * c[1]))
             .sum();
         obs.energy = kinetic + gravity + self.drive.passive_energy(theta, states);
@@ -342,6 +496,6 @@ impl Observe for ReducedEquations<'_> {
     }
 
     fn outside_range(&self, theta: &[f64]) -> Option<usize> {
-        self.model.first_joint_out_of_range(theta)
+        self.drive.outside(theta)
     }
 }
