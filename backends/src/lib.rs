@@ -288,6 +288,12 @@ pub trait Backend: Send + Sync {
     ) -> Vec<Result<Trajectory, BackendError>> {
         runs.iter().map(|r| self.simulate(model, r)).collect()
     }
+    /// How many runs [`simulate_all`] hands [`simulate_batch`](Backend::simulate_batch)
+    /// at once: 1 (the default: every run is its own parallel task), more
+    /// where a batch runs faster together (SIMD lanes).
+    fn batch_size(&self) -> usize {
+        1
+    }
     /// Checks `run` against `model` without simulating: what `simulate`
     /// would refuse, it refuses here, so that a batch can check every job
     /// before it runs any. Default [`Run::validate`] and
@@ -327,15 +333,16 @@ pub trait Backend: Send + Sync {
     }
 }
 
-/// Runs per batch of [`simulate_all`]: enough to keep four lanes full to
-/// the end of a batch, few enough that two threads share the work.
+/// Runs per batch of an engine with SIMD lanes ([`Backend::batch_size`]):
+/// enough to keep eight lanes full to the end of a batch, few enough that
+/// two threads share the work.
 pub const BATCH: usize = 64;
 
 /// Simulates every job `(backend, model, run)`, in parallel (rayon),
 /// consecutive jobs of one backend and model together in batches of up to
-/// [`BATCH`] ([`Backend::simulate_batch`]); results in job order, and
-/// `tick(k)` after each batch of `k` runs. The results do not depend on
-/// the thread count or on how the jobs fall into batches.
+/// its [`Backend::batch_size`] ([`Backend::simulate_batch`]); results in
+/// job order, and `tick(k)` after each batch of `k` runs. The results do
+/// not depend on the thread count or on how the jobs fall into batches.
 pub fn simulate_all(
     jobs: &[(&dyn Backend, &LimbModel, &Run)],
     tick: &(dyn Fn(u64) + Sync),
@@ -353,7 +360,7 @@ pub fn simulate_all(
         let same = i < jobs.len()
             && same_engine(jobs[i].0, jobs[start].0)
             && std::ptr::eq(jobs[i].1, jobs[start].1)
-            && i - start < BATCH;
+            && i - start < jobs[start].0.batch_size();
         if !same {
             batches.push(start..i);
             start = i;

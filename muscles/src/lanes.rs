@@ -42,7 +42,7 @@ pub const LANES: usize = 8;
 pub struct F64x8(pub [f64; LANES]);
 
 /// A lane mask: which lanes a condition holds in.
-pub type Mask4 = [bool; LANES];
+pub type Mask = [bool; LANES];
 
 impl F64x8 {
     /// Every lane `x`.
@@ -86,7 +86,7 @@ impl F64x8 {
 
     /// `a` where `mask` holds, `b` elsewhere.
     #[inline(always)]
-    pub fn select(mask: Mask4, a: Self, b: Self) -> Self {
+    pub fn select(mask: Mask, a: Self, b: Self) -> Self {
         let mut out = b;
         for ((o, &m), &x) in out.0.iter_mut().zip(&mask).zip(&a.0) {
             if m {
@@ -133,7 +133,7 @@ impl F64x8 {
 
     /// Whether every lane is finite.
     #[inline(always)]
-    pub fn is_finite(self) -> Mask4 {
+    pub fn is_finite(self) -> Mask {
         self.0.map(f64::is_finite)
     }
 }

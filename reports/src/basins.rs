@@ -316,10 +316,18 @@ pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), Repor
     let reference = Basins::new(model, &Reduced, &act, &full)?;
     let starts: Vec<Vec<f64>> = (0..checked).map(|i| basins.sample_posture(77, i)).collect();
     let t = std::time::Instant::now();
-    let pairs = starts
-        .par_iter()
-        .map(|s| Ok((basins.classify(s)?, reference.classify(s)?)))
-        .collect::<Result<Vec<_>, trilimb_analysis::AnalysisError>>()?;
+    // In batches, so that both run in SIMD lanes.
+    let pairs: Vec<_> = starts
+        .par_chunks(trilimb_backends::BATCH)
+        .map(|c| {
+            let ours = basins.classify_batch(c)?;
+            let full = reference.classify_batch(c)?;
+            Ok(ours.into_iter().zip(full).collect::<Vec<_>>())
+        })
+        .collect::<Result<Vec<_>, trilimb_analysis::AnalysisError>>()?
+        .into_iter()
+        .flatten()
+        .collect();
     ctx.time("basins.check", t.elapsed().as_secs_f64());
     let per_run = |total: u64| total as f64 / checked as f64;
 

@@ -24,13 +24,16 @@ use super::dopri5::{
     A76, BETA, C2, C3, C4, C5, D1, D3, D4, D5, D6, D7, E1, E3, E4, E5, E6, E7, FAC_MAX, FAC_MIN,
     SAFETY,
 };
-use super::{LIMIT_TIME_TOL, Observe, Ode, StepClock, StepFailure, sample_count, sample_time};
+use super::{
+    LIMIT_TIME_TOL, Observe, Ode, StepClock, StepFailure, first_guess, refined_step, sample_count,
+    sample_time,
+};
 use crate::record::{Observation, Recorder};
 use crate::schedule::{Segment, Segments};
 use crate::{Cost, Method, Run, RunStatus, Trajectory};
 use std::time::Instant;
 use trilimb_muscles::F64x8;
-use trilimb_muscles::lanes::{LANES, Mask4, dispatch};
+use trilimb_muscles::lanes::{LANES, Mask, dispatch};
 
 /// `1e-4^β`: the controller's `fac_old^β` before the first accepted step.
 fn start_fac_beta() -> f64 {
@@ -234,9 +237,7 @@ impl<'r> Lane<'r> {
         slot: usize,
         sc: &mut LaneScratch,
     ) -> Trajectory {
-        for (v, y) in sc.y.iter_mut().zip(&bank.y) {
-            *v = y.lane(slot);
-        }
+        lane_values(&bank.y, slot, &mut sc.y);
         if !self.status.is_finished() && self.rec.last_time().is_some_and(|t| t < self.t_reached) {
             dynamics.observe(&sc.y, &mut sc.obs);
             self.rec.record(self.t_reached, &sc.obs, true);
@@ -270,7 +271,7 @@ impl<'r> Lane<'r> {
 fn eval<D: LaneOde + Observe>(
     dynamics: &D,
     lanes: &mut [Option<Lane<'_>>; LANES],
-    mask: Mask4,
+    mask: Mask,
     t: [f64; LANES],
     act: &mut [[F64x8; 2]],
     sc: &mut LaneScratch,
@@ -316,7 +317,7 @@ fn start_pieces<D: LaneOde + Observe>(
     lanes: &mut [Option<Lane<'_>>; LANES],
     sc: &mut LaneScratch,
 ) {
-    let mask: Mask4 = std::array::from_fn(|s| lanes[s].as_ref().is_some_and(|l| l.starting));
+    let mask: Mask = std::array::from_fn(|s| lanes[s].as_ref().is_some_and(|l| l.starting));
     if !mask.contains(&true) {
         return;
     }
@@ -334,35 +335,20 @@ fn start_pieces<D: LaneOde + Observe>(
     for (k0, f0) in k[0].iter_mut().zip(stage.iter()) {
         *k0 = F64x8::select(mask, *f0, *k0);
     }
-    // y1 = y0 + h f0 with each lane's first guess h.
+    // y1 = y0 + h f0 with each lane's first guess h ([`super::initial_step`]'s
+    // two halves, on the lane's values).
     let mut h = [0.0; LANES];
     let mut t_probe = [0.0; LANES];
     for slot in 0..LANES {
         let Some(lane) = lanes[slot].as_ref().filter(|_| mask[slot]) else {
             continue;
         };
-        let s = &lane.run.solver;
-        let hmax = lane.t1 - t0[slot];
-        let norm = |v: &dyn Fn(usize) -> f64| {
-            let mut sum = 0.0;
-            for (i, yi) in y.iter().enumerate() {
-                let sk = s.atol + s.rtol * yi.lane(slot).abs();
-                sum += (v(i) / sk) * (v(i) / sk);
-            }
-            (sum / y.len() as f64).sqrt()
-        };
-        let d0 = norm(&|i| y[i].lane(slot));
-        let d1 = norm(&|i| k[0][i].lane(slot));
-        let mut hs = if d0 <= 1e-10 || d1 <= 1e-10 || !d1.is_finite() {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        hs = hs.min(hmax);
-        h[slot] = hs;
-        t_probe[slot] = t0[slot] + hs;
+        lane_values(y, slot, &mut sc.y);
+        lane_values(&k[0], slot, &mut sc.at_limit);
+        h[slot] = first_guess(&sc.y, &sc.at_limit, lane.t1 - t0[slot], &lane.run.solver);
+        t_probe[slot] = t0[slot] + h[slot];
         for i in 0..y.len() {
-            y_new[i].set_lane(slot, y[i].lane(slot) + hs * k[0][i].lane(slot));
+            y_new[i].set_lane(slot, sc.y[i] + h[slot] * sc.at_limit[i]);
         }
     }
     eval(dynamics, lanes, mask, t_probe, act, sc, y_new, stage);
@@ -370,35 +356,22 @@ fn start_pieces<D: LaneOde + Observe>(
         let Some(lane) = lanes[slot].as_mut().filter(|_| mask[slot]) else {
             continue;
         };
+        lane_values(y, slot, &mut sc.y);
+        lane_values(&k[0], slot, &mut sc.at_limit);
+        lane_values(stage, slot, &mut sc.sample);
         let s = lane.run.solver;
         let hmax = lane.t1 - t0[slot];
-        let mut sum = 0.0;
-        for i in 0..y.len() {
-            let sk = s.atol + s.rtol * y[i].lane(slot).abs();
-            let d = stage[i].lane(slot) - k[0][i].lane(slot);
-            sum += (d / sk) * (d / sk);
-        }
-        let hs = h[slot];
-        let d2 = (sum / y.len() as f64).sqrt() / hs;
-        let d1 = {
-            let mut sum = 0.0;
-            for i in 0..y.len() {
-                let sk = s.atol + s.rtol * y[i].lane(slot).abs();
-                let v = k[0][i].lane(slot);
-                sum += (v / sk) * (v / sk);
-            }
-            (sum / y.len() as f64).sqrt()
-        };
-        let der12 = d2.abs().max(d1.sqrt());
-        let h1 = if der12.is_nan() || der12 <= 1e-15 {
-            (1e-6f64).max(hs * 1e-3)
-        } else {
-            (0.01 / der12).powf(1.0 / 5.0)
-        };
-        let h0 = (100.0 * hs).min(h1).min(hmax);
+        let h0 = refined_step(h[slot], &sc.y, &sc.at_limit, &sc.sample, 5, hmax, &s);
         lane.clock = StepClock::new(t0[slot], lane.t1, h0, &s);
         lane.fac_old_beta = start_fac_beta();
         lane.starting = false;
+    }
+}
+
+/// Lane `slot` of `v` into `out`.
+fn lane_values(v: &[F64x8], slot: usize, out: &mut [f64]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = x.lane(slot);
     }
 }
 
@@ -421,7 +394,7 @@ fn attempt<D: LaneOde + Observe>(
     bank: &mut Bank,
     lanes: &mut [Option<Lane<'_>>; LANES],
     sc: &mut LaneScratch,
-) -> Mask4 {
+) -> Mask {
     let mut ended = [false; LANES];
     let mut mask = [false; LANES];
     let mut last = [false; LANES];
@@ -585,9 +558,7 @@ fn attempt<D: LaneOde + Observe>(
         let t_start = lane.t_reached;
         let mut t = lane.clock.t;
         lane.limit = None;
-        for (v, yi) in sc.y.iter_mut().zip(y.iter()) {
-            *v = yi.lane(slot);
-        }
+        lane_values(y, slot, &mut sc.y);
         dynamics.joint_state(&sc.y, &mut sc.x);
         let mut limit = None;
         if dynamics.outside_range(&sc.x[..n]).is_some() {

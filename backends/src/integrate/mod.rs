@@ -549,29 +549,51 @@ pub(crate) fn initial_step<D: Ode>(
 ) -> f64 {
     let (y1, f1) = scratch;
     let hmax = t1 - t0;
-    let norm = |v: &[f64]| {
-        let mut sum = 0.0;
-        for (x, y) in v.iter().zip(y0) {
-            let sk = s.atol + s.rtol * y.abs();
-            sum += (x / sk) * (x / sk);
-        }
-        (sum / v.len() as f64).sqrt()
-    };
-    let (d0, d1) = (norm(y0), norm(f0));
-    let mut h = if d0 <= 1e-10 || d1 <= 1e-10 || !d1.is_finite() {
-        1e-6
-    } else {
-        0.01 * d0 / d1
-    };
-    h = h.min(hmax);
+    let h = first_guess(y0, f0, hmax, s);
     for ((y1, y), f) in y1.iter_mut().zip(y0).zip(f0) {
         *y1 = y + h * f;
     }
     rhs.eval(t0 + h, y1, f1);
-    for (d, f) in f1.iter_mut().zip(f0) {
-        *d -= f;
+    refined_step(h, y0, f0, f1, order, hmax, s)
+}
+
+/// `‖v‖` in the weights of Hairer's initial step: `sqrt(mean((v_i / (atol
+/// + rtol |y0_i|))²))`.
+fn start_norm(v: impl Iterator<Item = f64>, y0: &[f64], s: &SolverSettings) -> f64 {
+    let mut sum = 0.0;
+    for (x, y) in v.zip(y0) {
+        let sk = s.atol + s.rtol * y.abs();
+        sum += (x / sk) * (x / sk);
     }
-    let d2 = norm(f1) / h;
+    (sum / y0.len() as f64).sqrt()
+}
+
+/// The first half of [`initial_step`]: the guess `h` (at most `hmax`) at
+/// which `f1 = f(t0 + h, y0 + h f0)` is evaluated.
+pub(crate) fn first_guess(y0: &[f64], f0: &[f64], hmax: f64, s: &SolverSettings) -> f64 {
+    let d0 = start_norm(y0.iter().copied(), y0, s);
+    let d1 = start_norm(f0.iter().copied(), y0, s);
+    let h = if d0 <= 1e-10 || d1 <= 1e-10 || !d1.is_finite() {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    h.min(hmax)
+}
+
+/// The second half of [`initial_step`]: the step from the guess `h` and
+/// `f1` there.
+pub(crate) fn refined_step(
+    h: f64,
+    y0: &[f64],
+    f0: &[f64],
+    f1: &[f64],
+    order: i32,
+    hmax: f64,
+    s: &SolverSettings,
+) -> f64 {
+    let d1 = start_norm(f0.iter().copied(), y0, s);
+    let d2 = start_norm(f1.iter().zip(f0).map(|(a, b)| a - b), y0, s) / h;
     let der12 = d2.abs().max(d1.sqrt());
     let h1 = if der12.is_nan() || der12 <= 1e-15 {
         (1e-6f64).max(h * 1e-3)

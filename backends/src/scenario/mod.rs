@@ -469,6 +469,17 @@ pub fn builtin_names() -> Vec<&'static str> {
     BUILTIN.iter().map(|(n, _)| *n).collect()
 }
 
+/// The reference's variants other than itself (`reduced@lanes=off`, its
+/// scalar path): every default comparison sets them beside the others.
+pub fn reference_variants() -> Vec<String> {
+    crate::backend_by_name(crate::REFERENCE)
+        .map(|b| b.capabilities().comparison_variants(b.name()))
+        .unwrap_or_default()
+        .into_iter()
+        .skip(1)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -605,15 +616,4 @@ mod tests {
         assert!((lo - 0.4 * PI).abs() < 1e-12 && (hi - 1.7 * PI).abs() < 1e-12);
         assert!((p.moment_arm() - 0.5 * 0.2_f64.sin()).abs() < 1e-15);
     }
-}
-
-/// The reference's variants other than itself (`reduced@lanes=off`, its
-/// scalar path): every default comparison sets them beside the others.
-pub fn reference_variants() -> Vec<String> {
-    crate::backend_by_name(crate::REFERENCE)
-        .map(|b| b.capabilities().comparison_variants(b.name()))
-        .unwrap_or_default()
-        .into_iter()
-        .skip(1)
-        .collect()
 }

@@ -20,6 +20,7 @@ use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
 use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run, Trajectory};
+use rayon::prelude::*;
 use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -69,6 +70,10 @@ impl Backend for Reduced {
         runs: &[Run],
     ) -> Vec<Result<Trajectory, BackendError>> {
         simulate_runs(self, model, runs, true)
+    }
+
+    fn batch_size(&self) -> usize {
+        crate::BATCH
     }
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
@@ -134,37 +139,54 @@ fn simulate_runs(
     lanes: bool,
 ) -> Vec<Result<Trajectory, BackendError>> {
     let eq = ReducedEquations::new(model);
-    let initial = |run: &Run| {
+    let initial = |eq: &ReducedEquations, run: &Run| {
         let mut y = Vec::with_capacity(eq.dim());
         y.extend_from_slice(&run.initial.theta);
         y.extend_from_slice(&run.initial.omega);
         y.extend(eq.drive.initial_state(run));
         y
     };
-    let mut out: Vec<Option<Result<Trajectory, BackendError>>> =
-        runs.iter().map(|_| None).collect();
-    let mut batch = Vec::new();
-    let mut batch_index = Vec::new();
-    for (i, run) in runs.iter().enumerate() {
-        if let Err(e) = engine.check(model, run) {
-            out[i] = Some(Err(e));
-            continue;
-        }
-        let method = engine
+    let method = |run: &Run| {
+        engine
             .method_for(&run.solver)
-            .unwrap_or(Reduced::DEFAULT_METHOD);
-        if lanes && method == Method::Dopri5 {
-            batch.push((initial(run), run));
-            batch_index.push(i);
-        } else {
-            let start = Instant::now();
-            out[i] = Some(integrate(&eq, method, initial(run), run).map(|mut traj| {
-                traj.cost.wall_s = start.elapsed().as_secs_f64();
-                traj
-            }));
-        }
+            .unwrap_or(Reduced::DEFAULT_METHOD)
+    };
+    let in_lanes = |run: &Run| lanes && method(run) == Method::Dopri5;
+    let mut out: Vec<Option<Result<Trajectory, BackendError>>> = runs
+        .iter()
+        .map(|run| engine.check(model, run).err().map(Err))
+        .collect();
+    // The runs not in lanes one by one, in parallel (each with its own
+    // equations: their scratch space is not shared between threads).
+    let scalar: Vec<usize> = (0..runs.len())
+        .filter(|&i| out[i].is_none() && !in_lanes(&runs[i]))
+        .collect();
+    let one = |&i: &usize| {
+        let run = &runs[i];
+        let start = Instant::now();
+        let eq = ReducedEquations::new(model);
+        integrate(&eq, method(run), initial(&eq, run), run).map(|mut traj| {
+            traj.cost.wall_s = start.elapsed().as_secs_f64();
+            traj
+        })
+    };
+    // A run alone stays on the caller's thread.
+    let done: Vec<_> = if scalar.len() > 1 {
+        scalar.par_iter().map(one).collect()
+    } else {
+        scalar.iter().map(one).collect()
+    };
+    for (i, r) in scalar.into_iter().zip(done) {
+        out[i] = Some(r);
     }
-    for (i, traj) in batch_index.into_iter().zip(integrate_lanes(&eq, &batch)) {
+    let batch: Vec<(usize, (Vec<f64>, &Run))> = runs
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| out[*i].is_none())
+        .map(|(i, run)| (i, (initial(&eq, run), run)))
+        .collect();
+    let (index, jobs): (Vec<usize>, Vec<_>) = batch.into_iter().unzip();
+    for (i, traj) in index.into_iter().zip(integrate_lanes(&eq, &jobs)) {
         out[i] = Some(Ok(traj));
     }
     out.into_iter()
