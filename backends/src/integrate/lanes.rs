@@ -25,7 +25,7 @@ use super::dopri5::{
     SAFETY,
 };
 use super::{
-    LIMIT_TIME_TOL, Observe, Ode, StepClock, StepFailure, first_guess, refined_step, sample_count,
+    Observe, Ode, StepClock, StepFailure, first_guess, locate_limit, refined_step, sample_count,
     sample_time,
 };
 use crate::record::{Observation, Recorder};
@@ -562,28 +562,17 @@ fn attempt<D: LaneOde + Observe>(
         dynamics.joint_state(&sc.y, &mut sc.x);
         let mut limit = None;
         if dynamics.outside_range(&sc.x[..n]).is_some() {
-            // Bisection of the continuous output ([`super::locate_limit`]).
-            let mut joint = dynamics.outside_range(&sc.x[..n]).unwrap_or(0);
-            let (mut a, mut b) = (t_start, t);
-            let tol = LIMIT_TIME_TOL * b.abs().max(1.0);
-            while b - a > tol {
-                let m = 0.5 * (a + b);
-                if m <= a || m >= b {
-                    break;
-                }
-                lane.interpolate(cont, slot, m, &mut sc.at_limit);
-                dynamics.joint_state(&sc.at_limit, &mut sc.x);
-                match dynamics.outside_range(&sc.x[..n]) {
-                    None => a = m,
-                    Some(j) => {
-                        b = m;
-                        joint = j;
-                    }
-                }
-            }
-            lane.interpolate(cont, slot, a, &mut sc.at_limit);
+            let (t_limit, joint) = locate_limit(
+                dynamics,
+                n,
+                &sc.y,
+                |t, out| lane.interpolate(cont, slot, t, out),
+                (t_start, t),
+                &mut sc.at_limit,
+                &mut sc.x,
+            );
             limit = Some(joint);
-            t = a;
+            t = t_limit;
         }
         lane.t_reached = t;
         // Samples inside this step; the one at its end is the accepted

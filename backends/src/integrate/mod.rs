@@ -77,18 +77,20 @@ pub(crate) trait Observe {
 pub const LIMIT_TIME_TOL: f64 = 1e-12;
 
 /// The first time in the accepted step `[t0, t1]` at which a joint leaves
-/// its range, given that it is outside at `t1` and inside at `t0`: the
-/// bisection of the continuous output to [`LIMIT_TIME_TOL`]. Returns the
-/// bracket's inside end, its state in `y`, and the joint.
+/// its range, given that it is outside at `t1` (state `end`) and inside at
+/// `t0`: the bisection of the step's continuous output (`interpolate(t,
+/// out)`) to [`LIMIT_TIME_TOL`]. Returns the bracket's inside end, its
+/// state in `y`, and the joint. Both drivers (scalar and lanes) call it.
 fn locate_limit<D: Observe>(
     dynamics: &D,
     n: usize,
-    stepper: &dyn Stepper,
+    end: &[f64],
+    interpolate: impl Fn(f64, &mut [f64]),
     (mut a, mut b): (f64, f64),
     y: &mut [f64],
     x: &mut [f64],
 ) -> (f64, usize) {
-    dynamics.joint_state(stepper.y(), x);
+    dynamics.joint_state(end, x);
     let mut joint = dynamics.outside_range(&x[..n]).unwrap_or(0);
     let tol = LIMIT_TIME_TOL * b.abs().max(1.0);
     while b - a > tol {
@@ -96,7 +98,7 @@ fn locate_limit<D: Observe>(
         if m <= a || m >= b {
             break;
         }
-        stepper.interpolate(m, y);
+        interpolate(m, y);
         dynamics.joint_state(y, x);
         match dynamics.outside_range(&x[..n]) {
             None => a = m,
@@ -106,7 +108,7 @@ fn locate_limit<D: Observe>(
             }
         }
     }
-    stepper.interpolate(a, y);
+    interpolate(a, y);
     (a, joint)
 }
 
@@ -336,7 +338,8 @@ pub(crate) fn integrate<D: Ode + Observe>(
                                 let (t_limit, j) = locate_limit(
                                     dynamics,
                                     dynamics.n(),
-                                    stepper,
+                                    stepper.y(),
+                                    |t, out| stepper.interpolate(t, out),
                                     (t_start, t),
                                     &mut at_limit,
                                     &mut joint,
