@@ -230,3 +230,44 @@ fn mujoco_s_muscle_actuator_is_placed_as_the_voigt_muscle_is() {
     assert!(d > 0.0, "{d}");
     assert!(ActuatorJoint::new(MuscleGeometry { x0: 0.0, ..m }, m, r).is_err());
 }
+
+/// The at-rest hold (`simulation.rest_tolerance_deg`) on MuJoCo: Exp 2's
+/// first 20 postures per condition end within 1e-6° of full runs, with the
+/// same sample times and fewer steps.
+#[test]
+fn held_exp2_runs_end_within_1e_6_degree_of_full_runs() {
+    let full = Scenario::builtin("exp2").unwrap().with_postures(20);
+    let held = full
+        .with_overrides(&[("simulation.rest_tolerance_deg", 1e-7)])
+        .unwrap();
+    let engine = mujoco(Integrator::Rk4);
+    let (mut worst, mut held_runs, mut steps) = (0.0f64, 0, [0u64; 2]);
+    for c in full.conditions() {
+        for (a, b) in full
+            .runs(&c.name)
+            .unwrap()
+            .iter()
+            .zip(held.runs(&c.name).unwrap())
+        {
+            let a = engine.simulate(full.model(), a).unwrap();
+            let b = engine.simulate(held.model(), &b).unwrap();
+            assert_eq!(a.time, b.time);
+            worst = a
+                .final_state
+                .theta
+                .iter()
+                .zip(&b.final_state.theta)
+                .map(|(x, y)| (x - y).abs().to_degrees())
+                .fold(worst, f64::max);
+            held_runs += usize::from(b.diagnostics.at_rest.is_some());
+            steps[0] += a.cost.steps;
+            steps[1] += b.cost.steps;
+        }
+    }
+    println!(
+        "{held_runs} of 60 held, {worst:.1e}°, {:.2} of the steps",
+        steps[1] as f64 / steps[0] as f64
+    );
+    assert!(worst < 1e-6, "{worst:e}°");
+    assert!(held_runs > 30 && steps[1] < steps[0]);
+}

@@ -276,6 +276,9 @@ pub struct ConditionResult {
     pub wall_s: f64,
     /// Steps (fixed-step) or right-hand sides (adaptive), summed.
     pub rhs_evals: u64,
+    /// Runs a fixed-step backend held at rest before their end
+    /// ([`SolverSettings::rest_tolerance`](trilimb_backends::SolverSettings::rest_tolerance)).
+    pub held_at_rest: usize,
     /// The run from the first initial posture, for plots.
     pub example: Trajectory,
 }
@@ -561,6 +564,10 @@ pub fn compare(
                 }),
                 wall_s: mine.iter().map(|t| t.cost.wall_s).sum(),
                 rhs_evals: mine.iter().map(|t| t.cost.rhs_evals).sum(),
+                held_at_rest: mine
+                    .iter()
+                    .filter(|t| t.diagnostics.at_rest.is_some())
+                    .count(),
                 example: (*mine.first().expect("a scenario has an initial posture")).clone(),
                 finals,
             });

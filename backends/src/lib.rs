@@ -62,7 +62,7 @@ pub use run::{
 pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
 pub use settle::{CaptureRegion, SettleStop};
 pub(crate) use solver::check_method;
-pub use solver::{MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method, SolverSettings};
+pub use solver::{AT_REST_WINDOW, MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method, SolverSettings};
 pub use trajectory::{Cost, Diagnostics, RunStatus, Trajectory};
 pub use trilimb_muscles::{Num, lanes};
 

@@ -38,16 +38,20 @@ pub(crate) struct Recorder {
 }
 
 impl Recorder {
-    pub(crate) fn new(n: usize, has_gaps: bool, store_every: usize) -> Self {
+    /// A recorder for `run` on a limb of `n` joints, its storage reserved
+    /// for the samples the run keeps (so that recording does not move it).
+    pub(crate) fn new(n: usize, has_gaps: bool, run: &crate::Run) -> Self {
+        let store_every = run.store_every;
+        let kept = crate::stored_samples(run.duration, run.sample_interval, store_every) as usize;
         Self {
             traj: Trajectory {
                 n,
-                time: Vec::new(),
-                theta: Vec::new(),
-                omega: Vec::new(),
-                tips: Vec::new(),
-                gaps: Vec::new(),
-                energy: Vec::new(),
+                time: Vec::with_capacity(kept),
+                theta: Vec::with_capacity(kept * n),
+                omega: Vec::with_capacity(kept * n),
+                tips: Vec::with_capacity(kept * n),
+                gaps: Vec::with_capacity(if has_gaps { kept * n } else { 0 }),
+                energy: Vec::with_capacity(kept),
                 final_state: LimbState::at_rest(vec![0.0; n]),
                 status: RunStatus::Finished,
                 diagnostics: Diagnostics {
@@ -104,5 +108,119 @@ impl Recorder {
                 Some(self.gaps_below as f64 / self.gaps_total as f64);
         }
         self.traj
+    }
+}
+
+/// Watches a fixed-step run's samples for rest
+/// ([`SolverSettings::rest_tolerance`](crate::SolverSettings::rest_tolerance)):
+/// the run is at rest once every coordinate it is shown (joint angles and
+/// muscle states) has stayed within a band `tolerance` wide over at least
+/// [`AT_REST_WINDOW`](crate::AT_REST_WINDOW) of samples. It keeps each
+/// coordinate's band since an anchor sample, and moves the anchor to the
+/// current sample when a band grows too wide: O(coordinates) per sample.
+pub(crate) struct RestWatch {
+    tolerance: f64,
+    window: f64,
+    anchor: Option<f64>,
+    low: Vec<f64>,
+    high: Vec<f64>,
+}
+
+impl RestWatch {
+    /// The watch a run asks for, over `dim` coordinates; `None` if it asks
+    /// for none.
+    pub(crate) fn of(run: &crate::Run, dim: usize) -> Option<Self> {
+        run.solver.rest_tolerance.map(|tolerance| Self {
+            tolerance,
+            window: crate::AT_REST_WINDOW.max(run.sample_interval),
+            anchor: None,
+            low: vec![0.0; dim],
+            high: vec![0.0; dim],
+        })
+    }
+
+    /// Forgets every sample (the activations changed).
+    pub(crate) fn reset(&mut self) {
+        self.anchor = None;
+    }
+
+    /// Takes the sample `x` at `t`: is the run at rest there?
+    pub(crate) fn at_rest(&mut self, t: f64, x: &[f64]) -> bool {
+        let within = self.anchor.is_some()
+            && x.iter()
+                .zip(self.low.iter_mut().zip(self.high.iter_mut()))
+                .all(|(&v, (lo, hi))| {
+                    *lo = lo.min(v);
+                    *hi = hi.max(v);
+                    *hi - *lo <= self.tolerance
+                });
+        match self.anchor {
+            Some(t0) if within => t - t0 >= self.window * (1.0 - 1e-9),
+            _ => {
+                self.anchor = Some(t);
+                self.low.copy_from_slice(x);
+                self.high.copy_from_slice(x);
+                false
+            }
+        }
+    }
+}
+
+/// The sample times a run held at rest from `t` still records (its state
+/// again at each): from sample number `next` to the run's end, as the
+/// fixed-step loops place them.
+pub(crate) fn held_samples(run: &crate::Run, next: u64, t: f64) -> impl Iterator<Item = f64> {
+    let end = run.duration;
+    (next..)
+        .map(move |k| (k as f64 * run.sample_interval).min(end))
+        .scan(t, move |t, sample| {
+            (*t < end - 1e-12 * end.max(1.0)).then(|| {
+                *t = sample;
+                sample
+            })
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RestWatch;
+
+    fn watch(tolerance: f64) -> RestWatch {
+        RestWatch {
+            tolerance,
+            window: 1.0,
+            anchor: None,
+            low: vec![0.0; 2],
+            high: vec![0.0; 2],
+        }
+    }
+
+    #[test]
+    fn a_state_within_the_band_for_the_window_is_at_rest() {
+        let mut w = watch(1e-6);
+        let at = |w: &mut RestWatch, k: usize, x: f64| w.at_rest(k as f64 * 0.1, &[1.0, x]);
+        // Moving: never at rest.
+        for k in 0..20 {
+            assert!(!at(&mut w, k, k as f64 * 1e-5));
+        }
+        // Still (within the band) from sample 20: at rest 1 s later, not
+        // before.
+        for k in 20..30 {
+            assert!(!at(&mut w, k, 2e-4 + (k % 2) as f64 * 5e-7), "{k}");
+        }
+        assert!(at(&mut w, 30, 2e-4));
+        // A jump restarts the window.
+        assert!(!at(&mut w, 31, 3e-4));
+        w.reset();
+        assert!(!at(&mut w, 32, 3e-4));
+    }
+
+    #[test]
+    fn a_slow_drift_is_not_at_rest() {
+        // 1.5e-7 per sample: the band exceeds 1e-6 within the window.
+        let mut w = watch(1e-6);
+        for k in 0..200 {
+            assert!(!w.at_rest(k as f64 * 0.1, &[k as f64 * 1.5e-7, 0.0]), "{k}");
+        }
     }
 }

@@ -113,7 +113,22 @@ pub struct SolverSettings {
     /// Solver substeps per step of fixed-step backends (rapier's
     /// `num_solver_iterations`), default 4, at most [`MAX_SUBSTEPS`].
     pub substeps: usize,
+    /// Fixed-step backends: the tolerance (rad) of the at-rest hold, `None`
+    /// (the default) steps every run to its end. A run is at rest at a
+    /// sample when, over the last [`AT_REST_WINDOW`] of samples, no joint
+    /// angle (rad) and no muscle state has moved more than this from its
+    /// value at that sample, and the activations are constant from there to
+    /// the end; the run then holds that state to the end (its samples
+    /// repeat it) instead of stepping on, and
+    /// [`Diagnostics::at_rest`](crate::Diagnostics::at_rest) says from
+    /// when. Adaptive backends ignore it. In `(0, π/180]` (1°).
+    pub rest_tolerance: Option<f64>,
 }
+
+/// The window (s) over which a fixed-step run must have stayed within
+/// [`SolverSettings::rest_tolerance`] to be at rest: at least one sampling
+/// interval.
+pub const AT_REST_WINDOW: f64 = 1.0;
 
 /// The largest state an implicit method integrates: it factorises a dense
 /// `dim × dim` Jacobian (600 states: 2.9 MB, a 100-link Newton–Euler
@@ -143,7 +158,8 @@ impl SolverSettings {
     /// where it came from.
     ///
     /// Ranges: `rtol` in `[1e-14, 1)`, `atol` in `[1e-300, ∞)` and finite,
-    /// `dt > 0` and finite, `max_steps ≥ 1`, `substeps` in `[1, 1000]`.
+    /// `dt > 0` and finite, `max_steps ≥ 1`, `substeps` in `[1, 1000]`,
+    /// `rest_tolerance` in `(0, π/180]` rad (1°).
     pub fn validate(&self) -> Result<(), BackendError> {
         let bad = |field: &str, value: f64, allowed: &'static str| {
             Err(BackendError::InvalidParameter {
@@ -167,6 +183,11 @@ impl SolverSettings {
         if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
             return bad("substeps", self.substeps as f64, "in [1, 1000]");
         }
+        if let Some(tol) = self.rest_tolerance
+            && !(tol > 0.0 && tol <= 1f64.to_radians())
+        {
+            return bad("rest_tolerance", tol, "in (0, 0.01745] rad (1 degree)");
+        }
         Ok(())
     }
 }
@@ -180,6 +201,7 @@ impl Default for SolverSettings {
             max_steps: 10_000_000,
             dt: 1.0 / 240.0,
             substeps: 4,
+            rest_tolerance: None,
         }
     }
 }

@@ -194,6 +194,9 @@ pub struct RunRecord {
     pub max_gap_m: Option<f64>,
     /// Fraction of sampled joint gaps below 1 mm; `null` as above.
     pub gap_fraction_below_1mm: Option<f64>,
+    /// When a fixed-step run was found at rest and held to the end (s,
+    /// `simulation.rest_tolerance_deg`); `null` where it stepped to the end.
+    pub at_rest_s: Option<f64>,
     /// `max |E(t) − E(0)|` (J) over samples, for passive undamped runs (all
     /// activations 0, `kf = kτ = 0`), where energy is conserved; else `null`.
     pub energy_drift: Option<f64>,
@@ -280,6 +283,7 @@ pub fn run_record(plan: &Plan, job: &Job, out: &Outcome) -> RunRecord {
             final_deg: Some(degrees(&t.final_state.theta)),
             max_gap_m: t.diagnostics.max_gap,
             gap_fraction_below_1mm: t.diagnostics.gap_fraction_below_1mm,
+            at_rest_s: t.diagnostics.at_rest,
             energy_drift: (undamped && job.run.activation.is_passive())
                 .then_some(t.diagnostics.max_energy_error),
             status: t.status.as_str().to_string(),
@@ -298,6 +302,7 @@ pub fn run_record(plan: &Plan, job: &Job, out: &Outcome) -> RunRecord {
             final_deg: None,
             max_gap_m: None,
             gap_fraction_below_1mm: None,
+            at_rest_s: None,
             energy_drift: None,
             status: "error".into(),
             detail: e.to_string(),

@@ -120,6 +120,12 @@ impl F64x8 {
         self.map(exp)
     }
 
+    /// `ln x` (see [`ln`]).
+    #[inline(always)]
+    pub fn ln(self) -> Self {
+        self.map(ln)
+    }
+
     /// `(sin x, cos x)`.
     #[inline(always)]
     pub fn sin_cos(self) -> (Self, Self) {
@@ -271,6 +277,52 @@ pub fn exp(x: f64) -> f64 {
     let k1 = (0.5 * k + ROUNDER) - ROUNDER;
     let y = p * pow2(k1) * pow2(k - k1);
     if x.is_nan() { x } else { y }
+}
+
+/// `ln x`, branch-free (fdlibm's `__ieee754_log`): `x = 2^k m` with `m` in
+/// `[√2/2, √2)`, `f = m − 1`, `s = f/(2 + f)`, and `ln(1 + f) = 2 atanh s`
+/// by fdlibm's minimax polynomial in `s²` (error below 2⁻⁵⁸·⁴⁵), put
+/// together with the two-part `ln 2`. Within 1 ulp for positive normal
+/// `x`; `ln 0 = −∞`, `ln ∞ = ∞`, negative and NaN give NaN; a subnormal
+/// `x` is read as about `2⁻¹⁰²³` (the step-size controller, its user,
+/// clamps far above).
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LG: [f64; 7] = [
+        6.666_666_666_666_735_130e-01,
+        3.999_999_999_940_941_908e-01,
+        2.857_142_874_366_239_149e-01,
+        2.222_219_843_214_978_396e-01,
+        1.818_357_216_161_805_012e-01,
+        1.531_383_769_920_937_332e-01,
+        1.479_819_860_511_658_591e-01,
+    ];
+    // Moving the exponent by the bits of √2/2 puts m in [√2/2, √2).
+    const SHIFT: u64 = (0x3ff0_0000 - 0x3fe6_a09e) << 32;
+    let adj = x.to_bits().wrapping_add(SHIFT);
+    let k = ((adj >> 52) & 0x7ff) as f64 - 1023.0;
+    let m = f64::from_bits((adj & 0x000f_ffff_ffff_ffff) + (0x3fe6_a09e << 32));
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * LG[5].mul_add(w, LG[3]).mul_add(w, LG[1]);
+    let t2 = z * LG[6].mul_add(w, LG[4]).mul_add(w, LG[2]).mul_add(w, LG[0]);
+    let r = t2 + t1;
+    let hfsq = 0.5 * f * f;
+    let y = k.mul_add(LN2_HI, -((hfsq - s.mul_add(hfsq + r, k * LN2_LO)) - f));
+    if x > 0.0 && x < f64::INFINITY {
+        y
+    } else if x == 0.0 {
+        f64::NEG_INFINITY
+    } else if x == f64::INFINITY {
+        x
+    } else {
+        f64::NAN
+    }
 }
 
 /// `(sin x, cos x)`, branch-free: `x = k π/2 + r` with `|r| ≤ π/4`
@@ -617,6 +669,21 @@ mod tests {
             ulps(exp(-740.0), (-740.0f64).exp()) <= 2.0
                 || (exp(-740.0) - (-740.0f64).exp()).abs() <= 5e-324
         );
+    }
+
+    #[test]
+    fn ln_is_within_one_ulp_of_std() {
+        let mut worst: f64 = 0.0;
+        let wide = args(-1000.0, 1000.0, 500_000).map(|e| 2f64.powf(e / 1000.0 * 1020.0));
+        for x in wide.chain(args(0.5, 2.0, 500_000)) {
+            worst = worst.max(ulps(ln(x), x.ln()).min(((ln(x) - x.ln()) / f64::EPSILON).abs()));
+        }
+        assert!(worst <= 1.0, "worst {worst} ulp");
+        assert_eq!(ln(1.0), 0.0);
+        assert_eq!(ln(0.0), f64::NEG_INFINITY);
+        assert_eq!(ln(f64::INFINITY), f64::INFINITY);
+        assert!(ln(-1.0).is_nan() && ln(f64::NAN).is_nan());
+        assert!((ln(f64::MIN_POSITIVE) - f64::MIN_POSITIVE.ln()).abs() < 1e-12);
     }
 
     #[test]

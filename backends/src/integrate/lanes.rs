@@ -160,7 +160,7 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
                     t1: 0.0,
                     clock: StepClock::new(0.0, 0.0, 0.0, &run.solver),
                     fac_old_beta: start_fac_beta(),
-                    rec: Recorder::new(n, dynamics.has_gaps(), run.store_every),
+                    rec: Recorder::new(n, dynamics.has_gaps(), run),
                     n_samples: sample_count(run),
                     next: 1,
                     cost: Cost::default(),
@@ -516,23 +516,36 @@ fn attempt<D: LaneOde + Observe>(
             }
         },
     );
-    let expo = 0.2 - BETA * 0.75;
+    // The controller's powers of the error norm, all lanes at once:
+    // `e^p = exp(p ln e)` (within a few ulp of `powf`).
+    let (norm, fac11, beta_pow) = dispatch(
+        #[inline(always)]
+        || {
+            let e = (sum / y.len() as f64).sqrt();
+            let l = e.ln();
+            (
+                e,
+                (l * (0.2 - BETA * 0.75)).exp(),
+                (l.max(F64x8::splat(1e-4f64.ln())) * BETA).exp(),
+            )
+        },
+    );
     let mut accepted = [false; LANES];
     for slot in 0..LANES {
         let Some(lane) = lanes[slot].as_mut().filter(|_| mask[slot]) else {
             continue;
         };
-        let e = (sum.lane(slot) / y.len() as f64).sqrt();
+        let e = norm.lane(slot);
         let hl = hs[slot];
         if e <= 1.0 {
-            let fac11 = e.powf(expo);
-            let fac = (fac11 / lane.fac_old_beta / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
-            lane.fac_old_beta = e.max(1e-4).powf(BETA);
+            let fac =
+                (fac11.lane(slot) / lane.fac_old_beta / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+            lane.fac_old_beta = beta_pow.lane(slot);
             lane.clock.accept(hl, last[slot], hl / fac);
             accepted[slot] = true;
         } else {
             let fac11 = if e.is_finite() {
-                e.powf(expo)
+                fac11.lane(slot)
             } else {
                 f64::INFINITY
             };

@@ -291,7 +291,7 @@ pub(crate) fn integrate<D: Ode + Observe>(
     run: &Run,
 ) -> Result<Trajectory, BackendError> {
     let n_samples = sample_count(run);
-    let mut rec = Recorder::new(dynamics.n(), dynamics.has_gaps(), run.store_every);
+    let mut rec = Recorder::new(dynamics.n(), dynamics.has_gaps(), run);
     let mut obs = Observation::new(dynamics.n(), dynamics.has_gaps());
     let mut sample = |rec: &mut Recorder, t: f64, y: &[f64], last: bool| {
         dynamics.observe(y, &mut obs);

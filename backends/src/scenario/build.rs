@@ -337,6 +337,17 @@ impl RawSimulation {
                 0,
                 i64::from(u32::MAX),
             )?,
+            rest_tolerance: match &self.rest_tolerance_deg {
+                None => None,
+                Some(v) => {
+                    let field = "simulation.rest_tolerance_deg";
+                    let deg = number(v, field)?;
+                    if !(deg > 0.0 && deg <= 1.0) {
+                        return Err(FieldError::out_of_range(field, deg, "in (0, 1] degree"));
+                    }
+                    Some(deg.to_radians())
+                }
+            },
         };
         solver
             .validate()

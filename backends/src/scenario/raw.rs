@@ -176,6 +176,7 @@ pub(super) struct RawSimulation {
     pub(super) dt: Option<Value>,
     pub(super) substeps: Option<i64>,
     pub(super) max_steps: Option<i64>,
+    pub(super) rest_tolerance_deg: Option<Value>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

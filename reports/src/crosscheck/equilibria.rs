@@ -25,6 +25,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
                     .join(", "),
                 format!("{:.3}", r.same_as_reference),
                 unfinished.to_string(),
+                r.held_at_rest.to_string(),
             ]);
             out.push(json!({
                 "backend": b,
@@ -33,6 +34,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
                 "group_sizes": sizes,
                 "same_as_reference": r.same_as_reference,
                 "unfinished_runs": unfinished,
+                "held_at_rest": r.held_at_rest,
                 "postures_deg": r.distinct.iter().map(|g| degs(&g.representative)).collect::<Vec<_>>(),
             }));
         }
@@ -54,9 +56,17 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
             "stable_deg": set.stable.iter().map(|e| degs(&e.theta)).collect::<Vec<_>>(),
         }));
     }
+    let rest_deg = sc
+        .simulation()
+        .solver
+        .rest_tolerance
+        .map_or(String::from("off"), |r| {
+            format!("{:e}°", sig(r.to_degrees()))
+        });
     let mut h = html::para(&format!(
-        "Exp 2's {} runs per condition on every backend: distinct final postures (every joint within 1°), their sizes, and the fraction of runs that end in the same posture as the reference run from the same start.",
-        sc.initial_states().len()
+        "Exp 2's {} runs per condition on every backend: distinct final postures (every joint within 1°), their sizes, and the fraction of runs that end in the same posture as the reference run from the same start. The fixed-step backends hold a run at rest (tolerance {rest_deg}): once every joint angle has stayed within a band that wide over the last {} s of samples, with the activations constant from there on, the run keeps that state to its end instead of stepping on (`simulation.rest_tolerance_deg`, docs/scenarios.md); \"held\" counts those runs. Their final postures stay within 1e-6° of full 30-s runs (tested on every run, tests/at_rest.rs). The adaptive backends run to the end.",
+        sc.initial_states().len(),
+        trilimb_backends::AT_REST_WINDOW,
     ));
     h.push_str(&html::table(
         &[
@@ -66,6 +76,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
             "runs per posture",
             "same as reference",
             "unfinished",
+            "held",
         ],
         &rows,
     ));
@@ -85,6 +96,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
         results: json!({
             "scenario": "exp2",
             "runs_per_condition": sc.initial_states().len(),
+            "rest_tolerance_deg": sc.simulation().solver.rest_tolerance.map(f64::to_degrees),
             "backends": out,
             "search": {"starts": settings.starts, "seed": settings.seed, "conditions": search},
         }),

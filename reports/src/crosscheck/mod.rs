@@ -43,6 +43,11 @@ const EXP2_METHOD_VARIANTS: [&str; 3] = [
     "newton-euler@method=bdf",
 ];
 
+/// The at-rest hold of Exp 2's fixed-step runs (°): their final postures
+/// stay within 1e-6° of full runs (tests/at_rest.rs), at about 60 % of the
+/// steps.
+pub(crate) const EXP2_REST_TOLERANCE_DEG: f64 = 1e-7;
+
 /// The drift pilot's variants: the paper's Newton–Euler method with and
 /// without joint-springs, and rapier's impulse joints.
 const DRIFT_VARIANTS: [&str; 3] = ["newton-euler", "newton-euler@ks=0,kd=0", "rapier-impulse"];
@@ -91,7 +96,9 @@ impl Runs {
         let quick = ctx.options.quick;
         let exp1 = Scenario::builtin("exp1")?;
         let exp1_cmp = run_comparison(ctx, &exp1, &exp1.compare_variants())?;
-        let mut exp2 = Scenario::builtin("exp2")?;
+        // Rapier's runs held once at rest ([`EXP2_REST_TOLERANCE_DEG`]).
+        let mut exp2 = Scenario::builtin("exp2")?
+            .with_overrides(&[("simulation.rest_tolerance_deg", EXP2_REST_TOLERANCE_DEG)])?;
         if quick {
             exp2 = exp2.with_postures(20);
         }

@@ -8,7 +8,7 @@ pub use actuator::{ActuatorJoint, MuscleGeometry};
 pub use xml::Integrator;
 
 use crate::engines::{Capabilities, Joints, Setting, Stepping};
-use crate::record::{Observation, Recorder};
+use crate::record::{Observation, Recorder, RestWatch, held_samples};
 use crate::{
     Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
 };
@@ -199,7 +199,7 @@ fn simulate(
     let dt = crate::run::fixed_dt(run);
     let mut sim = Sim::new(model, dt, integrator)?;
     let equations = ReducedEquations::new(model);
-    let mut rec = Recorder::new(n, false, run.store_every);
+    let mut rec = Recorder::new(n, false, run);
     let mut obs = Observation::new(n, false);
     let mut y = vec![0.0; 2 * n];
     let mut joint = vec![0.0; 2 * n];
@@ -221,11 +221,19 @@ fn simulate(
     let mut next_sample = 1u64;
     let end = run.duration;
     let forces = Forces::new(model);
+    // The at-rest hold: the samples' joint angles.
+    let mut rest = RestWatch::of(run, n);
+    let mut at_rest = None;
     'segments: for seg in run.activation.segments() {
         if seg.t0 >= end {
             break;
         }
         let t1 = seg.t1.min(end);
+        // Only the last piece, and only a constant one, can end at rest.
+        let final_and_constant = seg.t1 >= end && seg.slope.iter().flatten().all(|s| *s == 0.0);
+        if let Some(w) = rest.as_mut() {
+            w.reset();
+        }
         // The callback's torques, for this piece of the schedule.
         let scope = Scope::enter(&forces, &seg);
         while t < t1 - 1e-12 * t1.max(1.0) {
@@ -278,6 +286,18 @@ fn simulate(
             if t == sample_t {
                 sample(&mut rec, t, &theta, &omega, t >= end);
                 next_sample += 1;
+                if let (Some(w), true) = (rest.as_mut(), final_and_constant)
+                    && w.at_rest(t, &theta)
+                {
+                    // Hold this state to the end: the remaining samples
+                    // repeat it.
+                    at_rest = Some(t);
+                    for held in held_samples(run, next_sample, t) {
+                        sample(&mut rec, held, &theta, &omega, held >= end);
+                    }
+                    t = end;
+                    break 'segments;
+                }
             }
         }
     }
@@ -298,6 +318,7 @@ fn simulate(
         }
     };
     let mut traj = rec.finish();
+    traj.diagnostics.at_rest = at_rest;
     traj.final_state = LimbState {
         theta,
         omega,

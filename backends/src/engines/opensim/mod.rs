@@ -347,7 +347,7 @@ fn simulate(
         _ => return Err(garbled("end.status")),
     };
     let equations = ReducedEquations::new(model);
-    let mut rec = Recorder::new(n, false, run.store_every);
+    let mut rec = Recorder::new(n, false, run);
     let mut obs = Observation::new(n, false);
     let mut y = vec![0.0; 2 * n];
     let last = time.len() - 1;

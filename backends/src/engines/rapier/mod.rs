@@ -27,7 +27,7 @@ use rapier2d_f64 as rapier;
 use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
-use crate::record::{Observation, Recorder};
+use crate::record::{Observation, Recorder, RestWatch, held_samples};
 use crate::{
     Backend, BackendError, Cost, LimbModel, LimbState, NewtonEuler, Run, RunStatus, Trajectory,
 };
@@ -239,6 +239,7 @@ fn build(
 }
 
 /// Body state read back in the terms of docs/model.md §4.
+#[derive(Clone)]
 struct Snapshot {
     psi: Vec<f64>,
     w: Vec<f64>,
@@ -250,25 +251,38 @@ impl Chain {
     fn snapshot(&self) -> Snapshot {
         let n = self.links.len();
         let mut s = Snapshot {
-            psi: Vec::with_capacity(n),
-            w: Vec::with_capacity(n),
-            c: Vec::with_capacity(n),
-            vel: Vec::with_capacity(n),
+            psi: vec![0.0; n],
+            w: vec![0.0; n],
+            c: vec![[0.0; 2]; n],
+            vel: vec![[0.0; 2]; n],
         };
-        for h in &self.links {
-            let rb = &self.world.bodies[*h];
-            s.psi.push(rb.rotation().angle() as f64);
-            s.w.push(rb.angvel() as f64);
-            let t = rb.translation();
-            s.c.push([t.x as f64, t.y as f64]);
-            let l = rb.linvel();
-            s.vel.push([l.x as f64, l.y as f64]);
-        }
+        self.read(&mut s);
         s
+    }
+
+    /// The bodies' state into `s`, without allocating.
+    fn read(&self, s: &mut Snapshot) {
+        for (i, h) in self.links.iter().enumerate() {
+            let rb = &self.world.bodies[*h];
+            s.psi[i] = rb.rotation().angle() as f64;
+            s.w[i] = rb.angvel() as f64;
+            let t = rb.translation();
+            s.c[i] = [t.x as f64, t.y as f64];
+            let l = rb.linvel();
+            s.vel[i] = [l.x as f64, l.y as f64];
+        }
     }
 }
 
 impl Snapshot {
+    /// `o`'s values into `self` (the same limb), without allocating.
+    fn copy_from(&mut self, o: &Snapshot) {
+        self.psi.copy_from_slice(&o.psi);
+        self.w.copy_from_slice(&o.w);
+        self.c.copy_from_slice(&o.c);
+        self.vel.copy_from_slice(&o.vel);
+    }
+
     fn joints(&self, theta: &mut [f64], omega: &mut [f64]) {
         let (mut pp, mut pw) = (BASE_ORIENTATION, 0.0);
         for i in 0..self.psi.len() {
@@ -297,12 +311,8 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
     let mut chain = build(model, &run.initial, joints, run)?;
     let dt = crate::run::fixed_dt(run);
     let has_gaps = joints == JointKind::Impulse;
-    let mut rec = Recorder::new(n, has_gaps, run.store_every);
+    let mut rec = Recorder::new(n, has_gaps, run);
     let mut obs = Observation::new(n, has_gaps);
-    let mut sample = |rec: &mut Recorder, t: f64, snap: &Snapshot, states: &[f64], last: bool| {
-        observe(model, &drive, snap, states, &mut obs);
-        rec.record(t, &obs, last);
-    };
     let mut theta = vec![0.0; n];
     let mut omega = vec![0.0; n];
     let mut tau = vec![0.0; n + 1];
@@ -312,26 +322,33 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
     let mut status = RunStatus::Finished;
     let mut steps: u64 = 0;
     let mut t = 0.0;
+    // The bodies before and after a step, read into the same buffers.
+    let mut snap = chain.snapshot();
+    let mut after = snap.clone();
     // The last state found inside every joint's range: (t, θ, bodies, muscles).
-    let mut inside = (
-        0.0,
-        run.initial.theta.clone(),
-        chain.snapshot(),
-        states.clone(),
-    );
-    sample(&mut rec, 0.0, &inside.2, &states, false);
+    let mut inside = (0.0, run.initial.theta.clone(), snap.clone(), states.clone());
+    observe(model, &drive, &snap, &states, &mut obs);
+    rec.record(0.0, &obs, false);
     let mut next_sample = 1u64;
     let end = run.duration;
+    // The at-rest hold: the samples' joint angles and muscle states.
+    let mut rest = RestWatch::of(run, n + states.len());
+    let mut at_rest = None;
     'segments: for seg in run.activation.segments() {
         if seg.t0 >= end {
             break;
         }
         let t1 = seg.t1.min(end);
+        // Only the last piece, and only a constant one, can end at rest.
+        let final_and_constant = seg.t1 >= end && seg.slope.iter().flatten().all(|s| *s == 0.0);
+        if let Some(w) = rest.as_mut() {
+            w.reset();
+        }
         while t < t1 - 1e-12 * t1.max(1.0) {
             let sample_t = (next_sample as f64 * run.sample_interval).min(end);
             let target = sample_t.min(t1);
             let (h, t_after) = crate::run::fixed_step(t, target, dt);
-            let snap = chain.snapshot();
+            chain.read(&mut snap);
             if !snap.finite() {
                 status = RunStatus::StepSizeUnderflow { t };
                 break 'segments;
@@ -376,19 +393,37 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
                     rb.add_force(v(f[0], f[1]), false);
                 }
             }
-            inside = (t, theta.clone(), snap, states.clone());
+            inside.0 = t;
+            inside.1.copy_from_slice(&theta);
+            inside.2.copy_from(&snap);
+            inside.3.copy_from_slice(&states);
             chain.world.integration_parameters.dt = h as Real;
             chain.world.step();
             steps += 1;
             t = t_after;
             if t == sample_t {
-                let snap = chain.snapshot();
-                if !snap.finite() {
+                chain.read(&mut after);
+                if !after.finite() {
                     status = RunStatus::StepSizeUnderflow { t };
                     break 'segments;
                 }
-                sample(&mut rec, t, &snap, &states, t >= end);
+                observe(model, &drive, &after, &states, &mut obs);
+                rec.record(t, &obs, t >= end);
                 next_sample += 1;
+                if let (Some(w), true) = (rest.as_mut(), final_and_constant) {
+                    joint[..n].copy_from_slice(&obs.theta);
+                    joint[n..n + states.len()].copy_from_slice(&states);
+                    if w.at_rest(t, &joint[..n + states.len()]) {
+                        // Hold this state to the end: the remaining samples
+                        // repeat it.
+                        at_rest = Some(t);
+                        for held in held_samples(run, next_sample, t) {
+                            rec.record(held, &obs, held >= end);
+                        }
+                        t = end;
+                        break 'segments;
+                    }
+                }
             }
         }
     }
@@ -396,19 +431,22 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
         RunStatus::JointLimit { .. } => {
             let (t_in, _, snap, states) = inside;
             if rec.last_time().is_some_and(|l| l < t_in) {
-                sample(&mut rec, t_in, &snap, &states, true);
+                observe(model, &drive, &snap, &states, &mut obs);
+                rec.record(t_in, &obs, true);
             }
             (snap, states)
         }
         _ => {
             let snap = chain.snapshot();
             if !status.is_finished() && rec.last_time().is_some_and(|l| l < t) && snap.finite() {
-                sample(&mut rec, t, &snap, &states, true);
+                observe(model, &drive, &snap, &states, &mut obs);
+                rec.record(t, &obs, true);
             }
             (snap, states)
         }
     };
     let mut traj = rec.finish();
+    traj.diagnostics.at_rest = at_rest;
     snap.joints(&mut theta, &mut omega);
     traj.final_state = LimbState {
         theta: theta.clone(),

@@ -1,0 +1,166 @@
+//! The fixed-step backends' at-rest hold (`simulation.rest_tolerance_deg`,
+//! docs/scenarios.md): a run held once at rest ends within 1e-6° of the
+//! same run stepped to its end, with the same sample times, and a run
+//! whose activations still change later is never held before they stop.
+//!
+//! The report holds Exp 2's rapier runs at 1e-7° (docs/results.md). The
+//! default test checks the first 50 postures of each condition on both
+//! rapier backends; `cargo test --release --test at_rest -- --ignored`
+//! checks all 600 runs per backend, as the report makes them.
+
+use trilimb_backends::scenario::Scenario;
+use trilimb_backends::{Backend, LimbModel, RapierImpulse, RapierMultibody, Run, simulate_all};
+
+/// The report's tolerance (reports' `EXP2_REST_TOLERANCE_DEG`).
+const TOLERANCE_DEG: f64 = 1e-7;
+
+fn exp2(postures: usize, rest: bool) -> Scenario {
+    let sc = Scenario::builtin("exp2").unwrap().with_postures(postures);
+    if rest {
+        sc.with_overrides(&[("simulation.rest_tolerance_deg", TOLERANCE_DEG)])
+            .unwrap()
+    } else {
+        sc
+    }
+}
+
+fn all_runs(sc: &Scenario) -> Vec<Run> {
+    sc.conditions()
+        .iter()
+        .flat_map(|c| sc.runs(&c.name).unwrap())
+        .collect()
+}
+
+fn check_exp2(postures: usize) {
+    let (full, held) = (exp2(postures, false), exp2(postures, true));
+    let (full_runs, held_runs) = (all_runs(&full), all_runs(&held));
+    for engine in [&RapierMultibody as &dyn Backend, &RapierImpulse] {
+        let jobs = |sc: &Scenario, runs: &[Run]| -> Vec<(&dyn Backend, LimbModel, Run)> {
+            runs.iter()
+                .map(|r| (engine, sc.model().clone(), r.clone()))
+                .collect()
+        };
+        let run_all = |jobs: &[(&dyn Backend, LimbModel, Run)]| {
+            let refs: Vec<_> = jobs.iter().map(|(b, m, r)| (*b, m, r)).collect();
+            simulate_all(&refs, &|_| {})
+                .into_iter()
+                .map(Result::unwrap)
+                .collect::<Vec<_>>()
+        };
+        let a = run_all(&jobs(&full, &full_runs));
+        let b = run_all(&jobs(&held, &held_runs));
+        let (mut worst, mut held_count, mut steps) = (0.0f64, 0, [0u64; 2]);
+        for (f, h) in a.iter().zip(&b) {
+            assert!(f.status.is_finished() && h.status.is_finished());
+            assert!(f.diagnostics.at_rest.is_none());
+            assert_eq!(f.time, h.time, "the same sample times");
+            let dev = f
+                .final_state
+                .theta
+                .iter()
+                .zip(&h.final_state.theta)
+                .map(|(x, y)| (x - y).abs().to_degrees())
+                .fold(0.0, f64::max);
+            worst = worst.max(dev);
+            held_count += usize::from(h.diagnostics.at_rest.is_some());
+            steps[0] += f.cost.steps;
+            steps[1] += h.cost.steps;
+        }
+        let ratio = steps[1] as f64 / steps[0] as f64;
+        println!(
+            "{}: {} of {} runs held at rest, {:.1e}° at most from the full runs' finals, {ratio:.2} of their steps",
+            engine.name(),
+            held_count,
+            a.len(),
+            worst
+        );
+        assert!(worst < 1e-6, "{}: {worst:e}°", engine.name());
+        assert!(held_count > a.len() / 2, "{}", engine.name());
+        assert!(ratio < 0.8, "{}: {ratio}", engine.name());
+    }
+}
+
+#[test]
+fn held_exp2_runs_end_within_1e_6_degree_of_full_runs() {
+    check_exp2(50);
+}
+
+#[test]
+#[ignore = "all 600 Exp 2 runs per rapier backend, twice: about 2 core-minutes"]
+fn held_exp2_runs_end_within_1e_6_degree_of_full_runs_on_every_posture() {
+    check_exp2(200);
+}
+
+/// Exp 1's one-joint limb, damped, with a new activation at 10 s; `rest`
+/// is a line of `[simulation]`.
+fn step_scenario(rest: &str) -> String {
+    format!(
+        r#"
+name = "step"
+[model]
+links = 1
+ktau = 2.0
+[muscles]
+pair = "identical"
+theta0 = "0.95*pi"
+theta_min = "0.3*pi"
+theta_max = "1.6*pi"
+Fmax = 1000.0
+[simulation]
+duration = 16.0
+sample_interval = 0.1
+{rest}
+[[conditions]]
+name = "step"
+[[conditions.keyframes]]
+t = 0.0
+aA = [0.3]
+aB = [0.3]
+[[conditions.keyframes]]
+t = 10.0
+aA = [0.5]
+aB = [0.2]
+"#
+    )
+}
+
+/// The limb is at rest before 9 s, then a new activation at 10 s moves it
+/// again: no run is held before 11 s, and the held run ends as the full one.
+#[test]
+fn a_run_is_not_held_while_its_activations_will_still_change() {
+    let full = Scenario::from_toml(&step_scenario(""), "step.toml").unwrap();
+    let held =
+        Scenario::from_toml(&step_scenario("rest_tolerance_deg = 1e-7"), "step.toml").unwrap();
+    for engine in [&RapierMultibody as &dyn Backend, &RapierImpulse] {
+        let a = engine
+            .simulate(full.model(), &full.run("step").unwrap())
+            .unwrap();
+        let b = engine
+            .simulate(held.model(), &held.run("step").unwrap())
+            .unwrap();
+        // At rest before the new activation: only the schedule keeps it
+        // from being held there.
+        let at = |t: f64| a.theta[a.time.iter().position(|s| (s - t).abs() < 1e-9).unwrap()];
+        let before = (at(9.9) - at(8.9)).abs().to_degrees();
+        assert!(before < 1e-7, "{}: {before:e}°", engine.name());
+        let t = b.diagnostics.at_rest.expect("at rest after the step");
+        assert!(t >= 11.0, "{}: held at {t} s", engine.name());
+        let dev = (a.final_state.theta[0] - b.final_state.theta[0])
+            .abs()
+            .to_degrees();
+        assert!(dev < 1e-6, "{}: {dev:e}°", engine.name());
+        assert_eq!(a.time, b.time);
+        assert!(b.cost.steps < a.cost.steps);
+    }
+}
+
+#[test]
+fn a_rest_tolerance_out_of_range_names_the_field() {
+    for bad in ["0.0", "-1e-7", "2.0", "\"nan\""] {
+        let text = step_scenario(&format!("rest_tolerance_deg = {bad}"));
+        let e = Scenario::from_toml(&text, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("simulation.rest_tolerance_deg"), "{bad}: {e}");
+    }
+}
