@@ -7,7 +7,7 @@
 
 use std::process::Command;
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{Backend, Reduced, Run, Trajectory, simulate_all};
+use trilimb_backends::{Backend, NewtonEuler, Reduced, Run, Trajectory, simulate_all};
 
 fn exp2_runs(condition: &str, count: usize) -> (Scenario, Vec<Run>) {
     let sc = Scenario::builtin("exp2").unwrap();
@@ -37,67 +37,82 @@ fn bits(t: &Trajectory) -> (Vec<u64>, String, [u64; 4]) {
     )
 }
 
+/// The engines whose Dopri5 runs go through the lanes.
+fn lane_engines() -> [Box<dyn Backend>; 2] {
+    [Box::new(Reduced), Box::new(NewtonEuler::default())]
+}
+
 #[test]
 fn a_run_is_the_same_alone_in_a_batch_in_any_lane_and_on_any_thread_count() {
     let (sc, runs) = exp2_runs("extreme", 21);
-    let alone: Vec<_> = runs
-        .iter()
-        .map(|r| bits(&Reduced.simulate(sc.model(), r).unwrap()))
-        .collect();
-    let batch: Vec<_> = Reduced
-        .simulate_batch(sc.model(), &runs)
-        .into_iter()
-        .map(|t| bits(&t.unwrap()))
-        .collect();
-    assert!(alone == batch, "a batch changed a run's result");
-    // Reversed, every run lands in another lane beside other runs.
-    let mut reversed = runs.clone();
-    reversed.reverse();
-    let mut back: Vec<_> = Reduced
-        .simulate_batch(sc.model(), &reversed)
-        .into_iter()
-        .map(|t| bits(&t.unwrap()))
-        .collect();
-    back.reverse();
-    assert!(alone == back, "another lane changed a run's result");
-    for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let jobs: Vec<(&dyn Backend, _, &Run)> = runs
+    for engine in lane_engines() {
+        let engine = engine.as_ref();
+        let name = engine.name();
+        let alone: Vec<_> = runs
             .iter()
-            .map(|r| (&Reduced as &dyn Backend, sc.model(), r))
+            .map(|r| bits(&engine.simulate(sc.model(), r).unwrap()))
             .collect();
-        let all: Vec<_> = pool.install(|| {
-            simulate_all(&jobs, &|_| {})
-                .into_iter()
-                .map(|t| bits(&t.unwrap()))
-                .collect()
-        });
-        assert!(alone == all, "{threads} thread(s) changed a run's result");
+        let batch: Vec<_> = engine
+            .simulate_batch(sc.model(), &runs)
+            .into_iter()
+            .map(|t| bits(&t.unwrap()))
+            .collect();
+        assert!(alone == batch, "{name}: a batch changed a run's result");
+        // Reversed, every run lands in another lane beside other runs.
+        let mut reversed = runs.clone();
+        reversed.reverse();
+        let mut back: Vec<_> = engine
+            .simulate_batch(sc.model(), &reversed)
+            .into_iter()
+            .map(|t| bits(&t.unwrap()))
+            .collect();
+        back.reverse();
+        assert!(alone == back, "{name}: another lane changed a run's result");
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let jobs: Vec<(&dyn Backend, _, &Run)> =
+                runs.iter().map(|r| (engine, sc.model(), r)).collect();
+            let all: Vec<_> = pool.install(|| {
+                simulate_all(&jobs, &|_| {})
+                    .into_iter()
+                    .map(|t| bits(&t.unwrap()))
+                    .collect()
+            });
+            assert!(
+                alone == all,
+                "{name}: {threads} thread(s) changed a run's result"
+            );
+        }
     }
 }
 
 #[test]
 fn lanes_agree_with_the_scalar_path_within_the_integration_error() {
-    let scalar = Reduced.with_setting("lanes", "off").unwrap();
-    let mut worst: f64 = 0.0;
-    for condition in ["medium", "strong", "extreme"] {
-        let (sc, runs) = exp2_runs(condition, 40);
-        let lanes = Reduced.simulate_batch(sc.model(), &runs);
-        for (r, l) in runs.iter().zip(lanes) {
-            let l = l.unwrap();
-            let s = scalar.simulate(sc.model(), r).unwrap();
-            assert_eq!(l.status, s.status);
-            for (a, b) in l.final_state.theta.iter().zip(&s.final_state.theta) {
-                worst = worst.max((a - b).abs());
+    for engine in lane_engines() {
+        let scalar = engine.with_setting("lanes", "off").unwrap();
+        let mut worst: f64 = 0.0;
+        for condition in ["medium", "strong", "extreme"] {
+            let (sc, runs) = exp2_runs(condition, 40);
+            let lanes = engine.simulate_batch(sc.model(), &runs);
+            for (r, l) in runs.iter().zip(lanes) {
+                let l = l.unwrap();
+                let s = scalar.simulate(sc.model(), r).unwrap();
+                assert_eq!(l.status, s.status);
+                for (a, b) in l.final_state.theta.iter().zip(&s.final_state.theta) {
+                    worst = worst.max((a - b).abs());
+                }
             }
         }
+        eprintln!(
+            "{}: lanes against the scalar path, Exp 2 finals: {worst:.2e} rad",
+            engine.name()
+        );
+        // The runs' own error at the scenario's rtol is far larger.
+        assert!(worst < 1e-8, "{}: {worst:e} rad", engine.name());
     }
-    eprintln!("lanes against the scalar path, Exp 2 finals: {worst:.2e} rad");
-    // The runs' own error at the scenario's rtol is far larger.
-    assert!(worst < 1e-8, "{worst:e} rad");
 }
 
 /// The portable path and the AVX2 one give the same bits: every lane
@@ -105,13 +120,13 @@ fn lanes_agree_with_the_scalar_path_within_the_integration_error() {
 #[test]
 fn the_portable_path_gives_the_same_results() {
     let bin = env!("CARGO_BIN_EXE_trilimb");
-    let finals = |simd: Option<&str>| -> String {
+    let finals = |simd: Option<&str>, backend: &str| -> String {
         let mut c = Command::new(bin);
         c.args([
             "simulate",
             "exp2",
             "--backend",
-            "reduced",
+            backend,
             "--condition",
             "extreme",
             "--json",
@@ -132,11 +147,13 @@ fn the_portable_path_gives_the_same_results() {
             .map(|r| format!("{} {} {}\n", r["final_deg"], r["rhs_evals"], r["status"]))
             .collect()
     };
-    let (native, portable) = (finals(None), finals(Some("portable")));
-    assert!(
-        native == portable,
-        "the portable path computed other results"
-    );
+    for backend in ["reduced", "newton-euler"] {
+        let (native, portable) = (finals(None, backend), finals(Some("portable"), backend));
+        assert!(
+            native == portable,
+            "{backend}: the portable path computed other results"
+        );
+    }
     let list = |simd: Option<&str>| -> String {
         let mut c = Command::new(bin);
         c.arg("list");
@@ -153,8 +170,9 @@ fn the_portable_path_gives_the_same_results() {
 fn batches_keep_each_job_on_its_own_engine() {
     let (sc, runs) = exp2_runs("extreme", 3);
     let scalar = Reduced.with_setting("lanes", "off").unwrap();
-    let ne = trilimb_backends::NewtonEuler::default();
-    let engines: [&dyn Backend; 3] = [&Reduced, scalar.as_ref(), &ne];
+    let ne = NewtonEuler::default();
+    let ne_scalar = ne.with_setting("lanes", "off").unwrap();
+    let engines: [&dyn Backend; 4] = [&Reduced, scalar.as_ref(), &ne, ne_scalar.as_ref()];
     let mut jobs = Vec::new();
     for e in engines {
         for r in &runs {

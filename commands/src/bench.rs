@@ -158,7 +158,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
-    // The same right-hand side in four lanes, per lane.
+    // The same right-hand side in lanes, per lane.
     let lanes = ReducedEquations::new(exp2.model());
     let mut y4 = vec![F64x8::splat(0.0); lanes.dim()];
     for (k, v) in extreme.initial.theta.iter().chain(&omega).enumerate() {
@@ -196,6 +196,32 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         }));
     }
+    let ne = NewtonEulerEquations::new(exp2.model(), LinearSolve::BlockSchur);
+    let z8: Vec<F64x8> = z
+        .iter()
+        .map(|v| F64x8(std::array::from_fn(|l| v + 1e-6 * l as f64)))
+        .collect();
+    let mut dz8 = z8.clone();
+    let a8: Vec<[F64x8; 2]> = act
+        .iter()
+        .map(|p| [F64x8::splat(p[0]), F64x8::splat(p[1])])
+        .collect();
+    h.push(path(
+        format!(
+            "rhs: newton-euler (block Schur), {LANES} lanes ({})",
+            simd_path().name()
+        ),
+        "ns",
+        None,
+        Timing::PerCall,
+        move || {
+            ne.derivative_lanes(black_box(&a8), black_box(&z8), &mut dz8);
+            Done {
+                items: LANES as u64,
+                run_cpu_s: 0.0,
+            }
+        },
+    ));
     // A model parameter's new value, as continuation in x0 sets it inside
     // its residuals: the typed family against re-parsing the TOML.
     let x0 = ["muscles.A.x0", "muscles.B.x0"];

@@ -66,22 +66,33 @@ impl F64x8 {
     /// `f` lane by lane.
     #[inline(always)]
     pub fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        let a = self.0;
-        Self(std::array::from_fn(|i| f(a[i])))
+        // A plain loop, not `array::from_fn`, whose helper the compiler may
+        // leave out of line, and so outside the AVX2 code.
+        let mut out = self.0;
+        for x in &mut out {
+            *x = f(*x);
+        }
+        Self(out)
     }
 
     /// `f` lane by lane on two vectors.
     #[inline(always)]
     pub fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        let (a, b) = (self.0, other.0);
-        Self(std::array::from_fn(|i| f(a[i], b[i])))
+        let mut out = self.0;
+        for (x, y) in out.iter_mut().zip(other.0) {
+            *x = f(*x, y);
+        }
+        Self(out)
     }
 
     /// `self · b + c` with one rounding, lane by lane.
     #[inline(always)]
     pub fn mul_add(self, b: Self, c: Self) -> Self {
-        let (x, y, z) = (self.0, b.0, c.0);
-        Self(std::array::from_fn(|i| x[i].mul_add(y[i], z[i])))
+        let mut out = self.0;
+        for ((x, y), z) in out.iter_mut().zip(b.0).zip(c.0) {
+            *x = x.mul_add(y, z);
+        }
+        Self(out)
     }
 
     /// `a` where `mask` holds, `b` elsewhere.
@@ -129,12 +140,11 @@ impl F64x8 {
     /// `(sin x, cos x)`.
     #[inline(always)]
     pub fn sin_cos(self) -> (Self, Self) {
-        let a = self.0;
-        let r: [(f64, f64); LANES] = std::array::from_fn(|i| sin_cos(a[i]));
-        (
-            Self(std::array::from_fn(|i| r[i].0)),
-            Self(std::array::from_fn(|i| r[i].1)),
-        )
+        let (mut s, mut c) = (self.0, self.0);
+        for ((s, c), &x) in s.iter_mut().zip(&mut c).zip(&self.0) {
+            (*s, *c) = sin_cos(x);
+        }
+        (Self(s), Self(c))
     }
 
     /// Whether every lane is finite.
@@ -150,8 +160,7 @@ macro_rules! lane_op {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                let (a, b) = (self.0, o.0);
-                Self(std::array::from_fn(|i| a[i] $op b[i]))
+                self.zip(o, |a, b| a $op b)
             }
         }
         impl $tr<f64> for F64x8 {
@@ -421,6 +430,10 @@ pub trait Real:
     fn sin_cos(self) -> (Self, Self);
     /// Square root.
     fn sqrt(self) -> Self;
+    /// `self mod m` in `[0, m]` for `m > 0` (an angle wrapped to a turn):
+    /// `f64::rem_euclid` for `f64`; in lanes `x − m ⌊x/m⌋`, branch-free,
+    /// within an ulp of `m` of it.
+    fn rem_euclid(self, m: f64) -> Self;
     /// The tension of muscle `m` (N) at own length `x`, velocity `v`,
     /// activation `a`, internal state `state` ([`crate::Muscle::force`],
     /// or [`crate::Muscle::force_lanes`] in lanes).
@@ -454,6 +467,10 @@ impl Real for f64 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn rem_euclid(self, m: f64) -> Self {
+        f64::rem_euclid(self, m)
     }
     #[inline(always)]
     fn muscle_force(m: &dyn crate::Muscle, x: f64, v: f64, a: f64, state: &[f64]) -> f64 {
@@ -501,6 +518,10 @@ impl Real for F64x8 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         F64x8::sqrt(self)
+    }
+    #[inline(always)]
+    fn rem_euclid(self, m: f64) -> Self {
+        self.map(|x| (-m).mul_add((x / m).floor(), x))
     }
     #[inline(always)]
     fn muscle_force(m: &dyn crate::Muscle, x: Self, v: Self, a: Self, state: &[Self]) -> Self {

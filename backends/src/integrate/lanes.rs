@@ -30,7 +30,7 @@ use super::{
 };
 use crate::record::{Observation, Recorder};
 use crate::schedule::{Segment, Segments};
-use crate::{Cost, Method, Run, RunStatus, Trajectory};
+use crate::{BackendError, Cost, Method, Run, RunStatus, Trajectory};
 use std::time::Instant;
 use trilimb_muscles::F64x8;
 use trilimb_muscles::lanes::{LANES, Mask, dispatch};
@@ -62,6 +62,8 @@ struct Bank {
     cont: [Vec<F64x8>; 5],
     cont_new: [Vec<F64x8>; 5],
     act: Vec<[F64x8; 2]>,
+    /// The dense output at each lane's next sample time.
+    sample: Vec<F64x8>,
 }
 
 /// One lane's run: its place in the batch and everything scalar about it.
@@ -124,6 +126,7 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
         cont: std::array::from_fn(|_| zeros()),
         cont_new: std::array::from_fn(|_| zeros()),
         act: vec![[F64x8::splat(0.0); 2]; n],
+        sample: zeros(),
     };
     let n_joint_state = 2 * n + dynamics.limb_state(&vec![0.0; dim]).muscle_state.len();
     let mut sc = LaneScratch {
@@ -439,6 +442,7 @@ fn attempt<D: LaneOde + Observe>(
         cont,
         cont_new,
         act,
+        sample,
     } = bank;
     let stages: [(&[(usize, f64)], f64); 5] = [
         (&[(0, A21)], C2),
@@ -563,67 +567,125 @@ fn attempt<D: LaneOde + Observe>(
         }
     }
     let n = dynamics.n();
+    // A lane whose step crossed a joint limit ends there, its samples up to
+    // the crossing taken from its own dense output.
+    let mut sampling = accepted;
     for slot in 0..LANES {
         if !accepted[slot] {
             continue;
         }
         let lane = lanes[slot].as_mut().expect("an accepted lane has a run");
         let t_start = lane.t_reached;
-        let mut t = lane.clock.t;
+        lane.t_reached = lane.clock.t;
         lane.limit = None;
         lane_values(y, slot, &mut sc.y);
         dynamics.joint_state(&sc.y, &mut sc.x);
-        let mut limit = None;
-        if dynamics.outside_range(&sc.x[..n]).is_some() {
-            let (t_limit, joint) = locate_limit(
-                dynamics,
-                n,
-                &sc.y,
-                |t, out| lane.interpolate(cont, slot, t, out),
-                (t_start, t),
-                &mut sc.at_limit,
-                &mut sc.x,
-            );
-            limit = Some(joint);
-            t = t_limit;
+        if dynamics.outside_range(&sc.x[..n]).is_none() {
+            continue;
         }
+        sampling[slot] = false;
+        let (t, joint) = locate_limit(
+            dynamics,
+            n,
+            &sc.y,
+            |t, out| lane.interpolate(cont, slot, t, out),
+            (t_start, lane.clock.t),
+            &mut sc.at_limit,
+            &mut sc.x,
+        );
         lane.t_reached = t;
-        // Samples inside this step; the one at its end is the accepted
-        // state itself.
-        let tol = 1e-9 * t.abs().max(1.0);
         while lane.next < lane.n_samples {
             let t_sample = sample_time(lane.next, lane.run);
+            if t_sample >= t {
+                break;
+            }
+            lane.interpolate(cont, slot, t_sample, &mut sc.sample);
+            dynamics.observe(&sc.sample, &mut sc.obs);
+            lane.rec.record(t_sample, &sc.obs, false);
+            lane.next += 1;
+        }
+        for (i, v) in sc.at_limit.iter().enumerate() {
+            y[i].set_lane(slot, *v);
+        }
+        lane.status = RunStatus::JointLimit { t, joint };
+        lane.close_piece();
+        ended[slot] = true;
+    }
+    // The other lanes' samples inside this step, in rounds: each round
+    // takes every lane's next sample, the dense output of all lanes at once
+    // (each at its own time); the one at a step's end is the accepted state
+    // itself.
+    loop {
+        let mut due = [None; LANES];
+        let mut theta = [0.0; LANES];
+        for slot in 0..LANES {
+            let Some(lane) = lanes[slot].as_ref().filter(|_| sampling[slot]) else {
+                continue;
+            };
+            if lane.next >= lane.n_samples {
+                continue;
+            }
+            let t = lane.t_reached;
+            let tol = 1e-9 * t.abs().max(1.0);
+            let t_sample = sample_time(lane.next, lane.run);
             if t_sample > t + tol {
-                break;
+                continue;
             }
-            let is_last = lane.next + 1 == lane.n_samples && limit.is_none();
-            if limit.is_some() && t_sample >= t {
-                break;
+            let at_end = t_sample >= t - tol;
+            if !at_end {
+                theta[slot] = lane.clock.fraction(t_sample);
             }
-            if t_sample >= t - tol && limit.is_none() {
-                dynamics.observe(&sc.y, &mut sc.obs);
-            } else {
-                lane.interpolate(cont, slot, t_sample, &mut sc.sample);
-                dynamics.observe(&sc.sample, &mut sc.obs);
-            }
+            due[slot] = Some((t_sample, at_end));
+        }
+        if due.iter().all(Option::is_none) {
+            break;
+        }
+        if due.iter().any(|d| matches!(d, Some((_, false)))) {
+            let theta = F64x8(theta);
+            let theta1 = 1.0 - theta;
+            dispatch(
+                #[inline(always)]
+                || {
+                    for (i, out) in sample.iter_mut().enumerate() {
+                        *out = cont[0][i]
+                            + theta
+                                * (cont[1][i]
+                                    + theta1
+                                        * (cont[2][i]
+                                            + theta * (cont[3][i] + theta1 * cont[4][i])));
+                    }
+                },
+            );
+        }
+        for slot in 0..LANES {
+            let Some((t_sample, at_end)) = due[slot] else {
+                continue;
+            };
+            let lane = lanes[slot].as_mut().expect("a sampling lane has a run");
+            lane_values(if at_end { y } else { sample }, slot, &mut sc.sample);
+            dynamics.observe(&sc.sample, &mut sc.obs);
+            let is_last = lane.next + 1 == lane.n_samples;
             lane.rec.record(t_sample, &sc.obs, is_last);
             lane.next += 1;
         }
-        let outcome = if let Some(joint) = limit {
-            for (i, v) in sc.at_limit.iter().enumerate() {
-                y[i].set_lane(slot, *v);
-            }
-            Some(RunStatus::JointLimit { t, joint })
-        } else {
-            // `x` still holds the accepted state's joint state.
-            lane.run
-                .stop
-                .as_deref()
-                .and_then(|s| s.region_containing(&sc.x))
-                .map(|region| RunStatus::Settled { t, region })
-        };
-        if let Some(status) = outcome {
-            lane.status = status;
+    }
+    for slot in 0..LANES {
+        if !sampling[slot] {
+            continue;
+        }
+        let lane = lanes[slot].as_mut().expect("an accepted lane has a run");
+        lane_values(y, slot, &mut sc.y);
+        dynamics.joint_state(&sc.y, &mut sc.x);
+        let settled = lane
+            .run
+            .stop
+            .as_deref()
+            .and_then(|s| s.region_containing(&sc.x));
+        if let Some(region) = settled {
+            lane.status = RunStatus::Settled {
+                t: lane.t_reached,
+                region,
+            };
             lane.close_piece();
             ended[slot] = true;
         } else if last[slot] {
@@ -634,4 +696,59 @@ fn attempt<D: LaneOde + Observe>(
         }
     }
     ended
+}
+
+/// Every run of `runs` on one engine's equations, in order: the Dopri5 runs
+/// in lanes ([`integrate_lanes`], one batch) if `lanes`, the others one by
+/// one through the scalar driver, in parallel, each with its own equations
+/// (their scratch space is not shared between threads); a run alone stays
+/// on the caller's thread. `check` refuses a run before any work; `method`
+/// is a run's method, `equations` builds the equations and `initial` gives
+/// a run's initial state in them.
+pub(crate) fn simulate_runs<E: LaneOde + Observe>(
+    runs: &[Run],
+    lanes: bool,
+    check: &(dyn Fn(&Run) -> Result<(), BackendError> + Sync),
+    method: &(dyn Fn(&Run) -> Method + Sync),
+    equations: &(dyn Fn() -> E + Sync),
+    initial: &(dyn Fn(&E, &Run) -> Vec<f64> + Sync),
+) -> Vec<Result<Trajectory, BackendError>> {
+    use rayon::prelude::*;
+    let in_lanes = |run: &Run| lanes && method(run) == Method::Dopri5;
+    let mut out: Vec<Option<Result<Trajectory, BackendError>>> =
+        runs.iter().map(|run| check(run).err().map(Err)).collect();
+    let scalar: Vec<usize> = (0..runs.len())
+        .filter(|&i| out[i].is_none() && !in_lanes(&runs[i]))
+        .collect();
+    let one = |&i: &usize| {
+        let run = &runs[i];
+        let start = Instant::now();
+        let eq = equations();
+        super::integrate(&eq, method(run), initial(&eq, run), run).map(|mut traj| {
+            traj.cost.wall_s = start.elapsed().as_secs_f64();
+            traj
+        })
+    };
+    let done: Vec<_> = if scalar.len() > 1 {
+        scalar.par_iter().map(one).collect()
+    } else {
+        scalar.iter().map(one).collect()
+    };
+    for (i, r) in scalar.into_iter().zip(done) {
+        out[i] = Some(r);
+    }
+    let eq = equations();
+    let batch: Vec<(usize, (Vec<f64>, &Run))> = runs
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| out[*i].is_none())
+        .map(|(i, run)| (i, (initial(&eq, run), run)))
+        .collect();
+    let (index, jobs): (Vec<usize>, Vec<_>) = batch.into_iter().unzip();
+    for (i, traj) in index.into_iter().zip(integrate_lanes(&eq, &jobs)) {
+        out[i] = Some(Ok(traj));
+    }
+    out.into_iter()
+        .map(|r| r.expect("every run has a result"))
+        .collect()
 }

@@ -27,7 +27,7 @@ mod jacobian;
 mod lanes;
 mod rosenbrock;
 
-pub(crate) use lanes::{LaneOde, integrate_lanes};
+pub(crate) use lanes::{LaneOde, simulate_runs};
 
 use implicit::DiffsolMethod;
 

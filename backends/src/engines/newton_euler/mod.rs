@@ -20,16 +20,16 @@
 //! ([`LinearSolve::BlockSchur`]). [`LinearSolve::DenseLu`] solves the full
 //! system by LU instead, as a check and a benchmark baseline.
 
-use super::{Capabilities, Joints, Registration};
+use super::{Capabilities, Joints, Registration, Setting};
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{Observe, Ode, integrate};
-use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
+use crate::integrate::{LaneOde, Observe, Ode, simulate_runs};
+use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
 use crate::{Backend, BackendError, LimbModel, LimbState, Method, Run, Trajectory};
-use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector};
 use std::cell::RefCell;
 use std::f64::consts::PI;
-use std::time::Instant;
+use trilimb_muscles::lanes::{F64x8, LANES, Real, dispatch};
 
 /// How the `5n × 5n` linear system of each right-hand side is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -78,7 +78,7 @@ impl Backend for NewtonEuler {
     }
 
     fn capabilities(&self) -> Capabilities {
-        super::adaptive(Self::DEFAULT_METHOD, Joints::Gaps)
+        capabilities("on")
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
@@ -87,8 +87,74 @@ impl Backend for NewtonEuler {
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        let bodies = Self::bodies_from_joints(model, &run.initial.theta, &run.initial.omega);
-        self.simulate_from_bodies(model, run, &bodies)
+        self.simulate_runs(model, std::slice::from_ref(run), None, true)
+            .pop()
+            .expect("one result per run")
+    }
+
+    fn simulate_batch(
+        &self,
+        model: &LimbModel,
+        runs: &[Run],
+    ) -> Vec<Result<Trajectory, BackendError>> {
+        self.simulate_runs(model, runs, None, true)
+    }
+
+    fn batch_size(&self) -> usize {
+        crate::BATCH
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        match (key, value) {
+            ("lanes", "on") => Ok(Box::new(*self)),
+            ("lanes", "off") => Ok(Box::new(ScalarPath(*self))),
+            _ => Err(super::unknown_setting(
+                self.name(),
+                &self.capabilities(),
+                key,
+                value,
+            )),
+        }
+    }
+}
+
+/// `newton-euler@lanes=off`: the same equations and methods, each run
+/// alone through the scalar driver (docs/solvers.md, "Lanes").
+#[derive(Debug, Clone, Copy, Default)]
+struct ScalarPath(NewtonEuler);
+
+impl Backend for ScalarPath {
+    fn name(&self) -> &'static str {
+        REGISTRATION.name
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        capabilities("off")
+    }
+
+    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
+        self.0.check(model, run)
+    }
+
+    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
+        self.0
+            .simulate_runs(model, std::slice::from_ref(run), None, false)
+            .pop()
+            .expect("one result per run")
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        self.0.with_setting(key, value)
+    }
+}
+
+/// The engine's capabilities, with `lanes` at `lanes` (`on` or `off`).
+fn capabilities(lanes: &'static str) -> Capabilities {
+    static ON: [Setting; 1] = [super::lanes_setting("on")];
+    static OFF: [Setting; 1] = [super::lanes_setting("off")];
+    Capabilities {
+        settings: if lanes == "on" { &ON } else { &OFF },
+        ..super::adaptive(NewtonEuler::DEFAULT_METHOD, Joints::Gaps)
     }
 }
 
@@ -105,23 +171,25 @@ impl NewtonEuler {
         model.orientations(theta, &mut psi);
         let b = model.base_offset();
         let mut bodies = Vec::with_capacity(n);
-        let (mut q, mut vq) = (Vector2::zeros(), Vector2::zeros());
+        let (mut q, mut vq) = ([0.0; 2], [0.0; 2]);
         let mut psi_dot = 0.0;
         for (i, link) in model.links().iter().enumerate() {
             psi_dot += omega[i];
-            let e = Vector2::new(psi[i].cos(), psi[i].sin());
-            let rp = if i == 0 { b } else { -0.5 * link.length } * e;
-            let rq = 0.5 * link.length * e;
-            let c = q - rp;
-            let v = vq - psi_dot * perp(&rp);
+            let e = [psi[i].cos(), psi[i].sin()];
+            let p = if i == 0 { b } else { -0.5 * link.length };
+            let rp = [p * e[0], p * e[1]];
+            let rq = [0.5 * link.length * e[0], 0.5 * link.length * e[1]];
+            let (pp, pq) = (perp(rp), perp(rq));
+            let c = [q[0] - rp[0], q[1] - rp[1]];
+            let v = [vq[0] - psi_dot * pp[0], vq[1] - psi_dot * pp[1]];
             bodies.push(BodyState {
-                centre: [c.x, c.y],
+                centre: c,
                 orientation: psi[i],
-                velocity: [v.x, v.y],
+                velocity: v,
                 angular_velocity: psi_dot,
             });
-            q = c + rq;
-            vq = v + psi_dot * perp(&rq);
+            q = [c[0] + rq[0], c[1] + rq[1]];
+            vq = [v[0] + psi_dot * pq[0], v[1] + psi_dot * pq[1]];
         }
         bodies
     }
@@ -144,39 +212,113 @@ impl NewtonEuler {
                 rule: "one per link",
             });
         }
-        let start = Instant::now();
-        let eq = NewtonEulerEquations::new(model, self.solve);
-        let mut y = NewtonEulerEquations::state_of(bodies);
-        y.extend(eq.drive.initial_state(run));
-        let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
-        let mut traj = integrate(&eq, method, y, run)?;
-        traj.cost.wall_s = start.elapsed().as_secs_f64();
-        Ok(traj)
+        self.simulate_runs(model, std::slice::from_ref(run), Some(bodies), true)
+            .pop()
+            .expect("one result per run")
+    }
+
+    /// Every run of `runs`, in order, from `bodies` or else from each run's
+    /// joint state: the Dopri5 runs in lanes (if `lanes`, and with the
+    /// block Schur solve), the others one by one.
+    fn simulate_runs(
+        &self,
+        model: &LimbModel,
+        runs: &[Run],
+        bodies: Option<&[BodyState]>,
+        lanes: bool,
+    ) -> Vec<Result<Trajectory, BackendError>> {
+        simulate_runs(
+            runs,
+            lanes && self.solve == LinearSolve::BlockSchur,
+            &|run| self.check(model, run),
+            &|run| self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
+            &|| NewtonEulerEquations::new(model, self.solve),
+            &|eq, run| {
+                let mut y = match bodies {
+                    Some(b) => NewtonEulerEquations::state_of(b),
+                    None => NewtonEulerEquations::state_of(&Self::bodies_from_joints(
+                        model,
+                        &run.initial.theta,
+                        &run.initial.omega,
+                    )),
+                };
+                y.extend(eq.drive.initial_state(run));
+                y
+            },
+        )
     }
 }
 
 /// `perp(r) = ẑ × r = (−r_y, r_x)`, so `r × F = perp(r) · F` and
 /// `α × r = α perp(r)`.
-#[inline]
-fn perp(r: &Vector2<f64>) -> Vector2<f64> {
-    Vector2::new(-r.y, r.x)
+#[inline(always)]
+fn perp<T: Real>(r: [T; 2]) -> [T; 2] {
+    [-r[1], r[0]]
 }
 
+/// A 2 × 2 block, row-major `[a00, a01, a10, a11]`.
+type Block<T> = [T; 4];
+
+#[inline(always)]
+fn block_mul<T: Real>(a: &Block<T>, b: &Block<T>) -> Block<T> {
+    [
+        a[0] * b[0] + a[1] * b[2],
+        a[0] * b[1] + a[1] * b[3],
+        a[2] * b[0] + a[3] * b[2],
+        a[2] * b[1] + a[3] * b[3],
+    ]
+}
+
+#[inline(always)]
+fn block_apply<T: Real>(a: &Block<T>, x: [T; 2]) -> [T; 2] {
+    [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]]
+}
+
+#[inline(always)]
+fn transpose<T: Real>(a: &Block<T>) -> Block<T> {
+    [a[0], a[2], a[1], a[3]]
+}
+
+#[inline(always)]
+fn inverse2<T: Real>(m: &Block<T>) -> Block<T> {
+    let r = T::splat(1.0) / (m[0] * m[3] - m[1] * m[2]);
+    [m[3] * r, -m[1] * r, -m[2] * r, m[0] * r]
+}
+
+/// Scratch space so that a right-hand side allocates nothing, in the
+/// number type it runs in (`f64`, or lanes).
 #[derive(Debug, Clone)]
-struct Scratch {
-    theta: Vec<f64>,
-    omega: Vec<f64>,
-    tau: Vec<f64>,
-    rp: Vec<Vector2<f64>>,
-    rq: Vec<Vector2<f64>>,
-    a0: Vec<Vector2<f64>>,
-    alpha0: Vec<f64>,
-    rhs: Vec<Vector2<f64>>,
-    diag: Vec<Matrix2<f64>>,
-    upper: Vec<Matrix2<f64>>,
-    force: Vec<Vector2<f64>>,
-    dense: DMatrix<f64>,
-    dense_rhs: DVector<f64>,
+struct Scratch<T> {
+    theta: Vec<T>,
+    omega: Vec<T>,
+    tau: Vec<T>,
+    rp: Vec<[T; 2]>,
+    rq: Vec<[T; 2]>,
+    a0: Vec<[T; 2]>,
+    alpha0: Vec<T>,
+    rhs: Vec<[T; 2]>,
+    diag: Vec<Block<T>>,
+    upper: Vec<Block<T>>,
+    force: Vec<[T; 2]>,
+}
+
+impl<T: Real> Scratch<T> {
+    fn new(n: usize) -> Self {
+        let z = T::splat(0.0);
+        Self {
+            theta: vec![z; n],
+            omega: vec![z; n],
+            tau: vec![z; n + 1],
+            rp: vec![[z; 2]; n],
+            rq: vec![[z; 2]; n],
+            a0: vec![[z; 2]; n],
+            alpha0: vec![z; n],
+            rhs: vec![[z; 2]; n],
+            diag: vec![[z; 4]; n],
+            upper: vec![[z; 4]; n],
+            force: vec![[z; 2]; n + 1],
+        }
+    }
 }
 
 /// The free-body equations in first-order form. State
@@ -189,41 +331,37 @@ pub struct NewtonEulerEquations<'m> {
     n: usize,
     mass: Vec<f64>,
     inertia: Vec<f64>,
-    scratch: RefCell<Scratch>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    scratch: RefCell<Scratch<f64>>,
+    lane_scratch: RefCell<Scratch<F64x8>>,
+    /// The whole system and its right side ([`LinearSolve::DenseLu`]).
+    dense: RefCell<(DMatrix<f64>, DVector<f64>)>,
 }
 
 impl<'m> NewtonEulerEquations<'m> {
     /// The equations of `model`, solved with `solve`.
     pub fn new(model: &'m LimbModel, solve: LinearSolve) -> Self {
         let n = model.n();
-        let (z2, zm) = (Vector2::zeros(), Matrix2::zeros());
         let dense_n = if solve == LinearSolve::DenseLu {
             5 * n
         } else {
             0
         };
+        let mass: Vec<f64> = model.links().iter().map(|l| l.mass).collect();
+        let inertia: Vec<f64> = model.links().iter().map(|l| l.inertia()).collect();
         Self {
             model,
             drive: MuscleDrive::new(model),
             solve,
             n,
-            mass: model.links().iter().map(|l| l.mass).collect(),
-            inertia: model.links().iter().map(|l| l.inertia()).collect(),
-            scratch: RefCell::new(Scratch {
-                theta: vec![0.0; n],
-                omega: vec![0.0; n],
-                tau: vec![0.0; n + 1],
-                rp: vec![z2; n],
-                rq: vec![z2; n],
-                a0: vec![z2; n],
-                alpha0: vec![0.0; n],
-                rhs: vec![z2; n],
-                diag: vec![zm; n],
-                upper: vec![zm; n],
-                force: vec![z2; n + 1],
-                dense: DMatrix::zeros(dense_n, dense_n),
-                dense_rhs: DVector::zeros(dense_n),
-            }),
+            inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+            inv_inertia: inertia.iter().map(|i| 1.0 / i).collect(),
+            mass,
+            inertia,
+            scratch: RefCell::new(Scratch::new(n)),
+            lane_scratch: RefCell::new(Scratch::new(n)),
+            dense: RefCell::new((DMatrix::zeros(dense_n, dense_n), DVector::zeros(dense_n))),
         }
     }
 
@@ -255,9 +393,16 @@ impl<'m> NewtonEulerEquations<'m> {
         Ode::rhs(self, act, y, dy)
     }
 
+    /// [`derivative`](Self::derivative) of eight states at once, one per
+    /// lane ([`trilimb_muscles::lanes`]), without the range check; always
+    /// by the block Schur complement.
+    pub fn derivative_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+        LaneOde::rhs_lanes(self, act, y, dy);
+    }
+
     /// The state's parts: `(c, ψ, v, ω, muscle states)`.
     #[allow(clippy::type_complexity)]
-    fn split<'y>(&self, y: &'y [f64]) -> (&'y [f64], &'y [f64], &'y [f64], &'y [f64], &'y [f64]) {
+    fn split<'y, T>(&self, y: &'y [T]) -> (&'y [T], &'y [T], &'y [T], &'y [T], &'y [T]) {
         let n = self.n;
         let (c, rest) = y.split_at(2 * n);
         let (psi, rest) = rest.split_at(n);
@@ -268,86 +413,178 @@ impl<'m> NewtonEulerEquations<'m> {
 
     /// Lever vectors `rp_i = P_i − c_i` (or the base pivot for link 1) and
     /// `rq_i = Q_i − c_i`.
-    fn levers(&self, psi: &[f64], rp: &mut [Vector2<f64>], rq: &mut [Vector2<f64>]) {
+    #[inline(always)]
+    fn levers<T: Real>(&self, psi: &[T], rp: &mut [[T; 2]], rq: &mut [[T; 2]]) {
         let b = self.model.base_offset();
         for (i, link) in self.model.links().iter().enumerate() {
-            let e = Vector2::new(psi[i].cos(), psi[i].sin());
-            rp[i] = if i == 0 { b } else { -0.5 * link.length } * e;
-            rq[i] = 0.5 * link.length * e;
+            let (sn, cs) = psi[i].sin_cos();
+            let p = if i == 0 { b } else { -0.5 * link.length };
+            rp[i] = [cs * p, sn * p];
+            rq[i] = [cs * (0.5 * link.length), sn * (0.5 * link.length)];
         }
     }
 
     /// Joint angles (wrapped to `[0, 2π)`) and rates from body orientations.
-    fn joint_coordinates(psi: &[f64], w: &[f64], theta: &mut [f64], omega: &mut [f64]) {
-        let (mut prev_psi, mut prev_w) = (BASE_ORIENTATION, 0.0);
+    #[inline(always)]
+    fn joint_coordinates<T: Real>(psi: &[T], w: &[T], theta: &mut [T], omega: &mut [T]) {
+        let (mut prev_psi, mut prev_w) = (T::splat(BASE_ORIENTATION), T::splat(0.0));
         for i in 0..psi.len() {
-            theta[i] = wrap_joint_angle(PI + psi[i] - prev_psi);
+            theta[i] = ((psi[i] + PI) - prev_psi).rem_euclid(2.0 * PI);
             omega[i] = w[i] - prev_w;
             prev_psi = psi[i];
             prev_w = w[i];
         }
     }
 
-    fn gap(c: &[f64], v: &[f64], w: &[f64], s: &Scratch, j: usize) -> (Vector2<f64>, Vector2<f64>) {
-        let cj = Vector2::new(c[2 * j], c[2 * j + 1]);
-        let vj = Vector2::new(v[2 * j], v[2 * j + 1]);
-        let mut g = cj + s.rp[j];
-        let mut gd = vj + w[j] * perp(&s.rp[j]);
+    /// Joint `j`'s gap `g_j = P_j − Q_{j−1}` and its rate.
+    #[inline(always)]
+    fn gap<T: Real>(c: &[T], v: &[T], w: &[T], s: &Scratch<T>, j: usize) -> ([T; 2], [T; 2]) {
+        let pp = perp(s.rp[j]);
+        let mut g = [c[2 * j] + s.rp[j][0], c[2 * j + 1] + s.rp[j][1]];
+        let mut gd = [v[2 * j] + w[j] * pp[0], v[2 * j + 1] + w[j] * pp[1]];
         if j > 0 {
-            let ci = Vector2::new(c[2 * j - 2], c[2 * j - 1]);
-            let vi = Vector2::new(v[2 * j - 2], v[2 * j - 1]);
-            g -= ci + s.rq[j - 1];
-            gd -= vi + w[j - 1] * perp(&s.rq[j - 1]);
+            let pq = perp(s.rq[j - 1]);
+            for k in 0..2 {
+                g[k] -= c[2 * j - 2 + k] + s.rq[j - 1][k];
+                gd[k] -= v[2 * j - 2 + k] + w[j - 1] * pq[k];
+            }
         }
         (g, gd)
     }
 
-    /// Solves the block-tridiagonal `S F = rhs` (Schur complement) into `s.force`.
-    fn solve_block_schur(&self, s: &mut Scratch) {
+    /// Levers, joint coordinates, muscle torques (and the muscle states'
+    /// rates into `dstates`), the bodies' accelerations without joint forces
+    /// (`a0`, `alpha0`) and the joint rows' right side (`rhs`).
+    #[inline(always)]
+    fn assemble<T: Real>(&self, act: &[[T; 2]], y: &[T], dstates: &mut [T], s: &mut Scratch<T>) {
         let n = self.n;
-        let eye = Matrix2::identity();
+        let (c, psi, v, w, states) = self.split(y);
+        self.levers(psi, &mut s.rp, &mut s.rq);
+        Self::joint_coordinates(psi, w, &mut s.theta, &mut s.omega);
+        self.drive
+            .torques_of(&s.theta, &s.omega, act, states, &mut s.tau[..n], dstates);
+        s.tau[n] = T::splat(0.0);
+        let [gx, gy] = self.model.gravity();
+        let (kf, ktau, ks, kd) = (
+            self.model.kf(),
+            self.model.ktau(),
+            self.model.ks(),
+            self.model.kd(),
+        );
+        for i in 0..n {
+            let f = kf * self.inv_mass[i];
+            s.a0[i] = [-(v[2 * i] * f) + gx, -(v[2 * i + 1] * f) + gy];
+            s.alpha0[i] = (s.tau[i] - s.tau[i + 1] - w[i] * ktau) * self.inv_inertia[i];
+        }
         for j in 0..n {
-            let pp = perp(&s.rp[j]);
-            let mut d = eye / self.mass[j] + pp * pp.transpose() / self.inertia[j];
+            let (gap, gap_rate) = Self::gap(c, v, w, s, j);
+            let k = self.inv_mass[j] + if j > 0 { self.inv_mass[j - 1] } else { 0.0 };
+            let pp = perp(s.rp[j]);
+            let w2 = w[j] * w[j];
+            let mut r = [T::splat(0.0); 2];
+            for (d, r) in r.iter_mut().enumerate() {
+                *r = -((gap[d] * ks + gap_rate[d] * kd) * k) + w2 * s.rp[j][d]
+                    - (s.a0[j][d] + s.alpha0[j] * pp[d]);
+            }
             if j > 0 {
-                let pq = perp(&s.rq[j - 1]);
-                d += eye / self.mass[j - 1] + pq * pq.transpose() / self.inertia[j - 1];
+                let pq = perp(s.rq[j - 1]);
+                let w2 = w[j - 1] * w[j - 1];
+                for (d, r) in r.iter_mut().enumerate() {
+                    *r += -(w2 * s.rq[j - 1][d]) + s.a0[j - 1][d] + s.alpha0[j - 1] * pq[d];
+                }
+            }
+            s.rhs[j] = r;
+        }
+    }
+
+    /// Solves the block-tridiagonal `S F = rhs` (Schur complement) into `s.force`.
+    #[inline(always)]
+    fn solve_block_schur<T: Real>(&self, s: &mut Scratch<T>) {
+        let n = self.n;
+        // `I/m + p pᵀ/I` of a lever's perpendicular `p`.
+        let outer = |a: [T; 2], b: [T; 2], inv_i: f64| -> Block<T> {
+            [
+                a[0] * b[0] * inv_i,
+                a[0] * b[1] * inv_i,
+                a[1] * b[0] * inv_i,
+                a[1] * b[1] * inv_i,
+            ]
+        };
+        for j in 0..n {
+            let pp = perp(s.rp[j]);
+            let o = outer(pp, pp, self.inv_inertia[j]);
+            let im = self.inv_mass[j];
+            let mut d = [o[0] + im, o[1], o[2], o[3] + im];
+            if j > 0 {
+                let pq = perp(s.rq[j - 1]);
+                let o = outer(pq, pq, self.inv_inertia[j - 1]);
+                let im = self.inv_mass[j - 1];
+                d = [
+                    d[0] + (o[0] + im),
+                    d[1] + o[1],
+                    d[2] + o[2],
+                    d[3] + (o[3] + im),
+                ];
             }
             s.diag[j] = d;
             if j + 1 < n {
-                let pq = perp(&s.rq[j]);
-                s.upper[j] = -eye / self.mass[j] - pp * pq.transpose() / self.inertia[j];
+                let o = outer(pp, perp(s.rq[j]), self.inv_inertia[j]);
+                s.upper[j] = [-o[0] - im, -o[1], -o[2], -o[3] - im];
             }
         }
         // Forward elimination: D_j ← S_jj − S_{j,j−1} D_{j−1}⁻¹ S_{j−1,j}.
         for j in 1..n {
-            let inv = inverse2(&s.diag[j - 1]);
-            let l = s.upper[j - 1].transpose() * inv;
-            s.diag[j] -= l * s.upper[j - 1];
-            let prev = s.rhs[j - 1];
-            s.rhs[j] -= l * prev;
+            let l = block_mul(&transpose(&s.upper[j - 1]), &inverse2(&s.diag[j - 1]));
+            let lu = block_mul(&l, &s.upper[j - 1]);
+            for (d, x) in s.diag[j].iter_mut().zip(lu) {
+                *d -= x;
+            }
+            let lr = block_apply(&l, s.rhs[j - 1]);
+            s.rhs[j] = [s.rhs[j][0] - lr[0], s.rhs[j][1] - lr[1]];
         }
-        s.force[n] = Vector2::zeros();
+        s.force[n] = [T::splat(0.0); 2];
         for j in (0..n).rev() {
             let mut r = s.rhs[j];
             if j + 1 < n {
-                r -= s.upper[j] * s.force[j + 1];
+                let u = block_apply(&s.upper[j], s.force[j + 1]);
+                r = [r[0] - u[0], r[1] - u[1]];
             }
-            s.force[j] = inverse2(&s.diag[j]) * r;
+            s.force[j] = block_apply(&inverse2(&s.diag[j]), r);
+        }
+    }
+
+    /// The state's rates but the muscle states' (`dy[..6n]`), from the
+    /// joint forces in `s.force`.
+    #[inline(always)]
+    fn rates<T: Real>(&self, y: &[T], dy: &mut [T], s: &Scratch<T>) {
+        let n = self.n;
+        let (_, _, v, w, _) = self.split(y);
+        let (dpos, dvel) = dy[..6 * n].split_at_mut(3 * n);
+        dpos[..2 * n].copy_from_slice(v);
+        dpos[2 * n..].copy_from_slice(w);
+        for i in 0..n {
+            let (f0, f1) = (s.force[i], s.force[i + 1]);
+            for d in 0..2 {
+                dvel[2 * i + d] = s.a0[i][d] + (f0[d] - f1[d]) * self.inv_mass[i];
+            }
+            let (pp, pq) = (perp(s.rp[i]), perp(s.rq[i]));
+            let torque = (pp[0] * f0[0] + pp[1] * f0[1]) - (pq[0] * f1[0] + pq[1] * f1[1]);
+            dvel[2 * n + i] = s.alpha0[i] + torque * self.inv_inertia[i];
         }
     }
 
     /// Solves the whole `5n × 5n` system by dense LU into `s.force`.
-    fn solve_dense(&self, s: &mut Scratch) {
+    fn solve_dense(&self, s: &mut Scratch<f64>) {
         let n = self.n;
-        let (a, b) = (&mut s.dense, &mut s.dense_rhs);
+        let mut guard = self.dense.borrow_mut();
+        let (a, b) = &mut *guard;
         a.fill(0.0);
         // Unknowns: a (2n) | α (n) | F (2n). Newton rows, Euler rows, joint rows.
         let f = 3 * n;
         for i in 0..n {
             let (m, inertia) = (self.mass[i], self.inertia[i]);
-            let pp = perp(&s.rp[i]);
-            let pq = perp(&s.rq[i]);
+            let pp = perp(s.rp[i]);
+            let pq = perp(s.rq[i]);
             for k in 0..2 {
                 a[(2 * i + k, 2 * i + k)] = m;
                 a[(2 * i + k, f + 2 * i + k)] = -1.0;
@@ -366,20 +603,20 @@ impl<'m> NewtonEulerEquations<'m> {
             b[2 * n + i] = inertia * s.alpha0[i];
         }
         for j in 0..n {
-            let pp = perp(&s.rp[j]);
+            let pp = perp(s.rp[j]);
             for k in 0..2 {
                 let row = f + 2 * j + k;
                 a[(row, 2 * j + k)] = 1.0;
                 a[(row, 2 * n + j)] = pp[k];
                 if j > 0 {
-                    let pq = perp(&s.rq[j - 1]);
+                    let pq = perp(s.rq[j - 1]);
                     a[(row, 2 * (j - 1) + k)] = -1.0;
                     a[(row, 2 * n + j - 1)] = -pq[k];
                 }
                 // rhs_j + J_j q̈0 is the joint row's right side.
                 let mut jq0 = s.a0[j][k] + s.alpha0[j] * pp[k];
                 if j > 0 {
-                    jq0 -= s.a0[j - 1][k] + s.alpha0[j - 1] * perp(&s.rq[j - 1])[k];
+                    jq0 -= s.a0[j - 1][k] + s.alpha0[j - 1] * perp(s.rq[j - 1])[k];
                 }
                 b[row] = s.rhs[j][k] + jq0;
             }
@@ -390,16 +627,10 @@ impl<'m> NewtonEulerEquations<'m> {
             .solve(b)
             .unwrap_or_else(|| DVector::from_element(5 * n, f64::NAN));
         for j in 0..n {
-            s.force[j] = Vector2::new(x[f + 2 * j], x[f + 2 * j + 1]);
+            s.force[j] = [x[f + 2 * j], x[f + 2 * j + 1]];
         }
-        s.force[n] = Vector2::zeros();
+        s.force[n] = [0.0; 2];
     }
-}
-
-#[inline]
-fn inverse2(m: &Matrix2<f64>) -> Matrix2<f64> {
-    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-    Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)]) / det
 }
 
 impl Ode for NewtonEulerEquations<'_> {
@@ -412,59 +643,50 @@ impl Ode for NewtonEulerEquations<'_> {
     }
 
     fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
-        let n = self.n;
-        let (c, psi, v, w, states) = self.split(y);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
-        let (dpos, drest) = dy.split_at_mut(3 * n);
-        let (dvel, dstates) = drest.split_at_mut(3 * n);
-
-        self.levers(psi, &mut s.rp, &mut s.rq);
-        Self::joint_coordinates(psi, w, &mut s.theta, &mut s.omega);
-        let range = self
-            .drive
-            .torques(&s.theta, &s.omega, act, states, &mut s.tau[..n], dstates);
-        s.tau[n] = 0.0;
-
-        let g = Vector2::from(self.model.gravity());
-        let (kf, ktau, ks, kd) = (
-            self.model.kf(),
-            self.model.ktau(),
-            self.model.ks(),
-            self.model.kd(),
-        );
-        for i in 0..n {
-            let vi = Vector2::new(v[2 * i], v[2 * i + 1]);
-            s.a0[i] = g - kf * vi / self.mass[i];
-            s.alpha0[i] = (s.tau[i] - s.tau[i + 1] - ktau * w[i]) / self.inertia[i];
-        }
-        for j in 0..n {
-            let (gap, gap_rate) = Self::gap(c, v, w, s, j);
-            let k = 1.0 / self.mass[j] + if j > 0 { 1.0 / self.mass[j - 1] } else { 0.0 };
-            let mut r = -k * (ks * gap + kd * gap_rate) + w[j] * w[j] * s.rp[j]
-                - (s.a0[j] + s.alpha0[j] * perp(&s.rp[j]));
-            if j > 0 {
-                r += -w[j - 1] * w[j - 1] * s.rq[j - 1]
-                    + s.a0[j - 1]
-                    + s.alpha0[j - 1] * perp(&s.rq[j - 1]);
-            }
-            s.rhs[j] = r;
-        }
+        let (_, dstates) = dy.split_at_mut(6 * self.n);
+        self.assemble(act, y, dstates, s);
         match self.solve {
             LinearSolve::BlockSchur => self.solve_block_schur(s),
             LinearSolve::DenseLu => self.solve_dense(s),
         }
-        dpos[..2 * n].copy_from_slice(v);
-        dpos[2 * n..].copy_from_slice(w);
-        for i in 0..n {
-            let df = s.force[i] - s.force[i + 1];
-            let acc = s.a0[i] + df / self.mass[i];
-            dvel[2 * i] = acc.x;
-            dvel[2 * i + 1] = acc.y;
-            let torque = perp(&s.rp[i]).dot(&s.force[i]) - perp(&s.rq[i]).dot(&s.force[i + 1]);
-            dvel[2 * n + i] = s.alpha0[i] + torque / self.inertia[i];
-        }
-        range
+        self.rates(y, dy, s);
+        self.drive.outside(&s.theta).map_or(Ok(()), Err)
+    }
+}
+
+impl LaneOde for NewtonEulerEquations<'_> {
+    fn rhs_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+        let mut guard = self.lane_scratch.borrow_mut();
+        let s = &mut *guard;
+        dispatch(
+            #[inline(always)]
+            || {
+                let (_, dstates) = dy.split_at_mut(6 * self.n);
+                self.assemble(act, y, dstates, s);
+                self.solve_block_schur(s);
+                self.rates(y, dy, s);
+            },
+        );
+    }
+
+    fn outside_lanes(&self, y: &[F64x8]) -> [Option<usize>; LANES] {
+        let n = self.n;
+        let mut guard = self.lane_scratch.borrow_mut();
+        let s = &mut *guard;
+        dispatch(
+            #[inline(always)]
+            || {
+                Self::joint_coordinates(
+                    &y[2 * n..3 * n],
+                    &y[5 * n..6 * n],
+                    &mut s.theta,
+                    &mut s.omega,
+                )
+            },
+        );
+        self.drive.outside_lanes(&s.theta)
     }
 }
 
@@ -483,13 +705,14 @@ impl Observe for NewtonEulerEquations<'_> {
         let [gx, gy] = self.model.gravity();
         let mut energy = self.drive.passive_energy(&obs.theta, states);
         for i in 0..n {
-            let ci = Vector2::new(c[2 * i], c[2 * i + 1]);
-            let tip = ci + s.rq[i];
-            obs.tips[i] = [tip.x, tip.y];
-            obs.gaps[i] = Self::gap(c, v, w, s, i).0.norm();
-            let vi = Vector2::new(v[2 * i], v[2 * i + 1]);
-            energy += 0.5 * self.mass[i] * vi.norm_squared() + 0.5 * self.inertia[i] * w[i] * w[i]
-                - self.mass[i] * (gx * ci.x + gy * ci.y);
+            let ci = [c[2 * i], c[2 * i + 1]];
+            obs.tips[i] = [ci[0] + s.rq[i][0], ci[1] + s.rq[i][1]];
+            let g = Self::gap(c, v, w, s, i).0;
+            obs.gaps[i] = (g[0] * g[0] + g[1] * g[1]).sqrt();
+            let vi = [v[2 * i], v[2 * i + 1]];
+            energy += 0.5 * self.mass[i] * (vi[0] * vi[0] + vi[1] * vi[1])
+                + 0.5 * self.inertia[i] * w[i] * w[i]
+                - self.mass[i] * (gx * ci[0] + gy * ci[1]);
         }
         obs.energy = energy;
     }

@@ -15,15 +15,13 @@ pub use derivatives::Linearization;
 
 use super::{Capabilities, Joints, Registration, Setting};
 use crate::dynamics::MuscleDrive;
-use crate::integrate::{ClosedForm, LaneOde, Observe, Ode, integrate, integrate_lanes};
+use crate::integrate::{ClosedForm, LaneOde, Observe, Ode};
 use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
 use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run, Trajectory};
-use rayon::prelude::*;
 use std::cell::RefCell;
 use std::f64::consts::PI;
-use std::time::Instant;
 use trilimb_muscles::lanes::{LANES, dispatch};
 use trilimb_muscles::{F64x8, Real};
 
@@ -130,68 +128,32 @@ fn capabilities(lanes: &'static str) -> Capabilities {
     }
 }
 
-/// Every run of `runs`, in order: Dopri5 runs in lanes (if `lanes`), the
-/// others one by one through the scalar driver.
+/// Every run of `runs`, in order ([`simulate_runs`]'s rule: Dopri5 in
+/// lanes if `lanes`).
 fn simulate_runs(
     engine: &Reduced,
     model: &LimbModel,
     runs: &[Run],
     lanes: bool,
 ) -> Vec<Result<Trajectory, BackendError>> {
-    let eq = ReducedEquations::new(model);
-    let initial = |eq: &ReducedEquations, run: &Run| {
-        let mut y = Vec::with_capacity(eq.dim());
-        y.extend_from_slice(&run.initial.theta);
-        y.extend_from_slice(&run.initial.omega);
-        y.extend(eq.drive.initial_state(run));
-        y
-    };
-    let method = |run: &Run| {
-        engine
-            .method_for(&run.solver)
-            .unwrap_or(Reduced::DEFAULT_METHOD)
-    };
-    let in_lanes = |run: &Run| lanes && method(run) == Method::Dopri5;
-    let mut out: Vec<Option<Result<Trajectory, BackendError>>> = runs
-        .iter()
-        .map(|run| engine.check(model, run).err().map(Err))
-        .collect();
-    // The runs not in lanes one by one, in parallel (each with its own
-    // equations: their scratch space is not shared between threads).
-    let scalar: Vec<usize> = (0..runs.len())
-        .filter(|&i| out[i].is_none() && !in_lanes(&runs[i]))
-        .collect();
-    let one = |&i: &usize| {
-        let run = &runs[i];
-        let start = Instant::now();
-        let eq = ReducedEquations::new(model);
-        integrate(&eq, method(run), initial(&eq, run), run).map(|mut traj| {
-            traj.cost.wall_s = start.elapsed().as_secs_f64();
-            traj
-        })
-    };
-    // A run alone stays on the caller's thread.
-    let done: Vec<_> = if scalar.len() > 1 {
-        scalar.par_iter().map(one).collect()
-    } else {
-        scalar.iter().map(one).collect()
-    };
-    for (i, r) in scalar.into_iter().zip(done) {
-        out[i] = Some(r);
-    }
-    let batch: Vec<(usize, (Vec<f64>, &Run))> = runs
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| out[*i].is_none())
-        .map(|(i, run)| (i, (initial(&eq, run), run)))
-        .collect();
-    let (index, jobs): (Vec<usize>, Vec<_>) = batch.into_iter().unzip();
-    for (i, traj) in index.into_iter().zip(integrate_lanes(&eq, &jobs)) {
-        out[i] = Some(Ok(traj));
-    }
-    out.into_iter()
-        .map(|r| r.expect("every run has a result"))
-        .collect()
+    crate::integrate::simulate_runs(
+        runs,
+        lanes,
+        &|run| engine.check(model, run),
+        &|run| {
+            engine
+                .method_for(&run.solver)
+                .unwrap_or(Reduced::DEFAULT_METHOD)
+        },
+        &|| ReducedEquations::new(model),
+        &|eq, run| {
+            let mut y = Vec::with_capacity(eq.dim());
+            y.extend_from_slice(&run.initial.theta);
+            y.extend_from_slice(&run.initial.omega);
+            y.extend(eq.drive.initial_state(run));
+            y
+        },
+    )
 }
 
 /// Scratch space so that a right-hand side allocates nothing, in the
