@@ -146,39 +146,43 @@ fn a_batch_in_lanes_allocates_nothing_per_step() {
     // Twice the simulated time, many more steps in every lane, the same
     // allocations: the batch's vectors and each run's trajectory only. The
     // scalar path (`@lanes=off`) is checked the same way.
-    use trilimb_backends::{Backend, Reduced};
+    use trilimb_backends::{Backend, NewtonEuler, Reduced};
     let sc = Scenario::builtin("exp2").unwrap();
-    let batch = |duration: f64| {
-        let mut runs = sc.runs("extreme").unwrap();
-        runs.truncate(19);
-        for r in &mut runs {
-            r.duration = duration;
-            r.sample_interval = duration;
-        }
-        let mut steps = 0;
-        let n = allocations_during(|| {
-            for t in Reduced.simulate_batch(sc.model(), &runs) {
-                steps += t.unwrap().cost.steps;
+    let engines: [&dyn Backend; 2] = [&Reduced, &NewtonEuler::default()];
+    for engine in engines {
+        let batch = |duration: f64| {
+            let mut runs = sc.runs("extreme").unwrap();
+            runs.truncate(19);
+            for r in &mut runs {
+                r.duration = duration;
+                r.sample_interval = duration;
             }
-        });
-        (n, steps)
-    };
-    let ((short, s1), (long, s2)) = (batch(2.0), batch(4.0));
-    assert!(s2 > s1 + s1 / 4, "{s1} vs {s2} steps");
-    assert_eq!(
-        short, long,
-        "{short} allocations over {s1} steps, {long} over {s2}"
-    );
-    let scalar = Reduced.with_setting("lanes", "off").unwrap();
-    let exp1 = Scenario::builtin("exp1").unwrap();
-    let m = trilimb_backends::Method::Dopri5;
-    let (short, s1) = run_allocations(scalar.as_ref(), &exp1, m, 5.0);
-    let (long, s2) = run_allocations(scalar.as_ref(), &exp1, m, 10.0);
-    assert!(s2 > s1 + s1 / 2, "{s1} vs {s2} steps");
-    assert_eq!(
-        short, long,
-        "the scalar path: {short} vs {long} allocations"
-    );
+            let mut steps = 0;
+            let n = allocations_during(|| {
+                for t in engine.simulate_batch(sc.model(), &runs) {
+                    steps += t.unwrap().cost.steps;
+                }
+            });
+            (n, steps)
+        };
+        let name = engine.name();
+        let ((short, s1), (long, s2)) = (batch(2.0), batch(4.0));
+        assert!(s2 > s1 + s1 / 4, "{name}: {s1} vs {s2} steps");
+        assert_eq!(
+            short, long,
+            "{name}: {short} allocations over {s1} steps, {long} over {s2}"
+        );
+        let scalar = engine.with_setting("lanes", "off").unwrap();
+        let exp1 = Scenario::builtin("exp1").unwrap();
+        let m = trilimb_backends::Method::Dopri5;
+        let (short, s1) = run_allocations(scalar.as_ref(), &exp1, m, 5.0);
+        let (long, s2) = run_allocations(scalar.as_ref(), &exp1, m, 10.0);
+        assert!(s2 > s1 + s1 / 2, "{name}: {s1} vs {s2} steps");
+        assert_eq!(
+            short, long,
+            "{name}, the scalar path: {short} vs {long} allocations"
+        );
+    }
 }
 
 #[test]
