@@ -248,10 +248,88 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
     }
 }
 
-/// The `lanes` setting of an engine that integrates Dopri5 runs in SIMD
-/// lanes: `on` (its default) or `off`, the scalar driver, one run at a
-/// time, kept as the reference the lanes are checked against.
-pub(crate) const fn lanes_setting(default: &'static str) -> Setting {
+/// An engine of this crate that integrates its Dopri5 runs in SIMD lanes
+/// (docs/solvers.md, "Lanes"): its `lanes` setting, `on` (the default) or
+/// `off`, and its scalar path ([`ScalarPath`]) come from here.
+pub(crate) trait LaneEngine: Backend + Copy + Default + 'static {
+    /// Its capabilities without the `lanes` setting.
+    fn base_capabilities(&self) -> Capabilities;
+    /// Every run of `runs`, in order: the Dopri5 runs in lanes if `lanes`,
+    /// the others (and all of them if not) one by one.
+    fn simulate_runs(
+        &self,
+        model: &LimbModel,
+        runs: &[crate::Run],
+        lanes: bool,
+    ) -> Vec<Result<crate::Trajectory, BackendError>>;
+}
+
+/// `engine`'s capabilities with its `lanes` setting at `on` or `off`.
+pub(crate) fn lane_capabilities<E: LaneEngine>(engine: &E, on: bool) -> Capabilities {
+    static ON: [Setting; 1] = [lanes_setting("on")];
+    static OFF: [Setting; 1] = [lanes_setting("off")];
+    Capabilities {
+        settings: if on { &ON } else { &OFF },
+        ..engine.base_capabilities()
+    }
+}
+
+/// `engine@key=value` for an engine whose one setting is `lanes`.
+pub(crate) fn with_lanes_setting<E: LaneEngine>(
+    engine: &E,
+    key: &str,
+    value: &str,
+) -> Result<Box<dyn Backend>, BackendError> {
+    match (key, value) {
+        ("lanes", "on") => Ok(Box::new(*engine)),
+        ("lanes", "off") => Ok(Box::new(ScalarPath(*engine))),
+        _ => Err(unknown_setting(
+            engine.name(),
+            &lane_capabilities(engine, true),
+            key,
+            value,
+        )),
+    }
+}
+
+/// `engine@lanes=off`: the same equations and methods, each run alone
+/// through the scalar driver (libm's elementary functions): the reference
+/// the lanes are checked against.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct ScalarPath<E>(pub E);
+
+impl<E: LaneEngine> Backend for ScalarPath<E> {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        lane_capabilities(&self.0, false)
+    }
+
+    fn check(&self, model: &LimbModel, run: &crate::Run) -> Result<(), BackendError> {
+        self.0.check(model, run)
+    }
+
+    fn simulate(
+        &self,
+        model: &LimbModel,
+        run: &crate::Run,
+    ) -> Result<crate::Trajectory, BackendError> {
+        self.0
+            .simulate_runs(model, std::slice::from_ref(run), false)
+            .pop()
+            .expect("one result per run")
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        with_lanes_setting(&self.0, key, value)
+    }
+}
+
+/// The `lanes` setting: `on` (the default) or `off`, the scalar driver, one
+/// run at a time, kept as the reference the lanes are checked against.
+const fn lanes_setting(default: &'static str) -> Setting {
     Setting {
         key: "lanes",
         choices: &["on", "off"],

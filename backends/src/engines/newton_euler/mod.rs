@@ -20,7 +20,7 @@
 //! ([`LinearSolve::BlockSchur`]). [`LinearSolve::DenseLu`] solves the full
 //! system by LU instead, as a check and a benchmark baseline.
 
-use super::{Capabilities, Joints, Registration, Setting};
+use super::{Capabilities, Joints, LaneEngine, Registration};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{LaneOde, Observe, Ode, simulate_runs};
 use crate::model::BASE_ORIENTATION;
@@ -78,7 +78,7 @@ impl Backend for NewtonEuler {
     }
 
     fn capabilities(&self) -> Capabilities {
-        capabilities("on")
+        super::lane_capabilities(self, true)
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
@@ -87,7 +87,7 @@ impl Backend for NewtonEuler {
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        self.simulate_runs(model, std::slice::from_ref(run), None, true)
+        self.simulate_from(model, std::slice::from_ref(run), None, true)
             .pop()
             .expect("one result per run")
     }
@@ -97,7 +97,7 @@ impl Backend for NewtonEuler {
         model: &LimbModel,
         runs: &[Run],
     ) -> Vec<Result<Trajectory, BackendError>> {
-        self.simulate_runs(model, runs, None, true)
+        self.simulate_from(model, runs, None, true)
     }
 
     fn batch_size(&self) -> usize {
@@ -105,56 +105,22 @@ impl Backend for NewtonEuler {
     }
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        match (key, value) {
-            ("lanes", "on") => Ok(Box::new(*self)),
-            ("lanes", "off") => Ok(Box::new(ScalarPath(*self))),
-            _ => Err(super::unknown_setting(
-                self.name(),
-                &self.capabilities(),
-                key,
-                value,
-            )),
-        }
+        super::with_lanes_setting(self, key, value)
     }
 }
 
-/// `newton-euler@lanes=off`: the same equations and methods, each run
-/// alone through the scalar driver (docs/solvers.md, "Lanes").
-#[derive(Debug, Clone, Copy, Default)]
-struct ScalarPath(NewtonEuler);
-
-impl Backend for ScalarPath {
-    fn name(&self) -> &'static str {
-        REGISTRATION.name
+impl LaneEngine for NewtonEuler {
+    fn base_capabilities(&self) -> Capabilities {
+        super::adaptive(Self::DEFAULT_METHOD, Joints::Gaps)
     }
 
-    fn capabilities(&self) -> Capabilities {
-        capabilities("off")
-    }
-
-    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        self.0.check(model, run)
-    }
-
-    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        self.0
-            .simulate_runs(model, std::slice::from_ref(run), None, false)
-            .pop()
-            .expect("one result per run")
-    }
-
-    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        self.0.with_setting(key, value)
-    }
-}
-
-/// The engine's capabilities, with `lanes` at `lanes` (`on` or `off`).
-fn capabilities(lanes: &'static str) -> Capabilities {
-    static ON: [Setting; 1] = [super::lanes_setting("on")];
-    static OFF: [Setting; 1] = [super::lanes_setting("off")];
-    Capabilities {
-        settings: if lanes == "on" { &ON } else { &OFF },
-        ..super::adaptive(NewtonEuler::DEFAULT_METHOD, Joints::Gaps)
+    fn simulate_runs(
+        &self,
+        model: &LimbModel,
+        runs: &[Run],
+        lanes: bool,
+    ) -> Vec<Result<Trajectory, BackendError>> {
+        self.simulate_from(model, runs, None, lanes)
     }
 }
 
@@ -212,7 +178,7 @@ impl NewtonEuler {
                 rule: "one per link",
             });
         }
-        self.simulate_runs(model, std::slice::from_ref(run), Some(bodies), true)
+        self.simulate_from(model, std::slice::from_ref(run), Some(bodies), true)
             .pop()
             .expect("one result per run")
     }
@@ -220,7 +186,7 @@ impl NewtonEuler {
     /// Every run of `runs`, in order, from `bodies` or else from each run's
     /// joint state: the Dopri5 runs in lanes (if `lanes`, and with the
     /// block Schur solve), the others one by one.
-    fn simulate_runs(
+    fn simulate_from(
         &self,
         model: &LimbModel,
         runs: &[Run],

@@ -13,7 +13,7 @@ mod jacobian;
 
 pub use derivatives::Linearization;
 
-use super::{Capabilities, Joints, Registration, Setting};
+use super::{Capabilities, Joints, LaneEngine, Registration};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{ClosedForm, LaneOde, Observe, Ode};
 use crate::linalg;
@@ -48,7 +48,7 @@ impl Backend for Reduced {
     }
 
     fn capabilities(&self) -> Capabilities {
-        capabilities("on")
+        super::lane_capabilities(self, true)
     }
 
     fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
@@ -57,7 +57,7 @@ impl Backend for Reduced {
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        simulate_runs(self, model, std::slice::from_ref(run), true)
+        LaneEngine::simulate_runs(self, model, std::slice::from_ref(run), true)
             .pop()
             .expect("one result per run")
     }
@@ -67,7 +67,7 @@ impl Backend for Reduced {
         model: &LimbModel,
         runs: &[Run],
     ) -> Vec<Result<Trajectory, BackendError>> {
-        simulate_runs(self, model, runs, true)
+        LaneEngine::simulate_runs(self, model, runs, true)
     }
 
     fn batch_size(&self) -> usize {
@@ -75,85 +75,39 @@ impl Backend for Reduced {
     }
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        match (key, value) {
-            ("lanes", "on") => Ok(Box::new(Reduced)),
-            ("lanes", "off") => Ok(Box::new(ScalarPath)),
-            _ => Err(super::unknown_setting(
-                self.name(),
-                &self.capabilities(),
-                key,
-                value,
-            )),
-        }
+        super::with_lanes_setting(self, key, value)
     }
 }
 
-/// `reduced@lanes=off`: the same equations and methods, each run alone
-/// through the scalar driver (libm's elementary functions): the reference
-/// the lanes are checked against (docs/solvers.md, "Lanes").
-#[derive(Debug, Clone, Copy, Default)]
-struct ScalarPath;
-
-impl Backend for ScalarPath {
-    fn name(&self) -> &'static str {
-        crate::REFERENCE
+impl LaneEngine for Reduced {
+    fn base_capabilities(&self) -> Capabilities {
+        super::adaptive(Reduced::DEFAULT_METHOD, Joints::Exact)
     }
 
-    fn capabilities(&self) -> Capabilities {
-        capabilities("off")
+    fn simulate_runs(
+        &self,
+        model: &LimbModel,
+        runs: &[Run],
+        lanes: bool,
+    ) -> Vec<Result<Trajectory, BackendError>> {
+        crate::integrate::simulate_runs(
+            runs,
+            lanes,
+            &|run| self.check(model, run),
+            &|run| {
+                self.method_for(&run.solver)
+                    .unwrap_or(Reduced::DEFAULT_METHOD)
+            },
+            &|| ReducedEquations::new(model),
+            &|eq, run| {
+                let mut y = Vec::with_capacity(eq.dim());
+                y.extend_from_slice(&run.initial.theta);
+                y.extend_from_slice(&run.initial.omega);
+                y.extend(eq.drive.initial_state(run));
+                y
+            },
+        )
     }
-
-    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        Reduced.check(model, run)
-    }
-
-    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        simulate_runs(&Reduced, model, std::slice::from_ref(run), false)
-            .pop()
-            .expect("one result per run")
-    }
-
-    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        Reduced.with_setting(key, value)
-    }
-}
-
-/// The reference's capabilities, with `lanes` at `lanes` (`on` or `off`).
-fn capabilities(lanes: &'static str) -> Capabilities {
-    static ON: [Setting; 1] = [super::lanes_setting("on")];
-    static OFF: [Setting; 1] = [super::lanes_setting("off")];
-    Capabilities {
-        settings: if lanes == "on" { &ON } else { &OFF },
-        ..super::adaptive(Reduced::DEFAULT_METHOD, Joints::Exact)
-    }
-}
-
-/// Every run of `runs`, in order ([`simulate_runs`]'s rule: Dopri5 in
-/// lanes if `lanes`).
-fn simulate_runs(
-    engine: &Reduced,
-    model: &LimbModel,
-    runs: &[Run],
-    lanes: bool,
-) -> Vec<Result<Trajectory, BackendError>> {
-    crate::integrate::simulate_runs(
-        runs,
-        lanes,
-        &|run| engine.check(model, run),
-        &|run| {
-            engine
-                .method_for(&run.solver)
-                .unwrap_or(Reduced::DEFAULT_METHOD)
-        },
-        &|| ReducedEquations::new(model),
-        &|eq, run| {
-            let mut y = Vec::with_capacity(eq.dim());
-            y.extend_from_slice(&run.initial.theta);
-            y.extend_from_slice(&run.initial.omega);
-            y.extend(eq.drive.initial_state(run));
-            y
-        },
-    )
 }
 
 /// Scratch space so that a right-hand side allocates nothing, in the
