@@ -42,7 +42,10 @@ impl Recorder {
     /// for the samples the run keeps (so that recording does not move it).
     pub(crate) fn new(n: usize, has_gaps: bool, run: &crate::Run) -> Self {
         let store_every = run.store_every;
-        let kept = crate::stored_samples(run.duration, run.sample_interval, store_every) as usize;
+        // At most 10⁵ up front: a run that ends early (a joint limit, a
+        // capture region) does not hold the storage of its whole duration.
+        let kept =
+            crate::stored_samples(run.duration, run.sample_interval, store_every).min(1e5) as usize;
         Self {
             traj: Trajectory {
                 n,
@@ -121,6 +124,8 @@ impl Recorder {
 pub(crate) struct RestWatch {
     tolerance: f64,
     window: f64,
+    /// Whether the current piece of the schedule can end at rest.
+    armed: bool,
     anchor: Option<f64>,
     low: Vec<f64>,
     high: Vec<f64>,
@@ -133,19 +138,27 @@ impl RestWatch {
         run.solver.rest_tolerance.map(|tolerance| Self {
             tolerance,
             window: crate::AT_REST_WINDOW.max(run.sample_interval),
+            armed: false,
             anchor: None,
             low: vec![0.0; dim],
             high: vec![0.0; dim],
         })
     }
 
-    /// Forgets every sample (the activations changed).
-    pub(crate) fn reset(&mut self) {
+    /// A new piece of the schedule begins, `seg` of a run that ends at
+    /// `end`: the samples so far are forgotten, and only the last piece,
+    /// and only a constant one, can end at rest.
+    pub(crate) fn begin_piece(&mut self, seg: &crate::schedule::Segment, end: f64) {
+        self.armed = seg.t1 >= end && seg.slope.iter().flatten().all(|s| *s == 0.0);
         self.anchor = None;
     }
 
-    /// Takes the sample `x` at `t`: is the run at rest there?
+    /// Takes the sample `x` at `t`: is the run at rest there? Never in a
+    /// piece that cannot end at rest.
     pub(crate) fn at_rest(&mut self, t: f64, x: &[f64]) -> bool {
+        if !self.armed {
+            return false;
+        }
         let within = self.anchor.is_some()
             && x.iter()
                 .zip(self.low.iter_mut().zip(self.high.iter_mut()))
@@ -189,6 +202,7 @@ mod tests {
         RestWatch {
             tolerance,
             window: 1.0,
+            armed: true,
             anchor: None,
             low: vec![0.0; 2],
             high: vec![0.0; 2],
@@ -211,7 +225,7 @@ mod tests {
         assert!(at(&mut w, 30, 2e-4));
         // A jump restarts the window.
         assert!(!at(&mut w, 31, 3e-4));
-        w.reset();
+        w.anchor = None;
         assert!(!at(&mut w, 32, 3e-4));
     }
 

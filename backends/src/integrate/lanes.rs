@@ -674,13 +674,11 @@ fn attempt<D: LaneOde + Observe>(
             continue;
         }
         let lane = lanes[slot].as_mut().expect("an accepted lane has a run");
-        lane_values(y, slot, &mut sc.y);
-        dynamics.joint_state(&sc.y, &mut sc.x);
-        let settled = lane
-            .run
-            .stop
-            .as_deref()
-            .and_then(|s| s.region_containing(&sc.x));
+        let settled = lane.run.stop.as_deref().and_then(|s| {
+            lane_values(y, slot, &mut sc.y);
+            dynamics.joint_state(&sc.y, &mut sc.x);
+            s.region_containing(&sc.x)
+        });
         if let Some(region) = settled {
             lane.status = RunStatus::Settled {
                 t: lane.t_reached,

@@ -229,10 +229,8 @@ fn simulate(
             break;
         }
         let t1 = seg.t1.min(end);
-        // Only the last piece, and only a constant one, can end at rest.
-        let final_and_constant = seg.t1 >= end && seg.slope.iter().flatten().all(|s| *s == 0.0);
         if let Some(w) = rest.as_mut() {
-            w.reset();
+            w.begin_piece(&seg, end);
         }
         // The callback's torques, for this piece of the schedule.
         let scope = Scope::enter(&forces, &seg);
@@ -286,7 +284,7 @@ fn simulate(
             if t == sample_t {
                 sample(&mut rec, t, &theta, &omega, t >= end);
                 next_sample += 1;
-                if let (Some(w), true) = (rest.as_mut(), final_and_constant)
+                if let Some(w) = rest.as_mut()
                     && w.at_rest(t, &theta)
                 {
                     // Hold this state to the end: the remaining samples

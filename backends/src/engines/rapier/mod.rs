@@ -339,10 +339,8 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
             break;
         }
         let t1 = seg.t1.min(end);
-        // Only the last piece, and only a constant one, can end at rest.
-        let final_and_constant = seg.t1 >= end && seg.slope.iter().flatten().all(|s| *s == 0.0);
         if let Some(w) = rest.as_mut() {
-            w.reset();
+            w.begin_piece(&seg, end);
         }
         while t < t1 - 1e-12 * t1.max(1.0) {
             let sample_t = (next_sample as f64 * run.sample_interval).min(end);
@@ -410,7 +408,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
                 observe(model, &drive, &after, &states, &mut obs);
                 rec.record(t, &obs, t >= end);
                 next_sample += 1;
-                if let (Some(w), true) = (rest.as_mut(), final_and_constant) {
+                if let Some(w) = rest.as_mut() {
                     joint[..n].copy_from_slice(&obs.theta);
                     joint[n..n + states.len()].copy_from_slice(&states);
                     if w.at_rest(t, &joint[..n + states.len()]) {
