@@ -12,7 +12,7 @@ use trilimb_analysis::basins::{BasinSettings, Basins, Outcome, SliceSpec, wilson
 use trilimb_backends::scenario::{Scenario, SplitMix64};
 use trilimb_backends::{Backend, LimbState, Reduced, RunStatus, SettleStop, all_backends};
 
-fn exp2_extreme() -> (Scenario, Vec<[f64; 2]>) {
+fn exp2_extreme() -> (Scenario, Vec<f64>) {
     let sc = Scenario::builtin("exp2").unwrap();
     let act = sc.condition("extreme").unwrap().schedule.at(0.0);
     (sc, act)
@@ -162,13 +162,7 @@ fn fig4s_balanced_joint_has_mirror_image_basins() {
     // dynamics onto themselves, so a start and its mirror end at mirrored
     // equilibria (75.67° and 284.33°).
     let sc = Scenario::builtin("fig4").unwrap();
-    let b = Basins::new(
-        sc.model(),
-        &Reduced,
-        &[[0.5, 0.5]],
-        &BasinSettings::default(),
-    )
-    .unwrap();
+    let b = Basins::new(sc.model(), &Reduced, &[0.5, 0.5], &BasinSettings::default()).unwrap();
     assert_eq!(b.attractors().len(), 2);
     let deg: Vec<f64> = b
         .attractors()
@@ -236,7 +230,7 @@ fn monte_carlo_and_slices_do_not_depend_on_the_thread_count() {
     }
     // The slice's cells are its grid's centres, in row order.
     assert_eq!(s1.outcomes.len(), 81);
-    let (lo, hi) = sc.model().joints()[0].joint_range();
+    let (lo, hi) = sc.model().joint_range(0);
     assert!((s1.x[0] - (lo + (hi - lo) / 18.0)).abs() < 1e-12);
 }
 

@@ -165,7 +165,9 @@ fn list_names_every_scenario_condition_and_backend() {
             "exp2",
             "drift",
             "fig4-tendon",
-            "fig5-tendon"
+            "fig5-tendon",
+            "selen-arm",
+            "arm9"
         ]
     );
     let conds = |i: usize| {

@@ -142,11 +142,7 @@ fn the_co_contraction_fold_agrees_with_the_equilibrium_search() {
     let stable_at = |s: f64| {
         let act = report.branches[0].points[0].activation.clone();
         let to = sc.condition("extreme").unwrap().schedule.at(0.0);
-        let a: Vec<[f64; 2]> = act
-            .iter()
-            .zip(&to)
-            .map(|(x, y)| [x[0] + s * (y[0] - x[0]), x[1] + s * (y[1] - x[1])])
-            .collect();
+        let a: Vec<f64> = act.iter().zip(&to).map(|(x, y)| x + s * (y - x)).collect();
         limb_equilibria(sc.model(), &a, &SearchSettings::default())
             .unwrap()
             .stable
@@ -185,7 +181,7 @@ fn equilibria_continue_in_any_scenario_field() {
     let pi = std::f64::consts::PI;
     let sc = Scenario::builtin("fig4").unwrap();
     let family = ScenarioFamily::new(&sc, &["muscles.A.x0".into(), "muscles.B.x0".into()]).unwrap();
-    let path = FieldPath::new(family, vec![[0.5, 0.5]]);
+    let path = FieldPath::new(family, 1, vec![0.5, 0.5]);
     let settings = Settings {
         bounds: vec![(0.1, 2.0 * pi - 0.1), (pi - 1.0, pi - 0.05)],
         ..Settings::default()

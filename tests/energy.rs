@@ -11,7 +11,7 @@ use trilimb_backends::{ActivationSchedule, LimbState};
 fn a_passive_limb_conserves_energy_to_the_integrators_tolerance() {
     let sc = Scenario::builtin("exp1").unwrap();
     let mut run = sc.run("medium").unwrap();
-    run.activation = ActivationSchedule::constant(vec![[0.0, 0.0]; 3]).unwrap();
+    run.activation = ActivationSchedule::constant(vec![0.0; 6]).unwrap();
     run.initial = LimbState::at_rest(vec![0.8 * PI, 1.2 * PI, 0.9 * PI]);
     run.duration = 20.0;
     for backend in common::backends() {

@@ -117,8 +117,45 @@ fn builtin(name: &str) -> Scenario {
 /// the reference's (rad).
 fn exp1_posture(engine: &dyn Backend) -> Result<f64, String> {
     static REF: OnceLock<Vec<Vec<f64>>> = OnceLock::new();
-    let sc = builtin("exp1");
-    let reference = REF.get_or_init(|| {
+    posture_against_reference(engine, &builtin("exp1"), &REF)
+}
+
+/// Exp 1 on links that are not uniform rods (docs/model.md §4: the centre
+/// of mass 0.35 m from the proximal tip, `I = 0.12` kg·m² about it, where a
+/// rod has 0.5 and 1/12): each condition's posture after 10 s against the
+/// reference's (rad). Every engine places the centre and the inertia itself.
+fn segments_posture(engine: &dyn Backend) -> Result<f64, String> {
+    static REF: OnceLock<Vec<Vec<f64>>> = OnceLock::new();
+    let sc = builtin("exp1")
+        .with_overrides(&[("model.com", 0.35), ("model.inertia", 0.12)])
+        .unwrap();
+    posture_against_reference(engine, &sc, &REF)
+}
+
+/// The two published arms with muscles across joints (docs/model.md §9):
+/// `selen-arm` on constant moment arms and `arm9` on two-point paths, each
+/// released for 3 s under its three conditions; the final postures against
+/// the reference's (rad).
+fn arms_posture(engine: &dyn Backend) -> Result<f64, String> {
+    static SELEN: OnceLock<Vec<Vec<f64>>> = OnceLock::new();
+    static ARM9: OnceLock<Vec<Vec<f64>>> = OnceLock::new();
+    let selen = posture_against_reference(engine, &builtin("selen-arm"), &SELEN)?;
+    let arm9 = posture_against_reference(engine, &builtin("arm9"), &ARM9)?;
+    Ok(selen.max(arm9))
+}
+
+fn takes_spanning_paths(c: &Capabilities) -> bool {
+    c.takes_every_path()
+}
+
+/// Each condition's final posture on `engine` against the reference's,
+/// computed once into `reference` (rad).
+fn posture_against_reference(
+    engine: &dyn Backend,
+    sc: &Scenario,
+    reference_postures: &OnceLock<Vec<Vec<f64>>>,
+) -> Result<f64, String> {
+    let reference = reference_postures.get_or_init(|| {
         sc.conditions()
             .iter()
             .map(|c| {
@@ -148,7 +185,7 @@ fn fig3_eigen_decay(engine: &dyn Backend) -> Result<f64, String> {
     let sc = builtin("fig3");
     let delta = 0.01;
     let lin = trilimb_backends::ReducedEquations::new(sc.model())
-        .linearize(&[[0.5, 0.5]], &[PI], &[0.0])
+        .linearize(&[0.5, 0.5], &[PI], &[0.0])
         .unwrap();
     let mut run = sc.run("a0.5").unwrap();
     run.initial.theta = vec![PI + delta];
@@ -325,6 +362,26 @@ fn exp1_posture_on_every_engine() {
         applies: any,
         tolerance: 1e-5,
         error: exp1_posture,
+    });
+}
+
+#[test]
+fn segments_posture_on_every_engine() {
+    cross(&Problem {
+        name: "Exp 1 on non-uniform links: the posture after 10 s against the reference (rad)",
+        applies: any,
+        tolerance: 1e-5,
+        error: segments_posture,
+    });
+}
+
+#[test]
+fn arms_posture_on_every_engine() {
+    cross(&Problem {
+        name: "the arms with biarticular muscles released: the posture after 3 s against the reference (rad)",
+        applies: takes_spanning_paths,
+        tolerance: 1e-6,
+        error: arms_posture,
     });
 }
 

@@ -12,7 +12,7 @@ proptest! {
     fn newton_euler_and_reduced_joint_accelerations_agree(
         theta in prop::array::uniform3(0.5 * PI..1.5 * PI),
         omega in prop::array::uniform3(-3.0f64..3.0),
-        act in prop::array::uniform3(prop::array::uniform2(0.0f64..1.0)),
+        act in prop::array::uniform6(0.0f64..1.0),
         asymmetric in any::<bool>(),
     ) {
         let sc = Scenario::builtin(if asymmetric { "exp2" } else { "exp1" }).unwrap();

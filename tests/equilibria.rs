@@ -19,13 +19,7 @@ fn identical_joint(p: VoigtParams) -> LimbModel {
     )
     .unwrap();
     LimbModel::builder()
-        .link(
-            Link {
-                mass: 5.0,
-                length: 1.0,
-            },
-            pair,
-        )
+        .link(Link::rod(5.0, 1.0), pair)
         .base(BaseAnchor::Centre)
         .gravity([0.0, 0.0])
         .build()
@@ -51,7 +45,7 @@ proptest! {
             kl: kl_scale * trilimb_muscles::curves::default_kl(),
             kv: 2.0,
         };
-        let eq = joint_equilibria(&identical_joint(p), &[[aa, ab]]).unwrap();
+        let eq = joint_equilibria(&identical_joint(p), &[aa, ab]).unwrap();
         prop_assert_eq!(eq.len(), 1, "{:?}", eq.iter().map(|e| e.theta[0]).collect::<Vec<_>>());
         prop_assert!(eq[0].is_stable() || eq[0].stability == trilimb_analysis::stability::Stability::Centre);
     }
@@ -71,7 +65,7 @@ fn identical_muscles_with_an_off_centre_optimum_can_be_bistable() {
         kl: 0.2 * trilimb_muscles::curves::default_kl(),
         kv: 2.0,
     };
-    let eq = joint_equilibria(&identical_joint(p), &[[0.96, 0.0]]).unwrap();
+    let eq = joint_equilibria(&identical_joint(p), &[0.96, 0.0]).unwrap();
     assert_eq!(
         eq.len(),
         3,

@@ -14,7 +14,7 @@ fn fig3_eigenvalues_match_the_papers_printed_digits() {
         (0.25, -0.0657, 0.1613, Stability::StableFocus),
         (0.5, -0.1315, 0.1143, Stability::StableFocus),
     ] {
-        let eq = joint_equilibria(sc.model(), &[[a, a]]).unwrap();
+        let eq = joint_equilibria(sc.model(), &[a, a]).unwrap();
         assert_eq!(
             eq.len(),
             1,
@@ -36,7 +36,7 @@ fn the_simulated_joint_follows_its_linearisation_near_the_optimum() {
     // Released 0.01 rad from the optimum, the co-contracted joint follows
     // δx(t) = e^{At} δx(0) up to the O(δ²) nonlinearity.
     let sc = Scenario::builtin("fig3").unwrap();
-    let act = [[0.5, 0.5]];
+    let act = [0.5, 0.5];
     let pi = std::f64::consts::PI;
     let lin = trilimb_backends::ReducedEquations::new(sc.model())
         .linearize(&act, &[pi], &[0.0])

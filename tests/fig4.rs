@@ -12,7 +12,7 @@ fn degrees(eq: &[trilimb_analysis::equilibria::Equilibrium]) -> Vec<f64> {
 #[test]
 fn fig4_equilibria_are_76_180_284_and_292_degrees() {
     let sc = Scenario::builtin("fig4").unwrap();
-    let bal = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
+    let bal = joint_equilibria(sc.model(), &[0.5, 0.5]).unwrap();
     let d = degrees(&bal);
     assert_eq!(d.len(), 3, "{d:?}");
     for (ours, printed) in d.iter().zip(published::FIG4_BALANCED_EQUILIBRIA_DEG) {
@@ -26,7 +26,7 @@ fn fig4_equilibria_are_76_180_284_and_292_degrees() {
         bal[1].stability,
         trilimb_analysis::stability::Stability::Saddle
     );
-    let imb = joint_equilibria(sc.model(), &[[0.0, 0.5]]).unwrap();
+    let imb = joint_equilibria(sc.model(), &[0.0, 0.5]).unwrap();
     let one = degrees(&imb);
     assert_eq!(one.len(), 1);
     assert!(
@@ -58,15 +58,15 @@ fn fig4_branch_point_and_limit_points_match_the_paper() {
     assert!(r.balanced.limit_points.is_empty());
     // Folds with aB = 0.5: aA ≈ 0.338 and ≈ 0.998.
     let lps = &r.imbalanced[0].limit_points;
-    let at: Vec<f64> = lps.iter().map(|p| p.activation[0][0]).collect();
+    let at: Vec<f64> = lps.iter().map(|p| p.activation[0]).collect();
     assert_eq!(at.len(), 2, "{at:?}");
     assert_eq!((at[0] * 1000.0).round() / 1000.0, 0.338, "{at:?}");
     assert_eq!((at[1] * 1000.0).round() / 1000.0, 0.998, "{at:?}");
     // Located to 1e-8: the fold conditions r = ∂r/∂θ = 0 hold there.
     for p in lps {
         let pt = trilimb_analysis::bifurcation::JointPoint {
-            a_a: p.activation[0][0],
-            a_b: p.activation[0][1],
+            a_a: p.activation[0],
+            a_b: p.activation[1],
             theta: p.theta[0],
         };
         let res = fold_residual(sc.model(), &pt).unwrap();
@@ -88,7 +88,7 @@ fn the_fold_curve_has_one_cusp_on_the_balanced_line() {
     assert_eq!(r.fold_curves.len(), 1);
     let curve = &r.fold_curves[0];
     for lp in &r.imbalanced[0].limit_points {
-        let a = lp.activation[0][0];
+        let a = lp.activation[0];
         let crossing = curve
             .windows(2)
             .find(|w| (w[0].a_b - 0.5) * (w[1].a_b - 0.5) <= 0.0 && (w[0].a_a - a).abs() < 0.05);

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 use trilimb_backends::ReducedEquations;
 use trilimb_backends::scenario::Scenario;
 
-fn derivative(eq: &ReducedEquations, act: &[[f64; 2]], x: &[f64]) -> Vec<f64> {
+fn derivative(eq: &ReducedEquations, act: &[f64], x: &[f64]) -> Vec<f64> {
     let mut dy = vec![0.0; x.len()];
     eq.derivative(act, x, &mut dy).unwrap();
     dy
@@ -22,7 +22,7 @@ proptest! {
     fn analytic_jacobians_match_central_differences(
         theta in prop::array::uniform3(0.55 * PI..1.45 * PI),
         omega in prop::array::uniform3(-2.0f64..2.0),
-        act in prop::array::uniform3(prop::array::uniform2(0.0f64..1.0)),
+        act in prop::array::uniform6(0.0f64..1.0),
         damped in any::<bool>(),
         name in prop::sample::select(vec!["exp1", "exp2"]),
     ) {
@@ -30,8 +30,8 @@ proptest! {
         let model = if damped {
             // Exercise the damping terms too.
             let mut b = trilimb_backends::LimbModel::builder().damping(0.7, 0.3);
-            for (l, p) in sc.model().links().iter().zip(sc.model().joints()) {
-                b = b.link(*l, p.clone());
+            for (j, l) in sc.model().links().iter().enumerate() {
+                b = b.link(*l, sc.model().pair(j).unwrap().clone());
             }
             b.build().unwrap()
         } else {
@@ -56,8 +56,8 @@ proptest! {
         }
         for k in 0..6 {
             let (mut ap, mut am) = (act, act);
-            ap[k / 2][k % 2] += h;
-            am[k / 2][k % 2] -= h;
+            ap[k] += h;
+            am[k] -= h;
             let (fp, fm) = (derivative(&eq, &ap, &x), derivative(&eq, &am, &x));
             for i in 0..6 {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);
@@ -66,7 +66,7 @@ proptest! {
         }
         // The static torque balance: its Jacobian, and r = 0 ⇔ θ̈ = 0 at rest.
         let (jac, d_act) = eq.static_jacobian(&act, &theta).unwrap();
-        let res = |th: &[f64], a: &[[f64; 2]]| {
+        let res = |th: &[f64], a: &[f64]| {
             let mut r = vec![0.0; 3];
             eq.static_residual(a, th, &mut r).unwrap();
             r
@@ -81,8 +81,8 @@ proptest! {
                 prop_assert!(close(jac[(i, k)], fd, 100.0), "∂r/∂θ[{i},{k}] = {} vs {fd}", jac[(i, k)]);
             }
             let (mut ap, mut am) = (act, act);
-            ap[k][0] += h;
-            am[k][0] -= h;
+            ap[2 * k] += h;
+            am[2 * k] -= h;
             let fd = (res(&theta, &ap)[k] - res(&theta, &am)[k]) / (2.0 * h);
             prop_assert!(close(d_act[(k, 2 * k)], fd, 100.0));
         }
@@ -131,8 +131,8 @@ fn the_linearize_command_prints_an_exact_b() {
     let h = 1e-6;
     for k in 0..6 {
         let (mut ap, mut am) = (act.clone(), act.clone());
-        ap[k / 2][k % 2] += h;
-        am[k / 2][k % 2] -= h;
+        ap[k] += h;
+        am[k] -= h;
         let (fp, fm) = (derivative(&eq, &ap, &x), derivative(&eq, &am, &x));
         for i in 0..6 {
             let fd = (fp[i] - fm[i]) / (2.0 * h);
@@ -168,4 +168,48 @@ fn the_linearize_command_prints_an_exact_b() {
     assert!((l["eigenvalue"][1].as_f64().unwrap() - 0.16135).abs() < 1e-5);
     let zeta = l["damping_ratio"].as_f64().unwrap();
     assert!((zeta - 0.06573 / 0.06573f64.hypot(0.16135)).abs() < 1e-4);
+}
+
+/// A one-link limb hanging straight is a compound pendulum: about the pivot
+/// its stiffness is the muscles' `K = −∂τ/∂θ` plus gravity's `m g a`, and
+/// its inertia `I + m a²` with `a` the centre of mass's distance from the
+/// pivot (docs/model.md §4), so `∂ω̇/∂θ = −(K + m g a)/(I + m a²)`.
+#[test]
+fn offset_centre_of_mass_makes_a_compound_pendulum() {
+    let text = r#"
+        name = "pendulum"
+        [model]
+        links = 1
+        mass = 2.0
+        length = 1.0
+        com = 0.3
+        inertia = 0.05
+        [muscles]
+        pair = "identical"
+        theta0 = "pi"
+        theta_min = "0.3*pi"
+        theta_max = "1.7*pi"
+        [[conditions]]
+        name = "a"
+        aA = 0.25
+        aB = 0.25
+    "#;
+    let sc = Scenario::from_toml(text, "pendulum").unwrap();
+    let link = sc.model().links()[0];
+    assert_eq!((link.com, link.inertia), (0.3, 0.05));
+    let eq = ReducedEquations::new(sc.model());
+    let lin = eq.linearize(&[0.25, 0.25], &[PI], &[0.0]).unwrap();
+    let k_muscles = -sc
+        .model()
+        .pair(0)
+        .unwrap()
+        .static_torque(PI, [0.25, 0.25])
+        .d_theta;
+    let (m, a, g) = (2.0, 0.3, 9.81);
+    let expected = -(k_muscles + m * g * a) / (0.05 + m * a * a);
+    assert!(
+        (lin.a[(1, 0)] - expected).abs() <= 1e-12 * expected.abs(),
+        "∂ω̇/∂θ = {} against the compound pendulum's {expected}",
+        lin.a[(1, 0)]
+    );
 }

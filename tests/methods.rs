@@ -68,7 +68,7 @@ fn fig3_follows_its_eigen_decay_with_every_method() {
     // δx(t) = e^{At} δx(0) up to the O(δ²) nonlinearity.
     let sc = Scenario::builtin("fig3").unwrap();
     let lin = trilimb_backends::ReducedEquations::new(sc.model())
-        .linearize(&[[0.5, 0.5]], &[PI], &[0.0])
+        .linearize(&[0.5, 0.5], &[PI], &[0.0])
         .unwrap();
     let delta = 0.01;
     let mut run = sc.run("a0.5").unwrap();
@@ -130,7 +130,7 @@ fn a_joint_gap_decays_in_closed_form_with_every_method() {
 fn passive_energy_converges_with_the_tolerance_with_every_method() {
     let sc = Scenario::builtin("exp1").unwrap();
     let mut run = sc.run("medium").unwrap();
-    run.activation = ActivationSchedule::constant(vec![[0.0, 0.0]; 3]).unwrap();
+    run.activation = ActivationSchedule::constant(vec![0.0; 6]).unwrap();
     run.initial = LimbState::at_rest(vec![0.8 * PI, 1.2 * PI, 0.9 * PI]);
     run.duration = 10.0;
     // Relative to the limb's energy scale m·g·L.
@@ -157,7 +157,7 @@ fn passive_energy_converges_with_the_tolerance_with_every_method() {
 #[test]
 fn a_breakpoint_restarts_every_method_exactly_there() {
     let sc = Scenario::builtin("exp1").unwrap();
-    let (a, b) = (vec![[0.3, 0.1]; 3], vec![[0.1, 0.6]; 3]);
+    let (a, b) = ([0.3, 0.1].repeat(3), [0.1, 0.6].repeat(3));
     let switch = 1.234_567;
     let mut run = sc.run("medium").unwrap();
     run.duration = 3.0;

@@ -215,7 +215,12 @@ fn mujoco_s_muscle_actuator_is_placed_as_the_voigt_muscle_is() {
     // cancel; and lengthening an active muscle adds force (damping).
     use trilimb_backends::mujoco::{ActuatorJoint, MuscleGeometry};
     let pi = std::f64::consts::PI;
-    let r = Scenario::builtin("fig3").unwrap().model().joints()[0].moment_arm();
+    let r = Scenario::builtin("fig3")
+        .unwrap()
+        .model()
+        .pair(0)
+        .unwrap()
+        .moment_arm();
     let m = MuscleGeometry {
         x0: pi,
         xmin: 0.4 * pi,

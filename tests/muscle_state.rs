@@ -98,17 +98,11 @@ fn every_backend_integrates_a_muscles_internal_state() {
     for _ in 0..2 {
         let pair =
             AntagonistPair::new(lagged(p), lagged(p.reflected()), 0.5 * 0.2_f64.sin()).unwrap();
-        b = b.link(
-            Link {
-                mass: 1.0,
-                length: 1.0,
-            },
-            pair,
-        );
+        b = b.link(Link::rod(1.0, 1.0), pair);
     }
     let model = b.build().unwrap();
     assert_eq!(model.muscle_state_layout().0, 4);
-    let act = vec![[0.6, 0.2], [0.1, 0.5]];
+    let act = vec![0.6, 0.2, 0.1, 0.5];
     let run = Run {
         initial: LimbState::at_rest(vec![PI, PI]),
         activation: ActivationSchedule::constant(act.clone()).unwrap(),
@@ -130,12 +124,7 @@ fn every_backend_integrates_a_muscles_internal_state() {
         let s = &t.final_state.muscle_state;
         assert_eq!(s.len(), 4);
         let lag = 1.0 - (-0.3 / tau).exp();
-        let expected = [
-            act[0][0] * lag,
-            act[0][1] * lag,
-            act[1][0] * lag,
-            act[1][1] * lag,
-        ];
+        let expected = [act[0] * lag, act[1] * lag, act[2] * lag, act[3] * lag];
         // Fixed-step backends integrate the state by explicit Euler: after
         // 72 steps of h/τ = 1/12 the error is 6e-4 of the activation.
         let tol = if slack > 1.0 { 1e-3 } else { 1e-8 };
@@ -165,8 +154,9 @@ fn every_builtin_muscle_has_a_spec_that_rebuilds_it() {
     // from its spec, sent as JSON, and get the same forces bit for bit.
     for (name, _) in trilimb_backends::scenario::BUILTIN {
         let sc = trilimb_backends::scenario::Scenario::builtin(name).unwrap();
-        for (j, pair) in sc.model().joints().iter().enumerate() {
-            for m in [pair.flexor(), pair.extensor()] {
+        for (j, lm) in sc.model().muscles().iter().enumerate() {
+            {
+                let m = lm.muscle.as_ref();
                 let spec = m
                     .spec()
                     .unwrap_or_else(|| panic!("{name} joint {j}: no spec"));

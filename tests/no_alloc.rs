@@ -60,10 +60,7 @@ fn right_hand_sides_do_not_allocate() {
         .map(|v| F64x8(std::array::from_fn(|l| v + 1e-3 * l as f64)))
         .collect();
     let mut dy4 = y4.clone();
-    let a4: Vec<[F64x8; 2]> = act
-        .iter()
-        .map(|p| [F64x8::splat(p[0]), F64x8::splat(p[1])])
-        .collect();
+    let a4: Vec<F64x8> = act.iter().map(|&p| F64x8::splat(p)).collect();
     let n = allocations_during(|| {
         for _ in 0..1000 {
             reduced.derivative_lanes(&a4, &y4, &mut dy4);
@@ -93,7 +90,7 @@ fn run_allocations(
     // Passive and undamped: the limb swings for the whole run, so a run
     // twice as long takes about twice the steps.
     let mut run = sc.run("extreme").unwrap();
-    run.activation = trilimb_backends::ActivationSchedule::constant(vec![[0.0, 0.0]; 3]).unwrap();
+    run.activation = trilimb_backends::ActivationSchedule::constant(vec![0.0; 6]).unwrap();
     run.initial = trilimb_backends::LimbState::at_rest(vec![2.5, 3.8, 2.8]);
     run.solver.method = Some(method);
     run.duration = duration;

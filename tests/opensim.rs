@@ -148,7 +148,7 @@ fn muscles_an_expression_cannot_hold_are_refused_in_one_line() {
     let mut run = sc.run("a0.25").unwrap();
     let key = |t: f64, a: f64, interpolation| Keyframe {
         t,
-        activation: vec![[a, a]],
+        activation: vec![a, a],
         interpolation,
     };
     run.activation = ActivationSchedule::new(

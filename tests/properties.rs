@@ -21,7 +21,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]
     fn statics_recovers_activations_that_hold_a_reached_posture(
-        act in prop::array::uniform3(prop::array::uniform2(0.05f64..0.8)),
+        act in prop::array::uniform6(0.05f64..0.8),
         asymmetric in any::<bool>(),
     ) {
         let sc = Scenario::builtin(if asymmetric { "exp2" } else { "exp1" }).unwrap();
@@ -50,20 +50,20 @@ proptest! {
             .unwrap();
         prop_assert_eq!(&s.status, &StaticsStatus::Solved);
         // The answer holds the posture: torque balance to round-off...
-        let scale: f64 = model.joints().iter().map(|p| p.moment_arm()).fold(0.0, f64::max) * 4000.0;
+        let scale: f64 = (0..3).map(|j| model.pair(j).unwrap().moment_arm()).fold(0.0, f64::max) * 4000.0;
         for r in &s.residual {
             prop_assert!(r.abs() < 1e-7 * scale, "residual {r}");
         }
         // ...stably...
         let eq = ReducedEquations::new(model);
-        prop_assert!(equilibrium_at(&eq, &s.activation, &theta).unwrap().is_stable());
+        prop_assert!(equilibrium_at(&eq, s.activation.as_flattened(), &theta).unwrap().is_stable());
         prop_assert!(s.stiffness_min_eig >= settings.margin * (1.0 - 1e-6));
         // ...and with no more effort than the activations that made it.
-        let effort = |a: &[[f64; 2]]| a.iter().map(|x| x[0] * x[0] + x[1] * x[1]).sum::<f64>();
+        let effort = |a: &[f64]| a.iter().map(|x| x * x).sum::<f64>();
         prop_assert!(
-            effort(&s.activation) <= effort(&act) + 1e-6,
+            effort(s.activation.as_flattened()) <= effort(&act) + 1e-6,
             "{} > {}",
-            effort(&s.activation),
+            effort(s.activation.as_flattened()),
             effort(&act)
         );
     }

@@ -61,10 +61,10 @@ fn statics_recovers_exp1_medium_activations_from_its_equilibrium() {
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved, "{:?}", s.status);
     let expected = sc.condition("medium").unwrap().schedule.at(0.0);
-    for (got, want) in s.activation.iter().zip(&expected) {
-        for k in 0..2 {
+    for (got, want) in s.activation.as_flattened().iter().zip(&expected) {
+        {
             assert!(
-                (got[k] - want[k]).abs() < 1e-6,
+                (got - want).abs() < 1e-6,
                 "{:?} vs {expected:?}",
                 s.activation
             );
@@ -163,7 +163,7 @@ fn held_stably_a_unique_target_is_verified_on_every_backend() {
         )
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved);
-    let v = verify(sc.model(), &theta, &s.activation, 3.0).unwrap();
+    let v = verify(sc.model(), &theta, s.activation.as_flattened(), 3.0).unwrap();
     assert_eq!(v.max_dev.len(), trilimb_backends::all_backends().len());
     for (name, dev) in &v.max_dev {
         // Held from rest exactly at the equilibrium: only round-off moves it
@@ -201,7 +201,7 @@ fn a_bistable_target_is_flagged_as_not_unique() {
         )
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved);
-    let v = verify(sc.model(), &theta, &s.activation, 2.0).unwrap();
+    let v = verify(sc.model(), &theta, s.activation.as_flattened(), 2.0).unwrap();
     assert!(v.stable_equilibria > 1 && !v.unique, "{v:?}");
     assert!(
         v.returns_from_perturbation,
@@ -375,7 +375,7 @@ fn the_posture_map_is_consistent_and_least_effort_targets_are_unique() {
     for name in ["exp1", "exp2"] {
         let sc = Scenario::builtin(name).unwrap();
         let axis = |j: usize| {
-            let (lo, hi) = sc.model().joints()[j].joint_range();
+            let (lo, hi) = sc.model().joint_range(j);
             (0..8)
                 .map(|k| lo + 0.05 * (hi - lo) + 0.9 * (hi - lo) * k as f64 / 7.0)
                 .collect::<Vec<_>>()
@@ -404,7 +404,7 @@ fn the_bistable_joint_of_fig4_round_trips_and_is_flagged_not_unique() {
     // activations, and its verification finds the second stable posture.
     use trilimb_analysis::equilibria::joint_equilibria;
     let sc = Scenario::builtin("fig4").unwrap();
-    let eq = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
+    let eq = joint_equilibria(sc.model(), &[0.5, 0.5]).unwrap();
     let theta = [eq[0].theta[0]];
     let settings = StaticsSettings::for_model(sc.model());
     assert!(
@@ -428,7 +428,7 @@ fn the_bistable_joint_of_fig4_round_trips_and_is_flagged_not_unique() {
         "{:?}",
         s.activation
     );
-    let v = verify(sc.model(), &theta, &s.activation, 3.0).unwrap();
+    let v = verify(sc.model(), &theta, s.activation.as_flattened(), 3.0).unwrap();
     assert_eq!(v.stable_equilibria, 2);
     assert!(!v.unique);
 }

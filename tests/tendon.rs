@@ -26,8 +26,8 @@ fn the_stiff_tendon_limit_reproduces_the_voigt_equilibria_and_eigenvalues() {
         .with_overrides(&[("muscles.kT", 1e5), ("muscles.beta", 1e-5)])
         .unwrap();
     for act in [[0.5, 0.5], [0.0, 0.5], [0.9, 0.7], [0.1, 0.1]] {
-        let ev = joint_equilibria(voigt.model(), &[act]).unwrap();
-        let eh = joint_equilibria(hill.model(), &[act]).unwrap();
+        let ev = joint_equilibria(voigt.model(), &act).unwrap();
+        let eh = joint_equilibria(hill.model(), &act).unwrap();
         assert_eq!(ev.len(), eh.len(), "{act:?}");
         for (a, b) in ev.iter().zip(&eh) {
             assert!(
@@ -65,8 +65,8 @@ fn a_compliant_tendon_moves_the_equilibria_and_slows_nothing_silently() {
     // same structure: three equilibria under balanced co-contraction.
     let voigt = Scenario::builtin("fig4").unwrap();
     let hill = Scenario::builtin("fig4-tendon").unwrap();
-    let ev = joint_equilibria(voigt.model(), &[[0.5, 0.5]]).unwrap();
-    let eh = joint_equilibria(hill.model(), &[[0.5, 0.5]]).unwrap();
+    let ev = joint_equilibria(voigt.model(), &[0.5, 0.5]).unwrap();
+    let eh = joint_equilibria(hill.model(), &[0.5, 0.5]).unwrap();
     assert_eq!(eh.len(), 3);
     assert!((ev[0].theta[0] - eh[0].theta[0]).abs() > 1e-3);
     assert!((eh[1].theta[0] - std::f64::consts::PI).abs() < 1e-9);
@@ -150,7 +150,7 @@ fn the_linearisation_with_muscle_states_matches_central_differences() {
         let model = sc.model();
         let eq = ReducedEquations::new(model);
         let (dim, _) = model.muscle_state_layout();
-        let act = [[0.6, 0.3]];
+        let act = [0.6, 0.3];
         // A state away from equilibrium: moving, fibres off their rest lengths.
         let theta = [2.4];
         let omega = [0.3];
@@ -165,7 +165,7 @@ fn the_linearisation_with_muscle_states_matches_central_differences() {
         let lin = eq.linearize_at(&act, &theta, &omega, &state).unwrap();
         let mut x = vec![theta[0], omega[0]];
         x.extend(&state);
-        let f = |x: &[f64], act: &[[f64; 2]]| {
+        let f = |x: &[f64], act: &[f64]| {
             let mut d = vec![0.0; x.len()];
             eq.derivative(act, x, &mut d).unwrap();
             d
@@ -189,8 +189,8 @@ fn the_linearisation_with_muscle_states_matches_central_differences() {
         }
         for k in 0..2 {
             let (mut ap, mut am) = (act, act);
-            ap[0][k] += h;
-            am[0][k] -= h;
+            ap[k] += h;
+            am[k] -= h;
             let (fp, fm) = (f(&x, &ap), f(&x, &am));
             for i in 0..x.len() {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);

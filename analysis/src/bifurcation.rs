@@ -18,8 +18,8 @@ use trilimb_backends::scenario::{ContinuationSpec, Scenario};
 pub struct PathPoint {
     /// Path parameter `λ`.
     pub lambda: f64,
-    /// Activations `[aA, aB]` per joint at `λ`.
-    pub activation: Vec<[f64; 2]>,
+    /// Activations at `λ`, one per muscle.
+    pub activation: Vec<f64>,
     /// Joint angles (rad).
     pub theta: Vec<f64>,
     /// Asymptotically stable.
@@ -49,7 +49,7 @@ pub struct PathReport {
 }
 
 fn settings_for(model: &LimbModel, dim: usize, bounds_last: (f64, f64)) -> Settings {
-    let mut bounds: Vec<(f64, f64)> = model.joints().iter().map(|p| p.joint_range()).collect();
+    let mut bounds: Vec<(f64, f64)> = model.joint_ranges().to_vec();
     bounds.truncate(dim - 1);
     bounds.push(bounds_last);
     Settings {
@@ -97,8 +97,8 @@ fn near_polyline(points: &[Vec<f64>], x: &[f64], tol: f64) -> bool {
 pub fn path_branches(
     model: &LimbModel,
     name: &str,
-    a0: Vec<[f64; 2]>,
-    da: Vec<[f64; 2]>,
+    a0: Vec<f64>,
+    da: Vec<f64>,
 ) -> Result<PathReport, AnalysisError> {
     let n = model.n();
     let path = ActivationPath::new(model, a0, da);
@@ -233,11 +233,11 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
             found: format!("`{}` has {} joints", scenario.name(), model.n()),
         });
     }
-    let balanced = path_branches(model, "balanced", vec![[0.0, 0.0]], vec![[1.0, 1.0]])?;
+    let balanced = path_branches(model, "balanced", vec![0.0, 0.0], vec![1.0, 1.0])?;
     let mut held: Vec<f64> = Vec::new();
     for c in scenario.conditions() {
         for k in c.schedule.keyframes() {
-            let [a, b] = k.activation[0];
+            let (a, b) = (k.activation[0], k.activation[1]);
             if a != b && !held.contains(&b) {
                 held.push(b);
             }
@@ -249,14 +249,14 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
             path_branches(
                 model,
                 &format!("aA with aB = {b}"),
-                vec![[0.0, b]],
-                vec![[1.0, 0.0]],
+                vec![0.0, b],
+                vec![1.0, 0.0],
             )
         })
         .collect::<Result<Vec<_>, _>>()?;
     // Fold curves through every fold found.
     let fold = FoldCurve::new(model);
-    let (lo, hi) = model.joints()[0].joint_range();
+    let (lo, hi) = model.joint_range(0);
     let settings = Settings {
         bounds: vec![(lo, hi), (0.0, 1.0), (0.0, 1.0)],
         max_step: 0.02,
@@ -265,7 +265,7 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
     };
     let mut curves: Vec<Vec<Vec<f64>>> = Vec::new();
     let mut cusps: Vec<JointPoint> = Vec::new();
-    let point = |p: &PathPoint| vec![p.theta[0], p.activation[0][0], p.activation[0][1]];
+    let point = |p: &PathPoint| vec![p.theta[0], p.activation[0], p.activation[1]];
     let branch_points: Vec<Vec<f64>> = balanced
         .branch_points
         .iter()
@@ -394,7 +394,7 @@ pub fn cusp_vs_parameter(
             found: format!("`{}` has none at {first} = {p0}", scenario.name()),
         })?;
     let problem = CuspCurve::new(ScenarioFamily::new(scenario, parameters)?);
-    let (lo, hi) = scenario.model().joints()[0].joint_range();
+    let (lo, hi) = scenario.model().joint_range(0);
     let settings = Settings {
         bounds: vec![(lo, hi), (0.0, 1.0), (0.0, 1.0), range],
         limit_index: Some(1),
@@ -526,11 +526,7 @@ pub fn continuation_report(scenario: &Scenario) -> Result<ContinuationReport, An
         ContinuationSpec::CoContractionPath { from, to } => {
             let a = scenario.condition(from)?.schedule.at(0.0);
             let b = scenario.condition(to)?.schedule.at(0.0);
-            let da = a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| [y[0] - x[0], y[1] - x[1]])
-                .collect();
+            let da = a.iter().zip(&b).map(|(x, y)| y - x).collect();
             let report = path_branches(scenario.model(), &format!("{from} → {to}"), a, da)?;
             Ok(ContinuationReport::Path {
                 from: from.clone(),

@@ -458,7 +458,7 @@ pub fn compare(
             }
         }
         let mut passive = scenario.run(&conditions[0])?;
-        passive.activation = ActivationSchedule::constant(vec![[0.0, 0.0]; scenario.model().n()])?;
+        passive.activation = ActivationSchedule::constant(vec![0.0; scenario.model().n_muscles()])?;
         v.adjust(&mut passive);
         jobs.push(Job {
             variant: vi,

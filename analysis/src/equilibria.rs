@@ -29,7 +29,7 @@ impl Equilibrium {
 /// Linearises at `(θ, 0)` and classifies.
 pub fn equilibrium_at(
     eq: &ReducedEquations,
-    act: &[[f64; 2]],
+    act: &[f64],
     theta: &[f64],
 ) -> Result<Equilibrium, EvalError> {
     let lin = eq.linearize(act, theta, &vec![0.0; theta.len()])?;
@@ -48,10 +48,7 @@ const JOINT_GRID: usize = 400;
 /// increasing angle: the range is split into cells, each sign change of the
 /// torque balance is refined by Brent's method to machine precision.
 /// Double roots (exactly at a fold) may be missed; continuation finds them.
-pub fn joint_equilibria(
-    model: &LimbModel,
-    act: &[[f64; 2]],
-) -> Result<Vec<Equilibrium>, AnalysisError> {
+pub fn joint_equilibria(model: &LimbModel, act: &[f64]) -> Result<Vec<Equilibrium>, AnalysisError> {
     if model.n() != 1 {
         return Err(AnalysisError::NotApplicable {
             analysis: "the joint equilibria",
@@ -59,9 +56,9 @@ pub fn joint_equilibria(
             found: format!("this one has {} joints", model.n()),
         });
     }
-    check_activations(act, 1)?;
+    check_activations(act, model)?;
     let eq = ReducedEquations::new(model);
-    let (lo, hi) = model.joints()[0].joint_range();
+    let (lo, hi) = model.joint_range(0);
     let f = |t: f64| {
         let mut r = [0.0];
         eq.static_residual(act, &[t], &mut r).map(|_| r[0])
@@ -199,29 +196,26 @@ impl EquilibriumSet {
     }
 }
 
-/// Checks activations for `n` joints: `n` pairs `[aA, aB]`, each value in
-/// [0, 1] (the equilibria's and the explorer's check).
-pub fn check_activations(act: &[[f64; 2]], n: usize) -> Result<(), AnalysisError> {
-    if act.len() != n {
+/// Checks activations for `model`: one per muscle, each in [0, 1] (the
+/// equilibria's and the explorer's check).
+pub fn check_activations(act: &[f64], model: &LimbModel) -> Result<(), AnalysisError> {
+    if act.len() != model.n_muscles() {
         return Err(AnalysisError::Backend(
             trilimb_backends::BackendError::SizeMismatch {
                 what: "the activations".into(),
                 got: act.len(),
-                expected: n,
-                rule: "a pair per joint",
+                expected: model.n_muscles(),
+                rule: "one per muscle",
             },
         ));
     }
-    for (j, a) in act.iter().enumerate() {
-        for (m, &x) in a.iter().enumerate() {
-            if trilimb_muscles::check_activation(x).is_err() {
-                let muscle = if m == 0 { "aA" } else { "aB" };
-                return Err(AnalysisError::out_of_range(
-                    format!("activation {muscle}[{j}]"),
-                    trilimb_backends::Num(x),
-                    "in [0, 1]",
-                ));
-            }
+    for (m, &x) in act.iter().enumerate() {
+        if trilimb_muscles::check_activation(x).is_err() {
+            return Err(AnalysisError::out_of_range(
+                format!("activation {}", model.activation_name(m)),
+                trilimb_backends::Num(x),
+                "in [0, 1]",
+            ));
         }
     }
     Ok(())
@@ -235,14 +229,13 @@ const SAME_ROOT: f64 = 1e-7;
 /// found, deduplicated, each classified from its linearisation.
 pub fn limb_equilibria(
     model: &LimbModel,
-    act: &[[f64; 2]],
+    act: &[f64],
     settings: &SearchSettings,
 ) -> Result<EquilibriumSet, AnalysisError> {
     crate::check_analysis_links(model, "equilibria")?;
-    let n = model.n();
-    check_activations(act, n)?;
+    check_activations(act, model)?;
     let eq = ReducedEquations::new(model);
-    let ranges: Vec<(f64, f64)> = model.joints().iter().map(|p| p.joint_range()).collect();
+    let ranges: Vec<(f64, f64)> = model.joint_ranges().to_vec();
     let mut rng = SplitMix64::new(settings.seed);
     let mut roots: Vec<Vec<f64>> = Vec::new();
     let mut solves = 0;
@@ -316,7 +309,7 @@ pub fn limb_equilibria(
 /// staying strictly inside the joint ranges. `None` if it does not converge.
 fn newton(
     eq: &ReducedEquations,
-    act: &[[f64; 2]],
+    act: &[f64],
     ranges: &[(f64, f64)],
     mut x: Vec<f64>,
     known: &[Vec<f64>],
@@ -395,7 +388,7 @@ fn newton(
 /// The stiffness matrix `K = −∂r/∂θ` (N·m/rad) of the static torque balance.
 pub fn stiffness_matrix(
     model: &LimbModel,
-    act: &[[f64; 2]],
+    act: &[f64],
     theta: &[f64],
 ) -> Result<DMatrix<f64>, EvalError> {
     let (jac, _) = ReducedEquations::new(model).static_jacobian(act, theta)?;

@@ -8,7 +8,7 @@
 //! use trilimb_backends::scenario::Scenario;
 //! // Fig 4: asymmetric muscles under balanced co-contraction are bistable.
 //! let sc = Scenario::builtin("fig4").unwrap();
-//! let eq = joint_equilibria(sc.model(), &[[0.5, 0.5]]).unwrap();
+//! let eq = joint_equilibria(sc.model(), &[0.5, 0.5]).unwrap();
 //! let deg: Vec<i64> = eq.iter().map(|e| e.theta[0].to_degrees().round() as i64).collect();
 //! assert_eq!(deg, vec![76, 180, 284]);
 //! assert!(eq[0].is_stable() && !eq[1].is_stable() && eq[2].is_stable());

@@ -29,7 +29,11 @@ pub fn omega_nullcline(
             found: format!("this one has {} joints", model.n()),
         });
     }
-    let pair = &model.joints()[0];
+    let pair = model.pair(0).ok_or_else(|| AnalysisError::NotApplicable {
+        analysis: "the ω-nullcline",
+        needs: "a joint with an antagonist pair",
+        found: "muscles that span the joint on other paths".into(),
+    })?;
     if pair.flexor().state_dim() + pair.extensor().state_dim() > 0 {
         return Err(AnalysisError::NotApplicable {
             analysis: "the ω-nullcline",
@@ -156,7 +160,7 @@ mod tests {
         // Identical muscles, no gravity: τ(π, 0) = 0, so the nullcline
         // passes through (π, 0), and every point on it has τ ≈ 0.
         let sc = trilimb_backends::scenario::Scenario::builtin("fig3").unwrap();
-        let pair = &sc.model().joints()[0];
+        let pair = sc.model().pair(0).unwrap();
         let act = [0.25, 0.25];
         let segs = omega_nullcline(sc.model(), act, (2.0, 4.3), (-0.5, 0.5), (121, 81)).unwrap();
         assert!(!segs.is_empty());

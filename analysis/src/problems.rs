@@ -10,26 +10,28 @@ use trilimb_backends::{BackendError, EvalError, LimbModel, ReducedEquations};
 /// `a(λ) = a0 + λ · da`; unknowns `(θ_1, …, θ_n, λ)`. Analytic Jacobian.
 pub struct ActivationPath<'m> {
     eq: ReducedEquations<'m>,
-    a0: Vec<[f64; 2]>,
-    da: Vec<[f64; 2]>,
+    n: usize,
+    a0: Vec<f64>,
+    da: Vec<f64>,
 }
 
 impl<'m> ActivationPath<'m> {
-    /// The path from `a0` in direction `da` (per joint `[A, B]`).
-    pub fn new(model: &'m LimbModel, a0: Vec<[f64; 2]>, da: Vec<[f64; 2]>) -> Self {
+    /// The path from `a0` in direction `da` (one value per muscle).
+    pub fn new(model: &'m LimbModel, a0: Vec<f64>, da: Vec<f64>) -> Self {
         Self {
             eq: ReducedEquations::new(model),
+            n: model.n(),
             a0,
             da,
         }
     }
 
     /// Activations at `λ`.
-    pub fn activation(&self, lambda: f64) -> Vec<[f64; 2]> {
+    pub fn activation(&self, lambda: f64) -> Vec<f64> {
         self.a0
             .iter()
             .zip(&self.da)
-            .map(|(a, d)| [a[0] + lambda * d[0], a[1] + lambda * d[1]])
+            .map(|(a, d)| a + lambda * d)
             .collect()
     }
 
@@ -41,22 +43,31 @@ impl<'m> ActivationPath<'m> {
 
 impl Problem for ActivationPath<'_> {
     fn equations(&self) -> usize {
-        self.a0.len()
+        self.n
     }
 
     fn residual(&self, x: &[f64], r: &mut [f64]) -> Result<(), EvalError> {
-        let n = self.a0.len();
+        let n = self.n;
         self.eq.static_residual(&self.activation(x[n]), &x[..n], r)
     }
 
     fn jacobian(&self, x: &[f64]) -> Result<DMatrix<f64>, EvalError> {
-        let n = self.a0.len();
+        let n = self.n;
         let (jac, d_act) = self.eq.static_jacobian(&self.activation(x[n]), &x[..n])?;
         let mut j = DMatrix::zeros(n, n + 1);
         j.view_mut((0, 0), (n, n)).copy_from(&jac);
         for i in 0..n {
-            j[(i, n)] = (0..n)
-                .map(|k| d_act[(i, 2 * k)] * self.da[k][0] + d_act[(i, 2 * k + 1)] * self.da[k][1])
+            // Summed two muscles at a time: a pair's terms first, as the
+            // pairs' limb always summed them.
+            j[(i, n)] = self
+                .da
+                .chunks(2)
+                .enumerate()
+                .map(|(k, d)| match *d {
+                    [p, q] => d_act[(i, 2 * k)] * p + d_act[(i, 2 * k + 1)] * q,
+                    [p] => d_act[(i, 2 * k)] * p,
+                    _ => unreachable!("chunks of two"),
+                })
                 .sum();
         }
         Ok(j)
@@ -69,7 +80,7 @@ const H_THETA: f64 = 1e-5;
 /// `(r, ∂r/∂θ, ∂²r/∂θ²)` of a one-joint model at `θ` under `[aA, aB]`; the
 /// first two analytic, the third by central differences of the second.
 fn joint_terms(eq: &ReducedEquations, theta: f64, a: [f64; 2]) -> Result<[f64; 3], EvalError> {
-    let act = [a];
+    let act = a;
     let mut r = [0.0];
     eq.static_residual(&act, &[theta], &mut r)?;
     let d = |t: f64| eq.static_jacobian(&act, &[t]).map(|(j, _)| j[(0, 0)]);
@@ -186,14 +197,14 @@ impl Problem for CuspCurve {
 /// are analytic, the `p` column central differences.
 pub struct FieldPath {
     family: ScenarioFamily,
-    act: Vec<[f64; 2]>,
+    act: Vec<f64>,
     n: usize,
 }
 
 impl FieldPath {
-    /// Equilibria of `family` under activations `act` (per joint `[A, B]`).
-    pub fn new(family: ScenarioFamily, act: Vec<[f64; 2]>) -> Self {
-        let n = act.len();
+    /// Equilibria of `family`'s `n`-joint limb under activations `act` (one
+    /// per muscle).
+    pub fn new(family: ScenarioFamily, n: usize, act: Vec<f64>) -> Self {
         Self { family, act, n }
     }
 }

@@ -1,7 +1,15 @@
 //! What every backend shares: muscle torques from joint state, the muscles'
 //! internal state, and the passive energy.
+//!
+//! A joint's antagonist pair gives its torque as `r (F_B − F_A)`
+//! ([`AntagonistPair`], docs/model.md §2), in the paper's operation order.
+//! Every spanning muscle adds `τ_j = −s (∂x/∂θ_j) F` at each joint it
+//! crosses, with `x` and `v = Σ_j (∂x/∂θ_j) ω_j` from its path
+//! (docs/model.md §9, [`crate::path`]).
 
 use crate::LimbModel;
+use crate::path::MAX_CROSSED;
+use std::ops::Range;
 use trilimb_muscles::lanes::LANES;
 use trilimb_muscles::{AntagonistPair, F64x8, Real};
 
@@ -9,13 +17,16 @@ use trilimb_muscles::{AntagonistPair, F64x8, Real};
 #[derive(Debug, Clone)]
 pub(crate) struct MuscleDrive<'m> {
     model: &'m LimbModel,
-    /// Each joint's (flexor, extensor) state ranges in the muscle state,
-    /// computed once: the right-hand side reads them without asking the
-    /// muscles.
-    layout: Vec<[std::ops::Range<usize>; 2]>,
+    /// Each muscle's state range in the muscle state, computed once: the
+    /// right-hand side reads them without asking the muscles.
+    layout: Vec<Range<usize>>,
     n_states: usize,
     /// Each joint's open range `(lo, hi)` (rad), computed once.
     ranges: Vec<(f64, f64)>,
+    /// Each pair: its joint and its muscles `[flexor, extensor]`.
+    pairs: Vec<(usize, [usize; 2])>,
+    /// The joints without a pair (their torque starts at zero).
+    unpaired: Vec<usize>,
 }
 
 impl<'m> MuscleDrive<'m> {
@@ -23,19 +34,24 @@ impl<'m> MuscleDrive<'m> {
         let (n_states, offsets) = model.muscle_state_layout();
         let layout = offsets
             .iter()
-            .zip(model.joints())
-            .map(|(&[a, b], p)| {
-                [
-                    a..a + p.flexor().state_dim(),
-                    b..b + p.extensor().state_dim(),
-                ]
-            })
+            .zip(model.muscles())
+            .map(|(&a, m)| a..a + m.muscle.state_dim())
             .collect();
+        let mut pairs = Vec::new();
+        let mut unpaired = Vec::new();
+        for (j, p) in model.joint_pairs().iter().enumerate() {
+            match p {
+                Some(p) => pairs.push((j, p.muscles)),
+                None => unpaired.push(j),
+            }
+        }
         Self {
             model,
             layout,
             n_states,
-            ranges: model.joints().iter().map(|p| p.joint_range()).collect(),
+            ranges: (0..model.n()).map(|j| model.joint_range(j)).collect(),
+            pairs,
+            unpaired,
         }
     }
 
@@ -54,19 +70,20 @@ impl<'m> MuscleDrive<'m> {
         self.n_states
     }
 
-    fn slices<'s>(&self, j: usize, states: &'s [f64]) -> [&'s [f64]; 2] {
-        let [a, b] = &self.layout[j];
-        [&states[a.clone()], &states[b.clone()]]
+    fn pair(&self, j: usize) -> &AntagonistPair {
+        self.model.pair(j).expect("a joint of `pairs` has its pair")
     }
 
-    /// The first joint whose angle `theta[j]` is outside its muscles'
-    /// range, from the ranges computed once (no call into the muscles).
+    /// The first joint whose angle `theta[j]` is outside its range, from
+    /// the ranges computed once (no call into the muscles), then the
+    /// spanning muscles' length ranges.
     #[inline]
     pub(crate) fn outside(&self, theta: &[f64]) -> Option<usize> {
         self.ranges
             .iter()
             .zip(theta)
             .position(|(&(lo, hi), &t)| !(t > lo && t < hi))
+            .or_else(|| self.model.spanning_out_of_range(theta))
     }
 
     /// [`outside`](Self::outside) of each lane of joint angles.
@@ -81,11 +98,23 @@ impl<'m> MuscleDrive<'m> {
                 }
             }
         }
+        if !self.model.spanning().is_empty() {
+            let mut lane = vec![0.0; theta.len()];
+            for (l, f) in first.iter_mut().enumerate() {
+                if f.is_none() {
+                    for (x, t) in lane.iter_mut().zip(theta) {
+                        *x = t.lane(l);
+                    }
+                    *f = self.model.spanning_out_of_range(&lane);
+                }
+            }
+        }
         first
     }
 
     /// Opening torque of every joint into `tau`, and the muscles' state rates
-    /// into `state_rate`. `Err(j)` if joint `j` (the first) is outside its
+    /// into `state_rate`, under one activation per muscle (`act`, the
+    /// model's muscle order). `Err(j)` if joint `j` (the first) is outside its
     /// range; the torques are computed all the same, by the muscles'
     /// formulas continued beyond their range (finite or not), so that an
     /// integrator can step across a limit and locate it on its dense output.
@@ -94,7 +123,7 @@ impl<'m> MuscleDrive<'m> {
         &self,
         theta: &[f64],
         omega: &[f64],
-        act: &[[f64; 2]],
+        act: &[f64],
         states: &[f64],
         tau: &mut [f64],
         state_rate: &mut [f64],
@@ -110,68 +139,193 @@ impl<'m> MuscleDrive<'m> {
         &self,
         theta: &[T],
         omega: &[T],
-        act: &[[T; 2]],
+        act: &[T],
         states: &[T],
         tau: &mut [T],
         state_rate: &mut [T],
     ) {
         let none: [&[T]; 2] = [&[], &[]];
-        for (j, pair) in self.model.joints().iter().enumerate() {
+        for &(j, [a, b]) in &self.pairs {
             let s = if self.n_states == 0 {
                 none
             } else {
-                let [a, b] = &self.layout[j];
-                [&states[a.clone()], &states[b.clone()]]
+                [
+                    &states[self.layout[a].clone()],
+                    &states[self.layout[b].clone()],
+                ]
             };
-            tau[j] = pair.torque_of(theta[j], omega[j], act[j], s);
+            tau[j] = self
+                .pair(j)
+                .torque_of(theta[j], omega[j], [act[a], act[b]], s);
+        }
+        for &j in &self.unpaired {
+            tau[j] = T::splat(0.0);
         }
         if self.n_states > 0 {
-            for (j, pair) in self.model.joints().iter().enumerate() {
-                let [a, b] = self.layout[j].clone();
-                let (s_a, s_b) = (&states[a.clone()], &states[b.clone()]);
-                let (rate_a, rate_b) = state_rate.split_at_mut(b.start);
+            for &(j, [a, b]) in &self.pairs {
+                let pair = self.pair(j);
+                let (ra, rb) = (self.layout[a].clone(), self.layout[b].clone());
                 T::muscle_state_rate(
                     pair.flexor(),
                     theta[j],
                     omega[j],
-                    act[j][0],
-                    s_a,
-                    &mut rate_a[a],
+                    act[a],
+                    &states[ra.clone()],
+                    &mut state_rate[ra],
                 );
                 T::muscle_state_rate(
                     pair.extensor(),
                     T::splat(2.0 * std::f64::consts::PI) - theta[j],
                     -omega[j],
-                    act[j][1],
-                    s_b,
-                    &mut rate_b[..b.end - b.start],
+                    act[b],
+                    &states[rb.clone()],
+                    &mut state_rate[rb],
+                );
+            }
+        }
+        for &k in self.model.spanning() {
+            let m = &self.model.muscles()[k];
+            let mut grad = [T::splat(0.0); MAX_CROSSED];
+            let x = m.path.coordinate_of(self.model, theta, &mut grad);
+            let crossed = m.path.crossed();
+            let mut v = T::splat(0.0);
+            for (a, &j) in crossed.iter().enumerate() {
+                v += grad[a] * omega[j];
+            }
+            let range = self.layout[k].clone();
+            let f = T::muscle_force(m.muscle.as_ref(), x, v, act[k], &states[range.clone()]);
+            let s = m.path.scale();
+            for (a, &j) in crossed.iter().enumerate() {
+                tau[j] -= grad[a] * f * s;
+            }
+            if !range.is_empty() {
+                T::muscle_state_rate(
+                    m.muscle.as_ref(),
+                    x,
+                    v,
+                    act[k],
+                    &states[range.clone()],
+                    &mut state_rate[range],
                 );
             }
         }
     }
 
-    /// Energy (J) in the muscles' passive elements.
+    /// Energy (J) in the muscles' passive elements: `s E(x)` per muscle.
     pub(crate) fn passive_energy(&self, theta: &[f64], states: &[f64]) -> f64 {
-        self.model
-            .joints()
+        let pairs: f64 = self
+            .pairs
             .iter()
-            .enumerate()
-            .map(|(j, p)| p.passive_energy(theta[j], self.slices(j, states)))
-            .sum()
+            .map(|&(j, [a, b])| {
+                self.pair(j).passive_energy(
+                    theta[j],
+                    [
+                        &states[self.layout[a].clone()],
+                        &states[self.layout[b].clone()],
+                    ],
+                )
+            })
+            .sum();
+        let spanning: f64 = self
+            .model
+            .spanning()
+            .iter()
+            .map(|&k| {
+                let m = &self.model.muscles()[k];
+                let x = m.path.coordinate(self.model, theta);
+                m.path.scale() * m.muscle.passive_energy(x, &states[self.layout[k].clone()])
+            })
+            .sum();
+        pairs + spanning
     }
 
     /// The muscles' rest states at `theta` under `act`.
-    pub(crate) fn initial_states(&self, theta: &[f64], act: &[[f64; 2]]) -> Vec<f64> {
+    pub(crate) fn initial_states(&self, theta: &[f64], act: &[f64]) -> Vec<f64> {
         let mut s = vec![0.0; self.n_states];
-        for (j, pair) in self.model.joints().iter().enumerate() {
-            let [a, b] = self.layout[j].clone();
-            pair.flexor().initial_state(theta[j], act[j][0], &mut s[a]);
-            pair.extensor().initial_state(
-                AntagonistPair::extensor_length(theta[j]),
-                act[j][1],
-                &mut s[b],
-            );
+        for (k, m) in self.model.muscles().iter().enumerate() {
+            let x = m.path.coordinate(self.model, theta);
+            m.muscle
+                .initial_state(x, act[k], &mut s[self.layout[k].clone()]);
         }
         s
     }
+}
+
+/// One spanning muscle's joint torques `τ_j = −s g_j F` and their exact
+/// partials over the joints it crosses (chain rule through the path, with
+/// `g = ∂x/∂θ` and `H = ∂²x/∂θ²`):
+///
+/// * `∂τ_j/∂θ_l = −s (H_jl F + g_j (F_x g_l + F_v Σ_m H_ml ω_m))`,
+/// * `∂τ_j/∂ω_l = −s g_j F_v g_l`,
+/// * `∂τ_j/∂a = −s g_j F_a`.
+///
+/// Indices are positions in [`crate::path::MusclePath::crossed`]. Muscles
+/// on spanning paths have no internal state (the model refuses one).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SpanPartials {
+    /// `τ_j` (N·m).
+    pub torque: [f64; MAX_CROSSED],
+    /// `∂τ_j/∂θ_l` (N·m/rad).
+    pub d_theta: [[f64; MAX_CROSSED]; MAX_CROSSED],
+    /// `∂τ_j/∂ω_l` (N·m·s/rad).
+    pub d_omega: [[f64; MAX_CROSSED]; MAX_CROSSED],
+    /// `∂τ_j/∂a` (N·m).
+    pub d_act: [f64; MAX_CROSSED],
+}
+
+/// [`SpanPartials`] of muscle `k` of `model` at `(θ, ω)` under activation
+/// `a`; at rest (`ω` ignored, the muscle's static force) when `rest`.
+pub(crate) fn spanning_partials(
+    model: &LimbModel,
+    k: usize,
+    theta: &[f64],
+    omega: &[f64],
+    a: f64,
+    rest: bool,
+) -> SpanPartials {
+    let m = &model.muscles()[k];
+    let p = m.path.evaluate(model, theta);
+    let crossed = m.path.crossed();
+    let c = crossed.len();
+    let v: f64 = if rest {
+        0.0
+    } else {
+        (0..c).map(|i| p.gradient[i] * omega[crossed[i]]).sum()
+    };
+    let f = if rest {
+        m.muscle.static_force(p.x, a)
+    } else {
+        m.muscle.partials(&trilimb_muscles::MuscleInput {
+            length: p.x,
+            velocity: v,
+            activation: a,
+            state: &[],
+        })
+    };
+    let s = m.path.scale();
+    let mut out = SpanPartials {
+        torque: [0.0; MAX_CROSSED],
+        d_theta: [[0.0; MAX_CROSSED]; MAX_CROSSED],
+        d_omega: [[0.0; MAX_CROSSED]; MAX_CROSSED],
+        d_act: [0.0; MAX_CROSSED],
+    };
+    // ∂v/∂θ_l = Σ_m H_ml ω_m.
+    let mut dv = [0.0; MAX_CROSSED];
+    if !rest {
+        for (l, d) in dv.iter_mut().enumerate().take(c) {
+            *d = (0..c).map(|i| p.hessian[i][l] * omega[crossed[i]]).sum();
+        }
+    }
+    for j in 0..c {
+        let g = p.gradient[j];
+        out.torque[j] = -s * g * f.force;
+        out.d_act[j] = -s * g * f.d_activation;
+        for (l, &dv_l) in dv.iter().enumerate().take(c) {
+            out.d_theta[j][l] = -s
+                * (p.hessian[j][l] * f.force
+                    + g * (f.d_length * p.gradient[l] + f.d_velocity * dv_l));
+            out.d_omega[j][l] = -s * g * f.d_velocity * p.gradient[l];
+        }
+    }
+    out
 }

@@ -36,6 +36,7 @@ pub mod engines;
 mod integrate;
 mod linalg;
 pub mod model;
+pub mod path;
 mod record;
 mod run;
 pub mod scenario;
@@ -54,7 +55,8 @@ pub use engines::reduced::{Linearization, Reduced, ReducedEquations};
 pub use engines::{
     Capabilities, Joints, Registration, Setting, Stepping, Unavailable, all_backends, engine_names,
 };
-pub use model::{BaseAnchor, LimbModel, Link};
+pub use model::{BaseAnchor, JointPair, LimbModel, LimbMuscle, Link, MuscleAt};
+pub use path::{Attachment, Body, MusclePath, PathKind, Side};
 pub use run::{
     MAX_DURATION, MAX_SAMPLES, MAX_STORED_VALUES, Run, check_sampling, check_stored_total,
     stored_samples,
@@ -154,6 +156,33 @@ pub enum BackendError {
         /// The upper end of the range (rad).
         hi: f64,
     },
+    /// Two things that must have different names share one.
+    #[error("two {what}s are named `{name}`: names must be unique")]
+    Duplicate {
+        /// What is named (`muscle name`).
+        what: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// A muscle, or a pair of them, refused its parameters.
+    #[error("{what}: {problem}")]
+    Muscle {
+        /// Which muscle or pair.
+        what: String,
+        /// Why.
+        problem: trilimb_muscles::MuscleError,
+    },
+    /// A reference to a joint or a link the limb does not have (a muscle's
+    /// moment arm or attachment).
+    #[error("{what} {} does not exist: the limb has {count} (counting from 1)", .index + 1)]
+    NoSuch {
+        /// `joint` or `link`.
+        what: &'static str,
+        /// The index given, counting from 0.
+        index: usize,
+        /// How many the limb has.
+        count: usize,
+    },
     /// A run or batch larger than a budget that keeps memory and time
     /// bounded.
     #[error("{what}: {count:.3e}, beyond the budget of {limit:e} ({hint})")]
@@ -217,8 +246,9 @@ pub struct LimbState {
     pub theta: Vec<f64>,
     /// Joint opening rates `ω = dθ/dt` (rad/s).
     pub omega: Vec<f64>,
-    /// The muscles' internal states, joint by joint, flexor then extensor
-    /// (empty for Voigt muscles); see [`LimbModel::muscle_state_layout`].
+    /// The muscles' internal states, in the muscles' order (for a limb of
+    /// pairs joint by joint, flexor then extensor; empty for Voigt
+    /// muscles); see [`LimbModel::muscle_state_layout`].
     pub muscle_state: Vec<f64>,
 }
 
@@ -245,13 +275,13 @@ impl LimbState {
 /// registers in [`engines::REGISTRY`].
 ///
 /// ```
-/// use trilimb_backends::{Backend, BackendError, Capabilities, Joints, LimbModel, Run, Stepping, Trajectory};
+/// use trilimb_backends::{Backend, BackendError, Capabilities, Joints, LimbModel, PathKind, Run, Stepping, Trajectory};
 /// /// A backend that holds the limb still (for illustration only).
 /// struct Frozen;
 /// impl Backend for Frozen {
 ///     fn name(&self) -> &'static str { "frozen" }
 ///     fn capabilities(&self) -> Capabilities {
-///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, settings: &[], static_optimization: false }
+///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, settings: &[], static_optimization: false, paths: &[PathKind::Joint] }
 ///     }
 ///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
 ///         run.validate(model)?;

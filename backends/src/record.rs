@@ -149,7 +149,7 @@ impl RestWatch {
     /// `end`: the samples so far are forgotten, and only the last piece,
     /// and only a constant one, can end at rest.
     pub(crate) fn begin_piece(&mut self, seg: &crate::schedule::Segment, end: f64) {
-        self.armed = seg.t1 >= end && seg.slope.iter().flatten().all(|s| *s == 0.0);
+        self.armed = seg.t1 >= end && seg.slope.iter().all(|s| *s == 0.0);
         self.anchor = None;
     }
 

@@ -67,9 +67,9 @@ impl Run {
         )?;
         size(
             "the activation schedule",
-            self.activation.n_joints(),
-            n,
-            "a pair of activations per joint",
+            self.activation.n_muscles(),
+            model.n_muscles(),
+            "one activation per muscle",
         )?;
         let (n_states, _) = model.muscle_state_layout();
         if !self.initial.muscle_state.is_empty() {
@@ -80,9 +80,9 @@ impl Run {
                 "the muscles' internal states, or none",
             )?;
         }
-        for (j, (&t, p)) in self.initial.theta.iter().zip(model.joints()).enumerate() {
-            if !p.admits(t) {
-                let (lo, hi) = p.joint_range();
+        for (j, &t) in self.initial.theta.iter().enumerate() {
+            let (lo, hi) = model.joint_range(j);
+            if !(t > lo && t < hi) {
                 return Err(BackendError::JointOutOfRange {
                     joint: j,
                     angle: t,
@@ -90,6 +90,12 @@ impl Run {
                     hi,
                 });
             }
+        }
+        if model.spanning_out_of_range(&self.initial.theta).is_some() {
+            return Err(BackendError::Invalid {
+                what: "initial.theta",
+                rule: "a muscle that spans the joints is outside its length range there",
+            });
         }
         for (j, &w) in self.initial.omega.iter().enumerate() {
             if !w.is_finite() {

@@ -3,6 +3,15 @@
 
 use crate::BackendError;
 
+/// A limb of antagonist pairs' activations (one per muscle, joint by
+/// joint, flexor then extensor) as its records and the paper's figures
+/// give them: `[aA, aB]` per joint.
+pub fn in_pairs(act: &[f64]) -> Vec<[f64; 2]> {
+    act.chunks(2)
+        .map(|c| [c[0], c.get(1).copied().unwrap_or(0.0)])
+        .collect()
+}
+
 /// How activation goes from one keyframe to the next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Interpolation {
@@ -13,13 +22,15 @@ pub enum Interpolation {
     Linear,
 }
 
-/// Activations of every joint's flexor A and extensor B from time `t` on.
+/// Activations of every muscle from time `t` on, in the model's muscle
+/// order ([`crate::LimbModel::muscles`]: for a limb of antagonist pairs,
+/// joint by joint, flexor A then extensor B).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Keyframe {
     /// Time (s), `≥ 0`; the first keyframe is at 0.
     pub t: f64,
-    /// `[a_A, a_B]` per joint, each in `[0, 1]`.
-    pub activation: Vec<[f64; 2]>,
+    /// One activation per muscle, each in `[0, 1]`.
+    pub activation: Vec<f64>,
     /// How activation goes from here to the next keyframe.
     pub interpolation: Interpolation,
 }
@@ -44,28 +55,25 @@ pub struct Segment {
     pub t0: f64,
     /// End (s); `f64::INFINITY` for the hold after a non-periodic schedule.
     pub t1: f64,
-    /// `[a_A, a_B]` per joint at `t0`.
-    pub a0: Vec<[f64; 2]>,
-    /// `d[a_A, a_B]/dt` per joint (1/s).
-    pub slope: Vec<[f64; 2]>,
+    /// Each muscle's activation at `t0`.
+    pub a0: Vec<f64>,
+    /// Each muscle's `da/dt` (1/s).
+    pub slope: Vec<f64>,
 }
 
 impl Segment {
     /// Activations at `t` (within the segment).
-    pub fn at(&self, t: f64, out: &mut [[f64; 2]]) {
+    pub fn at(&self, t: f64, out: &mut [f64]) {
         let dt = t - self.t0;
         for ((o, a), s) in out.iter_mut().zip(&self.a0).zip(&self.slope) {
-            *o = [
-                (a[0] + s[0] * dt).clamp(0.0, 1.0),
-                (a[1] + s[1] * dt).clamp(0.0, 1.0),
-            ];
+            *o = (a + s * dt).clamp(0.0, 1.0);
         }
     }
 }
 
 impl ActivationSchedule {
-    /// Constant activations `[a_A, a_B]` per joint.
-    pub fn constant(activation: Vec<[f64; 2]>) -> Result<Self, BackendError> {
+    /// Constant activations, one per muscle.
+    pub fn constant(activation: Vec<f64>) -> Result<Self, BackendError> {
         Self::new(
             vec![Keyframe {
                 t: 0.0,
@@ -77,7 +85,7 @@ impl ActivationSchedule {
     }
 
     /// A validated schedule: keyframes start at 0, times strictly increase,
-    /// every activation in `[0, 1]`, all keyframes the same joint count, and a
+    /// every activation in `[0, 1]`, all keyframes the same muscle count, and a
     /// period (if any) later than the last keyframe.
     pub fn new(keyframes: Vec<Keyframe>, period: Option<f64>) -> Result<Self, BackendError> {
         let bad = |field: String, value: f64, allowed: &'static str| {
@@ -103,7 +111,7 @@ impl ActivationSchedule {
                     what: format!("keyframes[{k}].activation"),
                     got: kf.activation.len(),
                     expected: n,
-                    rule: "as many joints as keyframes[0]",
+                    rule: "as many muscles as keyframes[0]",
                 });
             }
             if k > 0 && !(kf.t > keyframes[k - 1].t && kf.t.is_finite()) {
@@ -113,12 +121,9 @@ impl ActivationSchedule {
                     "finite and > the previous keyframe's t",
                 );
             }
-            for (j, pair) in kf.activation.iter().enumerate() {
-                for (m, &a) in pair.iter().enumerate() {
-                    if trilimb_muscles::check_activation(a).is_err() {
-                        let muscle = if m == 0 { "aA" } else { "aB" };
-                        return bad(format!("keyframes[{k}].{muscle}[{j}]"), a, "in [0, 1]");
-                    }
+            for (m, &a) in kf.activation.iter().enumerate() {
+                if trilimb_muscles::check_activation(a).is_err() {
+                    return bad(format!("keyframes[{k}].activation[{m}]"), a, "in [0, 1]");
                 }
             }
         }
@@ -131,8 +136,8 @@ impl ActivationSchedule {
         Ok(Self { keyframes, period })
     }
 
-    /// Number of joints the schedule drives.
-    pub fn n_joints(&self) -> usize {
+    /// Number of muscles the schedule drives.
+    pub fn n_muscles(&self) -> usize {
         self.keyframes[0].activation.len()
     }
 
@@ -157,16 +162,16 @@ impl ActivationSchedule {
     pub fn is_passive(&self) -> bool {
         self.keyframes
             .iter()
-            .all(|k| k.activation.iter().all(|a| a[0] == 0.0 && a[1] == 0.0))
+            .all(|k| k.activation.iter().all(|&a| a == 0.0))
     }
 
     /// Activations at time `t ≥ 0`.
-    pub fn at(&self, t: f64) -> Vec<[f64; 2]> {
+    pub fn at(&self, t: f64) -> Vec<f64> {
         let seg = self
             .segments()
             .find(|s| t < s.t1)
             .expect("a schedule's last segment is unbounded or periodic");
-        let mut out = vec![[0.0; 2]; self.n_joints()];
+        let mut out = vec![0.0; self.n_muscles()];
         seg.at(t, &mut out);
         out
     }
@@ -216,17 +221,17 @@ impl Iterator for Segments<'_> {
                     t0,
                     t1: f64::INFINITY,
                     a0: this.activation.clone(),
-                    slope: vec![[0.0; 2]; this.activation.len()],
+                    slope: vec![0.0; this.activation.len()],
                 }
             }
             Some((to, t1)) => {
                 let slope = match this.interpolation {
-                    Interpolation::Hold => vec![[0.0; 2]; this.activation.len()],
+                    Interpolation::Hold => vec![0.0; this.activation.len()],
                     Interpolation::Linear => this
                         .activation
                         .iter()
                         .zip(&to.activation)
-                        .map(|(a, b)| [(b[0] - a[0]) / (t1 - t0), (b[1] - a[1]) / (t1 - t0)])
+                        .map(|(a, b)| (b - a) / (t1 - t0))
                         .collect(),
                 };
                 Segment {
@@ -253,18 +258,18 @@ mod tests {
     fn kf(t: f64, a: f64, b: f64, i: Interpolation) -> Keyframe {
         Keyframe {
             t,
-            activation: vec![[a, b]],
+            activation: vec![a, b],
             interpolation: i,
         }
     }
 
     #[test]
     fn constant_schedule_is_one_unbounded_segment() {
-        let s = ActivationSchedule::constant(vec![[0.3, 0.1]]).unwrap();
+        let s = ActivationSchedule::constant(vec![0.3, 0.1]).unwrap();
         let segs: Vec<_> = s.segments().collect();
         assert_eq!(segs.len(), 1);
         assert_eq!(segs[0].t1, f64::INFINITY);
-        assert_eq!(s.at(123.0), vec![[0.3, 0.1]]);
+        assert_eq!(s.at(123.0), vec![0.3, 0.1]);
     }
 
     #[test]
@@ -289,8 +294,8 @@ mod tests {
                 (10.0, 12.0)
             ]
         );
-        assert_eq!(s.at(5.0), vec![[0.3, 0.1]]);
-        assert_eq!(s.at(7.0), vec![[0.1, 0.3]]);
+        assert_eq!(s.at(5.0), vec![0.3, 0.1]);
+        assert_eq!(s.at(7.0), vec![0.1, 0.3]);
         // 24 h of 2 s switches stays exact.
         let last = s.segments().nth(43_199).unwrap();
         assert_eq!((last.t0, last.t1), (86_398.0, 86_400.0));
@@ -306,15 +311,15 @@ mod tests {
             None,
         )
         .unwrap();
-        let a = s.at(0.5)[0];
+        let a = s.at(0.5);
         assert!((a[0] - 0.25).abs() < 1e-15 && (a[1] - 0.75).abs() < 1e-15);
-        assert_eq!(s.at(10.0), vec![[1.0, 0.0]]);
+        assert_eq!(s.at(10.0), vec![1.0, 0.0]);
     }
 
     #[test]
     fn invalid_schedules_name_the_field() {
-        let e = ActivationSchedule::constant(vec![[1.5, 0.0]]).unwrap_err();
-        assert!(e.to_string().contains("keyframes[0].aA[0]"), "{e}");
+        let e = ActivationSchedule::constant(vec![1.5, 0.0]).unwrap_err();
+        assert!(e.to_string().contains("keyframes[0].activation[0]"), "{e}");
         let e = ActivationSchedule::new(
             vec![
                 kf(0.0, 0.0, 0.0, Interpolation::Hold),
@@ -326,6 +331,6 @@ mod tests {
         assert!(e.to_string().contains("keyframes[1].t"), "{e}");
         let e = ActivationSchedule::new(vec![kf(0.0, 0.0, f64::NAN, Interpolation::Hold)], None)
             .unwrap_err();
-        assert!(e.to_string().contains("aB"), "{e}");
+        assert!(e.to_string().contains("activation[1]"), "{e}");
     }
 }

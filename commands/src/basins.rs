@@ -352,7 +352,7 @@ pub fn setup(sc: &Scenario, o: &BasinsOptions) -> Result<Setup> {
     }
     Ok(Setup {
         condition: cond.name.clone(),
-        activations: act,
+        activations: crate::in_pairs(&act),
         backend,
         settings,
         axes,
@@ -366,7 +366,7 @@ impl Setup {
         Ok(Basins::new(
             sc.model(),
             self.backend.as_ref(),
-            &self.activations,
+            self.activations.as_flattened(),
             &self.settings,
         )?)
     }

@@ -165,10 +165,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
         y4[k] = F64x8(std::array::from_fn(|l| v + 1e-3 * l as f64));
     }
     let mut dy4 = y4.clone();
-    let a4: Vec<[F64x8; 2]> = act
-        .iter()
-        .map(|p| [F64x8::splat(p[0]), F64x8::splat(p[1])])
-        .collect();
+    let a4: Vec<F64x8> = act.iter().map(|&p| F64x8::splat(p)).collect();
     h.push(path(
         format!("rhs: reduced, {LANES} lanes ({})", simd_path().name()),
         "ns",
@@ -202,10 +199,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
         .map(|v| F64x8(std::array::from_fn(|l| v + 1e-6 * l as f64)))
         .collect();
     let mut dz8 = z8.clone();
-    let a8: Vec<[F64x8; 2]> = act
-        .iter()
-        .map(|p| [F64x8::splat(p[0]), F64x8::splat(p[1])])
-        .collect();
+    let a8: Vec<F64x8> = act.iter().map(|&p| F64x8::splat(p)).collect();
     h.push(path(
         format!(
             "rhs: newton-euler (block Schur), {LANES} lanes ({})",
@@ -370,7 +364,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
         Some(50.0),
         Timing::PerCall,
         move || {
-            joint_equilibria(fig4.model(), black_box(&[[0.5, 0.5]])).expect("fig4 solves");
+            joint_equilibria(fig4.model(), black_box(&[0.5, 0.5])).expect("fig4 solves");
             Done::ONE
         },
     ));
@@ -421,7 +415,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
     ));
     let grid = if quick { 10 } else { 50 };
     let axis = move |j: usize| {
-        let (lo, hi) = exp1.model().joints()[j].joint_range();
+        let (lo, hi) = exp1.model().joint_range(j);
         (0..grid)
             .map(|k| lo + (hi - lo) * (0.02 + 0.96 * k as f64 / (grid - 1) as f64))
             .collect::<Vec<_>>()
@@ -508,7 +502,7 @@ fn explorer(
         },
     ));
     let extreme = limb::LimbOptions {
-        activations: exp2.condition("extreme")?.schedule.at(0.0),
+        activations: crate::in_pairs(&exp2.condition("extreme")?.schedule.at(0.0)),
     };
     let release = limb::ReleaseOptions {
         activations: extreme.activations.clone(),

@@ -195,8 +195,8 @@ impl From<&PathPoint> for PathPointRecord {
     fn from(p: &PathPoint) -> Self {
         Self {
             s: p.lambda,
-            a_a: p.activation.iter().map(|a| a[0]).collect(),
-            a_b: p.activation.iter().map(|a| a[1]).collect(),
+            a_a: p.activation.iter().step_by(2).copied().collect(),
+            a_b: p.activation.iter().skip(1).step_by(2).copied().collect(),
             angles_deg: degrees(&p.theta),
             stable: p.stable,
         }
@@ -237,7 +237,7 @@ pub struct PathRecord {
 /// The record of a joint analysis.
 pub fn joint_record(sc: &Scenario, r: &trilimb_analysis::bifurcation::JointReport) -> JointRecord {
     let paths = std::iter::once(&r.balanced).chain(&r.imbalanced);
-    let point = |p: &PathPoint| (p.activation[0][0], p.activation[0][1], degrees(&p.theta));
+    let point = |p: &PathPoint| (p.activation[0], p.activation[1], degrees(&p.theta));
     let mut branch_points = Vec::new();
     let mut limit_points = Vec::new();
     let mut branches = Vec::new();

@@ -86,3 +86,5 @@ pub type Progress<'a> = &'a (dyn Fn(u64) + Sync);
 
 /// A [`Progress`] that ignores its calls.
 pub fn no_progress(_: u64) {}
+
+pub(crate) use trilimb_backends::schedule::in_pairs;

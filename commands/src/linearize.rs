@@ -22,6 +22,39 @@ pub struct ModeRecord {
     pub damping_ratio: f64,
 }
 
+/// One muscle at the posture linearised at (docs/model.md §9).
+#[derive(Serialize)]
+pub struct MuscleRecord {
+    /// Its name.
+    pub name: String,
+    /// Its path's kind: `joint`, `arms` or `points`.
+    pub path: &'static str,
+    /// Its own coordinate `x` (rad for a pair member, m for a muscle in
+    /// metres).
+    pub coordinate: f64,
+    /// Its tension at rest (N).
+    pub force_n: f64,
+    /// Its stiffness along its length, `∂F/∂ℓ` (N/m).
+    pub stiffness_n_per_m: f64,
+    /// Its moment arm at every joint, `∂ℓ/∂θ_j` (m): its row of `R(θ)`.
+    pub moment_arms_m: Vec<f64>,
+}
+
+/// The static torque's Jacobian `∂τ/∂θ` (N·m/rad, by rows) split into its
+/// parts; the joint stiffness is `K = −total`.
+#[derive(Serialize)]
+pub struct StiffnessSplit {
+    /// The muscles' `−Rᵀ K_m R`, `K_m = diag(∂F_k/∂ℓ_k)`.
+    pub muscles: Vec<Vec<f64>>,
+    /// The geometric term `−Σ_k F_k ∂r_k/∂θ`: moment arms that change with
+    /// posture, under the forces.
+    pub geometric: Vec<Vec<f64>>,
+    /// Gravity's `∂τ_g/∂θ`.
+    pub gravity: Vec<Vec<f64>>,
+    /// Their sum: the static torque balance's `∂r/∂θ`.
+    pub total: Vec<Vec<f64>>,
+}
+
 /// `linearize --json` (without the stamp).
 #[derive(Serialize)]
 pub struct LinearizeRecord {
@@ -47,6 +80,11 @@ pub struct LinearizeRecord {
     pub modes: Vec<ModeRecord>,
     /// Its stability class (as in `equilibria`).
     pub stability: &'static str,
+    /// Every muscle at the posture, in the order of B's columns.
+    pub muscles: Vec<MuscleRecord>,
+    /// The static torque's Jacobian and its parts. The joint springs of
+    /// Newton–Euler hold closed joints and add nothing here.
+    pub torque_jacobian: StiffnessSplit,
 }
 
 fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>> {
@@ -136,7 +174,7 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
     } else {
         let t = parse_posture(at, n)?;
         if let Some(j) = model.first_joint_out_of_range(&t) {
-            let (lo, hi) = model.joints()[j].joint_range();
+            let (lo, hi) = model.joint_range(j);
             return Err(CommandError::input(format!(
                 "--at: joint {} = {:.3}° is outside its muscles' range ({:.3}°, {:.3}°)",
                 j + 1,
@@ -154,14 +192,36 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
     let mut state: Vec<String> = (1..=n).map(|j| format!("theta{j}")).collect();
     state.extend((1..=n).map(|j| format!("omega{j}")));
     state.extend((1..=n_states).map(|k| format!("muscle_state{k}")));
-    let inputs: Vec<String> = (1..=n)
-        .flat_map(|j| [format!("aA{j}"), format!("aB{j}")])
+    // `aA1`, `aB1`, … for a limb of pairs; otherwise `a_` and the name.
+    let inputs: Vec<String> = model
+        .muscles()
+        .iter()
+        .map(|m| {
+            if model.is_pairs_only() {
+                format!("a{}", m.name)
+            } else {
+                format!("a_{}", m.name)
+            }
+        })
         .collect();
     let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
         (0..m.nrows())
             .map(|i| (0..m.ncols()).map(|k| m[(i, k)]).collect())
             .collect()
     };
+    let at_rest = model.muscles_at(&theta, &act);
+    let mut muscles_part = nalgebra::DMatrix::zeros(n, n);
+    let mut geometric = nalgebra::DMatrix::zeros(n, n);
+    for m in &at_rest {
+        for j in 0..n {
+            for l in 0..n {
+                muscles_part[(j, l)] -= m.moment_arms[j] * m.stiffness * m.moment_arms[l];
+                geometric[(j, l)] -= m.force * m.arm_partials[j][l];
+            }
+        }
+    }
+    let gravity = eq.gravity_jacobian(&theta);
+    let total = &muscles_part + &geometric + &gravity;
     let rec = LinearizeRecord {
         scenario: sc.name().to_string(),
         condition: cond.name.clone(),
@@ -183,6 +243,25 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
             })
             .collect(),
         stability: classify(&ev).as_str(),
+        muscles: model
+            .muscles()
+            .iter()
+            .zip(&at_rest)
+            .map(|(m, at)| MuscleRecord {
+                name: m.name.clone(),
+                path: m.path.kind().name(),
+                coordinate: at.coordinate,
+                force_n: at.force,
+                stiffness_n_per_m: at.stiffness,
+                moment_arms_m: at.moment_arms.clone(),
+            })
+            .collect(),
+        torque_jacobian: StiffnessSplit {
+            muscles: rows(&muscles_part),
+            geometric: rows(&geometric),
+            gravity: rows(&gravity),
+            total: rows(&total),
+        },
     };
     Ok(rec)
 }

@@ -294,7 +294,7 @@ pub fn record_at(
         least_effort: None,
     };
     if s.status == StaticsStatus::Solved {
-        let v = verify(sc.model(), &theta, &s.activation, 3.0)?;
+        let v = verify(sc.model(), &theta, s.activation.as_flattened(), 3.0)?;
         rec.verified = v
             .max_dev
             .iter()

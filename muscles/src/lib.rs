@@ -36,7 +36,10 @@ mod models;
 mod pair;
 
 pub use lanes::{F64x8, LaneInput, Real};
-pub use models::{ActivationDynamics, Hill, HillParams, MuscleSpec, Voigt, VoigtParams};
+pub use models::{
+    ActivationDynamics, Exponential, ExponentialParams, Hill, HillParams, MuscleSpec, Voigt,
+    VoigtParams,
+};
 pub use pair::{AntagonistPair, TorquePartials};
 
 use std::fmt::Debug;

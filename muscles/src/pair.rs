@@ -86,6 +86,16 @@ impl AntagonistPair {
         self.extensor.as_ref()
     }
 
+    /// The flexor, shared.
+    pub fn flexor_arc(&self) -> Arc<dyn Muscle> {
+        self.flexor.clone()
+    }
+
+    /// The extensor, shared.
+    pub fn extensor_arc(&self) -> Arc<dyn Muscle> {
+        self.extensor.clone()
+    }
+
     /// Moment arm `r` (m).
     pub fn moment_arm(&self) -> f64 {
         self.moment_arm

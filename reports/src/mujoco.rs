@@ -399,7 +399,7 @@ mod with_mujoco {
         use std::f64::consts::PI;
         let fig3 = Scenario::builtin("fig3")?;
         let [a, b] = geometry(&fig3)?;
-        let pair = &fig3.model().joints()[0];
+        let pair = &fig3.model().pair(0).unwrap();
         let mut joint = ActuatorJoint::new(a, b, pair.moment_arm())?;
         let mut fig3_damping = Vec::new();
         for level in [0.0, 0.25, 0.5] {
@@ -416,13 +416,13 @@ mod with_mujoco {
         }
         let fig4 = Scenario::builtin("fig4")?;
         let [a, b] = geometry(&fig4)?;
-        let pair = &fig4.model().joints()[0];
+        let pair = &fig4.model().pair(0).unwrap();
         let mut joint = ActuatorJoint::new(a, b, pair.moment_arm())?;
         let mut fig4_stability = Vec::new();
         for k in 0..=20 {
             let level = k as f64 / 20.0;
             let eq = actuator_equilibria(&mut joint, pair.joint_range(), [level, level]);
-            let voigt = joint_equilibria(fig4.model(), &[[level, level]])?;
+            let voigt = joint_equilibria(fig4.model(), &[level, level])?;
             fig4_stability.push(ActuatorStability {
                 a: level,
                 // Asymptotically stable: stiff and damped.

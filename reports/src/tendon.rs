@@ -36,7 +36,7 @@ fn fig3_with_tendon(kt: Option<f64>) -> Result<Scenario, ReportError> {
 /// The slowest (skeletal) mode at the joint's equilibrium `θ = π`.
 fn slow_mode(sc: &Scenario, a: f64) -> Result<(f64, f64), ReportError> {
     let eq = ReducedEquations::new(sc.model());
-    let e = equilibrium_at(&eq, &[[a, a]], &[std::f64::consts::PI])?;
+    let e = equilibrium_at(&eq, &[a, a], &[std::f64::consts::PI])?;
     let l = e
         .eigenvalues
         .iter()
@@ -192,7 +192,7 @@ pub(crate) fn compute(quick: bool) -> Result<TendonResults, ReportError> {
             limit_points_a_a: r
                 .imbalanced
                 .first()
-                .map(|p| p.limit_points.iter().map(|l| l.activation[0][0]).collect())
+                .map(|p| p.limit_points.iter().map(|l| l.activation[0]).collect())
                 .unwrap_or_default(),
         };
     let mut folds_vs_kt = Vec::new();

@@ -157,7 +157,7 @@ export class Chart {
 }
 
 // The joint positions of a limb at angles θ (°): the base pivot at the
-// origin, link 1's proximal end at −(b + L₁/2) along it (docs/model.md §4:
+// origin, link 1's proximal end at `proximal_tip_m` along it (docs/model.md §4:
 // ψ_i = ψ_{i−1} + θ_i − π, ψ₀ = −π/2).
 export function stick(info, anglesDeg) {
   let psi = -Math.PI / 2;
@@ -168,7 +168,7 @@ export function stick(info, anglesDeg) {
     const e = [Math.cos(psi), Math.sin(psi)];
     const L = info.lengths_m[k];
     if (k === 0) {
-      const s = -info.base_offset_m - L / 2;
+      const s = info.proximal_tip_m;
       q = [s * e[0], s * e[1]];
       pts.push(q);
     }
@@ -180,6 +180,6 @@ export function stick(info, anglesDeg) {
 
 // The plot range of a limb's stick figures: its reach around the pivot.
 export function reach(info) {
-  const r = info.lengths_m.reduce((s, l) => s + l, 0) + Math.abs(info.base_offset_m);
+  const r = info.lengths_m.reduce((s, l) => s + l, 0) + Math.abs(info.proximal_tip_m);
   return [-1.05 * r, 1.05 * r];
 }

@@ -65,7 +65,7 @@ pub const RATE_WEIGHTS: [f64; 5] = [1.0, 0.3, 0.1, 0.03, 0.01];
 /// returns the region's reach at rest per joint (rad).
 pub fn capture_region(
     model: &LimbModel,
-    act: &[[f64; 2]],
+    act: &[f64],
     theta: &[f64],
     settings: &CaptureSettings,
 ) -> Result<(CaptureRegion, Vec<f64>), AnalysisError> {
@@ -122,7 +122,7 @@ pub fn capture_region(
 /// `None` if `P` is not positive definite or `V̇ ≥ 0` right next to `c`.
 fn largest_decrease_radius(
     eq: &ReducedEquations,
-    act: &[[f64; 2]],
+    act: &[f64],
     model: &LimbModel,
     centre: &[f64],
     p: &DMatrix<f64>,
@@ -132,7 +132,7 @@ fn largest_decrease_radius(
     let chol = p.clone().cholesky()?;
     // x = c + r·w with w = L⁻ᵀu, |u| = 1, so that V = r².
     let l_t = chol.l().transpose();
-    let ranges: Vec<(f64, f64)> = model.joints().iter().map(|j| j.joint_range()).collect();
+    let ranges: Vec<(f64, f64)> = model.joint_ranges().to_vec();
     let mut rng = SplitMix64::new(settings.seed);
     let mut gauss = || {
         // Box–Muller.

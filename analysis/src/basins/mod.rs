@@ -268,12 +268,9 @@ impl SliceSpec {
     /// its admissible range.
     pub fn through_middle(model: &LimbModel, axes: [usize; 2], grid: usize) -> Self {
         let fixed = model
-            .joints()
+            .joint_ranges()
             .iter()
-            .map(|j| {
-                let (lo, hi) = j.joint_range();
-                0.5 * (lo + hi)
-            })
+            .map(|&(lo, hi)| 0.5 * (lo + hi))
             .collect();
         Self { axes, fixed, grid }
     }
@@ -334,7 +331,7 @@ pub(super) fn degrees(theta: &[f64]) -> String {
 pub struct Basins<'a> {
     model: &'a LimbModel,
     backend: &'a dyn Backend,
-    act: Vec<[f64; 2]>,
+    act: Vec<f64>,
     attractors: Vec<Attractor>,
     unstable: Vec<Equilibrium>,
     template: Run,
@@ -353,7 +350,7 @@ impl<'a> Basins<'a> {
     pub fn new(
         model: &'a LimbModel,
         backend: &'a dyn Backend,
-        act: &[[f64; 2]],
+        act: &[f64],
         settings: &BasinSettings,
     ) -> Result<Self, AnalysisError> {
         settings.validate()?;
@@ -429,8 +426,8 @@ impl<'a> Basins<'a> {
         self.template.duration
     }
 
-    /// The activations.
-    pub fn activations(&self) -> &[[f64; 2]] {
+    /// The activations, one per muscle.
+    pub fn activations(&self) -> &[f64] {
         &self.act
     }
 
@@ -606,9 +603,9 @@ impl<'a> Basins<'a> {
             ));
         }
         check_grid(spec.grid)?;
-        for (j, (&t, pair)) in spec.fixed.iter().zip(self.model.joints()).enumerate() {
-            if j != a && j != b && !pair.admits(t) {
-                let (lo, hi) = pair.joint_range();
+        for (j, &t) in spec.fixed.iter().enumerate() {
+            let (lo, hi) = self.model.joint_range(j);
+            if j != a && j != b && !(t > lo && t < hi) {
                 return Err(AnalysisError::out_of_range(
                     format!("basins: the fixed angle of joint {}", j + 1),
                     format!("{:.4}°", t.to_degrees()),
@@ -621,7 +618,7 @@ impl<'a> Basins<'a> {
             }
         }
         let cells = |j: usize| -> Vec<f64> {
-            let (lo, hi) = self.model.joints()[j].joint_range();
+            let (lo, hi) = self.model.joint_range(j);
             let h = (hi - lo) / spec.grid as f64;
             (0..spec.grid).map(|i| lo + (i as f64 + 0.5) * h).collect()
         };
@@ -646,12 +643,11 @@ impl<'a> Basins<'a> {
     /// Monte-Carlo sample `i` from `seed`: every joint uniform in its open
     /// range, from draws `n·i … n·i + n − 1` of the SplitMix64 stream.
     pub fn sample_posture(&self, seed: u64, i: usize) -> Vec<f64> {
-        let joints = self.model.joints();
+        let joints = self.model.joint_ranges();
         let mut rng = SplitMix64::skipped(seed, (i * joints.len()) as u64);
         joints
             .iter()
-            .map(|j| {
-                let (lo, hi) = j.joint_range();
+            .map(|&(lo, hi)| {
                 // Strictly inside the open range.
                 let t = lo + (hi - lo) * rng.next_f64();
                 if t > lo { t } else { lo + 1e-9 * (hi - lo) }

@@ -28,16 +28,23 @@ pub(super) struct Affine {
 impl Affine {
     pub(super) fn at(model: &LimbModel, theta: &[f64]) -> Result<Self, AnalysisError> {
         let n = model.n();
+        if !model.is_pairs_only() {
+            return Err(AnalysisError::NotApplicable {
+                analysis: "inverse statics",
+                needs: "one antagonist pair at every joint",
+                found: "muscles that span joints (their statics is not built yet)".into(),
+            });
+        }
         let eq = ReducedEquations::new(model);
-        let zero = vec![[0.0; 2]; n];
+        let zero = vec![0.0; model.n_muscles()];
         let mut c = vec![0.0; n];
         eq.static_residual(&zero, theta, &mut c)?;
         let (j0, d_act) = eq.static_jacobian(&zero, theta)?;
         let big_k0 = -j0;
-        let mut big_k = Vec::with_capacity(2 * n);
-        for m in 0..2 * n {
+        let mut big_k = Vec::with_capacity(zero.len());
+        for m in 0..zero.len() {
             let mut a = zero.clone();
-            a[m / 2][m % 2] = 1.0;
+            a[m] = 1.0;
             let (jm, _) = eq.static_jacobian(&a, theta)?;
             big_k.push(-jm - &big_k0);
         }
@@ -45,7 +52,8 @@ impl Affine {
         let mut k = Vec::with_capacity(n);
         let mut k0 = Vec::with_capacity(n);
         let mut damp = Vec::with_capacity(n);
-        for (j, pair) in model.joints().iter().enumerate() {
+        for (j, jp) in model.joint_pairs().iter().enumerate() {
+            let pair = &jp.as_ref().expect("every joint has its pair").pair;
             d.push([d_act[(j, 2 * j)], d_act[(j, 2 * j + 1)]]);
             let p = |a: [f64; 2]| pair.torque_partials(theta[j], 0.0, a, [&[], &[]]);
             let (p0, pa, pb) = (p([0.0, 0.0]), p([1.0, 0.0]), p([0.0, 1.0]));

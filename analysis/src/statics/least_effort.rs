@@ -166,7 +166,7 @@ pub fn compare_least_effort(
         .zip(ours)
         .map(|((theta, theirs), qp)| {
             let residual = match &theirs {
-                Some(a) => Some(max_residual(model, theta, a)?),
+                Some(a) => Some(max_residual(model, theta, a.as_flattened())?),
                 None => None,
             };
             let engine_answer = theirs.filter(|_| residual.is_some_and(|r| r <= residual_tol));
@@ -181,7 +181,7 @@ pub fn compare_least_effort(
                 _ => None,
             };
             let at_engine = match &engine_answer {
-                Some(a) => Some(behaviour(model, theta, a)?),
+                Some(a) => Some(behaviour(model, theta, a.as_flattened())?),
                 None => None,
             };
             let stabilised = match (&engine_answer, at_engine) {
@@ -192,7 +192,7 @@ pub fn compare_least_effort(
                     Some(Stabilised {
                         extra_activation: activation.as_ref().map(|s| sum(s) - sum(a)),
                         behaviour: match &activation {
-                            Some(s) => Some(behaviour(model, theta, s)?),
+                            Some(s) => Some(behaviour(model, theta, s.as_flattened())?),
                             None => None,
                         },
                         activation,
@@ -235,7 +235,7 @@ pub fn check_static_optimization(engine: &dyn Backend) -> Result<(), AnalysisErr
 }
 
 /// The largest `|r_i|` of the static balance at `theta` under `act` (N·m).
-fn max_residual(model: &LimbModel, theta: &[f64], act: &[[f64; 2]]) -> Result<f64, AnalysisError> {
+fn max_residual(model: &LimbModel, theta: &[f64], act: &[f64]) -> Result<f64, AnalysisError> {
     let mut r = vec![0.0; model.n()];
     ReducedEquations::new(model)
         .static_residual(act, theta, &mut r)
@@ -248,7 +248,7 @@ fn max_residual(model: &LimbModel, theta: &[f64], act: &[[f64; 2]]) -> Result<f6
 fn behaviour(
     model: &LimbModel,
     theta: &[f64],
-    act: &[[f64; 2]],
+    act: &[f64],
 ) -> Result<AnswerBehaviour, AnalysisError> {
     let lin = ReducedEquations::new(model)
         .linearize(act, theta, &vec![0.0; model.n()])

@@ -25,7 +25,7 @@ pub struct MapCell {
 /// A map axis: `grid` ≥ 2 angles (rad) evenly over joint `j`'s range, 2 %
 /// of the range inside each end (where the parallel element is singular).
 pub fn map_axis(model: &LimbModel, j: usize, grid: usize) -> Vec<f64> {
-    let (lo, hi) = model.joints()[j].joint_range();
+    let (lo, hi) = model.joint_range(j);
     let m = 0.02 * (hi - lo);
     (0..grid)
         .map(|k| lo + m + (hi - lo - 2.0 * m) * k as f64 / (grid - 1) as f64)
@@ -100,7 +100,7 @@ pub fn posture_map(
         let unique = stable && {
             let set = limb_equilibria(
                 model,
-                &effort.activation,
+                effort.activation.as_flattened(),
                 &SearchSettings {
                     starts: 16,
                     ..SearchSettings::default()

@@ -99,18 +99,38 @@ impl StaticsSettings {
 /// at the middle of the joint's range scaled by its slope: the muscle's
 /// torque per radian, to within the curves' shape.
 pub fn default_margin(model: &LimbModel) -> f64 {
-    model
-        .joints()
+    let mid: Vec<f64> = model
+        .joint_ranges()
         .iter()
-        .map(|p| {
-            let (lo, hi) = p.joint_range();
+        .map(|&(lo, hi)| 0.5 * (lo + hi))
+        .collect();
+    let pairs = model
+        .joint_pairs()
+        .iter()
+        .enumerate()
+        .filter_map(|(j, p)| {
+            let p = &p.as_ref()?.pair;
             // The active torque a muscle at a = 1 can make at mid-range.
-            let mid = 0.5 * (lo + hi);
-            let t = p.torque_partials(mid, 0.0, [1.0, 0.0], [&[], &[]]);
-            t.d_flexor.abs().max(t.d_extensor.abs())
+            let t = p.torque_partials(mid[j], 0.0, [1.0, 0.0], [&[], &[]]);
+            Some(t.d_flexor.abs().max(t.d_extensor.abs()))
         })
-        .fold(0.0, f64::max)
-        * 1e-3
+        .fold(0.0, f64::max);
+    // A spanning muscle's largest torque per unit activation at the middle
+    // of every range.
+    let spanning = model
+        .spanning()
+        .iter()
+        .map(|&k| {
+            let m = &model.muscles()[k];
+            let p = m.path.evaluate(model, &mid);
+            let f = m.muscle.static_force(p.x, 1.0).d_activation;
+            p.gradient[..m.path.crossed().len()]
+                .iter()
+                .map(|g| (m.path.scale() * g * f).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    pairs.max(spanning) * 1e-3
 }
 
 impl Default for StaticsSettings {

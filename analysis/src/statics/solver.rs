@@ -388,7 +388,7 @@ fn validate(
         });
     }
     if let Some(j) = model.first_joint_out_of_range(theta) {
-        let (lo, hi) = model.joints()[j].joint_range();
+        let (lo, hi) = model.joint_range(j);
         return Err(AnalysisError::out_of_range(
             format!("target joint {}", j + 1),
             format!("{:.4}°", theta[j].to_degrees()),

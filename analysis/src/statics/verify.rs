@@ -25,7 +25,7 @@ pub struct Verification {
 pub fn verify(
     model: &LimbModel,
     theta: &[f64],
-    act: &[[f64; 2]],
+    act: &[f64],
     duration: f64,
 ) -> Result<Verification, AnalysisError> {
     let n = model.n();
@@ -102,7 +102,7 @@ pub fn verify(
 pub(crate) fn returns_from_perturbation(
     model: &LimbModel,
     theta: &[f64],
-    act: &[[f64; 2]],
+    act: &[f64],
     size: f64,
     within: f64,
     duration: f64,

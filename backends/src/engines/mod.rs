@@ -14,6 +14,7 @@ pub mod opensim;
 pub(crate) mod rapier;
 pub(crate) mod reduced;
 
+use crate::path::PathKind;
 use crate::{Backend, BackendError, LimbModel, Method};
 
 /// Every engine trilimb knows, in the order reports list them, the
@@ -65,6 +66,10 @@ pub struct Capabilities {
     /// Whether it has its own least-effort static optimisation
     /// ([`Backend::static_optimization`]), to set beside trilimb's QP.
     pub static_optimization: bool,
+    /// The muscle path kinds it takes (docs/model.md §9); an engine without
+    /// [`PathKind::Arms`] builds its torques from one antagonist pair at
+    /// every joint, and refuses any other limb.
+    pub paths: &'static [PathKind],
 }
 
 impl Capabilities {
@@ -100,14 +105,36 @@ impl Capabilities {
         self.settings.iter().find(|s| s.key == key)
     }
 
+    /// Whether it takes every path kind, and so every limb.
+    pub fn takes_every_path(&self) -> bool {
+        PathKind::ALL.iter().all(|k| self.paths.contains(k))
+    }
+
     /// Refuses a `model` whose muscles have internal state when the engine
-    /// cannot integrate it. The message names the engines that can, not
-    /// this one: its caller does.
+    /// cannot integrate it, or whose muscles' paths it cannot take. The
+    /// message names the engines that can, not this one: its caller does.
     pub fn check_model(&self, model: &LimbModel) -> Result<(), BackendError> {
         if !self.muscle_state && model.muscle_state_layout().0 > 0 {
             return Err(BackendError::Unsupported {
                 what: "muscles with internal state (Hill fibres, activation dynamics)",
                 instead: engines_with(|c| c.muscle_state).join(" or "),
+            });
+        }
+        let kinds = model.path_kinds();
+        if let Some(k) = kinds.iter().find(|k| !self.paths.contains(k)) {
+            return Err(BackendError::Unsupported {
+                what: match k {
+                    PathKind::Joint => "muscles on `joint` paths",
+                    PathKind::Arms => "muscles on `arms` paths (constant moment arms)",
+                    PathKind::Points => "muscles on `points` paths (between attachment points)",
+                },
+                instead: engines_with(|c| c.paths.contains(k)).join(" or "),
+            });
+        }
+        if !self.paths.contains(&PathKind::Arms) && !model.is_pairs_only() {
+            return Err(BackendError::Unsupported {
+                what: "limbs whose muscles are not one antagonist pair at every joint",
+                instead: engines_with(|c| c.paths.contains(&PathKind::Arms)).join(" or "),
             });
         }
         Ok(())
@@ -245,6 +272,7 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
         joints,
         settings: &[],
         static_optimization: false,
+        paths: &PathKind::ALL,
     }
 }
 
@@ -404,6 +432,7 @@ mod tests {
             joints: Joints::Exact,
             settings: &S,
             static_optimization: false,
+            paths: &[PathKind::Joint],
         };
         assert_eq!(c.comparison_variants("m"), ["m", "m@integrator=euler"]);
         assert_eq!(S[0].describe(), "integrator = rk4 (default), euler");

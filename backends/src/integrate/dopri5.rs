@@ -227,7 +227,7 @@ mod tests {
     use crate::schedule::Segment;
 
     /// Van der Pol's oscillator, μ = 2: `x'' = μ (1 − x²) x' − x`.
-    fn van_der_pol(_: &[[f64; 2]], y: &[f64], dy: &mut [f64]) {
+    fn van_der_pol(_: &[f64], y: &[f64], dy: &mut [f64]) {
         dy[0] = y[1];
         dy[1] = 2.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
     }
@@ -251,8 +251,8 @@ mod tests {
         let segment = Segment {
             t0: 0.0,
             t1: 20.0,
-            a0: vec![[0.0; 2]],
-            slope: vec![[0.0; 2]],
+            a0: vec![0.0; 2],
+            slope: vec![0.0; 2],
         };
         let s = SolverSettings::default();
         let ode = TestOde {

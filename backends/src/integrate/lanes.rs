@@ -45,7 +45,7 @@ pub(crate) trait LaneOde: Ode {
     /// `dy = f(y)` in each lane under that lane's activations `act`. No
     /// range check (the driver checks each lane's joints); outside a range
     /// the lanes hold the equations continued beyond it.
-    fn rhs_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]);
+    fn rhs_lanes(&self, act: &[F64x8], y: &[F64x8], dy: &mut [F64x8]);
     /// Each lane's first joint outside its muscles' range at state `y`
     /// ([`Observe::outside_range`] lane by lane).
     fn outside_lanes(&self, y: &[F64x8]) -> [Option<usize>; LANES];
@@ -61,7 +61,7 @@ struct Bank {
     err: Vec<F64x8>,
     cont: [Vec<F64x8>; 5],
     cont_new: [Vec<F64x8>; 5],
-    act: Vec<[F64x8; 2]>,
+    act: Vec<F64x8>,
     /// The dense output at each lane's next sample time.
     sample: Vec<F64x8>,
 }
@@ -101,7 +101,7 @@ struct LaneScratch {
     x: Vec<f64>,
     at_limit: Vec<f64>,
     sample: Vec<f64>,
-    act: Vec<[f64; 2]>,
+    act: Vec<f64>,
     obs: Observation,
 }
 
@@ -125,7 +125,7 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
         err: zeros(),
         cont: std::array::from_fn(|_| zeros()),
         cont_new: std::array::from_fn(|_| zeros()),
-        act: vec![[F64x8::splat(0.0); 2]; n],
+        act: vec![F64x8::splat(0.0); dynamics.n_muscles()],
         sample: zeros(),
     };
     let n_joint_state = 2 * n + dynamics.limb_state(&vec![0.0; dim]).muscle_state.len();
@@ -134,7 +134,7 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
         x: vec![0.0; n_joint_state],
         at_limit: vec![0.0; dim],
         sample: vec![0.0; dim],
-        act: vec![[0.0; 2]; n],
+        act: vec![0.0; dynamics.n_muscles()],
         obs: Observation::new(n, dynamics.has_gaps()),
     };
     let mut out: Vec<Option<Trajectory>> = (0..jobs.len()).map(|_| None).collect();
@@ -216,7 +216,7 @@ impl<'r> Lane<'r> {
                 self.piece_evals = 0;
                 self.limit = None;
                 self.starting = true;
-                self.varying = self.segment.slope.iter().flatten().any(|s| *s != 0.0);
+                self.varying = self.segment.slope.iter().any(|s| *s != 0.0);
                 true
             }
             _ => false,
@@ -276,7 +276,7 @@ fn eval<D: LaneOde + Observe>(
     lanes: &mut [Option<Lane<'_>>; LANES],
     mask: Mask,
     t: [f64; LANES],
-    act: &mut [[F64x8; 2]],
+    act: &mut [F64x8],
     sc: &mut LaneScratch,
     y: &[F64x8],
     dy: &mut [F64x8],
@@ -287,9 +287,8 @@ fn eval<D: LaneOde + Observe>(
             // first evaluation on.
             if lane.varying || lane.starting {
                 lane.segment.at(t[slot], &mut sc.act);
-                for (a, s) in act.iter_mut().zip(&sc.act) {
-                    a[0].set_lane(slot, s[0]);
-                    a[1].set_lane(slot, s[1]);
+                for (a, &s) in act.iter_mut().zip(&sc.act) {
+                    a.set_lane(slot, s);
                 }
             }
         }

@@ -38,18 +38,20 @@ use std::cell::{Cell, RefCell};
 
 /// A backend's equations in first-order form: what the methods integrate.
 pub(crate) trait Ode {
-    /// Number of joints (the activations' length).
+    /// Number of joints.
     fn n(&self) -> usize;
+    /// Number of muscles (the activations' length).
+    fn n_muscles(&self) -> usize;
     /// Length of the state vector.
     fn dim(&self) -> usize;
     /// `dy = f(t, y)` under activations `act`; `Err(j)` if joint `j` is
     /// outside its range (then `dy` is the equations continued beyond it,
     /// possibly not finite).
-    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize>;
+    fn rhs(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize>;
     /// The Jacobian `∂f/∂y` at `y`, column-major into `jac` (`dim²` values),
     /// if the backend has it in closed form; [`ClosedForm::Unavailable`] to
     /// have the implicit methods use forward differences of [`Ode::rhs`].
-    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> ClosedForm {
+    fn jacobian(&self, act: &[f64], y: &[f64], jac: &mut [f64]) -> ClosedForm {
         let _ = (act, y, jac);
         ClosedForm::Unavailable
     }
@@ -129,7 +131,7 @@ pub(crate) enum ClosedForm {
 pub(crate) struct PieceRhs<'d, D> {
     dynamics: &'d D,
     segment: &'d Segment,
-    act: RefCell<Vec<[f64; 2]>>,
+    act: RefCell<Vec<f64>>,
     limit: Cell<Option<usize>>,
     evals: Cell<u64>,
 }
@@ -139,7 +141,7 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
         Self {
             dynamics,
             segment,
-            act: RefCell::new(vec![[0.0; 2]; dynamics.n()]),
+            act: RefCell::new(vec![0.0; dynamics.n_muscles()]),
             limit: Cell::new(None),
             evals: Cell::new(0),
         }
@@ -610,20 +612,23 @@ pub(crate) fn refined_step(
 #[cfg(test)]
 pub(crate) struct TestOde {
     /// `dy = f(act, y)`.
-    pub f: fn(&[[f64; 2]], &[f64], &mut [f64]),
+    pub f: fn(&[f64], &[f64], &mut [f64]),
     /// Length of the state.
     pub dim: usize,
 }
 
 #[cfg(test)]
 impl Ode for TestOde {
+    fn n_muscles(&self) -> usize {
+        2 * self.n()
+    }
     fn n(&self) -> usize {
         1
     }
     fn dim(&self) -> usize {
         self.dim
     }
-    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+    fn rhs(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         (self.f)(act, y, dy);
         Ok(())
     }

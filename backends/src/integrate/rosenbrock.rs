@@ -217,7 +217,7 @@ impl<'p, 'd, D: Ode> Rosenbrock<'p, 'd, D> {
             hmax: t1 - t0,
             y: y0.to_vec(),
             y_new: zeros(),
-            time_dependent: rhs.segment.slope.iter().flatten().any(|&s| s != 0.0),
+            time_dependent: rhs.segment.slope.iter().any(|&s| s != 0.0),
             jac: JacobianCache::new(n),
             w: vec![0.0; n * n],
             pivots: vec![0; n],
@@ -380,8 +380,8 @@ mod tests {
     /// `y' = A y` with eigenvalues −1 and −1000 (stiff), and a forcing that
     /// ramps with the activation's slope (so `∂f/∂t ≠ 0`):
     /// `y₁' = −y₁ + a(t)`, `y₂' = −1000 (y₂ − y₁)`.
-    fn stiff(act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) {
-        dy[0] = -y[0] + act[0][0];
+    fn stiff(act: &[f64], y: &[f64], dy: &mut [f64]) {
+        dy[0] = -y[0] + act[0];
         dy[1] = -1000.0 * (y[1] - y[0]);
     }
 
@@ -396,8 +396,8 @@ mod tests {
         let segment = Segment {
             t0: 0.0,
             t1: 2.0,
-            a0: vec![[0.0; 2]],
-            slope: vec![[slope, 0.0]],
+            a0: vec![0.0; 2],
+            slope: vec![slope, 0.0],
         };
         let s = SolverSettings {
             rtol: 1e-8,

@@ -8,6 +8,7 @@ use super::raw::{
     RawAnalysis, RawBase, RawCondition, RawInitial, RawInterpolation, RawScenario, RawSimulation,
 };
 use super::rng::SplitMix64;
+use super::spanning::activations;
 use super::values::{check, count, number, number_or, per_item, positive};
 use super::{Condition, ContinuationSpec, Scenario, Simulation};
 use crate::schedule::{ActivationSchedule, Interpolation, Keyframe};
@@ -24,6 +25,7 @@ impl RawScenario {
         let tables = ModelTables {
             model: self.model.clone(),
             muscles: self.muscles.clone(),
+            spanning: self.spanning.clone(),
         };
         let model = tables.build()?;
         let n = model.n();
@@ -44,7 +46,7 @@ impl RawScenario {
                     format!("`{}` appears twice", c.name),
                 ));
             }
-            conditions.push(c.build(&field, n)?);
+            conditions.push(c.build(&field, &model)?);
         }
         let continuation = self.build_continuation(n, &conditions)?;
         Ok(Scenario {
@@ -160,6 +162,37 @@ impl ModelTables {
             |x| (1e-6..=1e6).contains(&x),
             "in [1e-6, 1e6] m",
         )?;
+        // A uniform rod unless stated: the centre of mass at L/2 and
+        // I = m L²/12 about it (docs/model.md §4).
+        let rods: Vec<Link> = (0..n).map(|i| Link::rod(mass[i], length[i])).collect();
+        let com = match &m.com {
+            None => rods.iter().map(|l| l.com).collect(),
+            Some(v) => per_item(Some(v), "model.com", n, 0.0)?,
+        };
+        for (i, (&c, &l)) in com.iter().zip(&length).enumerate() {
+            if !(c.is_finite() && (0.0..=l).contains(&c)) {
+                let name = if n > 1 {
+                    format!("model.com[{i}]")
+                } else {
+                    "model.com".into()
+                };
+                return Err(FieldError::out_of_range(
+                    name,
+                    c,
+                    "in [0, the link's length] m (from its proximal tip)",
+                ));
+            }
+        }
+        let inertia = match &m.inertia {
+            None => rods.iter().map(|l| l.inertia).collect(),
+            Some(v) => per_item(Some(v), "model.inertia", n, 0.0)?,
+        };
+        check(
+            "model.inertia",
+            &inertia,
+            |x| (1e-12..=1e12).contains(&x),
+            "in [1e-12, 1e12] kg·m² (about the centre of mass)",
+        )?;
         let gravity = match &m.gravity {
             None => [0.0, -9.81],
             Some(Value::Array(g)) if g.len() == 2 => [
@@ -198,24 +231,70 @@ impl ModelTables {
             )?;
         }
         let pairs = self.muscles.build(n, &length)?;
+        if pairs.is_empty() && self.spanning.is_empty() {
+            return Err(FieldError::invalid(
+                "muscle",
+                "pair = \"none\" needs at least one [[muscle]]",
+            ));
+        }
+        let limits = match (&m.joint_min, &m.joint_max) {
+            (None, None) => None,
+            (lo, hi) => {
+                let lo = per_item(lo.as_ref(), "model.joint_min", n, 0.0)?;
+                let hi = per_item(hi.as_ref(), "model.joint_max", n, 2.0 * PI)?;
+                for (j, (&a, &b)) in lo.iter().zip(&hi).enumerate() {
+                    if !(0.0..2.0 * PI).contains(&a) {
+                        return Err(FieldError::out_of_range(
+                            format!("model.joint_min[{j}]"),
+                            a,
+                            "in [0, 2π) rad",
+                        ));
+                    }
+                    if !(b > a && b <= 2.0 * PI) {
+                        return Err(FieldError::out_of_range(
+                            format!("model.joint_max[{j}]"),
+                            b,
+                            "in (joint_min, 2π] rad",
+                        ));
+                    }
+                }
+                Some(lo.into_iter().zip(hi).collect::<Vec<_>>())
+            }
+        };
+        let base = match m.base {
+            RawBase::ProximalTip => BaseAnchor::ProximalTip,
+            RawBase::Centre => BaseAnchor::Centre,
+        };
+        let links: Vec<Link> = (0..n)
+            .map(|i| Link {
+                com: com[i],
+                inertia: inertia[i],
+                ..rods[i]
+            })
+            .collect();
         let mut b = LimbModel::builder()
             .gravity(gravity)
             .damping(damping[0], damping[1])
             .joint_springs(damping[2], damping[3])
-            .base(match m.base {
-                RawBase::ProximalTip => BaseAnchor::ProximalTip,
-                RawBase::Centre => BaseAnchor::Centre,
-            });
-        for (i, pair) in pairs.into_iter().enumerate() {
-            b = b.link(
-                Link {
-                    mass: mass[i],
-                    length: length[i],
-                },
-                pair,
-            );
+            .base(base);
+        if pairs.is_empty() {
+            for l in &links {
+                b = b.segment(*l);
+            }
+        } else {
+            for (l, pair) in links.iter().zip(pairs) {
+                b = b.link(*l, pair);
+            }
         }
-        b.build().map_err(|e| FieldError::within("model", e))
+        for (k, raw) in self.spanning.iter().enumerate() {
+            b = b.muscle(raw.build(k, &links, base, limits.as_deref())?);
+        }
+        if let Some(limits) = limits {
+            b = b.limits(limits);
+        }
+        let model = b.build().map_err(|e| FieldError::within("model", e))?;
+        super::spanning::check_paths(&model)?;
+        Ok(model)
     }
 }
 
@@ -255,7 +334,7 @@ impl RawInitial {
         let mut out = Vec::with_capacity(postures.len());
         for (k, theta) in postures.into_iter().enumerate() {
             if let Some(j) = model.first_joint_out_of_range(&theta) {
-                let (lo, hi) = model.joints()[j].joint_range();
+                let (lo, hi) = model.joint_range(j);
                 let which = if self.random.is_some() {
                     format!("initial.random (posture {k}), joint {}", j + 1)
                 } else if n > 1 {
@@ -263,12 +342,27 @@ impl RawInitial {
                 } else {
                     "initial.theta".to_string()
                 };
+                let by = if model.pair(j).is_some() && model.spanning().is_empty() {
+                    "set by the muscles' xmin and xmax (theta_min and theta_max of an identical pair)"
+                        .to_string()
+                } else {
+                    // The joint's limits, and the muscles linear in it alone,
+                    // or a spanning muscle's length range.
+                    let names: Vec<&str> = model
+                        .muscles()
+                        .iter()
+                        .filter(|m| m.path.crossed().contains(&j))
+                        .map(|m| m.name.as_str())
+                        .collect();
+                    format!(
+                        "set by model.joint_min and joint_max and the length ranges of the muscles that cross it ({})",
+                        names.join(", ")
+                    )
+                };
                 return Err(FieldError::out_of_range(
                     which,
                     format!("{:.6} rad", theta[j]),
-                    format!(
-                        "inside the joint's muscle range ({lo:.6}, {hi:.6}) rad, set by the muscles' xmin and xmax (theta_min and theta_max of an identical pair)"
-                    ),
+                    format!("inside the joint's range ({lo:.6}, {hi:.6}) rad, {by}"),
                 ));
             }
             out.push(LimbState {
@@ -363,26 +457,8 @@ impl RawSimulation {
     }
 }
 
-fn activations(a: &Value, b: &Value, field: &str, n: usize) -> Built<Vec<[f64; 2]>> {
-    let aa = per_item(Some(a), &format!("{field}.aA"), n, 0.0)?;
-    let ab = per_item(Some(b), &format!("{field}.aB"), n, 0.0)?;
-    check(
-        &format!("{field}.aA"),
-        &aa,
-        |x| (0.0..=1.0).contains(&x),
-        "in [0, 1]",
-    )?;
-    check(
-        &format!("{field}.aB"),
-        &ab,
-        |x| (0.0..=1.0).contains(&x),
-        "in [0, 1]",
-    )?;
-    Ok(aa.into_iter().zip(ab).map(|(x, y)| [x, y]).collect())
-}
-
 impl RawCondition {
-    fn build(&self, field: &str, n: usize) -> Built<Condition> {
+    fn build(&self, field: &str, model: &LimbModel) -> Built<Condition> {
         if self.name.trim().is_empty() {
             return Err(FieldError::invalid(
                 format!("{field}.name"),
@@ -390,23 +466,37 @@ impl RawCondition {
             ));
         }
         let field = format!("conditions.{}", self.name);
-        let schedule = match (&self.a_a, &self.a_b, &self.keyframes) {
-            (Some(a), Some(b), None) => {
+        let constant = (self.a_a.is_some() && self.a_b.is_some()) || self.a.is_some();
+        let partial = self.a_a.is_some() != self.a_b.is_some();
+        let schedule = match (constant && !partial, &self.keyframes) {
+            (true, None) => {
                 if self.period.is_some() {
                     return Err(FieldError::invalid(
                         format!("{field}.period"),
                         "applies to keyframes only",
                     ));
                 }
-                ActivationSchedule::constant(activations(a, b, &field, n)?)
+                ActivationSchedule::constant(activations(
+                    model,
+                    self.a_a.as_ref(),
+                    self.a_b.as_ref(),
+                    self.a.as_ref(),
+                    &field,
+                )?)
             }
-            (None, None, Some(kfs)) => {
+            (false, Some(kfs)) if !partial => {
                 let mut frames = Vec::with_capacity(kfs.len());
                 for (k, kf) in kfs.iter().enumerate() {
                     let f = format!("{field}.keyframes[{k}]");
                     frames.push(Keyframe {
                         t: number(&kf.t, &format!("{f}.t"))?,
-                        activation: activations(&kf.a_a, &kf.a_b, &f, n)?,
+                        activation: activations(
+                            model,
+                            kf.a_a.as_ref(),
+                            kf.a_b.as_ref(),
+                            kf.a.as_ref(),
+                            &f,
+                        )?,
                         interpolation: match kf.interpolation {
                             RawInterpolation::Hold => Interpolation::Hold,
                             RawInterpolation::Linear => Interpolation::Linear,
@@ -423,7 +513,7 @@ impl RawCondition {
             _ => {
                 return Err(FieldError::invalid(
                     &field,
-                    "give either aA and aB (constant activations) or [[keyframes]], not both or neither",
+                    "give either aA and aB or a (constant activations) or [[keyframes]], not both or neither",
                 ));
             }
         }

@@ -20,6 +20,7 @@ type Place = fn(&mut ModelTables) -> Option<&mut Value>;
 pub(super) struct ModelTables {
     pub(super) model: RawModel,
     pub(super) muscles: RawMuscles,
+    pub(super) spanning: Vec<super::raw::RawSpanningMuscle>,
 }
 
 /// Declares the model fields a family may vary: `(dotted name, place)`.
@@ -38,6 +39,8 @@ fn optional(v: &mut Option<Value>) -> Option<&mut Value> {
 const PLACES: &[(&str, Place)] = places! {
     "model.mass" => |r| optional(&mut r.model.mass),
     "model.length" => |r| optional(&mut r.model.length),
+    "model.com" => |r| optional(&mut r.model.com),
+    "model.inertia" => |r| optional(&mut r.model.inertia),
     "model.gravity" => |r| optional(&mut r.model.gravity),
     "model.kf" => |r| optional(&mut r.model.kf),
     "model.ktau" => |r| optional(&mut r.model.ktau),
@@ -221,7 +224,7 @@ mod tests {
         for (theta, omega) in [(3.0, 0.0), (3.3, 0.4), (2.7, -0.8)] {
             let y = [theta, omega];
             let mut dy = [0.0; 2];
-            eq.derivative(&[[0.3, 0.6]], &y, &mut dy).unwrap();
+            eq.derivative(&[0.3, 0.6], &y, &mut dy).unwrap();
             out.extend(dy);
         }
         out

@@ -24,6 +24,7 @@ mod keys;
 mod muscles;
 mod raw;
 mod rng;
+mod spanning;
 mod values;
 
 pub use error::{FieldError, FileError};
@@ -56,6 +57,11 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "fig5-tendon",
         include_str!("../../../scenarios/fig5-tendon.toml"),
     ),
+    (
+        "selen-arm",
+        include_str!("../../../scenarios/selen-arm.toml"),
+    ),
+    ("arm9", include_str!("../../../scenarios/arm9.toml")),
 ];
 
 /// One named activation condition of a scenario.
@@ -501,13 +507,16 @@ mod tests {
     #[test]
     fn muscles_given_as_specs_are_the_table_s_muscles() {
         let table = Scenario::builtin("fig4").unwrap();
-        let Some(MuscleSpec::Voigt(fibre)) = table.model().joints()[0].flexor().spec() else {
+        let Some(MuscleSpec::Voigt(fibre)) = table.model().pair(0).unwrap().flexor().spec() else {
             panic!("fig4's muscles are Voigt muscles");
         };
         let kl = fibre.kl;
         let voigt = FIG4_VOIGT.replace("4.2865", &format!("{kl:e}"));
         let spec = Scenario::from_toml(&fig4_spec(&voigt, &voigt, ""), "spec.toml").unwrap();
-        let (a, b) = (&table.model().joints()[0], &spec.model().joints()[0]);
+        let (a, b) = (
+            &table.model().pair(0).unwrap(),
+            &spec.model().pair(0).unwrap(),
+        );
         assert_eq!(a.flexor().spec(), b.flexor().spec());
         assert_eq!(a.extensor().spec(), b.extensor().spec());
         assert_eq!(a.moment_arm(), b.moment_arm());
@@ -518,7 +527,7 @@ mod tests {
         // Any model: a Hill flexor behind activation dynamics, a Voigt extensor.
         let hill = r#"{ activation_dynamics = { tau_act = 0.01, tau_deact = 0.04, inner = { hill = { fibre = { fmax = 1, x0 = 2.1, xmin = 0, xmax = 6.2, kl = 4, kpe = 0.1, kv = 2 }, tendon_stiffness = 5, tendon_toe_force = 0.1, fibre_damping = 0.1 } } } }"#;
         let mixed = Scenario::from_toml(&fig4_spec(hill, &voigt, ""), "spec.toml").unwrap();
-        let j = &mixed.model().joints()[0];
+        let j = &mixed.model().pair(0).unwrap();
         assert_eq!(j.flexor().state_dim(), 2);
         assert_eq!(j.extensor().state_dim(), 0);
     }
@@ -611,7 +620,7 @@ mod tests {
     #[test]
     fn exp1_in_own_coordinates_matches_spec() {
         let s = Scenario::builtin("exp1").unwrap();
-        let p = &s.model().joints()[0];
+        let p = &s.model().pair(0).unwrap();
         let (lo, hi) = p.extensor().length_range();
         assert!((lo - 0.4 * PI).abs() < 1e-12 && (hi - 1.7 * PI).abs() < 1e-12);
         assert!((p.moment_arm() - 0.5 * 0.2_f64.sin()).abs() < 1e-15);

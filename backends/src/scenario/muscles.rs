@@ -78,7 +78,11 @@ fn common(
 }
 
 impl RawMuscles {
+    /// Each joint's pair; none at all for `pair = "none"`.
     pub(super) fn build(&self, n: usize, length: &[f64]) -> Built<Vec<AntagonistPair>> {
+        if self.pair == RawPair::None {
+            return self.no_pairs().map(|()| Vec::new());
+        }
         let phi = per_item(self.phi.as_ref(), "muscles.phi", n, 0.2)?;
         check("muscles.phi", &phi, |p| p > 0.0 && p < PI, "in (0, π) rad")?;
         let muscles = if self.pair == RawPair::Spec {
@@ -106,6 +110,36 @@ impl RawMuscles {
             pairs.push(pair);
         }
         Ok(pairs)
+    }
+
+    /// `pair = "none"`: the table holds nothing else.
+    fn no_pairs(&self) -> Built<()> {
+        let given = [
+            ("model", self.model.is_some()),
+            ("phi", self.phi.is_some()),
+            ("Fmax", self.fmax.is_some()),
+            ("kpe", self.kpe.is_some()),
+            ("kv", self.kv.is_some()),
+            ("kl", self.kl.is_some()),
+            ("theta0", self.theta0.is_some()),
+            ("theta_min", self.theta_min.is_some()),
+            ("theta_max", self.theta_max.is_some()),
+            ("kT", self.k_t.is_some()),
+            ("tendon_toe", self.tendon_toe.is_some()),
+            ("beta", self.beta.is_some()),
+            ("tau_act", self.tau_act.is_some()),
+            ("tau_deact", self.tau_deact.is_some()),
+            ("A", self.a.is_some()),
+            ("B", self.b.is_some()),
+            ("joints", self.joints.is_some()),
+        ];
+        if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
+            return Err(FieldError::invalid(
+                format!("muscles.{name}"),
+                "pair = \"none\" has no pairs: every muscle is a [[muscle]]",
+            ));
+        }
+        Ok(())
     }
 
     /// `pair = "spec"`: each joint's flexor and extensor from
@@ -301,7 +335,7 @@ impl RawMuscles {
                 }
                 ["muscles.", "muscles."]
             }
-            RawPair::PerMuscle | RawPair::Spec => {
+            RawPair::PerMuscle | RawPair::Spec | RawPair::None => {
                 if self.theta0.is_some() || self.theta_min.is_some() || self.theta_max.is_some() {
                     return Err(FieldError::invalid(
                         "muscles",
@@ -386,7 +420,7 @@ impl RawMuscles {
 /// `v` with every leaf a number: a number or an expression string is
 /// evaluated (`x0 = "pi - 1"`), tables are walked, anything else is refused
 /// under its field.
-fn numbers(v: &Value, field: &str) -> Built<Value> {
+pub(super) fn numbers(v: &Value, field: &str) -> Built<Value> {
     Ok(match v {
         Value::Table(t) => Value::Table(
             t.iter()

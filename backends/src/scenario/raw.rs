@@ -15,6 +15,9 @@ pub(super) struct RawScenario {
     pub(super) description: String,
     pub(super) model: RawModel,
     pub(super) muscles: RawMuscles,
+    /// Muscles on paths of their own (docs/model.md §9), after the pairs.
+    #[serde(default, rename = "muscle")]
+    pub(super) spanning: Vec<RawSpanningMuscle>,
     #[serde(default)]
     pub(super) initial: RawInitial,
     #[serde(default)]
@@ -62,6 +65,11 @@ pub(super) struct RawModel {
     pub(super) links: i64,
     pub(super) mass: Option<Value>,
     pub(super) length: Option<Value>,
+    pub(super) com: Option<Value>,
+    pub(super) inertia: Option<Value>,
+    /// Each joint's limits (rad), narrowed by its muscles.
+    pub(super) joint_min: Option<Value>,
+    pub(super) joint_max: Option<Value>,
     #[serde(default)]
     pub(super) base: RawBase,
     pub(super) gravity: Option<Value>,
@@ -91,6 +99,8 @@ pub(super) enum RawPair {
     /// Each joint's two muscles given as muscle specs, any model, in
     /// `[[muscles.joints]]`.
     Spec,
+    /// No pair at any joint: every muscle is a `[[muscle]]`.
+    None,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -187,6 +197,8 @@ pub(super) struct RawCondition {
     pub(super) a_a: Option<Value>,
     #[serde(rename = "aB")]
     pub(super) a_b: Option<Value>,
+    /// Activations by muscle name.
+    pub(super) a: Option<Value>,
     pub(super) keyframes: Option<Vec<RawKeyframe>>,
     pub(super) period: Option<Value>,
 }
@@ -196,9 +208,11 @@ pub(super) struct RawCondition {
 pub(super) struct RawKeyframe {
     pub(super) t: Value,
     #[serde(rename = "aA")]
-    pub(super) a_a: Value,
+    pub(super) a_a: Option<Value>,
     #[serde(rename = "aB")]
-    pub(super) a_b: Value,
+    pub(super) a_b: Option<Value>,
+    /// Activations by muscle name.
+    pub(super) a: Option<Value>,
     #[serde(default)]
     pub(super) interpolation: RawInterpolation,
 }
@@ -209,4 +223,57 @@ pub(super) enum RawInterpolation {
     #[default]
     Hold,
     Linear,
+}
+
+/// A `[[muscle]]`: a muscle on its own path (docs/model.md §9).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSpanningMuscle {
+    pub(super) name: String,
+    /// Its model and parameters, as a muscle spec (a table named by its
+    /// model).
+    pub(super) spec: Value,
+    pub(super) path: RawPathKind,
+    /// `joint`: the joint (counting from 1), the side and the moment arm.
+    pub(super) joint: Option<i64>,
+    pub(super) side: Option<RawSide>,
+    pub(super) moment_arm: Option<Value>,
+    /// `arms`: the moment arm at every joint (m, 0 where it does not cross).
+    pub(super) arms: Option<Value>,
+    /// `arms`, `points`: metres per unit of the muscle's own coordinate.
+    pub(super) scale: Option<Value>,
+    /// `arms`: the own coordinate at `reference`.
+    pub(super) at: Option<Value>,
+    /// The joint angles (rad) at which the muscle has its reference length.
+    pub(super) reference: Option<Value>,
+    /// Short-range stiffness `γ`: a muscle in metres gets the stiffness
+    /// per force `γ / ℓ₀` (Stanev & Moustakas 2019: 23.5).
+    pub(super) short_range: Option<Value>,
+    /// `points`: the two attachments.
+    pub(super) origin: Option<RawAttachment>,
+    pub(super) insertion: Option<RawAttachment>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum RawPathKind {
+    Joint,
+    Arms,
+    Points,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum RawSide {
+    Flexor,
+    Extensor,
+}
+
+/// A point fixed to the ground (`body = "ground"`) or to a link (`body = k`,
+/// counting from 1), in that body's frame (m).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawAttachment {
+    pub(super) body: Value,
+    pub(super) point: Value,
 }

@@ -61,7 +61,7 @@ impl JointOptions {
                 sc.model().n()
             )));
         }
-        check_activations(&[self.activation()], 1)?;
+        check_activations(&self.activation(), sc.model())?;
         if !(self.omega_max.is_finite() && self.omega_max > 0.0 && self.omega_max <= MAX_OMEGA) {
             return Err(CommandError::input(format!(
                 "omega_max = {} is out of range: must be in (0, {MAX_OMEGA}] (rad/s)",
@@ -133,7 +133,9 @@ pub fn view(sc: &Scenario, opts: &JointOptions) -> Result<JointView> {
     let sc = opts.scenario(sc)?;
     let model = sc.model();
     let act = opts.activation();
-    let pair = &model.joints()[0];
+    let pair = model.pair(0).ok_or_else(|| {
+        CommandError::input("the joint view needs a joint with an antagonist pair".to_string())
+    })?;
     let (lo, hi) = pair.joint_range();
     let eps = 1e-3 * (hi - lo);
     let balance: Vec<f64> = (0..BALANCE_SAMPLES)
@@ -143,7 +145,7 @@ pub fn view(sc: &Scenario, opts: &JointOptions) -> Result<JointView> {
         .iter()
         .map(|&t| pair.static_torque_value(t, act))
         .collect();
-    let equilibria = joint_equilibria(model, &[act])?;
+    let equilibria = joint_equilibria(model, &act)?;
     let stateless = pair.flexor().state_dim() + pair.extensor().state_dim() == 0;
     let nullcline = if stateless {
         let segs = omega_nullcline(
@@ -167,7 +169,7 @@ pub fn view(sc: &Scenario, opts: &JointOptions) -> Result<JointView> {
     } else {
         [1.0, 1.0]
     };
-    let path = path_branches(model, "co-contraction", vec![[0.0, 0.0]], vec![direction])?;
+    let path = path_branches(model, "co-contraction", vec![0.0, 0.0], direction.to_vec())?;
     let point = |lambda: f64, theta: f64, stable: bool| BranchPoint {
         level: lambda,
         angle_deg: theta.to_degrees(),
@@ -274,7 +276,13 @@ pub fn trajectory(sc: &Scenario, opts: &TrajectoryOptions) -> Result<PhaseTrajec
         omega: vec![opts.omega],
         ..LimbState::at_rest(vec![opts.theta_deg.to_radians()])
     };
-    let run = constant_run(&sc, initial, vec![opts.joint.activation()], duration, 0.05)?;
+    let run = constant_run(
+        &sc,
+        initial,
+        opts.joint.activation().to_vec(),
+        duration,
+        0.05,
+    )?;
     Reduced
         .check(sc.model(), &run)
         .map_err(|e| CommandError::input(e.to_string()))?;

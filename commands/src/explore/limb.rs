@@ -30,9 +30,9 @@ impl LimbOptions {
     /// The activations, checked against `sc`'s joints.
     pub fn activations(&self, sc: &Scenario) -> Result<Vec<[f64; 2]>> {
         if self.activations.is_empty() {
-            return Ok(sc.conditions()[0].schedule.at(0.0));
+            return Ok(crate::in_pairs(&sc.conditions()[0].schedule.at(0.0)));
         }
-        check_activations(&self.activations, sc.model().n())?;
+        check_activations(self.activations.as_flattened(), sc.model())?;
         Ok(self.activations.clone())
     }
 }
@@ -58,7 +58,7 @@ pub fn equilibria(sc: &Scenario, opts: &LimbOptions) -> Result<LimbEquilibria> {
     let act = opts.activations(sc)?;
     trilimb_analysis::check_analysis_links(sc.model(), "equilibria")?;
     let s = SearchSettings::default();
-    let set = limb_equilibria(sc.model(), &act, &s)?;
+    let set = limb_equilibria(sc.model(), act.as_flattened(), &s)?;
     let list: Vec<_> = set.all().collect();
     Ok(LimbEquilibria {
         scenario: sc.name().to_string(),
@@ -173,7 +173,7 @@ pub fn release(sc: &Scenario, opts: &ReleaseOptions) -> Result<Release> {
         .unwrap_or_else(|| sc.simulation().duration.min(super::MAX_DURATION_S));
     check_duration(duration)?;
     let initial = LimbState::at_rest(opts.theta_deg.iter().map(|t| t.to_radians()).collect());
-    let run = constant_run(sc, initial, act.clone(), duration, FRAME_S)?;
+    let run = constant_run(sc, initial, act.as_flattened().to_vec(), duration, FRAME_S)?;
     for b in &backends {
         b.check(sc.model(), &run)
             .map_err(|e| CommandError::input(format!("{}: {e}", b.name())))?;
@@ -212,7 +212,7 @@ mod tests {
 
     fn extreme(sc: &Scenario) -> LimbOptions {
         LimbOptions {
-            activations: sc.condition("extreme").unwrap().schedule.at(0.0),
+            activations: crate::in_pairs(&sc.condition("extreme").unwrap().schedule.at(0.0)),
         }
     }
 

@@ -37,9 +37,10 @@ pub struct ScenarioInfo {
     pub joints: usize,
     /// Each link's length (m), proximal first.
     pub lengths_m: Vec<f64>,
-    /// Offset of the base pivot from link 1's centre along the link (m):
-    /// `−L₁/2` when pinned at its proximal tip, 0 at its centre.
-    pub base_offset_m: f64,
+    /// Where link 1's proximal tip is along link 1, from the base pivot (m,
+    /// `≤ 0`): 0 when pinned at its proximal tip, `−c₁` (its centre of
+    /// mass's distance from the tip) when pinned at its centre of mass.
+    pub proximal_tip_m: f64,
     /// Each joint's admissible range (°).
     pub ranges_deg: Vec<[f64; 2]>,
     /// The conditions, each with its activations at t = 0.
@@ -70,21 +71,18 @@ pub fn info(sc: &Scenario) -> ScenarioInfo {
         origin: sc.origin().to_string(),
         joints: model.n(),
         lengths_m: model.links().iter().map(|l| l.length).collect(),
-        base_offset_m: model.base_offset(),
+        proximal_tip_m: -(model.links()[0].com + model.base_offset()),
         ranges_deg: model
-            .joints()
+            .joint_ranges()
             .iter()
-            .map(|p| {
-                let (lo, hi) = p.joint_range();
-                [lo.to_degrees(), hi.to_degrees()]
-            })
+            .map(|&(lo, hi)| [lo.to_degrees(), hi.to_degrees()])
             .collect(),
         conditions: sc
             .conditions()
             .iter()
             .map(|c| ConditionInfo {
                 name: c.name.clone(),
-                activations: c.schedule.at(0.0),
+                activations: crate::in_pairs(&c.schedule.at(0.0)),
             })
             .collect(),
         initial_deg: crate::degrees(&sc.initial_states()[0].theta),
@@ -173,9 +171,9 @@ pub fn with_parameters(sc: &Scenario, values: &BTreeMap<String, f64>) -> Result<
     Ok(sc.with_overrides(&set)?)
 }
 
-/// Checks one `[aA, aB]` per joint, each in [0, 1], as the equilibria do.
-pub(crate) fn check_activations(act: &[[f64; 2]], n: usize) -> Result<()> {
-    Ok(trilimb_analysis::equilibria::check_activations(act, n)?)
+/// Checks one activation per muscle, each in [0, 1], as the equilibria do.
+pub(crate) fn check_activations(act: &[f64], model: &trilimb_backends::LimbModel) -> Result<()> {
+    Ok(trilimb_analysis::equilibria::check_activations(act, model)?)
 }
 
 /// Checks a run's duration (s): finite, > 0 and at most [`MAX_DURATION_S`].
@@ -196,7 +194,7 @@ pub fn check_duration(d: f64) -> Result<()> {
 pub(crate) fn constant_run(
     sc: &Scenario,
     initial: LimbState,
-    act: Vec<[f64; 2]>,
+    act: Vec<f64>,
     duration: f64,
     at_most: f64,
 ) -> Result<Run> {

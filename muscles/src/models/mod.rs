@@ -7,10 +7,12 @@
 //! with no more code.
 
 mod activation;
+mod exponential;
 mod hill;
 mod voigt;
 
 pub use activation::ActivationDynamics;
+pub use exponential::{Exponential, ExponentialParams};
 pub use hill::{Hill, HillParams};
 pub use voigt::{Voigt, VoigtParams};
 
@@ -28,6 +30,9 @@ pub enum MuscleSpec {
     Voigt(VoigtParams),
     /// The Hill musculotendon: a Voigt fibre in series with a tendon.
     Hill(HillParams),
+    /// A muscle in SI lengths with stiffness proportional to force and
+    /// damping proportional to stiffness.
+    Exponential(ExponentialParams),
     /// First-order activation dynamics in front of a stateless or Hill
     /// muscle: the input is an excitation, the activation a state.
     ActivationDynamics {
@@ -46,6 +51,7 @@ impl MuscleSpec {
         Ok(match self {
             MuscleSpec::Voigt(p) => Arc::new(Voigt::new(*p)?),
             MuscleSpec::Hill(p) => Arc::new(Hill::new(*p)?),
+            MuscleSpec::Exponential(p) => Arc::new(Exponential::new(*p)?),
             MuscleSpec::ActivationDynamics {
                 tau_act,
                 tau_deact,
@@ -84,6 +90,11 @@ mod tests {
         vec![
             MuscleSpec::Voigt(fibre),
             MuscleSpec::Hill(hill),
+            MuscleSpec::Exponential(ExponentialParams {
+                l0: 3.0,
+                lmax: 10.0,
+                ..ExponentialParams::default()
+            }),
             MuscleSpec::ActivationDynamics {
                 tau_act: 0.01,
                 tau_deact: 0.04,
@@ -129,11 +140,11 @@ mod tests {
             .iter()
             .map(|s| s.build().unwrap().state_dim())
             .collect();
-        assert_eq!(dims, [0, 1, 1, 2]);
+        assert_eq!(dims, [0, 1, 0, 1, 2]);
         let nested = MuscleSpec::ActivationDynamics {
             tau_act: 0.01,
             tau_deact: 0.04,
-            inner: Box::new(specs()[2].clone()),
+            inner: Box::new(specs()[3].clone()),
         };
         assert!(nested.build().is_err());
         let bad = MuscleSpec::Voigt(VoigtParams {

@@ -176,7 +176,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
         let solved = s.status == StaticsStatus::Solved;
         marks.push((target_deg[0], target_deg[1], solved));
         let v = if solved {
-            Some(verify(model, &theta, &s.activation, 3.0)?)
+            Some(verify(model, &theta, s.activation.as_flattened(), 3.0)?)
         } else {
             None
         };

@@ -267,13 +267,13 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
     })?;
     let bc = bifurcation(
         &report.balanced,
-        |p| p.activation[0][0],
+        |p| p.activation[0],
         "C: pitchfork along aA = aB = a".into(),
         "co-contraction a",
     );
     let bf = bifurcation(
         imb,
-        |p| p.activation[0][0],
+        |p| p.activation[0],
         "F: folds along aA, aB = 0.5".into(),
         "flexor activation aA",
     );
@@ -297,12 +297,8 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
         .balanced
         .branch_points
         .first()
-        .map(|p| p.activation[0][0]);
-    let lps: Vec<f64> = imb
-        .limit_points
-        .iter()
-        .map(|p| p.activation[0][0])
-        .collect();
+        .map(|p| p.activation[0]);
+    let lps: Vec<f64> = imb.limit_points.iter().map(|p| p.activation[0]).collect();
     let mut rows = Vec::new();
     let printed_bal = published::FIG4_BALANCED_EQUILIBRIA_DEG;
     for (e, printed) in eq_bal.iter().zip(printed_bal) {

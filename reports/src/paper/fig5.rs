@@ -158,7 +158,7 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
             other => other,
         };
         let mut seen: Vec<[f64; 2]> = Vec::new();
-        for a in act {
+        for a in trilimb_backends::schedule::in_pairs(&act) {
             if !seen
                 .iter()
                 .any(|s| (s[0] - a[0]).abs() < 1e-9 && (s[1] - a[1]).abs() < 1e-9)

@@ -85,7 +85,7 @@ pub(super) fn portrait(
     let eq = joint_equilibria(sc.model(), &act)?;
     let p = Portrait {
         title,
-        nullcline: nullcline(sc.model(), act[0], theta_range, (-w, w))?,
+        nullcline: nullcline(sc.model(), [act[0], act[1]], theta_range, (-w, w))?,
         trajectories,
         equilibria: eq
             .iter()

@@ -16,7 +16,7 @@ pub(crate) fn stick(model: &LimbModel, theta: &[f64]) -> Vec<(f64, f64)> {
     let mut psi = vec![0.0; theta.len()];
     model.orientations(theta, &mut psi);
     let links = model.links();
-    let back = 0.5 * links[0].length + model.base_offset();
+    let back = links[0].com + model.base_offset();
     let mut p = (-back * psi[0].cos(), -back * psi[0].sin());
     let mut out = vec![p];
     for (l, &s) in links.iter().zip(&psi) {

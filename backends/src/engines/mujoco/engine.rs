@@ -8,6 +8,7 @@ pub use actuator::{ActuatorJoint, MuscleGeometry};
 pub use xml::Integrator;
 
 use crate::engines::{Capabilities, Joints, Setting, Stepping};
+use crate::path::PathKind;
 use crate::record::{Observation, Recorder, RestWatch, held_samples};
 use crate::{
     Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
@@ -55,6 +56,8 @@ impl Backend for Mujoco {
             joints: Joints::Exact,
             settings: &SETTINGS,
             static_optimization: false,
+            // Its actuators are one pair per joint (docs/backends.md).
+            paths: &[PathKind::Joint],
         }
     }
 
@@ -67,7 +70,7 @@ impl Backend for Mujoco {
         run.validate_fixed_step(model)?;
         // MuJoCo refuses a moving body lighter than its floor mjMINVAL.
         for (i, link) in model.links().iter().enumerate() {
-            for (what, value) in [("mass", link.mass), ("inertia", link.inertia())] {
+            for (what, value) in [("mass", link.mass), ("inertia", link.inertia)] {
                 if value <= 1e-15 {
                     return Err(BackendError::InvalidParameter {
                         field: format!("links[{i}].{what}"),
@@ -262,7 +265,7 @@ fn simulate(
                 // Put the crossing where the joint angle, linear over the
                 // step, meets the limit (the step's start if a stage
                 // crossed it and the end came back).
-                let (lo, hi) = model.joints()[j].joint_range();
+                let (lo, hi) = model.joint_range(j);
                 let (before, now) = (inside.1[j], theta[j]);
                 let limit = if now <= lo { lo } else { hi };
                 let f = if (lo..=hi).contains(&now) {

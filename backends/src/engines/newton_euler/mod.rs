@@ -142,9 +142,9 @@ impl NewtonEuler {
         for (i, link) in model.links().iter().enumerate() {
             psi_dot += omega[i];
             let e = [psi[i].cos(), psi[i].sin()];
-            let p = if i == 0 { b } else { -0.5 * link.length };
+            let p = if i == 0 { b } else { -link.com };
             let rp = [p * e[0], p * e[1]];
-            let rq = [0.5 * link.length * e[0], 0.5 * link.length * e[1]];
+            let rq = [link.distal() * e[0], link.distal() * e[1]];
             let (pp, pq) = (perp(rp), perp(rq));
             let c = [q[0] - rp[0], q[1] - rp[1]];
             let v = [vq[0] - psi_dot * pp[0], vq[1] - psi_dot * pp[1]];
@@ -315,7 +315,7 @@ impl<'m> NewtonEulerEquations<'m> {
             0
         };
         let mass: Vec<f64> = model.links().iter().map(|l| l.mass).collect();
-        let inertia: Vec<f64> = model.links().iter().map(|l| l.inertia()).collect();
+        let inertia: Vec<f64> = model.links().iter().map(|l| l.inertia).collect();
         Self {
             model,
             drive: MuscleDrive::new(model),
@@ -355,14 +355,14 @@ impl<'m> NewtonEulerEquations<'m> {
     /// Allocates nothing with [`LinearSolve::BlockSchur`]. `Err(j)` if joint
     /// `j` is outside its muscles' range (then `dy` is the equations
     /// continued beyond it, possibly not finite).
-    pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+    pub fn derivative(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         Ode::rhs(self, act, y, dy)
     }
 
     /// [`derivative`](Self::derivative) of eight states at once, one per
     /// lane ([`trilimb_muscles::lanes`]), without the range check; always
     /// by the block Schur complement.
-    pub fn derivative_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+    pub fn derivative_lanes(&self, act: &[F64x8], y: &[F64x8], dy: &mut [F64x8]) {
         LaneOde::rhs_lanes(self, act, y, dy);
     }
 
@@ -384,9 +384,9 @@ impl<'m> NewtonEulerEquations<'m> {
         let b = self.model.base_offset();
         for (i, link) in self.model.links().iter().enumerate() {
             let (sn, cs) = psi[i].sin_cos();
-            let p = if i == 0 { b } else { -0.5 * link.length };
+            let p = if i == 0 { b } else { -link.com };
             rp[i] = [cs * p, sn * p];
-            rq[i] = [cs * (0.5 * link.length), sn * (0.5 * link.length)];
+            rq[i] = [cs * link.distal(), sn * link.distal()];
         }
     }
 
@@ -422,7 +422,7 @@ impl<'m> NewtonEulerEquations<'m> {
     /// rates into `dstates`), the bodies' accelerations without joint forces
     /// (`a0`, `alpha0`) and the joint rows' right side (`rhs`).
     #[inline(always)]
-    fn assemble<T: Real>(&self, act: &[[T; 2]], y: &[T], dstates: &mut [T], s: &mut Scratch<T>) {
+    fn assemble<T: Real>(&self, act: &[T], y: &[T], dstates: &mut [T], s: &mut Scratch<T>) {
         let n = self.n;
         let (c, psi, v, w, states) = self.split(y);
         self.levers(psi, &mut s.rp, &mut s.rq);
@@ -600,6 +600,9 @@ impl<'m> NewtonEulerEquations<'m> {
 }
 
 impl Ode for NewtonEulerEquations<'_> {
+    fn n_muscles(&self) -> usize {
+        self.model.n_muscles()
+    }
     fn n(&self) -> usize {
         self.n
     }
@@ -608,7 +611,7 @@ impl Ode for NewtonEulerEquations<'_> {
         NewtonEulerEquations::dim(self)
     }
 
-    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+    fn rhs(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         let (_, dstates) = dy.split_at_mut(6 * self.n);
@@ -623,7 +626,7 @@ impl Ode for NewtonEulerEquations<'_> {
 }
 
 impl LaneOde for NewtonEulerEquations<'_> {
-    fn rhs_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+    fn rhs_lanes(&self, act: &[F64x8], y: &[F64x8], dy: &mut [F64x8]) {
         let mut guard = self.lane_scratch.borrow_mut();
         let s = &mut *guard;
         dispatch(

@@ -27,6 +27,7 @@
 mod worker;
 
 use super::{Capabilities, Joints, Registration, Setting, Stepping, Unavailable};
+use crate::path::PathKind;
 use crate::record::{Observation, Recorder};
 use crate::{
     Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
@@ -141,6 +142,8 @@ impl Backend for OpenSim {
             joints: Joints::Exact,
             settings: &SETTINGS,
             static_optimization: true,
+            // One coordinate force per joint's pair (docs/backends.md).
+            paths: &[PathKind::Joint],
         }
     }
 
@@ -224,11 +227,13 @@ fn muscle(m: &dyn trilimb_muscles::Muscle) -> Result<Value, BackendError> {
 
 /// The limb as the worker builds it.
 pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
-    let joints = model
-        .joints()
-        .iter()
-        .map(|p| {
-            let (lo, hi) = p.joint_range();
+    let joints = (0..model.n())
+        .map(|j| {
+            let p = model.pair(j).ok_or(BackendError::Unsupported {
+                what: "muscles other than one antagonist pair at every joint",
+                instead: crate::engines::engines_with(Capabilities::takes_every_path).join(" or "),
+            })?;
+            let (lo, hi) = model.joint_range(j);
             Ok(json!({
                 "r": p.moment_arm(),
                 "flexor": muscle(p.flexor())?,
@@ -238,7 +243,9 @@ pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
         })
         .collect::<Result<Vec<_>, BackendError>>()?;
     Ok(json!({
-        "links": model.links().iter().map(|l| json!({"mass": l.mass, "length": l.length})).collect::<Vec<_>>(),
+        "links": model.links().iter().map(|l| json!({
+            "mass": l.mass, "length": l.length, "com": l.com, "inertia": l.inertia,
+        })).collect::<Vec<_>>(),
         "base_offset": model.base_offset(),
         "gravity": model.gravity(),
         "kf": model.kf(),
@@ -255,13 +262,15 @@ fn pieces(run: &Run) -> Result<Vec<Value>, BackendError> {
         if seg.t0 >= run.duration {
             break;
         }
-        if seg.slope.iter().flatten().any(|s| *s != 0.0) {
+        if seg.slope.iter().any(|s| *s != 0.0) {
             return Err(BackendError::Unsupported {
                 what: "ramped activation schedules (an OpenSim expression sees q and q̇, not time)",
                 instead: "a schedule that holds each piece, or another engine".into(),
             });
         }
-        out.push(json!({"t0": seg.t0, "t1": seg.t1.min(run.duration), "a": seg.a0}));
+        // The worker's protocol gives the activations as [a_A, a_B] per joint.
+        let pairs: Vec<[f64; 2]> = seg.a0.chunks(2).map(|c| [c[0], c[1]]).collect();
+        out.push(json!({"t0": seg.t0, "t1": seg.t1.min(run.duration), "a": pairs}));
     }
     Ok(out)
 }
@@ -393,7 +402,7 @@ fn static_optimization(
             });
         }
         if let Some(j) = model.first_joint_out_of_range(p) {
-            let (lo, hi) = model.joints()[j].joint_range();
+            let (lo, hi) = model.joint_range(j);
             return Err(BackendError::JointOutOfRange {
                 joint: j,
                 angle: p[j],

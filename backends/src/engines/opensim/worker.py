@@ -18,7 +18,7 @@ Requests (`kind`):
               -> {"activation": [[[aA, aB], ...] or null, ...], "wall_s"}
               (null: OpenSim found no answer at that posture)
 
-model: {"links": [{"mass", "length"}], "base_offset", "gravity": [gx, gy],
+model: {"links": [{"mass", "length", "com", "inertia"}], "base_offset", "gravity": [gx, gy],
         "kf", "ktau", "joints": [{"r", "flexor": spec, "extensor": spec,
                                   "range": [lo, hi]}]}
 spec:  {"voigt": {"fmax", "x0", "xmin", "xmax", "kl", "kpe", "kv"}}
@@ -82,8 +82,8 @@ def pair_expression(joint, a_a, a_b):
 def build(model_req, activation):
     """The limb as an OpenSim model at constant `activation`, and its
     coordinates. Bodies: origin at the proximal pivot, centre of mass
-    L/2 along the link (-y when q = 0), inertia m L^2/12 about it; link 1's
-    pivot is `base_offset` from its centre (-L/2 at the tip, 0 at the
+    `com` along the link (-y when q = 0), `inertia` about it; link 1's
+    pivot is `base_offset` from its centre (-com at the tip, 0 at the
     centre)."""
     model = osim.Model()
     gx, gy = model_req["gravity"]
@@ -94,15 +94,14 @@ def build(model_req, activation):
     links = model_req["links"]
     b = model_req["base_offset"]
     for i, link in enumerate(links):
-        m, length = link["mass"], link["length"]
-        inertia = m * length * length / 12.0
-        com = b if i == 0 else -0.5 * length
+        m, inertia = link["mass"], link["inertia"]
+        com = b if i == 0 else -link["com"]
         body = osim.Body(f"link{i}", m, osim.Vec3(0, com, 0), osim.Inertia(inertia, inertia, inertia))
         model.addBody(body)
         if i == 0:
             pivot = 0.0
         elif i == 1:
-            pivot = -(0.5 * links[0]["length"] - b)
+            pivot = -((links[0]["length"] - links[0]["com"]) - b)
         else:
             pivot = -links[i - 1]["length"]
         joint = osim.PinJoint(f"joint{i}", parent, osim.Vec3(0, pivot, 0), osim.Vec3(0, 0, 0),

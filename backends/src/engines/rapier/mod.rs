@@ -27,6 +27,7 @@ use rapier2d_f64 as rapier;
 use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
+use crate::path::PathKind;
 use crate::record::{Observation, Recorder, RestWatch, held_samples};
 use crate::{
     Backend, BackendError, Cost, LimbModel, LimbState, NewtonEuler, Run, RunStatus, Trajectory,
@@ -78,6 +79,7 @@ const fn capabilities(joints: Joints) -> Capabilities {
         joints,
         settings: &[],
         static_optimization: false,
+        paths: &PathKind::ALL,
     }
 }
 
@@ -154,7 +156,7 @@ fn build(
             .additional_mass_properties(MassProperties::new(
                 Vector::ZERO,
                 link.mass as Real,
-                link.inertia() as Real,
+                link.inertia as Real,
             ))
             .linear_damping(0.0)
             .angular_damping(0.0)
@@ -169,12 +171,12 @@ fn build(
         let (parent, anchor1) = if i == 0 {
             (ground, v(0.0, 0.0))
         } else {
-            (links[i - 1], v(0.5 * model.links()[i - 1].length, 0.0))
+            (links[i - 1], v(model.links()[i - 1].distal(), 0.0))
         };
         let anchor2 = if i == 0 {
             v(b, 0.0)
         } else {
-            v(-0.5 * model.links()[i].length, 0.0)
+            v(-model.links()[i].com, 0.0)
         };
         let joint = RevoluteJointBuilder::new()
             .local_anchor1(anchor1)
@@ -316,7 +318,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
     let mut theta = vec![0.0; n];
     let mut omega = vec![0.0; n];
     let mut tau = vec![0.0; n + 1];
-    let mut act = vec![[0.0; 2]; n];
+    let mut act = vec![0.0; model.n_muscles()];
     let mut rate = vec![0.0; states.len()];
     let mut joint = vec![0.0; 2 * n + states.len()];
     let mut status = RunStatus::Finished;
@@ -366,7 +368,7 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
                 // The limit was crossed in the last step: end on the last
                 // state inside the range, and put the crossing where the
                 // joint angle, linear over the step, meets the limit.
-                let (lo, hi) = model.joints()[j].joint_range();
+                let (lo, hi) = model.joint_range(j);
                 let (before, now) = (inside.1[j], theta[j]);
                 let limit = if now <= lo { lo } else { hi };
                 let f = ((before - limit) / (before - now)).clamp(0.0, 1.0);
@@ -476,16 +478,16 @@ fn observe(
     let b = model.base_offset();
     for (i, link) in model.links().iter().enumerate() {
         let e = [s.psi[i].cos(), s.psi[i].sin()];
-        let half = 0.5 * link.length;
-        o.tips[i] = [s.c[i][0] + half * e[0], s.c[i][1] + half * e[1]];
+        let distal = link.distal();
+        o.tips[i] = [s.c[i][0] + distal * e[0], s.c[i][1] + distal * e[1]];
         if !o.gaps.is_empty() {
-            let r = if i == 0 { b } else { -half };
+            let r = if i == 0 { b } else { -link.com };
             let p = [s.c[i][0] + r * e[0], s.c[i][1] + r * e[1]];
             let q = if i == 0 { [0.0, 0.0] } else { o.tips[i - 1] };
             o.gaps[i] = (p[0] - q[0]).hypot(p[1] - q[1]);
         }
         energy += 0.5 * link.mass * (s.vel[i][0].powi(2) + s.vel[i][1].powi(2))
-            + 0.5 * link.inertia() * s.w[i] * s.w[i]
+            + 0.5 * link.inertia * s.w[i] * s.w[i]
             - link.mass * (gx * s.c[i][0] + gy * s.c[i][1]);
     }
     o.energy = energy;

@@ -4,6 +4,7 @@
 
 use super::ReducedEquations;
 use crate::EvalError;
+use crate::dynamics::spanning_partials;
 use nalgebra::DMatrix;
 
 /// A linearisation `dx/dt ≈ A δx + B δa` of the reduced equations.
@@ -48,7 +49,7 @@ impl ReducedEquations<'_> {
     /// the linearisation about an equilibrium at rest.
     pub fn linearize(
         &self,
-        act: &[[f64; 2]],
+        act: &[f64],
         theta: &[f64],
         omega: &[f64],
     ) -> Result<Linearization, EvalError> {
@@ -58,7 +59,7 @@ impl ReducedEquations<'_> {
 
     /// The muscles' internal states at rest at `θ` under `act` (empty for
     /// Voigt muscles), laid out as [`LimbModel::muscle_state_layout`](crate::LimbModel::muscle_state_layout).
-    pub fn rest_muscle_state(&self, act: &[[f64; 2]], theta: &[f64]) -> Vec<f64> {
+    pub fn rest_muscle_state(&self, act: &[f64], theta: &[f64]) -> Vec<f64> {
         self.drive.initial_states(theta, act)
     }
 
@@ -67,7 +68,7 @@ impl ReducedEquations<'_> {
     /// variables (laid out as [`LimbModel::muscle_state_layout`](crate::LimbModel::muscle_state_layout)).
     pub fn linearize_at(
         &self,
-        act: &[[f64; 2]],
+        act: &[f64],
         theta: &[f64],
         omega: &[f64],
         muscle_state: &[f64],
@@ -121,34 +122,27 @@ impl ReducedEquations<'_> {
         // Muscle torques enter R_i as τ_i − τ_{i+1}, in joint coordinates.
         let mut t_theta = DMatrix::zeros(n, n);
         let mut t_omega = DMatrix::zeros(n, n);
-        let mut t_act = DMatrix::zeros(n, 2 * n);
+        let n_muscles = self.model.n_muscles();
+        let mut t_act = DMatrix::zeros(n, n_muscles);
         // The muscle states: their torque partials, and their own rows.
         let mut t_state = DMatrix::zeros(n, n_states);
         let mut rate_x = DMatrix::zeros(n_states, 2 * n);
         let mut rate_s = DMatrix::zeros(n_states, n_states);
-        let mut rate_a = DMatrix::zeros(n_states, 2 * n);
-        for (j, pair) in self.model.joints().iter().enumerate() {
-            let [sa, sb] = layout[j];
+        let mut rate_a = DMatrix::zeros(n_states, n_muscles);
+        for (j, jp) in self.model.joint_pairs().iter().enumerate() {
+            let Some(jp) = jp else { continue };
+            let (pair, [ma, mb]) = (&jp.pair, jp.muscles);
+            let (sa, sb) = (layout[ma], layout[mb]);
             let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
             let slices = [&muscle_state[sa..sa + da], &muscle_state[sb..sb + db]];
-            let p = pair.torque_partials(theta[j], omega[j], act[j], slices);
+            let p = pair.torque_partials(theta[j], omega[j], [act[ma], act[mb]], slices);
             let r = pair.moment_arm();
             let [(xa, va), (xb, vb)] =
                 trilimb_muscles::AntagonistPair::muscle_coordinates(theta[j], omega[j]);
             // Per muscle: (first state, dim, dx/dθ = dv/dω, activation column, torque sign).
             let muscles = [
-                (pair.flexor(), sa, da, 1.0, 2 * j, -r, xa, va, act[j][0]),
-                (
-                    pair.extensor(),
-                    sb,
-                    db,
-                    -1.0,
-                    2 * j + 1,
-                    r,
-                    xb,
-                    vb,
-                    act[j][1],
-                ),
+                (pair.flexor(), sa, da, 1.0, ma, -r, xa, va, act[ma]),
+                (pair.extensor(), sb, db, -1.0, mb, r, xb, vb, act[mb]),
             ];
             let mut d_tau_state = vec![0.0; n_states];
             for (m, first, dim, dx, col, sign, x, v, a) in muscles {
@@ -179,10 +173,25 @@ impl ReducedEquations<'_> {
                 if row < n {
                     t_theta[(row, j)] += sign * p.d_theta;
                     t_omega[(row, j)] += sign * p.d_omega;
-                    t_act[(row, 2 * j)] += sign * p.d_flexor;
-                    t_act[(row, 2 * j + 1)] += sign * p.d_extensor;
+                    t_act[(row, ma)] += sign * p.d_flexor;
+                    t_act[(row, mb)] += sign * p.d_extensor;
                     for (c, d) in d_tau_state.iter().enumerate() {
                         t_state[(row, c)] += sign * d;
+                    }
+                }
+            }
+        }
+        for &k in self.model.spanning() {
+            let sp = spanning_partials(self.model, k, theta, omega, act[k], false);
+            let crossed = self.model.muscles()[k].path.crossed();
+            for (a, &j) in crossed.iter().enumerate() {
+                for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
+                    if row < n {
+                        for (b, &l) in crossed.iter().enumerate() {
+                            t_theta[(row, l)] += sign * sp.d_theta[a][b];
+                            t_omega[(row, l)] += sign * sp.d_omega[a][b];
+                        }
+                        t_act[(row, k)] += sign * sp.d_act[a];
                     }
                 }
             }
@@ -219,15 +228,17 @@ impl ReducedEquations<'_> {
         }
         a.view_mut((n, 0), (n, n)).copy_from(&diff(dpdd_theta));
         a.view_mut((n, n), (n, n)).copy_from(&diff(dpdd_omega));
-        let mut b = DMatrix::zeros(dim, 2 * n);
-        b.view_mut((n, 0), (n, 2 * n)).copy_from(&diff(dpdd_act));
+        let mut b = DMatrix::zeros(dim, n_muscles);
+        b.view_mut((n, 0), (n, n_muscles))
+            .copy_from(&diff(dpdd_act));
         if n_states > 0 {
             a.view_mut((n, 2 * n), (n, n_states))
                 .copy_from(&diff(dpdd_state));
             a.view_mut((2 * n, 0), (n_states, 2 * n)).copy_from(&rate_x);
             a.view_mut((2 * n, 2 * n), (n_states, n_states))
                 .copy_from(&rate_s);
-            b.view_mut((2 * n, 0), (n_states, 2 * n)).copy_from(&rate_a);
+            b.view_mut((2 * n, 0), (n_states, n_muscles))
+                .copy_from(&rate_a);
         }
         Ok(Linearization { a, b })
     }
@@ -237,7 +248,7 @@ impl ReducedEquations<'_> {
     /// equilibrium has `r = 0`. Allocates nothing.
     pub fn static_residual(
         &self,
-        act: &[[f64; 2]],
+        act: &[f64],
         theta: &[f64],
         r: &mut [f64],
     ) -> Result<(), EvalError> {
@@ -253,24 +264,31 @@ impl ReducedEquations<'_> {
                 r[i] = tail;
             }
         }
-        for (j, pair) in self.model.joints().iter().enumerate() {
-            if !pair.admits(theta[j]) {
-                return Err(EvalError::OutOfRange(j));
+        if let Some(j) = self.model.first_joint_out_of_range(theta) {
+            return Err(EvalError::OutOfRange(j));
+        }
+        for (j, jp) in self.model.joint_pairs().iter().enumerate() {
+            if let Some(jp) = jp {
+                let [a, b] = jp.muscles;
+                r[j] += jp.pair.static_torque_value(theta[j], [act[a], act[b]]);
             }
-            r[j] += pair.static_torque_value(theta[j], act[j]);
+        }
+        for &k in self.model.spanning() {
+            let m = &self.model.muscles()[k];
+            let mut grad = [0.0; crate::path::MAX_CROSSED];
+            let x = m.path.coordinate_of(self.model, theta, &mut grad);
+            let f = m.muscle.static_tension(x, act[k]);
+            for (a, &j) in m.path.crossed().iter().enumerate() {
+                r[j] -= m.path.scale() * grad[a] * f;
+            }
         }
         Ok(())
     }
 
-    /// `∂r/∂θ` (N·m/rad, `n × n`) of [`static_residual`](Self::static_residual);
-    /// the limb's static stiffness matrix is `K = −∂r/∂θ`. Also `∂r/∂a`
-    /// (`n × 2n`, activations `[a_A(1), a_B(1), …]`).
-    #[allow(clippy::type_complexity)]
-    pub fn static_jacobian(
-        &self,
-        act: &[[f64; 2]],
-        theta: &[f64],
-    ) -> Result<(DMatrix<f64>, DMatrix<f64>), EvalError> {
+    /// Gravity's part of [`static_jacobian`](Self::static_jacobian)'s
+    /// `∂r/∂θ` (N·m/rad, `n × n`): `∂τ^g_i/∂θ_m` of the gravity torque about
+    /// each joint.
+    pub fn gravity_jacobian(&self, theta: &[f64]) -> DMatrix<f64> {
         let n = self.n;
         let mut psi = vec![0.0; n];
         self.model.orientations(theta, &mut psi);
@@ -283,16 +301,41 @@ impl ReducedEquations<'_> {
         for k in (0..n).rev() {
             tail[k] = tail[k + 1] + dg[k];
         }
-        let mut jac = DMatrix::from_fn(n, n, |i, m| tail[i.max(m)]);
-        let mut d_act = DMatrix::zeros(n, 2 * n);
-        for (j, pair) in self.model.joints().iter().enumerate() {
-            if !pair.admits(theta[j]) {
-                return Err(EvalError::OutOfRange(j));
+        DMatrix::from_fn(n, n, |i, m| tail[i.max(m)])
+    }
+
+    /// `∂r/∂θ` (N·m/rad, `n × n`) of [`static_residual`](Self::static_residual);
+    /// the limb's static stiffness matrix is `K = −∂r/∂θ`. Also `∂r/∂a`
+    /// (`n × M`, one column per muscle in the model's order).
+    #[allow(clippy::type_complexity)]
+    pub fn static_jacobian(
+        &self,
+        act: &[f64],
+        theta: &[f64],
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>), EvalError> {
+        let mut jac = self.gravity_jacobian(theta);
+        let mut d_act = DMatrix::zeros(self.n, self.model.n_muscles());
+        if let Some(j) = self.model.first_joint_out_of_range(theta) {
+            return Err(EvalError::OutOfRange(j));
+        }
+        for (j, jp) in self.model.joint_pairs().iter().enumerate() {
+            if let Some(jp) = jp {
+                let [a, b] = jp.muscles;
+                let p = jp.pair.static_torque(theta[j], [act[a], act[b]]);
+                jac[(j, j)] += p.d_theta;
+                d_act[(j, a)] = p.d_flexor;
+                d_act[(j, b)] = p.d_extensor;
             }
-            let p = pair.static_torque(theta[j], act[j]);
-            jac[(j, j)] += p.d_theta;
-            d_act[(j, 2 * j)] = p.d_flexor;
-            d_act[(j, 2 * j + 1)] = p.d_extensor;
+        }
+        for &k in self.model.spanning() {
+            let sp = spanning_partials(self.model, k, theta, &[], act[k], true);
+            let crossed = self.model.muscles()[k].path.crossed();
+            for (a, &j) in crossed.iter().enumerate() {
+                for (b, &l) in crossed.iter().enumerate() {
+                    jac[(j, l)] += sp.d_theta[a][b];
+                }
+                d_act[(j, k)] += sp.d_act[a];
+            }
         }
         Ok((jac, d_act))
     }

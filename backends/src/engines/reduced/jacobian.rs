@@ -48,7 +48,7 @@ impl Scratch {
 /// `Err(j)` if joint `j` is outside its range.
 pub(crate) fn voigt(
     eq: &ReducedEquations<'_>,
-    act: &[[f64; 2]],
+    act: &[f64],
     y: &[f64],
     jac: &mut [f64],
 ) -> Result<(), usize> {
@@ -98,13 +98,33 @@ pub(crate) fn voigt(
         }
     }
     // The muscle torques enter R_i as τ_i − τ_{i+1}, in joint coordinates.
-    for (j, pair) in eq.model.joints().iter().enumerate() {
-        let p = pair.torque_partials(theta[j], omega[j], act[j], [&[], &[]]);
+    for (j, jp) in eq.model.joint_pairs().iter().enumerate() {
+        let Some(jp) = jp else { continue };
+        let [a, b] = jp.muscles;
+        let p = jp
+            .pair
+            .torque_partials(theta[j], omega[j], [act[a], act[b]], [&[], &[]]);
         s.d_theta[j * n + j] += p.d_theta;
         s.d_omega[j * n + j] += p.d_omega;
         if j > 0 {
             s.d_theta[(j - 1) * n + j] -= p.d_theta;
             s.d_omega[(j - 1) * n + j] -= p.d_omega;
+        }
+    }
+    // A spanning muscle's torques at every joint it crosses, each with its
+    // partials in every crossed joint (docs/model.md §9).
+    for &k in eq.model.spanning() {
+        let sp = crate::dynamics::spanning_partials(eq.model, k, theta, omega, act[k], false);
+        let crossed = eq.model.muscles()[k].path.crossed();
+        for (a, &j) in crossed.iter().enumerate() {
+            for (b, &l) in crossed.iter().enumerate() {
+                s.d_theta[j * n + l] += sp.d_theta[a][b];
+                s.d_omega[j * n + l] += sp.d_omega[a][b];
+                if j > 0 {
+                    s.d_theta[(j - 1) * n + l] -= sp.d_theta[a][b];
+                    s.d_omega[(j - 1) * n + l] -= sp.d_omega[a][b];
+                }
+            }
         }
     }
     cholesky_factor(&mut s.mass, n);

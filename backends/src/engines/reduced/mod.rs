@@ -169,12 +169,12 @@ impl<'m> ReducedEquations<'m> {
         let b = model.base_offset();
         // h_i: proximal pivot → centre; l_i: proximal pivot → distal tip.
         let h: Vec<f64> = (0..n)
-            .map(|i| if i == 0 { -b } else { 0.5 * links[i].length })
+            .map(|i| if i == 0 { -b } else { links[i].com })
             .collect();
         let l: Vec<f64> = (0..n)
             .map(|i| {
                 if i == 0 {
-                    0.5 * links[0].length - b
+                    links[0].distal() - b
                 } else {
                     links[i].length
                 }
@@ -209,7 +209,7 @@ impl<'m> ReducedEquations<'m> {
             model,
             drive: MuscleDrive::new(model),
             n,
-            inertia: links.iter().map(|k| k.inertia()).collect(),
+            inertia: links.iter().map(|k| k.inertia).collect(),
             mu,
             nu,
             lever,
@@ -236,13 +236,13 @@ impl<'m> ReducedEquations<'m> {
     /// Allocates nothing. `Err(j)` if joint `j` is outside its muscles'
     /// range (then `dy` is the equations continued beyond it, possibly not
     /// finite).
-    pub fn derivative(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+    pub fn derivative(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         Ode::rhs(self, act, y, dy)
     }
 
     /// [`derivative`](Self::derivative) of eight states at once, one per
     /// lane ([`trilimb_muscles::lanes`]), without the range check.
-    pub fn derivative_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+    pub fn derivative_lanes(&self, act: &[F64x8], y: &[F64x8], dy: &mut [F64x8]) {
         LaneOde::rhs_lanes(self, act, y, dy);
     }
 
@@ -254,7 +254,7 @@ impl<'m> ReducedEquations<'m> {
         let mut q = [0.0, 0.0];
         for k in 0..self.n {
             let e = [cos[k], sin[k]];
-            let h = if k == 0 { -b } else { 0.5 * links[k].length };
+            let h = if k == 0 { -b } else { links[k].com };
             centres[k] = [q[0] + h * e[0], q[1] + h * e[1]];
             q = [q[0] + self.reach[k] * e[0], q[1] + self.reach[k] * e[1]];
             tips[k] = q;
@@ -273,6 +273,9 @@ struct ObserveScratch {
 }
 
 impl Ode for ReducedEquations<'_> {
+    fn n_muscles(&self) -> usize {
+        self.model.n_muscles()
+    }
     fn n(&self) -> usize {
         self.n
     }
@@ -284,7 +287,7 @@ impl Ode for ReducedEquations<'_> {
     /// The closed form of [`ReducedEquations::linearize_at`]'s `A`:
     /// allocation-free for muscles without state ([`jacobian::voigt`]),
     /// through `linearize_at` otherwise.
-    fn jacobian(&self, act: &[[f64; 2]], y: &[f64], jac: &mut [f64]) -> ClosedForm {
+    fn jacobian(&self, act: &[f64], y: &[f64], jac: &mut [f64]) -> ClosedForm {
         let n = self.n;
         if self.drive.n_states() == 0 {
             return match jacobian::voigt(self, act, y, jac) {
@@ -305,14 +308,14 @@ impl Ode for ReducedEquations<'_> {
         }
     }
 
-    fn rhs(&self, act: &[[f64; 2]], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
+    fn rhs(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         self.rhs_of(act, y, dy, &mut self.scratch.borrow_mut());
         self.drive.outside(&y[..self.n]).map_or(Ok(()), Err)
     }
 }
 
 impl LaneOde for ReducedEquations<'_> {
-    fn rhs_lanes(&self, act: &[[F64x8; 2]], y: &[F64x8], dy: &mut [F64x8]) {
+    fn rhs_lanes(&self, act: &[F64x8], y: &[F64x8], dy: &mut [F64x8]) {
         let mut s = self.lane_scratch.borrow_mut();
         dispatch(
             #[inline(always)]
@@ -329,7 +332,7 @@ impl ReducedEquations<'_> {
     /// The right-hand side in any number type: the one implementation of
     /// the equations, for one run (`f64`) and for eight in lanes.
     #[inline(always)]
-    fn rhs_of<T: Real>(&self, act: &[[T; 2]], y: &[T], dy: &mut [T], s: &mut Scratch<T>) {
+    fn rhs_of<T: Real>(&self, act: &[T], y: &[T], dy: &mut [T], s: &mut Scratch<T>) {
         let n = self.n;
         let (theta, rest) = y.split_at(n);
         let (omega, states) = rest.split_at(n);

@@ -33,7 +33,7 @@ pub(super) struct Forces<'m> {
 struct Scratch {
     theta: Vec<f64>,
     omega: Vec<f64>,
-    act: Vec<[f64; 2]>,
+    act: Vec<f64>,
     tau: Vec<f64>,
     psi: Vec<f64>,
     psi_dot: Vec<f64>,
@@ -50,7 +50,7 @@ impl<'m> Forces<'m> {
             scratch: RefCell::new(Scratch {
                 theta: vec![0.0; n],
                 omega: vec![0.0; n],
-                act: vec![[0.0; 2]; n],
+                act: vec![0.0; model.n_muscles()],
                 tau: vec![0.0; n],
                 psi: vec![0.0; n],
                 psi_dot: vec![0.0; n],
@@ -98,9 +98,9 @@ impl<'m> Forces<'m> {
         let b = self.model.base_offset();
         let lever = |j: usize, k: usize| -> f64 {
             if j == k {
-                if j == 0 { -b } else { 0.5 * links[j].length }
+                if j == 0 { -b } else { links[j].com }
             } else if j == 0 {
-                0.5 * links[0].length - b
+                links[0].distal() - b
             } else {
                 links[j].length
             }

@@ -96,23 +96,22 @@ pub(super) fn mjcf(model: &LimbModel, dt: f64, integrator: Integrator) -> String
     let b = model.base_offset();
     let mut indent = String::from("    ");
     for (i, link) in model.links().iter().enumerate() {
-        let l = link.length;
         // The body's frame sits at its proximal pivot; the link hangs
         // along −y. Link 1's pivot is `b` from its centre along the link
-        // (−L/2 at the proximal tip, 0 at the centre); each later pivot is
+        // (−c at the proximal tip, 0 at the centre); each later pivot is
         // the previous link's distal tip.
         let pos = if i == 0 {
             0.0
         } else {
             let prev = &model.links()[i - 1];
             if i == 1 {
-                -(0.5 * prev.length - b)
+                -(prev.distal() - b)
             } else {
                 -prev.length
             }
         };
-        let centre = if i == 0 { b } else { -0.5 * l };
-        let inertia = link.inertia();
+        let centre = if i == 0 { b } else { -link.com };
+        let inertia = link.inertia;
         let _ = writeln!(
             s,
             "{indent}<body name=\"link{i}\" pos=\"0 {pos:e} 0\">\n{indent}  \

@@ -1,0 +1,557 @@
+//! Muscle paths (docs/model.md §9): each kind's moment arms against central
+//! differences of its length, its torques against virtual work, a pair
+//! given as constant arms against the same pair on `joint` paths, and a
+//! limb with spanning muscles on every engine that takes them.
+
+mod common;
+
+use proptest::prelude::*;
+use std::f64::consts::PI;
+use std::sync::Arc;
+use trilimb_backends::{
+    ActivationSchedule, Attachment, Body, LimbModel, LimbMuscle, LimbState, Link, MusclePath,
+    ReducedEquations, Run, Side, all_backends, backend_by_name,
+};
+use trilimb_muscles::{AntagonistPair, Exponential, ExponentialParams, Muscle, Voigt, VoigtParams};
+
+fn exponential(l0: f64) -> Arc<dyn Muscle> {
+    Arc::new(
+        Exponential::new(ExponentialParams {
+            fmax: 200.0,
+            l0,
+            ..ExponentialParams::default()
+        })
+        .unwrap(),
+    )
+}
+
+fn at(body: Body, x: f64, y: f64) -> Attachment {
+    Attachment {
+        body,
+        point: [x, y],
+    }
+}
+
+/// The posture the spanning limb's muscles have their reference lengths at.
+const REST: [f64; 3] = [0.9 * PI, 1.2 * PI, 1.1 * PI];
+
+/// Three links off their uniform-rod defaults, with muscles of every kind:
+/// a two-point muscle from the ground to link 2 (crossing joints 1 and 2),
+/// one from link 1 to link 3 with off-axis points (joints 2 and 3), a
+/// constant-arm biarticular muscle, and a pair at joint 3. Each spanning
+/// muscle's reference length is its length at [`REST`].
+fn spanning_limb(gravity: [f64; 2]) -> LimbModel {
+    let draft = limb_with(gravity, [0.3, 0.35, 0.1]);
+    let l0 = std::array::from_fn(|i| {
+        let k = draft.spanning()[i];
+        draft.muscles()[k].path.coordinate(&draft, &REST)
+    });
+    limb_with(gravity, l0)
+}
+
+fn limb_with(gravity: [f64; 2], l0: [f64; 3]) -> LimbModel {
+    let links = [
+        Link {
+            com: 0.14,
+            inertia: 0.02,
+            ..Link::rod(1.9, 0.31)
+        },
+        Link {
+            com: 0.13,
+            inertia: 0.012,
+            ..Link::rod(1.3, 0.27)
+        },
+        Link::rod(0.4, 0.15),
+    ];
+    let fibre = VoigtParams {
+        fmax: 20.0,
+        x0: PI,
+        xmin: 0.2 * PI,
+        xmax: 1.8 * PI,
+        ..VoigtParams::default()
+    };
+    let pair = AntagonistPair::new(
+        Arc::new(Voigt::new(fibre).unwrap()),
+        Arc::new(Voigt::new(fibre.reflected()).unwrap()),
+        0.02,
+    )
+    .unwrap();
+    let muscles = [
+        (
+            "ground-link2",
+            exponential(l0[0]),
+            MusclePath::points(
+                at(Body::Ground, -0.04, 0.03),
+                at(Body::Link(1), 0.05, 0.01),
+                1.0,
+            )
+            .unwrap(),
+        ),
+        (
+            "link1-link3",
+            exponential(l0[1]),
+            MusclePath::points(
+                at(Body::Link(0), 0.2, -0.02),
+                at(Body::Link(2), 0.04, 0.015),
+                1.0,
+            )
+            .unwrap(),
+        ),
+        (
+            "arms12",
+            exponential(l0[2]),
+            MusclePath::arms(&[(0, 0.0386), (1, 0.0427)], 1.0, 0.1, &[PI; 3]).unwrap(),
+        ),
+    ];
+    let mut b = LimbModel::builder()
+        .gravity(gravity)
+        .segment(links[0])
+        .segment(links[1])
+        .link(links[2], pair);
+    for (name, muscle, path) in muscles {
+        b = b.muscle(LimbMuscle {
+            name: name.into(),
+            muscle,
+            path,
+        });
+    }
+    b.build().unwrap()
+}
+
+fn posture() -> impl Strategy<Value = [f64; 3]> {
+    prop::array::uniform3(0.6 * PI..1.4 * PI)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Every path kind: `∂x/∂θ` and `∂²x/∂θ²` against central differences
+    /// of `x` (and of `∂x/∂θ`), to 1e-7 relative.
+    #[test]
+    fn moment_arms_are_the_partials_of_the_length(theta in posture()) {
+        let model = spanning_limb([0.0, -9.81]);
+        let h = 1e-6;
+        for m in model.muscles() {
+            let p = m.path.evaluate(&model, &theta);
+            let crossed = m.path.crossed();
+            for (a, &j) in crossed.iter().enumerate() {
+                let (mut tp, mut tm) = (theta, theta);
+                tp[j] += h;
+                tm[j] -= h;
+                let fd = (m.path.coordinate(&model, &tp) - m.path.coordinate(&model, &tm)) / (2.0 * h);
+                let g = p.gradient[a];
+                prop_assert!((g - fd).abs() <= 1e-7 * g.abs().max(1e-3), "{}: ∂x/∂θ{} = {g} vs {fd}", m.name, j + 1);
+                let (pp, pm) = (m.path.evaluate(&model, &tp), m.path.evaluate(&model, &tm));
+                for b in 0..crossed.len() {
+                    let fd = (pp.gradient[b] - pm.gradient[b]) / (2.0 * h);
+                    let hh = p.hessian[a][b];
+                    prop_assert!((hh - fd).abs() <= 1e-6 * hh.abs().max(1e-2), "{}: H[{a}][{b}] = {hh} vs {fd}", m.name);
+                }
+            }
+        }
+    }
+
+    /// The muscles' joint torques do virtual work: at rest and without
+    /// gravity, `τ · δθ = −Σ_k s_k F_k δx_k` for any small `δθ`.
+    #[test]
+    fn torques_are_the_virtual_work_of_the_forces(
+        theta in posture(), dir in prop::array::uniform3(-1.0f64..1.0), act in prop::array::uniform5(0.0f64..1.0),
+    ) {
+        let model = spanning_limb([0.0, 0.0]);
+        let eq = ReducedEquations::new(&model);
+        let mut tau = vec![0.0; 3];
+        eq.static_residual(&act, &theta, &mut tau).unwrap();
+        let h = 1e-6;
+        let (mut tp, mut tm) = (theta, theta);
+        for j in 0..3 {
+            tp[j] += h * dir[j];
+            tm[j] -= h * dir[j];
+        }
+        let mut work = 0.0;
+        for (k, m) in model.muscles().iter().enumerate() {
+            let dx = (m.path.coordinate(&model, &tp) - m.path.coordinate(&model, &tm)) / (2.0 * h);
+            let f = m.muscle.static_tension(m.path.coordinate(&model, &theta), act[k]);
+            work -= m.path.scale() * f * dx;
+        }
+        let power: f64 = tau.iter().zip(&dir).map(|(t, d)| t * d).sum();
+        prop_assert!((power - work).abs() <= 1e-6 * work.abs().max(1.0), "τ·δθ = {power}, −Σ s F δx = {work}");
+    }
+
+    /// The reduced engine's closed-form Jacobian and linearisation with
+    /// spanning muscles against central differences of its equations.
+    #[test]
+    fn spanning_linearisation_matches_central_differences(
+        theta in posture(), omega in prop::array::uniform3(-1.0f64..1.0), act in prop::array::uniform5(0.0f64..1.0),
+    ) {
+        let model = spanning_limb([0.0, -9.81]);
+        let eq = ReducedEquations::new(&model);
+        let lin = eq.linearize(&act, &theta, &omega).unwrap();
+        let mut x = theta.to_vec();
+        x.extend(omega);
+        let f = |x: &[f64], a: &[f64]| {
+            let mut dy = vec![0.0; 6];
+            eq.derivative(a, x, &mut dy).unwrap();
+            dy
+        };
+        let h = 1e-6;
+        let scale = f(&x, &act).iter().map(|v| v.abs()).fold(1.0, f64::max);
+        for k in 0..6 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[k] += h;
+            xm[k] -= h;
+            let (fp, fm) = (f(&xp, &act), f(&xm, &act));
+            for i in 0..6 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                prop_assert!((lin.a[(i, k)] - fd).abs() <= 1e-5 * (scale + fd.abs()), "A[{i},{k}] = {} vs {fd}", lin.a[(i, k)]);
+            }
+        }
+        for k in 0..5 {
+            let (mut ap, mut am) = (act, act);
+            ap[k] += h;
+            am[k] -= h;
+            let (fp, fm) = (f(&x, &ap), f(&x, &am));
+            for i in 0..6 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                prop_assert!((lin.b[(i, k)] - fd).abs() <= 1e-5 * (scale + fd.abs()), "B[{i},{k}] = {} vs {fd}", lin.b[(i, k)]);
+            }
+        }
+        // The static Jacobian against differences of the static residual.
+        let (jac, _) = eq.static_jacobian(&act, &theta).unwrap();
+        let r = |t: &[f64]| {
+            let mut r = vec![0.0; 3];
+            eq.static_residual(&act, t, &mut r).unwrap();
+            r
+        };
+        for k in 0..3 {
+            let (mut tp, mut tm) = (theta, theta);
+            tp[k] += h;
+            tm[k] -= h;
+            let (rp, rm) = (r(&tp), r(&tm));
+            for i in 0..3 {
+                let fd = (rp[i] - rm[i]) / (2.0 * h);
+                prop_assert!((jac[(i, k)] - fd).abs() <= 1e-5 * (1.0 + fd.abs()), "∂r/∂θ[{i},{k}] = {} vs {fd}", jac[(i, k)]);
+            }
+        }
+    }
+}
+
+/// Exp 1's limb with its pairs given as constant-arm muscles (`arms` paths
+/// of one arm `±r`, scale `r`): the same model, so every engine gives the
+/// same bits.
+#[test]
+fn a_pair_on_constant_arms_is_the_joint_pair_bit_for_bit() {
+    let sc = trilimb_backends::scenario::Scenario::builtin("exp1").unwrap();
+    let model = sc.model();
+    let mut b = LimbModel::builder();
+    for (j, link) in model.links().iter().enumerate() {
+        b = b.segment(*link);
+        let pair = model.pair(j).unwrap();
+        let r = pair.moment_arm();
+        for (name, muscle, arm, at) in [
+            ("flexor", pair.flexor_arc(), r, 0.0),
+            ("extensor", pair.extensor_arc(), -r, 2.0 * PI),
+        ] {
+            b = b.muscle(LimbMuscle {
+                name: format!("{name}{j}"),
+                muscle,
+                path: MusclePath::arms(&[(j, arm)], r, at, &[0.0; 3]).unwrap(),
+            });
+        }
+    }
+    let arms = b.build().unwrap();
+    assert!(
+        arms.is_pairs_only(),
+        "the constant-arm pairs are the joints' pairs"
+    );
+    for engine in all_backends() {
+        let run = sc.run("medium").unwrap();
+        let (Ok(a), Ok(b)) = (engine.simulate(model, &run), engine.simulate(&arms, &run)) else {
+            continue;
+        };
+        assert_eq!(a.theta, b.theta, "{}", engine.name());
+        assert_eq!(a.final_state, b.final_state, "{}", engine.name());
+    }
+}
+
+/// A joint path and an `arms` path that is not a pair member's run through
+/// the general code; the pair's code and it agree to round-off.
+#[test]
+fn the_spanning_code_agrees_with_the_pair_code() {
+    let sc = trilimb_backends::scenario::Scenario::builtin("exp1").unwrap();
+    let model = sc.model();
+    let mut b = LimbModel::builder();
+    for (j, link) in model.links().iter().enumerate() {
+        b = b.segment(*link);
+        let pair = model.pair(j).unwrap();
+        let r = pair.moment_arm();
+        // Flexor as x = 1e-300 + θ: not a pair member by its offset, the
+        // same muscle to round-off.
+        for (name, muscle, path) in [
+            (
+                "flexor",
+                pair.flexor_arc(),
+                MusclePath::arms(&[(j, r)], r, 1e-300, &[0.0; 3]).unwrap(),
+            ),
+            (
+                "extensor",
+                pair.extensor_arc(),
+                MusclePath::joint(j, Side::Extensor, r).unwrap(),
+            ),
+        ] {
+            b = b.muscle(LimbMuscle {
+                name: format!("{name}{j}"),
+                muscle,
+                path,
+            });
+        }
+    }
+    let general = b.build().unwrap();
+    assert_eq!(general.spanning().len(), 6);
+    let run = sc.run("extreme").unwrap();
+    let reference = backend_by_name("reduced").unwrap();
+    let a = reference.simulate(model, &run).unwrap();
+    let g = reference.simulate(&general, &run).unwrap();
+    let worst = a
+        .theta
+        .iter()
+        .zip(&g.theta)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "{worst:e} rad");
+}
+
+/// A released limb with spanning muscles: every engine that takes the
+/// paths follows the reference; every other refuses with a reason.
+#[test]
+fn a_spanning_limb_agrees_across_engines() {
+    let model = spanning_limb([0.0, -9.81]);
+    let run = Run {
+        initial: LimbState::at_rest(REST.to_vec()),
+        activation: ActivationSchedule::constant(vec![0.3, 0.2, 0.4, 0.6, 0.5]).unwrap(),
+        duration: 3.0,
+        sample_interval: 0.01,
+        store_every: 1,
+        solver: trilimb_backends::SolverSettings::default(),
+        stop: None,
+    };
+    let reference = backend_by_name("reduced").unwrap();
+    let want = reference.simulate(&model, &run).unwrap();
+    assert!(want.status.is_finished(), "{}", want.status);
+    for engine in all_backends() {
+        if let Err(e) = engine.check(&model, &run) {
+            assert!(
+                e.to_string().contains("not supported"),
+                "{}: {e}",
+                engine.name()
+            );
+            continue;
+        }
+        let got = engine.simulate(&model, &run).unwrap();
+        assert!(
+            got.status.is_finished(),
+            "{}: {}",
+            engine.name(),
+            got.status
+        );
+        let worst = want
+            .final_state
+            .theta
+            .iter()
+            .zip(&got.final_state.theta)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        // Adaptive engines to their tolerance; rapier's first-order step at
+        // 1/240 s to a degree.
+        let bound = if engine.capabilities().is_adaptive() {
+            1e-5
+        } else {
+            2e-2
+        };
+        eprintln!("{:<20} {worst:.3e} rad", engine.name());
+        assert!(worst < bound, "{}: {worst:e} rad", engine.name());
+    }
+}
+
+/// Bad paths are refused with a reason: no joint crossed, a link that does
+/// not exist, a moment arm that is not finite, two muscles of one name.
+#[test]
+fn bad_paths_are_refused() {
+    let same_body = MusclePath::points(
+        at(Body::Link(0), 0.1, 0.0),
+        at(Body::Link(0), 0.2, 0.0),
+        1.0,
+    );
+    assert!(
+        same_body
+            .unwrap_err()
+            .to_string()
+            .contains("crosses no joint")
+    );
+    let no_arm = MusclePath::arms(&[(0, 0.0)], 1.0, 0.1, &[PI]);
+    assert!(
+        no_arm
+            .unwrap_err()
+            .to_string()
+            .contains("at least one joint")
+    );
+    let nan = MusclePath::arms(&[(0, f64::NAN)], 1.0, 0.1, &[PI]);
+    assert!(nan.unwrap_err().to_string().contains("finite"));
+    let far =
+        MusclePath::points(at(Body::Ground, 0.0, 0.1), at(Body::Link(5), 0.1, 0.0), 1.0).unwrap();
+    let e = LimbModel::builder()
+        .segment(Link::rod(1.0, 1.0))
+        .muscle(LimbMuscle {
+            name: "m".into(),
+            muscle: exponential(0.5),
+            path: far,
+        })
+        .build()
+        .unwrap_err();
+    assert!(e.to_string().contains("link 6 does not exist"), "{e}");
+    let one = || LimbMuscle {
+        name: "twin".into(),
+        muscle: exponential(0.5),
+        path: MusclePath::arms(&[(0, 0.05)], 1.0, 0.5, &[PI]).unwrap(),
+    };
+    let e = LimbModel::builder()
+        .segment(Link::rod(1.0, 1.0))
+        .muscle(one())
+        .muscle(one())
+        .build()
+        .unwrap_err();
+    assert!(e.to_string().contains("`twin`"), "{e}");
+}
+
+/// The two arms of docs/model.md §9, released from their reference
+/// postures under each condition: every engine that takes their paths ends
+/// where the reference does (the measured errors: Newton–Euler ≤ 1.4e-8
+/// rad, rapier ≤ 5e-4 rad at its 1/240-s first-order step), and the lanes
+/// give the scalar path's postures.
+#[test]
+fn the_published_arms_load_and_settle_alike_on_every_engine() {
+    for name in ["selen-arm", "arm9"] {
+        let sc = trilimb_backends::scenario::Scenario::builtin(name).unwrap();
+        let reference = backend_by_name("reduced")
+            .unwrap()
+            .with_setting("lanes", "off")
+            .unwrap();
+        let runs: Vec<Run> = sc
+            .conditions()
+            .iter()
+            .map(|c| sc.run(&c.name).unwrap())
+            .collect();
+        let lanes: Vec<_> = backend_by_name("reduced")
+            .unwrap()
+            .simulate_batch(sc.model(), &runs)
+            .into_iter()
+            .map(|t| t.unwrap())
+            .collect();
+        for (c, (run, lane)) in sc.conditions().iter().zip(runs.iter().zip(&lanes)) {
+            let want = reference.simulate(sc.model(), run).unwrap();
+            assert!(
+                want.status.is_finished(),
+                "{name} {}: {}",
+                c.name,
+                want.status
+            );
+            let off = want
+                .final_state
+                .theta
+                .iter()
+                .zip(&lane.final_state.theta)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                off < 1e-9,
+                "{name} {}: lanes {off:e} rad from the scalar path",
+                c.name
+            );
+            for engine in all_backends() {
+                if let Err(e) = engine.check(sc.model(), run) {
+                    assert!(
+                        e.to_string().contains("not supported"),
+                        "{}: {e}",
+                        engine.name()
+                    );
+                    continue;
+                }
+                let got = engine.simulate(sc.model(), run).unwrap();
+                let worst = want
+                    .final_state
+                    .theta
+                    .iter()
+                    .zip(&got.final_state.theta)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
+                eprintln!(
+                    "{name:<10} {:<13} {:<20} {worst:.3e} rad",
+                    c.name,
+                    engine.name()
+                );
+                let bound = if engine.capabilities().is_adaptive() {
+                    1e-6
+                } else {
+                    2e-3
+                };
+                assert!(
+                    worst < bound,
+                    "{name} {} on {}: {worst:e} rad",
+                    c.name,
+                    engine.name()
+                );
+            }
+        }
+    }
+}
+
+/// `linearize --json` splits the static torque's Jacobian into the
+/// muscles' `−Rᵀ K_m R`, the geometric term and gravity; the parts add up
+/// to the analytic `∂r/∂θ`, the geometric term vanishes on constant arms
+/// and not on two-point paths, and the moment arms are the paths'.
+#[test]
+fn linearize_splits_the_joint_stiffness_into_its_parts() {
+    for (name, geometric) in [("selen-arm", false), ("arm9", true), ("exp1", false)] {
+        let v = common::trilimb_json(&["linearize", name, "--json"]);
+        let sc = trilimb_backends::scenario::Scenario::builtin(name).unwrap();
+        let act = sc.conditions()[0].schedule.at(0.0);
+        let theta: Vec<f64> = v["at_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|d| d.as_f64().unwrap().to_radians())
+            .collect();
+        let eq = ReducedEquations::new(sc.model());
+        let (jac, _) = eq.static_jacobian(&act, &theta).unwrap();
+        let n = theta.len();
+        let part =
+            |key: &str, i: usize, k: usize| v["torque_jacobian"][key][i][k].as_f64().unwrap();
+        let scale = jac.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let mut geo: f64 = 0.0;
+        for i in 0..n {
+            for k in 0..n {
+                let sum = part("muscles", i, k) + part("geometric", i, k) + part("gravity", i, k);
+                // at_deg is printed to its digits: the posture is within a
+                // few ulp, so the parts agree to 1e-9 of the largest entry.
+                assert!(
+                    (sum - jac[(i, k)]).abs() <= 1e-9 * scale,
+                    "{name} [{i},{k}]: {sum} vs {}",
+                    jac[(i, k)]
+                );
+                assert!((part("total", i, k) - sum).abs() <= 1e-12 * scale);
+                geo = geo.max(part("geometric", i, k).abs());
+            }
+        }
+        assert_eq!(
+            geo > 1e-6 * scale,
+            geometric,
+            "{name}: geometric term {geo:e}"
+        );
+        let at = sc.model().muscles_at(&theta, &act);
+        for (m, rec) in at.iter().zip(v["muscles"].as_array().unwrap()) {
+            for j in 0..n {
+                let r = rec["moment_arms_m"][j].as_f64().unwrap();
+                assert!((r - m.moment_arms[j]).abs() <= 1e-9 * m.moment_arms[j].abs().max(1e-3));
+            }
+        }
+    }
+}
