@@ -555,3 +555,46 @@ fn linearize_splits_the_joint_stiffness_into_its_parts() {
         }
     }
 }
+
+/// The arms' equilibria (docs/model.md §9): under each condition the search
+/// finds one stable equilibrium, a root of the torque balance, and a long
+/// release from the reference posture ends there.
+#[test]
+fn the_published_arms_have_one_stable_equilibrium_where_a_release_ends() {
+    use trilimb_analysis::equilibria::{SearchSettings, limb_equilibria};
+    for name in ["selen-arm", "arm9"] {
+        let sc = trilimb_backends::scenario::Scenario::builtin(name).unwrap();
+        let eq = ReducedEquations::new(sc.model());
+        for c in sc.conditions() {
+            let act = c.schedule.at(0.0);
+            let set = limb_equilibria(sc.model(), &act, &SearchSettings::default()).unwrap();
+            assert_eq!(set.stable.len(), 1, "{name} {}: {:?}", c.name, set.stable);
+            let e = &set.stable[0];
+            let mut r = vec![0.0; e.theta.len()];
+            eq.static_residual(&act, &e.theta, &mut r).unwrap();
+            assert!(
+                r.iter().all(|x| x.abs() < 1e-9),
+                "{name} {}: residual {r:?}",
+                c.name
+            );
+            let mut run = sc.run(&c.name).unwrap();
+            run.duration = 80.0;
+            let t = backend_by_name("reduced")
+                .unwrap()
+                .simulate(sc.model(), &run)
+                .unwrap();
+            let off = t
+                .final_state
+                .theta
+                .iter()
+                .zip(&e.theta)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                off < 1e-5,
+                "{name} {}: the release ends {off:e} rad away",
+                c.name
+            );
+        }
+    }
+}

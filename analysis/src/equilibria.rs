@@ -334,11 +334,20 @@ fn newton(
     };
     let norm = |v: &[f64]| v.iter().map(|a| a.abs()).fold(0.0, f64::max);
     eq.static_residual(act, &x, &mut r).ok()?;
-    // Torque scale for the convergence test: the largest active torque.
+    // Torque scale for the convergence test: the largest active torque, at
+    // the start. A pair's is bounded (Fmax r), but a muscle in SI lengths
+    // grows exponentially with its stretch, so with spanning muscles it is
+    // taken at each iterate: a far start would otherwise loosen the test.
+    let torque_scale =
+        |d_act: &DMatrix<f64>| 1.0 + d_act.iter().map(|v| v.abs()).fold(0.0, f64::max);
     let (_, d_act) = eq.static_jacobian(act, &x).ok()?;
-    let scale = 1.0 + d_act.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let mut scale = torque_scale(&d_act);
+    let at_iterate = !eq.model().spanning().is_empty();
     for _ in 0..max_iterations {
-        let (jac, _) = eq.static_jacobian(act, &x).ok()?;
+        let (jac, d_act) = eq.static_jacobian(act, &x).ok()?;
+        if at_iterate {
+            scale = torque_scale(&d_act);
+        }
         let delta = jac.lu().solve(&DVector::from_column_slice(&r))?;
         let mut step: Vec<f64> = delta.iter().map(|d| -d).collect();
         if !known.is_empty() {

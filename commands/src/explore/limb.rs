@@ -27,8 +27,17 @@ pub struct LimbOptions {
 }
 
 impl LimbOptions {
-    /// The activations, checked against `sc`'s joints.
+    /// The activations, checked against `sc`'s joints. The view sets each
+    /// joint's pair, so a limb whose muscles are not one pair at every
+    /// joint (docs/model.md §9) is refused with a reason, not driven
+    /// wrongly.
     pub fn activations(&self, sc: &Scenario) -> Result<Vec<[f64; 2]>> {
+        if !sc.model().is_pairs_only() {
+            return Err(CommandError::input(format!(
+                "the explorer's limb view sets one pair per joint, and `{}` has muscles that span joints; use `trilimb equilibria` or `simulate` for it",
+                sc.name()
+            )));
+        }
         if self.activations.is_empty() {
             return Ok(crate::in_pairs(&sc.conditions()[0].schedule.at(0.0)));
         }

@@ -56,8 +56,10 @@ impl Backend for Mujoco {
             joints: Joints::Exact,
             settings: &SETTINGS,
             static_optimization: false,
-            // Its actuators are one pair per joint (docs/backends.md).
-            paths: &[PathKind::Joint],
+            // The muscle torques come from trilimb's paths, in the passive
+            // callback, so every kind runs; MuJoCo's own tendons are not
+            // used yet (docs/backends.md).
+            paths: &PathKind::ALL,
         }
     }
 

@@ -232,6 +232,11 @@ impl<'m> ReducedEquations<'m> {
         2 * self.n + self.drive.n_states()
     }
 
+    /// The model these are the equations of.
+    pub fn model(&self) -> &'m LimbModel {
+        self.model
+    }
+
     /// `dy = dy/dt` at state `y` under activations `[a_A, a_B]` per joint.
     /// Allocates nothing. `Err(j)` if joint `j` is outside its muscles'
     /// range (then `dy` is the equations continued beyond it, possibly not
