@@ -235,30 +235,45 @@ proptest! {
     }
 }
 
-/// Exp 1's limb with its pairs given as constant-arm muscles (`arms` paths
-/// of one arm `±r`, scale `r`): the same model, so every engine gives the
-/// same bits.
-#[test]
-fn a_pair_on_constant_arms_is_the_joint_pair_bit_for_bit() {
+/// Exp 1's limb with each joint's flexor and extensor on the paths
+/// `paths(j, r)` gives, `r` the joint's moment arm.
+fn exp1_on(
+    paths: impl Fn(usize, f64) -> [MusclePath; 2],
+) -> (trilimb_backends::scenario::Scenario, LimbModel) {
     let sc = trilimb_backends::scenario::Scenario::builtin("exp1").unwrap();
     let model = sc.model();
     let mut b = LimbModel::builder();
     for (j, link) in model.links().iter().enumerate() {
         b = b.segment(*link);
         let pair = model.pair(j).unwrap();
-        let r = pair.moment_arm();
-        for (name, muscle, arm, at) in [
-            ("flexor", pair.flexor_arc(), r, 0.0),
-            ("extensor", pair.extensor_arc(), -r, 2.0 * PI),
+        let [fp, ep] = paths(j, pair.moment_arm());
+        for (name, muscle, path) in [
+            ("flexor", pair.flexor_arc(), fp),
+            ("extensor", pair.extensor_arc(), ep),
         ] {
             b = b.muscle(LimbMuscle {
                 name: format!("{name}{j}"),
                 muscle,
-                path: MusclePath::arms(&[(j, arm)], r, at, &[0.0; 3]).unwrap(),
+                path,
             });
         }
     }
-    let arms = b.build().unwrap();
+    let built = b.build().unwrap();
+    (sc, built)
+}
+
+/// Exp 1's limb with its pairs given as constant-arm muscles (`arms` paths
+/// of one arm `±r`, scale `r`): the same model, so every engine gives the
+/// same bits.
+#[test]
+fn a_pair_on_constant_arms_is_the_joint_pair_bit_for_bit() {
+    let (sc, arms) = exp1_on(|j, r| {
+        [
+            MusclePath::arms(&[(j, r)], r, 0.0, &[0.0; 3]).unwrap(),
+            MusclePath::arms(&[(j, -r)], r, 2.0 * PI, &[0.0; 3]).unwrap(),
+        ]
+    });
+    let model = sc.model();
     assert!(
         arms.is_pairs_only(),
         "the constant-arm pairs are the joints' pairs"
@@ -277,35 +292,15 @@ fn a_pair_on_constant_arms_is_the_joint_pair_bit_for_bit() {
 /// the general code; the pair's code and it agree to round-off.
 #[test]
 fn the_spanning_code_agrees_with_the_pair_code() {
-    let sc = trilimb_backends::scenario::Scenario::builtin("exp1").unwrap();
+    // The flexor as x = 1e-300 + θ: not a pair member by its offset, the
+    // same muscle to round-off.
+    let (sc, general) = exp1_on(|j, r| {
+        [
+            MusclePath::arms(&[(j, r)], r, 1e-300, &[0.0; 3]).unwrap(),
+            MusclePath::joint(j, Side::Extensor, r).unwrap(),
+        ]
+    });
     let model = sc.model();
-    let mut b = LimbModel::builder();
-    for (j, link) in model.links().iter().enumerate() {
-        b = b.segment(*link);
-        let pair = model.pair(j).unwrap();
-        let r = pair.moment_arm();
-        // Flexor as x = 1e-300 + θ: not a pair member by its offset, the
-        // same muscle to round-off.
-        for (name, muscle, path) in [
-            (
-                "flexor",
-                pair.flexor_arc(),
-                MusclePath::arms(&[(j, r)], r, 1e-300, &[0.0; 3]).unwrap(),
-            ),
-            (
-                "extensor",
-                pair.extensor_arc(),
-                MusclePath::joint(j, Side::Extensor, r).unwrap(),
-            ),
-        ] {
-            b = b.muscle(LimbMuscle {
-                name: format!("{name}{j}"),
-                muscle,
-                path,
-            });
-        }
-    }
-    let general = b.build().unwrap();
     assert_eq!(general.spanning().len(), 6);
     let run = sc.run("extreme").unwrap();
     let reference = backend_by_name("reduced").unwrap();
@@ -597,4 +592,31 @@ fn the_published_arms_have_one_stable_equilibrium_where_a_release_ends() {
             );
         }
     }
+}
+
+/// A spanning muscle with internal state (a Hill tendon, activation
+/// dynamics) is refused, not run without its state.
+#[test]
+fn a_spanning_muscle_with_state_is_refused() {
+    let lagged = trilimb_muscles::MuscleSpec::ActivationDynamics {
+        tau_act: 0.01,
+        tau_deact: 0.04,
+        inner: Box::new(trilimb_muscles::MuscleSpec::Exponential(
+            ExponentialParams::default(),
+        )),
+    }
+    .build()
+    .unwrap();
+    let e = LimbModel::builder()
+        .segment(Link::rod(1.0, 1.0))
+        .segment(Link::rod(1.0, 1.0))
+        .muscle(LimbMuscle {
+            name: "lagged".into(),
+            muscle: lagged,
+            path: MusclePath::arms(&[(0, 0.04), (1, 0.03)], 1.0, 0.1, &[PI; 2]).unwrap(),
+        })
+        .build()
+        .unwrap_err();
+    assert!(e.to_string().contains("`lagged`"), "{e}");
+    assert!(e.to_string().contains("internal state"), "{e}");
 }

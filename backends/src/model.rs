@@ -553,6 +553,21 @@ impl LimbModel {
             }
         }
         self.spanning = (0..self.muscles.len()).filter(|&k| !paired[k]).collect();
+        // The spanning code integrates no muscle state (docs/model.md §9).
+        if let Some(&k) = self
+            .spanning
+            .iter()
+            .find(|&&k| self.muscles[k].muscle.state_dim() > 0)
+        {
+            return Err(BackendError::Muscle {
+                what: format!("muscle `{}`", self.muscles[k].name),
+                problem: trilimb_muscles::MuscleError::InvalidParameter {
+                    name: "internal state",
+                    value: self.muscles[k].muscle.state_dim() as f64,
+                    allowed: "0 outside a joint's pair: a muscle that spans joints has no tendon or activation dynamics yet",
+                },
+            });
+        }
         // Each joint's range: its limits, narrowed by a pair and by every
         // other muscle linear in this joint alone.
         let mut ranges = self.limits.clone();

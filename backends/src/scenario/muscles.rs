@@ -112,11 +112,11 @@ impl RawMuscles {
         Ok(pairs)
     }
 
-    /// `pair = "none"`: the table holds nothing else.
-    fn no_pairs(&self) -> Built<()> {
-        let given = [
+    /// The table's muscle parameters that are given, by name: what
+    /// `pair = "spec"` and `pair = "none"` leave to other tables.
+    fn parameters_given(&self) -> Option<&'static str> {
+        [
             ("model", self.model.is_some()),
-            ("phi", self.phi.is_some()),
             ("Fmax", self.fmax.is_some()),
             ("kpe", self.kpe.is_some()),
             ("kv", self.kv.is_some()),
@@ -131,9 +131,20 @@ impl RawMuscles {
             ("tau_deact", self.tau_deact.is_some()),
             ("A", self.a.is_some()),
             ("B", self.b.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(name, given)| given.then_some(name))
+    }
+
+    /// `pair = "none"`: the table holds nothing else.
+    fn no_pairs(&self) -> Built<()> {
+        let extra = [
+            ("phi", self.phi.is_some()),
             ("joints", self.joints.is_some()),
-        ];
-        if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
+        ]
+        .into_iter()
+        .find_map(|(name, given)| given.then_some(name));
+        if let Some(name) = self.parameters_given().or(extra) {
             return Err(FieldError::invalid(
                 format!("muscles.{name}"),
                 "pair = \"none\" has no pairs: every muscle is a [[muscle]]",
@@ -146,24 +157,7 @@ impl RawMuscles {
     /// `[[muscles.joints]]`, any model `MuscleSpec` has; of the table's
     /// other fields only `phi` applies.
     fn specs_given(&self, n: usize) -> Built<Vec<[Arc<dyn Muscle>; 2]>> {
-        let given = [
-            ("model", self.model.is_some()),
-            ("Fmax", self.fmax.is_some()),
-            ("kpe", self.kpe.is_some()),
-            ("kv", self.kv.is_some()),
-            ("kl", self.kl.is_some()),
-            ("theta0", self.theta0.is_some()),
-            ("theta_min", self.theta_min.is_some()),
-            ("theta_max", self.theta_max.is_some()),
-            ("kT", self.k_t.is_some()),
-            ("tendon_toe", self.tendon_toe.is_some()),
-            ("beta", self.beta.is_some()),
-            ("tau_act", self.tau_act.is_some()),
-            ("tau_deact", self.tau_deact.is_some()),
-            ("A", self.a.is_some()),
-            ("B", self.b.is_some()),
-        ];
-        if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
+        if let Some(name) = self.parameters_given() {
             return Err(FieldError::invalid(
                 format!("muscles.{name}"),
                 "pair = \"spec\" gives every muscle parameter in [[muscles.joints]]; of the [muscles] table only phi applies",

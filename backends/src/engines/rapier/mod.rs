@@ -371,7 +371,13 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
                 let (lo, hi) = model.joint_range(j);
                 let (before, now) = (inside.1[j], theta[j]);
                 let limit = if now <= lo { lo } else { hi };
-                let f = ((before - limit) / (before - now)).clamp(0.0, 1.0);
+                // A joint inside its range: a spanning muscle left its
+                // length range, put at the last state inside (as MuJoCo).
+                let f = if now > lo && now < hi {
+                    0.0
+                } else {
+                    ((before - limit) / (before - now)).clamp(0.0, 1.0)
+                };
                 status = RunStatus::JointLimit {
                     t: inside.0 + f * (t - inside.0),
                     joint: j,
