@@ -620,3 +620,72 @@ fn a_spanning_muscle_with_state_is_refused() {
     assert!(e.to_string().contains("`lagged`"), "{e}");
     assert!(e.to_string().contains("internal state"), "{e}");
 }
+
+/// In a scenario file, a two-point muscle of zero length in its range, a
+/// link that does not exist and a reference outside the limits are each
+/// one line naming the field.
+#[test]
+fn bad_muscle_tables_name_the_field() {
+    let text = |muscle: &str| {
+        format!(
+            r#"
+            name = "bad"
+            [model]
+            links = 2
+            gravity = [0.0, 0.0]
+            [muscles]
+            pair = "none"
+            [[muscle]]
+            {muscle}
+            [[conditions]]
+            name = "c"
+            a = {{ m = 0.1 }}
+            "#
+        )
+    };
+    let cases = [
+        (
+            r#"name = "m"
+            spec = { exponential = {} }
+            path = "points"
+            origin = { body = "ground", point = [0.0, 0.0] }
+            insertion = { body = 1, point = [0.0, 0.0] }"#,
+            "muscle.m",
+            "zero length",
+        ),
+        (
+            r#"name = "m"
+            spec = { exponential = {} }
+            path = "points"
+            origin = { body = "ground", point = [0.1, 0.0] }
+            insertion = { body = 3, point = [0.2, 0.0] }"#,
+            "muscle.m.insertion.body",
+            "1 to 2",
+        ),
+        (
+            r#"name = "m"
+            spec = { exponential = {} }
+            path = "arms"
+            arms = [0.04, 0.03]
+            reference = [-1.0, 3.0]"#,
+            "muscle.m.reference[0]",
+            "limits",
+        ),
+        (
+            r#"name = "m"
+            spec = { exponential = {} }
+            path = "arms"
+            arms = ["nan", 0.03]
+            reference = [3.0, 3.0]"#,
+            "muscle.m.arms",
+            "",
+        ),
+    ];
+    for (muscle, field, why) in cases {
+        let e = trilimb_backends::scenario::Scenario::from_toml(&text(muscle), "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(!e.contains('\n'), "{e}");
+        assert!(e.contains(field) && e.contains(why), "{e}");
+    }
+}
