@@ -689,3 +689,36 @@ fn bad_muscle_tables_name_the_field() {
         assert!(e.contains(field) && e.contains(why), "{e}");
     }
 }
+
+/// A limb of pairs whose muscles are not in the order `A1, B1, A2, B2, …`
+/// is not read as `[aA, aB]` per joint: its activations are named by muscle.
+#[test]
+fn pairs_out_of_order_are_not_read_as_pairs() {
+    let sc = trilimb_backends::scenario::Scenario::builtin("exp1").unwrap();
+    let model = sc.model();
+    let mut b = LimbModel::builder();
+    for link in model.links() {
+        b = b.segment(*link);
+    }
+    // All flexors first, then all extensors.
+    for side in [Side::Flexor, Side::Extensor] {
+        for j in 0..3 {
+            let pair = model.pair(j).unwrap();
+            let muscle = match side {
+                Side::Flexor => pair.flexor_arc(),
+                Side::Extensor => pair.extensor_arc(),
+            };
+            b = b.muscle(LimbMuscle {
+                name: format!("{side:?}{j}"),
+                muscle,
+                path: MusclePath::joint(j, side, pair.moment_arm()).unwrap(),
+            });
+        }
+    }
+    let shuffled = b.build().unwrap();
+    assert!(shuffled.joint_pairs().iter().all(Option::is_some));
+    assert!(!shuffled.is_pairs_only());
+    assert_eq!(shuffled.activation_name(1), "of muscle `Flexor1`");
+    assert!(model.is_pairs_only());
+    assert_eq!(model.activation_name(1), "aB[0]");
+}

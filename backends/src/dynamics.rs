@@ -263,8 +263,6 @@ impl<'m> MuscleDrive<'m> {
 /// on spanning paths have no internal state (the model refuses one).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SpanPartials {
-    /// `τ_j` (N·m).
-    pub torque: [f64; MAX_CROSSED],
     /// `∂τ_j/∂θ_l` (N·m/rad).
     pub d_theta: [[f64; MAX_CROSSED]; MAX_CROSSED],
     /// `∂τ_j/∂ω_l` (N·m·s/rad).
@@ -304,7 +302,6 @@ pub(crate) fn spanning_partials(
     };
     let s = m.path.scale();
     let mut out = SpanPartials {
-        torque: [0.0; MAX_CROSSED],
         d_theta: [[0.0; MAX_CROSSED]; MAX_CROSSED],
         d_omega: [[0.0; MAX_CROSSED]; MAX_CROSSED],
         d_act: [0.0; MAX_CROSSED],
@@ -318,7 +315,6 @@ pub(crate) fn spanning_partials(
     }
     for j in 0..c {
         let g = p.gradient[j];
-        out.torque[j] = -s * g * f.force;
         out.d_act[j] = -s * g * f.d_activation;
         for (l, &dv_l) in dv.iter().enumerate().take(c) {
             out.d_theta[j][l] = -s

@@ -161,10 +161,16 @@ impl LimbModel {
     pub fn spanning(&self) -> &[usize] {
         &self.spanning
     }
-    /// Whether every joint has its pair and no muscle spans: the paper's
-    /// limb, whose muscles are `A1, B1, A2, B2, …`.
+    /// Whether every joint has its pair, no muscle spans, and the muscles
+    /// are in the paper's order `A1, B1, A2, B2, …` (so that an activation
+    /// vector reads as `[aA, aB]` per joint, as records print it).
     pub fn is_pairs_only(&self) -> bool {
-        self.spanning.is_empty() && self.pairs.iter().all(Option::is_some)
+        self.spanning.is_empty()
+            && self
+                .pairs
+                .iter()
+                .enumerate()
+                .all(|(j, p)| p.as_ref().is_some_and(|p| p.muscles == [2 * j, 2 * j + 1]))
     }
     /// The path kinds the muscles use.
     pub fn path_kinds(&self) -> Vec<PathKind> {
