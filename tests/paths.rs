@@ -722,3 +722,202 @@ fn pairs_out_of_order_are_not_read_as_pairs() {
     assert!(model.is_pairs_only());
     assert_eq!(model.activation_name(1), "aB[0]");
 }
+
+/// Inverse statics through the general (spanning) code on Exp 1's limb,
+/// its flexors on `arms` paths that are not read as pairs, against the
+/// pair code: the same answers for every aim, and the same diagnosis of an
+/// infeasible one (a linear programme per joint here, the exact segment
+/// there), to the solver's tolerance.
+#[test]
+fn statics_through_the_paths_agrees_with_the_pair_code() {
+    use trilimb_analysis::statics::{
+        Aim, Infeasibility, StaticsSettings, StaticsSolver, StaticsStatus,
+    };
+    let (sc, general) = exp1_on(|j, r| {
+        [
+            MusclePath::arms(&[(j, r)], r, 1e-300, &[0.0; 3]).unwrap(),
+            MusclePath::joint(j, Side::Extensor, r).unwrap(),
+        ]
+    });
+    assert!(!general.is_pairs_only());
+    let model = sc.model();
+    let settings = StaticsSettings::for_model(model);
+    let mut solver = StaticsSolver::new();
+    let cases: [(&[f64], Vec<Aim>); 5] = [
+        (&[0.7 * PI, PI, PI], vec![Aim::Effort { weight: 1.0 }]),
+        (
+            &[0.8 * PI, 0.9 * PI, 1.1 * PI],
+            vec![Aim::CoContraction {
+                level: 0.3,
+                weight: 1.0,
+            }],
+        ),
+        (
+            &[0.8 * PI, 0.9 * PI, 1.1 * PI],
+            vec![Aim::Effort { weight: 1.0 }, Aim::MinStiffness { min: 20.0 }],
+        ),
+        (
+            &[0.8 * PI, 1.2 * PI, PI],
+            vec![
+                Aim::LeastCoContraction { weight: 1.0 },
+                Aim::MinDamping { min: 0.5 },
+            ],
+        ),
+        (
+            &[0.8 * PI, 0.9 * PI, 1.1 * PI],
+            vec![Aim::Effort { weight: 1.0 }, Aim::MinStiffness { min: 1e4 }],
+        ),
+    ];
+    for (theta, aims) in &cases {
+        let a = solver.solve(model, theta, aims, &settings).unwrap();
+        let g = solver.solve(&general, theta, aims, &settings).unwrap();
+        match (&a.status, &g.status) {
+            (StaticsStatus::Solved, StaticsStatus::Solved) => {
+                for (x, y) in a.activation.iter().zip(&g.activation) {
+                    assert!(
+                        (x - y).abs() < 1e-6,
+                        "{aims:?}: {:?} vs {:?}",
+                        a.activation,
+                        g.activation
+                    );
+                }
+                for (x, y) in a.joint_stiffness.iter().zip(&g.joint_stiffness) {
+                    assert!(
+                        (x - y).abs() < 1e-5 * x.abs().max(1.0),
+                        "{aims:?}: stiffness {x} vs {y}"
+                    );
+                }
+                for (x, y) in a.joint_damping.iter().zip(&g.joint_damping) {
+                    assert!(
+                        (x - y).abs() < 1e-5 * x.abs().max(1.0),
+                        "{aims:?}: damping {x} vs {y}"
+                    );
+                }
+                assert!(
+                    g.residual.iter().all(|r| r.abs() < 1e-8),
+                    "{:?}",
+                    g.residual
+                );
+            }
+            (
+                StaticsStatus::Infeasible(Infeasibility::Stiffness { joint: ja, max: ma }),
+                StaticsStatus::Infeasible(Infeasibility::Stiffness { joint: jg, max: mg }),
+            ) => {
+                assert_eq!(ja, jg);
+                assert!((ma - mg).abs() < 1e-6 * ma.abs().max(1.0), "{ma} vs {mg}");
+            }
+            other => panic!("{aims:?}: {other:?}"),
+        }
+    }
+}
+
+/// Inverse statics on the published arms, at the equilibrium each
+/// condition holds: least effort, stable, holds it — the torque balanced,
+/// `λmin(K)` at the margin, a run from it at rest staying there — at no
+/// more effort than the condition's own activations where those are stable
+/// with the margin.
+#[test]
+fn statics_holds_the_published_arms_where_their_conditions_rest() {
+    use trilimb_analysis::equilibria::{SearchSettings, limb_equilibria};
+    use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, StaticsStatus};
+    for name in ["selen-arm", "arm9"] {
+        let sc = trilimb_backends::scenario::Scenario::builtin(name).unwrap();
+        let model = sc.model();
+        let eq = ReducedEquations::new(model);
+        let settings = StaticsSettings::for_model(model);
+        let mut solver = StaticsSolver::new();
+        for c in sc.conditions() {
+            let act = c.schedule.at(0.0);
+            let set = limb_equilibria(model, &act, &SearchSettings::default()).unwrap();
+            let theta = set.stable[0].theta.clone();
+            let s = solver
+                .solve(model, &theta, &[Aim::Effort { weight: 1.0 }], &settings)
+                .unwrap();
+            assert_eq!(s.status, StaticsStatus::Solved, "{name} {}", c.name);
+            assert!(
+                s.residual.iter().all(|r| r.abs() < 1e-9),
+                "{:?}",
+                s.residual
+            );
+            assert!(s.stiffness_min_eig >= settings.margin * (1.0 - 1e-6));
+            // The condition's own K(a*) = −∂r/∂θ.
+            let (j, _) = eq.static_jacobian(&act, &theta).unwrap();
+            let k = -(&j + j.transpose()) * 0.5;
+            if k.symmetric_eigenvalues().min() >= settings.margin {
+                let effort = |a: &[f64]| a.iter().map(|x| x * x).sum::<f64>();
+                assert!(
+                    effort(&s.activation) <= effort(&act) * (1.0 + 1e-9),
+                    "{name} {}: {} > {}",
+                    c.name,
+                    effort(&s.activation),
+                    effort(&act)
+                );
+            }
+            let run = Run {
+                initial: LimbState::at_rest(theta.clone()),
+                activation: ActivationSchedule::constant(s.activation.clone()).unwrap(),
+                duration: 3.0,
+                sample_interval: 0.01,
+                store_every: 1,
+                solver: Default::default(),
+                stop: None,
+            };
+            let t = backend_by_name("reduced")
+                .unwrap()
+                .simulate(model, &run)
+                .unwrap();
+            let off = t
+                .theta
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (x - theta[i % theta.len()]).abs())
+                .fold(0.0, f64::max);
+            assert!(off < 1e-7, "{name} {}: drifts {off:e} rad", c.name);
+        }
+    }
+}
+
+/// Constant moment arms and muscles whose force is `a Fmax e^{c(ℓ−ℓ₀)}`
+/// make a convex potential, so the limb has one equilibrium. At a
+/// least-effort answer far from the reference posture (activations near
+/// 1e-3, the limb soft) the search finds that one alone: a torque scale at
+/// full activation let it accept nineteen points up to 1e-5 rad off.
+#[test]
+fn a_soft_arm_has_one_equilibrium() {
+    use trilimb_analysis::equilibria::{SearchSettings, limb_equilibria};
+    use trilimb_analysis::statics::{Aim, StaticsSettings, StaticsSolver, StaticsStatus};
+    let sc = trilimb_backends::scenario::Scenario::builtin("selen-arm").unwrap();
+    let model = sc.model();
+    let theta = [212.745_f64.to_radians(), 183.2_f64.to_radians()];
+    let s = StaticsSolver::new()
+        .solve(
+            model,
+            &theta,
+            &[Aim::Effort { weight: 1.0 }],
+            &StaticsSettings::for_model(model),
+        )
+        .unwrap();
+    assert_eq!(s.status, StaticsStatus::Solved);
+    let set = limb_equilibria(
+        model,
+        &s.activation,
+        &SearchSettings {
+            starts: 64,
+            ..SearchSettings::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        set.all().count(),
+        1,
+        "{:?}",
+        set.all().map(|e| &e.theta).collect::<Vec<_>>()
+    );
+    let e = &set.stable[0];
+    assert!(
+        e.theta
+            .iter()
+            .zip(&theta)
+            .all(|(a, b)| (a - b).abs() < 1e-9)
+    );
+}

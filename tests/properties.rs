@@ -56,14 +56,14 @@ proptest! {
         }
         // ...stably...
         let eq = ReducedEquations::new(model);
-        prop_assert!(equilibrium_at(&eq, s.activation.as_flattened(), &theta).unwrap().is_stable());
+        prop_assert!(equilibrium_at(&eq, &s.activation, &theta).unwrap().is_stable());
         prop_assert!(s.stiffness_min_eig >= settings.margin * (1.0 - 1e-6));
         // ...and with no more effort than the activations that made it.
         let effort = |a: &[f64]| a.iter().map(|x| x * x).sum::<f64>();
         prop_assert!(
-            effort(s.activation.as_flattened()) <= effort(&act) + 1e-6,
+            effort(&s.activation) <= effort(&act) + 1e-6,
             "{} > {}",
-            effort(s.activation.as_flattened()),
+            effort(&s.activation),
             effort(&act)
         );
     }

@@ -61,7 +61,7 @@ fn statics_recovers_exp1_medium_activations_from_its_equilibrium() {
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved, "{:?}", s.status);
     let expected = sc.condition("medium").unwrap().schedule.at(0.0);
-    for (got, want) in s.activation.as_flattened().iter().zip(&expected) {
+    for (got, want) in s.activation.iter().zip(&expected) {
         {
             assert!(
                 (got - want).abs() < 1e-6,
@@ -163,7 +163,7 @@ fn held_stably_a_unique_target_is_verified_on_every_backend() {
         )
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved);
-    let v = verify(sc.model(), &theta, s.activation.as_flattened(), 3.0).unwrap();
+    let v = verify(sc.model(), &theta, &s.activation, 3.0).unwrap();
     assert_eq!(v.max_dev.len(), trilimb_backends::all_backends().len());
     for (name, dev) in &v.max_dev {
         // Held from rest exactly at the equilibrium: only round-off moves it
@@ -201,7 +201,7 @@ fn a_bistable_target_is_flagged_as_not_unique() {
         )
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved);
-    let v = verify(sc.model(), &theta, s.activation.as_flattened(), 2.0).unwrap();
+    let v = verify(sc.model(), &theta, &s.activation, 2.0).unwrap();
     assert!(v.stable_equilibria > 1 && !v.unique, "{v:?}");
     assert!(
         v.returns_from_perturbation,
@@ -269,9 +269,8 @@ fn cutting_planes_reach_the_stiffness_margin_where_co_contraction_can_stiffen() 
             held.stiffness_min_eig
         );
         // Stiffening took co-contraction, and the balance still holds.
-        let total = |s: &trilimb_analysis::statics::StaticsSolution| {
-            s.activation.iter().map(|a| a[0] + a[1]).sum::<f64>()
-        };
+        let total =
+            |s: &trilimb_analysis::statics::StaticsSolution| s.activation.iter().sum::<f64>();
         assert!(total(&held) > total(&free));
         assert!(held.residual.iter().all(|r| r.abs() < 1e-6));
     }
@@ -424,11 +423,11 @@ fn the_bistable_joint_of_fig4_round_trips_and_is_flagged_not_unique() {
         .unwrap();
     assert_eq!(s.status, StaticsStatus::Solved, "{:?}", s.status);
     assert!(
-        (s.activation[0][0] - 0.5).abs() < 1e-6 && (s.activation[0][1] - 0.5).abs() < 1e-6,
+        (s.activation[0] - 0.5).abs() < 1e-6 && (s.activation[1] - 0.5).abs() < 1e-6,
         "{:?}",
         s.activation
     );
-    let v = verify(sc.model(), &theta, s.activation.as_flattened(), 3.0).unwrap();
+    let v = verify(sc.model(), &theta, &s.activation, 3.0).unwrap();
     assert_eq!(v.stable_equilibria, 2);
     assert!(!v.unique);
 }

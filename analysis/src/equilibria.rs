@@ -334,19 +334,39 @@ fn newton(
     };
     let norm = |v: &[f64]| v.iter().map(|a| a.abs()).fold(0.0, f64::max);
     eq.static_residual(act, &x, &mut r).ok()?;
-    // Torque scale for the convergence test: the largest active torque, at
-    // the start. A pair's is bounded (Fmax r), but a muscle in SI lengths
-    // grows exponentially with its stretch, so with spanning muscles it is
-    // taken at each iterate: a far start would otherwise loosen the test.
+    // Torque scale for the convergence test. On a limb of pairs: the
+    // largest active torque at full activation, at the start (a pair's is
+    // bounded, Fmax r). A muscle in SI lengths grows exponentially with its
+    // stretch, and a least-effort answer may activate muscles by 1e-3, so
+    // with spanning muscles it is the torques present at each iterate: each
+    // joint's muscles' active torques at these activations plus its torque
+    // at zero activation (gravity, passive). A scale at full activation
+    // there passed residuals 1e4 times the torques present, roots 1e-5 rad
+    // off on a soft limb.
     let torque_scale =
         |d_act: &DMatrix<f64>| 1.0 + d_act.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let zero = vec![0.0; act.len()];
+    let mut r0 = vec![0.0; n];
+    let mut present = |d_act: &DMatrix<f64>, x: &[f64]| -> Option<f64> {
+        eq.static_residual(&zero, x, &mut r0).ok()?;
+        Some(
+            (0..n)
+                .map(|j| {
+                    r0[j].abs()
+                        + (0..act.len())
+                            .map(|m| (d_act[(j, m)] * act[m]).abs())
+                            .sum::<f64>()
+                })
+                .fold(0.0, f64::max),
+        )
+    };
     let (_, d_act) = eq.static_jacobian(act, &x).ok()?;
     let mut scale = torque_scale(&d_act);
     let at_iterate = !eq.model().spanning().is_empty();
     for _ in 0..max_iterations {
         let (jac, d_act) = eq.static_jacobian(act, &x).ok()?;
         if at_iterate {
-            scale = torque_scale(&d_act);
+            scale = present(&d_act, &x)?;
         }
         let delta = jac.lu().solve(&DVector::from_column_slice(&r))?;
         let mut step: Vec<f64> = delta.iter().map(|d| -d).collect();
@@ -387,8 +407,17 @@ fn newton(
         let moved = alpha * norm(&step);
         x.copy_from_slice(&trial);
         r.copy_from_slice(&rt);
-        if norm(&r) < 1e-10 * scale || (moved < 1e-13 && norm(&r) < 1e-7 * scale) {
+        if norm(&r) < 1e-10 * scale {
             return Some(x);
+        }
+        if moved < 1e-13 && norm(&r) < 1e-7 * scale {
+            // Stalled (the deflation's merit rises near a known root): a
+            // root only if plain Newton's next step is below the distance at
+            // which two roots are one — a soft limb (small K) leaves a loose
+            // residual far from its root.
+            let (jac, _) = eq.static_jacobian(act, &x).ok()?;
+            let next = jac.lu().solve(&DVector::from_column_slice(&r))?;
+            return (norm(next.as_slice()) < 0.1 * SAME_ROOT).then_some(x);
         }
     }
     None

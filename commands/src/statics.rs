@@ -28,9 +28,14 @@ pub struct StaticsRecord {
     pub status: &'static str,
     /// Why, for `infeasible` and `numerical_error`.
     pub reason: Option<String>,
-    /// Activation of each joint's muscle A.
+    /// The muscles, in the model's order.
+    pub muscles: Vec<String>,
+    /// Each muscle's activation, in that order.
+    pub activations: Vec<f64>,
+    /// Activation of each joint's muscle A, on a limb of one pair per joint
+    /// (empty on any other).
     pub activations_a: Vec<f64>,
-    /// Activation of each joint's muscle B.
+    /// Activation of each joint's muscle B, likewise.
     pub activations_b: Vec<f64>,
     /// Torque left at the target per joint (N·m).
     pub residual_torque: Vec<f64>,
@@ -269,6 +274,11 @@ pub fn record_at(
     let s = StaticsSolver::new()
         .solve(sc.model(), &theta, &aims, &settings)
         .map_err(|e| CommandError::input(format!("statics: {e}")))?;
+    let pairs = if sc.model().is_pairs_only() {
+        crate::in_pairs(&s.activation)
+    } else {
+        Vec::new()
+    };
     let mut rec = StaticsRecord {
         scenario: sc.name().to_string(),
         target_deg: degrees(&theta),
@@ -278,8 +288,15 @@ pub fn record_at(
             StaticsStatus::Infeasible(why) => Some(why.to_string()),
             StaticsStatus::NumericalError(m) => Some(m.to_string()),
         },
-        activations_a: s.activation.iter().map(|a| a[0]).collect(),
-        activations_b: s.activation.iter().map(|a| a[1]).collect(),
+        muscles: sc
+            .model()
+            .muscles()
+            .iter()
+            .map(|m| m.name.clone())
+            .collect(),
+        activations: s.activation.clone(),
+        activations_a: pairs.iter().map(|a| a[0]).collect(),
+        activations_b: pairs.iter().map(|a| a[1]).collect(),
         residual_torque: s.residual.clone(),
         stiffness_min_eig: s.stiffness_min_eig,
         margin: settings.margin,
@@ -294,7 +311,7 @@ pub fn record_at(
         least_effort: None,
     };
     if s.status == StaticsStatus::Solved {
-        let v = verify(sc.model(), &theta, s.activation.as_flattened(), 3.0)?;
+        let v = verify(sc.model(), &theta, &s.activation, 3.0)?;
         rec.verified = v
             .max_dev
             .iter()

@@ -1,6 +1,7 @@
 //! The aims a statics solve combines, their grammar (`cocontraction=0.5:2`)
 //! and the QP objective they make.
 
+use super::affine::Affine;
 use crate::AnalysisError;
 use clarabel::algebra::CscMatrix;
 
@@ -12,25 +13,28 @@ pub enum Aim {
         /// Weight (> 0).
         weight: f64,
     },
-    /// Every joint's mean activation `(a_A + a_B)/2` near `level`:
-    /// `w Σ_j ((a_A + a_B)/2 − level)²`.
+    /// Every joint's mean activation near `level`: the mean over the
+    /// muscles that cross the joint, `(a_A + a_B)/2` for a pair;
+    /// `w Σ_j (mean_j − level)²`.
     CoContraction {
         /// Target mean activation in `[0, 1]`.
         level: f64,
         /// Weight (> 0).
         weight: f64,
     },
-    /// Least total co-contraction, `w Σ (a_A + a_B)` (linear).
+    /// Least total co-contraction, `w Σ_m a_m` over every muscle (linear).
     LeastCoContraction {
         /// Weight (> 0).
         weight: f64,
     },
-    /// Every joint's muscle stiffness `−∂τ/∂θ ≥ min` (N·m/rad).
+    /// Every joint's muscle stiffness `−∂τ_j/∂θ_j ≥ min` (N·m/rad), of
+    /// every muscle crossing it.
     MinStiffness {
         /// Minimum (≥ 0).
         min: f64,
     },
-    /// Every joint's muscle damping `−∂τ/∂ω ≥ min` (N·m·s/rad).
+    /// Every joint's muscle damping `−∂τ_j/∂ω_j ≥ min` (N·m·s/rad), of
+    /// every muscle crossing it.
     MinDamping {
         /// Minimum (≥ 0).
         min: f64,
@@ -87,9 +91,10 @@ impl Aim {
             "effort" => Aim::Effort { weight },
             "least-cocontraction" => Aim::LeastCoContraction { weight },
             "cocontraction" => Aim::CoContraction {
-                level: need("in [0, 1] (the mean activation of a joint's pair)", &|v| {
-                    (0.0..=1.0).contains(&v)
-                })?,
+                level: need(
+                    "in [0, 1] (the mean activation of a joint's muscles)",
+                    &|v| (0.0..=1.0).contains(&v),
+                )?,
                 weight,
             },
             "stiffness" => Aim::MinStiffness {
@@ -113,17 +118,19 @@ impl Aim {
     }
 }
 
-/// `½ aᵀPa + qᵀa` of the aims (upper triangle of `P`, with the pair
-/// couplings kept as explicit entries when any aim couples a pair). Least
-/// effort with weight 1 if no aim has an objective; a tiny effort term keeps
-/// a linear objective bounded and unique.
-pub(super) fn objective(n: usize, aims: &[Aim]) -> (CscMatrix<f64>, Vec<f64>, bool) {
-    let m2 = 2 * n;
-    let mut diag = vec![0.0; m2];
-    let mut off = vec![0.0; n];
-    let mut q = vec![0.0; m2];
+/// `½ aᵀPa + qᵀa` of the aims over the `M` activations (upper triangle of
+/// `P`; with the couplings of the muscles that share a joint kept as
+/// explicit entries when a co-contraction aim couples them), and the
+/// pattern of `P`'s columns (its row indices per column). Least effort with
+/// weight 1 if no aim has an objective; a tiny effort term keeps a linear
+/// objective bounded and unique.
+pub(super) fn objective(af: &Affine, aims: &[Aim]) -> (CscMatrix<f64>, Vec<f64>) {
+    let m = af.m;
+    let mut diag = vec![0.0; m];
+    // `upper[col]`: (row < col, value) couplings.
+    let mut upper: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
+    let mut q = vec![0.0; m];
     let mut has_objective = false;
-    let mut coupled = false;
     let mut quadratic = false;
     for aim in aims {
         match *aim {
@@ -135,15 +142,23 @@ pub(super) fn objective(n: usize, aims: &[Aim]) -> (CscMatrix<f64>, Vec<f64>, bo
                 quadratic = true;
             }
             Aim::CoContraction { level, weight } => {
-                // w ((aA + aB)/2 − c)²: ½·(w/2)·(aA+aB)² − w c (aA + aB).
-                for j in 0..n {
-                    diag[2 * j] += 0.5 * weight;
-                    diag[2 * j + 1] += 0.5 * weight;
-                    off[j] += 0.5 * weight;
-                    q[2 * j] -= weight * level;
-                    q[2 * j + 1] -= weight * level;
+                // w (Σ_{i∈C} a_i/|C| − c)² over the muscles C crossing each
+                // joint: ½·(2w/|C|²)(Σ a_i)² − (2wc/|C|) Σ a_i. For a pair,
+                // w ((aA + aB)/2 − c)².
+                for muscles in &af.at_joint {
+                    let size = muscles.len() as f64;
+                    let pw = 2.0 * weight / (size * size);
+                    for (k, &col) in muscles.iter().enumerate() {
+                        diag[col] += pw;
+                        q[col] -= 2.0 * weight * level / size;
+                        for &row in &muscles[..k] {
+                            match upper[col].iter_mut().find(|(r, _)| *r == row) {
+                                Some((_, v)) => *v += pw,
+                                None => upper[col].push((row, pw)),
+                            }
+                        }
+                    }
                 }
-                coupled = true;
                 has_objective = true;
                 quadratic = true;
             }
@@ -168,14 +183,15 @@ pub(super) fn objective(n: usize, aims: &[Aim]) -> (CscMatrix<f64>, Vec<f64>, bo
     let mut colptr = vec![0];
     let mut rowval = Vec::new();
     let mut nzval = Vec::new();
-    for col in 0..m2 {
-        if coupled && col % 2 == 1 {
-            rowval.push(col - 1);
-            nzval.push(off[col / 2]);
+    for col in 0..m {
+        upper[col].sort_by_key(|&(r, _)| r);
+        for &(row, v) in &upper[col] {
+            rowval.push(row);
+            nzval.push(v);
         }
         rowval.push(col);
         nzval.push(diag[col]);
         colptr.push(rowval.len());
     }
-    (CscMatrix::new(m2, m2, colptr, rowval, nzval), q, coupled)
+    (CscMatrix::new(m, m, colptr, rowval, nzval), q)
 }

@@ -2,7 +2,9 @@
 //! diagnosis: which constraint family rules a joint out.
 
 use super::Aim;
-use super::affine::Affine;
+use super::affine::{Affine, Row, base_rows};
+use super::solver::largest;
+use crate::AnalysisError;
 
 /// Why a well-posed statics problem has no answer.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +36,13 @@ pub enum Infeasibility {
     /// Every joint is feasible alone, but no activations make the whole
     /// limb's stiffness matrix positive definite with the margin.
     Stability,
+    /// Muscles that cross several joints couple them: each joint can be
+    /// balanced alone, but no activations within the bounds balance every
+    /// joint at once.
+    Balance,
+    /// Each joint can reach every stiffness and damping minimum alone while
+    /// the limb is balanced, but not all of them together.
+    Together,
 }
 
 impl std::fmt::Display for Infeasibility {
@@ -64,29 +73,38 @@ impl std::fmt::Display for Infeasibility {
                 f,
                 "no activations within the bounds make the limb's stiffness matrix positive definite with the margin"
             ),
+            Infeasibility::Balance => write!(
+                f,
+                "each joint can be balanced alone, but the muscles that span joints cannot balance them all at once within the bounds"
+            ),
+            Infeasibility::Together => write!(
+                f,
+                "each joint's stiffness and damping minimums can be met alone while balanced, but not all together"
+            ),
         }
     }
 }
 
-/// Per-joint feasibility, exactly: joint `j`'s balance line
+/// Per-joint feasibility. Every joint's torque range over the bounds (its
+/// muscles', summed). On a limb of pairs, exactly: joint `j`'s balance line
 /// `c + d_A a_A + d_B a_B = 0` meets its box in a segment; the stiffness and
-/// damping minimums cut that segment.
+/// damping minimums cut that segment. Where muscles span joints the joints
+/// are coupled, and the rest is [`coupled_infeasibility`]'s.
 pub(super) fn local_infeasibility(
     af: &Affine,
     aims: &[Aim],
     bounds: &[[f64; 2]],
 ) -> Option<Infeasibility> {
     for j in 0..af.n {
-        let [ba, bb] = [bounds[2 * j], bounds[2 * j + 1]];
-        let [da, db] = af.d[j];
         let needed = -af.c[j];
         let ends = |d: f64, b: [f64; 2]| {
             let (x, y) = (d * b[0], d * b[1]);
             (x.min(y), x.max(y))
         };
-        let (amin, amax) = ends(da, ba);
-        let (bmin, bmax) = ends(db, bb);
-        let range = [amin + bmin, amax + bmax];
+        let range = af.at_joint[j].iter().fold([0.0, 0.0], |r, &i| {
+            let (lo, hi) = ends(af.d[(j, i)], bounds[i]);
+            [r[0] + lo, r[1] + hi]
+        });
         let tol = 1e-9 * (1.0 + range[0].abs().max(range[1].abs()));
         if needed < range[0] - tol || needed > range[1] + tol {
             return Some(Infeasibility::Torque {
@@ -95,6 +113,12 @@ pub(super) fn local_infeasibility(
                 range,
             });
         }
+        if !af.pairs_only {
+            continue;
+        }
+        let [ia, ib] = [2 * j, 2 * j + 1];
+        let [ba, bb] = [bounds[ia], bounds[ib]];
+        let [da, db] = [af.d[(j, ia)], af.d[(j, ib)]];
         // The segment: parametrise by a_A where d_B ≠ 0 (else by a_B).
         let seg = segment(da, db, needed, ba, bb);
         let line = |f: [f64; 2]| -> (f64, f64) {
@@ -106,14 +130,14 @@ pub(super) fn local_infeasibility(
         for aim in aims {
             match *aim {
                 Aim::MinStiffness { min } => {
-                    let (v0, v1) = line(af.k[j]);
+                    let (v0, v1) = line([af.k[(j, ia)], af.k[(j, ib)]]);
                     let max = af.k0[j] + v0.max(v1);
                     if max < min - 1e-9 * (1.0 + min) {
                         return Some(Infeasibility::Stiffness { joint: j, max });
                     }
                 }
                 Aim::MinDamping { min } => {
-                    let (v0, v1) = line(af.damp[j]);
+                    let (v0, v1) = line([af.damp[(j, ia)], af.damp[(j, ib)]]);
                     let max = v0.max(v1);
                     if max < min - 1e-9 * (1.0 + min) {
                         return Some(Infeasibility::Damping { joint: j, max });
@@ -124,6 +148,51 @@ pub(super) fn local_infeasibility(
         }
     }
     None
+}
+
+/// Why a limb whose muscles span joints has no answer, once every joint's
+/// torque range holds alone: no activations balance every joint at once
+/// ([`Infeasibility::Balance`]); or the largest stiffness (damping) a joint
+/// can have while the limb is balanced is below the minimum, found by a
+/// linear programme per joint; or only the minimums together fail.
+pub(super) fn coupled_infeasibility(
+    af: &Affine,
+    aims: &[Aim],
+    bounds: &[[f64; 2]],
+) -> Result<Infeasibility, AnalysisError> {
+    let box_rows: Vec<Row> = base_rows(af, &[], bounds);
+    if largest(af, &vec![0.0; af.m], &box_rows)?.is_none() {
+        return Ok(Infeasibility::Balance);
+    }
+    let row_of = |row: &nalgebra::DMatrix<f64>, j: usize| -> Vec<f64> {
+        (0..af.m).map(|i| row[(j, i)]).collect()
+    };
+    for aim in aims {
+        for j in 0..af.n {
+            match *aim {
+                Aim::MinStiffness { min } => {
+                    let Some(best) = largest(af, &row_of(&af.k, j), &box_rows)? else {
+                        return Ok(Infeasibility::Balance);
+                    };
+                    let max = af.k0[j] + best;
+                    if max < min - 1e-9 * (1.0 + min) {
+                        return Ok(Infeasibility::Stiffness { joint: j, max });
+                    }
+                }
+                Aim::MinDamping { min } => {
+                    let Some(best) = largest(af, &row_of(&af.damp, j), &box_rows)? else {
+                        return Ok(Infeasibility::Balance);
+                    };
+                    let max = af.damp0[j] + best;
+                    if max < min - 1e-9 * (1.0 + min) {
+                        return Ok(Infeasibility::Damping { joint: j, max });
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(Infeasibility::Together)
 }
 
 /// The two ends of `{d_A a_A + d_B a_B = t} ∩ box` (known to be non-empty).

@@ -9,6 +9,7 @@ use super::{Aim, StaticsSettings, StaticsSolver, StaticsStatus, returns_from_per
 use crate::AnalysisError;
 use crate::stability::{Mode, classify, eigenvalues};
 use std::time::Instant;
+use trilimb_backends::schedule::in_pairs;
 use trilimb_backends::{Backend, LimbModel, ReducedEquations};
 
 /// How far from the target a released limb may end and still count as
@@ -137,6 +138,7 @@ pub fn compare_least_effort(
     use rayon::prelude::*;
     crate::check_analysis_links(model, "statics")?;
     check_static_optimization(engine)?;
+    engine.capabilities().check_model(model)?;
     let t = Instant::now();
     let theirs = engine.static_optimization(model, postures)?;
     let engine_s = t.elapsed().as_secs_f64();
@@ -155,7 +157,7 @@ pub fn compare_least_effort(
         .par_iter()
         .map(|theta| {
             let s = StaticsSolver::new().solve(model, theta, &effort, &loose)?;
-            Ok((s.status == StaticsStatus::Solved).then_some(s.activation))
+            Ok((s.status == StaticsStatus::Solved).then(|| in_pairs(&s.activation)))
         })
         .collect::<Result<Vec<_>, AnalysisError>>()?;
     let qp_s = t.elapsed().as_secs_f64();
@@ -187,7 +189,8 @@ pub fn compare_least_effort(
             let stabilised = match (&engine_answer, at_engine) {
                 (Some(a), Some(b)) if !b.stable || !b.settles_back => {
                     let s = StaticsSolver::new().solve(model, theta, &effort, &stable)?;
-                    let activation = (s.status == StaticsStatus::Solved).then_some(s.activation);
+                    let activation =
+                        (s.status == StaticsStatus::Solved).then(|| in_pairs(&s.activation));
                     let sum = |x: &[[f64; 2]]| x.iter().flatten().sum::<f64>();
                     Some(Stabilised {
                         extra_activation: activation.as_ref().map(|s| sum(s) - sum(a)),

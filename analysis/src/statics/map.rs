@@ -17,8 +17,9 @@ pub struct MapCell {
     /// With the least-effort stable activations, it is the only stable
     /// equilibrium.
     pub unique: bool,
-    /// The least mean co-contraction `Σ (a_A + a_B) / 2n` that holds it
-    /// stably, if any.
+    /// The least mean activation `Σ a / M` over the `M` muscles
+    /// (`Σ (a_A + a_B) / 2n` on a limb of pairs) that holds it stably, if
+    /// any.
     pub min_cocontraction: Option<f64>,
 }
 
@@ -95,12 +96,19 @@ pub fn posture_map(
             &stable_settings,
         )?;
         let min_cocontraction = (least.status == StaticsStatus::Solved).then(|| {
-            least.activation.iter().map(|a| a[0] + a[1]).sum::<f64>() / (2 * model.n()) as f64
+            // Summed two at a time: a limb of pairs joint by joint, as its
+            // records print it.
+            let sum: f64 = least
+                .activation
+                .chunks(2)
+                .map(|c| c.iter().sum::<f64>())
+                .sum();
+            sum / least.activation.len() as f64
         });
         let unique = stable && {
             let set = limb_equilibria(
                 model,
-                effort.activation.as_flattened(),
+                &effort.activation,
                 &SearchSettings {
                     starts: 16,
                     ..SearchSettings::default()

@@ -1,20 +1,24 @@
 //! Inverse statics (docs/model.md §6): the activations that hold a target posture at
 //! rest, chosen for a stated aim, stably — a convex QP solved with Clarabel.
 //!
-//! At rest (`ω = 0`, `fv = 1`) every quantity below is affine in the `2n`
-//! activations `a = [a_A(1), a_B(1), a_A(2), …]`:
+//! At rest (`ω = 0`, `fv = 1`) every quantity below is affine in the `M`
+//! activations, one per muscle in the model's order (`[a_A(1), a_B(1),
+//! a_A(2), …]` on the paper's limb):
 //!
-//! * torque balance at joint `i`: `r_i(θ*; a) = c_i + d_A,i a_A,i + d_B,i a_B,i = 0`
-//!   (muscle torque plus gravity torque; only joint `i`'s own muscles enter);
+//! * torque balance at joint `i`: `r_i(θ*; a) = c_i + Σ_m d_im a_m = 0`
+//!   (muscle torque plus gravity torque; the muscles that cross joint `i`
+//!   enter, through their paths' moment arms, docs/model.md §9);
 //! * joint stiffness `k_i = −∂τ_i/∂θ_i` and damping `D_i = −∂τ_i/∂ω_i` of the
-//!   muscle pair;
+//!   muscles crossing it;
 //! * the limb's stiffness matrix `K(a) = −∂r/∂θ` (gravity part plus the
-//!   muscles' diagonal), symmetric.
+//!   muscles' part, with its geometric term where moment arms change with
+//!   posture), symmetric.
 //!
 //! Aims ([`Aim`]) combine with weights: least effort `Σ a²`, a target
-//! co-contraction per joint — defined here as the **mean activation**
-//! `(a_A + a_B)/2`, so the paper's medium, strong and extreme conditions are
-//! 0.2, 0.5 and 0.8 — and the least total co-contraction `Σ (a_A + a_B)`;
+//! co-contraction per joint — defined here as the **mean activation** of the
+//! muscles crossing it, `(a_A + a_B)/2` for a pair, so the paper's medium,
+//! strong and extreme conditions are 0.2, 0.5 and 0.8 — and the least total
+//! co-contraction `Σ a`;
 //! a minimum joint stiffness and a minimum joint damping are constraints.
 //! Stability, `λ_min(K) ≥ ε`, is imposed by cutting planes: while the
 //! solution's `K` has an eigenvalue below `ε` with eigenvector `v`, add the
@@ -22,7 +26,8 @@
 //! needs a system BLAS, so it is not in the default build.)
 //!
 //! An infeasible problem says which constraint family is to blame, joint by
-//! joint where the blame is local ([`Infeasibility`]).
+//! joint where the blame is local ([`Infeasibility`]); where muscles span
+//! joints and so couple them, by a linear programme per joint.
 
 //!
 //! One file per part: `aim.rs` (the aims, their grammar and objective),
@@ -78,8 +83,8 @@ pub struct StaticsSettings {
     pub margin: f64,
     /// Most cutting planes. Default 50.
     pub max_cuts: usize,
-    /// Bounds `[lo, hi]` per activation (`2n`, `[A(1), B(1), …]`); default
-    /// `[0, 1]` each.
+    /// Bounds `[lo, hi]` per activation (one per muscle, in the model's
+    /// order); default `[0, 1]` each.
     pub bounds: Option<Vec<[f64; 2]>>,
 }
 
@@ -207,8 +212,9 @@ impl StaticsStatus {
 pub struct StaticsSolution {
     /// Outcome.
     pub status: StaticsStatus,
-    /// Activations `[a_A, a_B]` per joint.
-    pub activation: Vec<[f64; 2]>,
+    /// Activations, one per muscle in the model's order (`[a_A(1), a_B(1),
+    /// …]` on a limb of pairs).
+    pub activation: Vec<f64>,
     /// Torque balance residual per joint (N·m).
     pub residual: Vec<f64>,
     /// Smallest eigenvalue of the stiffness matrix `K` (N·m/rad).

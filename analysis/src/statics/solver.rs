@@ -6,7 +6,7 @@
 use super::StabilityMethod;
 use super::affine::{Affine, Row, base_rows};
 use super::aim::objective;
-use super::infeasibility::local_infeasibility;
+use super::infeasibility::{coupled_infeasibility, local_infeasibility};
 use super::{
     Aim, Infeasibility, NumericalFailure, StaticsSettings, StaticsSolution, StaticsStatus,
 };
@@ -26,12 +26,14 @@ pub struct StaticsSolver {
     cache: Vec<(Structure, DefaultSolver<f64>)>,
 }
 
-/// What fixes a QP's sparsity: joints, inequality rows, quadratic pattern.
+/// What fixes a QP's sparsity: the torque rows' pattern (the joints each
+/// muscle crosses), the inequality rows and the quadratic pattern.
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct Structure {
-    n: usize,
+    crosses: Vec<Vec<usize>>,
     rows: usize,
-    pairs_coupled: bool,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
 }
 
 impl Default for StaticsSolver {
@@ -69,28 +71,23 @@ impl StaticsSolver {
         settings: &StaticsSettings,
     ) -> Result<StaticsSolution, AnalysisError> {
         let start = Instant::now();
-        let n = model.n();
+        let m = model.n_muscles();
         validate(model, theta, aims, settings)?;
         let af = Affine::at(model, theta)?;
         let bounds = settings
             .bounds
             .clone()
-            .unwrap_or_else(|| vec![[0.0, 1.0]; 2 * n]);
+            .unwrap_or_else(|| vec![[0.0, 1.0]; m]);
         // Local (per joint) infeasibility is decided exactly before any QP.
         if let Some(why) = local_infeasibility(&af, aims, &bounds) {
-            return Ok(self.finish(
-                &af,
-                StaticsStatus::Infeasible(why),
-                vec![0.0; 2 * n],
-                0,
-                start,
-            ));
+            return Ok(self.finish(&af, StaticsStatus::Infeasible(why), vec![0.0; m], 0, start));
         }
-        let (p, q, coupled) = objective(n, aims);
+        let (p, q) = objective(&af, aims);
         let mut rows = base_rows(&af, aims, &bounds);
         #[cfg(feature = "sdp")]
         if settings.require_stability && settings.method == StabilityMethod::PsdCone {
-            let (status, x) = psd_qp(&af, &p, &q, &rows, settings.margin)?;
+            let (status, mut x) = psd_qp(&af, &p, &q, &rows, settings.margin)?;
+            clamp_to(&mut x, &bounds);
             let status = match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
@@ -101,15 +98,18 @@ impl StaticsSolver {
             let x = if status == StaticsStatus::Solved {
                 x
             } else {
-                vec![0.0; 2 * n]
+                vec![0.0; m]
             };
             return Ok(self.finish(&af, status, x, 0, start));
         }
         let mut cuts = 0;
         // The last solution that met every constraint but stability.
-        let mut last = vec![0.0; 2 * n];
+        let mut last = vec![0.0; m];
         loop {
-            let (status, x) = self.qp(&af, &p, &q, coupled, &rows)?;
+            let (status, mut x) = self.qp(&af, &p, &q, &rows)?;
+            // An interior-point answer may sit a round-off outside its
+            // bounds (−1e-18); a schedule would refuse it.
+            clamp_to(&mut x, &bounds);
             match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => {}
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
@@ -117,6 +117,17 @@ impl StaticsSolver {
                     // cut system proves the margin unreachable.
                     let why = if cuts > 0 {
                         Infeasibility::Stability
+                    } else if !af.pairs_only {
+                        // Muscles couple the joints: the per-joint test was
+                        // only necessary; say which family is to blame.
+                        let why = coupled_infeasibility(&af, aims, &bounds)?;
+                        return Ok(self.finish(
+                            &af,
+                            StaticsStatus::Infeasible(why),
+                            vec![0.0; m],
+                            cuts,
+                            start,
+                        ));
                     } else {
                         // Local checks passed: the coupling is stability's,
                         // and there are no cuts yet — Clarabel disagrees with
@@ -195,9 +206,8 @@ impl StaticsSolver {
         start: Instant,
     ) -> StaticsSolution {
         let n = af.n;
-        let activation: Vec<[f64; 2]> = (0..n).map(|j| [x[2 * j], x[2 * j + 1]]).collect();
         let residual = (0..n)
-            .map(|j| af.c[j] + af.d[j][0] * x[2 * j] + af.d[j][1] * x[2 * j + 1])
+            .map(|j| af.joint_sum(&af.d, j, af.c[j], &x))
             .collect();
         let k = af.stiffness_matrix(&x);
         let stiffness_min_eig = SymmetricEigen::new(k).eigenvalues.min();
@@ -206,12 +216,12 @@ impl StaticsSolver {
             residual,
             stiffness_min_eig,
             joint_stiffness: (0..n)
-                .map(|j| af.k0[j] + af.k[j][0] * x[2 * j] + af.k[j][1] * x[2 * j + 1])
+                .map(|j| af.joint_sum(&af.k, j, af.k0[j], &x))
                 .collect(),
             joint_damping: (0..n)
-                .map(|j| af.damp[j][0] * x[2 * j] + af.damp[j][1] * x[2 * j + 1])
+                .map(|j| af.joint_sum(&af.damp, j, af.damp0[j], &x))
                 .collect(),
-            activation,
+            activation: x,
             cuts,
             solve_s: start.elapsed().as_secs_f64(),
         }
@@ -224,35 +234,17 @@ impl StaticsSolver {
         af: &Affine,
         p: &CscMatrix<f64>,
         q: &[f64],
-        coupled: bool,
         rows: &[Row],
     ) -> Result<(SolverStatus, Vec<f64>), AnalysisError> {
         let n = af.n;
-        let m2 = 2 * n;
-        // A: n torque rows, then the inequality rows; built column by column
-        // with every structural entry kept (zeros included).
-        let m = n + rows.len();
-        let mut colptr = Vec::with_capacity(m2 + 1);
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
-        colptr.push(0);
-        for col in 0..m2 {
-            let j = col / 2;
-            rowval.push(j);
-            nzval.push(af.d[j][col % 2]);
-            for (r, row) in rows.iter().enumerate() {
-                rowval.push(n + r);
-                nzval.push(row.g[col]);
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(m, m2, colptr, rowval, nzval);
+        let a = constraint_matrix(af, rows);
         let mut b: Vec<f64> = af.c.iter().map(|c| -c).collect();
         b.extend(rows.iter().map(|r| r.h));
         let structure = Structure {
-            n,
+            crosses: af.crosses.clone(),
             rows: rows.len(),
-            pairs_coupled: coupled,
+            p_colptr: p.colptr.clone(),
+            p_rowval: p.rowval.clone(),
         };
         let cones = [
             SupportedConeT::ZeroConeT(n),
@@ -284,6 +276,63 @@ impl StaticsSolver {
     }
 }
 
+/// Each activation into its `[lo, hi]`.
+fn clamp_to(x: &mut [f64], bounds: &[[f64; 2]]) {
+    for (v, [lo, hi]) in x.iter_mut().zip(bounds) {
+        *v = v.clamp(*lo, *hi);
+    }
+}
+
+/// The constraint matrix: the `n` torque rows (each muscle's column has
+/// entries at the joints it crosses), then the inequality rows; built column
+/// by column with every structural entry kept (zeros included).
+fn constraint_matrix(af: &Affine, rows: &[Row]) -> CscMatrix<f64> {
+    let n = af.n;
+    let mut colptr = Vec::with_capacity(af.m + 1);
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    colptr.push(0);
+    for col in 0..af.m {
+        for &j in &af.crosses[col] {
+            rowval.push(j);
+            nzval.push(af.d[(j, col)]);
+        }
+        for (r, row) in rows.iter().enumerate() {
+            rowval.push(n + r);
+            nzval.push(row.g[col]);
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(n + rows.len(), af.m, colptr, rowval, nzval)
+}
+
+/// The largest `g·a` over the activations that balance every joint and
+/// meet `rows`; `None` if there are none.
+pub(super) fn largest(af: &Affine, g: &[f64], rows: &[Row]) -> Result<Option<f64>, AnalysisError> {
+    let p = CscMatrix::<f64>::zeros((af.m, af.m));
+    let q: Vec<f64> = g.iter().map(|x| -x).collect();
+    let a = constraint_matrix(af, rows);
+    let mut b: Vec<f64> = af.c.iter().map(|c| -c).collect();
+    b.extend(rows.iter().map(|r| r.h));
+    let cones = [
+        SupportedConeT::ZeroConeT(af.n),
+        SupportedConeT::NonnegativeConeT(rows.len()),
+    ];
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings())
+        .map_err(clarabel_refused)?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(Some(
+            g.iter().zip(&solver.solution.x).map(|(g, x)| g * x).sum(),
+        )),
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Ok(None),
+        other => Err(AnalysisError::Solver {
+            solver: "clarabel",
+            problem: format!("the infeasibility diagnosis ended {other:?}"),
+        }),
+    }
+}
+
 /// The QP with `K(a) − εI` in Clarabel's PSD cone: its slack is
 /// `svec(K0 − εI) + Σ a_m svec(K_m)` (upper triangle, column-major,
 /// off-diagonals × √2).
@@ -312,11 +361,12 @@ fn psd_qp(
     };
     let tri = n * (n + 1) / 2;
     let m = n + rows.len() + tri;
-    let mut dense = DMatrix::zeros(m, 2 * n);
+    let mut dense = DMatrix::zeros(m, af.m);
     let mut b = vec![0.0; m];
     for j in 0..n {
-        dense[(j, 2 * j)] = af.d[j][0];
-        dense[(j, 2 * j + 1)] = af.d[j][1];
+        for &i in &af.at_joint[j] {
+            dense[(j, i)] = af.d[(j, i)];
+        }
         b[j] = -af.c[j];
     }
     for (r, row) in rows.iter().enumerate() {
@@ -335,14 +385,14 @@ fn psd_qp(
         }
     }
     let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
-    for col in 0..2 * n {
+    for col in 0..af.m {
         for row in 0..m {
             rowval.push(row);
             nzval.push(dense[(row, col)]);
         }
         colptr.push(rowval.len());
     }
-    let a = CscMatrix::new(m, 2 * n, colptr, rowval, nzval);
+    let a = CscMatrix::new(m, af.m, colptr, rowval, nzval);
     let cones = [
         SupportedConeT::ZeroConeT(n),
         SupportedConeT::NonnegativeConeT(rows.len()),
@@ -369,6 +419,7 @@ fn validate(
 ) -> Result<(), AnalysisError> {
     crate::check_analysis_links(model, "statics")?;
     let n = model.n();
+    let muscles = model.n_muscles();
     if theta.len() != n {
         return Err(AnalysisError::Backend(
             trilimb_backends::BackendError::SizeMismatch {
@@ -407,12 +458,12 @@ fn validate(
         ));
     }
     if let Some(b) = &s.bounds {
-        if b.len() != 2 * n {
+        if b.len() != muscles {
             return Err(AnalysisError::Backend(
                 trilimb_backends::BackendError::SizeMismatch {
                     what: "the activation bounds".into(),
                     got: b.len(),
-                    expected: 2 * n,
+                    expected: muscles,
                     rule: "one per muscle",
                 },
             ));
@@ -484,12 +535,7 @@ mod sdp_tests {
             if a.status == StaticsStatus::Solved {
                 // The same optimum: the cuts are an outer approximation, so
                 // their effort is at most the exact one, and close to it.
-                let effort = |s: &StaticsSolution| {
-                    s.activation
-                        .iter()
-                        .map(|x| x[0] * x[0] + x[1] * x[1])
-                        .sum::<f64>()
-                };
+                let effort = |s: &StaticsSolution| s.activation.iter().map(|x| x * x).sum::<f64>();
                 let (ea, eb) = (effort(&a), effort(&b));
                 assert!(
                     ea <= eb * (1.0 + 1e-7) && (eb - ea) < 1e-6 * eb,
@@ -497,7 +543,7 @@ mod sdp_tests {
                 );
                 for (x, y) in a.activation.iter().zip(&b.activation) {
                     assert!(
-                        (x[0] - y[0]).abs() < 1e-4 && (x[1] - y[1]).abs() < 1e-4,
+                        (x - y).abs() < 1e-4,
                         "margin {margin}: {:?} vs {:?}",
                         a.activation,
                         b.activation

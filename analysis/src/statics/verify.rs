@@ -8,8 +8,8 @@ use trilimb_backends::{Backend, LimbModel, LimbState, Run, all_backends};
 /// How a statics solution behaves in the forward model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verification {
-    /// Per backend: largest joint-angle deviation (rad) from the target over
-    /// a run held from the target at rest.
+    /// Per backend that takes the limb: largest joint-angle deviation (rad)
+    /// from the target over a run held from the target at rest.
     pub max_dev: Vec<(String, f64)>,
     /// Stable equilibria at these activations.
     pub stable_equilibria: usize,
@@ -20,7 +20,8 @@ pub struct Verification {
     pub returns_from_perturbation: bool,
 }
 
-/// Verifies activations `act` at target `theta` on every backend: held from
+/// Verifies activations `act` at target `theta` on every backend that
+/// takes the limb: held from
 /// rest for `duration` s, the equilibrium search, and ± 5° perturbations.
 pub fn verify(
     model: &LimbModel,
@@ -40,7 +41,12 @@ pub fn verify(
         stop: None,
     };
     let mut max_dev = Vec::new();
+    // Every engine that takes this limb (an engine refuses muscle paths it
+    // cannot take, Capabilities::paths).
     for b in all_backends() {
+        if b.capabilities().check_model(model).is_err() {
+            continue;
+        }
         let t = b.simulate(model, &run_from(theta.to_vec(), duration))?;
         let dev = t
             .theta

@@ -4,6 +4,7 @@
 use super::*;
 use crate::rounded;
 use serde::Serialize;
+use trilimb_backends::schedule::in_pairs;
 
 plot::drawable!(Map => draw_map);
 
@@ -176,7 +177,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
         let solved = s.status == StaticsStatus::Solved;
         marks.push((target_deg[0], target_deg[1], solved));
         let v = if solved {
-            Some(verify(model, &theta, s.activation.as_flattened(), 3.0)?)
+            Some(verify(model, &theta, &s.activation, 3.0)?)
         } else {
             None
         };
@@ -194,7 +195,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
                 .join(", "),
             esc(s.status.as_str()),
             if solved {
-                s.activation
+                in_pairs(&s.activation)
                     .iter()
                     .map(|a| format!("{:.3}/{:.3}", a[0], a[1]))
                     .collect::<Vec<_>>()
@@ -234,7 +235,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
             target_deg: *target_deg,
             status: s.status.as_str(),
             reason: (!reason.is_empty()).then_some(reason),
-            activation: s.activation.clone(),
+            activation: in_pairs(&s.activation),
             stiffness_min_eig: solved.then_some(s.stiffness_min_eig),
             cuts: s.cuts,
             verification: v.as_ref().map(|v| VerificationRecord {

@@ -340,6 +340,35 @@ impl ReducedEquations<'_> {
         Ok((jac, d_act))
     }
 
+    /// Muscle `k`'s own torque partials at `θ`, the limb at rest (`ω = 0`),
+    /// under its activation `a`, through its path (docs/model.md §9):
+    /// `∂τ/∂θ` (N·m/rad) and `∂τ/∂ω` (N·m·s/rad), `n × n`, and `∂τ/∂a`
+    /// (N·m), one per joint; zero at the joints it does not cross. For a
+    /// muscle without internal state (the model refuses a spanning one with
+    /// state; a pair member's is read at its equilibrium by the pair code
+    /// instead).
+    #[allow(clippy::type_complexity)]
+    pub fn muscle_partials(
+        &self,
+        k: usize,
+        theta: &[f64],
+        a: f64,
+    ) -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>) {
+        let n = self.n;
+        let zero = vec![0.0; n];
+        let sp = spanning_partials(self.model, k, theta, &zero, a, false);
+        let crossed = self.model.muscles()[k].path.crossed();
+        let (mut dt, mut dw, mut da) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n), vec![0.0; n]);
+        for (i, &j) in crossed.iter().enumerate() {
+            for (l, &m) in crossed.iter().enumerate() {
+                dt[(j, m)] = sp.d_theta[i][l];
+                dw[(j, m)] = sp.d_omega[i][l];
+            }
+            da[j] = sp.d_act[i];
+        }
+        (dt, dw, da)
+    }
+
     /// The mass matrix in joint coordinates, `M_θ = Tᵀ M_ψ T` (kg·m²), at `θ`.
     pub fn joint_mass_matrix(&self, theta: &[f64]) -> DMatrix<f64> {
         let n = self.n;
