@@ -368,3 +368,51 @@ fn link_damping_is_a_bushing_that_matches_the_reference() {
     assert!(effect > 0.1, "{effect}");
     assert!(worst < 1e-6, "{worst}°");
 }
+
+/// OpenSim's own `GeometryPath` through each of `arm9`'s two-point
+/// muscles' attachments gives the length and moment arms trilimb's path
+/// gives, to 1e-9 m, over random postures in the joints' ranges.
+#[test]
+fn opensim_s_paths_have_trilimb_s_path_geometry() {
+    if opensim().is_none() {
+        return;
+    }
+    let sc = Scenario::builtin("arm9").unwrap();
+    let model = sc.model();
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let postures: Vec<Vec<f64>> = (0..30)
+        .map(|_| {
+            model
+                .joint_ranges()
+                .iter()
+                .map(|&(lo, hi)| lo + (hi - lo) * (0.02 + 0.96 * uniform()))
+                .collect()
+        })
+        .collect();
+    let theirs = engines::opensim::path_geometry(model, &postures).unwrap();
+    let mut worst = 0.0_f64;
+    for (theta, row) in postures.iter().zip(&theirs) {
+        for (g, &k) in row.iter().zip(model.spanning()) {
+            let path = &model.muscles()[k].path;
+            let p = path.evaluate(model, theta);
+            let s = path.scale();
+            worst = worst.max((g.length - s * p.x).abs());
+            for j in 0..model.n() {
+                let want = path
+                    .crossed()
+                    .iter()
+                    .position(|&c| c == j)
+                    .map_or(0.0, |a| s * p.gradient[a]);
+                worst = worst.max((g.moment_arms[j] - want).abs());
+            }
+        }
+    }
+    eprintln!("arm9 on OpenSim: worst {worst:e} m");
+    assert!(worst < 1e-9, "{worst:e} m");
+}

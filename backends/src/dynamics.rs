@@ -79,11 +79,17 @@ impl<'m> MuscleDrive<'m> {
     /// spanning muscles' length ranges.
     #[inline]
     pub(crate) fn outside(&self, theta: &[f64]) -> Option<usize> {
+        self.joint_outside(theta)
+            .or_else(|| self.model.spanning_out_of_range(theta))
+    }
+
+    /// [`outside`](Self::outside) of the joints' own ranges alone.
+    #[inline]
+    pub(crate) fn joint_outside(&self, theta: &[f64]) -> Option<usize> {
         self.ranges
             .iter()
             .zip(theta)
             .position(|(&(lo, hi), &t)| !(t > lo && t < hi))
-            .or_else(|| self.model.spanning_out_of_range(theta))
     }
 
     /// [`outside`](Self::outside) of each lane of joint angles.
@@ -144,6 +150,25 @@ impl<'m> MuscleDrive<'m> {
         tau: &mut [T],
         state_rate: &mut [T],
     ) {
+        self.pair_torques_of(theta, omega, act, states, tau, state_rate);
+        self.spanning_torques_of(theta, omega, act, states, tau, state_rate);
+    }
+
+    /// The pairs' part of [`torques_of`](Self::torques_of): each pair's
+    /// torque into its joint's `tau` (zero at a joint without a pair) and
+    /// its muscles' state rates; the spanning muscles add theirs after. An
+    /// engine with muscle geometry of its own (MuJoCo's tendons) adds the
+    /// spanning muscles from it.
+    #[inline(always)]
+    pub(crate) fn pair_torques_of<T: Real>(
+        &self,
+        theta: &[T],
+        omega: &[T],
+        act: &[T],
+        states: &[T],
+        tau: &mut [T],
+        state_rate: &mut [T],
+    ) {
         let none: [&[T]; 2] = [&[], &[]];
         for &(j, [a, b]) in &self.pairs {
             let s = if self.n_states == 0 {
@@ -183,6 +208,20 @@ impl<'m> MuscleDrive<'m> {
                 );
             }
         }
+    }
+
+    /// The spanning muscles' part of [`torques_of`](Self::torques_of),
+    /// added into `tau`.
+    #[inline(always)]
+    fn spanning_torques_of<T: Real>(
+        &self,
+        theta: &[T],
+        omega: &[T],
+        act: &[T],
+        states: &[T],
+        tau: &mut [T],
+        state_rate: &mut [T],
+    ) {
         for &k in self.model.spanning() {
             let m = &self.model.muscles()[k];
             let mut grad = [T::splat(0.0); MAX_CROSSED];

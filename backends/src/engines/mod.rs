@@ -67,8 +67,8 @@ pub struct Capabilities {
     /// ([`Backend::static_optimization`]), to set beside trilimb's QP.
     pub static_optimization: bool,
     /// The muscle path kinds it takes (docs/model.md §9); an engine without
-    /// [`PathKind::Arms`] builds its torques from one antagonist pair at
-    /// every joint, and refuses any other limb.
+    /// [`PathKind::Arms`] takes `joint` paths only as members of a joint's
+    /// antagonist pair.
     pub paths: &'static [PathKind],
 }
 
@@ -131,9 +131,15 @@ impl Capabilities {
                 instead: engines_with(|c| c.paths.contains(k)).join(" or "),
             });
         }
-        if !self.paths.contains(&PathKind::Arms) && !model.is_pairs_only() {
+        // Without `arms` an engine has no general linear path: a muscle on
+        // a `joint` path must be a member of its joint's pair.
+        let linear_spanning = model
+            .spanning()
+            .iter()
+            .any(|&k| model.muscles()[k].path.linear().is_some());
+        if !self.paths.contains(&PathKind::Arms) && linear_spanning {
             return Err(BackendError::Unsupported {
-                what: "limbs whose muscles are not one antagonist pair at every joint",
+                what: "muscles on joint paths that are not one antagonist pair at a joint",
                 instead: engines_with(|c| c.paths.contains(&PathKind::Arms)).join(" or "),
             });
         }

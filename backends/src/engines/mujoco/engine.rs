@@ -56,9 +56,9 @@ impl Backend for Mujoco {
             joints: Joints::Exact,
             settings: &SETTINGS,
             static_optimization: false,
-            // The muscle torques come from trilimb's paths, in the passive
-            // callback, so every kind runs; MuJoCo's own tendons are not
-            // used yet (docs/backends.md).
+            // A pair's torque comes from trilimb's pair, every spanning
+            // muscle's from MuJoCo's own tendon (fixed or spatial), read in
+            // the passive callback.
             paths: &PathKind::ALL,
         }
     }
@@ -95,6 +95,50 @@ impl Backend for Mujoco {
             }),
         }
     }
+}
+
+/// One spanning muscle's path as MuJoCo's tendon computes it at a posture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TendonGeometry {
+    /// The muscle's length `s x` (m): MuJoCo's tendon length plus the
+    /// path's constant `s · shift` (docs/backends.md).
+    pub length: f64,
+    /// `∂(s x)/∂θ_j` at every joint (m): MuJoCo's tendon Jacobian.
+    pub moment_arms: Vec<f64>,
+}
+
+/// MuJoCo's own geometry of `model`'s spanning muscles (its fixed and
+/// spatial tendons, in [`LimbModel::spanning`]'s order) at joint angles
+/// `theta`, to set beside trilimb's paths.
+pub fn tendon_geometry(
+    model: &LimbModel,
+    theta: &[f64],
+) -> Result<Vec<TendonGeometry>, BackendError> {
+    Mujoco::default().capabilities().check_model(model)?;
+    let mut sim = Sim::new(model, 1e-3, Integrator::Rk4)?;
+    sim.set_state(theta, &vec![0.0; theta.len()]);
+    // SAFETY: model and data belong together; the position stage computes
+    // the tendons, read before anything else runs on this data.
+    unsafe { mujoco_rs::mujoco_c::mj_fwdPosition(sim.m(), sim.data) };
+    let (m, d) = unsafe { (&*sim.m(), &*sim.data) };
+    let tendons = unsafe { callback::tendons_of(m, d) };
+    Ok(model
+        .spanning()
+        .iter()
+        .enumerate()
+        .map(|(t, &k)| {
+            let scale = model.muscles()[k].path.scale();
+            let mut moment_arms = vec![0.0; model.n()];
+            let start = tendons.adr[t] as usize;
+            for e in start..start + tendons.nnz[t] as usize {
+                moment_arms[tendons.col[e] as usize] = tendons.jac[e];
+            }
+            TendonGeometry {
+                length: scale * xml::tendon_shift(model, k) + tendons.length[t],
+                moment_arms,
+            }
+        })
+        .collect())
 }
 
 /// A compiled model and its data, stepped through MuJoCo's C API: the data

@@ -142,8 +142,9 @@ impl Backend for OpenSim {
             joints: Joints::Exact,
             settings: &SETTINGS,
             static_optimization: true,
-            // One coordinate force per joint's pair (docs/backends.md).
-            paths: &[PathKind::Joint],
+            // One coordinate force per joint's pair, and OpenSim's own
+            // point-to-point force for a two-point muscle (docs/backends.md).
+            paths: &[PathKind::Joint, PathKind::Points],
         }
     }
 
@@ -209,39 +210,64 @@ impl OpenSim {
     }
 }
 
-/// A Voigt muscle's parameters as the worker reads them, or the refusal.
+/// A Voigt or exponential muscle's parameters as the worker reads them, or
+/// the refusal.
 fn muscle(m: &dyn trilimb_muscles::Muscle) -> Result<Value, BackendError> {
     match m.spec() {
-        Some(spec @ MuscleSpec::Voigt(_)) => {
+        Some(spec @ (MuscleSpec::Voigt(_) | MuscleSpec::Exponential(_))) => {
             serde_json::to_value(spec).map_err(|e| BackendError::Engine {
                 engine: REGISTRATION.name,
                 problem: e.to_string(),
             })
         }
         _ => Err(BackendError::Unsupported {
-            what: "muscles other than Voigt's (Hill tendons, activation dynamics, a model without a spec)",
+            what: "muscles other than Voigt's and the exponential one (Hill tendons, activation dynamics, a model without a spec)",
             instead: "an engine that calls Rust (`trilimb list`)".into(),
         }),
     }
 }
 
-/// The limb as the worker builds it.
+/// The limb as the worker builds it: each joint's pair with its muscles'
+/// indices, and each two-point muscle with its attachments (a link's index,
+/// or -1 for the ground, and the point in that body's trilimb frame).
 pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
-    let joints = (0..model.n())
-        .map(|j| {
-            let p = model.pair(j).ok_or(BackendError::Unsupported {
-                what: "muscles other than one antagonist pair at every joint",
-                instead: crate::engines::engines_with(Capabilities::takes_every_path).join(" or "),
-            })?;
-            let (lo, hi) = model.joint_range(j);
-            Ok(json!({
-                "r": p.moment_arm(),
-                "flexor": muscle(p.flexor())?,
-                "extensor": muscle(p.extensor())?,
-                "range": [lo, hi],
-            }))
+    let mut joints = Vec::new();
+    for (j, p) in model.joint_pairs().iter().enumerate() {
+        let Some(p) = p else { continue };
+        joints.push(json!({
+            "joint": j,
+            "muscles": p.muscles,
+            "r": p.pair.moment_arm(),
+            "flexor": muscle(p.pair.flexor())?,
+            "extensor": muscle(p.pair.extensor())?,
+        }));
+    }
+    let end = |a: crate::Attachment| {
+        json!({
+            "link": match a.body {
+                crate::Body::Ground => -1,
+                crate::Body::Link(i) => i as i64,
+            },
+            "point": a.point,
         })
-        .collect::<Result<Vec<_>, BackendError>>()?;
+    };
+    let mut spanning = Vec::new();
+    for &k in model.spanning() {
+        let m = &model.muscles()[k];
+        let (origin, insertion) = m.path.attachments().ok_or(BackendError::Unsupported {
+            what: "muscles on linear paths that are not a joint's pair",
+            instead: crate::engines::engines_with(Capabilities::takes_every_path).join(" or "),
+        })?;
+        spanning.push(json!({
+            "muscle": k,
+            "spec": muscle(m.muscle.as_ref())?,
+            "scale": m.path.scale(),
+            "origin": end(origin),
+            "insertion": end(insertion),
+            "range": m.muscle.length_range(),
+            "first_joint": m.path.crossed()[0],
+        }));
+    }
     Ok(json!({
         "links": model.links().iter().map(|l| json!({
             "mass": l.mass, "length": l.length, "com": l.com, "inertia": l.inertia,
@@ -250,7 +276,10 @@ pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
         "gravity": model.gravity(),
         "kf": model.kf(),
         "ktau": model.ktau(),
+        "ranges": model.joint_ranges(),
+        "muscles": model.n_muscles(),
         "joints": joints,
+        "spanning": spanning,
     }))
 }
 
@@ -268,9 +297,8 @@ fn pieces(run: &Run) -> Result<Vec<Value>, BackendError> {
                 instead: "a schedule that holds each piece, or another engine".into(),
             });
         }
-        // The worker's protocol gives the activations as [a_A, a_B] per joint.
-        let pairs: Vec<[f64; 2]> = seg.a0.chunks(2).map(|c| [c[0], c[1]]).collect();
-        out.push(json!({"t0": seg.t0, "t1": seg.t1.min(run.duration), "a": pairs}));
+        // One activation per muscle, in the model's order.
+        out.push(json!({"t0": seg.t0, "t1": seg.t1.min(run.duration), "a": seg.a0}));
     }
     Ok(out)
 }
@@ -392,6 +420,12 @@ fn static_optimization(
     postures: &[Vec<f64>],
 ) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
     let n = model.n();
+    if !model.is_pairs_only() {
+        return Err(BackendError::Unsupported {
+            what: "OpenSim's static optimisation of muscles that span joints (its actuators here are one pair per joint)",
+            instead: "trilimb's statics QP (`trilimb statics`)".into(),
+        });
+    }
     for (k, p) in postures.iter().enumerate() {
         if p.len() != n {
             return Err(BackendError::SizeMismatch {
@@ -476,4 +510,65 @@ fn static_optimization(
         out.extend(p?);
     }
     Ok(out)
+}
+
+/// One two-point muscle's path as OpenSim's `GeometryPath` computes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathGeometry {
+    /// Its length `s x` (m).
+    pub length: f64,
+    /// `∂(s x)/∂θ_j` at every joint (m): minus OpenSim's moment arm, which
+    /// is `−∂L/∂q`.
+    pub moment_arms: Vec<f64>,
+}
+
+/// OpenSim's own geometry of `model`'s two-point muscles (a `GeometryPath`
+/// through the same two points, in [`LimbModel::spanning`]'s order) at each
+/// of `postures` (rad), to set beside trilimb's paths.
+pub fn path_geometry(
+    model: &LimbModel,
+    postures: &[Vec<f64>],
+) -> Result<Vec<Vec<PathGeometry>>, BackendError> {
+    OpenSim::default().capabilities().check_model(model)?;
+    let answer = worker::ask(&json!({
+        "kind": "paths",
+        "model": model_request(model)?,
+        "postures": postures,
+    }))?;
+    let garbled = || BackendError::Worker {
+        engine: REGISTRATION.name,
+        problem: "its paths answer has no valid `paths`".into(),
+    };
+    let rows = answer["paths"].as_array().ok_or_else(garbled)?;
+    if rows.len() != postures.len() {
+        return Err(garbled());
+    }
+    let n = model.n();
+    rows.iter()
+        .map(|row| {
+            let row = row.as_array().ok_or_else(garbled)?;
+            if row.len() != model.spanning().len() {
+                return Err(garbled());
+            }
+            row.iter()
+                .map(|p| {
+                    let length = p["length"].as_f64().filter(|x| x.is_finite());
+                    let arms: Option<Vec<f64>> = p["moment_arms"].as_array().and_then(|a| {
+                        a.iter()
+                            .map(|x| x.as_f64().filter(|x| x.is_finite()).map(|x| -x))
+                            .collect()
+                    });
+                    match (length, arms) {
+                        (Some(length), Some(moment_arms)) if moment_arms.len() == n => {
+                            Ok(PathGeometry {
+                                length,
+                                moment_arms,
+                            })
+                        }
+                        _ => Err(garbled()),
+                    }
+                })
+                .collect()
+        })
+        .collect()
 }

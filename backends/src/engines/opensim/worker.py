@@ -16,14 +16,26 @@ Requests (`kind`):
                   "cost": {"rhs_evals", "steps", "rejected"}, "wall_s"}
   statics     {model, postures: [[theta...]]}
               -> {"activation": [[[aA, aB], ...] or null, ...], "wall_s"}
-              (null: OpenSim found no answer at that posture)
+              (null: OpenSim found no answer at that posture; a limb of
+              one pair per joint)
+  paths       {model, postures: [[theta...]]}
+              -> {"paths": [[{"length", "moment_arms": [...]}, ...], ...]}
+              (each two-point muscle's GeometryPath: its length and
+              OpenSim's moment arm -dL/dq at every joint)
 
 model: {"links": [{"mass", "length", "com", "inertia"}], "base_offset", "gravity": [gx, gy],
-        "kf", "ktau", "joints": [{"r", "flexor": spec, "extensor": spec,
-                                  "range": [lo, hi]}]}
-spec:  {"voigt": {"fmax", "x0", "xmin", "xmax", "kl", "kpe", "kv"}}
+        "kf", "ktau", "ranges": [[lo, hi] per joint], "muscles": M,
+        "joints": [{"joint", "muscles": [iA, iB], "r", "flexor": spec,
+                    "extensor": spec}],
+        "spanning": [{"muscle", "spec", "scale", "origin": end,
+                      "insertion": end, "range": [lo, hi], "first_joint"}]}
+end:   {"link": i (-1: the ground), "point": [p0, p1]} in trilimb's body
+       frame (x along the link from its proximal tip; the ground's along
+       psi0, down)
+spec:  {"voigt": {"fmax", "x0", "xmin", "xmax", "kl", "kpe", "kv"}} or
+       {"exponential": {"fmax", "l0", "stiffness", "damping", "lmin", "lmax"}}
 run:   {"theta0", "omega0", "duration", "sample_interval",
-        "pieces": [{"t0", "t1", "a": [[aA, aB], ...]}], "accuracy",
+        "pieces": [{"t0", "t1", "a": [a per muscle]}], "accuracy",
         "integrator", "max_steps", "regions": [{"centre", "metric", "level"}]}
 
 Conventions (docs/model.md sections 2 and 4): OpenSim's coordinate of
@@ -32,8 +44,12 @@ length and rate are (theta, omega), the extensor B's (2 pi - theta, -omega);
 the torque opening the joint is r (F_B - F_A), one
 ExpressionBasedCoordinateForce per joint, rebuilt for each piece of the
 activation schedule (its expression holds the piece's activations as
-numbers). Link damping kf, ktau is a BushingForce between the ground and
-each link's centre of mass with damping only: force -kf v, torque -ktau psi'.
+numbers). A muscle between two attachment points (docs/model.md
+section 9) is an ExpressionBasedPointToPointForce between them: OpenSim
+computes its length d and rate ddot, and its tension F(d/s, ddot/s, a)
+pulls the points together. Link damping kf, ktau is a BushingForce
+between the ground and each link's centre of mass with damping only:
+force -kf v, torque -ktau psi'.
 """
 
 import json
@@ -59,12 +75,23 @@ def num(y):
     return repr(y)
 
 
+def tension(spec, x, v, a):
+    """A muscle's tension as an expression in its own length `x` and rate
+    `v`, at activation `a`: Voigt's (docs/model.md section 1) or the
+    exponential muscle's a Fmax exp(c ((x - l0) + beta v)) (section 9)."""
+    if set(spec) == {"exponential"}:
+        m = spec["exponential"]
+        return (f"{num(a)}*{num(m['fmax'])}*exp({num(m['stiffness'])}*((({x})-{num(m['l0'])})"
+                f"+{num(m['damping'])}*({v})))")
+    return voigt(spec, x, v, a)
+
+
 def voigt(spec, x, v, a):
     """The Voigt muscle's tension (docs/model.md section 1) as an expression
     in its own length `x` and rate `v`, at activation `a`:
     Fmax (a fl(x) fv(v) + fpe(x))."""
     if set(spec) != {"voigt"}:
-        raise ValueError(f"opensim holds only Voigt muscles, not {sorted(spec)}")
+        raise ValueError(f"opensim holds only Voigt and exponential muscles, not {sorted(spec)}")
     m = spec["voigt"]
     fl = f"exp(-(({x})-{num(m['x0'])})^2/{num(m['kl'])})"
     fv = f"{num(COTH1)}*tanh(exp({num(m['kv'])}*({v})))"
@@ -79,12 +106,32 @@ def pair_expression(joint, a_a, a_b):
     return f"{num(joint['r'])}*(({fb})-({fa}))"
 
 
-def build(model_req, activation):
-    """The limb as an OpenSim model at constant `activation`, and its
-    coordinates. Bodies: origin at the proximal pivot, centre of mass
-    `com` along the link (-y when q = 0), `inertia` about it; link 1's
-    pivot is `base_offset` from its centre (-com at the tip, 0 at the
-    centre)."""
+def site(model_req, end):
+    """An attachment in its OpenSim body's frame: trilimb's (p0, p1) has p0
+    along the link (-y here) and p1 a quarter turn counter-clockwise (+x);
+    link 1's proximal tip is com + base_offset above its pivot."""
+    p0, p1 = end["point"]
+    if end["link"] == 0:
+        return osim.Vec3(p1, model_req["links"][0]["com"] + model_req["base_offset"] - p0, 0.0)
+    return osim.Vec3(p1, -p0, 0.0)
+
+
+def body_name(end):
+    return "ground" if end["link"] < 0 else f"link{end['link']}"
+
+
+def body_of(model, end):
+    return model.getGround() if end["link"] < 0 else model.getBodySet().get(f"link{end['link']}")
+
+
+def build(model_req, activation, geometry=False):
+    """The limb as an OpenSim model at constant `activation` (one per
+    muscle), and its coordinates. Bodies: origin at the proximal pivot,
+    centre of mass `com` along the link (-y when q = 0), `inertia` about
+    it; link 1's pivot is `base_offset` from its centre (-com at the tip, 0
+    at the centre). With `geometry`, each two-point muscle is a
+    PathActuator's GeometryPath instead (no force), for its length and
+    moment arms."""
     model = osim.Model()
     gx, gy = model_req["gravity"]
     model.setGravity(osim.Vec3(gx, gy, 0.0))
@@ -124,11 +171,45 @@ def build(model_req, activation):
                                         osim.Vec3(kf, kf, kf), osim.Vec3(ktau, ktau, ktau))
             model.addForce(bushing)
         parent = body
-    for i, (joint, (a_a, a_b)) in enumerate(zip(model_req["joints"], activation)):
+    for joint in model_req["joints"]:
+        i = joint["joint"]
+        a_a, a_b = (activation[k] for k in joint["muscles"])
         force = osim.ExpressionBasedCoordinateForce(f"q{i}", pair_expression(joint, a_a, a_b))
         force.setName(f"pair{i}")
         model.addForce(force)
+    for m in model_req["spanning"]:
+        k, s = m["muscle"], m["scale"]
+        o, i = m["origin"], m["insertion"]
+        if geometry:
+            act = osim.PathActuator()
+            act.setName(f"path{k}")
+            act.addNewPathPoint(f"m{k}o", body_of(model, o), site(model_req, o))
+            act.addNewPathPoint(f"m{k}i", body_of(model, i), site(model_req, i))
+            model.addForce(act)
+            continue
+        expr = tension(m["spec"], f"d/{num(s)}", f"ddot/{num(s)}", activation[k])
+        force = osim.ExpressionBasedPointToPointForce(
+            body_name(o), site(model_req, o), body_name(i), site(model_req, i), expr)
+        force.setName(f"muscle{k}")
+        model.addForce(force)
+    model.finalizeConnections()
     return model, coords
+
+
+def spanning_outside(model_req, model, state):
+    """The first joint of the first two-point muscle whose own length d/s
+    is not strictly inside its range, or None (the state realized to
+    positions)."""
+    for m in model_req["spanning"]:
+        pts = []
+        for end in (m["origin"], m["insertion"]):
+            p = body_of(model, end).findStationLocationInGround(state, site(model_req, end))
+            pts.append((p.get(0), p.get(1)))
+        x = math.hypot(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1]) / m["scale"]
+        lo, hi = m["range"]
+        if not (lo < x < hi):
+            return m["first_joint"]
+    return None
 
 
 INTEGRATORS = {
@@ -184,6 +265,8 @@ class Piece:
         self.model, self.coords = build(model_req, activation)
         self.state = self.model.initSystem()
         self.run = run
+        self.model_req = model_req
+        self.run_ranges = [tuple(r) for r in model_req["ranges"]]
 
     def manager(self, t, q, u):
         s = self.state
@@ -201,6 +284,15 @@ class Piece:
 
     def read(self, s):
         return ([c.getValue(s) for c in self.coords], [c.getSpeedValue(s) for c in self.coords])
+
+    def outside(self, s, q):
+        """The first joint out of its range at state `s` (angles `q`): a
+        joint's own range, then the two-point muscles' length ranges."""
+        j = joint_outside(self.run_ranges, q)
+        if j is None and self.model_req["spanning"]:
+            self.model.realizePosition(s)
+            j = spanning_outside(self.model_req, self.model, s)
+        return j
 
 
 def joint_outside(ranges, q):
@@ -225,7 +317,6 @@ def region_containing(regions, q, u):
 def simulate(req):
     start = time.perf_counter()
     model_req, run = req["model"], req["run"]
-    ranges = [tuple(j["range"]) for j in model_req["joints"]]
     regions = [
         {"centre": np.array(r["centre"]), "metric": np.array(r["metric"]).reshape(len(r["centre"]), -1),
          "level": r["level"]}
@@ -252,7 +343,7 @@ def simulate(req):
         q1, u1 = piece.read(s)
         if not all(math.isfinite(x) for x in q1 + u1):
             return ("failed", "the state is not finite"), None
-        j = joint_outside(ranges, q1)
+        j = piece.outside(s, q1)
         if j is not None:
             return ("joint_limit", j), (q1, u1)
         r = region_containing(regions, q1, u1)
@@ -277,7 +368,7 @@ def simulate(req):
                 problem = None
                 if not all(math.isfinite(x) for x in q1 + u1):
                     problem = "failed"
-                elif joint_outside(ranges, q1) is not None or region_containing(regions, q1, u1) is not None:
+                elif piece.outside(s, q1) is not None or region_containing(regions, q1, u1) is not None:
                     problem = "event"
             except Exception:
                 problem = "failed"
@@ -364,7 +455,7 @@ def statics(req):
 def static_optimization(model_req, theta, tmp):
     """One posture's StaticOptimization (see `statics`): the activations
     [[aA, aB], ...] per joint."""
-    model, _ = build(model_req, [[0.0, 0.0]] * len(theta))
+    model, _ = build(model_req, [0.0] * model_req["muscles"])
     for i, (joint, th) in enumerate(zip(model_req["joints"], theta)):
         r = joint["r"]
         for side, spec, x, lo, hi in (("A", joint["flexor"], th, -1.0, 0.0),
@@ -408,11 +499,33 @@ def static_optimization(model_req, theta, tmp):
     return [[-values[f"A{i}"], values[f"B{i}"]] for i in range(len(theta))]
 
 
+def paths(req):
+    """Each two-point muscle's GeometryPath at each posture: its length (m)
+    and OpenSim's moment arm -dL/dq (m) about every coordinate."""
+    model_req = req["model"]
+    model, coords = build(model_req, [0.0] * model_req["muscles"], geometry=True)
+    state = model.initSystem()
+    forces = [osim.PathActuator.safeDownCast(model.getForceSet().get(f"path{m['muscle']}"))
+              for m in model_req["spanning"]]
+    out = []
+    for theta in req["postures"]:
+        for c, th in zip(coords, theta):
+            c.setValue(state, th - math.pi, False)
+        model.realizePosition(state)
+        row = []
+        for f in forces:
+            path = f.getGeometryPath()
+            row.append({"length": path.getLength(state),
+                        "moment_arms": [path.computeMomentArm(state, c) for c in coords]})
+        out.append(row)
+    return {"paths": out}
+
+
 def hello(_req):
     return {"opensim": osim.__version__}
 
 
-HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics}
+HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics, "paths": paths}
 
 
 def main():

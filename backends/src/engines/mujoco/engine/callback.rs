@@ -5,7 +5,11 @@
 //! accelerations.
 //!
 //! * The muscles: joint `i`'s opening torque `τ_i` is the generalised force
-//!   on `q_i = θ_i − π` (docs/model.md §2).
+//!   on `q_i = θ_i − π` (docs/model.md §2). A pair's comes from trilimb's
+//!   pair; a muscle that spans joints is MuJoCo's tendon (`xml.rs`), whose
+//!   length, rate and moment arms MuJoCo computed in this forward pass
+//!   before the passive forces: its tension `F(x, v, a)` at `x = shift +
+//!   L/s`, `v = L̇/s` adds `−F ∂L/∂q_j` at every joint.
 //! * The model's damping: `−kτ ψ̇_k` on every link and `−kf v_k` at every
 //!   link's centre, mapped by the chain's Jacobian: with `ψ_k = −π/2 +
 //!   Σ_{j≤k} q_j`, the force on `q_i` is `Σ_{k≥i} (−kτ ψ̇_k + (−kf v_k) ·
@@ -27,7 +31,20 @@ use std::sync::Once;
 pub(super) struct Forces<'m> {
     model: &'m LimbModel,
     drive: MuscleDrive<'m>,
+    /// Per spanning muscle: `x − L/s` of its tendon.
+    shift: Vec<f64>,
     scratch: RefCell<Scratch>,
+}
+
+/// MuJoCo's tendons in this forward pass: lengths (m), rates (m/s), and
+/// the sparse Jacobian `∂L/∂q` (m), row `t` at `adr[t]..adr[t] + nnz[t]`.
+pub(super) struct Tendons<'d> {
+    pub(super) length: &'d [f64],
+    pub(super) velocity: &'d [f64],
+    pub(super) nnz: &'d [i32],
+    pub(super) adr: &'d [i32],
+    pub(super) col: &'d [i32],
+    pub(super) jac: &'d [f64],
 }
 
 struct Scratch {
@@ -47,6 +64,9 @@ impl<'m> Forces<'m> {
         Self {
             model,
             drive: MuscleDrive::new(model),
+            shift: (model.spanning().iter())
+                .map(|&k| super::xml::tendon_shift(model, k))
+                .collect(),
             scratch: RefCell::new(Scratch {
                 theta: vec![0.0; n],
                 omega: vec![0.0; n],
@@ -68,6 +88,7 @@ impl<'m> Forces<'m> {
         t: f64,
         q: &[f64],
         qd: &[f64],
+        tendons: &Tendons,
         qfrc: &mut [f64],
     ) -> Result<(), usize> {
         let s = &mut *self.scratch.borrow_mut();
@@ -78,7 +99,30 @@ impl<'m> Forces<'m> {
         }
         seg.at(t, &mut s.act);
         self.drive
-            .torques(&s.theta, &s.omega, &s.act, &[], &mut s.tau, &mut [])?;
+            .pair_torques_of(&s.theta, &s.omega, &s.act, &[], &mut s.tau, &mut []);
+        let mut outside = self.drive.joint_outside(&s.theta);
+        for (ti, &k) in self.model.spanning().iter().enumerate() {
+            let m = &self.model.muscles()[k];
+            let scale = m.path.scale();
+            let x = self.shift[ti] + tendons.length[ti] / scale;
+            let f = m.muscle.force(&trilimb_muscles::MuscleInput {
+                length: x,
+                velocity: tendons.velocity[ti] / scale,
+                activation: s.act[k],
+                state: &[],
+            });
+            let start = tendons.adr[ti] as usize;
+            for e in start..start + tendons.nnz[ti] as usize {
+                s.tau[tendons.col[e] as usize] -= f * tendons.jac[e];
+            }
+            let (lo, hi) = m.muscle.length_range();
+            if outside.is_none() && !(x > lo && x < hi) {
+                outside = Some(m.path.crossed()[0]);
+            }
+        }
+        if let Some(j) = outside {
+            return Err(j);
+        }
         for (f, tau) in qfrc.iter_mut().zip(&s.tau) {
             *f += tau;
         }
@@ -221,10 +265,45 @@ unsafe extern "C" fn passive(m: *const mjModel, d: *mut mjData) {
             std::slice::from_raw_parts_mut(d.qfrc_passive, n),
         )
     };
+    // SAFETY: MuJoCo's tendon arrays hold ntendon lengths, rates and
+    // sparsity rows, and nJten Jacobian entries; this forward pass computed
+    // them before the passive forces.
+    let tendons = unsafe { tendons_of(m, d) };
     let (forces, seg) = unsafe { (&*context.forces, &*context.seg) };
-    if let Err(j) = forces.add(seg, d.time, q, qd, qfrc)
+    if let Err(j) = forces.add(seg, d.time, q, qd, &tendons, qfrc)
         && context.out_of_range.get().is_none()
     {
         context.out_of_range.set(Some(j));
+    }
+}
+
+/// The tendon arrays of `m` and `d` as slices.
+///
+/// # Safety
+/// `m` and `d` belong together, and `d`'s tendon quantities are computed.
+pub(super) unsafe fn tendons_of<'d>(m: &'d mjModel, d: &'d mjData) -> Tendons<'d> {
+    let nt = m.ntendon as usize;
+    let nj = m.nJten as usize;
+    let slice = |p: *const f64, len: usize| -> &'d [f64] {
+        if len == 0 {
+            &[]
+        } else {
+            unsafe { std::slice::from_raw_parts(p, len) }
+        }
+    };
+    let ints = |p: *const i32, len: usize| -> &'d [i32] {
+        if len == 0 {
+            &[]
+        } else {
+            unsafe { std::slice::from_raw_parts(p, len) }
+        }
+    };
+    Tendons {
+        length: slice(d.ten_length, nt),
+        velocity: slice(d.ten_velocity, nt),
+        nnz: ints(m.ten_J_rownnz, nt),
+        adr: ints(m.ten_J_rowadr, nt),
+        col: ints(m.ten_J_colind, nj),
+        jac: slice(d.ten_J, nj),
     }
 }

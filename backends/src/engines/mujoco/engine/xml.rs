@@ -7,9 +7,89 @@
 //! Reference configuration (`qpos = 0`): every link hanging straight down
 //! (`ψ_i = −π/2`), so that `q_i = θ_i − π` (docs/model.md §4) and
 //! `q̇_i = ω_i`, as on the rapier multibody.
+//!
+//! Each muscle that spans joints (docs/model.md §9) is one of MuJoCo's own
+//! tendons, `t{k}` in the order of [`LimbModel::spanning`], whose length and
+//! moment arms MuJoCo computes and the passive callback reads: a path
+//! linear in `θ` (`joint`, `arms`) is a fixed tendon `L = Σ s c_j q_j`, a
+//! two-point path a spatial tendon between a site on each body. The
+//! muscle's own coordinate is then `x = shift + L / s` ([`tendon_shift`]).
 
 use crate::LimbModel;
+use crate::path::{Attachment, Body};
+use std::f64::consts::PI;
 use std::fmt::Write;
+
+/// `x − L/s` of spanning muscle `k`'s tendon: `offset + π Σ c_j` for a
+/// linear path (its fixed tendon's length is `s Σ c_j q_j`, `q = θ − π`),
+/// 0 for a two-point path (its spatial tendon's length is `s x`).
+pub(super) fn tendon_shift(model: &LimbModel, k: usize) -> f64 {
+    match model.muscles()[k].path.linear() {
+        Some((offset, coefficients)) => offset + PI * coefficients.iter().map(|c| c.1).sum::<f64>(),
+        None => 0.0,
+    }
+}
+
+/// An attachment's position in its MuJoCo body's frame. A trilimb body
+/// frame has `x` along the link (down the ground's `ψ₀`) and `y` a quarter
+/// turn counter-clockwise; MuJoCo's link hangs along `−y` with its frame at
+/// the proximal pivot, so `(p₀, p₁) → (p₁, −p₀)`, shifted on link 1 by its
+/// proximal tip's place above the base pivot, `c₁ + b`.
+fn site_position(model: &LimbModel, a: &Attachment) -> [f64; 2] {
+    let [p0, p1] = a.point;
+    match a.body {
+        Body::Link(0) => [p1, model.links()[0].com + model.base_offset() - p0],
+        Body::Ground | Body::Link(_) => [p1, -p0],
+    }
+}
+
+/// The sites on `body` of the spanning muscles' two-point paths.
+fn sites_on(model: &LimbModel, body: Body, indent: &str) -> String {
+    let mut s = String::new();
+    for &k in model.spanning() {
+        if let Some((o, i)) = model.muscles()[k].path.attachments() {
+            for (end, a) in [("o", o), ("i", i)] {
+                if a.body == body {
+                    let [x, y] = site_position(model, &a);
+                    let _ = writeln!(
+                        s,
+                        "{indent}<site name=\"m{k}{end}\" pos=\"{x:e} {y:e} 0\"/>"
+                    );
+                }
+            }
+        }
+    }
+    s
+}
+
+/// The `<tendon>` block of the spanning muscles (empty without any).
+fn tendons(model: &LimbModel) -> String {
+    if model.spanning().is_empty() {
+        return String::new();
+    }
+    let mut s = String::from("  <tendon>\n");
+    for (t, &k) in model.spanning().iter().enumerate() {
+        let path = &model.muscles()[k].path;
+        match path.linear() {
+            Some((_, coefficients)) => {
+                let _ = writeln!(s, "    <fixed name=\"t{t}\">");
+                for &(j, c) in coefficients {
+                    let coef = path.scale() * c;
+                    let _ = writeln!(s, "      <joint joint=\"joint{j}\" coef=\"{coef:e}\"/>");
+                }
+                s.push_str("    </fixed>\n");
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "    <spatial name=\"t{t}\">\n      <site site=\"m{k}o\"/>\n      <site site=\"m{k}i\"/>\n    </spatial>"
+                );
+            }
+        }
+    }
+    s.push_str("  </tendon>\n");
+    s
+}
 
 /// MuJoCo's integrators, by the names variants use
 /// (`mujoco@integrator=rk4`).
@@ -95,6 +175,7 @@ pub(super) fn mjcf(model: &LimbModel, dt: f64, integrator: Integrator) -> String
     );
     let b = model.base_offset();
     let mut indent = String::from("    ");
+    s.push_str(&sites_on(model, Body::Ground, &indent));
     for (i, link) in model.links().iter().enumerate() {
         // The body's frame sits at its proximal pivot; the link hangs
         // along −y. Link 1's pivot is `b` from its centre along the link
@@ -121,12 +202,15 @@ pub(super) fn mjcf(model: &LimbModel, dt: f64, integrator: Integrator) -> String
             // Only I_zz acts in the plane; the other two, equal to it,
             // satisfy MuJoCo's triangle inequality and its floor (1e-15).
         );
+        s.push_str(&sites_on(model, Body::Link(i), &format!("{indent}  ")));
         indent.push_str("  ");
     }
     for _ in model.links() {
         indent.truncate(indent.len() - 2);
         let _ = writeln!(s, "{indent}</body>");
     }
-    s.push_str("  </worldbody>\n</mujoco>\n");
+    s.push_str("  </worldbody>\n");
+    s.push_str(&tendons(model));
+    s.push_str("</mujoco>\n");
     s
 }
