@@ -53,7 +53,7 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
     all
 }
 
-const SECTIONS: [&str; 18] = [
+const SECTIONS: [&str; 19] = [
     "fig2",
     "fig3",
     "fig4",
@@ -64,6 +64,7 @@ const SECTIONS: [&str; 18] = [
     "drift",
     "damping",
     "equilibria",
+    "arms",
     "basins",
     "conformance",
     "cost",

@@ -277,11 +277,13 @@ pub fn tolerances_file(path: &std::path::Path) -> Result<Tolerances> {
 
 /// The variants `compare` runs on `sc` unless told: the scenario's
 /// `[compare] backends` (with the optional backends this build has), else
-/// every backend.
+/// every backend that takes the limb (an engine refuses muscle paths it
+/// cannot take, `Capabilities::paths`).
 pub fn default_variants(sc: &Scenario) -> Vec<String> {
     if sc.compare_backends().is_empty() {
         all_backends()
             .iter()
+            .filter(|b| b.capabilities().check_model(sc.model()).is_ok())
             .map(|b| b.name().to_string())
             .chain(trilimb_backends::scenario::reference_variants())
             .collect()

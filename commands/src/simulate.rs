@@ -110,7 +110,11 @@ impl Plan {
                 .map_err(|e| CommandError::input(format!("--duration: {e}")))?;
         }
         let backends = if backend == "all" {
+            // Every backend that takes the limb's muscle paths.
             all_backends()
+                .into_iter()
+                .filter(|b| b.capabilities().check_model(sc.model()).is_ok())
+                .collect()
         } else {
             vec![backend_option(backend, &["all"])?]
         };

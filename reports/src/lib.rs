@@ -152,7 +152,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 18] = [
+    let builders: [(&str, Build); 19] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -163,6 +163,7 @@ pub fn generate(
         ("drift", crosscheck::drift),
         ("damping", crosscheck::damping),
         ("equilibria", crosscheck::equilibria),
+        ("arms", |c, _| crosscheck::arms(c)),
         ("basins", |c, _| basins::basins(c)),
         ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),

@@ -278,7 +278,7 @@ impl Scenario {
 
     /// The scenario's own `[compare]` list, followed by every other engine
     /// this build has that the list does not name (the reference aside),
-    /// each with its default comparison variants
+    /// and takes the limb, each with its default comparison variants
     /// ([`crate::Capabilities::comparison_variants`]), and the reference's
     /// own other variants ([`reference_variants`]); empty when the file
     /// gives no list.
@@ -295,7 +295,7 @@ impl Scenario {
         };
         let mut out = self.compare.clone();
         for b in crate::all_backends() {
-            if !named(b.name()) {
+            if !named(b.name()) && b.capabilities().check_model(self.model()).is_ok() {
                 out.extend(b.capabilities().comparison_variants(b.name()));
             }
         }

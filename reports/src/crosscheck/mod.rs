@@ -1,11 +1,11 @@
 //! The cross-backend sections, one file each: agreement, drift, damping,
-//! equilibria, conformance, cost and inverse statics. The heavy runs (three
+//! equilibria, the published arms, conformance, cost and inverse statics. The heavy runs (three
 //! comparisons) are made once, here in [`Runs::compute`], and shared with the
 //! paper's Figs 6 and 7; so are the helpers the sections have in common.
 
 use crate::html::{self, esc, opt};
 use crate::plot::{self, Axis, DrawResult, LinePanel, LinePanels, Series, log10_floor, save};
-use crate::{Context, FigureFile, ReportError, Section, degs, sig};
+use crate::{Context, FigureFile, ReportError, Section, degs, sig, sigs};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde_json::json;
@@ -20,6 +20,7 @@ use trilimb_backends::{REFERENCE, engine_names};
 use trilimb_backends::{ReducedEquations, Trajectory};
 
 mod agreement;
+mod arms;
 mod conformance;
 mod cost;
 mod damping;
@@ -28,6 +29,7 @@ mod equilibria;
 mod statics;
 
 pub(crate) use agreement::agreement;
+pub(crate) use arms::arms;
 pub(crate) use conformance::conformance;
 pub(crate) use cost::cost;
 pub(crate) use damping::damping;
