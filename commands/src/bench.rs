@@ -502,7 +502,9 @@ fn explorer(
         },
     ));
     let extreme = limb::LimbOptions {
-        activations: crate::in_pairs(&exp2.condition("extreme")?.schedule.at(0.0)),
+        activations: limb::Activations::PerJoint(crate::in_pairs(
+            &exp2.condition("extreme")?.schedule.at(0.0),
+        )),
     };
     let release = limb::ReleaseOptions {
         activations: extreme.activations.clone(),

@@ -19,7 +19,8 @@ function fill(select, list) {
 async function main() {
   const all = await scenarios();
   const views = {};
-  const joints = all.filter((s) => s.joints === 1);
+  // The joint view sets one joint's pair.
+  const joints = all.filter((s) => s.joints === 1 && s.pairs);
   const limbs = all.filter((s) => s.joints > 1);
   const pick = (id, list, preferred) => {
     const sel = document.getElementById(id);

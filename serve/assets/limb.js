@@ -39,25 +39,32 @@ export class LimbView extends View {
       const b = Object.assign(document.createElement("button"), { textContent: c.name });
       b.dataset.condition = c.name;
       b.addEventListener("click", () => {
-        this.setActivations(c.activations);
+        this.setActivations(c);
         this.changed();
       });
       presets.appendChild(b);
     }
     const box = $("limb-activations");
     box.replaceChildren();
-    info.ranges_deg.forEach((_, j) => {
-      for (const m of ["aA", "aB"]) {
-        const label = document.createElement("label");
-        label.textContent = `joint ${j + 1} ${m} `;
-        const input = Object.assign(document.createElement("input"), {
-          type: "range", min: 0, max: 1, step: 0.01, id: `limb-${m}-${j}`,
-        });
-        input.addEventListener("input", () => this.changed());
-        label.append(input, document.createElement("output"));
-        box.appendChild(label);
-      }
-    });
+    // A slider per joint's aA and aB on a limb of pairs; per muscle, by
+    // name, on a limb whose muscles span joints.
+    const slider = (text, id) => {
+      const label = document.createElement("label");
+      label.textContent = `${text} `;
+      const input = Object.assign(document.createElement("input"), {
+        type: "range", min: 0, max: 1, step: 0.01, id,
+      });
+      input.addEventListener("input", () => this.changed());
+      label.append(input, document.createElement("output"));
+      box.appendChild(label);
+    };
+    if (info.pairs) {
+      info.ranges_deg.forEach((_, j) => {
+        for (const m of ["aA", "aB"]) slider(`joint ${j + 1} ${m}`, `limb-${m}-${j}`);
+      });
+    } else {
+      info.muscles.forEach((name, k) => slider(name, `limb-m-${k}`));
+    }
     const backends = $("limb-backends");
     backends.querySelectorAll("label").forEach((l) => l.remove());
     info.backends.forEach((name, k) => {
@@ -86,23 +93,34 @@ export class LimbView extends View {
         }
       },
     });
-    this.setActivations(info.conditions[info.conditions.length - 1].activations);
+    this.setActivations(info.conditions[info.conditions.length - 1]);
     this.changed();
   }
 
-  setActivations(act) {
-    act.forEach(([a, b], j) => {
-      $(`limb-aA-${j}`).value = a;
-      $(`limb-aB-${j}`).value = b;
-    });
+  // A condition's activations into the sliders.
+  setActivations(condition) {
+    if (this.info.pairs) {
+      condition.activations.forEach(([a, b], j) => {
+        $(`limb-aA-${j}`).value = a;
+        $(`limb-aB-${j}`).value = b;
+      });
+    } else {
+      condition.muscle_activations.forEach((a, k) => {
+        $(`limb-m-${k}`).value = a;
+      });
+    }
   }
 
+  // The sliders' activations: [aA, aB] per joint on a limb of pairs, one
+  // per muscle otherwise (the request takes either).
   activations() {
-    return this.info.ranges_deg.map((_, j) => ["aA", "aB"].map((m) => {
-      const input = $(`limb-${m}-${j}`);
+    const read = (id) => {
+      const input = $(id);
       input.nextElementSibling.textContent = Number(input.value).toFixed(2);
       return Number(input.value);
-    }));
+    };
+    if (!this.info.pairs) return this.info.muscles.map((_, k) => read(`limb-m-${k}`));
+    return this.info.ranges_deg.map((_, j) => ["aA", "aB"].map((m) => read(`limb-${m}-${j}`)));
   }
 
   changed() {

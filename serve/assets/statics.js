@@ -151,12 +151,18 @@ export class StaticsView extends View {
       head.textContent = `${s.status.replace("_", " ")} at (${target}°)`;
       $("statics-reason").textContent = `Why: ${s.reason}`;
     }
-    const rows = s.activations_a.map((a, j) =>
-      `<tr><td>${j + 1}</td><td>${fmt(a)}</td><td>${fmt(s.activations_b[j])}</td>` +
-      `<td>${fmt(s.joint_stiffness[j], 2)}</td><td>${fmt(s.joint_damping[j], 2)}</td><td>${fmt(s.residual_torque[j], 4)}</td></tr>`);
+    // A limb of pairs: aA, aB per joint; any other: each muscle's
+    // activation after the joints.
+    const pairs = s.activations_a.length === s.joint_stiffness.length;
+    const rows = s.joint_stiffness.map((k, j) =>
+      `<tr><td>${j + 1}</td>` + (pairs ? `<td>${fmt(s.activations_a[j])}</td><td>${fmt(s.activations_b[j])}</td>` : "") +
+      `<td>${fmt(k, 2)}</td><td>${fmt(s.joint_damping[j], 2)}</td><td>${fmt(s.residual_torque[j], 4)}</td></tr>`);
+    const muscles = pairs ? [] : s.muscles.map((m, k) =>
+      `<tr><td>${m}</td><td colspan="3">a = ${fmt(s.activations[k])}</td></tr>`);
     $("statics-table").innerHTML =
-      "<tr><th>joint</th><th>aA</th><th>aB</th><th>stiffness (N·m/rad)</th><th>damping (N·m·s/rad)</th><th>torque left (N·m)</th></tr>" +
-      (s.status === "solved" ? rows.join("") : "");
+      "<tr><th>joint</th>" + (pairs ? "<th>aA</th><th>aB</th>" : "") +
+      "<th>stiffness (N·m/rad)</th><th>damping (N·m·s/rad)</th><th>torque left (N·m)</th></tr>" +
+      (s.status === "solved" ? rows.join("") + muscles.join("") : "");
     const ver = Object.entries(s.verified).map(([b, v]) =>
       `<tr><td>${b}</td><td>${v.max_dev_deg === null ? "did not finish" : `${Number(v.max_dev_deg).toExponential(2)}°`}</td></tr>`);
     $("statics-verified").innerHTML = "<tr><th>backend</th><th>largest deviation</th></tr>" + ver.join("");

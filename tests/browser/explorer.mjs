@@ -133,6 +133,13 @@ try {
   check("Newton–Euler's joint gaps are shown", /newton-euler joint gaps: .*(nm|µm)/.test(gaps), gaps);
   await page.screenshot({ path: path.join(shots, "explorer-limb.png"), fullPage: true });
 
+  // 3b. arm9: nine muscles, three of them spanning two joints: a slider per
+  // muscle, and its one stable posture.
+  await page.selectOption("#limb-scenario", "arm9");
+  await page.waitForSelector("#limb-stable-count[data-stable='1']");
+  const sliders = await page.locator("#limb-activations input").count();
+  check("arm9 shows a slider per muscle and its one stable posture", sliders === 9, `${sliders} sliders`);
+
   // 4. Exp 1 statics: drag the target to an unreachable posture.
   await page.click("nav button[data-tab='statics']");
   await page.selectOption("#statics-scenario", "exp1");

@@ -17,32 +17,71 @@ const MAX_BACKENDS: usize = 8;
 /// The animation's frame interval at most (s): 25 frames per second.
 const FRAME_S: f64 = 0.04;
 
-/// The activations of a limb view: one `[aA, aB]` per joint.
+/// A limb view's activations, as a request gives them: `[aA, aB]` per
+/// joint on a limb of one pair per joint, or one per muscle in the model's
+/// order (the scenario's `muscles`) on any limb.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Activations {
+    /// `[aA, aB]` per joint, proximal first.
+    PerJoint(Vec<[f64; 2]>),
+    /// One per muscle, in the model's order.
+    PerMuscle(Vec<f64>),
+}
+
+impl Default for Activations {
+    fn default() -> Self {
+        Activations::PerJoint(Vec::new())
+    }
+}
+
+/// The activations of a limb view.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LimbOptions {
-    /// `[aA, aB]` per joint, proximal first, each in [0, 1]; empty for the
-    /// scenario's first condition at t = 0.
-    pub activations: Vec<[f64; 2]>,
+    /// Each in [0, 1]; empty for the scenario's first condition at t = 0.
+    pub activations: Activations,
 }
 
 impl LimbOptions {
-    /// The activations, checked against `sc`'s joints. The view sets each
-    /// joint's pair, so a limb whose muscles are not one pair at every
-    /// joint (docs/model.md §9) is refused with a reason, not driven
-    /// wrongly.
-    pub fn activations(&self, sc: &Scenario) -> Result<Vec<[f64; 2]>> {
-        if !sc.model().is_pairs_only() {
-            return Err(CommandError::input(format!(
-                "the explorer's limb view sets one pair per joint, and `{}` has muscles that span joints; use `trilimb equilibria` or `simulate` for it",
-                sc.name()
-            )));
-        }
-        if self.activations.is_empty() {
-            return Ok(crate::in_pairs(&sc.conditions()[0].schedule.at(0.0)));
-        }
-        check_activations(self.activations.as_flattened(), sc.model())?;
-        Ok(self.activations.clone())
+    /// The activations, one per muscle in the model's order, checked
+    /// against `sc`'s muscles. Pairs per joint are refused on a limb whose
+    /// muscles span joints (docs/model.md §9), which has no pair per joint.
+    pub fn activations(&self, sc: &Scenario) -> Result<Vec<f64>> {
+        let act = match &self.activations {
+            Activations::PerJoint(p) if p.is_empty() => {
+                return Ok(sc.conditions()[0].schedule.at(0.0));
+            }
+            Activations::PerMuscle(m) if m.is_empty() => {
+                return Ok(sc.conditions()[0].schedule.at(0.0));
+            }
+            Activations::PerJoint(_) if !sc.model().is_pairs_only() => {
+                return Err(CommandError::input(format!(
+                    "activations: `{}` has muscles that span joints, not one pair per joint; give one activation per muscle ({})",
+                    sc.name(),
+                    sc.model()
+                        .muscles()
+                        .iter()
+                        .map(|m| m.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+            Activations::PerJoint(p) => p.as_flattened().to_vec(),
+            Activations::PerMuscle(m) => m.clone(),
+        };
+        check_activations(&act, sc.model())?;
+        Ok(act)
+    }
+}
+
+/// `[aA, aB]` per joint of `act` on a limb of one pair per joint; empty on
+/// any other (its records give `muscle_activations`).
+pub(crate) fn pairs_of(sc: &Scenario, act: &[f64]) -> Vec<[f64; 2]> {
+    if sc.model().is_pairs_only() {
+        crate::in_pairs(act)
+    } else {
+        Vec::new()
     }
 }
 
@@ -51,8 +90,10 @@ impl LimbOptions {
 pub struct LimbEquilibria {
     /// The scenario's name.
     pub scenario: String,
-    /// `[aA, aB]` per joint.
+    /// `[aA, aB]` per joint on a limb of pairs (empty on any other).
     pub activations: Vec<[f64; 2]>,
+    /// One per muscle, in the model's order.
+    pub muscle_activations: Vec<f64>,
     /// Newton starts of the search.
     pub starts: usize,
     /// Stable equilibria.
@@ -67,11 +108,12 @@ pub fn equilibria(sc: &Scenario, opts: &LimbOptions) -> Result<LimbEquilibria> {
     let act = opts.activations(sc)?;
     trilimb_analysis::check_analysis_links(sc.model(), "equilibria")?;
     let s = SearchSettings::default();
-    let set = limb_equilibria(sc.model(), act.as_flattened(), &s)?;
+    let set = limb_equilibria(sc.model(), &act, &s)?;
     let list: Vec<_> = set.all().collect();
     Ok(LimbEquilibria {
         scenario: sc.name().to_string(),
-        activations: act,
+        activations: pairs_of(sc, &act),
+        muscle_activations: act,
         starts: s.starts,
         stable_count: list.iter().filter(|e| e.is_stable()).count(),
         equilibria: list.into_iter().map(EquilibriumRecord::from).collect(),
@@ -82,8 +124,8 @@ pub fn equilibria(sc: &Scenario, opts: &LimbOptions) -> Result<LimbEquilibria> {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReleaseOptions {
-    /// `[aA, aB]` per joint, as for [`equilibria`].
-    pub activations: Vec<[f64; 2]>,
+    /// As for [`equilibria`].
+    pub activations: Activations,
     /// The start posture at rest (°), one angle per joint.
     pub theta_deg: Vec<f64>,
     /// Backend names, or `["all"]`; default (or empty) the reference
@@ -97,7 +139,7 @@ pub struct ReleaseOptions {
 impl Default for ReleaseOptions {
     fn default() -> Self {
         Self {
-            activations: Vec::new(),
+            activations: Activations::default(),
             theta_deg: Vec::new(),
             backends: vec![Reduced.name().to_string()],
             duration: None,
@@ -135,8 +177,10 @@ pub struct ReleaseRun {
 pub struct Release {
     /// The scenario's name.
     pub scenario: String,
-    /// `[aA, aB]` per joint.
+    /// `[aA, aB]` per joint on a limb of pairs (empty on any other).
     pub activations: Vec<[f64; 2]>,
+    /// One per muscle, in the model's order.
+    pub muscle_activations: Vec<f64>,
     /// The start posture (°).
     pub start_deg: Vec<f64>,
     /// Simulated time (s).
@@ -165,7 +209,11 @@ pub fn release(sc: &Scenario, opts: &ReleaseOptions) -> Result<Release> {
     }
     let backends: Vec<Box<dyn Backend>> = match opts.backends.as_slice() {
         [] => vec![Box::new(Reduced)],
-        [all] if all == "all" => all_backends(),
+        // Every backend that takes the limb's muscle paths.
+        [all] if all == "all" => all_backends()
+            .into_iter()
+            .filter(|b| b.capabilities().check_model(sc.model()).is_ok())
+            .collect(),
         names if names.len() > MAX_BACKENDS => {
             return Err(CommandError::input(format!(
                 "backends: {} given; at most {MAX_BACKENDS}",
@@ -182,7 +230,7 @@ pub fn release(sc: &Scenario, opts: &ReleaseOptions) -> Result<Release> {
         .unwrap_or_else(|| sc.simulation().duration.min(super::MAX_DURATION_S));
     check_duration(duration)?;
     let initial = LimbState::at_rest(opts.theta_deg.iter().map(|t| t.to_radians()).collect());
-    let run = constant_run(sc, initial, act.as_flattened().to_vec(), duration, FRAME_S)?;
+    let run = constant_run(sc, initial, act.clone(), duration, FRAME_S)?;
     for b in &backends {
         b.check(sc.model(), &run)
             .map_err(|e| CommandError::input(format!("{}: {e}", b.name())))?;
@@ -208,7 +256,8 @@ pub fn release(sc: &Scenario, opts: &ReleaseOptions) -> Result<Release> {
         .collect::<Result<Vec<_>>>()?;
     Ok(Release {
         scenario: sc.name().to_string(),
-        activations: act,
+        activations: pairs_of(sc, &act),
+        muscle_activations: act,
         start_deg: opts.theta_deg.clone(),
         duration_s: duration,
         runs,
@@ -221,7 +270,9 @@ mod tests {
 
     fn extreme(sc: &Scenario) -> LimbOptions {
         LimbOptions {
-            activations: crate::in_pairs(&sc.condition("extreme").unwrap().schedule.at(0.0)),
+            activations: Activations::PerJoint(crate::in_pairs(
+                &sc.condition("extreme").unwrap().schedule.at(0.0),
+            )),
         }
     }
 
@@ -259,6 +310,43 @@ mod tests {
         }
     }
 
+    /// A limb whose muscles span joints takes one activation per muscle:
+    /// its equilibria and a release on every engine that takes it; pairs
+    /// per joint are refused with the muscles' names.
+    #[test]
+    fn the_arms_take_one_activation_per_muscle() {
+        for name in ["selen-arm", "arm9"] {
+            let sc = Scenario::builtin(name).unwrap();
+            let act = sc.condition("biarticular").unwrap().schedule.at(0.0);
+            let opts = LimbOptions {
+                activations: Activations::PerMuscle(act.clone()),
+            };
+            let eq = equilibria(&sc, &opts).unwrap();
+            assert_eq!(eq.stable_count, 1, "{name}");
+            assert!(eq.activations.is_empty());
+            assert_eq!(eq.muscle_activations, act);
+            let r = release(
+                &sc,
+                &ReleaseOptions {
+                    activations: opts.activations.clone(),
+                    theta_deg: degrees(&sc.initial_states()[0].theta),
+                    backends: vec!["all".into()],
+                    duration: Some(1.0),
+                },
+            )
+            .unwrap();
+            assert!(r.runs.iter().all(|run| run.status == "finished"));
+            let pairs = LimbOptions {
+                activations: Activations::PerJoint(vec![[0.1, 0.1]; sc.model().n()]),
+            };
+            let e = equilibria(&sc, &pairs).unwrap_err();
+            assert!(
+                e.is_input() && e.to_string().contains("one activation per muscle"),
+                "{e}"
+            );
+        }
+    }
+
     #[test]
     fn bad_release_options_are_input_errors() {
         let sc = Scenario::builtin("exp2").unwrap();
@@ -289,7 +377,7 @@ mod tests {
                 ..ok.clone()
             },
             ReleaseOptions {
-                activations: vec![[0.1, 2.0]; 3],
+                activations: Activations::PerJoint(vec![[0.1, 2.0]; 3]),
                 ..ok.clone()
             },
         ] {

@@ -43,13 +43,19 @@ pub struct ScenarioInfo {
     pub proximal_tip_m: f64,
     /// Each joint's admissible range (°).
     pub ranges_deg: Vec<[f64; 2]>,
+    /// The muscles' names, in the model's order (one activation each).
+    pub muscles: Vec<String>,
+    /// Whether the limb is one antagonist pair per joint (its activations
+    /// then also read as `[aA, aB]` per joint).
+    pub pairs: bool,
     /// The conditions, each with its activations at t = 0.
     pub conditions: Vec<ConditionInfo>,
     /// The first initial posture (°).
     pub initial_deg: Vec<f64>,
     /// The muscle optima the joint view can move.
     pub parameters: Vec<ParameterRecord>,
-    /// The backends a release can run on.
+    /// The backends a release can run on: those that take the limb's
+    /// muscle paths.
     pub backends: Vec<String>,
 }
 
@@ -58,8 +64,11 @@ pub struct ScenarioInfo {
 pub struct ConditionInfo {
     /// The condition's name.
     pub name: String,
-    /// `[aA, aB]` per joint at t = 0.
+    /// `[aA, aB]` per joint at t = 0, on a limb of pairs (empty on any
+    /// other).
     pub activations: Vec<[f64; 2]>,
+    /// One per muscle at t = 0, in the model's order.
+    pub muscle_activations: Vec<f64>,
 }
 
 /// The explorer's summary of `sc`.
@@ -77,19 +86,26 @@ pub fn info(sc: &Scenario) -> ScenarioInfo {
             .iter()
             .map(|&(lo, hi)| [lo.to_degrees(), hi.to_degrees()])
             .collect(),
+        muscles: model.muscles().iter().map(|m| m.name.clone()).collect(),
+        pairs: model.is_pairs_only(),
         conditions: sc
             .conditions()
             .iter()
-            .map(|c| ConditionInfo {
-                name: c.name.clone(),
-                activations: crate::in_pairs(&c.schedule.at(0.0)),
+            .map(|c| {
+                let act = c.schedule.at(0.0);
+                ConditionInfo {
+                    name: c.name.clone(),
+                    activations: limb::pairs_of(sc, &act),
+                    muscle_activations: act,
+                }
             })
             .collect(),
         initial_deg: crate::degrees(&sc.initial_states()[0].theta),
         parameters: parameters(sc),
-        backends: trilimb_backends::engine_names()
-            .into_iter()
-            .map(String::from)
+        backends: trilimb_backends::all_backends()
+            .iter()
+            .filter(|b| b.capabilities().check_model(model).is_ok())
+            .map(|b| b.name().to_string())
             .collect(),
     }
 }
