@@ -22,11 +22,22 @@ pub fn statics(scenario: &str, options: &StaticsOptions, json: bool) -> Result<(
         println!("  {r}");
     }
     if rec.status == "solved" {
-        println!(
-            "  aA = [{}], aB = [{}]",
-            fmt(&rec.activations_a),
-            fmt(&rec.activations_b)
-        );
+        if rec.activations_a.is_empty() {
+            // Muscles that span joints: each by name.
+            let each: Vec<String> = rec
+                .muscles
+                .iter()
+                .zip(&rec.activations)
+                .map(|(m, a)| format!("{m} = {a:.4}"))
+                .collect();
+            println!("  {}", each.join(", "));
+        } else {
+            println!(
+                "  aA = [{}], aB = [{}]",
+                fmt(&rec.activations_a),
+                fmt(&rec.activations_b)
+            );
+        }
         println!(
             "  λmin(K) = {:.4} N·m/rad, {} cuts, solved in {:.0} µs",
             rec.stiffness_min_eig, rec.cuts, rec.solve_us

@@ -921,3 +921,37 @@ fn a_soft_arm_has_one_equilibrium() {
             .all(|(a, b)| (a - b).abs() < 1e-9)
     );
 }
+
+/// The commands take the arms' one activation per muscle: `basins`
+/// (nine activations, not padded to pairs), `statics` (each muscle by
+/// name), and `compare` (every engine that takes the limb, none refusing).
+#[test]
+fn the_commands_take_one_activation_per_muscle() {
+    let b = common::trilimb_json(&[
+        "basins",
+        "arm9",
+        "--condition",
+        "biarticular",
+        "--grid",
+        "4",
+        "--samples",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(b["muscle_activations"].as_array().unwrap().len(), 9);
+    assert_eq!(b["activations"].as_array().unwrap().len(), 0);
+    assert_eq!(b["attractors"].as_array().unwrap().len(), 1);
+    let s = common::trilimb_json(&[
+        "statics",
+        "--scenario",
+        "selen-arm",
+        "--target",
+        "225,270",
+        "--json",
+    ]);
+    assert_eq!(s["status"], "solved");
+    assert_eq!(s["muscles"].as_array().unwrap().len(), 6);
+    assert_eq!(s["activations"].as_array().unwrap().len(), 6);
+    let (code, out, err) = common::trilimb(&["compare", "selen-arm"]);
+    assert_eq!(code, 0, "{out}{err}");
+}

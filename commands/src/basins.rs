@@ -209,8 +209,10 @@ pub struct BasinsRecord {
     pub condition: String,
     /// The backend's name.
     pub backend: String,
-    /// Each joint's `[aA, aB]`.
+    /// Each joint's `[aA, aB]` on a limb of pairs (empty on any other).
     pub activations: Vec<[f64; 2]>,
+    /// One per muscle, in the model's order.
+    pub muscle_activations: Vec<f64>,
     /// The settings used.
     pub settings: SettingsRecord,
     /// Outcome names, in the order the cells index them.
@@ -280,8 +282,8 @@ fn mc_record(m: &BasinShares) -> MonteCarloRecord {
 pub struct Setup {
     /// The condition's name.
     pub condition: String,
-    /// Its constant activations, `[aA, aB]` per joint.
-    pub activations: Vec<[f64; 2]>,
+    /// Its constant activations, one per muscle in the model's order.
+    pub activations: Vec<f64>,
     /// The backend the runs use.
     pub backend: Box<dyn Backend>,
     /// The runs' settings.
@@ -352,7 +354,7 @@ pub fn setup(sc: &Scenario, o: &BasinsOptions) -> Result<Setup> {
     }
     Ok(Setup {
         condition: cond.name.clone(),
-        activations: crate::in_pairs(&act),
+        activations: act,
         backend,
         settings,
         axes,
@@ -366,7 +368,7 @@ impl Setup {
         Ok(Basins::new(
             sc.model(),
             self.backend.as_ref(),
-            self.activations.as_flattened(),
+            &self.activations,
             &self.settings,
         )?)
     }
@@ -380,7 +382,8 @@ impl Setup {
             scenario: sc.name().to_string(),
             condition: self.condition.clone(),
             backend: self.backend.name().to_string(),
-            activations: self.activations.clone(),
+            activations: crate::explore::limb::pairs_of(sc, &self.activations),
+            muscle_activations: self.activations.clone(),
             settings: SettingsRecord {
                 method: self
                     .backend
