@@ -283,42 +283,20 @@ fn held_exp2_runs_end_within_1e_6_degree_of_full_runs() {
 /// 1e-9 m, over random postures in the joints' ranges.
 #[test]
 fn mujoco_s_tendons_have_trilimb_s_path_geometry() {
-    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut uniform = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
     for name in ["selen-arm", "arm9"] {
         let sc = Scenario::builtin(name).unwrap();
         let model = sc.model();
         assert!(!model.spanning().is_empty());
         let mut worst = 0.0_f64;
-        for _ in 0..50 {
-            let theta: Vec<f64> = model
-                .joint_ranges()
-                .iter()
-                .map(|&(lo, hi)| lo + (hi - lo) * (0.02 + 0.96 * uniform()))
-                .collect();
+        for theta in common::postures_in_range(model, 50, 0x9e37_79b9_7f4a_7c15) {
             let ours = trilimb_backends::mujoco::tendon_geometry(model, &theta).unwrap();
-            assert_eq!(ours.len(), model.spanning().len());
-            for (g, &k) in ours.iter().zip(model.spanning()) {
-                let path = &model.muscles()[k].path;
-                let p = path.evaluate(model, &theta);
-                let s = path.scale();
-                worst = worst.max((g.length - s * p.x).abs());
-                for j in 0..model.n() {
-                    let want = path
-                        .crossed()
-                        .iter()
-                        .position(|&c| c == j)
-                        .map_or(0.0, |a| s * p.gradient[a]);
-                    worst = worst.max((g.moment_arms[j] - want).abs());
-                }
-            }
+            let got: Vec<(f64, &[f64])> = ours
+                .iter()
+                .map(|g| (g.length, g.moment_arms.as_slice()))
+                .collect();
+            worst = worst.max(common::path_geometry_error(model, &theta, &got));
         }
-        assert!(worst < 1e-9, "{name}: {worst:e} m");
         eprintln!("{name}: worst {worst:e} m");
+        assert!(worst < 1e-9, "{name}: {worst:e} m");
     }
 }

@@ -379,39 +379,15 @@ fn opensim_s_paths_have_trilimb_s_path_geometry() {
     }
     let sc = Scenario::builtin("arm9").unwrap();
     let model = sc.model();
-    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-    let mut uniform = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let postures: Vec<Vec<f64>> = (0..30)
-        .map(|_| {
-            model
-                .joint_ranges()
-                .iter()
-                .map(|&(lo, hi)| lo + (hi - lo) * (0.02 + 0.96 * uniform()))
-                .collect()
-        })
-        .collect();
+    let postures = common::postures_in_range(model, 30, 0x2545_f491_4f6c_dd1d);
     let theirs = engines::opensim::path_geometry(model, &postures).unwrap();
     let mut worst = 0.0_f64;
     for (theta, row) in postures.iter().zip(&theirs) {
-        for (g, &k) in row.iter().zip(model.spanning()) {
-            let path = &model.muscles()[k].path;
-            let p = path.evaluate(model, theta);
-            let s = path.scale();
-            worst = worst.max((g.length - s * p.x).abs());
-            for j in 0..model.n() {
-                let want = path
-                    .crossed()
-                    .iter()
-                    .position(|&c| c == j)
-                    .map_or(0.0, |a| s * p.gradient[a]);
-                worst = worst.max((g.moment_arms[j] - want).abs());
-            }
-        }
+        let got: Vec<(f64, &[f64])> = row
+            .iter()
+            .map(|g| (g.length, g.moment_arms.as_slice()))
+            .collect();
+        worst = worst.max(common::path_geometry_error(model, theta, &got));
     }
     eprintln!("arm9 on OpenSim: worst {worst:e} m");
     assert!(worst < 1e-9, "{worst:e} m");

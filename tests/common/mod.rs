@@ -141,3 +141,48 @@ pub fn adaptive() -> Vec<(Box<dyn Backend>, trilimb_backends::Method, f64)> {
 /// finite) while the extensor's spans the circle: a strong flexor pulls the
 /// joint through its lower limit.
 pub const PULLED_THROUGH: &str = include_str!("pulled_through.toml");
+
+/// `count` postures of `model` drawn uniformly from the middle 96 % of
+/// each joint's range (xorshift from `seed`, so a failure repeats).
+pub fn postures_in_range(model: &LimbModel, count: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut state = seed.max(1);
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..count)
+        .map(|_| {
+            model
+                .joint_ranges()
+                .iter()
+                .map(|&(lo, hi)| lo + (hi - lo) * (0.02 + 0.96 * uniform()))
+                .collect()
+        })
+        .collect()
+}
+
+/// The largest difference (m) between an engine's own geometry of
+/// `model`'s spanning muscles at `theta` — per muscle, in
+/// `LimbModel::spanning`'s order, its length `s x` and `∂(s x)/∂θ_j` at
+/// every joint — and trilimb's paths.
+pub fn path_geometry_error(model: &LimbModel, theta: &[f64], theirs: &[(f64, &[f64])]) -> f64 {
+    assert_eq!(theirs.len(), model.spanning().len());
+    let mut worst = 0.0_f64;
+    for (&(length, arms), &k) in theirs.iter().zip(model.spanning()) {
+        let path = &model.muscles()[k].path;
+        let p = path.evaluate(model, theta);
+        let s = path.scale();
+        worst = worst.max((length - s * p.x).abs());
+        for (j, arm) in arms.iter().enumerate() {
+            let want = path
+                .crossed()
+                .iter()
+                .position(|&c| c == j)
+                .map_or(0.0, |a| s * p.gradient[a]);
+            worst = worst.max((arm - want).abs());
+        }
+    }
+    worst
+}
