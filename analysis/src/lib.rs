@@ -22,6 +22,7 @@ pub mod compare;
 pub mod conformance;
 pub mod continuation;
 pub mod equilibria;
+pub mod hand;
 pub mod nullcline;
 mod postures;
 pub mod precision;

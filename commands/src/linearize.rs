@@ -85,6 +85,28 @@ pub struct LinearizeRecord {
     /// The static torque's Jacobian and its parts. The joint springs of
     /// Newton–Euler hold closed joints and add nothing here.
     pub torque_jacobian: StiffnessSplit,
+    /// The hand's stiffness at the posture, no force held there
+    /// (docs/model.md §10); `null` on a one-joint limb.
+    pub hand: Option<HandRecord>,
+}
+
+/// The hand's stiffness in `linearize --json`.
+#[derive(Serialize)]
+pub struct HandRecord {
+    /// `position`: the hand's `(x, y)`.
+    pub task: trilimb_analysis::hand::Task,
+    /// The hand's position from the base pivot (m).
+    pub position_m: [f64; 2],
+    /// `defined`, or why not.
+    pub status: String,
+    /// `K_x` (N/m), rows; `null` where not defined.
+    pub stiffness_n_per_m: Option<Vec<Vec<f64>>>,
+    /// Its symmetric part.
+    pub symmetric_n_per_m: Option<Vec<Vec<f64>>>,
+    /// `(K_xy − K_yx)/2` (N/m).
+    pub curl_n_per_m: Option<f64>,
+    /// The ellipse of the symmetric part, where it is positive definite.
+    pub ellipse: Option<trilimb_analysis::hand::Ellipse>,
 }
 
 fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>> {
@@ -261,6 +283,26 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
             geometric: rows(&geometric),
             gravity: rows(&gravity),
             total: rows(&total),
+        },
+        hand: if n >= 2 {
+            let h = trilimb_analysis::hand::hand_stiffness(
+                model,
+                &act,
+                &theta,
+                [0.0, 0.0],
+                trilimb_analysis::hand::Task::Position,
+            )?;
+            Some(HandRecord {
+                task: h.task,
+                position_m: h.position,
+                status: h.status.to_string(),
+                stiffness_n_per_m: h.matrix.as_ref().map(rows),
+                symmetric_n_per_m: h.symmetric.as_ref().map(rows),
+                curl_n_per_m: h.curl,
+                ellipse: h.ellipse,
+            })
+        } else {
+            None
         },
     };
     Ok(rec)
