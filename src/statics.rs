@@ -42,6 +42,15 @@ pub fn statics(scenario: &str, options: &StaticsOptions, json: bool) -> Result<(
             "  λmin(K) = {:.4} N·m/rad, {} cuts, solved in {:.0} µs",
             rec.stiffness_min_eig, rec.cuts, rec.solve_us
         );
+        if let Some(z) = rec.damping_ratio_min {
+            println!("  least damping ratio over the modes: {z:.4}");
+        }
+        if let Some(e) = rec.hand.as_ref().and_then(|h| h.ellipse) {
+            println!(
+                "  hand stiffness: {:.1} to {:.1} N/m, major axis at {:.1}° ({:.1}° from the shoulder line)",
+                e.minor_n_per_m, e.major_n_per_m, e.orientation_deg, e.to_shoulder_line_deg
+            );
+        }
         for (b, v) in &rec.verified {
             println!("  held on {b}: max deviation {:.2e}°", v.max_dev_deg);
         }

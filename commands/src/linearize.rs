@@ -109,6 +109,40 @@ pub struct HandRecord {
     pub ellipse: Option<trilimb_analysis::hand::Ellipse>,
 }
 
+/// A matrix by rows.
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|k| m[(i, k)]).collect())
+        .collect()
+}
+
+impl HandRecord {
+    /// The hand's stiffness of `model` held at `theta` (rad) under `act`,
+    /// no force held there, for the hand's position.
+    pub fn at(
+        model: &trilimb_backends::LimbModel,
+        act: &[f64],
+        theta: &[f64],
+    ) -> Result<Self> {
+        let h = trilimb_analysis::hand::hand_stiffness(
+            model,
+            act,
+            theta,
+            [0.0, 0.0],
+            trilimb_analysis::hand::Task::Position,
+        )?;
+        Ok(HandRecord {
+            task: h.task,
+            position_m: h.position,
+            status: h.status.to_string(),
+            stiffness_n_per_m: h.matrix.as_ref().map(rows),
+            symmetric_n_per_m: h.symmetric.as_ref().map(rows),
+            curl_n_per_m: h.curl,
+            ellipse: h.ellipse,
+        })
+    }
+}
+
 fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>> {
     let v = parse_degrees(s, "--at")
         .map_err(|e| CommandError::input(format!("{e} or `equilibrium`")))?;
@@ -226,11 +260,6 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
             }
         })
         .collect();
-    let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
-        (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|k| m[(i, k)]).collect())
-            .collect()
-    };
     let at_rest = model.muscles_at(&theta, &act);
     let mut muscles_part = nalgebra::DMatrix::zeros(n, n);
     let mut geometric = nalgebra::DMatrix::zeros(n, n);
@@ -285,22 +314,7 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
             total: rows(&total),
         },
         hand: if n >= 2 {
-            let h = trilimb_analysis::hand::hand_stiffness(
-                model,
-                &act,
-                &theta,
-                [0.0, 0.0],
-                trilimb_analysis::hand::Task::Position,
-            )?;
-            Some(HandRecord {
-                task: h.task,
-                position_m: h.position,
-                status: h.status.to_string(),
-                stiffness_n_per_m: h.matrix.as_ref().map(rows),
-                symmetric_n_per_m: h.symmetric.as_ref().map(rows),
-                curl_n_per_m: h.curl,
-                ellipse: h.ellipse,
-            })
+            Some(HandRecord::at(model, &act, &theta)?)
         } else {
             None
         },

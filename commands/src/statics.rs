@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use trilimb_analysis::statics::{
     Aim, StaticsSettings, StaticsSolver, StaticsStatus, check_static_optimization,
-    compare_least_effort, map_axis, posture_map, verify,
+    compare_least_effort, least_damping_ratio, map_axis, posture_map, verify,
 };
 use trilimb_backends::scenario::Scenario;
 
@@ -62,6 +62,12 @@ pub struct StaticsRecord {
     /// With `--compare-with ENGINE`: that engine's own least-effort static
     /// optimisation at the target, beside the effort-only QP.
     pub least_effort: Option<LeastEffortRecord>,
+    /// The least damping ratio over the modes of the linearisation at the
+    /// answer (1 for a real mode); `null` unless solved.
+    pub damping_ratio_min: Option<f64>,
+    /// The hand's stiffness at the answer (docs/model.md §10); `null`
+    /// unless solved, and on a one-joint limb.
+    pub hand: Option<crate::linearize::HandRecord>,
 }
 
 /// An engine's least-effort answer beside trilimb's effort-only QP, at one
@@ -119,8 +125,11 @@ pub struct StaticsOptions {
     #[serde(deserialize_with = "crate::options::commas")]
     pub target: String,
     /// Aims (repeatable): effort, cocontraction=X (mean activation),
-    /// least-cocontraction, stiffness=K, damping=D; `:W` adds a weight
-    /// (default: effort).
+    /// least-cocontraction, stiffness=K, damping=D, hand-stiffness=K (N/m,
+    /// every direction) or K@ANGLE (°, one direction), hand-orientation=ANGLE
+    /// or ANGLE~TOL (the ellipse's major axis, °), damping-ratio=Z (every
+    /// mode); a minimum may be written NAME>=V; `:W` adds a weight
+    /// (default: effort). docs/model.md §6, §10.
     #[cfg_attr(feature = "cli", arg(long = "aim", value_name = "AIM"))]
     pub aims: Vec<String>,
     /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the limb's
@@ -309,8 +318,18 @@ pub fn record_at(
         unique: None,
         returns_from_perturbation: None,
         least_effort: None,
+        damping_ratio_min: None,
+        hand: None,
     };
     if s.status == StaticsStatus::Solved {
+        rec.damping_ratio_min = Some(least_damping_ratio(sc.model(), &theta, &s.activation)?);
+        if sc.model().n() >= 2 {
+            rec.hand = Some(crate::linearize::HandRecord::at(
+                sc.model(),
+                &s.activation,
+                &theta,
+            )?);
+        }
         let v = verify(sc.model(), &theta, &s.activation, 3.0)?;
         rec.verified = v
             .max_dev

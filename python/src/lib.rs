@@ -194,8 +194,9 @@ fn linearize<'py>(
 /// (`trilimb statics`).
 ///
 /// Keywords: aims (effort, cocontraction=X, least-cocontraction,
-/// stiffness=K, damping=D, each with an optional `:W` weight; default:
-/// effort), margin (on λmin(K), N·m/rad; default 1e-3 of the limb's
+/// stiffness=K, damping=D, hand-stiffness=K or K@ANGLE,
+/// hand-orientation=ANGLE or ANGLE~TOL, damping-ratio=Z; an optional `:W`
+/// weight; default: effort), margin (on λmin(K), N·m/rad; default 1e-3 of the limb's
 /// largest muscle torque per unit activation). An unreachable posture is
 /// status `infeasible` with a reason, not an exception.
 #[pyfunction]

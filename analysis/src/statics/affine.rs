@@ -39,6 +39,9 @@ pub(super) struct Affine {
     /// Stiffness matrix at zero activation and its derivative per activation.
     pub(super) big_k0: DMatrix<f64>,
     pub(super) big_k: Vec<DMatrix<f64>>,
+    /// The hand's Jacobian `∂(x, y)/∂θ` (`2 × n`, m/rad) on a limb of two
+    /// joints or more (docs/model.md §10).
+    pub(super) hand_j: Option<DMatrix<f64>>,
 }
 
 impl Affine {
@@ -98,6 +101,7 @@ impl Affine {
             }
         }
         let pairs_only = model.is_pairs_only();
+        let hand_j = (n >= 2).then(|| crate::hand::hand_kinematics(model, theta).jacobian);
         Ok(Self {
             n,
             m,
@@ -112,7 +116,25 @@ impl Affine {
             damp0,
             big_k0,
             big_k,
+            hand_j,
         })
+    }
+
+    /// `wᵀ K(a) w` as `(value at zero activation, ∂/∂a_m)`.
+    pub(super) fn stiffness_along(&self, w: &nalgebra::DVector<f64>) -> (f64, Vec<f64>) {
+        let form = |k: &DMatrix<f64>| (w.transpose() * k * w)[(0, 0)];
+        (form(&self.big_k0), self.big_k.iter().map(form).collect())
+    }
+
+    /// `uᵀ K(a) w`, symmetrised, as `(value at zero activation, ∂/∂a_m)`.
+    pub(super) fn stiffness_between(
+        &self,
+        u: &nalgebra::DVector<f64>,
+        w: &nalgebra::DVector<f64>,
+    ) -> (f64, Vec<f64>) {
+        let form =
+            |k: &DMatrix<f64>| 0.5 * ((u.transpose() * k * w)[(0, 0)] + (w.transpose() * k * u)[(0, 0)]);
+        (form(&self.big_k0), self.big_k.iter().map(form).collect())
     }
 
     pub(super) fn stiffness_matrix(&self, a: &[f64]) -> DMatrix<f64> {

@@ -39,11 +39,49 @@ pub enum Aim {
         /// Minimum (≥ 0).
         min: f64,
     },
+    /// The hand's stiffness `K_x` (docs/model.md §10) at least `min` (N/m):
+    /// along the direction at `direction_deg` from the base frame's x-axis
+    /// (`uᵀ K_x u ≥ min`), or, without a direction, in every direction (the
+    /// ellipse of its symmetric part contains the circle of radius `min`).
+    /// A limb of two joints or more.
+    HandStiffness {
+        /// Minimum (N/m, ≥ 0).
+        min: f64,
+        /// The direction (°), or every direction.
+        direction_deg: Option<f64>,
+    },
+    /// The major axis of the hand's stiffness ellipse within `tolerance_deg`
+    /// of `angle_deg` (from the base frame's x-axis). A limb of two joints
+    /// (a square task): docs/model.md §10 says why not on more.
+    HandOrientation {
+        /// Target angle of the major axis (°).
+        angle_deg: f64,
+        /// Allowed deviation (°, in `(0, 45)`).
+        tolerance_deg: f64,
+    },
+    /// Every mode of the linearisation about the held posture has damping
+    /// ratio `−Re λ/|λ| ≥ min`. Not convex in the activations: solved by a
+    /// search over a family of convex sufficient conditions (docs/model.md
+    /// §6), exact on one joint, an upper bound on the least cost on more.
+    DampingRatio {
+        /// Minimum damping ratio in `[0, 1)`.
+        min: f64,
+    },
 }
 
+/// The tolerance of `hand-orientation=A` without `~T` (°).
+pub const DEFAULT_ORIENTATION_TOLERANCE_DEG: f64 = 5.0;
+
+/// Every aim the grammar knows, as `--aim` spells them.
+pub const AIM_GRAMMAR: &str = "effort, cocontraction=X, least-cocontraction, stiffness=K, damping=D, hand-stiffness=K[@ANGLE], hand-orientation=ANGLE[~TOL], damping-ratio=Z";
+
 impl Aim {
-    /// Parses `effort`, `cocontraction=X`, `least-cocontraction`,
-    /// `stiffness=K`, `damping=D`, each optionally with `:W` (a weight).
+    /// Parses [`AIM_GRAMMAR`]: `effort`, `cocontraction=X`,
+    /// `least-cocontraction`, each optionally with `:W` (a weight); the
+    /// minimums `stiffness=K`, `damping=D`, `hand-stiffness=K` (N/m, every
+    /// direction) or `hand-stiffness=K@ANGLE` (°, one direction),
+    /// `damping-ratio=Z`, each also written `NAME>=V`; and
+    /// `hand-orientation=ANGLE` or `hand-orientation=ANGLE~TOL` (°).
     pub fn parse(spec: &str) -> Result<Self, AnalysisError> {
         let not_number = |what: &str| AnalysisError::Malformed {
             text: format!("--aim {spec}"),
@@ -63,16 +101,58 @@ impl Aim {
             }
             None => (spec, 1.0),
         };
-        let (name, value) = match body.split_once('=') {
-            Some((n, v)) => (
-                n,
-                Some(
-                    v.parse::<f64>()
-                        .map_err(|_| not_number("the value after `=`"))?,
-                ),
-            ),
+        let (name, value) = match body.split_once(">=").or_else(|| body.split_once('=')) {
+            Some((n, v)) => (n, Some(v)),
             None => (body, None),
         };
+        // `K@ANGLE` and `ANGLE~TOL`: a second number after the value.
+        let (value, second) = match value.and_then(|v| v.split_once(['@', '~'])) {
+            Some((v, x)) => (
+                Some(v),
+                Some(
+                    x.parse::<f64>()
+                        .map_err(|_| not_number("the number after `@` or `~`"))?,
+                ),
+            ),
+            None => (value, None),
+        };
+        let value = value
+            .map(|v| {
+                v.parse::<f64>()
+                    .map_err(|_| not_number("the value after `=`"))
+            })
+            .transpose()?;
+        if body.contains(">=")
+            && !matches!(
+                name,
+                "stiffness" | "damping" | "hand-stiffness" | "damping-ratio"
+            )
+        {
+            return Err(AnalysisError::Malformed {
+                text: format!("--aim {spec}"),
+                problem: format!("{name} is not a minimum: write {name}=X"),
+            });
+        }
+        if let Some(x) = second {
+            let allowed = match name {
+                "hand-stiffness" => body.contains('@'),
+                "hand-orientation" => body.contains('~'),
+                _ => false,
+            };
+            if !allowed {
+                return Err(AnalysisError::Malformed {
+                    text: format!("--aim {spec}"),
+                    problem: "only hand-stiffness=K@ANGLE and hand-orientation=ANGLE~TOL take a second number".into(),
+                });
+            }
+            if !x.is_finite() {
+                return Err(AnalysisError::out_of_range(
+                    format!("--aim {spec}: the number after `@` or `~`"),
+                    x,
+                    "finite (°)",
+                ));
+            }
+        }
         let need = |range: &str, ok: &dyn Fn(f64) -> bool| -> Result<f64, AnalysisError> {
             let v = value.ok_or_else(|| AnalysisError::Malformed {
                 text: format!("--aim {spec}"),
@@ -103,14 +183,36 @@ impl Aim {
             "damping" => Aim::MinDamping {
                 min: need(">= 0 (N·m·s/rad)", &|v| v >= 0.0)?,
             },
+            "hand-stiffness" => Aim::HandStiffness {
+                min: need(">= 0 (N/m)", &|v| v >= 0.0)?,
+                direction_deg: second,
+            },
+            "hand-orientation" => {
+                let tolerance_deg = second.unwrap_or(DEFAULT_ORIENTATION_TOLERANCE_DEG);
+                if !(tolerance_deg > 0.0 && tolerance_deg < 45.0) {
+                    return Err(AnalysisError::out_of_range(
+                        format!("--aim {spec}: the tolerance after `~`"),
+                        tolerance_deg,
+                        "in (0, 45) (°)",
+                    ));
+                }
+                Aim::HandOrientation {
+                    angle_deg: need("finite (°)", &|_| true)?,
+                    tolerance_deg,
+                }
+            }
+            "damping-ratio" => Aim::DampingRatio {
+                min: need(
+                    "in [0, 1) (a damping ratio; 1 is critical damping)",
+                    &|v| (0.0..1.0).contains(&v),
+                )?,
+            },
             other => {
                 return Err(AnalysisError::Backend(
                     trilimb_backends::BackendError::Unknown {
                         kind: "aim".into(),
                         name: other.to_string(),
-                        known:
-                            "effort, cocontraction=X, least-cocontraction, stiffness=K, damping=D"
-                                .into(),
+                        known: AIM_GRAMMAR.into(),
                     },
                 ));
             }
@@ -168,7 +270,11 @@ pub(super) fn objective(af: &Affine, aims: &[Aim]) -> (CscMatrix<f64>, Vec<f64>)
                 }
                 has_objective = true;
             }
-            Aim::MinStiffness { .. } | Aim::MinDamping { .. } => {}
+            Aim::MinStiffness { .. }
+            | Aim::MinDamping { .. }
+            | Aim::HandStiffness { .. }
+            | Aim::HandOrientation { .. }
+            | Aim::DampingRatio { .. } => {}
         }
     }
     if !has_objective {
@@ -194,4 +300,19 @@ pub(super) fn objective(af: &Affine, aims: &[Aim]) -> (CscMatrix<f64>, Vec<f64>)
         colptr.push(rowval.len());
     }
     (CscMatrix::new(m, m, colptr, rowval, nzval), q)
+}
+
+/// The value `½aᵀPa + qᵀa` of [`objective`] at `a`.
+pub(super) fn objective_value(af: &Affine, aims: &[Aim], a: &[f64]) -> f64 {
+    let (p, q) = objective(af, aims);
+    let mut value: f64 = q.iter().zip(a).map(|(q, x)| q * x).sum();
+    for col in 0..p.n {
+        for k in p.colptr[col]..p.colptr[col + 1] {
+            let row = p.rowval[k];
+            let v = p.nzval[k] * a[row] * a[col];
+            // The upper triangle: an off-diagonal entry stands for two.
+            value += if row == col { 0.5 * v } else { v };
+        }
+    }
+    value
 }

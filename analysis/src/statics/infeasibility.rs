@@ -43,6 +43,27 @@ pub enum Infeasibility {
     /// Each joint can reach every stiffness and damping minimum alone while
     /// the limb is balanced, but not all of them together.
     Together,
+    /// The rest of the problem is feasible, but not with the hand's
+    /// stiffness aim: `max` is the most a directional aim on a square task
+    /// can reach while the limb is balanced (N/m), where that is the only
+    /// hand aim and is below its minimum; else the aim fails with the
+    /// others (stability among them).
+    HandStiffness {
+        /// The largest stiffness along the direction (N/m), where known.
+        max: Option<f64>,
+    },
+    /// The rest of the problem is feasible, but no such activations put the
+    /// major axis of the hand's stiffness ellipse within the tolerance.
+    HandOrientation,
+    /// The damping-ratio search found no activations with every mode at the
+    /// damping ratio asked for; `best` is the largest least damping ratio of
+    /// the answers it tried. Exact on one joint; on more, the search's
+    /// condition is sufficient, so some activations might still reach it
+    /// (docs/model.md §6).
+    DampingRatio {
+        /// The largest least damping ratio reached.
+        best: f64,
+    },
 }
 
 impl std::fmt::Display for Infeasibility {
@@ -80,6 +101,22 @@ impl std::fmt::Display for Infeasibility {
             Infeasibility::Together => write!(
                 f,
                 "each joint's stiffness and damping minimums can be met alone while balanced, but not all together"
+            ),
+            Infeasibility::HandStiffness { max: Some(max) } => write!(
+                f,
+                "the hand cannot reach the stiffness asked for while the limb is balanced (at most {max:.4} N/m along that direction)"
+            ),
+            Infeasibility::HandStiffness { max: None } => write!(
+                f,
+                "the rest can be met, but not together with the hand's stiffness aim"
+            ),
+            Infeasibility::HandOrientation => write!(
+                f,
+                "the rest can be met, but no such activations turn the hand's stiffness ellipse to the orientation asked for"
+            ),
+            Infeasibility::DampingRatio { best } => write!(
+                f,
+                "no activations found with every mode's damping ratio at the minimum (the best reached {best:.4})"
             ),
         }
     }

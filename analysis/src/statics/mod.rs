@@ -39,12 +39,15 @@
 mod affine;
 mod aim;
 mod infeasibility;
+mod damping_ratio;
 mod least_effort;
+mod lmi;
 mod map;
 mod solver;
 mod verify;
 
-pub use aim::Aim;
+pub use aim::{AIM_GRAMMAR, Aim, DEFAULT_ORIENTATION_TOLERANCE_DEG};
+pub use damping_ratio::least_damping_ratio;
 pub use infeasibility::Infeasibility;
 pub use least_effort::{
     AnswerBehaviour, LeastEffortComparison, LeastEffortRow, Stabilised, check_static_optimization,
@@ -170,10 +173,14 @@ pub enum NumericalFailure {
     /// Clarabel found the problem without stability cuts infeasible, while
     /// the exact local test had passed: the two disagree.
     InfeasibleWithoutCuts(SolverStatus),
-    /// `cuts` cutting planes did not lift `λmin(K)` (at `lmin`) to `margin`.
+    /// `cuts` cutting planes did not meet the matrix constraint `what`: for
+    /// stability, `λmin(K)` (at `lmin`) below `margin`; for the others, the
+    /// smallest eigenvalue of their `F(a)` at `lmin` (< 0), `margin` zero.
     CutsExhausted {
         /// Cutting planes added.
         cuts: usize,
+        /// The constraint (`stability`, `the hand's stiffness`, …).
+        what: &'static str,
         /// The margin asked for (N·m/rad).
         margin: f64,
         /// The smallest eigenvalue reached (N·m/rad).
@@ -186,9 +193,20 @@ impl std::fmt::Display for NumericalFailure {
         match self {
             NumericalFailure::Solver(s) => write!(f, "{s:?}"),
             NumericalFailure::InfeasibleWithoutCuts(s) => write!(f, "{s:?} without cuts"),
-            NumericalFailure::CutsExhausted { cuts, margin, lmin } => write!(
+            NumericalFailure::CutsExhausted {
+                cuts,
+                what: "stability",
+                margin,
+                lmin,
+            } => write!(
                 f,
                 "{cuts} cutting planes did not reach λmin(K) ≥ {margin} (at {lmin:.6})"
+            ),
+            NumericalFailure::CutsExhausted {
+                cuts, what, lmin, ..
+            } => write!(
+                f,
+                "{cuts} cutting planes did not meet {what} (its smallest eigenvalue at {lmin:.6})"
             ),
         }
     }

@@ -6,6 +6,7 @@
 use super::StabilityMethod;
 use super::affine::{Affine, Row, base_rows};
 use super::aim::objective;
+use super::lmi::{self, Family, HandParts, Lmi};
 use super::infeasibility::{coupled_infeasibility, local_infeasibility};
 use super::{
     Aim, Infeasibility, NumericalFailure, StaticsSettings, StaticsSolution, StaticsStatus,
@@ -71,27 +72,63 @@ impl StaticsSolver {
         settings: &StaticsSettings,
     ) -> Result<StaticsSolution, AnalysisError> {
         let start = Instant::now();
-        let m = model.n_muscles();
         validate(model, theta, aims, settings)?;
         let af = Affine::at(model, theta)?;
+        let hand = HandParts::of(&af, aims)?;
+        if let Some(min) = aims.iter().find_map(|a| match a {
+            Aim::DampingRatio { min } => Some(*min),
+            _ => None,
+        }) {
+            return super::damping_ratio::solve(self, model, theta, &af, aims, settings, &hand, min)
+                .map(|mut s| {
+                    s.solve_s = start.elapsed().as_secs_f64();
+                    s
+                });
+        }
+        let mut s = self.solve_with(&af, aims, settings, &hand, &[], &[])?;
+        s.solve_s = start.elapsed().as_secs_f64();
+        Ok(s)
+    }
+
+    /// The convex problem of `aims` at `af` (a damping-ratio aim aside),
+    /// with the hand's parts, the matrix constraints `extra` and the linear
+    /// rows `extra_rows` (the damping-ratio search's).
+    pub(super) fn solve_with(
+        &mut self,
+        af: &Affine,
+        aims: &[Aim],
+        settings: &StaticsSettings,
+        hand: &HandParts,
+        extra: &[Lmi],
+        extra_rows: &[Row],
+    ) -> Result<StaticsSolution, AnalysisError> {
+        let m = af.m;
         let bounds = settings
             .bounds
             .clone()
             .unwrap_or_else(|| vec![[0.0, 1.0]; m]);
         // Local (per joint) infeasibility is decided exactly before any QP.
-        if let Some(why) = local_infeasibility(&af, aims, &bounds) {
-            return Ok(self.finish(&af, StaticsStatus::Infeasible(why), vec![0.0; m], 0, start));
+        if let Some(why) = local_infeasibility(af, aims, &bounds) {
+            return Ok(self.finish(af, StaticsStatus::Infeasible(why), vec![0.0; m], 0));
         }
-        let (p, q) = objective(&af, aims);
-        let mut rows = base_rows(&af, aims, &bounds);
+        let (p, q) = objective(af, aims);
+        let mut rows = base_rows(af, aims, &bounds);
+        rows.extend(hand.rows.iter().cloned());
+        rows.extend(extra_rows.iter().cloned());
+        let mut lmis: Vec<Lmi> = Vec::new();
+        if settings.require_stability {
+            lmis.push(lmi::stability(af, settings.margin));
+        }
+        lmis.extend(hand.lmis.iter().cloned());
+        lmis.extend(extra.iter().cloned());
         #[cfg(feature = "sdp")]
-        if settings.require_stability && settings.method == StabilityMethod::PsdCone {
-            let (status, mut x) = psd_qp(&af, &p, &q, &rows, settings.margin)?;
+        if settings.method == StabilityMethod::PsdCone && !lmis.is_empty() {
+            let (status, mut x) = psd_qp(af, &p, &q, &rows, &lmis)?;
             clamp_to(&mut x, &bounds);
             let status = match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    StaticsStatus::Infeasible(Infeasibility::Stability)
+                    return self.blame(af, aims, settings, hand, vec![0.0; m], 0);
                 }
                 other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
             };
@@ -100,111 +137,124 @@ impl StaticsSolver {
             } else {
                 vec![0.0; m]
             };
-            return Ok(self.finish(&af, status, x, 0, start));
+            return Ok(self.finish(af, status, x, 0));
         }
         let mut cuts = 0;
-        // The last solution that met every constraint but stability.
+        // The last solution that met every constraint but the matrix ones.
         let mut last = vec![0.0; m];
         loop {
-            let (status, mut x) = self.qp(&af, &p, &q, &rows)?;
+            let (status, mut x) = self.qp(af, &p, &q, &rows)?;
             // An interior-point answer may sit a round-off outside its
             // bounds (−1e-18); a schedule would refuse it.
             clamp_to(&mut x, &bounds);
             match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => {}
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    if !hand.is_empty() || !extra.is_empty() || !extra_rows.is_empty() {
+                        return self.blame(af, aims, settings, hand, last, cuts);
+                    }
                     // Every cut is implied by λmin(K) ≥ ε, so an infeasible
                     // cut system proves the margin unreachable.
-                    let why = if cuts > 0 {
-                        Infeasibility::Stability
-                    } else if !af.pairs_only {
+                    if cuts > 0 {
+                        let why = Infeasibility::Stability;
+                        return Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts));
+                    }
+                    if !af.pairs_only {
                         // Muscles couple the joints: the per-joint test was
                         // only necessary; say which family is to blame.
-                        let why = coupled_infeasibility(&af, aims, &bounds)?;
-                        return Ok(self.finish(
-                            &af,
-                            StaticsStatus::Infeasible(why),
-                            vec![0.0; m],
-                            cuts,
-                            start,
-                        ));
-                    } else {
-                        // Local checks passed: the coupling is stability's,
-                        // and there are no cuts yet — Clarabel disagrees with
-                        // the exact local test.
-                        return Ok(self.finish(
-                            &af,
-                            StaticsStatus::NumericalError(NumericalFailure::InfeasibleWithoutCuts(
-                                status,
-                            )),
-                            x,
-                            cuts,
-                            start,
-                        ));
-                    };
-                    return Ok(self.finish(&af, StaticsStatus::Infeasible(why), last, cuts, start));
+                        let why = coupled_infeasibility(af, aims, &bounds)?;
+                        return Ok(self.finish(af, StaticsStatus::Infeasible(why), vec![0.0; m], 0));
+                    }
+                    // Local checks passed and there are no cuts yet:
+                    // Clarabel disagrees with the exact local test.
+                    return Ok(self.finish(
+                        af,
+                        StaticsStatus::NumericalError(NumericalFailure::InfeasibleWithoutCuts(
+                            status,
+                        )),
+                        x,
+                        cuts,
+                    ));
                 }
                 other => {
                     return Ok(self.finish(
-                        &af,
+                        af,
                         StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
                         x,
                         cuts,
-                        start,
                     ));
                 }
             }
-            if !settings.require_stability {
-                return Ok(self.finish(&af, StaticsStatus::Solved, x, cuts, start));
-            }
-            let k = af.stiffness_matrix(&x);
-            let eig = SymmetricEigen::new(k);
-            let (imin, lmin) = eig
-                .eigenvalues
+            // Cut every matrix constraint the answer breaks at its worst
+            // eigenvector: vᵀF(a)v ≥ 0 is implied by F(a) ⪰ 0.
+            let broken: Vec<(&Lmi, f64, _)> = lmis
                 .iter()
-                .enumerate()
-                .min_by(|a, b| a.1.total_cmp(b.1))
-                .map(|(i, l)| (i, *l))
-                .expect("n ≥ 1");
-            let scale = 1.0 + af.big_k0.amax();
-            if lmin >= settings.margin - 1e-9 * scale {
-                return Ok(self.finish(&af, StaticsStatus::Solved, x, cuts, start));
-            }
-            if cuts >= settings.max_cuts {
-                return Ok(self.finish(
-                    &af,
-                    StaticsStatus::NumericalError(NumericalFailure::CutsExhausted {
-                        cuts,
-                        margin: settings.margin,
-                        lmin,
-                    }),
-                    x,
-                    cuts,
-                    start,
-                ));
-            }
-            // Cut: vᵀ K(a) v ≥ ε  ⇔  −Σ a_m vᵀK_m v ≤ vᵀK0v − ε.
-            last = x;
-            let v = eig.eigenvectors.column(imin).clone_owned();
-            let g: Vec<f64> = af
-                .big_k
-                .iter()
-                .map(|km| -(v.transpose() * km * &v)[(0, 0)])
+                .map(|l| {
+                    let (lmin, v) = l.worst(&x);
+                    (l, lmin, v)
+                })
+                .filter(|(l, lmin, _)| !l.holds(*lmin))
                 .collect();
-            let h = (v.transpose() * &af.big_k0 * &v)[(0, 0)] - settings.margin;
-            rows.push(Row { g, h });
-            cuts += 1;
+            let Some(&(first, lmin, _)) = broken.first() else {
+                return Ok(self.finish(af, StaticsStatus::Solved, x, cuts));
+            };
+            if cuts >= settings.max_cuts {
+                let failure = match first.family {
+                    Family::Stability => NumericalFailure::CutsExhausted {
+                        cuts,
+                        what: Family::Stability.name(),
+                        margin: settings.margin,
+                        lmin: lmin + settings.margin,
+                    },
+                    family => NumericalFailure::CutsExhausted {
+                        cuts,
+                        what: family.name(),
+                        margin: 0.0,
+                        lmin,
+                    },
+                };
+                return Ok(self.finish(af, StaticsStatus::NumericalError(failure), x, cuts));
+            }
+            for (l, _, v) in &broken {
+                rows.push(l.cut(v));
+            }
+            cuts += broken.len();
+            last = x;
         }
     }
 
-    fn finish(
-        &self,
+    /// Why a problem with the hand's aims or extra matrix constraints is
+    /// infeasible: the same problem without them, if that is infeasible too;
+    /// else theirs.
+    fn blame(
+        &mut self,
         af: &Affine,
-        status: StaticsStatus,
-        x: Vec<f64>,
+        aims: &[Aim],
+        settings: &StaticsSettings,
+        hand: &HandParts,
+        last: Vec<f64>,
         cuts: usize,
-        start: Instant,
-    ) -> StaticsSolution {
+    ) -> Result<StaticsSolution, AnalysisError> {
+        if hand.is_empty() {
+            // Only the extra constraints, the damping-ratio search's: its
+            // caller reads this as "not here" and states the best.
+            let why = Infeasibility::DampingRatio { best: 0.0 };
+            return Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts));
+        }
+        let without = self.solve_with(af, aims, settings, &HandParts::default(), &[], &[])?;
+        if !matches!(without.status, StaticsStatus::Solved) {
+            return Ok(without);
+        }
+        let bounds = settings
+            .bounds
+            .clone()
+            .unwrap_or_else(|| vec![[0.0, 1.0]; af.m]);
+        let why = hand.infeasibility(af, aims, &bounds)?;
+        Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts))
+    }
+
+    /// The solution record of `x` (its `solve_s` the caller's to set).
+    fn finish(&self, af: &Affine, status: StaticsStatus, x: Vec<f64>, cuts: usize) -> StaticsSolution {
         let n = af.n;
         let residual = (0..n)
             .map(|j| af.joint_sum(&af.d, j, af.c[j], &x))
@@ -223,7 +273,7 @@ impl StaticsSolver {
                 .collect(),
             activation: x,
             cuts,
-            solve_s: start.elapsed().as_secs_f64(),
+            solve_s: 0.0,
         }
     }
 
@@ -333,8 +383,8 @@ pub(super) fn largest(af: &Affine, g: &[f64], rows: &[Row]) -> Result<Option<f64
     }
 }
 
-/// The QP with `K(a) − εI` in Clarabel's PSD cone: its slack is
-/// `svec(K0 − εI) + Σ a_m svec(K_m)` (upper triangle, column-major,
+/// The QP with each matrix constraint `F(a) ⪰ 0` in a Clarabel PSD cone:
+/// its slack is `svec(F₀) + Σ a_m svec(F_m)` (upper triangle, column-major,
 /// off-diagonals × √2).
 #[cfg(feature = "sdp")]
 fn psd_qp(
@@ -342,12 +392,13 @@ fn psd_qp(
     p: &CscMatrix<f64>,
     q: &[f64],
     rows: &[Row],
-    margin: f64,
+    lmis: &[Lmi],
 ) -> Result<(SolverStatus, Vec<f64>), AnalysisError> {
     let n = af.n;
     let svec = |m: &DMatrix<f64>| -> Vec<f64> {
-        let mut v = Vec::with_capacity(n * (n + 1) / 2);
-        for col in 0..n {
+        let k = m.nrows();
+        let mut v = Vec::with_capacity(k * (k + 1) / 2);
+        for col in 0..k {
             for row in 0..=col {
                 let x = 0.5 * (m[(row, col)] + m[(col, row)]);
                 v.push(if row == col {
@@ -359,7 +410,7 @@ fn psd_qp(
         }
         v
     };
-    let tri = n * (n + 1) / 2;
+    let tri: usize = lmis.iter().map(|l| l.f0.nrows() * (l.f0.nrows() + 1) / 2).sum();
     let m = n + rows.len() + tri;
     let mut dense = DMatrix::zeros(m, af.m);
     let mut b = vec![0.0; m];
@@ -375,14 +426,23 @@ fn psd_qp(
         }
         b[n + r] = row.h;
     }
-    let shifted = &af.big_k0 - DMatrix::identity(n, n) * margin;
-    for (i, v) in svec(&shifted).into_iter().enumerate() {
-        b[n + rows.len() + i] = v;
-    }
-    for (k, km) in af.big_k.iter().enumerate() {
-        for (i, v) in svec(km).into_iter().enumerate() {
-            dense[(n + rows.len() + i, k)] = -v;
+    let mut at = n + rows.len();
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(n),
+        SupportedConeT::NonnegativeConeT(rows.len()),
+    ];
+    for l in lmis {
+        let f0 = svec(&l.f0);
+        for (i, v) in f0.iter().enumerate() {
+            b[at + i] = *v;
         }
+        for (k, fm) in l.fm.iter().enumerate() {
+            for (i, v) in svec(fm).into_iter().enumerate() {
+                dense[(at + i, k)] = -v;
+            }
+        }
+        at += f0.len();
+        cones.push(SupportedConeT::PSDTriangleConeT(l.f0.nrows()));
     }
     let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
     for col in 0..af.m {
@@ -393,11 +453,6 @@ fn psd_qp(
         colptr.push(rowval.len());
     }
     let a = CscMatrix::new(m, af.m, colptr, rowval, nzval);
-    let cones = [
-        SupportedConeT::ZeroConeT(n),
-        SupportedConeT::NonnegativeConeT(rows.len()),
-        SupportedConeT::PSDTriangleConeT(n),
-    ];
     let mut solver =
         DefaultSolver::new(p, q, &a, &b, &cones, clarabel_settings()).map_err(clarabel_refused)?;
     solver.solve();
@@ -478,17 +533,72 @@ fn validate(
             }
         }
     }
+    if aims
+        .iter()
+        .filter(|a| matches!(a, Aim::DampingRatio { .. }))
+        .count()
+        > 1
+    {
+        return Err(AnalysisError::Malformed {
+            text: "the aims".into(),
+            problem: "more than one damping-ratio aim (give the largest alone)".into(),
+        });
+    }
     for aim in aims {
         let w = match aim {
             Aim::Effort { weight }
             | Aim::CoContraction { weight, .. }
             | Aim::LeastCoContraction { weight } => *weight,
-            Aim::MinStiffness { min } | Aim::MinDamping { min } => {
+            Aim::MinStiffness { min }
+            | Aim::MinDamping { min }
+            | Aim::HandStiffness { min, .. } => {
                 if !(min.is_finite() && *min >= 0.0) {
                     return Err(AnalysisError::out_of_range(
                         format!("{aim:?}: the minimum"),
                         min,
                         ">= 0 and finite",
+                    ));
+                }
+                if let Aim::HandStiffness {
+                    direction_deg: Some(d),
+                    ..
+                } = aim
+                    && !d.is_finite()
+                {
+                    return Err(AnalysisError::out_of_range(
+                        format!("{aim:?}: the direction"),
+                        d,
+                        "finite (°)",
+                    ));
+                }
+                1.0
+            }
+            Aim::HandOrientation {
+                angle_deg,
+                tolerance_deg,
+            } => {
+                if !angle_deg.is_finite() {
+                    return Err(AnalysisError::out_of_range(
+                        format!("{aim:?}: the angle"),
+                        angle_deg,
+                        "finite (°)",
+                    ));
+                }
+                if !(*tolerance_deg > 0.0 && *tolerance_deg < 45.0) {
+                    return Err(AnalysisError::out_of_range(
+                        format!("{aim:?}: the tolerance"),
+                        tolerance_deg,
+                        "in (0, 45) (°)",
+                    ));
+                }
+                1.0
+            }
+            Aim::DampingRatio { min } => {
+                if !(0.0..1.0).contains(min) {
+                    return Err(AnalysisError::out_of_range(
+                        format!("{aim:?}: the damping ratio"),
+                        min,
+                        "in [0, 1)",
                     ));
                 }
                 1.0
