@@ -128,7 +128,8 @@ impl StaticsSolver {
             let status = match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    return self.blame(af, aims, settings, hand, vec![0.0; m], 0);
+                    let extra = !extra.is_empty() || !extra_rows.is_empty();
+                    return self.blame(af, aims, settings, hand, extra, vec![0.0; m], 0);
                 }
                 other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
             };
@@ -151,7 +152,8 @@ impl StaticsSolver {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => {}
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                     if !hand.is_empty() || !extra.is_empty() || !extra_rows.is_empty() {
-                        return self.blame(af, aims, settings, hand, last, cuts);
+                        let extra = !extra.is_empty() || !extra_rows.is_empty();
+                        return self.blame(af, aims, settings, hand, extra, last, cuts);
                     }
                     // Every cut is implied by λmin(K) ≥ ε, so an infeasible
                     // cut system proves the margin unreachable.
@@ -232,13 +234,19 @@ impl StaticsSolver {
         aims: &[Aim],
         settings: &StaticsSettings,
         hand: &HandParts,
+        extra: bool,
         last: Vec<f64>,
         cuts: usize,
     ) -> Result<StaticsSolution, AnalysisError> {
         if hand.is_empty() {
-            // Only the extra constraints, the damping-ratio search's: its
-            // caller reads this as "not here" and states the best.
-            let why = Infeasibility::DampingRatio { best: 0.0 };
+            let why = if extra {
+                // The damping-ratio search's constraints: its caller reads
+                // this as "not here" and states the best.
+                Infeasibility::DampingRatio { best: 0.0 }
+            } else {
+                // The exact PSD cone on stability alone.
+                Infeasibility::Stability
+            };
             return Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts));
         }
         let without = self.solve_with(af, aims, settings, &HandParts::default(), &[], &[])?;
@@ -661,6 +669,115 @@ mod sdp_tests {
                 }
                 assert!((a.stiffness_min_eig - b.stiffness_min_eig).abs() < 1e-4 * margin.max(1.0));
             }
+        }
+    }
+}
+
+#[cfg(all(test, feature = "sdp"))]
+mod sdp_map_tests {
+    use super::super::{StabilityMethod, map_axis, map_targets};
+    use super::*;
+    use trilimb_backends::scenario::Scenario;
+
+    /// The PSD cone against the cutting planes over every posture map the
+    /// report draws (8 × 8 here, the other joints at mid-range), with least
+    /// effort and with a floor on the hand's stiffness in every direction:
+    /// the same status where the cuts end, and the same effort within the
+    /// tolerance below. Where the cuts stall (a numerical error), the cone
+    /// must end (solved or infeasible).
+    #[test]
+    fn the_psd_cone_and_the_cuts_agree_on_every_map() {
+        let cases: [(&str, Vec<Aim>); 6] = [
+            ("exp1", vec![Aim::Effort { weight: 1.0 }]),
+            ("exp2", vec![Aim::Effort { weight: 1.0 }]),
+            ("selen-arm", vec![Aim::Effort { weight: 1.0 }]),
+            ("arm9", vec![Aim::Effort { weight: 1.0 }]),
+            (
+                "selen-arm",
+                vec![
+                    Aim::Effort { weight: 1.0 },
+                    Aim::HandStiffness {
+                        min: 50.0,
+                        direction_deg: None,
+                    },
+                ],
+            ),
+            (
+                "exp1",
+                vec![
+                    Aim::Effort { weight: 1.0 },
+                    Aim::HandStiffness {
+                        min: 20.0,
+                        direction_deg: None,
+                    },
+                ],
+            ),
+        ];
+        let mut solver = StaticsSolver::new();
+        for (name, aims) in cases {
+            let sc = Scenario::builtin(name).unwrap();
+            let model = sc.model();
+            let cuts = StaticsSettings::for_model(model);
+            let psd = StaticsSettings {
+                method: StabilityMethod::PsdCone,
+                ..cuts.clone()
+            };
+            let fixed: Vec<f64> = model
+                .joint_ranges()
+                .iter()
+                .map(|&(lo, hi)| 0.5 * (lo + hi))
+                .collect();
+            let (xs, ys) = (map_axis(model, 0, 8), map_axis(model, 1, 8));
+            let (mut agree, mut stalls, mut worst) = (0, 0, 0.0f64);
+            for theta in map_targets(&fixed, [(0, &xs), (1, &ys)]) {
+                if model.first_joint_out_of_range(&theta).is_some() {
+                    continue;
+                }
+                let Ok(b) = solver.solve(model, &theta, &aims, &psd) else {
+                    continue;
+                };
+                let a = solver.solve(model, &theta, &aims, &cuts).unwrap();
+                let at = format!("{name} {aims:?} at {theta:?}");
+                if matches!(a.status, StaticsStatus::NumericalError(_)) {
+                    assert!(
+                        !matches!(b.status, StaticsStatus::NumericalError(_)),
+                        "{at}: {:?}",
+                        b.status
+                    );
+                    stalls += 1;
+                    continue;
+                }
+                assert_eq!(
+                    a.status == StaticsStatus::Solved,
+                    b.status == StaticsStatus::Solved,
+                    "{at}: {:?} vs {:?}",
+                    a.status,
+                    b.status
+                );
+                if a.status == StaticsStatus::Solved {
+                    let effort = |s: &StaticsSolution| s.activation.iter().map(|x| x * x).sum::<f64>();
+                    let (ea, eb) = (effort(&a), effort(&b));
+                    worst = worst.max((eb - ea).abs() / eb.max(1e-300));
+                }
+                agree += 1;
+            }
+            eprintln!(
+                "{name} {aims:?}: {agree} agree (worst effort difference {worst:.2e}), {stalls} where the cuts stall"
+            );
+            assert!(agree > 20, "{name}: {agree} compared");
+            // The selen-arm's exponential muscles grow stiff by e^(75 ΔL)
+            // away from their reference: far from it the problem is badly
+            // scaled and both solvers end `AlmostSolved`, to Clarabel's
+            // reduced tolerances (measured: up to 20 % apart in effort, at
+            // 6 of 51 cells; the cuts stall at 12 of 63). Elsewhere they
+            // agree to 3e-8.
+            let tolerance = match (name, aims.len()) {
+                ("selen-arm", 1) => 0.25,
+                // With the hand's floor (measured 1.4e-6).
+                ("selen-arm", _) => 1e-5,
+                _ => 1e-6,
+            };
+            assert!(worst <= tolerance, "{name} {aims:?}: {worst:.2e} apart");
         }
     }
 }
