@@ -436,6 +436,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
+    stability_costs(&mut h, exp1, quick);
     explorer(&mut h, exp1, exp2, fig4)?;
     // Basins of attraction (Exp 2 extreme, the reference, default settings).
     let basins: &'static Basins = Box::leak(Box::new(Basins::new(
@@ -470,6 +471,74 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
         },
     ));
     Ok(h)
+}
+
+/// The hand's stiffness and the aims of stable statics (issue 37): one
+/// hand-stiffness evaluation, one damping-ratio solve and a map with one
+/// aim, on Exp 1's limb.
+fn stability_costs(h: &mut Vec<HotPath>, exp1: &'static Scenario, quick: bool) {
+    let pi = std::f64::consts::PI;
+    let target = [0.76 * pi, 1.215 * pi, 0.742 * pi];
+    let act = exp1.conditions()[0].schedule.at(0.0);
+    h.push(path(
+        "hand: one stiffness evaluation (exp1)",
+        "µs",
+        Some(20.0),
+        Timing::PerCall,
+        move || {
+            trilimb_analysis::hand::hand_stiffness(
+                exp1.model(),
+                black_box(&act),
+                &target,
+                [0.0, 0.0],
+                trilimb_analysis::hand::Task::Position,
+            )
+            .expect("the hand's stiffness");
+            Done::ONE
+        },
+    ));
+    let settings = StaticsSettings::for_model(exp1.model());
+    let held = [2.0 * pi / 3.0, 5.0 * pi / 9.0, pi / 2.0];
+    let mut solver = StaticsSolver::new();
+    let each = settings.clone();
+    h.push(path(
+        "statics: one damping-ratio>=0.3 solve (exp1)",
+        "ms",
+        Some(5.0),
+        Timing::PerCall,
+        move || {
+            solver
+                .solve(
+                    exp1.model(),
+                    black_box(&held),
+                    &[Aim::DampingRatio { min: 0.3 }],
+                    &each,
+                )
+                .expect("statics solves");
+            Done::ONE
+        },
+    ));
+    let grid = if quick { 6 } else { 50 };
+    let axes = [0, 1].map(|j| trilimb_analysis::statics::map_axis(exp1.model(), j, grid));
+    let targets =
+        trilimb_analysis::statics::map_targets(&[pi, pi, pi], [(0, &axes[0]), (1, &axes[1])]);
+    h.push(path(
+        format!("statics: {grid}x{grid} posture map, damping-ratio>=0.2 (exp1)"),
+        "s",
+        (!quick).then_some(10.0),
+        Timing::BestOf(1),
+        move || {
+            trilimb_analysis::statics::solve_map(
+                exp1.model(),
+                &targets,
+                grid,
+                &[Aim::DampingRatio { min: 0.2 }],
+                &settings,
+            )
+            .expect("the map runs");
+            Done::ONE
+        },
+    ));
 }
 
 /// The explorer's answers (`trilimb serve`, docs/serve.md) against its

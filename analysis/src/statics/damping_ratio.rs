@@ -19,7 +19,9 @@
 //! 1. a search over `τ` of these convex problems, from the least-damped
 //!    mode's natural frequency at the answer without the aim (doubling and
 //!    halving, then a log grid over the limb's natural frequencies), for a
-//!    first answer that meets the aim;
+//!    first answer that meets the aim. Its cutting planes start from the
+//!    unit vectors and their sums and differences, and stop as soon as an
+//!    iterate meets the aim by its eigenvalues, since stage 2 refines it;
 //! 2. sequential convex programming from it: the least damping ratio
 //!    linearised by finite differences, `ζ(a_k) + ∇ζ·(a − a_k) ≥ ζ₀`, in a
 //!    trust region `|a − a_k|_∞ ≤ Δ`; a step is taken only when its answer
@@ -34,12 +36,13 @@
 use super::affine::{Affine, Row};
 use super::aim::objective_value;
 use super::lmi::{Family, HandParts, Lmi};
+use super::solver::Extra;
 use super::{
     Aim, Infeasibility, StaticsSettings, StaticsSolution, StaticsSolver, StaticsStatus,
 };
 use crate::AnalysisError;
 use crate::stability::{Mode, eigenvalues};
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use trilimb_backends::{LimbModel, ReducedEquations};
 
 /// How far stage 1 doubles and halves `τ` from its start.
@@ -106,9 +109,16 @@ impl Search<'_> {
         lmis: &[Lmi],
         rows: &[Row],
     ) -> Result<Option<(f64, StaticsSolution)>, AnalysisError> {
+        let (model, theta, zeta) = (self.model, self.theta, self.zeta);
+        let enough = move |a: &[f64]| least_damping_ratio(model, theta, a).is_ok_and(|z| z >= zeta);
+        let extra = Extra {
+            lmis,
+            rows,
+            enough: Some(&enough),
+        };
         let s = self
             .solver
-            .solve_with(self.af, &self.rest, settings, self.hand, lmis, rows)?;
+            .solve_with(self.af, &self.rest, settings, self.hand, &extra)?;
         if s.status != StaticsStatus::Solved {
             return Ok(None);
         }
@@ -139,8 +149,24 @@ impl Search<'_> {
             f0,
             fm,
         };
+        // Seed the cuts with the unit vectors and their sums and
+        // differences: an outer polytope of the PSD cone to start from.
+        let n = self.af.n;
+        let mut seeds = Vec::new();
+        for i in 0..n {
+            let mut v = DVector::zeros(n);
+            v[i] = 1.0;
+            seeds.push(lmi.cut(&v));
+            for k in i + 1..n {
+                for sign in [1.0, -1.0] {
+                    let mut w = v.clone();
+                    w[k] = sign;
+                    seeds.push(lmi.cut(&(w / 2f64.sqrt())));
+                }
+            }
+        }
         let settings = self.settings.clone();
-        self.keep(&settings, &[lmi], &[])
+        self.keep(&settings, &[lmi], &seeds)
     }
 
     /// Each mode's damping ratio within [`WATCH`] of the aim, linearised at
@@ -269,7 +295,7 @@ pub(super) fn solve(
         require_stability: true,
         ..settings.clone()
     };
-    let base = solver.solve_with(af, &rest, &settings, hand, &[], &[])?;
+    let base = solver.solve_with(af, &rest, &settings, hand, &Extra::default())?;
     if base.status != StaticsStatus::Solved {
         return Ok(base);
     }

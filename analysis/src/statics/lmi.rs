@@ -63,8 +63,11 @@ impl Lmi {
         0.5 * (&f + f.transpose())
     }
 
-    /// The smallest eigenvalue of `F(a)` and its eigenvector.
-    pub(super) fn worst(&self, a: &[f64]) -> (f64, DVector<f64>) {
+    /// The smallest eigenvalue of `F(a)`, and the eigenvectors to cut at:
+    /// the smallest's for stability (one cut per round, as it always was);
+    /// for the others every eigenvector whose eigenvalue breaks the
+    /// constraint (fewer rounds).
+    pub(super) fn worst(&self, a: &[f64]) -> (f64, Vec<DVector<f64>>) {
         let eig = SymmetricEigen::new(self.at(a));
         let (i, l) = eig
             .eigenvalues
@@ -73,7 +76,17 @@ impl Lmi {
             .min_by(|a, b| a.1.total_cmp(b.1))
             .map(|(i, l)| (i, *l))
             .expect("a matrix constraint is at least 1 × 1");
-        (l, eig.eigenvectors.column(i).clone_owned())
+        let cuts = if self.family == Family::Stability {
+            vec![eig.eigenvectors.column(i).clone_owned()]
+        } else {
+            eig.eigenvalues
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| !self.holds(**l))
+                .map(|(k, _)| eig.eigenvectors.column(k).clone_owned())
+                .collect()
+        };
+        (l, cuts)
     }
 
     /// Whether `F(a) ⪰ 0` within the tolerance.

@@ -1,6 +1,6 @@
 //! The posture map: statics solved over a grid of two joints' angles.
 
-use super::{Aim, StaticsSettings, StaticsSolver, StaticsStatus};
+use super::{Aim, StaticsSettings, StaticsSolution, StaticsSolver, StaticsStatus};
 use crate::AnalysisError;
 use crate::equilibria::{SearchSettings, limb_equilibria};
 use trilimb_backends::LimbModel;
@@ -138,6 +138,37 @@ pub fn posture_map(
             let mut solver = StaticsSolver::new();
             row.iter()
                 .map(|theta| cell(&mut solver, theta))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows.into_iter().flatten().collect())
+}
+
+/// Statics solved for `aims` at every target of a map (rows of `row_len`
+/// cells, as [`map_targets`] lays them out), in parallel: one answer per
+/// target, a target outside the joints' ranges as `None`.
+pub fn solve_map(
+    model: &LimbModel,
+    targets: &[Vec<f64>],
+    row_len: usize,
+    aims: &[Aim],
+    settings: &StaticsSettings,
+) -> Result<Vec<Option<StaticsSolution>>, AnalysisError> {
+    use rayon::prelude::*;
+    crate::check_analysis_links(model, "statics")?;
+    // One fresh solver per row, as in [`posture_map`]: the answers do not
+    // depend on how rayon shares the rows.
+    let rows = targets
+        .par_chunks(row_len.max(1))
+        .map(|row| {
+            let mut solver = StaticsSolver::new();
+            row.iter()
+                .map(|theta| {
+                    if model.first_joint_out_of_range(theta).is_some() {
+                        return Ok(None);
+                    }
+                    solver.solve(model, theta, aims, settings).map(Some)
+                })
                 .collect::<Result<Vec<_>, _>>()
         })
         .collect::<Result<Vec<_>, _>>()?;

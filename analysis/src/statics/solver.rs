@@ -27,6 +27,22 @@ pub struct StaticsSolver {
     cache: Vec<(Structure, DefaultSolver<f64>)>,
 }
 
+/// The damping-ratio search's constraints on a convex solve: matrix
+/// constraints, linear rows, and a test of the answer that, once met, ends
+/// the cuts of its matrix constraints early.
+#[derive(Default)]
+pub(super) struct Extra<'a> {
+    pub(super) lmis: &'a [Lmi],
+    pub(super) rows: &'a [Row],
+    pub(super) enough: Option<&'a dyn Fn(&[f64]) -> bool>,
+}
+
+impl Extra<'_> {
+    fn is_empty(&self) -> bool {
+        self.lmis.is_empty() && self.rows.is_empty()
+    }
+}
+
 /// What fixes a QP's sparsity: the torque rows' pattern (the joints each
 /// muscle crosses), the inequality rows and the quadratic pattern.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -85,22 +101,21 @@ impl StaticsSolver {
                     s
                 });
         }
-        let mut s = self.solve_with(&af, aims, settings, &hand, &[], &[])?;
+        let mut s = self.solve_with(&af, aims, settings, &hand, &Extra::default())?;
         s.solve_s = start.elapsed().as_secs_f64();
         Ok(s)
     }
 
     /// The convex problem of `aims` at `af` (a damping-ratio aim aside),
-    /// with the hand's parts, the matrix constraints `extra` and the linear
-    /// rows `extra_rows` (the damping-ratio search's).
+    /// with the hand's parts and the damping-ratio search's `extra`
+    /// constraints.
     pub(super) fn solve_with(
         &mut self,
         af: &Affine,
         aims: &[Aim],
         settings: &StaticsSettings,
         hand: &HandParts,
-        extra: &[Lmi],
-        extra_rows: &[Row],
+        extra: &Extra,
     ) -> Result<StaticsSolution, AnalysisError> {
         let m = af.m;
         let bounds = settings
@@ -114,13 +129,13 @@ impl StaticsSolver {
         let (p, q) = objective(af, aims);
         let mut rows = base_rows(af, aims, &bounds);
         rows.extend(hand.rows.iter().cloned());
-        rows.extend(extra_rows.iter().cloned());
+        rows.extend(extra.rows.iter().cloned());
         let mut lmis: Vec<Lmi> = Vec::new();
         if settings.require_stability {
             lmis.push(lmi::stability(af, settings.margin));
         }
         lmis.extend(hand.lmis.iter().cloned());
-        lmis.extend(extra.iter().cloned());
+        lmis.extend(extra.lmis.iter().cloned());
         #[cfg(feature = "sdp")]
         if settings.method == StabilityMethod::PsdCone && !lmis.is_empty() {
             let (status, mut x) = psd_qp(af, &p, &q, &rows, &lmis)?;
@@ -128,7 +143,7 @@ impl StaticsSolver {
             let status = match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    let extra = !extra.is_empty() || !extra_rows.is_empty();
+                    let extra = !extra.is_empty();
                     return self.blame(af, aims, settings, hand, extra, vec![0.0; m], 0);
                 }
                 other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
@@ -151,8 +166,8 @@ impl StaticsSolver {
             match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => {}
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    if !hand.is_empty() || !extra.is_empty() || !extra_rows.is_empty() {
-                        let extra = !extra.is_empty() || !extra_rows.is_empty();
+                    if !hand.is_empty() || !extra.is_empty() {
+                        let extra = !extra.is_empty();
                         return self.blame(af, aims, settings, hand, extra, last, cuts);
                     }
                     // Every cut is implied by λmin(K) ≥ ε, so an infeasible
@@ -200,6 +215,14 @@ impl StaticsSolver {
             let Some(&(first, lmin, _)) = broken.first() else {
                 return Ok(self.finish(af, StaticsStatus::Solved, x, cuts));
             };
+            // Only the search's own sufficient condition is short, and the
+            // answer already meets what it stands for.
+            if let Some(enough) = extra.enough
+                && broken.iter().all(|(l, ..)| l.family == Family::DampingRatio)
+                && enough(&x)
+            {
+                return Ok(self.finish(af, StaticsStatus::Solved, x, cuts));
+            }
             if cuts >= settings.max_cuts {
                 let failure = match first.family {
                     Family::Stability => NumericalFailure::CutsExhausted {
@@ -217,10 +240,12 @@ impl StaticsSolver {
                 };
                 return Ok(self.finish(af, StaticsStatus::NumericalError(failure), x, cuts));
             }
-            for (l, _, v) in &broken {
-                rows.push(l.cut(v));
+            for (l, _, vs) in &broken {
+                for v in vs {
+                    rows.push(l.cut(v));
+                    cuts += 1;
+                }
             }
-            cuts += broken.len();
             last = x;
         }
     }
@@ -249,7 +274,7 @@ impl StaticsSolver {
             };
             return Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts));
         }
-        let without = self.solve_with(af, aims, settings, &HandParts::default(), &[], &[])?;
+        let without = self.solve_with(af, aims, settings, &HandParts::default(), &Extra::default())?;
         if !matches!(without.status, StaticsStatus::Solved) {
             return Ok(without);
         }
