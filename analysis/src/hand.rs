@@ -292,3 +292,44 @@ fn ellipse_of(s: &DMatrix<f64>, hand: [f64; 2]) -> Option<Ellipse> {
         to_shoulder_line_deg: d,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Turning the whole limb by `α` about the base pivot turns `K_x` to
+    /// `R K_x Rᵀ` and the hand to `R x`: the ellipse's axes turn by `α`, its
+    /// size, shape and angle to the shoulder line stay. Over stiffnesses of
+    /// every orientation and hands in every quadrant, angles across the
+    /// fold at ±90°.
+    #[test]
+    fn the_ellipse_turns_with_the_limb() {
+        let rot = |a: f64| {
+            let (s, c) = a.sin_cos();
+            DMatrix::from_row_slice(2, 2, &[c, -s, s, c])
+        };
+        let mut checked = 0;
+        for k in 0..12 {
+            let theta = k as f64 * 0.61;
+            let s = rot(theta) * DMatrix::from_row_slice(2, 2, &[900.0, 0.0, 0.0, 140.0]) * rot(theta).transpose();
+            let hand = [0.3 * (1.0 + 0.4 * k as f64).cos(), 0.4 * (0.7 * k as f64).sin()];
+            let e = ellipse_of(&s, hand).unwrap();
+            for a_deg in [-170.0f64, -90.0, -33.0, 0.0, 45.0, 89.9, 90.0, 135.0, 181.0] {
+                let r = rot(a_deg.to_radians());
+                let hand_t = [
+                    r[(0, 0)] * hand[0] + r[(0, 1)] * hand[1],
+                    r[(1, 0)] * hand[0] + r[(1, 1)] * hand[1],
+                ];
+                let t = ellipse_of(&(&r * &s * r.transpose()), hand_t).unwrap();
+                let turn = (t.orientation_deg - e.orientation_deg - a_deg).rem_euclid(180.0);
+                assert!(turn.min(180.0 - turn) < 1e-9, "{k} {a_deg}: {e:?} → {t:?}");
+                assert!(t.orientation_deg > -90.0 && t.orientation_deg <= 90.0);
+                assert!((t.major_n_per_m - e.major_n_per_m).abs() < 1e-9 * e.major_n_per_m);
+                assert!((t.minor_n_per_m - e.minor_n_per_m).abs() < 1e-9 * e.major_n_per_m);
+                assert!((t.to_shoulder_line_deg - e.to_shoulder_line_deg).abs() < 1e-9);
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 108);
+    }
+}
