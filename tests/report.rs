@@ -53,7 +53,7 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
     all
 }
 
-const SECTIONS: [&str; 19] = [
+const SECTIONS: [&str; 20] = [
     "fig2",
     "fig3",
     "fig4",
@@ -72,10 +72,11 @@ const SECTIONS: [&str; 19] = [
     "opensim",
     "precision",
     "statics",
+    "stability",
     "tendon",
 ];
 
-const FIGURES: [&str; 13] = [
+const FIGURES: [&str; 16] = [
     "fig2",
     "fig3",
     "fig4",
@@ -86,6 +87,9 @@ const FIGURES: [&str; 13] = [
     "drift",
     "basins",
     "statics_map",
+    "stability_costs",
+    "stability_map",
+    "stability_ellipses",
     "tendon",
     "work_precision_exp1",
     "work_precision_exp2",
@@ -127,6 +131,17 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
             results[s].is_object() && !results[s].as_object().unwrap().is_empty(),
             "results.json has no section {s}"
         );
+    }
+    // What stability costs: a higher damping ratio holds no more targets
+    // and, on the paper's limb, costs more activation.
+    for m in results["stability"]["maps"].as_array().unwrap() {
+        let aims = m["aims"].as_array().unwrap();
+        let held: Vec<u64> = aims[..4].iter().map(|a| a["held"].as_u64().unwrap()).collect();
+        assert!(held.windows(2).all(|w| w[1] <= w[0]), "{}: {held:?}", m["scenario"]);
+        if m["scenario"] == "exp1" {
+            let cost: Vec<f64> = aims[..4].iter().map(|a| a["mean_extra"].as_f64().unwrap()).collect();
+            assert!(cost.windows(2).all(|w| w[1] > w[0]) && cost[0] > 0.0, "{cost:?}");
+        }
     }
     // The basin section: six attractors, shares that sum to one, and an
     // early stop that agreed with the full runs.

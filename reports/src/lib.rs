@@ -22,6 +22,7 @@ mod plot;
 mod precision;
 pub mod published;
 mod rounded;
+mod stability;
 mod tendon;
 
 pub use plot::FigureFile;
@@ -152,7 +153,7 @@ pub fn generate(
     let runs = crosscheck::Runs::compute(&ctx)?;
     let mut sections = Vec::new();
     type Build = fn(&Context, &crosscheck::Runs) -> Result<Section, ReportError>;
-    let builders: [(&str, Build); 19] = [
+    let builders: [(&str, Build); 20] = [
         ("fig2", |c, _| paper::fig2(c)),
         ("fig3", |c, _| paper::fig3(c)),
         ("fig4", |c, _| paper::fig4(c)),
@@ -171,6 +172,7 @@ pub fn generate(
         ("opensim", |c, _| opensim::opensim(c)),
         ("precision", |c, _| precision::precision(c)),
         ("statics", crosscheck::statics),
+        ("stability", |c, _| stability::stability(c)),
         ("tendon", |c, _| tendon::tendon(c)),
     ];
     progress.begin("figures", builders.len() as u64);
