@@ -136,11 +136,24 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
     // and, on the paper's limb, costs more activation.
     for m in results["stability"]["maps"].as_array().unwrap() {
         let aims = m["aims"].as_array().unwrap();
-        let held: Vec<u64> = aims[..4].iter().map(|a| a["held"].as_u64().unwrap()).collect();
-        assert!(held.windows(2).all(|w| w[1] <= w[0]), "{}: {held:?}", m["scenario"]);
+        let held: Vec<u64> = aims[..4]
+            .iter()
+            .map(|a| a["held"].as_u64().unwrap())
+            .collect();
+        assert!(
+            held.windows(2).all(|w| w[1] <= w[0]),
+            "{}: {held:?}",
+            m["scenario"]
+        );
         if m["scenario"] == "exp1" {
-            let cost: Vec<f64> = aims[..4].iter().map(|a| a["mean_extra"].as_f64().unwrap()).collect();
-            assert!(cost.windows(2).all(|w| w[1] > w[0]) && cost[0] > 0.0, "{cost:?}");
+            let cost: Vec<f64> = aims[..4]
+                .iter()
+                .map(|a| a["mean_extra"].as_f64().unwrap())
+                .collect();
+            assert!(
+                cost.windows(2).all(|w| w[1] > w[0]) && cost[0] > 0.0,
+                "{cost:?}"
+            );
         }
     }
     // The basin section: six attractors, shares that sum to one, and an

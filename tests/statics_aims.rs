@@ -72,7 +72,10 @@ fn effort(a: &[f64]) -> f64 {
 fn the_damping_ratio_aim_against_a_brute_force_grid() {
     let sc = Scenario::builtin("exp1").unwrap();
     let model = sc.model();
-    let theta: Vec<f64> = [120.0f64, 100.0, 90.0].iter().map(|d| d.to_radians()).collect();
+    let theta: Vec<f64> = [120.0f64, 100.0, 90.0]
+        .iter()
+        .map(|d| d.to_radians())
+        .collect();
     let settings = StaticsSettings::for_model(model);
     let mut solver = StaticsSolver::new();
     let grid = balanced_grid(model, &theta, 41);
@@ -89,7 +92,10 @@ fn the_damping_ratio_aim_against_a_brute_force_grid() {
             .map(|a| effort(a))
             .fold(f64::INFINITY, f64::min);
         let e = effort(&s.activation);
-        assert!(e <= best * (1.0 + 1e-6), "ζ ≥ {zeta}: QP {e} vs grid {best}");
+        assert!(
+            e <= best * (1.0 + 1e-6),
+            "ζ ≥ {zeta}: QP {e} vs grid {best}"
+        );
         // A local optimum: a fine grid about the answer (±0.02 in each
         // joint's a_A, the a_B from the balance) has nothing cheaper that
         // meets the aim.
@@ -114,10 +120,13 @@ fn the_damping_ratio_aim_against_a_brute_force_grid() {
                 }
             }
         }
-        assert_eq!(cheaper, 0, "ζ ≥ {zeta}: {cheaper} cheaper neighbours of {:?}", s.activation);
+        assert_eq!(
+            cheaper, 0,
+            "ζ ≥ {zeta}: {cheaper} cheaper neighbours of {:?}",
+            s.activation
+        );
     }
 }
-
 
 /// The damping-ratio aim is exact on one joint: its answer against every
 /// balanced activation on a fine grid of the one free activation.
@@ -146,7 +155,10 @@ fn the_damping_ratio_aim_is_exact_on_one_joint() {
         let e = effort(&s.activation);
         assert!(reached >= zeta, "{reached} < {zeta}");
         // The grid's spacing is 5e-6 in activation.
-        assert!((e - grid_best).abs() <= 1e-4 * grid_best, "ζ ≥ {zeta}: {e} vs {grid_best}");
+        assert!(
+            (e - grid_best).abs() <= 1e-4 * grid_best,
+            "ζ ≥ {zeta}: {e} vs {grid_best}"
+        );
     }
 }
 
@@ -247,7 +259,11 @@ fn the_hand_aims_against_a_brute_force_grid() {
                 min: 150.0,
                 direction_deg: None,
             },
-            Box::new(|a: &[f64]| hand(a).1.is_some_and(|e| e.minor_n_per_m >= 150.0 * (1.0 - 1e-7))),
+            Box::new(|a: &[f64]| {
+                hand(a)
+                    .1
+                    .is_some_and(|e| e.minor_n_per_m >= 150.0 * (1.0 - 1e-7))
+            }),
         ),
         (
             Aim::HandOrientation {
@@ -260,7 +276,12 @@ fn the_hand_aims_against_a_brute_force_grid() {
     let mut solver = StaticsSolver::new();
     for (aim, meets) in &cases {
         let s = solver
-            .solve(model, &theta, &[Aim::Effort { weight: 1.0 }, *aim], &settings)
+            .solve(
+                model,
+                &theta,
+                &[Aim::Effort { weight: 1.0 }, *aim],
+                &settings,
+            )
             .unwrap();
         let best = grid
             .iter()
@@ -288,8 +309,18 @@ fn bad_hand_and_damping_ratio_aims_get_one_line() {
         ("selen-arm", "230,270", "hand-orientation=30~50", "(0, 45)"),
         ("selen-arm", "230,270", "hand-stiffness=nan", "out of range"),
         ("fig3", "80", "hand-stiffness=10", "two joints or more"),
-        ("exp1", "180,180,180", "hand-stiffness=10", "Jacobian is regular"),
-        ("exp1", "120,100,90", "hand-orientation=10", "limb of two joints"),
+        (
+            "exp1",
+            "180,180,180",
+            "hand-stiffness=10",
+            "Jacobian is regular",
+        ),
+        (
+            "exp1",
+            "120,100,90",
+            "hand-orientation=10",
+            "limb of two joints",
+        ),
     ];
     for (scenario, target, aim, expected) in cases {
         let (code, stdout, stderr) = common::trilimb(&[
@@ -305,7 +336,10 @@ fn bad_hand_and_damping_ratio_aims_get_one_line() {
         assert_eq!(code, 2, "{aim}: {stderr}");
         assert!(stdout.is_empty(), "{aim}: {stdout}");
         assert_eq!(stderr.trim_end().lines().count(), 1, "{aim}: {stderr}");
-        assert!(stderr.contains(expected), "{aim}: `{expected}` not in {stderr}");
+        assert!(
+            stderr.contains(expected),
+            "{aim}: `{expected}` not in {stderr}"
+        );
     }
 }
 
@@ -327,7 +361,12 @@ fn the_statics_record_reports_the_damping_ratio_and_the_hand() {
     let minor = rec["hand"]["ellipse"]["minor_n_per_m"].as_f64().unwrap();
     assert!(minor >= 150.0 * (1.0 - 1e-7), "{minor}");
     let rec = common::trilimb_json(&[
-        "statics", "--target", "120,100,90", "--aim", "damping-ratio=0.3", "--json",
+        "statics",
+        "--target",
+        "120,100,90",
+        "--aim",
+        "damping-ratio=0.3",
+        "--json",
     ]);
     assert_eq!(rec["status"], "solved");
     let z = rec["damping_ratio_min"].as_f64().unwrap();

@@ -311,8 +311,13 @@ mod tests {
         let mut checked = 0;
         for k in 0..12 {
             let theta = k as f64 * 0.61;
-            let s = rot(theta) * DMatrix::from_row_slice(2, 2, &[900.0, 0.0, 0.0, 140.0]) * rot(theta).transpose();
-            let hand = [0.3 * (1.0 + 0.4 * k as f64).cos(), 0.4 * (0.7 * k as f64).sin()];
+            let s = rot(theta)
+                * DMatrix::from_row_slice(2, 2, &[900.0, 0.0, 0.0, 140.0])
+                * rot(theta).transpose();
+            let hand = [
+                0.3 * (1.0 + 0.4 * k as f64).cos(),
+                0.4 * (0.7 * k as f64).sin(),
+            ];
             let e = ellipse_of(&s, hand).unwrap();
             for a_deg in [-170.0f64, -90.0, -33.0, 0.0, 45.0, 89.9, 90.0, 135.0, 181.0] {
                 let r = rot(a_deg.to_radians());

@@ -119,11 +119,7 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 impl HandRecord {
     /// The hand's stiffness of `model` held at `theta` (rad) under `act`,
     /// no force held there, for the hand's position.
-    pub fn at(
-        model: &trilimb_backends::LimbModel,
-        act: &[f64],
-        theta: &[f64],
-    ) -> Result<Self> {
+    pub fn at(model: &trilimb_backends::LimbModel, act: &[f64], theta: &[f64]) -> Result<Self> {
         let h = trilimb_analysis::hand::hand_stiffness(
             model,
             act,

@@ -156,6 +156,17 @@ def test_trajectory_arrays_have_documented_shapes_and_dtypes():
     assert lin["state"][:3] == ["theta1", "theta2", "theta3"]
 
 
+def test_the_hand_stiffness_and_the_damping_ratio_reach_python():
+    st = trilimb.statics("selen-arm", [230, 270], aims=["hand-stiffness>=150"])
+    assert st["status"] == "solved"
+    assert st["hand"]["ellipse"]["minor_n_per_m"] >= 150 * (1 - 1e-7)
+    k = np.array(st["hand"]["symmetric_n_per_m"])
+    assert np.linalg.eigvalsh(k).min() == pytest.approx(st["hand"]["ellipse"]["minor_n_per_m"])
+    assert trilimb.statics("exp1", [120, 100, 90], aims=["damping-ratio=0.3"])["damping_ratio_min"] >= 0.3
+    lin = trilimb.linearize("selen-arm", condition="biarticular")
+    assert lin["hand"]["status"] == "defined" and lin["hand"]["ellipse"]["shape"] >= 1.0
+
+
 # ---- errors ----------------------------------------------------------------
 
 
@@ -270,13 +281,16 @@ def test_simulate_with_duration_and_method_equals_the_cli_json():
         lambda: trilimb.linearize("exp1", condition="strong"),
         lambda: trilimb.linearize("fig4", at=[100.0]),
         lambda: trilimb.statics("exp1", [120, 150, 140], aims=["cocontraction=0.3"]),
+        lambda: trilimb.statics("selen-arm", [230, 270], aims=["effort", "hand-stiffness=150"]),
+        lambda: trilimb.statics("exp1", [120, 100, 90], aims=["damping-ratio=0.3"]),
         lambda: trilimb.statics_map("exp1", grid=5),
         lambda: trilimb.basins("exp2", "extreme", grid=6, samples=200, seed=7),
         lambda: trilimb.compare("exp1", backends=["reduced", "newton-euler@ks=1e6"]),
     ],
     ids=[
         "equilibria", "equilibria-condition", "continuation-joint", "continuation-cusp",
-        "linearize", "linearize-at", "statics", "statics-map", "basins", "compare",
+        "linearize", "linearize-at", "statics", "statics-hand", "statics-damping-ratio",
+        "statics-map", "basins", "compare",
     ],
 )
 def test_each_command_equals_the_cli_json(call):

@@ -124,6 +124,26 @@ export class StaticsView extends View {
     const c = new Chart($("statics-stick"), { xr: r, yr: r, xlabel: "x (m)", ylabel: "y (m)", w: 360, h: 360, equal: true });
     c.line(stick(this.info, this.picker.angles()), "stick-start");
     c.dot(0, 0, "pivot", 4);
+    this.stickChart = c;
+  }
+
+  // The hand's stiffness ellipse at the answer (docs/model.md §10), centred
+  // on the hand: the major axis a quarter of the limb's reach, the minor in
+  // proportion.
+  drawEllipse(hand) {
+    const e = hand && hand.ellipse;
+    if (!e || !this.stickChart) return;
+    const a = 0.25 * reach(this.info)[1];
+    const b = (a * e.minor_n_per_m) / e.major_n_per_m;
+    const t = (e.orientation_deg * Math.PI) / 180;
+    const [x0, y0] = hand.position_m;
+    const pts = [];
+    for (let i = 0; i <= 64; i++) {
+      const u = (i / 64) * 2 * Math.PI;
+      const [p, q] = [a * Math.cos(u), b * Math.sin(u)];
+      pts.push([x0 + p * Math.cos(t) - q * Math.sin(t), y0 + p * Math.sin(t) + q * Math.cos(t)]);
+    }
+    this.stickChart.line(pts, "hand-ellipse").id = "statics-hand-ellipse";
   }
 
   async fetch({ scenario, options }) {
@@ -146,7 +166,10 @@ export class StaticsView extends View {
       const unique = s.unique ? "the only equilibrium there" : `one of ${s.stable_equilibria} stable equilibria`;
       head.textContent = `solved at (${target}°): λmin(K) = ${fmt(s.stiffness_min_eig, 2)} N·m/rad, ${unique}, ` +
         `${s.returns_from_perturbation ? "returns" : "does not return"} from ±5°, ${fmt(s.solve_us, 0)} µs`;
-      $("statics-reason").textContent = "";
+      const e = s.hand && s.hand.ellipse;
+      $("statics-reason").textContent = `least damping ratio ${fmt(s.damping_ratio_min, 3)}` +
+        (e ? `; the hand's stiffness ${fmt(e.minor_n_per_m, 1)} to ${fmt(e.major_n_per_m, 1)} N/m, major axis at ${fmt(e.orientation_deg, 1)}°` : "");
+      this.drawEllipse(s.hand);
     } else {
       head.textContent = `${s.status.replace("_", " ")} at (${target}°)`;
       $("statics-reason").textContent = `Why: ${s.reason}`;

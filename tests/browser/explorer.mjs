@@ -153,6 +153,11 @@ try {
   await page.mouse.down();
   await page.waitForSelector("#statics-status[data-status='solved']");
   check("a reachable target is solved", true);
+  await page.waitForSelector("#statics-hand-ellipse");
+  const ellipse = await page.getAttribute("#statics-hand-ellipse", "d");
+  const said = await page.textContent("#statics-reason");
+  check("the hand's stiffness ellipse is drawn on the stick figure",
+    (ellipse || "").split("L").length > 60 && /N\/m/.test(said), said);
   for (let k = 1; k <= 10; k++) {
     await page.mouse.move(from[0] + ((to[0] - from[0]) * k) / 10, from[1] + ((to[1] - from[1]) * k) / 10);
   }

@@ -132,8 +132,9 @@ impl Affine {
         u: &nalgebra::DVector<f64>,
         w: &nalgebra::DVector<f64>,
     ) -> (f64, Vec<f64>) {
-        let form =
-            |k: &DMatrix<f64>| 0.5 * ((u.transpose() * k * w)[(0, 0)] + (w.transpose() * k * u)[(0, 0)]);
+        let form = |k: &DMatrix<f64>| {
+            0.5 * ((u.transpose() * k * w)[(0, 0)] + (w.transpose() * k * u)[(0, 0)])
+        };
         (form(&self.big_k0), self.big_k.iter().map(form).collect())
     }
 

@@ -202,10 +202,9 @@ impl Aim {
                 }
             }
             "damping-ratio" => Aim::DampingRatio {
-                min: need(
-                    "in [0, 1) (a damping ratio; 1 is critical damping)",
-                    &|v| (0.0..1.0).contains(&v),
-                )?,
+                min: need("in [0, 1) (a damping ratio; 1 is critical damping)", &|v| {
+                    (0.0..1.0).contains(&v)
+                })?,
             },
             other => {
                 return Err(AnalysisError::Backend(

@@ -37,9 +37,7 @@ use super::affine::{Affine, Row};
 use super::aim::objective_value;
 use super::lmi::{Family, HandParts, Lmi};
 use super::solver::Extra;
-use super::{
-    Aim, Infeasibility, StaticsSettings, StaticsSolution, StaticsSolver, StaticsStatus,
-};
+use super::{Aim, Infeasibility, StaticsSettings, StaticsSolution, StaticsSolver, StaticsStatus};
 use crate::AnalysisError;
 use crate::stability::{Mode, eigenvalues};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -320,14 +318,17 @@ pub(super) fn solve(
     let tau0 = start.eigenvalue.norm().max(1e-3);
     let mut first: Option<(f64, StaticsSolution)> = None;
     let consider = |found: Option<(f64, StaticsSolution)>,
-                        first: &mut Option<(f64, StaticsSolution)>| {
+                    first: &mut Option<(f64, StaticsSolution)>| {
         if let Some((c, s)) = found
             && first.as_ref().is_none_or(|(b, _)| c < *b)
         {
             *first = Some((c, s));
         }
     };
-    for k in [0, 1, -1, 2, -2].into_iter().filter(|k: &i32| k.abs() <= OCTAVES) {
+    for k in [0, 1, -1, 2, -2]
+        .into_iter()
+        .filter(|k: &i32| k.abs() <= OCTAVES)
+    {
         let found = search.at_tau(tau0 * 2f64.powi(k), &damping, &mass)?;
         consider(found, &mut first);
         if first.is_some() {

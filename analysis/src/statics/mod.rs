@@ -38,8 +38,8 @@
 
 mod affine;
 mod aim;
-mod infeasibility;
 mod damping_ratio;
+mod infeasibility;
 mod least_effort;
 mod lmi;
 mod map;

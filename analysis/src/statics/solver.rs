@@ -6,8 +6,8 @@
 use super::StabilityMethod;
 use super::affine::{Affine, Row, base_rows};
 use super::aim::objective;
-use super::lmi::{self, Family, HandParts, Lmi};
 use super::infeasibility::{coupled_infeasibility, local_infeasibility};
+use super::lmi::{self, Family, HandParts, Lmi};
 use super::{
     Aim, Infeasibility, NumericalFailure, StaticsSettings, StaticsSolution, StaticsStatus,
 };
@@ -34,8 +34,11 @@ pub struct StaticsSolver {
 pub(super) struct Extra<'a> {
     pub(super) lmis: &'a [Lmi],
     pub(super) rows: &'a [Row],
-    pub(super) enough: Option<&'a dyn Fn(&[f64]) -> bool>,
+    pub(super) enough: Option<Enough<'a>>,
 }
+
+/// A test of an answer's activations.
+pub(super) type Enough<'a> = &'a dyn Fn(&[f64]) -> bool;
 
 impl Extra<'_> {
     fn is_empty(&self) -> bool {
@@ -95,11 +98,13 @@ impl StaticsSolver {
             Aim::DampingRatio { min } => Some(*min),
             _ => None,
         }) {
-            return super::damping_ratio::solve(self, model, theta, &af, aims, settings, &hand, min)
-                .map(|mut s| {
-                    s.solve_s = start.elapsed().as_secs_f64();
-                    s
-                });
+            return super::damping_ratio::solve(
+                self, model, theta, &af, aims, settings, &hand, min,
+            )
+            .map(|mut s| {
+                s.solve_s = start.elapsed().as_secs_f64();
+                s
+            });
         }
         let mut s = self.solve_with(&af, aims, settings, &hand, &Extra::default())?;
         s.solve_s = start.elapsed().as_secs_f64();
@@ -144,7 +149,7 @@ impl StaticsSolver {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                     let extra = !extra.is_empty();
-                    return self.blame(af, aims, settings, hand, extra, vec![0.0; m], 0);
+                    return self.blame(af, aims, settings, hand, extra, (vec![0.0; m], 0));
                 }
                 other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
             };
@@ -168,7 +173,7 @@ impl StaticsSolver {
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                     if !hand.is_empty() || !extra.is_empty() {
                         let extra = !extra.is_empty();
-                        return self.blame(af, aims, settings, hand, extra, last, cuts);
+                        return self.blame(af, aims, settings, hand, extra, (last, cuts));
                     }
                     // Every cut is implied by λmin(K) ≥ ε, so an infeasible
                     // cut system proves the margin unreachable.
@@ -180,7 +185,12 @@ impl StaticsSolver {
                         // Muscles couple the joints: the per-joint test was
                         // only necessary; say which family is to blame.
                         let why = coupled_infeasibility(af, aims, &bounds)?;
-                        return Ok(self.finish(af, StaticsStatus::Infeasible(why), vec![0.0; m], 0));
+                        return Ok(self.finish(
+                            af,
+                            StaticsStatus::Infeasible(why),
+                            vec![0.0; m],
+                            0,
+                        ));
                     }
                     // Local checks passed and there are no cuts yet:
                     // Clarabel disagrees with the exact local test.
@@ -218,7 +228,9 @@ impl StaticsSolver {
             // Only the search's own sufficient condition is short, and the
             // answer already meets what it stands for.
             if let Some(enough) = extra.enough
-                && broken.iter().all(|(l, ..)| l.family == Family::DampingRatio)
+                && broken
+                    .iter()
+                    .all(|(l, ..)| l.family == Family::DampingRatio)
                 && enough(&x)
             {
                 return Ok(self.finish(af, StaticsStatus::Solved, x, cuts));
@@ -260,8 +272,7 @@ impl StaticsSolver {
         settings: &StaticsSettings,
         hand: &HandParts,
         extra: bool,
-        last: Vec<f64>,
-        cuts: usize,
+        (last, cuts): (Vec<f64>, usize),
     ) -> Result<StaticsSolution, AnalysisError> {
         if hand.is_empty() {
             let why = if extra {
@@ -274,7 +285,8 @@ impl StaticsSolver {
             };
             return Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts));
         }
-        let without = self.solve_with(af, aims, settings, &HandParts::default(), &Extra::default())?;
+        let without =
+            self.solve_with(af, aims, settings, &HandParts::default(), &Extra::default())?;
         if !matches!(without.status, StaticsStatus::Solved) {
             return Ok(without);
         }
@@ -287,7 +299,13 @@ impl StaticsSolver {
     }
 
     /// The solution record of `x` (its `solve_s` the caller's to set).
-    fn finish(&self, af: &Affine, status: StaticsStatus, x: Vec<f64>, cuts: usize) -> StaticsSolution {
+    fn finish(
+        &self,
+        af: &Affine,
+        status: StaticsStatus,
+        x: Vec<f64>,
+        cuts: usize,
+    ) -> StaticsSolution {
         let n = af.n;
         let residual = (0..n)
             .map(|j| af.joint_sum(&af.d, j, af.c[j], &x))
@@ -443,7 +461,10 @@ fn psd_qp(
         }
         v
     };
-    let tri: usize = lmis.iter().map(|l| l.f0.nrows() * (l.f0.nrows() + 1) / 2).sum();
+    let tri: usize = lmis
+        .iter()
+        .map(|l| l.f0.nrows() * (l.f0.nrows() + 1) / 2)
+        .sum();
     let m = n + rows.len() + tri;
     let mut dense = DMatrix::zeros(m, af.m);
     let mut b = vec![0.0; m];
@@ -780,7 +801,8 @@ mod sdp_map_tests {
                     b.status
                 );
                 if a.status == StaticsStatus::Solved {
-                    let effort = |s: &StaticsSolution| s.activation.iter().map(|x| x * x).sum::<f64>();
+                    let effort =
+                        |s: &StaticsSolution| s.activation.iter().map(|x| x * x).sum::<f64>();
                     let (ea, eb) = (effort(&a), effort(&b));
                     worst = worst.max((eb - ea).abs() / eb.max(1e-300));
                 }

@@ -132,7 +132,8 @@ def linearize(
     condition: Optional[str] = ...,
     at: Angles = ...,
 ) -> Record:
-    """A = ∂f/∂x and B = ∂f/∂a (numpy) with the modes (``trilimb linearize``)."""
+    """A = ∂f/∂x and B = ∂f/∂a (numpy) with the modes (``trilimb linearize``);
+    ``hand``: the hand's stiffness K_x, its symmetric part, curl and ellipse."""
 
 def statics(
     scenario: ScenarioLike,
@@ -143,6 +144,9 @@ def statics(
     compare_with: Optional[str] = ...,
 ) -> Record:
     """The activations that hold ``target`` (degrees), stably (``trilimb statics``);
+    ``aims`` as ``--aim`` spells them, among them ``hand-stiffness=K[@ANGLE]``,
+    ``hand-orientation=ANGLE[~TOL]`` and ``damping-ratio=Z``; the record's
+    ``hand`` (the hand's stiffness at the answer) and ``damping_ratio_min``;
     ``compare_with="opensim"`` sets an engine's own least-effort answer beside it."""
 
 def statics_map(

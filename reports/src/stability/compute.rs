@@ -280,7 +280,10 @@ pub(crate) fn ellipses(name: &'static str, grid: usize) -> Result<EllipseSet, Re
     let fixed = sc.initial_states()[0].theta.clone();
     let around = |j: usize| {
         let (lo, hi) = model.joint_range(j);
-        let (a, b) = ((fixed[j] - REACH).max(lo + 0.05), (fixed[j] + REACH).min(hi - 0.05));
+        let (a, b) = (
+            (fixed[j] - REACH).max(lo + 0.05),
+            (fixed[j] + REACH).min(hi - 0.05),
+        );
         crate::plot::linspace(a, b, grid)
     };
     let (xs, ys) = (around(0), around(1));
@@ -308,7 +311,8 @@ pub(crate) fn ellipses(name: &'static str, grid: usize) -> Result<EllipseSet, Re
         for a in &answers {
             let e = match solved(&a[k]) {
                 Some(s) => {
-                    let h = hand_stiffness(model, &s.activation, theta, [0.0, 0.0], Task::Position)?;
+                    let h =
+                        hand_stiffness(model, &s.activation, theta, [0.0, 0.0], Task::Position)?;
                     position = h.position;
                     h.ellipse.map(|e| EllipseRecord {
                         major_n_per_m: sig(e.major_n_per_m),
@@ -342,7 +346,8 @@ pub(crate) fn ellipses(name: &'static str, grid: usize) -> Result<EllipseSet, Re
 /// Medians over the hands of one condition `k`: major, minor, shape, the
 /// turn from least effort, the angle to the shoulder line; and the count.
 fn summary(set: &EllipseSet, k: usize) -> (usize, [Option<f64>; 5]) {
-    let of = |f: &dyn Fn(&HandEllipses) -> Option<f64>| median(set.hands.iter().filter_map(f).collect());
+    let of =
+        |f: &dyn Fn(&HandEllipses) -> Option<f64>| median(set.hands.iter().filter_map(f).collect());
     let count = set.hands.iter().filter(|h| h.ellipses[k].is_some()).count();
     (
         count,

@@ -17,18 +17,17 @@ fn draw_curves<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Curves) ->
 where
     DB::ErrorType: 'static,
 {
-    let lines: Vec<(&str, Vec<(f64, f64)>)> = c
-        .0
-        .iter()
-        .map(|m| {
-            let pts = ZETAS
-                .iter()
-                .zip(&m.aims)
-                .filter_map(|(z, a)| a.mean_extra.map(|x| (*z, x)))
-                .collect();
-            (m.scenario, pts)
-        })
-        .collect();
+    let lines: Vec<(&str, Vec<(f64, f64)>)> =
+        c.0.iter()
+            .map(|m| {
+                let pts = ZETAS
+                    .iter()
+                    .zip(&m.aims)
+                    .filter_map(|(z, a)| a.mean_extra.map(|x| (*z, x)))
+                    .collect();
+                (m.scenario, pts)
+            })
+            .collect();
     let top = lines
         .iter()
         .flat_map(|(_, p)| p.iter().map(|q| q.1))
@@ -39,7 +38,10 @@ where
         "What damping costs: extra Σa beyond least effort",
         0.0..0.55,
         0.0..top * 1.1,
-        ("least damping ratio asked for, ζ", "extra total activation Σa"),
+        (
+            "least damping ratio asked for, ζ",
+            "extra total activation Σa",
+        ),
     )?;
     for (i, (name, pts)) in lines.iter().enumerate() {
         let col = plot::colour(i);
@@ -105,7 +107,10 @@ where
     for (area, set) in panels.iter().zip(e.0) {
         let xs: Vec<f64> = set.hands.iter().map(|h| h.position_m[0]).collect();
         let ys: Vec<f64> = set.hands.iter().map(|h| h.position_m[1]).collect();
-        let (x, y) = (plot::range_of(xs.iter().copied()), plot::range_of(ys.iter().copied()));
+        let (x, y) = (
+            plot::range_of(xs.iter().copied()),
+            plot::range_of(ys.iter().copied()),
+        );
         // Every ellipse's size relative to the panel's median major axis.
         let mut majors: Vec<f64> = set
             .hands
@@ -140,7 +145,10 @@ where
                             .map(|i| {
                                 let t = i as f64 / 48.0 * std::f64::consts::TAU;
                                 let (u, v) = (a * t.cos(), b * t.sin());
-                                (h.position_m[0] + c * u - s * v, h.position_m[1] + s * u + c * v)
+                                (
+                                    h.position_m[0] + c * u - s * v,
+                                    h.position_m[1] + s * u + c * v,
+                                )
                             })
                             .collect(),
                     )

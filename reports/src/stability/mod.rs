@@ -64,7 +64,12 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
             "The hand's stiffness ellipses over a grid of hand positions about each arm's initial posture at least effort, with the monoarticular muscles' activations at least {COCONTRACTION}, and with the biarticular muscles' at least {COCONTRACTION} (each ellipse scaled by the panel's median major stiffness)."
         ),
     );
-    save(ctx.dir, &shapes.name, (1200, 620), &draw::Ellipses(&ellipses))?;
+    save(
+        ctx.dir,
+        &shapes.name,
+        (1200, 620),
+        &draw::Ellipses(&ellipses),
+    )?;
     let mut h = html::para(&format!(
         "What a stable, damped posture costs in activation. On each limb's posture map (joints 1 and 2 over a {grid} × {grid} grid, the others at mid-range), inverse statics is solved for least effort, then for least effort with every mode's damping ratio ≥ ζ (docs/model.md §6a: an answer that meets it by its eigenvalues, whose cost bounds the least from above), and with the hand's stiffness ≥ {HAND_FLOOR} N/m in every direction. OpenSim's static optimisation is set beside trilimb's least effort in the OpenSim section on Exp 1's and Exp 2's limb; on the arms it is not run: trilimb's OpenSim worker solves it for limbs of antagonist pairs only."
     ));
@@ -78,7 +83,10 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
             "least effort unstable",
             "least effort's median ζ",
         ],
-        &maps.iter().map(compute::ScenarioCosts::row).collect::<Vec<_>>(),
+        &maps
+            .iter()
+            .map(compute::ScenarioCosts::row)
+            .collect::<Vec<_>>(),
     ));
     let mut headers = vec!["limb".to_string()];
     headers.extend(ZETAS.iter().map(|z| format!("ζ ≥ {z}")));
@@ -89,7 +97,10 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
     ));
     h.push_str(&html::table(
         &headers,
-        &maps.iter().map(compute::ScenarioCosts::cost_row).collect::<Vec<_>>(),
+        &maps
+            .iter()
+            .map(compute::ScenarioCosts::cost_row)
+            .collect::<Vec<_>>(),
     ));
     h.push_str(&html::figure(&curves));
     h.push_str(&html::figure(&heat));
