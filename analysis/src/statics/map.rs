@@ -105,22 +105,7 @@ pub fn posture_map(
                 .sum();
             sum / least.activation.len() as f64
         });
-        let unique = stable && {
-            let set = limb_equilibria(
-                model,
-                &effort.activation,
-                &SearchSettings {
-                    starts: 16,
-                    ..SearchSettings::default()
-                },
-            )?;
-            set.stable.len() == 1
-                && set.stable[0]
-                    .theta
-                    .iter()
-                    .zip(theta)
-                    .all(|(a, b)| (a - b).abs() < 1e-6)
-        };
+        let unique = stable && only_stable_posture(model, &effort.activation, theta)?;
         Ok(MapCell {
             theta: theta.clone(),
             feasible,
@@ -142,6 +127,29 @@ pub fn posture_map(
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(rows.into_iter().flatten().collect())
+}
+
+/// Whether `theta` is the only stable equilibrium of `model` under `act`
+/// (the equilibrium search from 16 starts; within 1e-6 rad).
+pub fn only_stable_posture(
+    model: &LimbModel,
+    act: &[f64],
+    theta: &[f64],
+) -> Result<bool, AnalysisError> {
+    let set = limb_equilibria(
+        model,
+        act,
+        &SearchSettings {
+            starts: 16,
+            ..SearchSettings::default()
+        },
+    )?;
+    Ok(set.stable.len() == 1
+        && set.stable[0]
+            .theta
+            .iter()
+            .zip(theta)
+            .all(|(a, b)| (a - b).abs() < 1e-6))
 }
 
 /// Statics solved for `aims` at every target of a map (rows of `row_len`

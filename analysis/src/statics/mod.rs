@@ -53,7 +53,7 @@ pub use least_effort::{
     AnswerBehaviour, LeastEffortComparison, LeastEffortRow, Stabilised, check_static_optimization,
     compare_least_effort,
 };
-pub use map::{MapCell, map_axis, map_targets, posture_map, solve_map};
+pub use map::{MapCell, map_axis, map_targets, only_stable_posture, posture_map, solve_map};
 pub use solver::StaticsSolver;
 use verify::returns_from_perturbation;
 pub use verify::{Verification, verify};

@@ -4,11 +4,10 @@
 use super::{COCONTRACTION, HAND_FLOOR, ZETAS};
 use crate::{ReportError, degs, sig};
 use serde::Serialize;
-use trilimb_analysis::equilibria::{SearchSettings, limb_equilibria};
 use trilimb_analysis::hand::{Task, hand_stiffness};
 use trilimb_analysis::statics::{
     Aim, StaticsSettings, StaticsSolution, StaticsStatus, least_damping_ratio, map_axis,
-    map_targets, solve_map,
+    map_targets, only_stable_posture, solve_map,
 };
 use trilimb_backends::LimbModel;
 use trilimb_backends::scenario::Scenario;
@@ -109,16 +108,7 @@ pub(crate) fn costs(name: &'static str, grid: usize) -> Result<ScenarioCosts, Re
     for (theta, s) in targets.iter().zip(&least) {
         let Some(s) = solved(s) else { continue };
         zetas.push(least_damping_ratio(model, theta, &s.activation)?);
-        let set = limb_equilibria(
-            model,
-            &s.activation,
-            &SearchSettings {
-                starts: 16,
-                ..SearchSettings::default()
-            },
-        )?;
-        let here = |e: &[f64]| e.iter().zip(theta).all(|(a, b)| (a - b).abs() < 1e-6);
-        if set.stable.len() == 1 && here(&set.stable[0].theta) {
+        if only_stable_posture(model, &s.activation, theta)? {
             unique += 1;
         }
     }
