@@ -240,3 +240,63 @@ fn linearize_gives_the_hand_stiffness() {
     let one = common::trilimb_json(&["linearize", "fig4", "--json"]);
     assert!(one["hand"].is_null());
 }
+
+/// The hand's viscosity `B_x` against a probe of the dynamics: move the
+/// hand at a small velocity `v` from a held posture (joints at
+/// `ω = J⁻¹v`, a square task), read the generalised force of the velocity
+/// by central differences of the accelerations, `τ = M (θ̈(ω) − θ̈(−ω))/2`,
+/// and map it to the hand, `F = J⁻ᵀτ`: `B_x v = −F`. On a redundant limb,
+/// `(J D⁻¹ Jᵀ)⁻¹` is the Schur complement of the square task's (the hand
+/// free to turn).
+#[test]
+fn the_hand_viscosity_is_the_force_that_resists_a_moving_hand() {
+    use trilimb_analysis::hand::hand_kinematics;
+    for (name, condition, task) in [
+        ("selen-arm", "biarticular", Task::Position),
+        ("arm9", "cocontracted", Task::PositionAndOrientation),
+        ("exp1", "medium", Task::PositionAndOrientation),
+    ] {
+        let sc = Scenario::builtin(name).unwrap();
+        let model = sc.model();
+        let (act, theta) = equilibrium(&sc, condition);
+        let n = model.n();
+        let b = hand_stiffness(model, &act, &theta, [0.0, 0.0], task)
+            .unwrap()
+            .viscosity
+            .unwrap();
+        let hk = hand_kinematics(model, &theta);
+        let j = DMatrix::from_fn(n, n, |r, c| if r < 2 { hk.jacobian[(r, c)] } else { 1.0 });
+        let jinv = j.clone().try_inverse().unwrap();
+        let eq = ReducedEquations::new(model);
+        let mass = eq.joint_mass_matrix(&theta);
+        let accel = |omega: &DVector<f64>| {
+            let mut y = theta.clone();
+            y.extend(omega.iter());
+            let mut dy = vec![0.0; 2 * n];
+            eq.derivative(&act, &y, &mut dy).unwrap();
+            DVector::from_column_slice(&dy[n..])
+        };
+        let mut worst = 0.0f64;
+        for k in 0..n {
+            let mut v = DVector::zeros(n);
+            v[k] = 1e-5;
+            let omega = &jinv * &v;
+            let tau = &mass * (accel(&omega) - accel(&-&omega)) * 0.5;
+            let force = jinv.transpose() * tau;
+            let expected = -(&b * &v);
+            worst = worst.max((force - &expected).amax() / (&b * &v).amax().max(1e-300));
+        }
+        eprintln!("{name}: B_x against the probe, worst relative {worst:.1e}");
+        assert!(worst < 1e-6, "{name}: {worst}");
+        if n == 3 {
+            let b2 = hand_stiffness(model, &act, &theta, [0.0, 0.0], Task::Position)
+                .unwrap()
+                .viscosity
+                .unwrap();
+            let schur = b.view((0, 0), (2, 2)).clone_owned()
+                - b.view((0, 2), (2, 1)) * b.view((2, 0), (1, 2)) / b[(2, 2)];
+            let d = (&b2 - &schur).amax() / b2.amax();
+            assert!(d < 1e-9, "{name}: redundant viscosity {d}");
+        }
+    }
+}

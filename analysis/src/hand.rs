@@ -155,6 +155,13 @@ pub struct HandStiffness {
     /// The ellipse of the translational block's symmetric part (the
     /// orientation held, for that task), where it is positive definite.
     pub ellipse: Option<Ellipse>,
+    /// The hand's viscosity `B_x` (N·s/m; the same units pattern as
+    /// `matrix`): `J⁻ᵀ D J⁻¹` on a square task, `(J D⁻¹ Jᵀ)⁻¹` on a redundant
+    /// limb where the joint damping `D = −∂r/∂ω` is positive definite;
+    /// `None` there otherwise, where the Jacobian is singular, and where
+    /// the muscles have internal state (their force then depends on more
+    /// than `ω`).
+    pub viscosity: Option<DMatrix<f64>>,
     /// The hand's position (m).
     pub position: [f64; 2],
 }
@@ -215,6 +222,7 @@ pub fn hand_stiffness(
         symmetric: None,
         curl: None,
         ellipse: None,
+        viscosity: None,
         position: hk.position,
     };
     let scale = j.amax().max(f64::MIN_POSITIVE);
@@ -247,6 +255,7 @@ pub fn hand_stiffness(
     let symmetric = 0.5 * (&matrix + matrix.transpose());
     let curl = 0.5 * (matrix[(0, 1)] - matrix[(1, 0)]);
     let ellipse = ellipse_of(&symmetric.view((0, 0), (2, 2)).clone_owned(), hk.position);
+    let viscosity = viscosity(model, act, theta, &j)?;
     Ok(HandStiffness {
         task,
         status: HandStatus::Defined,
@@ -254,7 +263,53 @@ pub fn hand_stiffness(
         symmetric: Some(symmetric),
         curl: Some(curl),
         ellipse,
+        viscosity,
         position: hk.position,
+    })
+}
+
+/// The joint damping `D = −∂r/∂ω` at rest (N·m·s/rad), from the reduced
+/// model's linearisation (`∂ω̇/∂ω = −M⁻¹D`); `None` where the muscles have
+/// internal state.
+pub fn joint_damping(
+    model: &LimbModel,
+    act: &[f64],
+    theta: &[f64],
+) -> Result<Option<DMatrix<f64>>, AnalysisError> {
+    if model.muscle_state_layout().0 > 0 {
+        return Ok(None);
+    }
+    let n = model.n();
+    let eq = ReducedEquations::new(model);
+    let lin = eq
+        .linearize(act, theta, &vec![0.0; n])
+        .map_err(AnalysisError::Eval)?;
+    Ok(Some(
+        -eq.joint_mass_matrix(theta) * lin.a.view((n, n), (n, n)),
+    ))
+}
+
+/// The hand's viscosity for the task's Jacobian `j` (see
+/// [`HandStiffness::viscosity`]).
+fn viscosity(
+    model: &LimbModel,
+    act: &[f64],
+    theta: &[f64],
+    j: &DMatrix<f64>,
+) -> Result<Option<DMatrix<f64>>, AnalysisError> {
+    let Some(d) = joint_damping(model, act, theta)? else {
+        return Ok(None);
+    };
+    Ok(if j.nrows() == j.ncols() {
+        j.clone().try_inverse().map(|inv| inv.transpose() * d * inv)
+    } else {
+        let sym = 0.5 * (&d + d.transpose());
+        if SymmetricEigen::new(sym).eigenvalues.min() <= 0.0 {
+            None
+        } else {
+            d.try_inverse()
+                .and_then(|dinv| (j * dinv * j.transpose()).try_inverse())
+        }
     })
 }
 

@@ -107,6 +107,9 @@ pub struct HandRecord {
     pub curl_n_per_m: Option<f64>,
     /// The ellipse of the symmetric part, where it is positive definite.
     pub ellipse: Option<trilimb_analysis::hand::Ellipse>,
+    /// The hand's viscosity `B_x` (N·s/m), rows; `null` where not defined
+    /// (docs/model.md §10).
+    pub viscosity_n_s_per_m: Option<Vec<Vec<f64>>>,
 }
 
 /// A matrix by rows.
@@ -135,6 +138,7 @@ impl HandRecord {
             symmetric_n_per_m: h.symmetric.as_ref().map(rows),
             curl_n_per_m: h.curl,
             ellipse: h.ellipse,
+            viscosity_n_s_per_m: h.viscosity.as_ref().map(rows),
         })
     }
 }
