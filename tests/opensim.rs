@@ -287,6 +287,84 @@ fn static_optimization_matches_the_effort_qp_over_the_exp1_map() {
     assert_eq!((unstable, unsettled), (0, 0));
 }
 
+/// OpenSim's static optimisation on `arm9`'s two-point muscles (a
+/// `PathActuator` per muscle along its own `GeometryPath`) against the QP
+/// over a 5 × 5 map about mid-range; the selen-arm's constant arms are
+/// refused in one line.
+#[test]
+fn static_optimization_on_muscle_paths_matches_the_effort_qp() {
+    use trilimb_analysis::statics::{compare_least_effort, default_margin, map_axis, map_targets};
+    let Some(engine) = opensim() else { return };
+    let sc = Scenario::builtin("arm9").unwrap();
+    let model = sc.model();
+    let mid: Vec<f64> = model
+        .joint_ranges()
+        .iter()
+        .map(|&(lo, hi)| 0.5 * (lo + hi))
+        .collect();
+    let (xs, ys) = (map_axis(model, 0, 5), map_axis(model, 1, 5));
+    let postures = map_targets(&mid, [(0, &xs), (1, &ys)]);
+    let c = compare_least_effort(model, engine.as_ref(), &postures, default_margin(model)).unwrap();
+    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+    eprintln!(
+        "arm9 map, {} postures: both feasible {}, QP only {}, OpenSim only {}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back",
+        postures.len(),
+        c.both().count(),
+        c.qp_only(),
+        c.engine_only(),
+        c.max_difference()
+    );
+    for r in c
+        .rows
+        .iter()
+        .filter(|r| r.qp.is_none() != r.engine.is_none())
+    {
+        let s = trilimb_analysis::statics::StaticsSolver::new()
+            .solve(
+                model,
+                &r.theta,
+                &[trilimb_analysis::statics::Aim::Effort { weight: 1.0 }],
+                &trilimb_analysis::statics::StaticsSettings {
+                    require_stability: false,
+                    ..trilimb_analysis::statics::StaticsSettings::for_model(model)
+                },
+            )
+            .unwrap();
+        eprintln!(
+            "  one only at {:?}: QP {:?}, engine {:?}, residual {:?}",
+            r.theta, s.status, r.engine, r.engine_residual
+        );
+        // Where OpenSim's answer is all but zero (≈ 2e-7), the QP may end
+        // short of one; never does it call the posture unreachable.
+        assert!(
+            matches!(
+                s.status,
+                trilimb_analysis::statics::StaticsStatus::NumericalError(_)
+            ),
+            "{:?}",
+            s.status
+        );
+    }
+    assert!(
+        c.both().count() > postures.len() / 2,
+        "{}",
+        c.both().count()
+    );
+    assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
+    assert_eq!(c.qp_only(), 0);
+    assert!(c.engine_only() <= 1, "{}", c.engine_only());
+    let selen = Scenario::builtin("selen-arm").unwrap();
+    let refused = compare_least_effort(
+        selen.model(),
+        engine.as_ref(),
+        &[vec![230f64.to_radians(), 270f64.to_radians()]],
+        0.1,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(refused.contains("arms"), "{refused}");
+}
+
 #[test]
 fn on_the_multistable_exp2_limb_static_optimization_matches_and_is_stable() {
     let Some(engine) = opensim() else { return };

@@ -336,14 +336,14 @@ pub trait Backend: Send + Sync {
     /// The engine's own least-effort static optimisation, where
     /// [`Capabilities::static_optimization`] says it has one: at each
     /// posture (joint angles, rad, inside every joint's range), the
-    /// activations `[a_A, a_B]` per joint in `[0, 1]` with the least
-    /// `Σ a²` that balance gravity and the passive forces at rest, or
-    /// `None` where it found none. The default refuses.
+    /// activations in `[0, 1]`, one per muscle in the model's order, with
+    /// the least `Σ a²` that balance gravity and the passive forces at
+    /// rest, or `None` where it found none. The default refuses.
     fn static_optimization(
         &self,
         model: &LimbModel,
         postures: &[Vec<f64>],
-    ) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
+    ) -> Result<Vec<Option<Vec<f64>>>, BackendError> {
         let _ = (model, postures);
         Err(BackendError::Unsupported {
             what: "static optimisations of an engine's own",

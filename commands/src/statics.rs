@@ -76,7 +76,13 @@ pub struct StaticsRecord {
 pub struct LeastEffortRecord {
     /// The engine (`opensim`).
     pub engine: String,
-    /// Its activations of each joint's muscle A, or `null` if it found none.
+    /// Its activations, one per muscle in the model's order, or `null` if
+    /// it found none.
+    pub activations: Option<Vec<f64>>,
+    /// The effort-only QP's (no stability constraint).
+    pub qp_activations: Option<Vec<f64>>,
+    /// Its activations of each joint's muscle A, on a limb of pairs
+    /// (`null` on any other, and where it found none).
     pub activations_a: Option<Vec<f64>>,
     /// Its activations of each joint's muscle B.
     pub activations_b: Option<Vec<f64>>,
@@ -368,12 +374,17 @@ fn least_effort(
     let backend = engine_named(engine)?;
     let c = compare_least_effort(sc.model(), backend.as_ref(), &[theta.to_vec()], margin)?;
     let row = &c.rows[0];
-    let split = |a: &Option<Vec<[f64; 2]>>, k: usize| {
+    // Each joint's muscles A and B, on a limb of pairs.
+    let pairs = sc.model().is_pairs_only();
+    let split = |a: &Option<Vec<f64>>, k: usize| {
         a.as_ref()
-            .map(|a| a.iter().map(|p| p[k]).collect::<Vec<_>>())
+            .filter(|_| pairs)
+            .map(|a| crate::in_pairs(a).iter().map(|p| p[k]).collect::<Vec<_>>())
     };
     Ok(LeastEffortRecord {
         engine: c.engine.clone(),
+        activations: row.engine.clone(),
+        qp_activations: row.qp.clone(),
         activations_a: split(&row.engine, 0),
         activations_b: split(&row.engine, 1),
         residual_torque: row.engine_residual,

@@ -9,7 +9,6 @@ use super::{Aim, StaticsSettings, StaticsSolver, StaticsStatus, returns_from_per
 use crate::AnalysisError;
 use crate::stability::{Mode, classify, eigenvalues};
 use std::time::Instant;
-use trilimb_backends::schedule::in_pairs;
 use trilimb_backends::{Backend, LimbModel, ReducedEquations};
 
 /// How far from the target a released limb may end and still count as
@@ -25,12 +24,12 @@ const RELEASE_DEG: f64 = 1.0;
 pub struct LeastEffortRow {
     /// The posture (rad).
     pub theta: Vec<f64>,
-    /// The effort-only QP's activations (no stability constraint), if it
-    /// holds the posture.
-    pub qp: Option<Vec<[f64; 2]>>,
+    /// The effort-only QP's activations (no stability constraint), one per
+    /// muscle in the model's order, if it holds the posture.
+    pub qp: Option<Vec<f64>>,
     /// The engine's activations, if it found an answer whose torque
     /// balance holds (its residual below [`LeastEffortComparison::residual_tol`]).
-    pub engine: Option<Vec<[f64; 2]>>,
+    pub engine: Option<Vec<f64>>,
     /// The largest torque residual of the engine's answer in trilimb's
     /// statics (N·m), where it gave one.
     pub engine_residual: Option<f64>,
@@ -64,7 +63,7 @@ pub struct AnswerBehaviour {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stabilised {
     /// The stable QP's activations, if it has an answer.
-    pub activation: Option<Vec<[f64; 2]>>,
+    pub activation: Option<Vec<f64>>,
     /// `Σ a` (stable QP) − `Σ a` (the engine's answer).
     pub extra_activation: Option<f64>,
     /// Its behaviour, where it has an answer.
@@ -157,7 +156,7 @@ pub fn compare_least_effort(
         .par_iter()
         .map(|theta| {
             let s = StaticsSolver::new().solve(model, theta, &effort, &loose)?;
-            Ok((s.status == StaticsStatus::Solved).then(|| in_pairs(&s.activation)))
+            Ok((s.status == StaticsStatus::Solved).then_some(s.activation))
         })
         .collect::<Result<Vec<_>, AnalysisError>>()?;
     let qp_s = t.elapsed().as_secs_f64();
@@ -168,34 +167,32 @@ pub fn compare_least_effort(
         .zip(ours)
         .map(|((theta, theirs), qp)| {
             let residual = match &theirs {
-                Some(a) => Some(max_residual(model, theta, a.as_flattened())?),
+                Some(a) => Some(max_residual(model, theta, a)?),
                 None => None,
             };
             let engine_answer = theirs.filter(|_| residual.is_some_and(|r| r <= residual_tol));
             let difference = match (&qp, &engine_answer) {
                 (Some(q), Some(e)) => Some(
                     q.iter()
-                        .flatten()
-                        .zip(e.iter().flatten())
+                        .zip(e)
                         .map(|(a, b)| (a - b).abs())
                         .fold(0.0, f64::max),
                 ),
                 _ => None,
             };
             let at_engine = match &engine_answer {
-                Some(a) => Some(behaviour(model, theta, a.as_flattened())?),
+                Some(a) => Some(behaviour(model, theta, a)?),
                 None => None,
             };
             let stabilised = match (&engine_answer, at_engine) {
                 (Some(a), Some(b)) if !b.stable || !b.settles_back => {
                     let s = StaticsSolver::new().solve(model, theta, &effort, &stable)?;
-                    let activation =
-                        (s.status == StaticsStatus::Solved).then(|| in_pairs(&s.activation));
-                    let sum = |x: &[[f64; 2]]| x.iter().flatten().sum::<f64>();
+                    let activation = (s.status == StaticsStatus::Solved).then_some(s.activation);
+                    let sum = |x: &[f64]| x.iter().sum::<f64>();
                     Some(Stabilised {
                         extra_activation: activation.as_ref().map(|s| sum(s) - sum(a)),
                         behaviour: match &activation {
-                            Some(s) => Some(behaviour(model, theta, s.as_flattened())?),
+                            Some(s) => Some(behaviour(model, theta, s)?),
                             None => None,
                         },
                         activation,

@@ -47,8 +47,8 @@ pub(crate) struct ScenarioCosts {
     pub(crate) stable: usize,
     /// And the only stable equilibrium at those activations.
     unique: usize,
-    /// Where least effort without the stability constraint is not stable
-    /// (a mode with `Re λ ≥ 0`).
+    /// Where least effort without the stability constraint is not
+    /// asymptotically stable (a mode with `Re λ ≥ 0` beyond round-off).
     pub(crate) least_effort_unstable: usize,
     /// The median least damping ratio of the stable least-effort answers.
     least_effort_zeta_median: Option<f64>,
@@ -68,6 +68,17 @@ fn mean(v: &[f64]) -> Option<f64> {
 
 fn solved(s: &Option<StaticsSolution>) -> Option<&StaticsSolution> {
     s.as_ref().filter(|s| s.status == StaticsStatus::Solved)
+}
+
+/// Whether the linearisation at `theta` under `act` is asymptotically
+/// stable (every eigenvalue's real part negative beyond round-off, as the
+/// engine comparison judges it).
+fn stable_at(model: &LimbModel, theta: &[f64], act: &[f64]) -> Result<bool, ReportError> {
+    use trilimb_analysis::stability::{classify, eigenvalues};
+    let lin = trilimb_backends::ReducedEquations::new(model)
+        .linearize(act, theta, &vec![0.0; model.n()])
+        .map_err(trilimb_analysis::AnalysisError::Eval)?;
+    Ok(classify(&eigenvalues(&lin.a)).is_stable())
 }
 
 /// Whether each muscle crosses one joint only.
@@ -115,7 +126,7 @@ pub(crate) fn costs(name: &'static str, grid: usize) -> Result<ScenarioCosts, Re
     let mut least_effort_unstable = 0;
     for (theta, s) in targets.iter().zip(&unconstrained) {
         if let Some(s) = solved(s)
-            && least_damping_ratio(model, theta, &s.activation)? <= 0.0
+            && !stable_at(model, theta, &s.activation)?
         {
             least_effort_unstable += 1;
         }
@@ -377,7 +388,11 @@ impl EllipseSet {
 }
 
 /// The findings, as measured.
-pub(crate) fn findings(maps: &[ScenarioCosts], ellipses: &[EllipseSet]) -> Vec<String> {
+pub(crate) fn findings(
+    maps: &[ScenarioCosts],
+    ellipses: &[EllipseSet],
+    beside: &[EngineBeside],
+) -> Vec<String> {
     let mut out = Vec::new();
     for m in maps {
         let unstable = if m.least_effort_unstable == 0 {
@@ -397,6 +412,24 @@ pub(crate) fn findings(maps: &[ScenarioCosts], ellipses: &[EllipseSet]) -> Vec<S
             m.held,
             m.stable,
             z3.map_or("— (no target both solved)".into(), |x| format!("{x:+.3}")),
+        ));
+    }
+    for b in beside {
+        let (Some(engine), None) = (&b.engine, &b.not_run) else {
+            continue;
+        };
+        if b.answered == 0 {
+            continue;
+        }
+        out.push(format!(
+            "{}: {engine}'s own least-effort answers agree with the QP's to {} where both hold the target ({} of {}); in trilimb's forward model {} of its {} answers are unstable and {} do not settle back from a 1° release.",
+            b.scenario,
+            b.max_difference.map_or("—".into(), |d| format!("{d:.1e}")),
+            b.both,
+            b.postures,
+            b.unstable,
+            b.answered,
+            b.not_settling_back,
         ));
     }
     for e in ellipses {
@@ -420,4 +453,104 @@ pub(crate) fn findings(maps: &[ScenarioCosts], ellipses: &[EllipseSet]) -> Vec<S
         ));
     }
     out
+}
+
+/// An engine's own least-effort static optimisation (chosen by its
+/// capability, OpenSim's today) over a limb's map, beside trilimb's QP.
+#[derive(Serialize)]
+pub(crate) struct EngineBeside {
+    pub(crate) scenario: &'static str,
+    /// The engine, or `null` where this build has none.
+    pub(crate) engine: Option<String>,
+    /// Why it did not run (the engine refuses the limb), where it did not.
+    pub(crate) not_run: Option<String>,
+    pub(crate) postures: usize,
+    /// Both hold the target; only the QP; only the engine.
+    pub(crate) both: usize,
+    qp_only: usize,
+    engine_only: usize,
+    /// The largest activation difference where both hold it.
+    pub(crate) max_difference: Option<f64>,
+    /// Of the engine's answers: how many, unstable in trilimb's
+    /// linearisation, not settling back from 1° releases.
+    pub(crate) answered: usize,
+    pub(crate) unstable: usize,
+    pub(crate) not_settling_back: usize,
+}
+
+/// [`EngineBeside`] of scenario `name` over its `grid × grid` map.
+pub(crate) fn engine_beside(name: &'static str, grid: usize) -> Result<EngineBeside, ReportError> {
+    use trilimb_analysis::statics::compare_least_effort;
+    let sc = Scenario::builtin(name)?;
+    let model = sc.model();
+    let fixed = mid_range(model);
+    let (xs, ys) = (map_axis(model, 0, grid), map_axis(model, 1, grid));
+    let postures: Vec<Vec<f64>> = map_targets(&fixed, [(0, &xs), (1, &ys)])
+        .into_iter()
+        .filter(|t| model.first_joint_out_of_range(t).is_none())
+        .collect();
+    let mut out = EngineBeside {
+        scenario: name,
+        engine: None,
+        not_run: None,
+        postures: postures.len(),
+        both: 0,
+        qp_only: 0,
+        engine_only: 0,
+        max_difference: None,
+        answered: 0,
+        unstable: 0,
+        not_settling_back: 0,
+    };
+    let Some(engine) = trilimb_backends::engines::all_backends()
+        .into_iter()
+        .find(|b| b.capabilities().static_optimization)
+    else {
+        out.not_run = Some("no engine of this build has a static optimisation of its own".into());
+        return Ok(out);
+    };
+    out.engine = Some(engine.name().to_string());
+    if let Err(e) = engine.capabilities().check_model(model) {
+        out.not_run = Some(e.to_string());
+        return Ok(out);
+    }
+    let margin = StaticsSettings::for_model(model).margin;
+    let c = compare_least_effort(model, engine.as_ref(), &postures, margin)?;
+    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+    out.both = c.both().count();
+    out.qp_only = c.qp_only();
+    out.engine_only = c.engine_only();
+    out.max_difference = (out.both > 0).then(|| sig(c.max_difference()));
+    (out.answered, out.unstable, out.not_settling_back) = (answered, unstable, unsettled);
+    Ok(out)
+}
+
+impl EngineBeside {
+    /// Its table row.
+    pub(crate) fn row(&self) -> Vec<String> {
+        let engine = self.engine.clone().unwrap_or_else(|| "—".into());
+        match &self.not_run {
+            Some(why) => vec![
+                self.scenario.to_string(),
+                engine,
+                format!("not run: {why}"),
+                String::new(),
+                String::new(),
+            ],
+            None => vec![
+                self.scenario.to_string(),
+                engine,
+                format!(
+                    "{} of {} (QP only {}, engine only {})",
+                    self.both, self.postures, self.qp_only, self.engine_only
+                ),
+                self.max_difference
+                    .map_or("—".into(), |d| format!("{d:.1e}")),
+                format!(
+                    "{} answers: {} unstable, {} do not settle back",
+                    self.answered, self.unstable, self.not_settling_back
+                ),
+            ],
+        }
+    }
 }

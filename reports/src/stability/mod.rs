@@ -13,7 +13,7 @@ mod draw;
 use crate::html;
 use crate::plot::save;
 use crate::{Context, FigureFile, ReportError, Section};
-use compute::{EllipseSet, ScenarioCosts};
+use compute::{EllipseSet, EngineBeside, ScenarioCosts};
 
 /// The damping ratios the section asks for.
 pub(crate) const ZETAS: [f64; 4] = [0.1, 0.2, 0.3, 0.5];
@@ -31,7 +31,8 @@ struct Results {
     cocontraction: f64,
     maps: Vec<ScenarioCosts>,
     ellipses: Vec<EllipseSet>,
-    opensim: &'static str,
+    /// An engine's own static optimisation beside the QP on each limb.
+    engine_beside: Vec<EngineBeside>,
 }
 
 /// The section.
@@ -42,6 +43,16 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
         let t = std::time::Instant::now();
         maps.push(compute::costs(name, grid)?);
         ctx.time(format!("stability.{name}"), t.elapsed().as_secs_f64());
+    }
+    let beside_grid = if ctx.options.quick { 4 } else { 6 };
+    let mut beside = Vec::new();
+    for name in SCENARIOS {
+        let t = std::time::Instant::now();
+        beside.push(compute::engine_beside(name, beside_grid)?);
+        ctx.time(
+            format!("stability.{name}.engine"),
+            t.elapsed().as_secs_f64(),
+        );
     }
     let ellipse_grid = if ctx.options.quick { 3 } else { 4 };
     let ellipses = ["selen-arm", "arm9"]
@@ -71,7 +82,7 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
         &draw::Ellipses(&ellipses),
     )?;
     let mut h = html::para(&format!(
-        "What a stable, damped posture costs in activation. On each limb's posture map (joints 1 and 2 over a {grid} × {grid} grid, the others at mid-range), inverse statics is solved for least effort, then for least effort with every mode's damping ratio ≥ ζ (docs/model.md §6a: an answer that meets it by its eigenvalues, whose cost bounds the least from above), and with the hand's stiffness ≥ {HAND_FLOOR} N/m in every direction. OpenSim's static optimisation is set beside trilimb's least effort in the OpenSim section on Exp 1's and Exp 2's limb; on the arms it is not run: trilimb's OpenSim worker solves it for limbs of antagonist pairs only."
+        "What a stable, damped posture costs in activation. On each limb's posture map (joints 1 and 2 over a {grid} × {grid} grid, the others at mid-range), inverse statics is solved for least effort, then for least effort with every mode's damping ratio ≥ ζ (docs/model.md §6a: an answer that meets it by its eigenvalues, whose cost bounds the least from above), and with the hand's stiffness ≥ {HAND_FLOOR} N/m in every direction. Where an engine has a static optimisation of its own (OpenSim's), it is set beside trilimb's least effort on each limb, with the stability of its answers in trilimb's forward model."
     ));
     h.push_str(&html::table(
         &[
@@ -102,6 +113,19 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
             .map(compute::ScenarioCosts::cost_row)
             .collect::<Vec<_>>(),
     ));
+    h.push_str(&html::para(&format!(
+        "An engine's own least-effort static optimisation beside the effort-only QP ({beside_grid} × {beside_grid} map):"
+    )));
+    h.push_str(&html::table(
+        &[
+            "limb",
+            "engine",
+            "both hold",
+            "largest difference",
+            "its answers in trilimb's forward model",
+        ],
+        &beside.iter().map(EngineBeside::row).collect::<Vec<_>>(),
+    ));
     h.push_str(&html::figure(&curves));
     h.push_str(&html::figure(&heat));
     h.push_str(&html::table(
@@ -121,7 +145,7 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
             .collect::<Vec<_>>(),
     ));
     h.push_str(&html::figure(&shapes));
-    for finding in compute::findings(&maps, &ellipses) {
+    for finding in compute::findings(&maps, &ellipses, &beside) {
         h.push_str(&html::para(&finding));
     }
     Ok(Section {
@@ -135,7 +159,7 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
             cocontraction: COCONTRACTION,
             maps,
             ellipses,
-            opensim: "not run on the arms: trilimb's OpenSim worker solves static optimisation for limbs of antagonist pairs only; Exp 1 and Exp 2 in the opensim section",
+            engine_beside: beside,
         }),
     })
 }

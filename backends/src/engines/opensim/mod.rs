@@ -161,7 +161,7 @@ impl Backend for OpenSim {
         &self,
         model: &LimbModel,
         postures: &[Vec<f64>],
-    ) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
+    ) -> Result<Vec<Option<Vec<f64>>>, BackendError> {
         static_optimization(model, postures)
     }
 
@@ -413,19 +413,15 @@ fn simulate(
 }
 
 /// OpenSim's StaticOptimization at each posture (an `AnalyzeTool` with
-/// two `CoordinateActuator`s per joint, worker.py's `statics`), in one
-/// request per worker: the postures are split between the threads.
+/// two `CoordinateActuator`s per joint of pairs and a `PathActuator` per
+/// two-point muscle, worker.py's `statics`), in one request per worker: the
+/// postures are split between the threads. One activation per muscle.
 fn static_optimization(
     model: &LimbModel,
     postures: &[Vec<f64>],
-) -> Result<Vec<Option<Vec<[f64; 2]>>>, BackendError> {
+) -> Result<Vec<Option<Vec<f64>>>, BackendError> {
     let n = model.n();
-    if !model.is_pairs_only() {
-        return Err(BackendError::Unsupported {
-            what: "OpenSim's static optimisation of muscles that span joints (its actuators here are one pair per joint)",
-            instead: "trilimb's statics QP (`trilimb statics`)".into(),
-        });
-    }
+    let muscles = model.n_muscles();
     for (k, p) in postures.iter().enumerate() {
         if p.len() != n {
             return Err(BackendError::SizeMismatch {
@@ -448,7 +444,7 @@ fn static_optimization(
     let request = model_request(model)?;
     let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
     let chunk = postures.len().div_ceil(threads).max(1);
-    type Answers = Vec<Option<Vec<[f64; 2]>>>;
+    type Answers = Vec<Option<Vec<f64>>>;
     let parts: Vec<Result<Answers, BackendError>> = std::thread::scope(|s| {
         let handles: Vec<_> = postures
             .chunks(chunk)
@@ -473,19 +469,15 @@ fn static_optimization(
                             if row.is_null() {
                                 return Ok(None);
                             }
-                            let pairs = row.as_array().ok_or_else(garbled)?;
-                            let act = pairs
+                            let values = row.as_array().ok_or_else(garbled)?;
+                            let act = values
                                 .iter()
-                                .map(|p| {
-                                    let a = p[0].as_f64()?;
-                                    let b = p[1].as_f64()?;
-                                    // OpenSim's controls keep their sign
-                                    // (`-0.0` on a bound): activations
-                                    // are the magnitudes.
-                                    Some([a.abs(), b.abs()])
-                                })
+                                // OpenSim's controls keep their sign
+                                // (`-0.0` on a bound): activations are
+                                // the magnitudes.
+                                .map(|v| v.as_f64().filter(|a| a.is_finite()).map(f64::abs))
                                 .collect::<Option<Vec<_>>>()
-                                .filter(|a| a.len() == n)
+                                .filter(|a| a.len() == muscles)
                                 .ok_or_else(garbled)?;
                             Ok(Some(act))
                         })

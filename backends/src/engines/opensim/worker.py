@@ -433,12 +433,20 @@ def fl(spec, x):
 def statics(req):
     """OpenSim's StaticOptimization at each posture: an AnalyzeTool over a
     constant coordinates file, with the passive forces and gravity in the
-    model and two CoordinateActuators per joint, the flexor's of optimal
-    force r Fmax_A fl_A(theta*) pulling q down (control in [-1, 0], its
-    activation minus the control), the extensor's r Fmax_B fl_B(2 pi -
-    theta*) pulling it up (control in [0, 1]). At rest fv = 1, so this is
-    the Voigt pair exactly; the least sum of squared controls is the
-    least-effort answer. A posture OpenSim finds no answer for is null."""
+    model and an actuator per muscle whose force at control 1 is that
+    muscle's active tension at rest there (fv = 1), so that the least sum
+    of squared controls is the least-effort answer:
+
+    * a pair's muscles, two CoordinateActuators per joint: the flexor's of
+      optimal force r Fmax_A fl_A(theta*) pulling q down (control in
+      [-1, 0], its activation minus the control), the extensor's
+      r Fmax_B fl_B(2 pi - theta*) pulling it up (control in [0, 1]);
+    * a two-point muscle, a PathActuator between its attachments (a
+      tension along its GeometryPath) of optimal force its active tension
+      at its length there, control in [0, 1].
+
+    The answer per posture is one activation per muscle in the model's
+    order, or null where OpenSim finds none."""
 
     start = time.perf_counter()
     model_req = req["model"]
@@ -452,20 +460,52 @@ def statics(req):
     return {"activation": out, "wall_s": time.perf_counter() - start}
 
 
+def active_tension(spec, x):
+    """A muscle's active tension at rest per unit activation at its own
+    length `x` (N): Fmax fl(x) for Voigt (fv(0) = 1), Fmax exp(c (x - l0))
+    for the exponential muscle."""
+    if set(spec) == {"exponential"}:
+        m = spec["exponential"]
+        return m["fmax"] * math.exp(m["stiffness"] * (x - m["l0"]))
+    return spec["voigt"]["fmax"] * fl(spec, x)
+
+
+def path_lengths(model_req, theta):
+    """Each two-point muscle's path length (m) at `theta`, by OpenSim."""
+    model, coords = build(model_req, [0.0] * model_req["muscles"], geometry=True)
+    state = model.initSystem()
+    for c, th in zip(coords, theta):
+        c.setValue(state, th - math.pi, False)
+    model.realizePosition(state)
+    return [osim.PathActuator.safeDownCast(model.getForceSet().get(f"path{m['muscle']}"))
+            .getGeometryPath().getLength(state) for m in model_req["spanning"]]
+
+
 def static_optimization(model_req, theta, tmp):
-    """One posture's StaticOptimization (see `statics`): the activations
-    [[aA, aB], ...] per joint."""
+    """One posture's StaticOptimization (see `statics`): one activation per
+    muscle, in the model's order."""
+    lengths = path_lengths(model_req, theta) if model_req["spanning"] else []
     model, _ = build(model_req, [0.0] * model_req["muscles"])
     for i, (joint, th) in enumerate(zip(model_req["joints"], theta)):
         r = joint["r"]
         for side, spec, x, lo, hi in (("A", joint["flexor"], th, -1.0, 0.0),
                                       ("B", joint["extensor"], 2 * math.pi - th, 0.0, 1.0)):
-            act = osim.CoordinateActuator(f"q{i}")
+            act = osim.CoordinateActuator(f"q{joint['joint']}")
             act.setName(f"{side}{i}")
             act.setOptimalForce(r * spec["voigt"]["fmax"] * fl(spec, x))
             act.setMinControl(lo)
             act.setMaxControl(hi)
             model.addForce(act)
+    for m, length in zip(model_req["spanning"], lengths):
+        k, o, i = m["muscle"], m["origin"], m["insertion"]
+        act = osim.PathActuator()
+        act.setName(f"S{k}")
+        act.addNewPathPoint(f"s{k}o", body_of(model, o), site(model_req, o))
+        act.addNewPathPoint(f"s{k}i", body_of(model, i), site(model_req, i))
+        act.setOptimalForce(active_tension(m["spec"], length / m["scale"]))
+        act.setMinControl(0.0)
+        act.setMaxControl(1.0)
+        model.addForce(act)
     model.finalizeConnections()
     path = os.path.join(tmp, "posture.sto")
     with open(path, "w") as f:
@@ -496,7 +536,13 @@ def static_optimization(model_req, theta, tmp):
     cols = [names.get(k) for k in range(names.getSize())]
     last = table.getStateVector(table.getSize() - 1).getData()
     values = {c: last.get(k - 1) for k, c in enumerate(cols) if k > 0}
-    return [[-values[f"A{i}"], values[f"B{i}"]] for i in range(len(theta))]
+    act = [None] * model_req["muscles"]
+    for i, joint in enumerate(model_req["joints"]):
+        a, b = joint["muscles"]
+        act[a], act[b] = -values[f"A{i}"], values[f"B{i}"]
+    for m in model_req["spanning"]:
+        act[m["muscle"]] = values[f"S{m['muscle']}"]
+    return act
 
 
 def paths(req):
