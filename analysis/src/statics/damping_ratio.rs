@@ -1,4 +1,4 @@
-//! The damping-ratio aim (docs/model.md §6): the least cost for which every
+//! The damping-ratio aim (docs/model.md §6a): the least cost for which every
 //! mode of the linearisation about the held posture has damping ratio
 //! `ζ = −Re λ/|λ| ≥ ζ₀`.
 //!
@@ -12,9 +12,9 @@
 //! `D(a) − ζ₀ (τM + K(a)/τ) ⪰ 0` and `K(a) ⪰ εI`
 //!
 //! is a convex (matrix-affine) sufficient condition for every mode to have
-//! `ζ ≥ ζ₀`. The aim is solved in two stages, and every answer either keeps
-//! is checked by the eigenvalues of the reduced model's linearisation (only
-//! answers whose every mode has `ζ ≥ ζ₀` are kept):
+//! `ζ ≥ ζ₀`. The aim is solved in two stages, and every answer either stage
+//! keeps is checked by the eigenvalues of the reduced model's linearisation
+//! (only answers whose every mode has `ζ ≥ ζ₀` are kept):
 //!
 //! 1. a search over `τ` of these convex problems, from the least-damped
 //!    mode's natural frequency at the answer without the aim (doubling and
@@ -22,10 +22,11 @@
 //!    first answer that meets the aim. Its cutting planes start from the
 //!    unit vectors and their sums and differences, and stop as soon as an
 //!    iterate meets the aim by its eigenvalues, since stage 2 refines it;
-//! 2. sequential convex programming from it: the least damping ratio
-//!    linearised by finite differences, `ζ(a_k) + ∇ζ·(a − a_k) ≥ ζ₀`, in a
-//!    trust region `|a − a_k|_∞ ≤ Δ`; a step is taken only when its answer
-//!    meets the aim exactly and costs less, else `Δ` halves.
+//! 2. sequential convex programming from it: every mode within [`WATCH`] of
+//!    the aim linearised by finite differences, `ζ_i(a_k) + ∇ζ_i·(a − a_k) ≥
+//!    ζ₀`, in a trust region `|a − a_k|_∞ ≤ Δ`; a step is taken only when
+//!    its answer meets the aim by its eigenvalues and costs less, else `Δ`
+//!    halves.
 //!
 //! On one joint the union over `τ` of the stage-1 sets is exactly
 //! `{ζ ≥ ζ₀}`. On more, stage 2 ends at a local optimum: the answer meets
