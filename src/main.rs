@@ -276,7 +276,8 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
     use trilimb_analysis::AnalysisError;
     e.chain().any(|c| {
         c.is::<InputError>()
-            || c.is::<trilimb_backends::BackendError>()
+            || c.downcast_ref::<trilimb_backends::BackendError>()
+                .is_some_and(trilimb_backends::BackendError::is_input)
             || c.downcast_ref::<trilimb_commands::CommandError>()
                 .is_some_and(trilimb_commands::CommandError::is_input)
             || c.downcast_ref::<AnalysisError>()

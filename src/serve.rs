@@ -26,9 +26,15 @@ pub fn serve(scenarios: &[String], host: &str, port: u16) -> Result<()> {
             e => e.into(),
         })?
     };
-    trilimb_serve::run(app, &config, |url| {
-        eprintln!("trilimb serve: open {url} (Ctrl-C stops)");
-        println!("{url}");
+    trilimb_serve::run(app, &config, |at| {
+        if at.token.is_some() {
+            eprintln!(
+                "trilimb serve: WARNING: listening beyond loopback ({host}): anyone who can reach \
+                 this port and has the token in the URL below can run computations here"
+            );
+        }
+        eprintln!("trilimb serve: open {} (Ctrl-C stops)", at.url);
+        println!("{}", at.url);
     })?;
     Ok(())
 }

@@ -385,6 +385,94 @@ fn serve_prints_its_url_answers_and_stops_on_ctrl_c() {
     assert!(status.success(), "{status}");
 }
 
+/// The binary restores SIGPIPE's default for `| head`; the server must not
+/// die of it when clients reset mid-answer (docs/serve.md#limits).
+#[cfg(unix)]
+#[test]
+fn serve_survives_clients_that_reset_mid_answer() {
+    use std::os::fd::AsRawFd;
+    let mut child = trilimb()
+        .args(["serve", "exp2", "--port", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_string();
+    // A long answer (a 60-s release, about a megabyte of JSON), read a
+    // little of, then a reset while the server is still writing.
+    let body = r#"{"theta_deg": [110, 220, 225], "duration": 60}"#;
+    for k in 0..12 {
+        let mut s = TcpStream::connect(&addr).unwrap();
+        write!(
+            s,
+            "POST /api/scenarios/exp2/limb/release HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        )
+        .unwrap();
+        if k % 2 == 0 {
+            let mut first = [0u8; 512];
+            s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+            let _ = s.read(&mut first);
+        }
+        let linger = libc::linger {
+            l_onoff: 1,
+            l_linger: 0,
+        };
+        // SAFETY: a valid socket and a `linger` of the right size.
+        unsafe {
+            libc::setsockopt(
+                s.as_raw_fd(),
+                libc::SOL_SOCKET,
+                libc::SO_LINGER,
+                (&linger as *const libc::linger).cast(),
+                std::mem::size_of::<libc::linger>() as libc::socklen_t,
+            );
+        }
+        drop(s);
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the server died: {:?}",
+        child.try_wait()
+    );
+    // Whether a reset raises SIGPIPE depends on the kernel's timing (a
+    // write after the reset was reported once), so the disposition itself
+    // is checked too: the server ignores SIGPIPE (bit 13 − 1 of SigIgn).
+    if let Ok(status) = std::fs::read_to_string(format!("/proc/{}/status", child.id())) {
+        let ignored = status
+            .lines()
+            .find_map(|l| l.strip_prefix("SigIgn:"))
+            .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+            .unwrap();
+        assert_ne!(
+            ignored & (1 << (libc::SIGPIPE - 1)),
+            0,
+            "SigIgn {ignored:x}"
+        );
+    }
+    let mut s = TcpStream::connect(&addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    write!(
+        s,
+        "GET /api/scenarios HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut answer = String::new();
+    s.read_to_string(&mut answer).unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer:.200}");
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
 #[test]
 fn serve_refuses_bad_input_with_exit_2() {
     let dir = tempfile::tempdir().unwrap();

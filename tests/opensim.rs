@@ -103,7 +103,10 @@ fn a_worker_that_dies_hangs_or_prints_garbage_is_a_clear_error() {
             all.contains(says),
             "{name}: expected `{says}` in (exit {code}):\n{all}"
         );
-        assert!(code == 1 || code == 2, "{name}: exit {code}\n{all}");
+        assert_eq!(
+            code, 1,
+            "{name}: a failure while running, not bad input\n{all}"
+        );
         assert!(!all.contains("panicked"), "{name}: {all}");
         // Three conditions, each at most one 2-s timeout (and the start).
         assert!(secs < 20.0, "{name}: took {secs} s");

@@ -156,21 +156,34 @@ pub enum AnalysisError {
 
 impl AnalysisError {
     /// Whether the inputs are at fault (a setting, a file, a scenario, a
-    /// variant), rather than the model's evaluation or a continuation that
-    /// could not start. The CLI exits 2 on these.
+    /// variant), rather than the model's evaluation, a continuation that
+    /// could not start, or an engine that failed while running
+    /// ([`is_run_failure`](Self::is_run_failure)). The CLI exits 2 on these.
     pub fn is_setup(&self) -> bool {
         match self {
+            Self::InFile { problem, .. } | Self::Variant { problem, .. } => problem.is_setup(),
+            Self::Backend(e) => e.is_input(),
             Self::InvalidParameter { .. }
-            | Self::InFile { .. }
-            | Self::Variant { .. }
             | Self::Malformed { .. }
             | Self::NotApplicable { .. }
             | Self::Unavailable { .. }
             | Self::Solver { .. }
             | Self::NoCaptureRegion { .. }
-            | Self::RunFailed { .. }
-            | Self::Backend(_) => true,
+            | Self::RunFailed { .. } => true,
             Self::Eval(_) | Self::Continuation(_) => false,
+        }
+    }
+
+    /// Whether an engine failed while running (a dead or hung worker): not
+    /// the request's fault, and another try may succeed. The CLI exits 1;
+    /// the server answers 503.
+    pub fn is_run_failure(&self) -> bool {
+        match self {
+            Self::InFile { problem, .. } | Self::Variant { problem, .. } => {
+                problem.is_run_failure()
+            }
+            Self::Backend(e) => !e.is_input(),
+            _ => false,
         }
     }
 

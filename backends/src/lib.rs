@@ -212,9 +212,12 @@ pub enum BackendError {
         /// Its message.
         problem: String,
     },
-    /// An engine that runs in another process (OpenSim's Python worker)
-    /// failed: it would not start, died, hung past its timeout or printed
-    /// something that is not an answer.
+    /// An engine failed while running, through no fault of the request:
+    /// one that runs in another process (OpenSim's Python worker) would not
+    /// start, died, hung past its timeout or printed something that is not
+    /// an answer, or an engine's library panicked inside a call (MuJoCo's
+    /// callback). The one variant that is not the request's fault
+    /// ([`BackendError::is_input`]).
     #[error("{engine} failed: {problem}")]
     Worker {
         /// The engine.
@@ -222,6 +225,17 @@ pub enum BackendError {
         /// What happened.
         problem: String,
     },
+}
+
+impl BackendError {
+    /// Whether the request is at fault: a scenario, a parameter, a size, a
+    /// name, a model the engine cannot hold. The one exception is a
+    /// failure while running ([`Worker`](Self::Worker)): the request was
+    /// fine and another try may succeed. The CLI exits 2 on the first and 1
+    /// on the second; the server answers 400 and 503 (docs/cli.md#exit-codes).
+    pub fn is_input(&self) -> bool {
+        !matches!(self, Self::Worker { .. })
+    }
 }
 
 /// Why a model's equations could not be evaluated at a point.

@@ -60,15 +60,38 @@ pub enum CommandError {
     Evaluation(#[from] EvalError),
 }
 
+/// Whose fault a [`CommandError`] is, and so its exit code and HTTP status
+/// (docs/cli.md#exit-codes, docs/serve.md#errors).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Failure {
+    /// The request: an option, a scenario, a name (exit 2, HTTP 400,
+    /// Python's `ValueError`).
+    Input,
+    /// An engine failed while running it: a worker died, hung or answered
+    /// nonsense (exit 1, HTTP 503, `RuntimeError`). Another try may succeed.
+    Run,
+    /// The model's evaluation or an analysis failed on a valid request
+    /// (exit 1, HTTP 500, `RuntimeError`).
+    Numerical,
+}
+
 impl CommandError {
-    /// Whether the caller's input is at fault (the CLI's exit 2, Python's
-    /// `ValueError`): everything but an analysis that failed while running.
-    pub fn is_input(&self) -> bool {
+    /// Whose fault this is.
+    pub fn failure(&self) -> Failure {
         match self {
-            Self::Input(_) | Self::Backend(_) => true,
-            Self::Analysis(e) => e.is_setup(),
-            Self::Evaluation(_) => false,
+            Self::Input(_) => Failure::Input,
+            Self::Backend(e) if e.is_input() => Failure::Input,
+            Self::Backend(_) => Failure::Run,
+            Self::Analysis(e) if e.is_setup() => Failure::Input,
+            Self::Analysis(e) if e.is_run_failure() => Failure::Run,
+            Self::Analysis(_) | Self::Evaluation(_) => Failure::Numerical,
         }
+    }
+
+    /// Whether the caller's input is at fault (the CLI's exit 2, Python's
+    /// `ValueError`): [`Failure::Input`].
+    pub fn is_input(&self) -> bool {
+        self.failure() == Failure::Input
     }
 
     /// An [`Input`](Self::Input) error with this message.

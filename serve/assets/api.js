@@ -2,8 +2,13 @@
 // request of a kind in flight and sends only the latest settings after it:
 // a slider drag asks for as many answers as the server can give, no more.
 
+// Off loopback the server needs the token it printed in the page's URL
+// (docs/serve.md#who-may-drive-it): every request carries it.
+const token = new URLSearchParams(window.location.search).get("token");
+const auth = token ? { Authorization: `Bearer ${token}` } : {};
+
 export async function scenarios() {
-  const r = await fetch("/api/scenarios");
+  const r = await fetch("/api/scenarios", { headers: auth });
   if (!r.ok) throw new Error(`the scenario list failed: HTTP ${r.status}`);
   return r.json();
 }
@@ -11,7 +16,7 @@ export async function scenarios() {
 export async function post(scenario, what, body) {
   const r = await fetch(`/api/scenarios/${encodeURIComponent(scenario)}/${what}`, {
     method: "POST",
-    headers: { "Content-Type": "application/json" },
+    headers: { "Content-Type": "application/json", ...auth },
     body: JSON.stringify(body),
   });
   let data;

@@ -56,11 +56,6 @@ pub(crate) fn page(name: &str) -> Response {
             StatusCode::OK,
             [
                 (header::CONTENT_TYPE, *kind),
-                (
-                    header::CONTENT_SECURITY_POLICY,
-                    "default-src 'self'; img-src 'self' data:; style-src 'self'",
-                ),
-                (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
                 (header::CACHE_CONTROL, "no-cache"),
             ],
             *text,
@@ -68,4 +63,32 @@ pub(crate) fn page(name: &str) -> Response {
             .into_response(),
         None => crate::routes::error(StatusCode::NOT_FOUND, "no such file"),
     }
+}
+
+/// The headers on every answer (docs/serve.md#who-may-drive-it): the page
+/// loads nothing from elsewhere, may not be framed by another page (no
+/// click-jacking), has no `<base>` or form target to redirect, sends no
+/// `Referer` (the URL may carry the token), and no answer is sniffed as
+/// another type.
+pub(crate) const SECURITY_HEADERS: &[(&str, &str)] = &[
+    (
+        "content-security-policy",
+        "default-src 'self'; img-src 'self' data:; style-src 'self'; \
+         frame-ancestors 'none'; base-uri 'none'; form-action 'none'; object-src 'none'",
+    ),
+    ("x-content-type-options", "nosniff"),
+    ("x-frame-options", "DENY"),
+    ("referrer-policy", "no-referrer"),
+    ("cross-origin-resource-policy", "same-origin"),
+];
+
+/// Adds [`SECURITY_HEADERS`] to `r`.
+pub(crate) async fn secure(mut r: Response) -> Response {
+    for (name, value) in SECURITY_HEADERS {
+        r.headers_mut().insert(
+            header::HeaderName::from_static(name),
+            header::HeaderValue::from_static(value),
+        );
+    }
+    r
 }

@@ -4,8 +4,13 @@
 //! the CLI, computed on a bounded pool, and answered with the record the
 //! command functions return.
 //!
-//! Limits, so that no request can hurt the machine or the server:
-//! - a request body is at most [`Limits::body_bytes`] (64 KiB);
+//! Limits, so that no request can hurt the machine or the server
+//! (docs/serve.md#limits):
+//! - a request's headers arrive within [`Limits::header_read`] (an idle
+//!   keep-alive connection is closed after the same time), its body within
+//!   [`Limits::body_read`], and the body is at most [`Limits::body_bytes`];
+//! - at most [`Limits::connections`] connections are open; beyond that new
+//!   ones wait in the listen queue while open ones are served;
 //! - at most [`Limits::concurrent`] computations run at once, at most
 //!   [`Limits::queued`] wait, each for at most [`Limits::wait`]; beyond that
 //!   the answer is 503;
@@ -14,15 +19,22 @@
 //! - every option is bounded by the commands crate (durations, counts), so
 //!   the work behind one request is bounded too.
 //!
+//! Who may drive it ([`Access`], docs/serve.md#who-may-drive-it): only
+//! requests whose `Host` is the server's, from its own page or from no
+//! page at all, with JSON bodies, and off loopback with the token.
+//!
 //! Bad input is a 400 whose body is `{"error": "…"}` with the CLI's
-//! one-line message. The server reads no file beyond the scenarios it was
-//! given at start and writes none.
+//! one-line message; a failure while running (a dead engine worker) is a
+//! 503 that says so. The server reads no file beyond the scenarios it was
+//! given at start, writes none, and names no local path in an answer.
 
 #![warn(missing_docs)]
 
 mod assets;
+mod guard;
 mod routes;
 
+pub use guard::{Access, new_token};
 pub use routes::router;
 
 use std::net::{IpAddr, SocketAddr};
@@ -64,6 +76,13 @@ pub struct Limits {
     pub wait: Duration,
     /// Longest computation before the answer is 503.
     pub compute: Duration,
+    /// Connections open at once; more wait to be accepted.
+    pub connections: usize,
+    /// Longest wait for a request's headers, and for the next request on
+    /// an idle keep-alive connection; then the connection is closed.
+    pub header_read: Duration,
+    /// Longest wait for a request's whole body; then 408.
+    pub body_read: Duration,
 }
 
 impl Default for Limits {
@@ -74,6 +93,9 @@ impl Default for Limits {
             queued: 64,
             wait: Duration::from_secs(10),
             compute: Duration::from_secs(30),
+            connections: 256,
+            header_read: Duration::from_secs(10),
+            body_read: Duration::from_secs(10),
         }
     }
 }
@@ -157,10 +179,37 @@ impl Config {
     }
 }
 
-/// Serves `app` at `config` until Ctrl-C or SIGTERM; `ready` is called with the URL
-/// once the socket is bound.
-pub fn run(app: Arc<App>, config: &Config, ready: impl FnOnce(&str)) -> Result<(), ServeError> {
+/// Where a started server listens, as [`run`] tells its caller.
+#[derive(Debug, Clone)]
+pub struct Listening {
+    /// The page's URL, with `?token=…` off loopback.
+    pub url: String,
+    /// The token every API request needs, off loopback.
+    pub token: Option<String>,
+}
+
+/// Serves `app` at `config` until Ctrl-C or SIGTERM; `ready` is called once
+/// the socket is bound. Off loopback a fresh token is required on every API
+/// request ([`Access`]). SIGPIPE is ignored from here on: a client that
+/// resets mid-answer is an error on its connection, never the end of the
+/// process.
+pub fn run(
+    app: Arc<App>,
+    config: &Config,
+    ready: impl FnOnce(&Listening),
+) -> Result<(), ServeError> {
     let addr = config.address()?;
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to "ignore" installs no
+    // handler; it is async-signal-safe and valid for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_IGN);
+    }
+    let token = if addr.ip().is_loopback() {
+        None
+    } else {
+        Some(new_token()?)
+    };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -191,10 +240,73 @@ pub fn run(app: Arc<App>, config: &Config, ready: impl FnOnce(&str)) -> Result<(
             IpAddr::V6(ip) => format!("[{ip}]"),
             IpAddr::V4(ip) => ip.to_string(),
         };
-        ready(&format!("http://{host}:{}/", bound.port()));
-        axum::serve(listener, router(app))
-            .with_graceful_shutdown(shutdown)
-            .await?;
+        let url = match &token {
+            Some(t) => format!("http://{host}:{}/?token={t}", bound.port()),
+            None => format!("http://{host}:{}/", bound.port()),
+        };
+        ready(&Listening {
+            url,
+            token: token.clone(),
+        });
+        serve(listener, app, Access::bound(bound, token), shutdown).await?;
         Ok(())
     })
+}
+
+/// Serves `app` on `listener` under `access` until `shutdown` resolves,
+/// then lets open requests finish (at most 5 s). The accept loop is the
+/// server's own (hyper's HTTP/1 with a timer) so that [`Limits`]' header
+/// timeout and connection cap hold.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    app: Arc<App>,
+    access: Access,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let limits = app.limits;
+    let connections = Arc::new(Semaphore::new(limits.connections.max(1)));
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let service = hyper_util::service::TowerToHyperService::new(router(app, access));
+    let mut http = hyper::server::conn::http1::Builder::new();
+    http.timer(TokioTimer::new())
+        .header_read_timeout(limits.header_read)
+        // Headers beyond 16 KiB, or more than hyper's 100, are a 431.
+        .max_buf_size(16 * 1024)
+        .keep_alive(true);
+    tokio::pin!(shutdown);
+    loop {
+        let permit = tokio::select! {
+            p = connections.clone().acquire_owned() => p.map_err(std::io::Error::other)?,
+            () = &mut shutdown => break,
+        };
+        let stream = tokio::select! {
+            s = listener.accept() => s,
+            () = &mut shutdown => break,
+        };
+        let stream = match stream {
+            Ok((s, _)) => s,
+            // Out of file descriptors, or a connection reset before it was
+            // accepted: wait a little and go on, as hyper's examples do.
+            Err(_) => {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                continue;
+            }
+        };
+        let _ = stream.set_nodelay(true);
+        let connection =
+            graceful.watch(http.serve_connection(TokioIo::new(stream), service.clone()));
+        tokio::spawn(async move {
+            // A connection's end, whatever its reason (a reset, a header
+            // time-out), is its own business.
+            let _ = connection.await;
+            drop(permit);
+        });
+    }
+    drop(listener);
+    tokio::select! {
+        () = graceful.shutdown() => {}
+        () = tokio::time::sleep(Duration::from_secs(5)) => {}
+    }
+    Ok(())
 }

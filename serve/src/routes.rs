@@ -2,6 +2,7 @@
 //! list, and one POST per computation, each a JSON body of the matching
 //! options struct of `trilimb_commands::explore` or `statics`.
 
+use crate::guard::{self, Access};
 use crate::{App, assets};
 use axum::Router;
 use axum::body::Body;
@@ -17,8 +18,9 @@ use trilimb_backends::scenario::Scenario;
 use trilimb_commands::explore::{self, joint, limb};
 use trilimb_commands::{CommandError, statics};
 
-/// The app's routes.
-pub fn router(app: Arc<App>) -> Router {
+/// The app's routes, behind `access`'s checks, every answer with the
+/// headers of [`assets::SECURITY_HEADERS`].
+pub fn router(app: Arc<App>, access: Access) -> Router {
     Router::new()
         .route("/", get(|| async { assets::page("index.html") }))
         .route("/assets/{file}", get(asset))
@@ -41,7 +43,18 @@ pub fn router(app: Arc<App>) -> Router {
             endpoint(statics::record_for),
         )
         .fallback(|| async { error(StatusCode::NOT_FOUND, "no such page or endpoint") })
+        .method_not_allowed_fallback(|| async {
+            error(
+                StatusCode::METHOD_NOT_ALLOWED,
+                "this path does not take that method (pages are GET, computations POST)",
+            )
+        })
         .with_state(app)
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::new(access),
+            guard::check,
+        ))
+        .layer(axum::middleware::map_response(assets::secure))
 }
 
 /// A computation as a POST endpoint: its options in the body, its record
@@ -95,12 +108,9 @@ where
     O: DeserializeOwned + Send + 'static,
     R: Serialize + Send + 'static,
 {
-    let limit = app.limits.body_bytes;
-    let Ok(bytes) = axum::body::to_bytes(body, limit).await else {
-        return error(
-            StatusCode::BAD_REQUEST,
-            &format!("the request body is over {limit} bytes, or could not be read"),
-        );
+    let bytes = match read_body(body, &app.limits).await {
+        Ok(b) => b,
+        Err(answer) => return answer,
     };
     let options: O = match serde_json::from_slice(&bytes) {
         Ok(o) => o,
@@ -163,6 +173,32 @@ where
     }
 }
 
+/// The body, at most [`crate::Limits::body_bytes`] of it (413 beyond), read
+/// within [`crate::Limits::body_read`] (408 after).
+async fn read_body(body: Body, limits: &crate::Limits) -> Result<axum::body::Bytes, Response> {
+    use http_body_util::{BodyExt, Limited};
+    let limit = limits.body_bytes;
+    let read = tokio::time::timeout(limits.body_read, Limited::new(body, limit).collect()).await;
+    match read {
+        Err(_) => Err(error(
+            StatusCode::REQUEST_TIMEOUT,
+            &format!(
+                "the request body did not arrive within {} s",
+                limits.body_read.as_secs_f64()
+            ),
+        )),
+        Ok(Ok(collected)) => Ok(collected.to_bytes()),
+        Ok(Err(e)) if e.is::<http_body_util::LengthLimitError>() => Err(error(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            &format!("the request body is over {limit} bytes"),
+        )),
+        Ok(Err(_)) => Err(error(
+            StatusCode::BAD_REQUEST,
+            "the request body could not be read",
+        )),
+    }
+}
+
 fn busy(message: &str) -> Response {
     let mut r = error(StatusCode::SERVICE_UNAVAILABLE, message);
     r.headers_mut()
@@ -170,11 +206,15 @@ fn busy(message: &str) -> Response {
     r
 }
 
+/// A command's error: the request's mistake is a 400; a failure while
+/// running (an engine's worker that died or hung) is a 503, since another
+/// try may succeed; an analysis that failed is a 500.
 fn command_error(e: &CommandError) -> Response {
-    let status = if e.is_input() {
-        StatusCode::BAD_REQUEST
-    } else {
-        StatusCode::INTERNAL_SERVER_ERROR
+    use trilimb_commands::Failure;
+    let status = match e.failure() {
+        Failure::Input => StatusCode::BAD_REQUEST,
+        Failure::Run => StatusCode::SERVICE_UNAVAILABLE,
+        Failure::Numerical => StatusCode::INTERNAL_SERVER_ERROR,
     };
     error(status, &e.to_string())
 }

@@ -31,7 +31,9 @@ pub struct ScenarioInfo {
     pub name: String,
     /// Its title.
     pub title: String,
-    /// `builtin` or the file's path.
+    /// The file's name (`fig4.toml` for a built-in one), without its
+    /// directory: an answer never names a local path
+    /// (docs/serve.md#who-may-drive-it).
     pub origin: String,
     /// Joints (= links).
     pub joints: usize,
@@ -77,7 +79,9 @@ pub fn info(sc: &Scenario) -> ScenarioInfo {
     ScenarioInfo {
         name: sc.name().to_string(),
         title: sc.title().to_string(),
-        origin: sc.origin().to_string(),
+        origin: std::path::Path::new(sc.origin())
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         joints: model.n(),
         lengths_m: model.links().iter().map(|l| l.length).collect(),
         proximal_tip_m: -(model.links()[0].com + model.base_offset()),

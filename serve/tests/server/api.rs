@@ -8,14 +8,22 @@ use serde_json::{Value, json};
 use std::sync::Arc;
 use std::time::Duration;
 use tower::ServiceExt;
-use trilimb_serve::{App, Limits, router};
+use trilimb_serve::{Access, App, Limits, router};
 
 fn app() -> Arc<App> {
     App::builtin(Limits::default()).unwrap()
 }
 
-async fn send(app: &Arc<App>, req: Request<Body>) -> (StatusCode, Vec<u8>, String) {
-    let r = router(app.clone()).oneshot(req).await.unwrap();
+/// Sends `req` to a loopback server on port 8000, as a browser or client
+/// on this machine would (with its `Host`).
+async fn send(app: &Arc<App>, mut req: Request<Body>) -> (StatusCode, Vec<u8>, String) {
+    req.headers_mut()
+        .entry("host")
+        .or_insert_with(|| "127.0.0.1:8000".parse().unwrap());
+    let r = router(app.clone(), Access::loopback(8000))
+        .oneshot(req)
+        .await
+        .unwrap();
     let status = r.status();
     let kind = r
         .headers()
@@ -114,6 +122,101 @@ async fn the_scenario_list_names_every_built_in_scenario() {
         .unwrap();
     assert_eq!(exp2["joints"], 3);
     assert_eq!(exp2["conditions"].as_array().unwrap().len(), 3);
+    // No answer names a local path: a scenario's origin is its file name.
+    for s in list.as_array().unwrap() {
+        let origin = s["origin"].as_str().unwrap();
+        assert!(
+            origin.ends_with(".toml") && !origin.contains('/') && !origin.contains('\\'),
+            "{origin}"
+        );
+    }
+    let file = std::env::temp_dir().join("trilimb-serve-origin-test.toml");
+    std::fs::write(
+        &file,
+        trilimb_backends::scenario::Scenario::builtin("fig4")
+            .unwrap()
+            .text()
+            .replace("name = \"fig4\"", "name = \"mine\""),
+    )
+    .unwrap();
+    let mine = trilimb_backends::scenario::Scenario::load(file.to_str().unwrap()).unwrap();
+    std::fs::remove_file(&file).unwrap();
+    let app = App::new(vec![mine], Limits::default()).unwrap();
+    let (_, body, _) = get(&app, "/api/scenarios").await;
+    let list: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(list[0]["origin"], "trilimb-serve-origin-test.toml");
+    assert!(
+        !String::from_utf8(body)
+            .unwrap()
+            .contains(&*std::env::temp_dir().to_string_lossy())
+    );
+}
+
+/// Every answer, page or JSON or error, carries the full policy: nothing
+/// from elsewhere, no framing, no `<base>` or form target, no Referer.
+#[tokio::test]
+async fn every_answer_carries_the_security_headers() {
+    let app = app();
+    for req in [
+        Request::get("/").body(Body::empty()).unwrap(),
+        Request::get("/assets/app.js").body(Body::empty()).unwrap(),
+        Request::get("/api/scenarios").body(Body::empty()).unwrap(),
+        Request::get("/nowhere").body(Body::empty()).unwrap(),
+        Request::post("/api/scenarios/fig4/joint")
+            .header("host", "evil.example")
+            .body(Body::empty())
+            .unwrap(),
+    ] {
+        let path = req.uri().to_string();
+        let mut req = req;
+        req.headers_mut()
+            .entry("host")
+            .or_insert_with(|| "127.0.0.1:8000".parse().unwrap());
+        let r = router(app.clone(), Access::loopback(8000))
+            .oneshot(req)
+            .await
+            .unwrap();
+        let h = r.headers();
+        let csp = h["content-security-policy"].to_str().unwrap();
+        for part in [
+            "default-src 'self'",
+            "frame-ancestors 'none'",
+            "base-uri 'none'",
+            "form-action 'none'",
+        ] {
+            assert!(csp.contains(part), "{path}: {csp}");
+        }
+        assert_eq!(h["x-frame-options"], "DENY", "{path}");
+        assert_eq!(h["x-content-type-options"], "nosniff", "{path}");
+        assert_eq!(h["referrer-policy"], "no-referrer", "{path}");
+    }
+}
+
+/// A server bound to every address cannot know its names: it answers any
+/// `Host`, and the token guards every API request instead.
+#[tokio::test]
+async fn on_every_address_any_host_is_answered_with_the_token() {
+    let app = app();
+    let token = trilimb_serve::new_token().unwrap();
+    let access = Access::bound(([0, 0, 0, 0], 8000).into(), Some(token.clone()));
+    for (auth, want) in [
+        (None, StatusCode::UNAUTHORIZED),
+        (Some(format!("Bearer {token}")), StatusCode::OK),
+    ] {
+        let mut req = Request::get("/api/scenarios")
+            .header("host", "my-machine.lan:8000")
+            .body(Body::empty())
+            .unwrap();
+        if let Some(a) = auth {
+            req.headers_mut()
+                .insert("authorization", a.parse().unwrap());
+        }
+        let r = router(app.clone(), access.clone())
+            .oneshot(req)
+            .await
+            .unwrap();
+        assert_eq!(r.status(), want);
+    }
 }
 
 #[tokio::test]
@@ -327,7 +430,12 @@ async fn hostile_requests_are_answered_400_with_a_message() {
     for (path, body) in cases {
         let (s, v) = post_raw(&app, &format!("/api/scenarios/{path}"), body.clone()).await;
         let shown: String = body.chars().take(80).collect();
-        assert_eq!(s, StatusCode::BAD_REQUEST, "{path} {shown}: {v}");
+        let want = if body.len() > 64 * 1024 {
+            StatusCode::PAYLOAD_TOO_LARGE
+        } else {
+            StatusCode::BAD_REQUEST
+        };
+        assert_eq!(s, want, "{path} {shown}: {v}");
         let message = v["error"].as_str().unwrap_or_default();
         assert!(
             !message.is_empty() && !message.contains('\n') && message.len() < 600,

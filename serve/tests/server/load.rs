@@ -8,7 +8,7 @@
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::time::{Duration, Instant};
-use trilimb_serve::{App, Limits, router};
+use trilimb_serve::{Access, App, Limits};
 
 const CLIENTS: usize = 32;
 const REQUESTS_PER_CLIENT: usize = 12;
@@ -54,7 +54,12 @@ fn thirty_two_clients_get_every_answer() {
         .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
         .unwrap();
     let addr = listener.local_addr().unwrap();
-    rt.spawn(async move { axum::serve(listener, router(app)).await });
+    rt.spawn(trilimb_serve::serve(
+        listener,
+        app,
+        Access::bound(addr, None),
+        std::future::pending(),
+    ));
 
     let kinds: [(&str, &str, String); 4] = [
         ("slider move", "/api/scenarios/fig4/joint", String::new()),
