@@ -180,6 +180,9 @@ struct EngineListing {
     /// Why not, and the setup commands, when not.
     #[serde(skip_serializing_if = "Option::is_none")]
     missing: Option<Missing>,
+    /// Where it found what it needs at run time (OpenSim's Python).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    found: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -232,6 +235,7 @@ impl EngineListing {
                         static_optimization: c.static_optimization,
                     }),
                     missing: None,
+                    found: r.found.and_then(|f| f()),
                 }
             }
             Err(u) => Self {
@@ -242,6 +246,7 @@ impl EngineListing {
                     reason: u.reason,
                     setup: u.setup,
                 }),
+                found: None,
             },
         }
     }
@@ -348,6 +353,9 @@ pub fn list(json: bool) -> Result<()> {
                     ""
                 },
             );
+            if let Some(found) = &e.found {
+                println!("    found: {found}");
+            }
         } else if let Some(m) = &e.missing {
             println!("  {}: not available ({}); {}", e.name, m.reason, m.setup);
         }

@@ -1,9 +1,11 @@
 //! Known-answer problems × every engine, as diffsol's `test_models` does.
 //!
 //! Each problem declares once its reference (a closed form, or the
-//! reference engine's run) and the tolerance an adaptive engine must meet;
-//! each engine's slack follows from its declared stepping
-//! ([`common::slack`]), and each problem says which capabilities it needs.
+//! reference engine's run), the tolerance an adaptive engine must meet
+//! (an engine with its own integrators gets [`common::slack`] times it),
+//! and a fixed-step engine's own bound, its measured worst × 3, so that a
+//! regression on any kind of engine fails; each problem says which
+//! capabilities it needs.
 //! Every engine of the registry this build has runs every problem that
 //! applies to it: no line here names an engine, so a new one is tested by
 //! all of them. Each test prints its table of measured errors (`cargo test
@@ -16,8 +18,8 @@ use std::sync::{Arc, OnceLock};
 use trilimb_analysis::basins::{BasinSettings, Basins};
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{
-    Backend, Capabilities, Joints, LimbState, REFERENCE, Run, RunStatus, SettleStop, Trajectory,
-    all_backends, backend_by_name,
+    Backend, Capabilities, Joints, LimbState, REFERENCE, Run, RunStatus, SettleStop, Stepping,
+    Trajectory, all_backends, backend_by_name,
 };
 
 /// A known-answer problem.
@@ -25,9 +27,13 @@ struct Problem {
     name: &'static str,
     /// Whether it applies to an engine with these capabilities.
     applies: fn(&Capabilities) -> bool,
-    /// The largest error an adaptive engine may have; an engine's slack
-    /// multiplies it.
+    /// The largest error an adaptive engine may have; an engine with its
+    /// own integrators gets [`common::slack`] times it.
     tolerance: f64,
+    /// The largest error a fixed-step engine may have: its measured worst
+    /// (at the engines' default 1/240-s step, deterministic) × 3, so that a
+    /// regression fails; each problem records the measured figure beside it.
+    fixed_step: f64,
     /// The engine's error against the problem's reference, or why the run
     /// does not answer the problem at all.
     error: fn(&dyn Backend) -> Result<f64, String>,
@@ -43,7 +49,10 @@ fn cross(problem: &Problem) {
             table.push(format!("  {name:<22} (does not apply)"));
             continue;
         }
-        let bound = problem.tolerance * common::slack(engine.as_ref());
+        let bound = match engine.capabilities().stepping {
+            Stepping::FixedStep => problem.fixed_step,
+            _ => problem.tolerance * common::slack(engine.as_ref()),
+        };
         let line = match (problem.error)(engine.as_ref()) {
             Ok(e) if e <= bound => format!("  {name:<22} {e:.3e} ≤ {bound:.1e}"),
             Ok(e) => {
@@ -72,8 +81,10 @@ fn cross(problem: &Problem) {
 /// checks the lanes against the scalar reference and both against the
 /// problem's answer.
 fn engines() -> Vec<(String, Box<dyn Backend>)> {
+    let all = all_backends();
+    common::assert_required_present(&all.iter().map(|b| b.name()).collect::<Vec<_>>());
     let mut out = Vec::new();
-    for engine in all_backends() {
+    for engine in all {
         let scalar = engine
             .capabilities()
             .setting("lanes")
@@ -361,6 +372,8 @@ fn exp1_posture_on_every_engine() {
         name: "Exp 1's posture after 10 s against the reference (rad)",
         applies: any,
         tolerance: 1e-5,
+        // Fixed step: measured 4.40e-5 (rapier-impulse).
+        fixed_step: 1.5e-4,
         error: exp1_posture,
     });
 }
@@ -371,6 +384,8 @@ fn segments_posture_on_every_engine() {
         name: "Exp 1 on non-uniform links: the posture after 10 s against the reference (rad)",
         applies: any,
         tolerance: 1e-5,
+        // Fixed step: measured 2.29e-5 (rapier-multibody).
+        fixed_step: 7e-5,
         error: segments_posture,
     });
 }
@@ -381,6 +396,8 @@ fn arms_posture_on_every_engine() {
         name: "the arms with biarticular muscles released: the posture after 3 s against the reference (rad)",
         applies: takes_spanning_paths,
         tolerance: 1e-6,
+        // Fixed step: measured 4.96e-4 (rapier-multibody).
+        fixed_step: 1.5e-3,
         error: arms_posture,
     });
 }
@@ -391,6 +408,8 @@ fn fig3_eigen_decay_on_every_engine() {
         name: "Fig 3's decay against the linearisation (units of the 0.01-rad release)",
         applies: any,
         tolerance: 1e-2,
+        // Fixed step: measured 2.40e-4 (rapier-multibody).
+        fixed_step: 7.5e-4,
         error: fig3_eigen_decay,
     });
 }
@@ -401,6 +420,8 @@ fn passive_energy_on_every_engine() {
         name: "a passive joint's energy error over 100 s (share of the swing's energy)",
         applies: any,
         tolerance: 1e-3,
+        // Fixed step: measured 6.31e-3 (rapier-multibody).
+        fixed_step: 2e-2,
         error: passive_energy,
     });
 }
@@ -411,6 +432,8 @@ fn joint_gaps_on_every_engine() {
         name: "joint gaps on Exp 1 extreme (m; none where the joints are exact)",
         applies: any,
         tolerance: 1e-6,
+        // Fixed step: measured 2.43e-4 (rapier-impulse; 0 on the exact joints).
+        fixed_step: 7.5e-4,
         error: joint_gaps,
     });
 }
@@ -421,6 +444,8 @@ fn joint_limit_on_every_engine() {
         name: "the time a joint reaches its limit, against the reference (s)",
         applies: any,
         tolerance: 1e-4,
+        // Fixed step: measured 3.27e-3 (rapier-multibody).
+        fixed_step: 1e-2,
         error: joint_limit,
     });
 }
@@ -431,6 +456,8 @@ fn breakpoints_on_every_engine() {
         name: "the posture after ten schedule switches, against the reference (rad)",
         applies: any,
         tolerance: 1e-5,
+        // Fixed step: measured 6.21e-4 (rapier-multibody).
+        fixed_step: 2e-3,
         error: breakpoints,
     });
 }
@@ -443,6 +470,8 @@ fn early_stop_on_every_engine() {
         // Entry is checked at the end of each accepted step, so its time is
         // good to about one step (Newton–Euler's are ~5 ms here).
         tolerance: 2e-2,
+        // Fixed step: measured 5.13e-3 (both rapier backends).
+        fixed_step: 1.6e-2,
         error: early_stop,
     });
 }
@@ -453,6 +482,8 @@ fn determinism_on_every_engine() {
         name: "the same run, again and on two threads at once (1 if any bit differs)",
         applies: any,
         tolerance: 0.0,
+        // Fixed step: measured 0.
+        fixed_step: 0.0,
         error: determinism,
     });
 }

@@ -147,13 +147,6 @@ fn the_portable_path_gives_the_same_results() {
             .map(|r| format!("{} {} {}\n", r["final_deg"], r["rhs_evals"], r["status"]))
             .collect()
     };
-    for backend in ["reduced", "newton-euler"] {
-        let (native, portable) = (finals(None, backend), finals(Some("portable"), backend));
-        assert!(
-            native == portable,
-            "{backend}: the portable path computed other results"
-        );
-    }
     let list = |simd: Option<&str>| -> String {
         let mut c = Command::new(bin);
         c.arg("list");
@@ -163,6 +156,23 @@ fn the_portable_path_gives_the_same_results() {
         String::from_utf8(c.output().unwrap().stdout).unwrap()
     };
     assert!(list(Some("portable")).contains("SIMD lanes: portable"));
+    // Where this machine has no AVX2+FMA both runs take the portable path,
+    // and comparing them would compare it with itself: say so instead.
+    if !list(None).contains("SIMD lanes: avx2+fma") {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: the_portable_path_gives_the_same_results: this machine has no AVX2+FMA path to compare with"
+        );
+        return;
+    }
+    for backend in ["reduced", "newton-euler"] {
+        let (native, portable) = (finals(None, backend), finals(Some("portable"), backend));
+        assert!(
+            native == portable,
+            "{backend}: the portable path computed other results"
+        );
+    }
 }
 
 /// Batches never mix engines: two unit-struct engines share an address.

@@ -200,6 +200,7 @@ fn a_diverging_run_ends_with_a_status_and_mujoco_writes_nothing() {
         .unwrap_or_default()
         .to_string();
     assert_ne!(status, "finished", "{v}");
+    eprintln!("diverging mujoco run: {status}");
     let written: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())

@@ -177,3 +177,131 @@ fn every_builtin_muscle_has_a_spec_that_rebuilds_it() {
         }
     }
 }
+
+/// A Voigt muscle behind a chain of `K` first-order lags: `ṡ₀ = (a − s₀)/τ`,
+/// `ṡ_k = (s_{k−1} − s_k)/τ`, the last state in place of `a`. With `K` over
+/// the lanes' per-muscle buffer (16) it must run, on the scalar path.
+#[derive(Debug)]
+struct Chain {
+    voigt: Voigt,
+    tau: f64,
+    k: usize,
+}
+
+impl Chain {
+    fn input<'a>(&self, u: &MuscleInput<'a>) -> MuscleInput<'a> {
+        MuscleInput {
+            activation: u.state[self.k - 1],
+            state: &[],
+            ..*u
+        }
+    }
+}
+
+impl Muscle for Chain {
+    fn force(&self, u: &MuscleInput) -> f64 {
+        self.voigt.force(&self.input(u))
+    }
+    fn partials(&self, u: &MuscleInput) -> ForcePartials {
+        ForcePartials {
+            d_activation: 0.0,
+            ..self.voigt.partials(&self.input(u))
+        }
+    }
+    fn length_range(&self) -> (f64, f64) {
+        self.voigt.length_range()
+    }
+    fn passive_energy(&self, x: f64, _state: &[f64]) -> f64 {
+        self.voigt.passive_energy(x, &[])
+    }
+    fn static_force(&self, x: f64, a: f64) -> ForcePartials {
+        self.voigt.static_force(x, a)
+    }
+    fn state(&self) -> Option<&dyn MuscleState> {
+        Some(self)
+    }
+    fn spec(&self) -> Option<MuscleSpec> {
+        None
+    }
+}
+
+impl MuscleState for Chain {
+    fn state_dim(&self) -> usize {
+        self.k
+    }
+    fn state_rate(&self, u: &MuscleInput, rate: &mut [f64]) {
+        rate[0] = (u.activation - u.state[0]) / self.tau;
+        for (r, s) in rate[1..self.k].iter_mut().zip(u.state.windows(2)) {
+            *r = (s[0] - s[1]) / self.tau;
+        }
+    }
+    fn initial_state(&self, _x: f64, a: f64, state: &mut [f64]) {
+        state.fill(a);
+    }
+    fn state_partials(&self, u: &MuscleInput, out: &mut StatePartials) {
+        let k = self.k;
+        out.force_d_state[k - 1] = self.voigt.partials(&self.input(u)).d_activation;
+        out.rate_d_activation[0] = 1.0 / self.tau;
+        for j in 0..k {
+            out.rate_d_state[j * k + j] = -1.0 / self.tau;
+            if j > 0 {
+                out.rate_d_state[j * k + j - 1] = 1.0 / self.tau;
+            }
+        }
+    }
+}
+
+#[test]
+fn a_muscle_with_more_state_than_the_lanes_hold_runs_on_the_scalar_path() {
+    let p = VoigtParams {
+        fmax: 1000.0,
+        x0: 0.95 * PI,
+        xmin: 0.3 * PI,
+        xmax: 1.6 * PI,
+        kv: 0.2,
+        ..Default::default()
+    };
+    let chain = |q: VoigtParams| -> Arc<dyn Muscle> {
+        Arc::new(Chain {
+            voigt: Voigt::new(q).unwrap(),
+            tau: 0.02,
+            k: 20,
+        })
+    };
+    let pair = AntagonistPair::new(chain(p), chain(p.reflected()), 0.5 * 0.2_f64.sin()).unwrap();
+    let model = LimbModel::builder()
+        .link(Link::rod(1.0, 1.0), pair)
+        .build()
+        .unwrap();
+    assert!(!model.fits_lanes());
+    let runs: Vec<Run> = [0.2, 0.5, 0.8]
+        .iter()
+        .map(|&a| Run {
+            initial: LimbState::at_rest(vec![PI]),
+            activation: ActivationSchedule::constant(vec![a, 0.3]).unwrap(),
+            duration: 0.2,
+            sample_interval: 0.01,
+            store_every: 1,
+            solver: SolverSettings::default(),
+            stop: None,
+        })
+        .collect();
+    for backend in common::backends()
+        .into_iter()
+        .filter(|b| b.capabilities().muscle_state)
+    {
+        let batch = backend.simulate_batch(&model, &runs);
+        for (run, got) in runs.iter().zip(batch) {
+            let got = got.unwrap();
+            assert!(
+                got.status.is_finished(),
+                "{}: {}",
+                backend.name(),
+                got.status
+            );
+            assert_eq!(got.final_state.muscle_state.len(), 40);
+            let alone = backend.simulate(&model, run).unwrap();
+            assert_eq!(got.final_state, alone.final_state, "{}", backend.name());
+        }
+    }
+}

@@ -128,13 +128,20 @@ fn a_missing_python_says_how_to_set_opensim_up() {
     );
 }
 
-/// The engine, or why this machine lacks it (printed: the test then checks
-/// nothing more).
+/// The engine, or why this machine lacks it (printed past the harness's
+/// capture, and a failure where `TRILIMB_REQUIRE` names opensim: the test
+/// then checks nothing more).
+#[track_caller]
 fn opensim() -> Option<Box<dyn Backend>> {
     match engines::engine("opensim").expect("registered") {
         Ok(b) => Some(b),
         Err(missing) => {
-            eprintln!("skipped: {} ({} sets it up)", missing.reason, missing.setup);
+            let at = std::panic::Location::caller();
+            common::skipped(
+                &format!("tests/opensim.rs:{}", at.line()),
+                "opensim",
+                &format!("{}; {} sets it up", missing.reason, missing.setup),
+            );
             None
         }
     }

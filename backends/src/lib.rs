@@ -65,7 +65,7 @@ pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
 pub use settle::{CaptureRegion, SettleStop};
 pub(crate) use solver::check_method;
 pub use solver::{AT_REST_WINDOW, MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method, SolverSettings};
-pub use trajectory::{Cost, Diagnostics, RunStatus, Trajectory};
+pub use trajectory::{Cost, Diagnostics, RunStatus, StateVariable, Trajectory};
 pub use trilimb_muscles::{Num, lanes};
 
 /// Setup errors: bad parameters or inconsistent inputs. Numerical outcomes

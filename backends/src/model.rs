@@ -269,6 +269,15 @@ impl LimbModel {
         (off, layout)
     }
 
+    /// Whether every muscle's internal state fits the SIMD lanes' per-muscle
+    /// buffer ([`trilimb_muscles::lanes::MAX_LANE_STATE`] values). A model
+    /// with a larger muscle runs on the scalar path, with the same results.
+    pub fn fits_lanes(&self) -> bool {
+        self.muscles
+            .iter()
+            .all(|m| m.muscle.state_dim() <= trilimb_muscles::lanes::MAX_LANE_STATE)
+    }
+
     /// Every muscle at rest at joint angles `theta` under activations `act`
     /// (one per muscle): its own coordinate, tension, stiffness and moment
     /// arms, exact through its path (docs/model.md §9).

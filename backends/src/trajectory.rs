@@ -22,6 +22,16 @@ pub enum RunStatus {
         /// Time (s).
         t: f64,
     },
+    /// The state stopped being finite at `t` (s): the run diverged.
+    /// `variable` is the first variable (in the state's order) that is not
+    /// finite, or, on an adaptive method, whose rate is not finite at the
+    /// last good state (every step from it was rejected).
+    NonFinite {
+        /// Time (s).
+        t: f64,
+        /// The first variable that is not finite.
+        variable: StateVariable,
+    },
     /// The step budget ([`SolverSettings::max_steps`]) ran out at `t` (s).
     MaxSteps {
         /// Time (s).
@@ -37,18 +47,72 @@ pub enum RunStatus {
     },
 }
 
+/// One variable of a run's state, for a status that names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateVariable {
+    /// Joint `0`'s angle θ (counting from 0).
+    Angle(usize),
+    /// Joint `0`'s rate ω.
+    Rate(usize),
+    /// Muscle state value `0`, in [`crate::LimbModel::muscle_state_layout`]'s order.
+    MuscleState(usize),
+    /// Link `0`'s position (an engine that keeps bodies, not joints).
+    LinkPosition(usize),
+    /// Link `0`'s velocity.
+    LinkVelocity(usize),
+}
+
+impl StateVariable {
+    /// The variable at index `i` of the joint-space state `[θ, ω, s]` of
+    /// `n` joints.
+    pub fn of_index(i: usize, n: usize) -> Self {
+        if i < n {
+            Self::Angle(i)
+        } else if i < 2 * n {
+            Self::Rate(i - n)
+        } else {
+            Self::MuscleState(i - 2 * n)
+        }
+    }
+
+    /// The first of `theta`, then `omega`, that is not finite.
+    pub fn first_non_finite(theta: &[f64], omega: &[f64]) -> Option<Self> {
+        let n = theta.len();
+        theta
+            .iter()
+            .chain(omega)
+            .position(|x| !x.is_finite())
+            .map(|i| Self::of_index(i, n))
+    }
+}
+
+impl std::fmt::Display for StateVariable {
+    /// `theta[1]`, `omega[0]`, `muscle_state[3]`, `link_position[2]`,
+    /// `link_velocity[2]` (counting from 0), as `--json` writes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Angle(i) => write!(f, "theta[{i}]"),
+            Self::Rate(i) => write!(f, "omega[{i}]"),
+            Self::MuscleState(i) => write!(f, "muscle_state[{i}]"),
+            Self::LinkPosition(i) => write!(f, "link_position[{i}]"),
+            Self::LinkVelocity(i) => write!(f, "link_velocity[{i}]"),
+        }
+    }
+}
+
 impl RunStatus {
     /// Whether the run reached its duration.
     pub fn is_finished(&self) -> bool {
         matches!(self, RunStatus::Finished)
     }
     /// Machine name: `finished`, `joint_limit`, `step_size_underflow`,
-    /// `max_steps`, `settled`.
+    /// `non_finite`, `max_steps`, `settled`.
     pub fn as_str(&self) -> &'static str {
         match self {
             RunStatus::Finished => "finished",
             RunStatus::JointLimit { .. } => "joint_limit",
             RunStatus::StepSizeUnderflow { .. } => "step_size_underflow",
+            RunStatus::NonFinite { .. } => "non_finite",
             RunStatus::MaxSteps { .. } => "max_steps",
             RunStatus::Settled { .. } => "settled",
         }
@@ -63,6 +127,12 @@ impl std::fmt::Display for RunStatus {
                 write!(f, "joint {} reached its limit at t = {t:.6} s", joint + 1)
             }
             RunStatus::StepSizeUnderflow { t } => write!(f, "step size underflow at t = {t:.6} s"),
+            RunStatus::NonFinite { t, variable } => {
+                write!(
+                    f,
+                    "the state stopped being finite at t = {t:.6} s ({variable})"
+                )
+            }
             RunStatus::MaxSteps { t } => write!(f, "step budget exhausted at t = {t:.6} s"),
             RunStatus::Settled { t, region } => {
                 write!(f, "settled in capture region {region} at t = {t:.6} s")

@@ -3,6 +3,43 @@
 
 use trilimb_backends::{Backend, LimbModel, Run, Trajectory, all_backends};
 
+/// The engines `TRILIMB_REQUIRE` names (comma-separated): `.ci/run` sets it
+/// to the optional engines its setup scripts installed, so that a test
+/// that would skip one of them fails there instead.
+pub fn required() -> Vec<String> {
+    std::env::var("TRILIMB_REQUIRE")
+        .unwrap_or_default()
+        .split(',')
+        .map(|e| e.trim().to_string())
+        .filter(|e| !e.is_empty())
+        .collect()
+}
+
+/// A test that cannot run on this machine because `engine` is missing
+/// (`why`): says so on the terminal, past the harness's capture, so that
+/// `ok` is never read as "checked"; fails if `TRILIMB_REQUIRE` names it.
+pub fn skipped(test: &str, engine: &str, why: &str) {
+    use std::io::Write;
+    assert!(
+        !required().iter().any(|r| r == engine),
+        "{test}: {engine} is required here (TRILIMB_REQUIRE) but missing: {why}"
+    );
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped: {test}: {engine} is not set up ({why})"
+    );
+}
+
+/// Fails if an engine `TRILIMB_REQUIRE` names is not among `present`.
+pub fn assert_required_present(present: &[&str]) {
+    for r in required() {
+        assert!(
+            present.contains(&r.as_str()),
+            "{r} is required here (TRILIMB_REQUIRE) but this build or machine lacks it (has: {present:?})"
+        );
+    }
+}
+
 /// The adaptive engines of the registry, which integrate the same
 /// equations to a tolerance, so that known-answer tests run in one loop
 /// over them (diffsol's habit). No test names an engine: a new one is

@@ -472,7 +472,9 @@ impl<'a> Basins<'a> {
                 }
                 RunStatus::Finished => self.final_outcome(&traj.final_state),
                 RunStatus::JointLimit { .. } => Outcome::JointLimit,
-                RunStatus::StepSizeUnderflow { .. } | RunStatus::MaxSteps { .. } => Outcome::Failed,
+                RunStatus::StepSizeUnderflow { .. }
+                | RunStatus::NonFinite { .. }
+                | RunStatus::MaxSteps { .. } => Outcome::Failed,
             };
             out.push(Classified { outcome, cost });
         }

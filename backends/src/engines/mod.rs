@@ -39,6 +39,10 @@ pub struct Registration {
     /// The crates only this engine computes with (`mujoco-rs`): the
     /// reproducibility stamp lists them only when the engine is available.
     pub crates: &'static [&'static str],
+    /// Where the engine found what it needs at run time, in words
+    /// (`python /…/.opensim/venv/bin/python (next to the binary)`), for
+    /// `list`; `None` for an engine that needs nothing outside the binary.
+    pub found: Option<fn() -> Option<String>>,
 }
 
 /// Why an engine is missing, and how to get it.

@@ -87,6 +87,9 @@ struct Lane<'r> {
     piece_evals: u64,
     /// A stage left joint `j`'s range since the last accepted step.
     limit: Option<usize>,
+    /// The first entry of a right-hand side, inside every range, that was
+    /// not finite since the last accepted step.
+    non_finite: Option<usize>,
     t_reached: f64,
     /// The piece has not started: its first derivative and step size are
     /// owed.
@@ -170,6 +173,7 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
                     status: RunStatus::Finished,
                     piece_evals: 0,
                     limit: None,
+                    non_finite: None,
                     t_reached: 0.0,
                     starting: true,
                     varying: true,
@@ -215,6 +219,7 @@ impl<'r> Lane<'r> {
                 self.segment = segment;
                 self.piece_evals = 0;
                 self.limit = None;
+                self.non_finite = None;
                 self.starting = true;
                 self.varying = self.segment.slope.iter().any(|s| *s != 0.0);
                 true
@@ -305,6 +310,8 @@ fn eval<D: LaneOde + Observe>(
                         d.set_lane(slot, f64::NAN);
                     }
                 }
+            } else if lane.non_finite.is_none() {
+                lane.non_finite = dy.iter().position(|d| !d.lane(slot).is_finite());
             }
         }
     }
@@ -371,6 +378,16 @@ fn start_pieces<D: LaneOde + Observe>(
 }
 
 /// Lane `slot` of `v` into `out`.
+/// The first entry of lane `slot`'s state, or else of its rate there
+/// (`k[0]`, first same as last), that is not finite: with the lane's
+/// `non_finite`, why every step from it was rejected, as the scalar
+/// driver's `non_finite_or_underflow` says.
+fn lane_non_finite(bank: &Bank, slot: usize) -> Option<usize> {
+    [&bank.y, &bank.k[0]]
+        .into_iter()
+        .find_map(|v| v.iter().position(|x| !x.lane(slot).is_finite()))
+}
+
 fn lane_values(v: &[F64x8], slot: usize, out: &mut [f64]) {
     for (o, x) in out.iter_mut().zip(v) {
         *o = x.lane(slot);
@@ -417,7 +434,13 @@ fn attempt<D: LaneOde + Observe>(
                 lane.status = match failure {
                     StepFailure::Underflow { t } => match lane.limit {
                         Some(joint) => RunStatus::JointLimit { t, joint },
-                        None => RunStatus::StepSizeUnderflow { t },
+                        None => match lane_non_finite(bank, slot).or(lane.non_finite) {
+                            Some(i) => RunStatus::NonFinite {
+                                t,
+                                variable: crate::StateVariable::of_index(i, dynamics.n()),
+                            },
+                            None => RunStatus::StepSizeUnderflow { t },
+                        },
                     },
                     StepFailure::MaxSteps { t } => RunStatus::MaxSteps { t },
                     StepFailure::Setup(_) => unreachable!("Dopri5 has no set-up"),
@@ -577,6 +600,7 @@ fn attempt<D: LaneOde + Observe>(
         let t_start = lane.t_reached;
         lane.t_reached = lane.clock.t;
         lane.limit = None;
+        lane.non_finite = None;
         lane_values(y, slot, &mut sc.y);
         dynamics.joint_state(&sc.y, &mut sc.x);
         if dynamics.outside_range(&sc.x[..n]).is_none() {

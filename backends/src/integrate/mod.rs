@@ -133,6 +133,9 @@ pub(crate) struct PieceRhs<'d, D> {
     segment: &'d Segment,
     act: RefCell<Vec<f64>>,
     limit: Cell<Option<usize>>,
+    /// The first entry of `dy` that was not finite, inside every range,
+    /// since the last accepted step.
+    non_finite: Cell<Option<usize>>,
     evals: Cell<u64>,
 }
 
@@ -143,6 +146,7 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
             segment,
             act: RefCell::new(vec![0.0; dynamics.n_muscles()]),
             limit: Cell::new(None),
+            non_finite: Cell::new(None),
             evals: Cell::new(0),
         }
     }
@@ -161,10 +165,17 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
         self.evals.set(self.evals.get() + 1);
         let mut act = self.act.borrow_mut();
         self.segment.at(t, &mut act);
-        if let Err(j) = self.dynamics.rhs(&act, y, dy) {
-            self.limit.set(Some(j));
-            if !dy.iter().all(|d| d.is_finite()) {
-                dy.fill(f64::NAN);
+        match self.dynamics.rhs(&act, y, dy) {
+            Err(j) => {
+                self.limit.set(Some(j));
+                if !dy.iter().all(|d| d.is_finite()) {
+                    dy.fill(f64::NAN);
+                }
+            }
+            Ok(()) => {
+                if self.non_finite.get().is_none() {
+                    self.non_finite.set(dy.iter().position(|d| !d.is_finite()));
+                }
             }
         }
     }
@@ -183,6 +194,25 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
                 true
             }
         }
+    }
+}
+
+/// What a step-size underflow at `(t, y)` with no joint out of range
+/// means: the run diverged ([`RunStatus::NonFinite`]) if `y` is not finite,
+/// or if a right-hand side since the last accepted step was not (so that
+/// every step from `y` was rejected); else a true underflow.
+fn non_finite_or_underflow<D: Ode>(rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) -> RunStatus {
+    let n = rhs.dynamics.n();
+    match y
+        .iter()
+        .position(|v| !v.is_finite())
+        .or(rhs.non_finite.get())
+    {
+        Some(i) => RunStatus::NonFinite {
+            t,
+            variable: crate::StateVariable::of_index(i, n),
+        },
+        None => RunStatus::StepSizeUnderflow { t },
     }
 }
 
@@ -335,6 +365,7 @@ pub(crate) fn integrate<D: Ode + Observe>(
                         Ok(end) => {
                             let mut t = stepper.t();
                             rhs.limit.set(None);
+                            rhs.non_finite.set(None);
                             dynamics.joint_state(stepper.y(), &mut joint);
                             if dynamics.outside_range(&joint[..dynamics.n()]).is_some() {
                                 let (t_limit, j) = locate_limit(
@@ -407,7 +438,7 @@ pub(crate) fn integrate<D: Ode + Observe>(
             Err(StepFailure::Underflow { t }) => {
                 status = match rhs.limit.get() {
                     Some(joint) => RunStatus::JointLimit { t, joint },
-                    None => RunStatus::StepSizeUnderflow { t },
+                    None => non_finite_or_underflow(&rhs, t, &y),
                 }
             }
             Err(StepFailure::MaxSteps { t }) => status = RunStatus::MaxSteps { t },
@@ -649,5 +680,48 @@ impl Observe for TestOde {
     }
     fn outside_range(&self, _: &[f64]) -> Option<usize> {
         None
+    }
+}
+
+#[cfg(test)]
+mod status_tests {
+    use super::*;
+
+    /// `θ' = 1`, and `ω'` finite until θ passes 2, NaN beyond: every step
+    /// past θ = 2 is rejected, and the run ends `NonFinite` there, naming
+    /// ω (the variable whose rate is not finite), not step-size underflow.
+    fn blows_up(_: &[f64], y: &[f64], dy: &mut [f64]) {
+        dy[0] = 1.0;
+        dy[1] = if y[0] > 2.0 { f64::NAN } else { 0.0 };
+    }
+
+    fn run(duration: f64) -> Run {
+        Run {
+            initial: LimbState::at_rest(vec![0.0]),
+            activation: crate::ActivationSchedule::constant(vec![0.0; 2]).unwrap(),
+            duration,
+            sample_interval: 0.1,
+            store_every: 1,
+            solver: SolverSettings::default(),
+            stop: None,
+        }
+    }
+
+    #[test]
+    fn a_rate_that_stops_being_finite_is_non_finite_with_its_variable() {
+        let ode = TestOde {
+            f: blows_up,
+            dim: 2,
+        };
+        for method in [Method::Dopri5, Method::Rodas5P] {
+            let t = integrate(&ode, method, vec![0.0, 0.0], &run(5.0)).unwrap();
+            match t.status {
+                RunStatus::NonFinite { t, variable } => {
+                    assert!((t - 2.0).abs() < 1e-6, "{method:?}: t = {t}");
+                    assert_eq!(variable, crate::StateVariable::Rate(0), "{method:?}");
+                }
+                s => panic!("{method:?}: {s}"),
+            }
+        }
     }
 }

@@ -11,7 +11,8 @@ use crate::engines::{Capabilities, Joints, Setting, Stepping};
 use crate::path::PathKind;
 use crate::record::{Observation, Recorder, RestWatch, held_samples};
 use crate::{
-    Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
+    Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus,
+    StateVariable, Trajectory,
 };
 use callback::{Forces, Scope};
 use mujoco_rs::mujoco_c::{mj_deleteData, mj_makeData, mj_step, mjData, mjModel, mjtWarning};
@@ -149,8 +150,24 @@ struct Sim {
 }
 
 impl Sim {
+    /// The limb's model: one hinge per joint, so `nq = nv = n`, which every
+    /// state access (and the passive callback) relies on; checked here.
     fn new(model: &LimbModel, dt: f64, integrator: Integrator) -> Result<Self, BackendError> {
-        Self::from_mjcf(&xml::mjcf(model, dt, integrator))
+        let sim = Self::from_mjcf(&xml::mjcf(model, dt, integrator))?;
+        // SAFETY: the model is valid while `sim` lives.
+        let m = unsafe { &*sim.m() };
+        if m.nq as usize != model.n() || m.nv as usize != model.n() {
+            return Err(BackendError::Engine {
+                engine: "mujoco",
+                problem: format!(
+                    "its model has nq = {}, nv = {} for a limb of {} hinge joints",
+                    m.nq,
+                    m.nv,
+                    model.n()
+                ),
+            });
+        }
+        Ok(sim)
     }
 
     /// The model of an MJCF text, and its data.
@@ -207,6 +224,22 @@ impl Sim {
     }
 
     /// How many times MuJoCo found a diverging state (and reset it).
+    /// The variable MuJoCo's last divergence warning names: `lastinfo` of
+    /// a bad position, rate or acceleration is its dof (a bad acceleration
+    /// makes the next rate bad).
+    fn diverged_dof(&self) -> StateVariable {
+        // SAFETY: the data is valid.
+        let w = unsafe { &(*self.data).warning };
+        let dof = |k: mjtWarning| w[k as usize].lastinfo.max(0) as usize;
+        if w[mjtWarning::mjWARN_BADQPOS as usize].number > 0 {
+            StateVariable::Angle(dof(mjtWarning::mjWARN_BADQPOS))
+        } else if w[mjtWarning::mjWARN_BADQVEL as usize].number > 0 {
+            StateVariable::Rate(dof(mjtWarning::mjWARN_BADQVEL))
+        } else {
+            StateVariable::Rate(dof(mjtWarning::mjWARN_BADQACC))
+        }
+    }
+
     fn divergences(&self) -> i32 {
         // SAFETY: the data is valid.
         let w = unsafe { &(*self.data).warning };
@@ -325,8 +358,18 @@ fn simulate(
                 };
                 break 'segments;
             }
-            if sim.divergences() > diverged || !theta.iter().chain(&omega).all(|x| x.is_finite()) {
-                status = RunStatus::StepSizeUnderflow { t };
+            if scope.panicked() {
+                return Err(BackendError::Worker {
+                    engine: "mujoco",
+                    problem: "its passive-force callback panicked (a bug: please report it); the run was stopped".into(),
+                });
+            }
+            // MuJoCo resets a state whose acceleration, rate or position is
+            // bad, and counts a warning whose `lastinfo` is the dof.
+            let variable = StateVariable::first_non_finite(&theta, &omega)
+                .or_else(|| (sim.divergences() > diverged).then(|| sim.diverged_dof()));
+            if let Some(variable) = variable {
+                status = RunStatus::NonFinite { t, variable };
                 break 'segments;
             }
             t = t_next;
@@ -350,7 +393,9 @@ fn simulate(
     }
     let (theta, omega) = match status {
         RunStatus::Finished => (theta, omega),
-        RunStatus::JointLimit { .. } | RunStatus::StepSizeUnderflow { .. } => {
+        RunStatus::JointLimit { .. }
+        | RunStatus::StepSizeUnderflow { .. }
+        | RunStatus::NonFinite { .. } => {
             let (t_in, th, om) = inside;
             if rec.last_time().is_some_and(|l| l < t_in) {
                 sample(&mut rec, t_in, &th, &om, true);

@@ -30,6 +30,7 @@ pub(crate) const REGISTRATION: Registration = Registration {
     name: "mujoco",
     build,
     crates: &["mujoco-rs"],
+    found: None,
 };
 
 #[cfg(feature = "mujoco")]

@@ -47,6 +47,7 @@ pub(crate) const REGISTRATION: Registration = Registration {
     name: "newton-euler",
     build: || Ok(Box::new(NewtonEuler::default())),
     crates: &[],
+    found: None,
 };
 
 /// The Newton–Euler backend with joint-springs (`newton-euler`). The
@@ -195,7 +196,8 @@ impl NewtonEuler {
     ) -> Vec<Result<Trajectory, BackendError>> {
         simulate_runs(
             runs,
-            lanes && self.solve == LinearSolve::BlockSchur,
+            // A muscle with more state than the lanes hold runs scalar.
+            lanes && self.solve == LinearSolve::BlockSchur && model.fits_lanes(),
             &|run| self.check(model, run),
             &|run| self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
             &|| NewtonEulerEquations::new(model, self.solve),

@@ -25,6 +25,7 @@
 //! bisection between samples (to 1e-10 s), since OpenSim reports neither.
 
 mod worker;
+pub use worker::{IDLE_VAR, workers};
 
 use super::{Capabilities, Joints, Registration, Setting, Stepping, Unavailable};
 use crate::path::PathKind;
@@ -49,6 +50,7 @@ pub(crate) const REGISTRATION: Registration = Registration {
     name: "opensim",
     build,
     crates: &[],
+    found: Some(found),
 };
 
 const SETUP: &str = "bash scripts/setup-opensim.sh";
@@ -58,14 +60,24 @@ fn build() -> Result<Box<dyn Backend>, Unavailable> {
     Ok(Box::new(OpenSim::default()))
 }
 
-/// The Python that runs the worker: [`PYTHON_VAR`], or the venv that
-/// scripts/setup-opensim.sh made (which marks it `.opensim/ready` once
-/// `import opensim` works). Cheap: nothing is started.
+/// The Python that runs the worker, found at run time (never through a
+/// path compiled into the binary, so a copied binary finds it too):
+/// [`PYTHON_VAR`]; else the venv scripts/setup-opensim.sh made (marked
+/// `.opensim/ready` once `import opensim` works) in the first directory
+/// that has one among the binary's directory and its parents (a build in
+/// the working tree), then the current directory and its parents. Cheap:
+/// nothing is started.
 pub(crate) fn python() -> Result<PathBuf, Unavailable> {
+    python_and_source().map(|(p, _)| p)
+}
+
+/// [`python`], and where it was found, in words (`list` prints it).
+fn python_and_source() -> Result<(PathBuf, String), Unavailable> {
     if let Some(p) = std::env::var_os(PYTHON_VAR) {
         let p = PathBuf::from(p);
         return if p.is_file() {
-            Ok(p)
+            let shown = format!("{} (from {PYTHON_VAR})", p.display());
+            Ok((p, shown))
         } else {
             Err(Unavailable {
                 reason: format!("{PYTHON_VAR} = {} is not a file", p.display()),
@@ -73,18 +85,34 @@ pub(crate) fn python() -> Result<PathBuf, Unavailable> {
             })
         };
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap_or(Path::new("."));
-    let python = root.join(".opensim/venv/bin/python");
-    if root.join(".opensim/ready").is_file() && python.is_file() {
-        Ok(python)
-    } else {
-        Err(Unavailable {
-            reason: "OpenSim is not set up on this machine (no .opensim/ready)".into(),
-            setup: SETUP,
-        })
+    let exe = std::env::current_exe().ok();
+    let cwd = std::env::current_dir().ok();
+    let places = [
+        (exe.as_deref().and_then(Path::parent), "next to the binary"),
+        (cwd.as_deref(), "in the working tree"),
+    ];
+    for (start, how) in places {
+        for dir in start.into_iter().flat_map(Path::ancestors) {
+            let python = dir.join(".opensim/venv/bin/python");
+            if dir.join(".opensim/ready").is_file() && python.is_file() {
+                let shown = format!("{} ({how})", python.display());
+                return Ok((python, shown));
+            }
+        }
     }
+    Err(Unavailable {
+        reason: format!(
+            "OpenSim is not set up on this machine (no .opensim/ready beside the binary or in the working tree, and no {PYTHON_VAR})"
+        ),
+        setup: SETUP,
+    })
+}
+
+/// Where the worker's Python was found, for `list`.
+fn found() -> Option<String> {
+    python_and_source()
+        .ok()
+        .map(|(_, shown)| format!("python {shown}"))
 }
 
 /// OpenSim's integrators, by the names variants use.
@@ -358,29 +386,51 @@ fn simulate(
     if theta.len() != time.len() || omega.len() != time.len() || time.is_empty() {
         return Err(garbled("t"));
     }
+    if time.windows(2).any(|w| w[1] < w[0])
+        || time
+            .iter()
+            .any(|&t| !(0.0..=run.duration * (1.0 + 1e-9)).contains(&t))
+    {
+        return Err(garbled("t"));
+    }
+    // Every field of the end is checked before it is used: an index in
+    // range, a time in the run, a reason the protocol names.
     let end = &answer["end"];
-    let at = end["t"].as_f64();
+    let at = || {
+        end["t"]
+            .as_f64()
+            .filter(|t| (0.0..=run.duration * (1.0 + 1e-9)).contains(t))
+            .ok_or_else(|| garbled("end.t"))
+    };
+    let index = |key: &str, below: usize| {
+        end[key]
+            .as_u64()
+            .map(|i| i as usize)
+            .filter(|&i| i < below)
+            .ok_or_else(|| garbled(&format!("end.{key}")))
+    };
+    let regions = run.stop.as_deref().map_or(0, |s| s.regions.len());
     let status = match end["status"].as_str() {
         Some("finished") => RunStatus::Finished,
         Some("joint_limit") => RunStatus::JointLimit {
-            t: at.ok_or_else(|| garbled("end.t"))?,
-            joint: end["joint"].as_u64().ok_or_else(|| garbled("end.joint"))? as usize,
+            t: at()?,
+            joint: index("joint", n)?,
         },
         Some("settled") => RunStatus::Settled {
-            t: at.ok_or_else(|| garbled("end.t"))?,
-            region: end["region"]
-                .as_u64()
-                .ok_or_else(|| garbled("end.region"))? as usize,
+            t: at()?,
+            region: index("region", regions)?,
         },
-        Some("failed") => {
-            let problem = end["problem"].as_str().unwrap_or("");
-            let t = at.ok_or_else(|| garbled("end.t"))?;
-            if problem.to_lowercase().contains("step") && problem.to_lowercase().contains("limit") {
-                RunStatus::MaxSteps { t }
-            } else {
-                RunStatus::StepSizeUnderflow { t }
-            }
-        }
+        // Why the integration failed is a field of the protocol, never read
+        // off the message.
+        Some("failed") => match end["reason"].as_str() {
+            Some("max_steps") => RunStatus::MaxSteps { t: at()? },
+            Some("non_finite") => RunStatus::NonFinite {
+                t: at()?,
+                variable: crate::StateVariable::of_index(index("variable", 2 * n)?, n),
+            },
+            Some("integrator") => RunStatus::StepSizeUnderflow { t: at()? },
+            _ => return Err(garbled("end.reason")),
+        },
         _ => return Err(garbled("end.status")),
     };
     let equations = ReducedEquations::new(model);

@@ -12,7 +12,10 @@ Requests (`kind`):
   simulate    {model, run}
               -> {"t": [...], "theta": [[...]], "omega": [[...]],
                   "end": {"status": "finished" | "joint_limit" | "settled" |
-                          "failed", "t", "joint", "region", "problem"},
+                          "failed", "t", "joint", "region",
+                          "reason": "max_steps" | "non_finite" | "integrator"
+                          (with "failed"), "variable" (index into [q, u],
+                          with "non_finite"), "problem" (words)},
                   "cost": {"rhs_evals", "steps", "rejected"}, "wall_s"}
   statics     {model, postures: [[theta...]]}
               -> {"activation": [[[aA, aB], ...] or null, ...], "wall_s"}
@@ -339,10 +342,15 @@ def simulate(req):
             mgr = piece.manager(t0, q0, u0)
             s = mgr.integrate(t1)
         except Exception as e:  # OpenSim raises RuntimeError on failure
-            return ("failed", str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__), None
+            text = str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
+            # OpenSim's Manager says so in words when its step limit is
+            # reached; that is the one place they are read.
+            reason = "max_steps" if "step" in text.lower() and "limit" in text.lower() else "integrator"
+            return ("failed", {"reason": reason, "problem": text}), None
         q1, u1 = piece.read(s)
-        if not all(math.isfinite(x) for x in q1 + u1):
-            return ("failed", "the state is not finite"), None
+        bad = [i for i, x in enumerate(q1 + u1) if not math.isfinite(x)]
+        if bad:
+            return ("failed", {"reason": "non_finite", "variable": bad[0], "problem": "the state is not finite"}), None
         j = piece.outside(s, q1)
         if j is not None:
             return ("joint_limit", j), (q1, u1)
@@ -391,7 +399,7 @@ def simulate(req):
                     else:
                         hi, what = mid, w
                 if what is None:
-                    what = ("failed", "the integrator failed")
+                    what = ("failed", {"reason": "integrator", "problem": "the integrator failed"})
                 kind, detail = what
                 if kind == "settled":
                     # The run ends on the first state inside the region.
@@ -409,7 +417,7 @@ def simulate(req):
                     if kind == "joint_limit":
                         outcome = {"status": "joint_limit", "t": 0.5 * (lo + hi), "joint": detail}
                     else:
-                        outcome = {"status": "failed", "t": lo, "problem": detail}
+                        outcome = {"status": "failed", "t": lo, **detail}
                 return answer(ts, thetas, omegas, outcome, counts.total(), start)
             t, q, u = target, q1, u1
             if t == sample_t:
@@ -593,7 +601,13 @@ def main():
             reply = HANDLERS[req["kind"]](req)
         except Exception as e:  # one line back, whatever went wrong
             reply = {"error": f"{type(e).__name__}: {e}".strip()}
-        protocol.write(json.dumps(reply) + "\n")
+        try:
+            # JSON has no NaN: a value that is not finite is an error
+            # answer, never a line trilimb cannot read.
+            text = json.dumps(reply, allow_nan=False)
+        except ValueError as e:
+            text = json.dumps({"error": f"the answer held a value that is not finite: {e}"})
+        protocol.write(text + "\n")
         protocol.flush()
 
 

@@ -1,18 +1,20 @@
 //! The pool of OpenSim worker processes: `python -u -c worker.py`, each
 //! speaking one JSON line per request and one per answer. A thread takes an
-//! idle worker (or starts one, so there is one per thread that asks), and
-//! gives it back after its answer, so a command starts its workers once.
-//! A worker that dies, hangs past the timeout or prints something that is
-//! not an answer is stopped and named in the error; the next request starts
-//! a fresh one.
+//! idle worker, or starts one while fewer than one per core are alive, or
+//! else waits (at most the request time-out) for one to come back; so a
+//! command starts its workers once, and a long-lived process (the server)
+//! never holds more than one per core. A worker idle for
+//! [`IDLE_VAR`] seconds (default 60) is stopped. A worker that dies, hangs
+//! past the timeout or prints something that is not an answer is stopped
+//! and named in the error; the next request starts a fresh one.
 
 use crate::BackendError;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
-use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 /// The worker's Python source, which lives beside this file.
 const SCRIPT: &str = include_str!("worker.py");
@@ -24,8 +26,132 @@ pub(super) const TIMEOUT_VAR: &str = "TRILIMB_OPENSIM_TIMEOUT";
 /// beyond a 30-s run at accuracy 1e-10 (about a second), short of a hang.
 const DEFAULT_TIMEOUT_S: f64 = 600.0;
 
-/// Idle workers.
-static POOL: Mutex<Vec<Worker>> = Mutex::new(Vec::new());
+/// The environment variable that overrides how long an idle worker is
+/// kept (s).
+pub const IDLE_VAR: &str = "TRILIMB_OPENSIM_IDLE";
+
+/// The workers: the idle ones (with when they became idle) and how many
+/// are alive, idle or busy.
+struct Pool {
+    idle: Vec<(Worker, Instant)>,
+    alive: usize,
+}
+
+static POOL: Mutex<Pool> = Mutex::new(Pool {
+    idle: Vec::new(),
+    alive: 0,
+});
+
+/// Signalled when a worker comes back or a place in the pool frees.
+static FREED: Condvar = Condvar::new();
+
+fn pool() -> MutexGuard<'static, Pool> {
+    POOL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Workers alive at most: one per core.
+fn max_workers() -> usize {
+    std::thread::available_parallelism().map_or(2, |n| n.get())
+}
+
+/// How long an idle worker is kept: [`IDLE_VAR`], else 60 s.
+fn idle_limit() -> Duration {
+    std::env::var(IDLE_VAR)
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 0.0 && *s <= 1e6)
+        .map_or(Duration::from_secs(60), Duration::from_secs_f64)
+}
+
+/// The workers alive now, and how many of them are idle.
+pub fn workers() -> (usize, usize) {
+    let mut p = pool();
+    let stale = reap(&mut p);
+    let counts = (p.alive, p.idle.len());
+    drop(p);
+    drop(stale);
+    counts
+}
+
+/// Takes the workers idle past the limit out of the pool (the caller drops
+/// them, which stops them, outside the lock).
+fn reap(p: &mut Pool) -> Vec<Worker> {
+    let limit = idle_limit();
+    let (stale, kept): (Vec<_>, Vec<_>) = std::mem::take(&mut p.idle)
+        .into_iter()
+        .partition(|(_, since)| since.elapsed() >= limit);
+    p.idle = kept;
+    p.alive -= stale.len();
+    if !stale.is_empty() {
+        FREED.notify_all();
+    }
+    stale.into_iter().map(|(w, _)| w).collect()
+}
+
+/// Starts, once, a thread that stops idle workers past the limit even
+/// when no request comes.
+fn start_reaper() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        std::thread::spawn(|| {
+            loop {
+                std::thread::sleep(
+                    idle_limit().clamp(Duration::from_millis(100), Duration::from_secs(10)),
+                );
+                let stale = reap(&mut pool());
+                drop(stale);
+            }
+        });
+    });
+}
+
+/// An idle worker, a new one if fewer than [`max_workers`] are alive, or
+/// the first that comes back within `timeout_s`.
+fn take(python: &PathBuf, timeout_s: f64) -> Result<Worker, BackendError> {
+    start_reaper();
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
+    let mut p = pool();
+    loop {
+        let stale = reap(&mut p);
+        if !stale.is_empty() {
+            drop(p);
+            drop(stale);
+            p = pool();
+            continue;
+        }
+        if let Some((w, _)) = p.idle.pop() {
+            return Ok(w);
+        }
+        if p.alive < max_workers() {
+            p.alive += 1;
+            drop(p);
+            return Worker::start(python, timeout_s).inspect_err(|_| lost());
+        }
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(failure(format!(
+                "all {} of its workers stayed busy for {timeout_s} s ({TIMEOUT_VAR} sets the limit, in seconds)",
+                max_workers()
+            )));
+        }
+        p = FREED
+            .wait_timeout(p, left)
+            .unwrap_or_else(|e| e.into_inner())
+            .0;
+    }
+}
+
+/// A sound worker back to the pool.
+fn give_back(w: Worker) {
+    pool().idle.push((w, Instant::now()));
+    FREED.notify_one();
+}
+
+/// A worker that failed (and was dropped): its place frees.
+fn lost() {
+    pool().alive -= 1;
+    FREED.notify_one();
+}
 
 fn failure(problem: String) -> BackendError {
     BackendError::Worker {
@@ -219,14 +345,17 @@ fn timeout_s() -> Result<f64, BackendError> {
 pub(super) fn ask(request: &serde_json::Value) -> Result<serde_json::Value, BackendError> {
     let python = super::python().map_err(|u| failure(u.reason))?;
     let timeout = timeout_s()?;
-    let idle = POOL.lock().unwrap_or_else(|p| p.into_inner()).pop();
-    let mut worker = match idle {
-        Some(w) => w,
-        None => Worker::start(&python, timeout)?,
-    };
+    let mut worker = take(&python, timeout)?;
     // A failed worker is dropped (killed) here; a sound one goes back.
-    let answer = worker.ask(&request.to_string(), timeout)?;
-    POOL.lock().unwrap_or_else(|p| p.into_inner()).push(worker);
+    let answer = match worker.ask(&request.to_string(), timeout) {
+        Ok(a) => a,
+        Err(e) => {
+            drop(worker);
+            lost();
+            return Err(e);
+        }
+    };
+    give_back(worker);
     if let Some(e) = answer.get("error") {
         return Err(BackendError::Engine {
             engine: super::REGISTRATION.name,

@@ -30,7 +30,8 @@ use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
 use crate::path::PathKind;
 use crate::record::{Observation, Recorder, RestWatch, held_samples};
 use crate::{
-    Backend, BackendError, Cost, LimbModel, LimbState, NewtonEuler, Run, RunStatus, Trajectory,
+    Backend, BackendError, Cost, LimbModel, LimbState, NewtonEuler, Run, RunStatus, StateVariable,
+    Trajectory,
 };
 use rapier::prelude::*;
 use std::f64::consts::PI;
@@ -60,6 +61,7 @@ pub(crate) const MULTIBODY: Registration = Registration {
     name: "rapier-multibody",
     build: || Ok(Box::new(RapierMultibody)),
     crates: RAPIER_CRATES,
+    found: None,
 };
 
 /// `rapier-impulse`'s entry in the registry.
@@ -67,6 +69,7 @@ pub(crate) const IMPULSE: Registration = Registration {
     name: "rapier-impulse",
     build: || Ok(Box::new(RapierImpulse)),
     crates: RAPIER_CRATES,
+    found: None,
 };
 
 /// The rapier engines: fixed-step, first-order, muscle states stepped with
@@ -294,13 +297,28 @@ impl Snapshot {
             pw = self.w[i];
         }
     }
-    fn finite(&self) -> bool {
-        self.psi.iter().chain(&self.w).all(|x| x.is_finite())
-            && self
-                .c
-                .iter()
-                .chain(&self.vel)
-                .all(|p| p[0].is_finite() && p[1].is_finite())
+    /// The first variable of the bodies' state that is not finite: a
+    /// link's orientation (as its joint's angle), its rate, then its
+    /// position and velocity.
+    fn first_non_finite(&self) -> Option<StateVariable> {
+        let bad = |p: &[f64; 2]| !(p[0].is_finite() && p[1].is_finite());
+        self.psi
+            .iter()
+            .position(|x| !x.is_finite())
+            .map(StateVariable::Angle)
+            .or_else(|| {
+                self.w
+                    .iter()
+                    .position(|x| !x.is_finite())
+                    .map(StateVariable::Rate)
+            })
+            .or_else(|| self.c.iter().position(bad).map(StateVariable::LinkPosition))
+            .or_else(|| {
+                self.vel
+                    .iter()
+                    .position(bad)
+                    .map(StateVariable::LinkVelocity)
+            })
     }
 }
 
@@ -349,8 +367,8 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
             let target = sample_t.min(t1);
             let (h, t_after) = crate::run::fixed_step(t, target, dt);
             chain.read(&mut snap);
-            if !snap.finite() {
-                status = RunStatus::StepSizeUnderflow { t };
+            if let Some(variable) = snap.first_non_finite() {
+                status = RunStatus::NonFinite { t, variable };
                 break 'segments;
             }
             snap.joints(&mut theta, &mut omega);
@@ -409,8 +427,8 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
             t = t_after;
             if t == sample_t {
                 chain.read(&mut after);
-                if !after.finite() {
-                    status = RunStatus::StepSizeUnderflow { t };
+                if let Some(variable) = after.first_non_finite() {
+                    status = RunStatus::NonFinite { t, variable };
                     break 'segments;
                 }
                 observe(model, &drive, &after, &states, &mut obs);
@@ -444,7 +462,10 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
         }
         _ => {
             let snap = chain.snapshot();
-            if !status.is_finished() && rec.last_time().is_some_and(|l| l < t) && snap.finite() {
+            if !status.is_finished()
+                && rec.last_time().is_some_and(|l| l < t)
+                && snap.first_non_finite().is_none()
+            {
                 observe(model, &drive, &snap, &states, &mut obs);
                 rec.record(t, &obs, true);
             }

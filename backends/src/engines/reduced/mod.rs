@@ -30,6 +30,7 @@ pub(crate) const REGISTRATION: Registration = Registration {
     name: crate::REFERENCE,
     build: || Ok(Box::new(Reduced)),
     crates: &[],
+    found: None,
 };
 
 /// The reduced-coordinate reference backend (`reduced`).
@@ -92,7 +93,8 @@ impl LaneEngine for Reduced {
     ) -> Vec<Result<Trajectory, BackendError>> {
         crate::integrate::simulate_runs(
             runs,
-            lanes,
+            // A muscle with more state than the lanes hold runs scalar.
+            lanes && model.fits_lanes(),
             &|run| self.check(model, run),
             &|run| {
                 self.method_for(&run.solver)

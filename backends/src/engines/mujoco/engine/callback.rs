@@ -183,6 +183,10 @@ struct Context {
     forces: *const Forces<'static>,
     seg: *const Segment,
     out_of_range: Cell<Option<usize>>,
+    /// Set if the callback's body panicked: a panic must not unwind into
+    /// MuJoCo's C frames (that aborts the process), so it is caught there
+    /// and the run ends as a failure ([`Scope::panicked`]).
+    panicked: Cell<bool>,
 }
 
 thread_local! {
@@ -205,6 +209,7 @@ impl<'a> Scope<'a> {
             forces: (forces as *const Forces<'a>).cast(),
             seg,
             out_of_range: Cell::new(None),
+            panicked: Cell::new(false),
         });
         let previous = CURRENT.with(|c| c.replace(&*context));
         Self {
@@ -222,6 +227,12 @@ impl<'a> Scope<'a> {
     /// The first joint a stage of the last step found out of its range.
     pub(super) fn out_of_range(&self) -> Option<usize> {
         self.context.out_of_range.get()
+    }
+
+    /// Whether the callback panicked during this piece (it then added NaN
+    /// forces, and the run must end as a failure).
+    pub(super) fn panicked(&self) -> bool {
+        self.context.panicked.get()
     }
 }
 
@@ -254,26 +265,38 @@ unsafe extern "C" fn passive(m: *const mjModel, d: *mut mjData) {
         // Not one of trilimb's runs: add nothing.
         return;
     };
-    // SAFETY: MuJoCo passes a valid model and data; the chain has
-    // nq = nv = n; the context outlives the step that calls this.
-    let (m, d) = unsafe { (&*m, &mut *d) };
-    let n = m.nv as usize;
-    let (q, qd, qfrc) = unsafe {
-        (
-            std::slice::from_raw_parts(d.qpos, n),
-            std::slice::from_raw_parts(d.qvel, n),
-            std::slice::from_raw_parts_mut(d.qfrc_passive, n),
-        )
-    };
-    // SAFETY: MuJoCo's tendon arrays hold ntendon lengths, rates and
-    // sparsity rows, and nJten Jacobian entries; this forward pass computed
-    // them before the passive forces.
-    let tendons = unsafe { tendons_of(m, d) };
-    let (forces, seg) = unsafe { (&*context.forces, &*context.seg) };
-    if let Err(j) = forces.add(seg, d.time, q, qd, &tendons, qfrc)
-        && context.out_of_range.get().is_none()
-    {
-        context.out_of_range.set(Some(j));
+    // A panic must not unwind into MuJoCo's C frames: caught here, it
+    // poisons the forces (NaN) and marks the run, which ends as a failure.
+    let body = std::panic::AssertUnwindSafe(|| {
+        // SAFETY: MuJoCo passes a valid model and data; the chain has
+        // nq = nv = n (checked when the model is built); the context
+        // outlives the step that calls this.
+        let (m, d) = unsafe { (&*m, &mut *d) };
+        let n = m.nv as usize;
+        let (q, qd, qfrc) = unsafe {
+            (
+                std::slice::from_raw_parts(d.qpos, n),
+                std::slice::from_raw_parts(d.qvel, n),
+                std::slice::from_raw_parts_mut(d.qfrc_passive, n),
+            )
+        };
+        // SAFETY: MuJoCo's tendon arrays hold ntendon lengths, rates and
+        // sparsity rows, and nJten Jacobian entries; this forward pass
+        // computed them before the passive forces.
+        let tendons = unsafe { tendons_of(m, d) };
+        let (forces, seg) = unsafe { (&*context.forces, &*context.seg) };
+        if let Err(j) = forces.add(seg, d.time, q, qd, &tendons, qfrc)
+            && context.out_of_range.get().is_none()
+        {
+            context.out_of_range.set(Some(j));
+        }
+    });
+    if std::panic::catch_unwind(body).is_err() {
+        context.panicked.set(true);
+        // SAFETY: as above.
+        let (m, d) = unsafe { (&*m, &mut *d) };
+        let qfrc = unsafe { std::slice::from_raw_parts_mut(d.qfrc_passive, m.nv as usize) };
+        qfrc.fill(f64::NAN);
     }
 }
 
