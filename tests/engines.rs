@@ -487,3 +487,93 @@ fn determinism_on_every_engine() {
         error: determinism,
     });
 }
+
+/// A Voigt muscle whose force is NaN once its length is more than 0.05 rad
+/// from π: a model that diverges inside its range.
+#[derive(Debug)]
+struct Poisoned(trilimb_muscles::Voigt);
+
+impl trilimb_muscles::Muscle for Poisoned {
+    fn force(&self, u: &trilimb_muscles::MuscleInput) -> f64 {
+        if (u.length - PI).abs() > 0.05 {
+            f64::NAN
+        } else {
+            self.0.force(u)
+        }
+    }
+    fn partials(&self, u: &trilimb_muscles::MuscleInput) -> trilimb_muscles::ForcePartials {
+        self.0.partials(u)
+    }
+    fn length_range(&self) -> (f64, f64) {
+        self.0.length_range()
+    }
+    fn passive_energy(&self, x: f64, s: &[f64]) -> f64 {
+        self.0.passive_energy(x, s)
+    }
+    fn static_force(&self, x: f64, a: f64) -> trilimb_muscles::ForcePartials {
+        self.0.static_force(x, a)
+    }
+    fn state(&self) -> Option<&dyn trilimb_muscles::MuscleState> {
+        None
+    }
+    fn spec(&self) -> Option<trilimb_muscles::MuscleSpec> {
+        None
+    }
+}
+
+/// A run whose forces stop being finite inside the joints' range ends
+/// `non_finite` on every engine that takes the model, with the time it
+/// happened and the variable, never as step-size underflow. Released at
+/// θ = π with ω = 1 rad/s, the joint leaves the muscles' finite band at
+/// t ≈ 0.05 s.
+#[test]
+fn a_run_that_stops_being_finite_ends_non_finite_on_every_engine() {
+    use trilimb_muscles::{AntagonistPair, Muscle, Voigt, VoigtParams};
+    let p = VoigtParams {
+        fmax: 100.0,
+        x0: PI,
+        xmin: 0.3 * PI,
+        xmax: 1.7 * PI,
+        kv: 0.2,
+        ..Default::default()
+    };
+    let m = |q: VoigtParams| -> Arc<dyn Muscle> { Arc::new(Poisoned(Voigt::new(q).unwrap())) };
+    let pair = AntagonistPair::new(m(p), m(p.reflected()), 0.1).unwrap();
+    let model = trilimb_backends::LimbModel::builder()
+        .link(trilimb_backends::Link::rod(1.0, 1.0), pair)
+        .build()
+        .unwrap();
+    let run = |omega: f64| Run {
+        initial: LimbState {
+            theta: vec![PI],
+            omega: vec![omega],
+            muscle_state: vec![],
+        },
+        activation: trilimb_backends::ActivationSchedule::constant(vec![0.2, 0.2]).unwrap(),
+        duration: 1.0,
+        sample_interval: 0.01,
+        store_every: 1,
+        solver: Default::default(),
+        stop: None,
+    };
+    let mut ran = 0;
+    for (name, engine) in engines() {
+        if let Err(e) = engine.check(&model, &run(1.0)) {
+            eprintln!("  {name:<22} refuses the model: {e}");
+            continue;
+        }
+        // A batch of runs too, so that the lanes are checked as well.
+        let runs = [run(1.0), run(1.1), run(-1.0)];
+        for (k, t) in engine.simulate_batch(&model, &runs).into_iter().enumerate() {
+            let t = t.unwrap();
+            let RunStatus::NonFinite { t: at, variable } = t.status else {
+                panic!("{name}, run {k}: {} (final {:?})", t.status, t.final_state);
+            };
+            eprintln!("  {name:<22} run {k}: {}", t.status);
+            assert!((0.03..0.08).contains(&at), "{name}, run {k}: at {at} s");
+            assert!(variable.to_string().ends_with("[0]"), "{name}: {variable}");
+        }
+        ran += 1;
+    }
+    assert!(ran >= 2, "only {ran} engines took the model");
+}

@@ -199,8 +199,13 @@ fn a_diverging_run_ends_with_a_status_and_mujoco_writes_nothing() {
         .as_str()
         .unwrap_or_default()
         .to_string();
-    assert_ne!(status, "finished", "{v}");
-    eprintln!("diverging mujoco run: {status}");
+    // Divergence is its own status, naming the time and the variable.
+    assert_eq!(status, "non_finite", "{v}");
+    let detail = v["runs"][0]["detail"].as_str().unwrap_or_default();
+    assert!(
+        detail.contains("omega[0]") || detail.contains("theta[0]"),
+        "{detail}"
+    );
     let written: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())

@@ -94,6 +94,48 @@ fn a_worker_that_dies_hangs_or_prints_garbage_is_a_clear_error() {
             format!(r#"{hello}; while read line; do echo '{{"t": "soon"}}'; done"#),
             "its answer has no valid `t`",
         ),
+        (
+            "joint-out-of-range",
+            format!(
+                r#"{hello}; while read line; do echo '{}'; done"#,
+                answer(r#"{"status": "joint_limit", "t": 0.0, "joint": 7}"#)
+            ),
+            "its answer has no valid `end.joint`",
+        ),
+        (
+            "region-out-of-range",
+            format!(
+                r#"{hello}; while read line; do echo '{}'; done"#,
+                answer(r#"{"status": "settled", "t": 0.0, "region": 0}"#)
+            ),
+            "its answer has no valid `end.region`",
+        ),
+        (
+            "unknown-reason",
+            format!(
+                r#"{hello}; while read line; do echo '{}'; done"#,
+                answer(
+                    r#"{"status": "failed", "t": 0.0, "reason": "tired", "problem": "max steps limit"}"#
+                )
+            ),
+            "its answer has no valid `end.reason`",
+        ),
+        (
+            "time-outside-the-run",
+            format!(
+                r#"{hello}; while read line; do echo '{}'; done"#,
+                answer(r#"{"status": "failed", "t": 1e9, "reason": "integrator"}"#)
+            ),
+            "its answer has no valid `end.t`",
+        ),
+        (
+            "nan",
+            format!(
+                r#"{hello}; while read line; do echo '{}'; done"#,
+                answer(r#"{"status": "finished"}"#).replace("[0.0]", "[NaN]")
+            ),
+            "which is not an answer",
+        ),
     ];
     for (name, body, says) in cases {
         let python = stand_in(&dir, name, &body);
@@ -110,6 +152,51 @@ fn a_worker_that_dies_hangs_or_prints_garbage_is_a_clear_error() {
         assert!(!all.contains("panicked"), "{name}: {all}");
         // Three conditions, each at most one 2-s timeout (and the start).
         assert!(secs < 20.0, "{name}: took {secs} s");
+    }
+}
+
+/// A simulate answer of one sample at rest at π, ending with `end`.
+fn answer(end: &str) -> String {
+    format!(
+        r#"{{"t": [0.0], "theta": [[3.14, 3.14, 3.14]], "omega": [[0.0, 0.0, 0.0]], "end": {end}, "cost": {{"rhs_evals": 1, "steps": 1, "rejected": 0}}, "wall_s": 0.0}}"#
+    )
+}
+
+/// The worker's reason for a failed run is a field of the protocol: a
+/// state that is not finite is `non_finite` with its variable, whatever
+/// the message says.
+#[test]
+fn a_worker_s_non_finite_end_is_the_non_finite_status() {
+    let dir = tempdir();
+    let body = format!(
+        r#"read line; echo '{{"opensim": "4.6.0"}}'; while read line; do echo '{}'; done"#,
+        answer(
+            r#"{"status": "failed", "t": 0.0, "reason": "non_finite", "variable": 4, "problem": "step limit"}"#
+        )
+    );
+    let python = stand_in(&dir, "non-finite", &body);
+    let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args([
+            "simulate",
+            "exp1",
+            "--backend",
+            "opensim",
+            "--duration",
+            "0.1",
+            "--json",
+        ])
+        .env(engines::opensim::PYTHON_VAR, &python)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for run in v["runs"].as_array().unwrap() {
+        assert_eq!(run["status"], "non_finite", "{run}");
+        assert!(
+            run["detail"].as_str().unwrap().contains("omega[1]"),
+            "{run}"
+        );
     }
 }
 

@@ -35,7 +35,7 @@ mod guard;
 mod routes;
 
 pub use guard::{Access, new_token};
-pub use routes::router;
+pub use routes::{router, status_of};
 
 use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;

@@ -206,15 +206,19 @@ fn busy(message: &str) -> Response {
     r
 }
 
-/// A command's error: the request's mistake is a 400; a failure while
-/// running (an engine's worker that died or hung) is a 503, since another
-/// try may succeed; an analysis that failed is a 500.
-fn command_error(e: &CommandError) -> Response {
+/// The status of a command's error (docs/serve.md#errors): the request's
+/// mistake is a 400; a failure while running (an engine's worker that died
+/// or hung) is a 503, since another try may succeed; an analysis that
+/// failed on a valid request is a 500.
+pub fn status_of(e: &CommandError) -> StatusCode {
     use trilimb_commands::Failure;
-    let status = match e.failure() {
+    match e.failure() {
         Failure::Input => StatusCode::BAD_REQUEST,
         Failure::Run => StatusCode::SERVICE_UNAVAILABLE,
         Failure::Numerical => StatusCode::INTERNAL_SERVER_ERROR,
-    };
-    error(status, &e.to_string())
+    }
+}
+
+fn command_error(e: &CommandError) -> Response {
+    error(status_of(e), &e.to_string())
 }

@@ -303,7 +303,14 @@ fn eval<D: LaneOde + Observe>(
     for slot in 0..LANES {
         if let (true, Some(lane)) = (mask[slot], &mut lanes[slot]) {
             lane.piece_evals += 1;
-            if let Some(j) = outside[slot] {
+            // A stage from a state that is not finite (a NaN rate before
+            // it) is divergence, not a joint out of range.
+            if let Some(i) = y.iter().position(|v| !v.lane(slot).is_finite()) {
+                for d in dy.iter_mut() {
+                    d.set_lane(slot, f64::NAN);
+                }
+                lane.non_finite.get_or_insert(i);
+            } else if let Some(j) = outside[slot] {
                 lane.limit = Some(j);
                 if !dy.iter().all(|d| d.lane(slot).is_finite()) {
                     for d in dy.iter_mut() {
@@ -437,7 +444,7 @@ fn attempt<D: LaneOde + Observe>(
                         None => match lane_non_finite(bank, slot).or(lane.non_finite) {
                             Some(i) => RunStatus::NonFinite {
                                 t,
-                                variable: crate::StateVariable::of_index(i, dynamics.n()),
+                                variable: dynamics.variable(i),
                             },
                             None => RunStatus::StepSizeUnderflow { t },
                         },

@@ -39,6 +39,11 @@ use std::cell::{Cell, RefCell};
 /// A backend's equations in first-order form: what the methods integrate.
 pub(crate) trait Ode {
     /// Number of joints.
+    /// The variable at index `i` of the state vector, for a status that
+    /// names it. The default is the joint-space layout `[θ, ω, s]`.
+    fn variable(&self, i: usize) -> crate::StateVariable {
+        crate::StateVariable::of_index(i, self.n())
+    }
     fn n(&self) -> usize;
     /// Number of muscles (the activations' length).
     fn n_muscles(&self) -> usize;
@@ -165,6 +170,15 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
         self.evals.set(self.evals.get() + 1);
         let mut act = self.act.borrow_mut();
         self.segment.at(t, &mut act);
+        // A stage from a state that is not finite (a NaN rate before it)
+        // is divergence, not a joint out of range.
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            dy.fill(f64::NAN);
+            if self.non_finite.get().is_none() {
+                self.non_finite.set(Some(i));
+            }
+            return;
+        }
         match self.dynamics.rhs(&act, y, dy) {
             Err(j) => {
                 self.limit.set(Some(j));
@@ -202,7 +216,6 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
 /// or if a right-hand side since the last accepted step was not (so that
 /// every step from `y` was rejected); else a true underflow.
 fn non_finite_or_underflow<D: Ode>(rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) -> RunStatus {
-    let n = rhs.dynamics.n();
     match y
         .iter()
         .position(|v| !v.is_finite())
@@ -210,7 +223,7 @@ fn non_finite_or_underflow<D: Ode>(rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) -> 
     {
         Some(i) => RunStatus::NonFinite {
             t,
-            variable: crate::StateVariable::of_index(i, n),
+            variable: rhs.dynamics.variable(i),
         },
         None => RunStatus::StepSizeUnderflow { t },
     }

@@ -584,3 +584,43 @@ fn the_app_refuses_duplicate_names_and_a_bad_host() {
     let config = trilimb_serve::Config::default();
     assert!(config.address().unwrap().ip().is_loopback());
 }
+
+/// Each class of failure has its one status, as the CLI has its one exit
+/// code (docs/cli.md#exit-codes): a mistake in the request 400, an engine
+/// that failed while running 503, an analysis that failed 500.
+#[test]
+fn each_class_of_failure_has_its_status() {
+    use trilimb_backends::{BackendError, EvalError};
+    use trilimb_commands::{CommandError, Failure};
+    let worker = || BackendError::Worker {
+        engine: "opensim",
+        problem: "its worker ended (exit status: 139): Segmentation fault".into(),
+    };
+    let cases = [
+        (CommandError::input("aA[0] = NaN"), Failure::Input, 400),
+        (
+            CommandError::Backend(BackendError::Invalid {
+                what: "x",
+                rule: "y",
+            }),
+            Failure::Input,
+            400,
+        ),
+        (CommandError::Backend(worker()), Failure::Run, 503),
+        (
+            CommandError::Analysis(trilimb_analysis::AnalysisError::Backend(worker())),
+            Failure::Run,
+            503,
+        ),
+        (
+            CommandError::Evaluation(EvalError::Singular),
+            Failure::Numerical,
+            500,
+        ),
+    ];
+    for (e, failure, status) in cases {
+        assert_eq!(e.failure(), failure, "{e}");
+        assert_eq!(trilimb_serve::status_of(&e).as_u16(), status, "{e}");
+        assert_eq!(e.is_input(), failure == Failure::Input, "{e}");
+    }
+}

@@ -337,6 +337,21 @@ fn simulate(
             sim.step();
             steps += 1;
             sim.joints(&mut theta, &mut omega);
+            if scope.panicked() {
+                return Err(BackendError::Worker {
+                    engine: "mujoco",
+                    problem: "its passive-force callback panicked (a bug: please report it); the run was stopped".into(),
+                });
+            }
+            // Before the range check: a state that is not finite is out of
+            // every range. MuJoCo resets a state whose acceleration, rate or position is
+            // bad, and counts a warning whose `lastinfo` is the dof.
+            let variable = StateVariable::first_non_finite(&theta, &omega)
+                .or_else(|| (sim.divergences() > diverged).then(|| sim.diverged_dof()));
+            if let Some(variable) = variable {
+                status = RunStatus::NonFinite { t, variable };
+                break 'segments;
+            }
             let out_of_range = scope
                 .out_of_range()
                 .or_else(|| model.first_joint_out_of_range(&theta));
@@ -356,20 +371,6 @@ fn simulate(
                     t: t + f * (t_next - t),
                     joint: j,
                 };
-                break 'segments;
-            }
-            if scope.panicked() {
-                return Err(BackendError::Worker {
-                    engine: "mujoco",
-                    problem: "its passive-force callback panicked (a bug: please report it); the run was stopped".into(),
-                });
-            }
-            // MuJoCo resets a state whose acceleration, rate or position is
-            // bad, and counts a warning whose `lastinfo` is the dof.
-            let variable = StateVariable::first_non_finite(&theta, &omega)
-                .or_else(|| (sim.divergences() > diverged).then(|| sim.diverged_dof()));
-            if let Some(variable) = variable {
-                status = RunStatus::NonFinite { t, variable };
                 break 'segments;
             }
             t = t_next;

@@ -613,6 +613,19 @@ impl Ode for NewtonEulerEquations<'_> {
         NewtonEulerEquations::dim(self)
     }
 
+    /// The free bodies' layout `[x, y, ψ, vx, vy, ω, s]`, n of each.
+    fn variable(&self, i: usize) -> crate::StateVariable {
+        use crate::StateVariable::*;
+        let n = self.n;
+        match i / n {
+            0 | 1 => LinkPosition(i % n),
+            2 => Angle(i - 2 * n),
+            3 | 4 => LinkVelocity(i % n),
+            5 => Rate(i - 5 * n),
+            _ => MuscleState(i - 6 * n),
+        }
+    }
+
     fn rhs(&self, act: &[f64], y: &[f64], dy: &mut [f64]) -> Result<(), usize> {
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;

@@ -402,6 +402,23 @@ fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajector
                 };
                 break 'segments;
             }
+            // Torques (or muscle-state rates) that are not finite: the run
+            // diverges here. rapier's impulse solver would not say so (it
+            // leaves such a body where it is), so it is checked before
+            // they are applied.
+            if let Some(variable) = tau[..n]
+                .iter()
+                .position(|x| !x.is_finite())
+                .map(StateVariable::Rate)
+                .or_else(|| {
+                    rate.iter()
+                        .position(|x| !x.is_finite())
+                        .map(StateVariable::MuscleState)
+                })
+            {
+                status = RunStatus::NonFinite { t, variable };
+                break 'segments;
+            }
             for (s, r) in states.iter_mut().zip(&rate) {
                 *s += h * r;
             }
