@@ -306,3 +306,81 @@ fn mujoco_s_tendons_have_trilimb_s_path_geometry() {
         assert!(worst < 1e-9, "{name}: {worst:e} m");
     }
 }
+
+/// A Voigt muscle whose force panics past 0.05 rad from π: a bug in
+/// user-written code, reached inside MuJoCo's passive callback.
+#[derive(Debug)]
+struct Panicking(trilimb_muscles::Voigt);
+
+impl trilimb_muscles::Muscle for Panicking {
+    fn force(&self, u: &trilimb_muscles::MuscleInput) -> f64 {
+        assert!((u.length - std::f64::consts::PI).abs() <= 0.05, "a bug");
+        self.0.force(u)
+    }
+    fn partials(&self, u: &trilimb_muscles::MuscleInput) -> trilimb_muscles::ForcePartials {
+        self.0.partials(u)
+    }
+    fn length_range(&self) -> (f64, f64) {
+        self.0.length_range()
+    }
+    fn passive_energy(&self, x: f64, s: &[f64]) -> f64 {
+        self.0.passive_energy(x, s)
+    }
+    fn static_force(&self, x: f64, a: f64) -> trilimb_muscles::ForcePartials {
+        self.0.static_force(x, a)
+    }
+    fn state(&self) -> Option<&dyn trilimb_muscles::MuscleState> {
+        None
+    }
+    fn spec(&self) -> Option<trilimb_muscles::MuscleSpec> {
+        None
+    }
+}
+
+/// A panic inside the passive callback must not unwind into MuJoCo's C
+/// frames (which aborts the process): it is caught there, and the run is a
+/// failure while running (exit 1), not an abort.
+#[test]
+fn a_panic_inside_the_passive_callback_is_a_run_failure_not_an_abort() {
+    use std::f64::consts::PI;
+    use std::sync::Arc;
+    use trilimb_muscles::{AntagonistPair, Muscle, Voigt, VoigtParams};
+    let p = VoigtParams {
+        fmax: 100.0,
+        x0: PI,
+        xmin: 0.3 * PI,
+        xmax: 1.7 * PI,
+        kv: 0.2,
+        ..Default::default()
+    };
+    let m = |q: VoigtParams| -> Arc<dyn Muscle> { Arc::new(Panicking(Voigt::new(q).unwrap())) };
+    let pair = AntagonistPair::new(m(p), m(p.reflected()), 0.1).unwrap();
+    let model = trilimb_backends::LimbModel::builder()
+        .link(trilimb_backends::Link::rod(1.0, 1.0), pair)
+        .build()
+        .unwrap();
+    let run = trilimb_backends::Run {
+        initial: trilimb_backends::LimbState {
+            theta: vec![PI],
+            omega: vec![1.0],
+            muscle_state: vec![],
+        },
+        activation: trilimb_backends::ActivationSchedule::constant(vec![0.2, 0.2]).unwrap(),
+        duration: 1.0,
+        sample_interval: 0.01,
+        store_every: 1,
+        solver: Default::default(),
+        stop: None,
+    };
+    let e = mujoco(Integrator::Rk4)
+        .simulate(&model, &run)
+        .expect_err("a panicking muscle cannot finish");
+    assert!(!e.is_input(), "{e}");
+    assert!(e.to_string().contains("callback panicked"), "{e}");
+    // The process goes on: the engine still runs a sound limb.
+    let sc = Scenario::builtin("exp1").unwrap();
+    let t = mujoco(Integrator::Rk4)
+        .simulate(sc.model(), &sc.run("medium").unwrap())
+        .unwrap();
+    assert!(t.status.is_finished() || matches!(t.status, RunStatus::Settled { .. }));
+}

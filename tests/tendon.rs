@@ -72,6 +72,11 @@ fn a_compliant_tendon_moves_the_equilibria_and_slows_nothing_silently() {
     assert!((eh[1].theta[0] - std::f64::consts::PI).abs() < 1e-9);
 }
 
+/// The fixed-step engines' bound on the final angle (rad) and fibre state
+/// after 20 s against the reference: measured worst 1.16e-3 (both rapier
+/// backends, the second condition) × 3.
+const FIXED_STEP: f64 = 3.5e-3;
+
 fn runs(sc: &Scenario) -> Vec<Run> {
     sc.conditions()
         .iter()
@@ -117,21 +122,23 @@ fn every_backend_integrates_the_fibre_state() {
                 // The state moved from its start (the fibres stretch as the
                 // joint swings) and ends where the reference's does.
                 let d = (t.final_state.theta[0] - reference.final_state.theta[0]).abs();
-                assert!(
-                    d < 1e-5 * slack,
-                    "{name}, {b}: final angle off by {d:e} rad"
-                );
-                for (x, y) in t
+                let ds = t
                     .final_state
                     .muscle_state
                     .iter()
                     .zip(&reference.final_state.muscle_state)
-                {
-                    assert!(
-                        (x - y).abs() < 1e-5 * slack,
-                        "{name}, {b}: state {x} vs {y}"
-                    );
-                }
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
+                eprintln!("{name}, {b}: final angle {d:.3e} rad, state {ds:.3e}");
+                // A fixed step's own bound: its measured worst × 3 (so that
+                // a regression fails), not the adaptive tolerance × 1e4.
+                let bound = if slack > 1.0 {
+                    FIXED_STEP
+                } else {
+                    1e-5 * slack
+                };
+                assert!(d < bound, "{name}, {b}: final angle off by {d:e} rad");
+                assert!(ds < bound, "{name}, {b}: state off by {ds:e}");
             }
         }
     }

@@ -300,12 +300,24 @@ fn eval<D: LaneOde + Observe>(
     }
     dynamics.rhs_lanes(act, y, dy);
     let outside = dynamics.outside_lanes(y);
+    // Which lanes hold only finite values, in one vector pass each: x·0 is
+    // 0 for a finite x and NaN otherwise.
+    let finite = |v: &[F64x8]| {
+        v.iter()
+            .fold(F64x8::splat(0.0), |acc, x| acc + *x * 0.0)
+            .is_finite()
+    };
+    let (y_finite, dy_finite) = (finite(y), finite(dy));
     for slot in 0..LANES {
         if let (true, Some(lane)) = (mask[slot], &mut lanes[slot]) {
             lane.piece_evals += 1;
             // A stage from a state that is not finite (a NaN rate before
             // it) is divergence, not a joint out of range.
-            if let Some(i) = y.iter().position(|v| !v.lane(slot).is_finite()) {
+            if !y_finite[slot] {
+                let i = y
+                    .iter()
+                    .position(|v| !v.lane(slot).is_finite())
+                    .unwrap_or(0);
                 for d in dy.iter_mut() {
                     d.set_lane(slot, f64::NAN);
                 }
@@ -317,7 +329,7 @@ fn eval<D: LaneOde + Observe>(
                         d.set_lane(slot, f64::NAN);
                     }
                 }
-            } else if lane.non_finite.is_none() {
+            } else if !dy_finite[slot] && lane.non_finite.is_none() {
                 lane.non_finite = dy.iter().position(|d| !d.lane(slot).is_finite());
             }
         }

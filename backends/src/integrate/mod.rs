@@ -172,10 +172,10 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
         self.segment.at(t, &mut act);
         // A stage from a state that is not finite (a NaN rate before it)
         // is divergence, not a joint out of range.
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+        if !all_finite(y) {
             dy.fill(f64::NAN);
             if self.non_finite.get().is_none() {
-                self.non_finite.set(Some(i));
+                self.non_finite.set(y.iter().position(|v| !v.is_finite()));
             }
             return;
         }
@@ -187,7 +187,7 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
                 }
             }
             Ok(()) => {
-                if self.non_finite.get().is_none() {
+                if !all_finite(dy) && self.non_finite.get().is_none() {
                     self.non_finite.set(dy.iter().position(|d| !d.is_finite()));
                 }
             }
@@ -209,6 +209,13 @@ impl<'d, D: Ode> PieceRhs<'d, D> {
             }
         }
     }
+}
+
+/// Whether every value of `v` is finite, branch-free: x·0 is 0 for a
+/// finite x and NaN otherwise (the right-hand side's hot path).
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(0.0, |acc, x| acc + x * 0.0) == 0.0
 }
 
 /// What a step-size underflow at `(t, y)` with no joint out of range

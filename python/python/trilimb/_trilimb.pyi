@@ -64,7 +64,7 @@ class Trajectory:
     condition: str
     posture: int
     status: str
-    """finished, joint_limit, step_size_underflow, max_steps or error."""
+    """finished, joint_limit, step_size_underflow, non_finite (the run diverged; detail names the time and variable), max_steps or error."""
     detail: str
     method: Optional[str]
     cost: Dict[str, float]
