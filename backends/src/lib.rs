@@ -33,6 +33,7 @@
 
 mod dynamics;
 pub mod engines;
+mod fixed_step;
 mod integrate;
 mod linalg;
 pub mod model;
@@ -43,6 +44,7 @@ pub mod scenario;
 pub mod schedule;
 mod settle;
 mod solver;
+mod tolerance;
 mod trajectory;
 
 #[cfg(feature = "mujoco")]

@@ -187,7 +187,7 @@ pub(crate) fn held_samples(run: &crate::Run, next: u64, t: f64) -> impl Iterator
     (next..)
         .map(move |k| (k as f64 * run.sample_interval).min(end))
         .scan(t, move |t, sample| {
-            (*t < end - 1e-12 * end.max(1.0)).then(|| {
+            crate::tolerance::before_end(*t, end).then(|| {
                 *t = sample;
                 sample
             })

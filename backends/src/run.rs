@@ -239,29 +239,3 @@ pub fn check_stored_total<'a>(
     }
     Ok(())
 }
-
-/// The step of a fixed-step run (rapier, MuJoCo): `dt` shortened so that a
-/// whole number of steps fills each sampling interval.
-pub(crate) fn fixed_dt(run: &Run) -> f64 {
-    let per_sample = (run.sample_interval / run.solver.dt).ceil().max(1.0);
-    run.sample_interval / per_sample
-}
-
-/// A fixed-step run's next step from `t` towards `target` (the next sample
-/// or breakpoint): `(h, t_after)`, `h = dt` or shorter so as to land on
-/// `target`, and a step that ends within 1e-9 dt of `target` lands on it
-/// exactly (so samples fall on their times).
-pub(crate) fn fixed_step(t: f64, target: f64, dt: f64) -> (f64, f64) {
-    let h = (target - t).min(dt);
-    let h = if target - (t + h) < 1e-9 * dt {
-        target - t
-    } else {
-        h
-    };
-    let after = if (target - (t + h)).abs() <= 1e-9 * dt {
-        target
-    } else {
-        t + h
-    };
-    (h, after)
-}

@@ -668,7 +668,7 @@ fn attempt<D: LaneOde + Observe>(
                 continue;
             }
             let t = lane.t_reached;
-            let tol = 1e-9 * t.abs().max(1.0);
+            let tol = crate::tolerance::sample_band(t);
             let t_sample = sample_time(lane.next, lane.run);
             if t_sample > t + tol {
                 continue;

@@ -403,7 +403,7 @@ pub(crate) fn integrate<D: Ode + Observe>(
                             t_reached = t;
                             // Samples inside this step; the one at its end
                             // is the accepted state itself.
-                            let tol = 1e-9 * t.abs().max(1.0);
+                            let tol = crate::tolerance::sample_band(t);
                             while next < n_samples {
                                 let ts = sample_time(next, run);
                                 if ts > t + tol {

@@ -8,17 +8,17 @@ pub use actuator::{ActuatorJoint, MuscleGeometry};
 pub use xml::Integrator;
 
 use crate::engines::{Capabilities, Joints, Setting, Stepping};
+use crate::fixed_step::{FixedStepEngine, Stop, crossing};
 use crate::path::PathKind;
-use crate::record::{Observation, Recorder, RestWatch, held_samples};
+use crate::record::Observation;
+use crate::schedule::Segment;
 use crate::{
-    Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus,
-    StateVariable, Trajectory,
+    Backend, BackendError, LimbModel, LimbState, ReducedEquations, Run, StateVariable, Trajectory,
 };
 use callback::{Forces, Scope};
 use mujoco_rs::mujoco_c::{mj_deleteData, mj_makeData, mj_step, mjData, mjModel, mjtWarning};
 use mujoco_rs::wrappers::MjModel;
 use std::f64::consts::PI;
-use std::time::Instant;
 
 /// The MuJoCo library trilimb binds (and the wheel scripts/setup-mujoco.sh
 /// installs).
@@ -276,155 +276,144 @@ fn simulate(
     run: &Run,
     integrator: Integrator,
 ) -> Result<Trajectory, BackendError> {
-    let start = Instant::now();
-    let n = model.n();
-    let dt = crate::run::fixed_dt(run);
-    let mut sim = Sim::new(model, dt, integrator)?;
-    let equations = ReducedEquations::new(model);
-    let mut rec = Recorder::new(n, false, run);
-    let mut obs = Observation::new(n, false);
-    let mut y = vec![0.0; 2 * n];
-    let mut joint = vec![0.0; 2 * n];
-    let mut theta = vec![0.0; n];
-    let mut omega = vec![0.0; n];
-    let mut sample = |rec: &mut Recorder, t: f64, theta: &[f64], omega: &[f64], last: bool| {
-        y[..n].copy_from_slice(theta);
-        y[n..].copy_from_slice(omega);
-        crate::integrate::Observe::observe(&equations, &y, &mut obs);
-        rec.record(t, &obs, last);
-    };
-    let mut status = RunStatus::Finished;
-    let mut steps: u64 = 0;
-    let mut t = 0.0;
+    let mut sim = Sim::new(model, crate::fixed_step::fixed_dt(run), integrator)?;
     sim.set_state(&run.initial.theta, &run.initial.omega);
-    sample(&mut rec, 0.0, &run.initial.theta, &run.initial.omega, false);
-    // The last state found inside every joint's range: (t, θ, ω).
-    let mut inside = (0.0, run.initial.theta.clone(), run.initial.omega.clone());
-    let mut next_sample = 1u64;
-    let end = run.duration;
     let forces = Forces::new(model);
-    // The at-rest hold: the samples' joint angles.
-    let mut rest = RestWatch::of(run, n);
-    let mut at_rest = None;
-    'segments: for seg in run.activation.segments() {
-        if seg.t0 >= end {
-            break;
-        }
-        let t1 = seg.t1.min(end);
-        if let Some(w) = rest.as_mut() {
-            w.begin_piece(&seg, end);
-        }
-        // The callback's torques, for this piece of the schedule.
-        let scope = Scope::enter(&forces, &seg);
-        while t < t1 - 1e-12 * t1.max(1.0) {
-            let sample_t = (next_sample as f64 * run.sample_interval).min(end);
-            let target = sample_t.min(t1);
-            let (h, t_next) = crate::run::fixed_step(t, target, dt);
-            sim.joints(&mut theta, &mut omega);
-            if let (Some(stop), true) = (run.stop.as_deref(), steps > 0) {
-                joint[..n].copy_from_slice(&theta);
-                joint[n..].copy_from_slice(&omega);
-                if let Some(region) = stop.region_containing(&joint) {
-                    status = RunStatus::Settled { t, region };
-                    break 'segments;
-                }
-            }
-            inside = (t, theta.clone(), omega.clone());
-            sim.set_timestep(h);
-            sim.set_time(t);
-            let diverged = sim.divergences();
-            scope.clear();
-            sim.step();
-            steps += 1;
-            sim.joints(&mut theta, &mut omega);
-            if scope.panicked() {
-                return Err(BackendError::Worker {
-                    engine: "mujoco",
-                    problem: "its passive-force callback panicked (a bug: please report it); the run was stopped".into(),
-                });
-            }
-            // Before the range check: a state that is not finite is out of
-            // every range. MuJoCo resets a state whose acceleration, rate or position is
-            // bad, and counts a warning whose `lastinfo` is the dof.
-            let variable = StateVariable::first_non_finite(&theta, &omega)
-                .or_else(|| (sim.divergences() > diverged).then(|| sim.diverged_dof()));
-            if let Some(variable) = variable {
-                status = RunStatus::NonFinite { t, variable };
-                break 'segments;
-            }
-            let out_of_range = scope
-                .out_of_range()
-                .or_else(|| model.first_joint_out_of_range(&theta));
-            if let Some(j) = out_of_range {
-                // Put the crossing where the joint angle, linear over the
-                // step, meets the limit (the step's start if a stage
-                // crossed it and the end came back).
-                let (lo, hi) = model.joint_range(j);
-                let (before, now) = (inside.1[j], theta[j]);
-                let limit = if now <= lo { lo } else { hi };
-                let f = if (lo..=hi).contains(&now) {
-                    0.0
-                } else {
-                    ((before - limit) / (before - now)).clamp(0.0, 1.0)
-                };
-                status = RunStatus::JointLimit {
-                    t: t + f * (t_next - t),
-                    joint: j,
-                };
-                break 'segments;
-            }
-            t = t_next;
-            if t == sample_t {
-                sample(&mut rec, t, &theta, &omega, t >= end);
-                next_sample += 1;
-                if let Some(w) = rest.as_mut()
-                    && w.at_rest(t, &theta)
-                {
-                    // Hold this state to the end: the remaining samples
-                    // repeat it.
-                    at_rest = Some(t);
-                    for held in held_samples(run, next_sample, t) {
-                        sample(&mut rec, held, &theta, &omega, held >= end);
-                    }
-                    t = end;
-                    break 'segments;
-                }
-            }
+    let n = model.n();
+    let mut stepper = Stepper {
+        model,
+        sim,
+        equations: ReducedEquations::new(model),
+        forces: &forces,
+        scope: None,
+        inside: run
+            .initial
+            .theta
+            .iter()
+            .chain(&run.initial.omega)
+            .copied()
+            .collect(),
+        ended: false,
+        y: vec![0.0; 2 * n],
+        stages: if integrator == Integrator::Rk4 { 4 } else { 1 },
+    };
+    crate::fixed_step::drive(model, run, &mut stepper, false)
+}
+
+/// MuJoCo's data as the fixed-step driver steps it: the torques come from
+/// the passive callback at every stage, under the piece of the schedule
+/// its [`Scope`] holds.
+struct Stepper<'a> {
+    model: &'a LimbModel,
+    sim: Sim,
+    equations: ReducedEquations<'a>,
+    forces: &'a Forces<'a>,
+    scope: Option<Scope<'a>>,
+    /// The last state found inside every range, `(θ, ω)`.
+    inside: Vec<f64>,
+    /// Whether the run ends on `inside`.
+    ended: bool,
+    /// `(θ, ω)` of the current state.
+    y: Vec<f64>,
+    stages: u64,
+}
+
+impl Stepper<'_> {
+    /// `(θ, ω)` of the state the run is on into `y`.
+    fn current(&mut self) {
+        let n = self.model.n();
+        if self.ended {
+            self.y.copy_from_slice(&self.inside);
+        } else {
+            let (theta, omega) = self.y.split_at_mut(n);
+            self.sim.joints(theta, omega);
         }
     }
-    let (theta, omega) = match status {
-        RunStatus::Finished => (theta, omega),
-        RunStatus::JointLimit { .. }
-        | RunStatus::StepSizeUnderflow { .. }
-        | RunStatus::NonFinite { .. } => {
-            let (t_in, th, om) = inside;
-            if rec.last_time().is_some_and(|l| l < t_in) {
-                sample(&mut rec, t_in, &th, &om, true);
-            }
-            (th, om)
+}
+
+impl FixedStepEngine for Stepper<'_> {
+    fn muscle_state(&self) -> &[f64] {
+        &[]
+    }
+
+    fn begin_piece(&mut self, seg: &Segment) {
+        // The previous piece's scope ends before this one begins.
+        self.scope = None;
+        self.scope = Some(Scope::enter(self.forces, seg.clone()));
+    }
+
+    fn read(&mut self, x: &mut [f64]) -> Result<(), StateVariable> {
+        // Checked after every step.
+        let (theta, omega) = x.split_at_mut(self.model.n());
+        self.sim.joints(theta, omega);
+        Ok(())
+    }
+
+    fn mark_inside(&mut self, x: &[f64]) {
+        self.inside.copy_from_slice(x);
+    }
+
+    /// MuJoCo's step; a state that is not finite (checked before the range:
+    /// it is out of every range), then MuJoCo's own divergence warnings
+    /// (after which it resets the state; `lastinfo` names the dof), then a
+    /// joint or muscle a stage found out of range stop the run.
+    fn step(&mut self, t: f64, h: f64, before: &[f64]) -> Result<Option<Stop>, BackendError> {
+        let Some(scope) = self.scope.as_ref() else {
+            return Err(BackendError::Engine {
+                engine: "mujoco",
+                problem: "a step outside a piece of the schedule".into(),
+            });
+        };
+        self.sim.set_timestep(h);
+        self.sim.set_time(t);
+        let diverged = self.sim.divergences();
+        scope.clear();
+        self.sim.step();
+        if scope.panicked() {
+            return Err(BackendError::Worker {
+                engine: "mujoco",
+                problem: "its passive-force callback panicked (a bug: please report it); the run was stopped".into(),
+            });
         }
-        _ => {
-            if rec.last_time().is_some_and(|l| l < t) {
-                sample(&mut rec, t, &theta, &omega, true);
-            }
-            (theta, omega)
+        let (theta, omega) = self.y.split_at_mut(self.model.n());
+        self.sim.joints(theta, omega);
+        let (theta, omega) = (&*theta, &*omega);
+        let variable = StateVariable::first_non_finite(theta, omega)
+            .or_else(|| (self.sim.divergences() > diverged).then(|| self.sim.diverged_dof()));
+        if let Some(variable) = variable {
+            return Ok(Some(Stop::NonFinite(variable)));
         }
-    };
-    let mut traj = rec.finish();
-    traj.diagnostics.at_rest = at_rest;
-    traj.final_state = LimbState {
-        theta,
-        omega,
-        muscle_state: Vec::new(),
-    };
-    traj.status = status;
-    let stages = if integrator == Integrator::Rk4 { 4 } else { 1 };
-    traj.cost = Cost {
-        rhs_evals: stages * steps,
-        steps,
-        rejected: 0,
-        jacobians: 0,
-        wall_s: start.elapsed().as_secs_f64(),
-    };
-    Ok(traj)
+        let out_of_range = scope
+            .out_of_range()
+            .or_else(|| self.model.first_joint_out_of_range(theta));
+        Ok(out_of_range.map(|joint| Stop::JointLimit {
+            joint,
+            fraction: crossing(self.model, joint, before[joint], theta[joint]),
+        }))
+    }
+
+    fn end_on(&mut self, inside: bool) {
+        self.ended = inside;
+        self.scope = None;
+    }
+
+    fn observe(&mut self, obs: &mut Observation) -> Result<(), StateVariable> {
+        self.current();
+        crate::integrate::Observe::observe(&self.equations, &self.y, obs);
+        Ok(())
+    }
+
+    fn final_state(&mut self) -> LimbState {
+        self.current();
+        let n = self.model.n();
+        LimbState {
+            theta: self.y[..n].to_vec(),
+            omega: self.y[n..].to_vec(),
+            muscle_state: Vec::new(),
+        }
+    }
+
+    fn evaluations_per_step(&self) -> u64 {
+        self.stages
+    }
 }

@@ -67,6 +67,10 @@ import opensim as osim
 
 COTH1 = 1.0 / math.tanh(1.0)
 PI = repr(math.pi)
+# A piece of the schedule is done within END·max(t1, 1) of its end: the
+# same tolerance as the Rust drivers' (backends/src/tolerance.rs, `END`),
+# held equal by a test in engines/opensim.
+END = 1e-12
 
 
 def num(y):
@@ -366,7 +370,7 @@ def simulate(req):
         piece = Piece(model_req, run, p["a"])
         counts.next_manager()
         mgr = piece.manager(t, q, u)
-        while t < t1 - 1e-12 * max(t1, 1.0):
+        while t < t1 - END * max(t1, 1.0):
             sample_t = min(k * si, end)
             target = min(sample_t, t1)
             try:

@@ -367,3 +367,19 @@ pub(super) fn ask(request: &serde_json::Value) -> Result<serde_json::Value, Back
     }
     Ok(answer)
 }
+
+#[cfg(test)]
+mod tests {
+    /// The worker ends a piece of the schedule with the Rust drivers' own
+    /// tolerance (`tolerance::END`).
+    #[test]
+    fn the_worker_ends_a_piece_with_the_drivers_tolerance() {
+        let line = super::SCRIPT
+            .lines()
+            .find_map(|l| l.strip_prefix("END = "))
+            .expect("worker.py defines END");
+        let value: f64 = line.trim().parse().expect("END is a number");
+        assert_eq!(value, crate::tolerance::END);
+        assert!(super::SCRIPT.contains("while t < t1 - END * max(t1, 1.0):"));
+    }
+}

@@ -26,16 +26,16 @@ use rapier2d_f64 as rapier;
 
 use super::{Capabilities, Joints, Registration, Stepping};
 use crate::dynamics::MuscleDrive;
+use crate::fixed_step::{FixedStepEngine, Stop, crossing};
 use crate::model::{BASE_ORIENTATION, wrap_joint_angle};
 use crate::path::PathKind;
-use crate::record::{Observation, Recorder, RestWatch, held_samples};
+use crate::record::Observation;
+use crate::schedule::Segment;
 use crate::{
-    Backend, BackendError, Cost, LimbModel, LimbState, NewtonEuler, Run, RunStatus, StateVariable,
-    Trajectory,
+    Backend, BackendError, LimbModel, LimbState, NewtonEuler, Run, StateVariable, Trajectory,
 };
 use rapier::prelude::*;
 use std::f64::consts::PI;
-use std::time::Instant;
 
 /// The crate and precision the rapier backends run on.
 pub const RAPIER_ENGINE: &str = if cfg!(feature = "rapier-f32") {
@@ -324,188 +324,172 @@ impl Snapshot {
 
 fn simulate(model: &LimbModel, run: &Run, joints: JointKind) -> Result<Trajectory, BackendError> {
     run.validate_fixed_step(model)?;
-    let start = Instant::now();
-    let n = model.n();
-    let drive = MuscleDrive::new(model);
-    let mut states = drive.initial_state(run);
-    let mut chain = build(model, &run.initial, joints, run)?;
-    let dt = crate::run::fixed_dt(run);
-    let has_gaps = joints == JointKind::Impulse;
-    let mut rec = Recorder::new(n, has_gaps, run);
-    let mut obs = Observation::new(n, has_gaps);
-    let mut theta = vec![0.0; n];
-    let mut omega = vec![0.0; n];
-    let mut tau = vec![0.0; n + 1];
-    let mut act = vec![0.0; model.n_muscles()];
-    let mut rate = vec![0.0; states.len()];
-    let mut joint = vec![0.0; 2 * n + states.len()];
-    let mut status = RunStatus::Finished;
-    let mut steps: u64 = 0;
-    let mut t = 0.0;
-    // The bodies before and after a step, read into the same buffers.
-    let mut snap = chain.snapshot();
-    let mut after = snap.clone();
-    // The last state found inside every joint's range: (t, θ, bodies, muscles).
-    let mut inside = (0.0, run.initial.theta.clone(), snap.clone(), states.clone());
-    observe(model, &drive, &snap, &states, &mut obs);
-    rec.record(0.0, &obs, false);
-    let mut next_sample = 1u64;
-    let end = run.duration;
-    // The at-rest hold: the samples' joint angles and muscle states.
-    let mut rest = RestWatch::of(run, n + states.len());
-    let mut at_rest = None;
-    'segments: for seg in run.activation.segments() {
-        if seg.t0 >= end {
-            break;
-        }
-        let t1 = seg.t1.min(end);
-        if let Some(w) = rest.as_mut() {
-            w.begin_piece(&seg, end);
-        }
-        while t < t1 - 1e-12 * t1.max(1.0) {
-            let sample_t = (next_sample as f64 * run.sample_interval).min(end);
-            let target = sample_t.min(t1);
-            let (h, t_after) = crate::run::fixed_step(t, target, dt);
-            chain.read(&mut snap);
-            if let Some(variable) = snap.first_non_finite() {
-                status = RunStatus::NonFinite { t, variable };
-                break 'segments;
-            }
-            snap.joints(&mut theta, &mut omega);
-            if let (Some(stop), true) = (run.stop.as_deref(), steps > 0) {
-                joint[..n].copy_from_slice(&theta);
-                joint[n..2 * n].copy_from_slice(&omega);
-                joint[2 * n..].copy_from_slice(&states);
-                if let Some(region) = stop.region_containing(&joint) {
-                    status = RunStatus::Settled { t, region };
-                    break 'segments;
-                }
-            }
-            seg.at(t, &mut act);
-            if let Err(j) = drive.torques(&theta, &omega, &act, &states, &mut tau[..n], &mut rate) {
-                // The limit was crossed in the last step: end on the last
-                // state inside the range, and put the crossing where the
-                // joint angle, linear over the step, meets the limit.
-                let (lo, hi) = model.joint_range(j);
-                let (before, now) = (inside.1[j], theta[j]);
-                let limit = if now <= lo { lo } else { hi };
-                // A joint inside its range: a spanning muscle left its
-                // length range, put at the last state inside (as MuJoCo).
-                let f = if now > lo && now < hi {
-                    0.0
-                } else {
-                    ((before - limit) / (before - now)).clamp(0.0, 1.0)
-                };
-                status = RunStatus::JointLimit {
-                    t: inside.0 + f * (t - inside.0),
-                    joint: j,
-                };
-                break 'segments;
-            }
-            // Torques (or muscle-state rates) that are not finite: the run
-            // diverges here. rapier's impulse solver would not say so (it
-            // leaves such a body where it is), so it is checked before
-            // they are applied.
-            if let Some(variable) = tau[..n]
-                .iter()
-                .position(|x| !x.is_finite())
-                .map(StateVariable::Rate)
-                .or_else(|| {
-                    rate.iter()
-                        .position(|x| !x.is_finite())
-                        .map(StateVariable::MuscleState)
-                })
-            {
-                status = RunStatus::NonFinite { t, variable };
-                break 'segments;
-            }
-            for (s, r) in states.iter_mut().zip(&rate) {
-                *s += h * r;
-            }
-            tau[n] = 0.0;
-            for i in 0..n {
-                let rb = &mut chain.world.bodies[chain.links[i]];
-                rb.reset_torques(false);
-                rb.reset_forces(false);
-                let couple = tau[i] - tau[i + 1] - model.ktau() * snap.w[i];
-                rb.add_torque(couple as Real, false);
-                if model.kf() != 0.0 {
-                    let f = [-model.kf() * snap.vel[i][0], -model.kf() * snap.vel[i][1]];
-                    rb.add_force(v(f[0], f[1]), false);
-                }
-            }
-            inside.0 = t;
-            inside.1.copy_from_slice(&theta);
-            inside.2.copy_from(&snap);
-            inside.3.copy_from_slice(&states);
-            chain.world.integration_parameters.dt = h as Real;
-            chain.world.step();
-            steps += 1;
-            t = t_after;
-            if t == sample_t {
-                chain.read(&mut after);
-                if let Some(variable) = after.first_non_finite() {
-                    status = RunStatus::NonFinite { t, variable };
-                    break 'segments;
-                }
-                observe(model, &drive, &after, &states, &mut obs);
-                rec.record(t, &obs, t >= end);
-                next_sample += 1;
-                if let Some(w) = rest.as_mut() {
-                    joint[..n].copy_from_slice(&obs.theta);
-                    joint[n..n + states.len()].copy_from_slice(&states);
-                    if w.at_rest(t, &joint[..n + states.len()]) {
-                        // Hold this state to the end: the remaining samples
-                        // repeat it.
-                        at_rest = Some(t);
-                        for held in held_samples(run, next_sample, t) {
-                            rec.record(held, &obs, held >= end);
-                        }
-                        t = end;
-                        break 'segments;
-                    }
-                }
-            }
+    let chain = build(model, &run.initial, joints, run)?;
+    let mut stepper = Stepper::new(model, run, chain);
+    crate::fixed_step::drive(model, run, &mut stepper, joints == JointKind::Impulse)
+}
+
+/// The rapier world as the fixed-step driver steps it: the muscle torques
+/// are computed from the joint state at every step's start and applied as
+/// couples, and the muscles' states are stepped by explicit Euler beside
+/// the bodies.
+struct Stepper<'m> {
+    model: &'m LimbModel,
+    drive: MuscleDrive<'m>,
+    chain: Chain,
+    /// The bodies as last read.
+    snap: Snapshot,
+    /// Whether `snap` is the state the run ends on (not to be read again).
+    ended: bool,
+    states: Vec<f64>,
+    /// The last state found inside every joint's range: bodies, muscles.
+    inside: (Snapshot, Vec<f64>),
+    tau: Vec<f64>,
+    act: Vec<f64>,
+    rate: Vec<f64>,
+}
+
+impl<'m> Stepper<'m> {
+    fn new(model: &'m LimbModel, run: &Run, chain: Chain) -> Self {
+        let drive = MuscleDrive::new(model);
+        let states = drive.initial_state(run);
+        let snap = chain.snapshot();
+        Self {
+            model,
+            chain,
+            inside: (snap.clone(), states.clone()),
+            snap,
+            ended: false,
+            tau: vec![0.0; model.n() + 1],
+            act: vec![0.0; model.n_muscles()],
+            rate: vec![0.0; states.len()],
+            states,
+            drive,
         }
     }
-    let (snap, states) = match status {
-        RunStatus::JointLimit { .. } => {
-            let (t_in, _, snap, states) = inside;
-            if rec.last_time().is_some_and(|l| l < t_in) {
-                observe(model, &drive, &snap, &states, &mut obs);
-                rec.record(t_in, &obs, true);
-            }
-            (snap, states)
+}
+
+impl FixedStepEngine for Stepper<'_> {
+    fn muscle_state(&self) -> &[f64] {
+        &self.states
+    }
+
+    fn read(&mut self, x: &mut [f64]) -> Result<(), StateVariable> {
+        self.chain.read(&mut self.snap);
+        if let Some(variable) = self.snap.first_non_finite() {
+            return Err(variable);
         }
-        _ => {
-            let snap = chain.snapshot();
-            if !status.is_finished()
-                && rec.last_time().is_some_and(|l| l < t)
-                && snap.first_non_finite().is_none()
-            {
-                observe(model, &drive, &snap, &states, &mut obs);
-                rec.record(t, &obs, true);
-            }
-            (snap, states)
+        let n = self.model.n();
+        let (theta, rest) = x.split_at_mut(n);
+        let (omega, s) = rest.split_at_mut(n);
+        self.snap.joints(theta, omega);
+        s.copy_from_slice(&self.states);
+        Ok(())
+    }
+
+    /// The torques at the step's start: a joint out of range (the muscle
+    /// drive's error) was crossed in the last step, and torques or
+    /// muscle-state rates that are not finite stop the run before rapier
+    /// gets them (its impulse solver would leave such a body where it is,
+    /// and not say so).
+    fn prepare(
+        &mut self,
+        t: f64,
+        h: f64,
+        seg: &Segment,
+        x: &[f64],
+        inside: &[f64],
+    ) -> Result<Option<Stop>, BackendError> {
+        let n = self.model.n();
+        let (theta, omega) = (&x[..n], &x[n..2 * n]);
+        seg.at(t, &mut self.act);
+        let torques = self.drive.torques(
+            theta,
+            omega,
+            &self.act,
+            &self.states,
+            &mut self.tau[..n],
+            &mut self.rate,
+        );
+        if let Err(joint) = torques {
+            let fraction = crossing(self.model, joint, inside[joint], theta[joint]);
+            return Ok(Some(Stop::JointLimit { joint, fraction }));
         }
-    };
-    let mut traj = rec.finish();
-    traj.diagnostics.at_rest = at_rest;
-    snap.joints(&mut theta, &mut omega);
-    traj.final_state = LimbState {
-        theta: theta.clone(),
-        omega: omega.clone(),
-        muscle_state: states,
-    };
-    traj.status = status;
-    traj.cost = Cost {
-        rhs_evals: steps,
-        steps,
-        rejected: 0,
-        jacobians: 0,
-        wall_s: start.elapsed().as_secs_f64(),
-    };
-    Ok(traj)
+        let bad = self.tau[..n]
+            .iter()
+            .position(|x| !x.is_finite())
+            .map(StateVariable::Rate)
+            .or_else(|| {
+                self.rate
+                    .iter()
+                    .position(|x| !x.is_finite())
+                    .map(StateVariable::MuscleState)
+            });
+        if let Some(variable) = bad {
+            return Ok(Some(Stop::NonFinite(variable)));
+        }
+        for (s, r) in self.states.iter_mut().zip(&self.rate) {
+            *s += h * r;
+        }
+        self.tau[n] = 0.0;
+        let (ktau, kf) = (self.model.ktau(), self.model.kf());
+        for i in 0..n {
+            let rb = &mut self.chain.world.bodies[self.chain.links[i]];
+            rb.reset_torques(false);
+            rb.reset_forces(false);
+            let couple = self.tau[i] - self.tau[i + 1] - ktau * self.snap.w[i];
+            rb.add_torque(couple as Real, false);
+            if kf != 0.0 {
+                let f = [-kf * self.snap.vel[i][0], -kf * self.snap.vel[i][1]];
+                rb.add_force(v(f[0], f[1]), false);
+            }
+        }
+        Ok(None)
+    }
+
+    fn mark_inside(&mut self, _x: &[f64]) {
+        self.inside.0.copy_from(&self.snap);
+        self.inside.1.copy_from_slice(&self.states);
+    }
+
+    fn step(&mut self, _t: f64, h: f64, _before: &[f64]) -> Result<Option<Stop>, BackendError> {
+        self.chain.world.integration_parameters.dt = h as Real;
+        self.chain.world.step();
+        Ok(None)
+    }
+
+    fn end_on(&mut self, inside: bool) {
+        if inside {
+            self.snap.copy_from(&self.inside.0);
+            self.states.copy_from_slice(&self.inside.1);
+            self.ended = true;
+        }
+    }
+
+    fn observe(&mut self, obs: &mut Observation) -> Result<(), StateVariable> {
+        if !self.ended {
+            self.chain.read(&mut self.snap);
+        }
+        if let Some(variable) = self.snap.first_non_finite() {
+            return Err(variable);
+        }
+        observe(self.model, &self.drive, &self.snap, &self.states, obs);
+        Ok(())
+    }
+
+    fn final_state(&mut self) -> LimbState {
+        if !self.ended {
+            self.chain.read(&mut self.snap);
+        }
+        let n = self.model.n();
+        let (mut theta, mut omega) = (vec![0.0; n], vec![0.0; n]);
+        self.snap.joints(&mut theta, &mut omega);
+        LimbState {
+            theta,
+            omega,
+            muscle_state: self.states.clone(),
+        }
+    }
 }
 
 /// What a sample shows of a snapshot.

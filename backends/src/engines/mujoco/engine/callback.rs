@@ -181,7 +181,7 @@ impl<'m> Forces<'m> {
 /// the first joint a stage found out of range.
 struct Context {
     forces: *const Forces<'static>,
-    seg: *const Segment,
+    seg: Segment,
     out_of_range: Cell<Option<usize>>,
     /// Set if the callback's body panicked: a panic must not unwind into
     /// MuJoCo's C frames (that aborts the process), so it is caught there
@@ -198,13 +198,13 @@ thread_local! {
 pub(super) struct Scope<'a> {
     context: Box<Context>,
     previous: *const Context,
-    _borrows: std::marker::PhantomData<(&'a Forces<'a>, &'a Segment)>,
+    _borrows: std::marker::PhantomData<&'a Forces<'a>>,
 }
 
 impl<'a> Scope<'a> {
     /// Makes `forces` under `seg` this thread's run (the callback must be
     /// installed: [`install`]).
-    pub(super) fn enter(forces: &'a Forces<'a>, seg: &'a Segment) -> Self {
+    pub(super) fn enter(forces: &'a Forces<'a>, seg: Segment) -> Self {
         let context = Box::new(Context {
             forces: (forces as *const Forces<'a>).cast(),
             seg,
@@ -284,7 +284,7 @@ unsafe extern "C" fn passive(m: *const mjModel, d: *mut mjData) {
         // sparsity rows, and nJten Jacobian entries; this forward pass
         // computed them before the passive forces.
         let tendons = unsafe { tendons_of(m, d) };
-        let (forces, seg) = unsafe { (&*context.forces, &*context.seg) };
+        let (forces, seg) = unsafe { (&*context.forces, &context.seg) };
         if let Err(j) = forces.add(seg, d.time, q, qd, &tendons, qfrc)
             && context.out_of_range.get().is_none()
         {
