@@ -10,13 +10,9 @@
 use crate::output::print_json;
 use anyhow::Result;
 use serde::Serialize;
-use std::hint::black_box;
 use std::time::{Duration, Instant};
-use trilimb_backends::REFERENCE;
+use trilimb_backends::LimbState;
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{
-    Backend, LinearSolve, NewtonEuler, NewtonEulerEquations, Reduced, ReducedEquations,
-};
 use trilimb_commands::bench::{Done, Timing, hot_paths};
 
 /// One measured quantity.
@@ -163,7 +159,13 @@ fn growth(n: &[usize], y: &[f64]) -> f64 {
 fn scaling(min: Duration) -> Result<Scaling> {
     let links = vec![3, 5, 10, 20, 50];
     let mut out = Vec::new();
-    for backend in [REFERENCE, "newton-euler"] {
+    // Every engine with trilimb's methods: its own right-hand side, timed
+    // alone, and its runs.
+    for b in trilimb_backends::all_backends()
+        .into_iter()
+        .filter(|b| !b.capabilities().methods().is_empty())
+    {
+        let backend = b.name();
         let mut rhs_ns = Vec::new();
         let mut per_s = Vec::new();
         let mut wall = Vec::new();
@@ -171,30 +173,14 @@ fn scaling(min: Duration) -> Result<Scaling> {
             let sc = chain(n)?;
             let run = sc.run("cocontract")?;
             let act = run.activation.at(0.0);
-            let omega = vec![0.1; n];
-            let ns = if backend == REFERENCE {
-                let eq = ReducedEquations::new(sc.model());
-                let mut y = run.initial.theta.clone();
-                y.extend(&omega);
-                let mut dy = vec![0.0; eq.dim()];
-                time_per_call(min, || {
-                    let _ = eq.derivative(black_box(&act), black_box(&y), &mut dy);
-                })
-            } else {
-                let eq = NewtonEulerEquations::new(sc.model(), LinearSolve::BlockSchur);
-                let bodies =
-                    NewtonEuler::bodies_from_joints(sc.model(), &run.initial.theta, &omega);
-                let z = NewtonEulerEquations::state_of(&bodies);
-                let mut dz = vec![0.0; eq.dim()];
-                time_per_call(min, || {
-                    let _ = eq.derivative(black_box(&act), black_box(&z), &mut dz);
-                })
+            let state = LimbState {
+                omega: vec![0.1; n],
+                ..run.initial.clone()
             };
-            let b: Box<dyn Backend> = if backend == REFERENCE {
-                Box::new(Reduced)
-            } else {
-                Box::new(NewtonEuler::default())
+            let Some(mut rhs) = b.right_hand_side(sc.model(), &state, &act) else {
+                break;
             };
+            let ns = time_per_call(min, &mut *rhs);
             let t0 = Instant::now();
             let t = b.simulate(sc.model(), &run)?;
             let w = t0.elapsed().as_secs_f64();
@@ -202,6 +188,10 @@ fn scaling(min: Duration) -> Result<Scaling> {
             rhs_ns.push(ns * 1e9);
             per_s.push(t.cost.rhs_evals as f64 / simulated);
             wall.push(w / simulated);
+        }
+        if rhs_ns.len() < links.len() {
+            // An engine whose right-hand side trilimb does not evaluate.
+            continue;
         }
         out.push(BackendScaling {
             backend,

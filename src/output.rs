@@ -8,14 +8,10 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use trilimb_backends::scenario::{BUILTIN, Scenario};
 use trilimb_backends::{Method, all_backends};
-use trilimb_commands::parse_method;
 use trilimb_commands::simulate::{self, Outcome, Plan, SimulateOptions};
 
 /// `trilimb simulate`: a scenario on its backends, as a table or JSON.
 pub fn simulate(scenario: &str, options: &SimulateOptions, json: bool) -> Result<()> {
-    if let Some(m) = &options.method {
-        parse_method(m)?;
-    }
     let sc = crate::stamp::load(scenario)?;
     let plan = Plan::from_options(sc, options)?;
     crate::stamp::record(&plan.scenario);

@@ -22,9 +22,6 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 
 /// `trilimb sweep`.
 pub fn sweep(scenario: &str, options: &SweepOptions, out: &Path) -> Result<()> {
-    if let Some(m) = &options.method {
-        trilimb_commands::parse_method(m)?;
-    }
     crate::paths::check_file(out, "--out")?;
     let sc = crate::stamp::load(scenario)?;
     let (sc, params, shard) = options.plan(&sc)?;

@@ -135,8 +135,8 @@ fn early_stopping_agrees_with_full_tight_runs() {
         early_stop: false,
         ..BasinSettings::default()
     };
-    full.solver.rtol = 1e-8;
-    full.solver.atol = 1e-10;
+    full.solver.adaptive.rtol = 1e-8;
+    full.solver.adaptive.atol = 1e-10;
     let full = Basins::new(model, &Reduced, &act, &full).unwrap();
     let samples = 160;
     let a = early.monte_carlo(samples, 11, &|_| {}).unwrap();

@@ -17,8 +17,8 @@ fn a_passive_limb_conserves_energy_to_the_integrators_tolerance() {
     for backend in common::backends() {
         let mut errors = Vec::new();
         for rtol in [1e-6, 1e-9] {
-            run.solver.rtol = rtol;
-            run.solver.atol = rtol * 1e-2;
+            run.solver.adaptive.rtol = rtol;
+            run.solver.adaptive.atol = rtol * 1e-2;
             let t = backend.simulate(sc.model(), &run).unwrap();
             assert!(t.status.is_finished());
             // The limb swings hard, so the test is not trivial: the tip

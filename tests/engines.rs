@@ -201,8 +201,8 @@ fn fig3_eigen_decay(engine: &dyn Backend) -> Result<f64, String> {
     let mut run = sc.run("a0.5").unwrap();
     run.initial.theta = vec![PI + delta];
     run.duration = 30.0;
-    run.solver.rtol = 1e-10;
-    run.solver.atol = 1e-12;
+    run.solver.adaptive.rtol = 1e-10;
+    run.solver.adaptive.atol = 1e-12;
     let t = engine
         .simulate(sc.model(), &run)
         .map_err(|e| e.to_string())?;

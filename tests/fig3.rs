@@ -45,8 +45,8 @@ fn the_simulated_joint_follows_its_linearisation_near_the_optimum() {
     let delta = 0.01;
     run.initial.theta = vec![pi + delta];
     run.duration = 30.0;
-    run.solver.rtol = 1e-10;
-    run.solver.atol = 1e-12;
+    run.solver.adaptive.rtol = 1e-10;
+    run.solver.adaptive.atol = 1e-12;
     let t =
         trilimb_backends::Backend::simulate(&trilimb_backends::Reduced, sc.model(), &run).unwrap();
     let x0 = nalgebra::DVector::from_vec(vec![delta, 0.0]);

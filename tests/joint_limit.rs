@@ -31,7 +31,7 @@ fn reaching_a_joint_limit_is_a_status_with_its_time() {
         );
         let end = *t.time.last().unwrap();
         assert!(
-            end <= at && at - end <= run.solver.dt * (slack > 1.0) as u8 as f64 + 1e-9,
+            end <= at && at - end <= run.solver.fixed.dt * (slack > 1.0) as u8 as f64 + 1e-9,
             "{name}: ends {end}, limit {at}"
         );
         times.push((at, slack));

@@ -32,8 +32,8 @@ fn a_joint_gap_decays_as_the_joint_spring_equation_predicts() {
     let sc = Scenario::builtin("exp1").unwrap();
     let mut run = sc.run("medium").unwrap();
     run.duration = 8.0;
-    run.solver.rtol = 1e-10;
-    run.solver.atol = 1e-12;
+    run.solver.adaptive.rtol = 1e-10;
+    run.solver.adaptive.atol = 1e-12;
     // Base pivot (k = 1/m1 = 1) and an interior joint (k = 1/m1 + 1/m2 = 2).
     for (joint, k) in [(0, 1.0), (1, 2.0)] {
         let g0 = 1e-3;
@@ -63,8 +63,8 @@ fn without_joint_springs_a_gap_persists_and_a_gap_rate_grows_it() {
     let model = sc.model().with_joint_springs(0.0, 0.0).unwrap();
     let mut run = sc.run("medium").unwrap();
     run.duration = 5.0;
-    run.solver.rtol = 1e-10;
-    run.solver.atol = 1e-12;
+    run.solver.adaptive.rtol = 1e-10;
+    run.solver.adaptive.atol = 1e-12;
     let g0 = 1e-3;
     let bodies = open_gap(&sc, &run, 1, [g0, 0.0]);
     let t = NewtonEuler::default()

@@ -17,7 +17,7 @@ use trilimb_backends::{
 
 fn with_method(run: &Run, method: Method) -> Run {
     let mut r = run.clone();
-    r.solver.method = Some(method);
+    r.solver.adaptive.method = Some(method);
     r
 }
 
@@ -30,8 +30,8 @@ fn exp1_settles_to_its_common_posture_with_every_method() {
         .with_duration(30.0)
         .unwrap();
     let mut tight = with_method(&sc.run("medium").unwrap(), Method::Dopri5);
-    tight.solver.rtol = 1e-10;
-    tight.solver.atol = 1e-12;
+    tight.solver.adaptive.rtol = 1e-10;
+    tight.solver.adaptive.atol = 1e-12;
     let reference = Reduced
         .simulate(sc.model(), &tight)
         .unwrap()
@@ -74,8 +74,8 @@ fn fig3_follows_its_eigen_decay_with_every_method() {
     let mut run = sc.run("a0.5").unwrap();
     run.initial.theta = vec![PI + delta];
     run.duration = 20.0;
-    run.solver.rtol = 1e-8;
-    run.solver.atol = 1e-10;
+    run.solver.adaptive.rtol = 1e-8;
+    run.solver.adaptive.atol = 1e-10;
     let x0 = nalgebra::DVector::from_vec(vec![delta, 0.0]);
     for (backend, method, _) in adaptive() {
         let t = backend
@@ -100,8 +100,8 @@ fn a_joint_gap_decays_in_closed_form_with_every_method() {
     let sc = Scenario::builtin("exp1").unwrap();
     let mut run = sc.run("medium").unwrap();
     run.duration = 8.0;
-    run.solver.rtol = 1e-9;
-    run.solver.atol = 1e-11;
+    run.solver.adaptive.rtol = 1e-9;
+    run.solver.adaptive.atol = 1e-11;
     let g0 = 1e-3;
     let (zeta, wd) = (0.5, (1.0f64 - 0.25).sqrt());
     let predicted =
@@ -140,8 +140,8 @@ fn passive_energy_converges_with_the_tolerance_with_every_method() {
             .iter()
             .map(|&rtol| {
                 let mut r = with_method(&run, method);
-                r.solver.rtol = rtol;
-                r.solver.atol = rtol * 1e-2;
+                r.solver.adaptive.rtol = rtol;
+                r.solver.adaptive.atol = rtol * 1e-2;
                 let t = backend.simulate(sc.model(), &r).unwrap();
                 assert!(t.status.is_finished());
                 t.diagnostics.max_energy_error / scale
@@ -204,7 +204,7 @@ fn a_breakpoint_restarts_every_method_exactly_there() {
             let bound = if backend.name() == "reduced" {
                 1e-9
             } else {
-                (1e-9 * slack).max(10.0 * run.solver.rtol * x.abs())
+                (1e-9 * slack).max(10.0 * run.solver.adaptive.rtol * x.abs())
             };
             assert!(
                 (x - y).abs() < bound,
@@ -456,8 +456,8 @@ fn every_method_integrates_muscle_states_hill_fibres_and_activation_dynamics() {
     let mut run = sc.run("medium").unwrap();
     run.duration = 3.0;
     let mut tight = with_method(&run, Method::Dopri5);
-    tight.solver.rtol = 1e-10;
-    tight.solver.atol = 1e-12;
+    tight.solver.adaptive.rtol = 1e-10;
+    tight.solver.adaptive.atol = 1e-12;
     let reference = Reduced.simulate(sc.model(), &tight).unwrap();
     for (backend, method, slack) in adaptive() {
         let t = backend

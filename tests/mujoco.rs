@@ -21,7 +21,7 @@ fn exp1_on_rk4_at_1ms_ends_within_five_hundredths_of_a_degree_of_reduced() {
     let sc = Scenario::builtin("exp1").unwrap();
     for c in sc.conditions() {
         let mut run = sc.run(&c.name).unwrap();
-        run.solver.dt = 1e-3;
+        run.solver.fixed.dt = 1e-3;
         let reference = Reduced.simulate(sc.model(), &run).unwrap();
         let t = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
         assert!(t.status.is_finished(), "{}: {}", c.name, t.status);
@@ -42,7 +42,7 @@ fn rk4_conserves_the_passive_joint_s_energy_over_100_s() {
     let sc = Scenario::builtin("fig3").unwrap();
     let mut run = sc.run("a0").unwrap();
     run.duration = 100.0;
-    run.solver.dt = 1e-3;
+    run.solver.fixed.dt = 1e-3;
     run.initial.theta = vec![2.2];
     let t = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
     assert!(t.status.is_finished(), "{}", t.status);
@@ -59,12 +59,12 @@ fn the_muscles_see_every_rk4_stage_so_rk4_is_fourth_order() {
     let sc = Scenario::builtin("exp1").unwrap();
     let mut run = sc.run("strong").unwrap();
     run.duration = 2.0;
-    run.solver.rtol = 1e-12;
-    run.solver.atol = 1e-14;
+    run.solver.adaptive.rtol = 1e-12;
+    run.solver.adaptive.atol = 1e-14;
     let reference = Reduced.simulate(sc.model(), &run).unwrap();
     let error = |dt: f64| {
         let mut r = run.clone();
-        r.solver.dt = dt;
+        r.solver.fixed.dt = dt;
         let t = mujoco(Integrator::Rk4).simulate(sc.model(), &r).unwrap();
         common::max_angle_difference(&t, &reference)
     };
@@ -106,7 +106,7 @@ fn a_joint_limit_ends_the_run_as_on_every_backend() {
     let m = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
     match (r.status, m.status) {
         (RunStatus::JointLimit { t: a, joint: 0 }, RunStatus::JointLimit { t: b, joint: 0 }) => {
-            assert!((a - b).abs() < 2.0 * run.solver.dt, "{a} vs {b}");
+            assert!((a - b).abs() < 2.0 * run.solver.fixed.dt, "{a} vs {b}");
         }
         other => panic!("{other:?}"),
     }
@@ -153,7 +153,7 @@ fn the_model_s_link_damping_maps_to_the_joints_as_on_reduced() {
         .with_overrides(&[("model.kf", 0.4), ("model.ktau", 0.3)])
         .unwrap();
     let mut run = sc.run("medium").unwrap();
-    run.solver.dt = 1e-3;
+    run.solver.fixed.dt = 1e-3;
     let reference = Reduced.simulate(sc.model(), &run).unwrap();
     let t = Mujoco::default().simulate(sc.model(), &run).unwrap();
     let dev = common::max_angle_difference(&t, &reference).to_degrees();

@@ -109,11 +109,11 @@ fn every_backend_integrates_a_muscles_internal_state() {
         duration: 0.3,
         sample_interval: 0.01,
         store_every: 1,
-        solver: SolverSettings {
-            rtol: 1e-10,
-            atol: 1e-12,
-            ..Default::default()
-        },
+        solver: SolverSettings::builder()
+            .rtol(1e-10)
+            .atol(1e-12)
+            .build()
+            .unwrap(),
         stop: None,
     };
     let mut finals = Vec::new();

@@ -92,7 +92,7 @@ fn run_allocations(
     let mut run = sc.run("extreme").unwrap();
     run.activation = trilimb_backends::ActivationSchedule::constant(vec![0.0; 6]).unwrap();
     run.initial = trilimb_backends::LimbState::at_rest(vec![2.5, 3.8, 2.8]);
-    run.solver.method = Some(method);
+    run.solver.adaptive.method = Some(method);
     run.duration = duration;
     run.sample_interval = duration;
     let mut steps = 0;

@@ -270,8 +270,8 @@ fn exp1_at_accuracy_1e_10_ends_within_1e_4_degrees_of_the_reference() {
         let mut run = sc.run(&c.name).unwrap();
         let ours = engine.simulate(sc.model(), &run).unwrap();
         assert!(ours.status.is_finished(), "{}: {}", c.name, ours.status);
-        run.solver.rtol = 1e-12;
-        run.solver.atol = 1e-14;
+        run.solver.adaptive.rtol = 1e-12;
+        run.solver.adaptive.atol = 1e-14;
         let exact = reference.simulate(sc.model(), &run).unwrap();
         let worst = common::max_angle_difference(&ours, &exact).to_degrees();
         let end = ours
@@ -528,8 +528,8 @@ fn link_damping_is_a_bushing_that_matches_the_reference() {
     let mut run = sc.run("medium").unwrap();
     run.duration = 3.0;
     let ours = engine.simulate(sc.model(), &run).unwrap();
-    run.solver.rtol = 1e-12;
-    run.solver.atol = 1e-14;
+    run.solver.adaptive.rtol = 1e-12;
+    run.solver.adaptive.atol = 1e-14;
     let exact = reference.simulate(sc.model(), &run).unwrap();
     let worst = common::max_angle_difference(&ours, &exact).to_degrees();
     // Without the damping the transient differs by degrees.

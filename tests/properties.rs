@@ -30,8 +30,8 @@ proptest! {
         run.initial = LimbState::at_rest(vec![std::f64::consts::PI; 3]);
         run.activation = ActivationSchedule::constant(act.to_vec()).unwrap();
         run.duration = 40.0;
-        run.solver.rtol = 1e-10;
-        run.solver.atol = 1e-12;
+        run.solver.adaptive.rtol = 1e-10;
+        run.solver.adaptive.atol = 1e-12;
         let t = Reduced.simulate(model, &run).unwrap();
         prop_assume!(t.status.is_finished());
         let theta = t.final_state.theta.clone();
@@ -102,8 +102,8 @@ proptest! {
             .unwrap();
         let mut run = sc.run("medium").unwrap();
         run.duration = 4.0;
-        run.solver.rtol = 1e-10;
-        run.solver.atol = 1e-13;
+        run.solver.adaptive.rtol = 1e-10;
+        run.solver.adaptive.atol = 1e-13;
         let g0 = 1e-4;
         let mut bodies =
             NewtonEuler::bodies_from_joints(sc.model(), &run.initial.theta, &run.initial.omega);

@@ -81,7 +81,7 @@ fn rapier_energy_error_is_first_order_in_the_time_step() {
             .iter()
             .map(|&dt| {
                 let mut r = run.clone();
-                r.solver.dt = dt;
+                r.solver.fixed.dt = dt;
                 let t = b.simulate(sc.model(), &r).unwrap();
                 assert!(t.status.is_finished(), "{}: {}", b.name(), t.status);
                 t.diagnostics.max_energy_error / t.diagnostics.initial_energy.abs()

@@ -13,8 +13,8 @@ fn equilibrium_of(sc: &Scenario, condition: &str) -> Vec<f64> {
     let run = sc.run(condition).unwrap().clone();
     let mut run = run;
     run.duration = 60.0;
-    run.solver.rtol = 1e-10;
-    run.solver.atol = 1e-12;
+    run.solver.adaptive.rtol = 1e-10;
+    run.solver.adaptive.atol = 1e-12;
     let t = Reduced.simulate(sc.model(), &run).unwrap();
     // Polish to the exact equilibrium with the search started there.
     let act = sc.condition(condition).unwrap().schedule.at(0.0);

@@ -139,6 +139,16 @@ impl Variant {
             // Joint-spring constants may be 0 (the plain method); solver
             // settings must be positive.
             let spring = matches!(key, "ks" | "kd");
+            if spring && !caps.joint_springs {
+                return Err(AnalysisError::NotApplicable {
+                    analysis: "`ks=`, `kd=`",
+                    needs: "an engine whose joints are held by joint-springs",
+                    found: format!(
+                        "{name} has none (engines with them: {})",
+                        trilimb_backends::engines_with(|c| c.joint_springs).join(", ")
+                    ),
+                });
+            }
             if !(x.is_finite() && (x > 0.0 || (spring && x == 0.0))) {
                 let allowed = if spring { ">= 0" } else { "> 0" };
                 return Err(AnalysisError::out_of_range(
@@ -209,19 +219,19 @@ impl Variant {
 
     fn adjust_settings(&self, s: &mut SolverSettings) {
         if let Some(x) = self.rtol {
-            s.rtol = x;
+            s.adaptive.rtol = x;
         }
         if let Some(x) = self.atol {
-            s.atol = x;
+            s.adaptive.atol = x;
         }
         if let Some(x) = self.dt {
-            s.dt = x;
+            s.fixed.dt = x;
         }
         if let Some(x) = self.substeps {
-            s.substeps = x;
+            s.fixed.substeps = x;
         }
         if let Some(m) = self.method {
-            s.method = Some(m);
+            s.adaptive.method = Some(m);
         }
     }
 }
@@ -277,7 +287,7 @@ pub struct ConditionResult {
     /// Steps (fixed-step) or right-hand sides (adaptive), summed.
     pub rhs_evals: u64,
     /// Runs a fixed-step backend held at rest before their end
-    /// ([`SolverSettings::rest_tolerance`](trilimb_backends::SolverSettings::rest_tolerance)).
+    /// ([`FixedStepSettings::rest_tolerance`](trilimb_backends::FixedStepSettings::rest_tolerance)).
     pub held_at_rest: usize,
     /// The run from the first initial posture, for plots.
     pub example: Trajectory,

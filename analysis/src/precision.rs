@@ -191,9 +191,9 @@ pub fn work_precision(
         runs.iter()
             .map(|r| {
                 let mut r = r.clone();
-                r.solver.method = Some(method);
-                r.solver.rtol = rtol;
-                r.solver.atol = rtol * 1e-2;
+                r.solver.adaptive.method = Some(method);
+                r.solver.adaptive.rtol = rtol;
+                r.solver.adaptive.atol = rtol * 1e-2;
                 r
             })
             .collect()

@@ -96,7 +96,7 @@ pub(crate) fn crossing(model: &LimbModel, j: usize, before: f64, now: f64) -> f6
 /// The step of a fixed-step run: `dt` shortened so that every sample
 /// interval is a whole number of steps.
 pub(crate) fn fixed_dt(run: &Run) -> f64 {
-    let per_sample = (run.sample_interval / run.solver.dt).ceil().max(1.0);
+    let per_sample = (run.sample_interval / run.solver.fixed.dt).ceil().max(1.0);
     run.sample_interval / per_sample
 }
 

@@ -56,6 +56,7 @@ pub use engines::rapier::{RAPIER_ENGINE, RapierImpulse, RapierMultibody};
 pub use engines::reduced::{Linearization, Reduced, ReducedEquations};
 pub use engines::{
     Capabilities, Joints, Registration, Setting, Stepping, Unavailable, all_backends, engine_names,
+    engines_with,
 };
 pub use model::{BaseAnchor, JointPair, LimbModel, LimbMuscle, Link, MuscleAt};
 pub use path::{Attachment, Body, MusclePath, PathKind, Side};
@@ -66,7 +67,10 @@ pub use run::{
 pub use schedule::{ActivationSchedule, Interpolation, Keyframe};
 pub use settle::{CaptureRegion, SettleStop};
 pub(crate) use solver::check_method;
-pub use solver::{AT_REST_WINDOW, MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method, SolverSettings};
+pub use solver::{
+    AT_REST_WINDOW, AdaptiveSettings, FixedStepSettings, MAX_IMPLICIT_STATES, MAX_SUBSTEPS, Method,
+    SolverSettings, SolverSettingsBuilder,
+};
 pub use trajectory::{Cost, Diagnostics, RunStatus, StateVariable, Trajectory};
 pub use trilimb_muscles::{Num, lanes};
 
@@ -297,7 +301,7 @@ impl LimbState {
 /// impl Backend for Frozen {
 ///     fn name(&self) -> &'static str { "frozen" }
 ///     fn capabilities(&self) -> Capabilities {
-///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, settings: &[], static_optimization: false, paths: &[PathKind::Joint] }
+///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, joint_springs: false, settings: &[], static_optimization: false, paths: &[PathKind::Joint] }
 ///     }
 ///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
 ///         run.validate(model)?;
@@ -319,7 +323,7 @@ pub trait Backend: Send + Sync {
     fn method_for(&self, settings: &SolverSettings) -> Option<Method> {
         self.capabilities()
             .default_method()
-            .map(|d| settings.method.unwrap_or(d))
+            .map(|d| settings.adaptive.method.unwrap_or(d))
     }
     /// Simulates `model` for each of `runs`, results in order: each is what
     /// [`simulate`](Backend::simulate) gives for that run alone, bit for
@@ -367,6 +371,21 @@ pub trait Backend: Send + Sync {
                 + " (or trilimb's `statics`)",
         })
     }
+    /// One evaluation of the engine's own right-hand side `ẏ = f(y, a)` at
+    /// `state` (its muscle states, if the model has any, zero where
+    /// `state` has none) under activations `act` (one per muscle), as a
+    /// closure for `bench` to time; `None`, the default, for an engine
+    /// whose equations trilimb does not evaluate itself.
+    fn right_hand_side<'m>(
+        &self,
+        model: &'m LimbModel,
+        state: &LimbState,
+        act: &[f64],
+    ) -> Option<Box<dyn FnMut() + 'm>> {
+        let _ = (model, state, act);
+        None
+    }
+
     /// This engine with its own setting `key` (one of
     /// [`Capabilities::settings`], its value one of the setting's choices)
     /// set to `value`. Engines with settings override it.

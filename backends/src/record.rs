@@ -115,7 +115,7 @@ impl Recorder {
 }
 
 /// Watches a fixed-step run's samples for rest
-/// ([`SolverSettings::rest_tolerance`](crate::SolverSettings::rest_tolerance)):
+/// ([`FixedStepSettings::rest_tolerance`](crate::FixedStepSettings::rest_tolerance)):
 /// the run is at rest once every coordinate it is shown (joint angles and
 /// muscle states) has stayed within a band `tolerance` wide over at least
 /// [`AT_REST_WINDOW`](crate::AT_REST_WINDOW) of samples. It keeps each
@@ -135,7 +135,7 @@ impl RestWatch {
     /// The watch a run asks for, over `dim` coordinates; `None` if it asks
     /// for none.
     pub(crate) fn of(run: &crate::Run, dim: usize) -> Option<Self> {
-        run.solver.rest_tolerance.map(|tolerance| Self {
+        run.solver.fixed.rest_tolerance.map(|tolerance| Self {
             tolerance,
             window: crate::AT_REST_WINDOW.max(run.sample_interval),
             armed: false,

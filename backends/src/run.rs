@@ -135,7 +135,9 @@ impl Run {
     /// into `⌈sample_interval / dt⌉` equal steps.
     pub fn fixed_steps(&self) -> f64 {
         (self.duration / self.sample_interval).ceil()
-            * (self.sample_interval / self.solver.dt).ceil().max(1.0)
+            * (self.sample_interval / self.solver.fixed.dt)
+                .ceil()
+                .max(1.0)
     }
 
     /// [`Run::validate`], and for a fixed-step backend the work it asks
@@ -149,7 +151,7 @@ impl Run {
             return Err(BackendError::TooLarge {
                 what: format!(
                     "the steps of dt = {} s over {} s",
-                    Num(self.solver.dt),
+                    Num(self.solver.fixed.dt),
                     Num(self.duration)
                 ),
                 count: steps,

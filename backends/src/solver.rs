@@ -77,6 +77,27 @@ impl serde::Serialize for Method {
     }
 }
 
+/// `--method`'s values are the methods' names ([`Method::as_str`]).
+#[cfg(feature = "cli")]
+impl clap::ValueEnum for Method {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Method::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.as_str()))
+    }
+}
+
+/// A method from its name ([`Method::as_str`]); another name is an error
+/// listing them.
+impl<'de> serde::Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 impl std::str::FromStr for Method {
     type Err = BackendError;
 
@@ -92,41 +113,85 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// Numerical settings of a run.
+/// Numerical settings of a run: the adaptive engines' and the fixed-step
+/// engines' apart (each kind reads only its own), and the step budget both
+/// keep. [`SolverSettings::builder`] sets them and checks every range, as
+/// [`SolverSettings::validate`] does wherever they come from.
+///
+/// ```
+/// use trilimb_backends::{Method, SolverSettings};
+/// let s = SolverSettings::builder().method(Method::Bdf).rtol(1e-8).build().unwrap();
+/// assert_eq!((s.adaptive.rtol, s.fixed.dt), (1e-8, 1.0 / 240.0));
+/// assert!(SolverSettings::builder().dt(-1.0).build().is_err());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
-    /// Integration method of the adaptive backends; `None` (the default)
-    /// uses the backend's own default ([`Capabilities::default_method`](crate::Capabilities::default_method)).
-    /// Fixed-step backends ignore it.
-    pub method: Option<Method>,
-    /// Relative tolerance, default `1e-6`.
-    pub rtol: f64,
-    /// Absolute tolerance, default `1e-8`.
-    pub atol: f64,
+    /// What the adaptive engines read (fixed-step engines ignore it).
+    pub adaptive: AdaptiveSettings,
+    /// What the fixed-step engines read (adaptive engines ignore it).
+    pub fixed: FixedStepSettings,
     /// Step budget, default `1e7`: adaptive backends take at most this many
     /// steps per smooth piece of the schedule (then end with
-    /// [`RunStatus::MaxSteps`]); a fixed-step run that would take more steps
-    /// in all is refused before it starts ([`Run::validate_fixed_step`]).
+    /// [`RunStatus::MaxSteps`](crate::RunStatus::MaxSteps)); a fixed-step
+    /// run that would take more steps in all is refused before it starts
+    /// ([`Run::validate_fixed_step`](crate::Run::validate_fixed_step)).
     pub max_steps: u32,
-    /// Time step (s) of fixed-step backends, default `1/240`.
+}
+
+/// The adaptive engines' settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveSettings {
+    /// Integration method; `None` (the default) uses the backend's own
+    /// default ([`Capabilities::default_method`](crate::Capabilities::default_method)).
+    pub method: Option<Method>,
+    /// Relative tolerance, default `1e-6`, in `[1e-14, 1)`.
+    pub rtol: f64,
+    /// Absolute tolerance, default `1e-8`, in `[1e-300, ∞)`.
+    pub atol: f64,
+}
+
+impl Default for AdaptiveSettings {
+    fn default() -> Self {
+        Self {
+            method: None,
+            rtol: 1e-6,
+            atol: 1e-8,
+        }
+    }
+}
+
+/// The fixed-step engines' settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedStepSettings {
+    /// Time step (s), default `1/240`.
     pub dt: f64,
-    /// Solver substeps per step of fixed-step backends (rapier's
-    /// `num_solver_iterations`), default 4, at most [`MAX_SUBSTEPS`].
+    /// Solver substeps per step (rapier's `num_solver_iterations`), default
+    /// 4, at most [`MAX_SUBSTEPS`].
     pub substeps: usize,
-    /// Fixed-step backends: the tolerance (rad) of the at-rest hold, `None`
-    /// (the default) steps every run to its end. A run is at rest at a
-    /// sample when, over the last [`AT_REST_WINDOW`] of samples, no joint
-    /// angle (rad) and no muscle state has moved more than this from its
-    /// value at that sample, and the activations are constant from there to
-    /// the end; the run then holds that state to the end (its samples
-    /// repeat it) instead of stepping on, and
+    /// The tolerance (rad) of the at-rest hold, `None` (the default) steps
+    /// every run to its end. A run is at rest at a sample when, over the
+    /// last [`AT_REST_WINDOW`] of samples, no joint angle (rad) and no
+    /// muscle state has moved more than this from its value at that
+    /// sample, and the activations are constant from there to the end; the
+    /// run then holds that state to the end (its samples repeat it) instead
+    /// of stepping on, and
     /// [`Diagnostics::at_rest`](crate::Diagnostics::at_rest) says from
-    /// when. Adaptive backends ignore it. In `(0, π/180]` (1°).
+    /// when. In `(0, π/180]` (1°).
     pub rest_tolerance: Option<f64>,
 }
 
+impl Default for FixedStepSettings {
+    fn default() -> Self {
+        Self {
+            dt: 1.0 / 240.0,
+            substeps: 4,
+            rest_tolerance: None,
+        }
+    }
+}
+
 /// The window (s) over which a fixed-step run must have stayed within
-/// [`SolverSettings::rest_tolerance`] to be at rest: at least one sampling
+/// [`FixedStepSettings::rest_tolerance`] to be at rest: at least one sampling
 /// interval.
 pub const AT_REST_WINDOW: f64 = 1.0;
 
@@ -168,40 +233,92 @@ impl SolverSettings {
                 allowed,
             })
         };
-        if !(1e-14..1.0).contains(&self.rtol) {
-            return bad("rtol", self.rtol, "in [1e-14, 1)");
+        if !(1e-14..1.0).contains(&self.adaptive.rtol) {
+            return bad("rtol", self.adaptive.rtol, "in [1e-14, 1)");
         }
-        if !(self.atol >= 1e-300 && self.atol.is_finite()) {
-            return bad("atol", self.atol, "in [1e-300, inf) and finite");
+        if !(self.adaptive.atol >= 1e-300 && self.adaptive.atol.is_finite()) {
+            return bad("atol", self.adaptive.atol, "in [1e-300, inf) and finite");
         }
-        if !(self.dt > 0.0 && self.dt.is_finite()) {
-            return bad("dt", self.dt, "> 0 and finite");
+        if !(self.fixed.dt > 0.0 && self.fixed.dt.is_finite()) {
+            return bad("dt", self.fixed.dt, "> 0 and finite");
         }
         if self.max_steps == 0 {
             return bad("max_steps", 0.0, ">= 1");
         }
-        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
-            return bad("substeps", self.substeps as f64, "in [1, 1000]");
+        if !(1..=MAX_SUBSTEPS).contains(&self.fixed.substeps) {
+            return bad("substeps", self.fixed.substeps as f64, "in [1, 1000]");
         }
-        if let Some(tol) = self.rest_tolerance
+        if let Some(tol) = self.fixed.rest_tolerance
             && !(tol > 0.0 && tol <= 1f64.to_radians())
         {
             return bad("rest_tolerance", tol, "in (0, 0.01745] rad (1 degree)");
         }
         Ok(())
     }
+
+    /// A builder from the defaults; [`SolverSettingsBuilder::build`] checks
+    /// every range.
+    pub fn builder() -> SolverSettingsBuilder {
+        SolverSettingsBuilder::default()
+    }
+}
+
+/// Sets [`SolverSettings`] one by one from the defaults, and checks them
+/// all at [`build`](Self::build).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SolverSettingsBuilder {
+    settings: SolverSettings,
+}
+
+impl SolverSettingsBuilder {
+    /// The adaptive engines' method.
+    pub fn method(mut self, method: Method) -> Self {
+        self.settings.adaptive.method = Some(method);
+        self
+    }
+    /// The relative tolerance.
+    pub fn rtol(mut self, rtol: f64) -> Self {
+        self.settings.adaptive.rtol = rtol;
+        self
+    }
+    /// The absolute tolerance.
+    pub fn atol(mut self, atol: f64) -> Self {
+        self.settings.adaptive.atol = atol;
+        self
+    }
+    /// The step budget.
+    pub fn max_steps(mut self, max_steps: u32) -> Self {
+        self.settings.max_steps = max_steps;
+        self
+    }
+    /// The fixed step (s).
+    pub fn dt(mut self, dt: f64) -> Self {
+        self.settings.fixed.dt = dt;
+        self
+    }
+    /// The fixed-step engines' substeps.
+    pub fn substeps(mut self, substeps: usize) -> Self {
+        self.settings.fixed.substeps = substeps;
+        self
+    }
+    /// The at-rest hold's tolerance (rad).
+    pub fn rest_tolerance(mut self, tolerance: f64) -> Self {
+        self.settings.fixed.rest_tolerance = Some(tolerance);
+        self
+    }
+    /// The settings, every range checked ([`SolverSettings::validate`]).
+    pub fn build(self) -> Result<SolverSettings, BackendError> {
+        self.settings.validate()?;
+        Ok(self.settings)
+    }
 }
 
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
-            method: None,
-            rtol: 1e-6,
-            atol: 1e-8,
+            adaptive: AdaptiveSettings::default(),
+            fixed: FixedStepSettings::default(),
             max_steps: 10_000_000,
-            dt: 1.0 / 240.0,
-            substeps: 4,
-            rest_tolerance: None,
         }
     }
 }

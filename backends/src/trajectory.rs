@@ -156,7 +156,7 @@ pub struct Diagnostics {
     /// Largest `|E(t) − E(0)|` (J) over samples.
     pub max_energy_error: f64,
     /// When a fixed-step run was found at rest and held from there to the
-    /// end ([`SolverSettings::rest_tolerance`](crate::SolverSettings::rest_tolerance)),
+    /// end ([`FixedStepSettings::rest_tolerance`](crate::FixedStepSettings::rest_tolerance)),
     /// in s; `None` where it stepped to the end.
     pub at_rest: Option<f64>,
 }

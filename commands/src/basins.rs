@@ -15,57 +15,50 @@ use trilimb_backends::REFERENCE;
 use trilimb_backends::scenario::Scenario;
 
 /// `basins`' options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct BasinsOptions {
     /// The condition (constant activations).
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub condition: String,
     /// Backend name.
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().backend))]
+    #[arg(long, default_value_t = BasinsOptions::default().backend)]
     pub backend: String,
     /// Cells per axis of the slice, at most 2000 (0: no slice).
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().grid))]
+    #[arg(long, default_value_t = BasinsOptions::default().grid)]
     pub grid: usize,
     /// Monte-Carlo samples over the admissible box, at most 1e8 (0: none).
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().samples))]
+    #[arg(long, default_value_t = BasinsOptions::default().samples)]
     pub samples: usize,
     /// The slice's two joints, 1-based, `I,J`.
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().axes))]
+    #[arg(long, default_value_t = BasinsOptions::default().axes)]
     #[serde(deserialize_with = "crate::options::commas")]
     pub axes: String,
     /// Every joint's angle in degrees, comma-separated (the axes' are
     /// ignored); default: the middle of each joint's range.
-    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
+    #[arg(long, allow_hyphen_values = true)]
     #[serde(deserialize_with = "crate::options::optional_commas")]
     pub fixed: Option<String>,
     /// Seed of the Monte-Carlo samples.
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = BasinsOptions::default().seed))]
+    #[arg(long, default_value_t = BasinsOptions::default().seed)]
     pub seed: u64,
     /// Longest simulated time per run (s), at most 1e8; default 60, or 30
     /// time constants of the slowest attractor's slowest mode if longer.
-    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    #[arg(long, allow_negative_numbers = true)]
     pub max_duration: Option<f64>,
     /// Relative tolerance of the runs, in [1e-14, 1) (atol is 1e-2 of it).
-    #[cfg_attr(
-        feature = "cli",
-        arg(long, default_value_t = BasinsOptions::default().rtol, allow_negative_numbers = true)
-    )]
+    #[arg(long, default_value_t = BasinsOptions::default().rtol, allow_negative_numbers = true)]
     pub rtol: f64,
-    /// Integration method of the runs (adaptive backends): dopri5, tsit45,
-    /// bdf, esdirk34, tr-bdf2 or rodas5p (default: the backend's own).
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub method: Option<String>,
+    /// Integration method of the runs (adaptive backends; default: the
+    /// backend's own).
+    #[arg(long)]
+    pub method: Option<trilimb_backends::Method>,
     /// Capture regions' radius as a fraction of the estimate, in (0, 1].
-    #[cfg_attr(
-        feature = "cli",
-        arg(long, default_value_t = BasinsOptions::default().safety, allow_negative_numbers = true)
-    )]
+    #[arg(long, default_value_t = BasinsOptions::default().safety, allow_negative_numbers = true)]
     pub safety: f64,
     /// Run every start the full --max-duration (no early stop) and classify
     /// its final state.
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub full_runs: bool,
 }
 
@@ -124,7 +117,7 @@ impl From<&BasinCost> for CostRecord {
 }
 
 /// A stable equilibrium and its capture region.
-#[derive(Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct AttractorRecord {
     /// Its name in `labels`.
     pub label: String,
@@ -136,6 +129,24 @@ pub struct AttractorRecord {
     pub capture_level: f64,
     /// How far the region reaches at rest, per joint (°).
     pub capture_reach_deg: Vec<f64>,
+}
+
+impl AttractorRecord {
+    /// The record of attractor `i` (`E{i+1}`) of a basin map.
+    pub fn of(i: usize, a: &trilimb_analysis::basins::Attractor) -> Self {
+        Self {
+            label: Outcome::Attractor(i).label(),
+            theta_deg: degrees(&a.equilibrium.theta),
+            eigenvalues: a
+                .equilibrium
+                .eigenvalues
+                .iter()
+                .map(|l| [l.re, l.im])
+                .collect(),
+            capture_level: a.region.level(),
+            capture_reach_deg: degrees(&a.rest_reach),
+        }
+    }
 }
 
 /// An unstable equilibrium.
@@ -182,7 +193,7 @@ pub struct MonteCarloRecord {
 }
 
 /// The settings the basin runs used.
-#[derive(Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct SettingsRecord {
     /// The integration method (adaptive backends; `null` on fixed-step ones).
     pub method: Option<String>,
@@ -198,6 +209,24 @@ pub struct SettingsRecord {
     pub capture_rays: usize,
     /// Capture radius as a fraction of the estimate.
     pub capture_safety: f64,
+}
+
+impl SettingsRecord {
+    /// The settings of `basins`' runs, as `settings` asked for them.
+    pub fn of(basins: &Basins<'_>, settings: &BasinSettings) -> Self {
+        Self {
+            method: basins
+                .backend()
+                .method_for(&settings.solver)
+                .map(|m| m.to_string()),
+            max_duration_s: basins.max_duration(),
+            rtol: settings.solver.adaptive.rtol,
+            atol: settings.solver.adaptive.atol,
+            early_stop: settings.early_stop,
+            capture_rays: settings.capture.rays,
+            capture_safety: settings.capture.safety,
+        }
+    }
 }
 
 /// `basins --json` (without the stamp).
@@ -337,9 +366,9 @@ pub fn setup(sc: &Scenario, o: &BasinsOptions) -> Result<Setup> {
         early_stop: !o.full_runs,
         ..BasinSettings::default()
     };
-    settings.solver.rtol = o.rtol;
-    settings.solver.atol = o.rtol * 1e-2;
-    settings.solver.method = o.method.as_deref().map(crate::parse_method).transpose()?;
+    settings.solver.adaptive.rtol = o.rtol;
+    settings.solver.adaptive.atol = o.rtol * 1e-2;
+    settings.solver.adaptive.method = o.method;
     settings.capture.safety = o.safety;
     settings
         .solver
@@ -384,35 +413,13 @@ impl Setup {
             backend: self.backend.name().to_string(),
             activations: crate::explore::limb::pairs_of(sc, &self.activations),
             muscle_activations: self.activations.clone(),
-            settings: SettingsRecord {
-                method: self
-                    .backend
-                    .method_for(&settings.solver)
-                    .map(|m| m.to_string()),
-                max_duration_s: basins.max_duration(),
-                rtol: settings.solver.rtol,
-                atol: settings.solver.atol,
-                early_stop: settings.early_stop,
-                capture_rays: settings.capture.rays,
-                capture_safety: settings.capture.safety,
-            },
+            settings: SettingsRecord::of(basins, settings),
             labels: Outcome::all(k).iter().map(|o| o.label()).collect(),
             attractors: basins
                 .attractors()
                 .iter()
                 .enumerate()
-                .map(|(i, a)| AttractorRecord {
-                    label: Outcome::Attractor(i).label(),
-                    theta_deg: degrees(&a.equilibrium.theta),
-                    eigenvalues: a
-                        .equilibrium
-                        .eigenvalues
-                        .iter()
-                        .map(|l| [l.re, l.im])
-                        .collect(),
-                    capture_level: a.region.level(),
-                    capture_reach_deg: degrees(&a.rest_reach),
-                })
+                .map(|(i, a)| AttractorRecord::of(i, a))
                 .collect(),
             unstable: basins
                 .unstable()

@@ -319,7 +319,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
                 .iter()
                 .map(|r| {
                     let mut r = r.clone();
-                    r.solver.method = method;
+                    r.solver.adaptive.method = method;
                     r
                 })
                 .collect();

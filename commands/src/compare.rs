@@ -180,8 +180,7 @@ fn comparison_record(c: &Comparison, duration: f64, tolerances: &Tolerances) -> 
 }
 
 /// `compare`'s options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct CompareOptions {
     /// Comma-separated backend variants, `name[@key=value,…]` with keys
@@ -189,15 +188,15 @@ pub struct CompareOptions {
     /// number in [1, 1000], ks and kd in [0, 1e12] (default: the
     /// scenario's `[compare] backends`, else every backend); at most 64
     /// variants. A fixed-step run may take at most max_steps (1e7) steps.
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     #[serde(deserialize_with = "crate::options::optional_commas")]
     pub backends: Option<String>,
     /// Simulated time in seconds, overriding the scenario's (limits as for
     /// `simulate`).
-    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Tolerance bands (a TOML file; defaults in docs/json.md).
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub tolerances: Option<std::path::PathBuf>,
 }
 

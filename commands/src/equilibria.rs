@@ -63,12 +63,11 @@ pub struct AllConditions {
 }
 
 /// `equilibria`'s options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct EquilibriaOptions {
     /// Only this condition (default: every condition).
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub condition: Option<String>,
 }
 

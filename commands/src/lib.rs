@@ -37,7 +37,7 @@ pub mod stamp;
 pub mod statics;
 pub mod sweep;
 
-pub use parse::{backend_option, degrees, parse_degrees, parse_method, read_text};
+pub use parse::{backend_option, degrees, parse_degrees, read_text};
 
 use trilimb_analysis::AnalysisError;
 use trilimb_backends::{BackendError, EvalError};

@@ -156,19 +156,15 @@ fn parse_posture(s: &str, n: usize) -> Result<Vec<f64>> {
 }
 
 /// `linearize`'s options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct LinearizeOptions {
     /// Condition whose activations to use (default: the first).
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub condition: Option<String>,
     /// `equilibrium` (the stable one nearest the scenario's first posture)
     /// or joint angles in degrees, comma-separated (at rest).
-    #[cfg_attr(
-        feature = "cli",
-        arg(long, default_value_t = LinearizeOptions::default().at, allow_hyphen_values = true)
-    )]
+    #[arg(long, default_value_t = LinearizeOptions::default().at, allow_hyphen_values = true)]
     #[serde(deserialize_with = "crate::options::commas")]
     pub at: String,
 }

@@ -1,5 +1,5 @@
 //! Each command's options, declared once: a struct per command whose
-//! fields are the CLI's flags (`--max-duration`, with the `cli` feature's
+//! fields are the CLI's flags (`--max-duration`, with the
 //! `clap` derive and the field's `///` doc as its help) and the Python
 //! package's keywords (`max_duration=`, through serde), and whose
 //! [`Default`] holds the defaults both front ends show. The structs live
@@ -14,8 +14,9 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{Map, Value};
 
-/// A command's options struct: every field a flag and a keyword.
-pub trait Options: Serialize + DeserializeOwned + Default {
+/// A command's options struct: every field a flag (clap's `Args`) and a
+/// keyword (serde).
+pub trait Options: Serialize + DeserializeOwned + Default + clap::Args {
     /// The command, as the CLI names it (`statics-map`).
     const COMMAND: &'static str;
 }
@@ -46,16 +47,15 @@ pub fn defaults<T: Options>() -> Value {
     serde_json::to_value(T::default()).unwrap_or(Value::Null)
 }
 
-/// The CLI flag of keyword `key`: `max_duration` → `--max-duration`, and
-/// the two lists the CLI takes one flag at a time, `aims` → `--aim` and
-/// `params` → `--param`.
-pub fn flag(key: &str) -> String {
-    let key = match key {
-        "aims" => "aim",
-        "params" => "param",
-        k => k,
-    };
-    format!("--{}", key.replace('_', "-"))
+/// The CLI flag of `T`'s keyword `key`, as its clap attributes declare it
+/// (`max_duration` → `--max-duration`, `aims` → `--aim`); a keyword that
+/// is no flag (a positional argument) is itself.
+pub fn flag<T: Options>(key: &str) -> String {
+    T::augment_args(clap::Command::new(T::COMMAND))
+        .get_arguments()
+        .find(|a| a.get_id() == key)
+        .and_then(|a| a.get_long())
+        .map_or_else(|| key.to_string(), |long| format!("--{long}"))
 }
 
 /// The CLI arguments that give `options`: `--flag value` for each field
@@ -72,7 +72,7 @@ pub fn cli_args<T: Options>(options: &T) -> Vec<String> {
         if default.get(&key) == Some(&value) {
             continue;
         }
-        let flag = flag(&key);
+        let flag = flag::<T>(&key);
         match value {
             Value::Null | Value::Bool(false) => {}
             Value::Bool(true) => out.push(flag),
@@ -103,9 +103,10 @@ fn plain(v: &Value) -> String {
 /// keeps the default. An unknown keyword, or a value of the wrong type, is
 /// an input error naming the keyword's flag.
 pub fn from_keywords<T: Options>(keywords: Map<String, Value>) -> Result<T> {
-    let Value::Object(mut all) = defaults::<T>() else {
+    let Value::Object(base) = defaults::<T>() else {
         return Err(CommandError::input("options without defaults"));
     };
+    let mut all = base.clone();
     for (key, value) in keywords {
         if !all.contains_key(&key) {
             let known: Vec<&str> = all.keys().map(String::as_str).collect();
@@ -119,15 +120,12 @@ pub fn from_keywords<T: Options>(keywords: Map<String, Value>) -> Result<T> {
             continue;
         }
         // Each keyword checked alone, so that an error names it.
-        let mut one = match defaults::<T>() {
-            Value::Object(m) => m,
-            _ => Map::new(),
-        };
+        let mut one = base.clone();
         one.insert(key.clone(), value.clone());
         if let Err(e) = serde_json::from_value::<T>(Value::Object(one)) {
             return Err(CommandError::input(format!(
                 "{} = {value}: {e}",
-                flag(&key)
+                flag::<T>(&key)
             )));
         }
         all.insert(key, value);

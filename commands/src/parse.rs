@@ -2,7 +2,7 @@
 
 use crate::{CommandError, Result};
 use std::path::Path;
-use trilimb_backends::{Backend, Method, engines};
+use trilimb_backends::{Backend, engines};
 
 /// Radians to degrees, element by element.
 pub fn degrees(v: &[f64]) -> Vec<f64> {
@@ -24,12 +24,6 @@ pub fn parse_degrees(s: &str, flag: &str) -> Result<Vec<f64>> {
             Ok(v.to_radians())
         })
         .collect()
-}
-
-/// A `--method` option's value.
-pub fn parse_method(name: &str) -> Result<Method> {
-    name.parse::<Method>()
-        .map_err(|e| CommandError::input(format!("--method: {e}")))
 }
 
 /// The backend a `--backend` option names; an unknown name is an input

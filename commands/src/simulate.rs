@@ -33,26 +33,24 @@ pub struct Plan {
 }
 
 /// `simulate`'s options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimulateOptions {
     /// Backend name, or `all`.
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = SimulateOptions::default().backend))]
+    #[arg(long, default_value_t = SimulateOptions::default().backend)]
     pub backend: String,
     /// Only this condition (default: every condition).
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub condition: Option<String>,
     /// Simulated time in seconds, overriding the scenario's: at most 1e8,
     /// 5e7 stored values (samples × joints) over all runs, and on
     /// fixed-step backends at most max_steps (1e7) steps per run.
-    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Integration method of the adaptive backends, overriding the
-    /// scenario's: dopri5, tsit45, bdf, esdirk34, tr-bdf2 or rodas5p
-    /// (default: each backend's own, see `trilimb list`).
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub method: Option<String>,
+    /// scenario's (default: each backend's own, see `trilimb list`).
+    #[arg(long)]
+    pub method: Option<Method>,
 }
 
 impl Default for SimulateOptions {
@@ -76,17 +74,12 @@ pub type Outcome = std::result::Result<Trajectory, BackendError>;
 impl Plan {
     /// The plan of `options` on a loaded scenario.
     pub fn from_options(scenario: Scenario, options: &SimulateOptions) -> Result<Self> {
-        let method = options
-            .method
-            .as_deref()
-            .map(crate::parse_method)
-            .transpose()?;
         Self::new(
             scenario,
             &options.backend,
             options.condition.as_deref(),
             options.duration,
-            method,
+            options.method,
         )
     }
 

@@ -27,12 +27,12 @@ pub fn describe(sc: &Scenario) -> Value {
         "origin": sc.origin(),
         "content_hash": content_hash(sc.text()),
         "seed": sc.field_value("initial.random.seed").ok(),
-        "rtol": s.rtol,
-        "atol": s.atol,
-        "dt": s.dt,
-        "substeps": s.substeps,
+        "rtol": s.adaptive.rtol,
+        "atol": s.adaptive.atol,
+        "dt": s.fixed.dt,
+        "substeps": s.fixed.substeps,
         "max_steps": s.max_steps,
-        "method": s.method.map_or("backend default", |m| m.as_str()),
+        "method": s.adaptive.method.map_or("backend default", |m| m.as_str()),
     })
 }
 

@@ -122,12 +122,11 @@ pub fn record(
 }
 
 /// `statics`' options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct StaticsOptions {
     /// Target joint angles in degrees, comma-separated.
-    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
+    #[arg(long, allow_hyphen_values = true)]
     #[serde(deserialize_with = "crate::options::commas")]
     pub target: String,
     /// Aims (repeatable): effort, cocontraction=X (mean activation),
@@ -136,16 +135,16 @@ pub struct StaticsOptions {
     /// or ANGLE~TOL (the ellipse's major axis, °), damping-ratio=Z (every
     /// mode); a minimum may be written NAME>=V; `:W` adds a weight
     /// (default: effort). docs/model.md §6, §10.
-    #[cfg_attr(feature = "cli", arg(long = "aim", value_name = "AIM"))]
+    #[arg(long = "aim", value_name = "AIM")]
     pub aims: Vec<String>,
     /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the limb's
     /// largest muscle torque per unit activation.
-    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    #[arg(long, allow_negative_numbers = true)]
     pub margin: Option<f64>,
     /// An engine with its own static optimisation (`opensim`), whose
     /// least-effort answer is set beside the effort-only QP's, with
     /// trilimb's linearisation at it (`trilimb list` says which have one).
-    #[cfg_attr(feature = "cli", arg(long, value_name = "ENGINE"))]
+    #[arg(long, value_name = "ENGINE")]
     pub compare_with: Option<String>,
 }
 
@@ -166,26 +165,25 @@ impl StaticsOptions {
 }
 
 /// `statics-map`'s options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct StaticsMapOptions {
     /// Angles of every joint in degrees (joints 1–2 are varied); default:
     /// the scenario's initial posture.
-    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
+    #[arg(long, allow_hyphen_values = true)]
     #[serde(deserialize_with = "crate::options::optional_commas")]
     pub fixed: Option<String>,
     /// Grid points per axis, in [2, 1000].
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = StaticsMapOptions::default().grid))]
+    #[arg(long, default_value_t = StaticsMapOptions::default().grid)]
     pub grid: usize,
     /// Stability margin on λmin(K) (N·m/rad); default 1e-3 of the limb's
     /// largest muscle torque per unit activation.
-    #[cfg_attr(feature = "cli", arg(long, allow_negative_numbers = true))]
+    #[arg(long, allow_negative_numbers = true)]
     pub margin: Option<f64>,
     /// An engine with its own static optimisation (`opensim`): its
     /// least-effort answers over the map beside the effort-only QP's, with
     /// trilimb's linearisation at them.
-    #[cfg_attr(feature = "cli", arg(long, value_name = "ENGINE"))]
+    #[arg(long, value_name = "ENGINE")]
     pub compare_with: Option<String>,
 }
 

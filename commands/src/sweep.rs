@@ -271,29 +271,25 @@ fn summarise(records: &[SweepRecord]) -> Vec<SweepSummary> {
 }
 
 /// `sweep`'s options ([`crate::options`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct SweepOptions {
     /// Backend name.
-    #[cfg_attr(feature = "cli", arg(long, default_value_t = SweepOptions::default().backend))]
+    #[arg(long, default_value_t = SweepOptions::default().backend)]
     pub backend: String,
     /// A parameter grid axis, FIELD=LO:HI:COUNT or FIELD=VALUE (repeatable;
     /// the last varies fastest), e.g. muscles.A.x0=2.0:3.0:11; COUNT in
     /// [1, 100000], and at most 1e6 jobs (points × conditions × postures)
     /// in all.
-    #[cfg_attr(
-        feature = "cli",
-        arg(long = "param", value_name = "PARAM", allow_hyphen_values = true)
-    )]
+    #[arg(long = "param", value_name = "PARAM", allow_hyphen_values = true)]
     pub params: Vec<String>,
     /// Run only shard K of N (1-based): jobs K−1, K−1+N, K−1+2N, …
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[arg(long)]
     pub shard: Option<String>,
     /// Integration method of the adaptive backends, overriding the
     /// scenario's (as for `simulate`).
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub method: Option<String>,
+    #[arg(long)]
+    pub method: Option<trilimb_backends::Method>,
 }
 
 impl Default for SweepOptions {
@@ -316,8 +312,8 @@ impl SweepOptions {
     /// method applied, every `--param` and the shard parsed.
     pub fn plan(&self, sc: &Scenario) -> Result<(Scenario, Vec<Param>, Option<Shard>)> {
         let mut sc = sc.clone();
-        if let Some(m) = &self.method {
-            sc = sc.with_method(crate::parse_method(m)?);
+        if let Some(m) = self.method {
+            sc = sc.with_method(m);
         }
         let params = self
             .params

@@ -100,8 +100,8 @@ pub fn bad_option(message: String) -> PyErr {
 /// A Python value as JSON, for a command's options: `None`, bools,
 /// numbers (numpy's too), strings, paths (`os.PathLike`), sequences
 /// (numpy arrays too) and dicts. Anything else is a `ValueError` naming
-/// the keyword `key`.
-pub fn from_py(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Value> {
+/// the option `name` (its CLI flag, as every message does).
+pub fn from_py(v: &Bound<'_, PyAny>, name: &str) -> PyResult<Value> {
     if v.is_none() {
         return Ok(Value::Null);
     }
@@ -117,7 +117,7 @@ pub fn from_py(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Value> {
             .ok_or_else(|| {
                 bad_option(format!(
                     "{} = {} is out of range: must be finite",
-                    trilimb_commands::options::flag(key),
+                    name,
                     trilimb_backends::Num(x)
                 ))
             });
@@ -131,20 +131,20 @@ pub fn from_py(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Value> {
     if let Ok(d) = v.cast::<PyDict>() {
         let mut m = serde_json::Map::new();
         for (k, x) in d.iter() {
-            m.insert(k.extract()?, from_py(&x, key)?);
+            m.insert(k.extract()?, from_py(&x, name)?);
         }
         return Ok(Value::Object(m));
     }
     if let Ok(items) = v.extract::<Vec<Bound<'_, PyAny>>>() {
         return items
             .iter()
-            .map(|x| from_py(x, key))
+            .map(|x| from_py(x, name))
             .collect::<PyResult<Vec<_>>>()
             .map(Value::Array);
     }
     Err(bad_option(format!(
         "{}: a {} is not a value it takes",
-        trilimb_commands::options::flag(key),
+        name,
         v.get_type().name()?
     )))
 }

@@ -23,7 +23,7 @@ use trilimb_commands::compare::CompareOptions;
 use trilimb_commands::equilibria::EquilibriaOptions;
 use trilimb_commands::linearize::LinearizeOptions;
 use trilimb_commands::no_progress;
-use trilimb_commands::options::Options;
+use trilimb_commands::options::{Options, flag};
 use trilimb_commands::simulate::SimulateOptions;
 use trilimb_commands::statics::{StaticsMapOptions, StaticsOptions};
 use trilimb_commands::sweep::SweepOptions;
@@ -37,12 +37,12 @@ fn options_of<T: Options>(
 ) -> PyResult<T> {
     let mut given = serde_json::Map::new();
     for (key, value) in positional {
-        given.insert(key.to_string(), from_py(value, key)?);
+        given.insert(key.to_string(), from_py(value, &flag::<T>(key))?);
     }
     if let Some(kw) = keywords {
         for (key, value) in kw.iter() {
             let key: String = key.extract()?;
-            let v = from_py(&value, &key)?;
+            let v = from_py(&value, &flag::<T>(&key))?;
             given.insert(key, v);
         }
     }

@@ -6,6 +6,9 @@
 
 use crate::{Context, ReportError, Section};
 
+/// The section's key (its engine's name).
+pub(crate) const KEY: &str = "mujoco";
+
 /// The commands that enable the section.
 const ENABLE: &str =
     "bash scripts/setup-mujoco.sh && cargo run --release --features mujoco -- report";
@@ -20,7 +23,7 @@ pub(crate) fn mujoco(ctx: &Context) -> Result<Section, ReportError> {
     {
         let _ = ctx;
         Ok(Section {
-            key: "mujoco",
+            key: KEY,
             title: "MuJoCo".into(),
             html: crate::html::para(&format!(
                 "This binary was built without the optional MuJoCo backend. To add MuJoCo 3.17 (RK4, Euler, implicit and implicitfast) to every cross-check and this section: `{ENABLE}`."
@@ -33,7 +36,7 @@ pub(crate) fn mujoco(ctx: &Context) -> Result<Section, ReportError> {
 
 #[cfg(feature = "mujoco")]
 mod with_mujoco {
-    use super::ENABLE;
+    use super::{ENABLE, KEY};
     use crate::html::{self, esc};
     use crate::plot::{Axis, LinePanel, LinePanels, save};
     use crate::{Context, FigureFile, ReportError, Section, rounded};
@@ -181,7 +184,7 @@ mod with_mujoco {
             let (mut fin, mut max) = (0.0f64, 0.0f64);
             for c in exp1.conditions() {
                 let mut run = exp1.run(&c.name)?;
-                run.solver.dt = 1e-3;
+                run.solver.fixed.dt = 1e-3;
                 let r = Reduced.simulate(exp1.model(), &run)?;
                 let m = mj(integrator).simulate(exp1.model(), &run)?;
                 for (x, y) in m.final_state.theta.iter().zip(&r.final_state.theta) {
@@ -198,8 +201,8 @@ mod with_mujoco {
         // The time-step study.
         let mut strong = exp1.run("strong")?;
         strong.duration = 2.0;
-        strong.solver.rtol = 1e-12;
-        strong.solver.atol = 1e-14;
+        strong.solver.adaptive.rtol = 1e-12;
+        strong.solver.adaptive.atol = 1e-14;
         let reference = Reduced.simulate(exp1.model(), &strong)?;
         let fig3 = Scenario::builtin("fig3")?;
         let mut passive = fig3.run("a0")?;
@@ -212,11 +215,11 @@ mod with_mujoco {
             let mut passive_energy_rel = Vec::new();
             for &dt in dts {
                 let mut r = strong.clone();
-                r.solver.dt = dt;
+                r.solver.fixed.dt = dt;
                 let t = mj(integrator).simulate(exp1.model(), &r)?;
                 error_deg.push(t.status.is_finished().then(|| max_dev(&t, &reference)));
                 let mut p = passive.clone();
-                p.solver.dt = dt;
+                p.solver.fixed.dt = dt;
                 let t = mj(integrator).simulate(fig3.model(), &p)?;
                 let d = &t.diagnostics;
                 passive_energy_rel.push(
@@ -631,7 +634,7 @@ mod with_mujoco {
         );
         save(ctx.dir, &f.name, (1300, 520), &figure(&results))?;
         Ok(Section {
-            key: "mujoco",
+            key: KEY,
             title: "MuJoCo".into(),
             html: page(&results, &f),
             figures: vec![f],

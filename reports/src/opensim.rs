@@ -36,7 +36,7 @@ pub(crate) fn opensim(ctx: &Context) -> Result<Section, ReportError> {
 }
 
 /// The engine this section is about (its registry name).
-const KEY: &str = "opensim";
+pub(crate) const KEY: &str = "opensim";
 
 fn unknown(name: &str) -> ReportError {
     ReportError::Backend(trilimb_backends::BackendError::Unknown {
@@ -206,8 +206,8 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
     for c in exp1.conditions() {
         let mut run = exp1.run(&c.name)?;
         let ours = tight.simulate(exp1.model(), &run)?;
-        run.solver.rtol = 1e-12;
-        run.solver.atol = 1e-14;
+        run.solver.adaptive.rtol = 1e-12;
+        run.solver.adaptive.atol = 1e-14;
         let exact = reference.simulate(exp1.model(), &run)?;
         ctx.time(format!("opensim.exp1.{}", c.name), ours.cost.wall_s);
         let diff = |a: &[f64], b: &[f64]| {

@@ -11,7 +11,7 @@ use crate::{Context, FigureFile, ReportError, Section, sig};
 use plotters::prelude::SeriesLabelPosition;
 use serde::Serialize;
 use trilimb_analysis::precision::{PointOutcome, PrecisionSettings, WorkPrecision, work_precision};
-use trilimb_backends::REFERENCE;
+use trilimb_backends::engines_with;
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, Method};
 
@@ -117,7 +117,7 @@ fn panels(
 ) -> Vec<LinePanel> {
     let mut out = Vec::new();
     let floor = 1e-12;
-    for backend in [REFERENCE, "newton-euler"] {
+    for backend in engines_with(|c| !c.methods().is_empty()) {
         for (cost_label, wall) in [
             ("right-hand sides per run", false),
             ("wall ms per run (one core)", true),

@@ -93,8 +93,11 @@ impl Default for BasinSettings {
             max_duration: None,
             early_stop: true,
             solver: SolverSettings {
-                rtol: 1e-4,
-                atol: 1e-6,
+                adaptive: trilimb_backends::AdaptiveSettings {
+                    rtol: 1e-4,
+                    atol: 1e-6,
+                    method: None,
+                },
                 ..SolverSettings::default()
             },
             capture: CaptureSettings::default(),
@@ -418,6 +421,11 @@ impl<'a> Basins<'a> {
     /// boundaries).
     pub fn unstable(&self) -> &[Equilibrium] {
         &self.unstable
+    }
+
+    /// The backend the runs are on.
+    pub fn backend(&self) -> &'a dyn Backend {
+        self.backend
     }
 
     /// The longest simulated time of a run (s): the settings' or the

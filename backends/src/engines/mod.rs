@@ -65,6 +65,10 @@ pub struct Capabilities {
     pub muscle_state: bool,
     /// How its joints hold.
     pub joints: Joints,
+    /// Whether its joints are held by the model's joint-springs (`ks`,
+    /// `kd`, docs/model.md §4a), which a variant's `@ks=`, `@kd=` set (0:
+    /// the paper's plain method).
+    pub joint_springs: bool,
     /// Its own settings beyond the solver's (`mujoco@integrator=euler`).
     pub settings: &'static [Setting],
     /// Whether it has its own least-effort static optimisation
@@ -261,8 +265,10 @@ pub fn engine_names() -> Vec<&'static str> {
     engines_with(|_| true)
 }
 
-/// The engines this build has that `pred` accepts, by name.
-pub(crate) fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
+/// The engines this build and machine have whose capabilities `pred`
+/// accepts, by name, in [`REGISTRY`] order: how a consumer picks engines
+/// (never by name).
+pub fn engines_with(pred: impl Fn(&Capabilities) -> bool) -> Vec<&'static str> {
     all_backends()
         .iter()
         .filter(|b| pred(&b.capabilities()))
@@ -280,6 +286,9 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
         },
         muscle_state: true,
         joints,
+        // trilimb's own formulation with gaps (Newton–Euler) holds them by
+        // the joint-springs.
+        joint_springs: matches!(joints, Joints::Gaps),
         settings: &[],
         static_optimization: false,
         paths: &PathKind::ALL,
@@ -287,11 +296,21 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
 }
 
 /// An engine of this crate that integrates its Dopri5 runs in SIMD lanes
-/// (docs/solvers.md, "Lanes"): its `lanes` setting, `on` (the default) or
-/// `off`, and its scalar path ([`ScalarPath`]) come from here.
-pub(crate) trait LaneEngine: Backend + Copy + Default + 'static {
-    /// Its capabilities without the `lanes` setting.
-    fn base_capabilities(&self) -> Capabilities;
+/// (docs/solvers.md, "Lanes"): trilimb's own equations (the reference's
+/// and Newton–Euler's), so its [`Backend`] impl is this one, below, and
+/// differs only by these constants; its `lanes` setting, `on` (the
+/// default) or `off`, and its scalar path ([`ScalarPath`]) come from here.
+pub(crate) trait LaneEngine: Copy + Default + Send + Sync + 'static {
+    /// Its registered name.
+    const NAME: &'static str;
+    /// The method a run gets unless it names one (docs/solvers.md has the
+    /// measurements behind the choice).
+    const DEFAULT_METHOD: Method;
+    /// How its joints hold.
+    const JOINTS: Joints;
+    /// Its state's length per joint (θ, ω: 2; a free body's position,
+    /// orientation and their rates: 6), for the implicit methods' limit.
+    const STATES_PER_JOINT: usize;
     /// Every run of `runs`, in order: the Dopri5 runs in lanes if `lanes`,
     /// the others (and all of them if not) one by one.
     fn simulate_runs(
@@ -300,15 +319,72 @@ pub(crate) trait LaneEngine: Backend + Copy + Default + 'static {
         runs: &[crate::Run],
         lanes: bool,
     ) -> Vec<Result<crate::Trajectory, BackendError>>;
+    /// [`Backend::right_hand_side`].
+    fn right_hand_side<'m>(
+        &self,
+        model: &'m LimbModel,
+        state: &crate::LimbState,
+        act: &[f64],
+    ) -> Box<dyn FnMut() + 'm>;
+}
+
+impl<E: LaneEngine> Backend for E {
+    fn name(&self) -> &'static str {
+        E::NAME
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        lane_capabilities(self, true)
+    }
+
+    fn check(&self, model: &LimbModel, run: &crate::Run) -> Result<(), BackendError> {
+        let method = self.method_for(&run.solver).unwrap_or(E::DEFAULT_METHOD);
+        check_adaptive(model, run, method, E::STATES_PER_JOINT)
+    }
+
+    fn simulate(
+        &self,
+        model: &LimbModel,
+        run: &crate::Run,
+    ) -> Result<crate::Trajectory, BackendError> {
+        self.simulate_runs(model, std::slice::from_ref(run), true)
+            .pop()
+            .expect("one result per run")
+    }
+
+    fn simulate_batch(
+        &self,
+        model: &LimbModel,
+        runs: &[crate::Run],
+    ) -> Vec<Result<crate::Trajectory, BackendError>> {
+        self.simulate_runs(model, runs, true)
+    }
+
+    fn batch_size(&self) -> usize {
+        crate::BATCH
+    }
+
+    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
+        with_lanes_setting(self, key, value)
+    }
+
+    fn right_hand_side<'m>(
+        &self,
+        model: &'m LimbModel,
+        state: &crate::LimbState,
+        act: &[f64],
+    ) -> Option<Box<dyn FnMut() + 'm>> {
+        Some(LaneEngine::right_hand_side(self, model, state, act))
+    }
 }
 
 /// `engine`'s capabilities with its `lanes` setting at `on` or `off`.
-pub(crate) fn lane_capabilities<E: LaneEngine>(engine: &E, on: bool) -> Capabilities {
+pub(crate) fn lane_capabilities<E: LaneEngine>(_engine: &E, on: bool) -> Capabilities {
     static ON: [Setting; 1] = [lanes_setting("on")];
     static OFF: [Setting; 1] = [lanes_setting("off")];
     Capabilities {
         settings: if on { &ON } else { &OFF },
-        ..engine.base_capabilities()
+        ..adaptive(E::DEFAULT_METHOD, E::JOINTS)
     }
 }
 
@@ -362,6 +438,15 @@ impl<E: LaneEngine> Backend for ScalarPath<E> {
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
         with_lanes_setting(&self.0, key, value)
+    }
+
+    fn right_hand_side<'m>(
+        &self,
+        model: &'m LimbModel,
+        state: &crate::LimbState,
+        act: &[f64],
+    ) -> Option<Box<dyn FnMut() + 'm>> {
+        Backend::right_hand_side(&self.0, model, state, act)
     }
 }
 
@@ -440,6 +525,7 @@ mod tests {
             stepping: Stepping::FixedStep,
             muscle_state: false,
             joints: Joints::Exact,
+            joint_springs: false,
             settings: &S,
             static_optimization: false,
             paths: &[PathKind::Joint],

@@ -125,8 +125,8 @@ pub(crate) fn with_stepper<D: Ode, R>(
     let refused = |e: DiffsolError| StepFailure::Setup(e.to_string());
     let mut problem = OdeBuilder::<Mat>::new()
         .t0(t0)
-        .rtol(s.rtol)
-        .atol([s.atol])
+        .rtol(s.adaptive.rtol)
+        .atol([s.adaptive.atol])
         .rhs_implicit(f, jv)
         .init(init, n)
         .build()

@@ -522,10 +522,14 @@ fn attempt<D: LaneOde + Observe>(
     let mut sum = F64x8::splat(0.0);
     let (atol, rtol) = (
         F64x8(std::array::from_fn(|s| {
-            lanes[s].as_ref().map_or(1.0, |l| l.run.solver.atol)
+            lanes[s]
+                .as_ref()
+                .map_or(1.0, |l| l.run.solver.adaptive.atol)
         })),
         F64x8(std::array::from_fn(|s| {
-            lanes[s].as_ref().map_or(1.0, |l| l.run.solver.rtol)
+            lanes[s]
+                .as_ref()
+                .map_or(1.0, |l| l.run.solver.adaptive.rtol)
         })),
     );
     dispatch(

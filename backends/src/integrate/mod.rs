@@ -585,7 +585,7 @@ impl StepClock {
 pub(crate) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], s: &SolverSettings) -> f64 {
     let mut sum = 0.0;
     for ((e, a), b) in err.iter().zip(y0).zip(y1) {
-        let sk = s.atol + s.rtol * a.abs().max(b.abs());
+        let sk = s.adaptive.atol + s.adaptive.rtol * a.abs().max(b.abs());
         sum += (e / sk) * (e / sk);
     }
     (sum / err.len() as f64).sqrt()
@@ -618,7 +618,7 @@ pub(crate) fn initial_step<D: Ode>(
 fn start_norm(v: impl Iterator<Item = f64>, y0: &[f64], s: &SolverSettings) -> f64 {
     let mut sum = 0.0;
     for (x, y) in v.zip(y0) {
-        let sk = s.atol + s.rtol * y.abs();
+        let sk = s.adaptive.atol + s.adaptive.rtol * y.abs();
         sum += (x / sk) * (x / sk);
     }
     (sum / y0.len() as f64).sqrt()

@@ -399,11 +399,11 @@ mod tests {
             a0: vec![0.0; 2],
             slope: vec![slope, 0.0],
         };
-        let s = SolverSettings {
-            rtol: 1e-8,
-            atol: 1e-10,
-            ..SolverSettings::default()
-        };
+        let s = SolverSettings::builder()
+            .rtol(1e-8)
+            .atol(1e-10)
+            .build()
+            .unwrap();
         let ode = TestOde { f: stiff, dim: 2 };
         let rhs = PieceRhs::new(&ode, &segment);
         let mut r = Rosenbrock::new(&rhs, 0.0, 2.0, &[1.0, 1.0], &s);

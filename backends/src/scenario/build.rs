@@ -12,7 +12,10 @@ use super::spanning::activations;
 use super::values::{check, count, number, number_or, per_item, positive};
 use super::{Condition, ContinuationSpec, Scenario, Simulation};
 use crate::schedule::{ActivationSchedule, Interpolation, Keyframe};
-use crate::{BaseAnchor, LimbModel, LimbState, Link, Method, SolverSettings};
+use crate::{
+    AdaptiveSettings, BaseAnchor, FixedStepSettings, LimbModel, LimbState, Link, Method,
+    SolverSettings,
+};
 use std::f64::consts::PI;
 use std::sync::Arc;
 use toml::Value;
@@ -415,32 +418,36 @@ impl RawSimulation {
         // the same for a file, a variant and an option; only the types are
         // checked here.
         let solver = SolverSettings {
-            method,
-            rtol: number_or(self.rtol.as_ref(), "simulation.rtol", d.rtol)?,
-            atol: number_or(self.atol.as_ref(), "simulation.atol", d.atol)?,
+            adaptive: AdaptiveSettings {
+                method,
+                rtol: number_or(self.rtol.as_ref(), "simulation.rtol", d.adaptive.rtol)?,
+                atol: number_or(self.atol.as_ref(), "simulation.atol", d.adaptive.atol)?,
+            },
             max_steps: count(
                 self.max_steps.unwrap_or(i64::from(d.max_steps)),
                 "simulation.max_steps",
                 0,
                 i64::from(u32::MAX),
             )? as u32,
-            dt: number_or(self.dt.as_ref(), "simulation.dt", d.dt)?,
-            substeps: count(
-                self.substeps.unwrap_or(d.substeps as i64),
-                "simulation.substeps",
-                0,
-                i64::from(u32::MAX),
-            )?,
-            rest_tolerance: match &self.rest_tolerance_deg {
-                None => None,
-                Some(v) => {
-                    let field = "simulation.rest_tolerance_deg";
-                    let deg = number(v, field)?;
-                    if !(deg > 0.0 && deg <= 1.0) {
-                        return Err(FieldError::out_of_range(field, deg, "in (0, 1] degree"));
+            fixed: FixedStepSettings {
+                dt: number_or(self.dt.as_ref(), "simulation.dt", d.fixed.dt)?,
+                substeps: count(
+                    self.substeps.unwrap_or(d.fixed.substeps as i64),
+                    "simulation.substeps",
+                    0,
+                    i64::from(u32::MAX),
+                )?,
+                rest_tolerance: match &self.rest_tolerance_deg {
+                    None => None,
+                    Some(v) => {
+                        let field = "simulation.rest_tolerance_deg";
+                        let deg = number(v, field)?;
+                        if !(deg > 0.0 && deg <= 1.0) {
+                            return Err(FieldError::out_of_range(field, deg, "in (0, 1] degree"));
+                        }
+                        Some(deg.to_radians())
                     }
-                    Some(deg.to_radians())
-                }
+                },
             },
         };
         solver

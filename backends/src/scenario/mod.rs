@@ -442,7 +442,7 @@ impl Scenario {
     /// A copy whose runs use `method` (on the adaptive backends), whatever
     /// the file says.
     pub fn with_method(mut self, method: Method) -> Self {
-        self.simulation.solver.method = Some(method);
+        self.simulation.solver.adaptive.method = Some(method);
         self.edits.method = Some(method);
         self
     }
@@ -591,7 +591,7 @@ mod tests {
             .unwrap()
             .with_postures(7);
         let o = sc.with_overrides(&[("muscles.kpe", 0.2)]).unwrap();
-        assert_eq!(o.simulation().solver.method, Some(Method::Tsit45));
+        assert_eq!(o.simulation().solver.adaptive.method, Some(Method::Tsit45));
         assert_eq!(o.simulation().duration, 2.5);
         assert_eq!(o.initial_states().len(), 7);
         assert_eq!(o.initial_states(), sc.initial_states());

@@ -34,10 +34,21 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
             legend_at: SeriesLabelPosition::LowerRight,
         });
     }
-    // rapier's time-step study: max deviation against dt.
-    let default_dt = trilimb_backends::SolverSettings::default().dt;
+    // The fixed-step engines' time-step study (the scenario's `@dt=`
+    // variants): max deviation against dt.
+    let default_dt = trilimb_backends::FixedStepSettings::default().dt;
     let mut study = Vec::new();
-    for family in ["rapier-multibody", "rapier-impulse"] {
+    let studied = engines_with(|caps| caps.stepping == trilimb_backends::Stepping::FixedStep)
+        .into_iter()
+        .filter(|e| {
+            let prefix = format!("{e}@");
+            c.variants.iter().any(|(n, _)| {
+                n.strip_prefix(&prefix)
+                    .and_then(|_| n.parse::<Variant>().ok()?.dt())
+                    .is_some()
+            })
+        });
+    for family in studied {
         let mut pts: Vec<(f64, f64)> = c
             .variants
             .iter()

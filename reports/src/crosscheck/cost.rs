@@ -16,10 +16,12 @@ pub(crate) fn cost(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
         ("exp2", &runs.exp2_cmp, &runs.exp2),
         ("drift", &runs.drift_cmp, &runs.drift),
     ] {
-        for b in engine_names()
-            .iter()
-            .chain(DRIFT_VARIANTS.iter().skip(1).take(1))
-        {
+        // Every engine, and the drift pilot's variants beyond them (the
+        // Newton–Euler method without joint-springs).
+        let names: Vec<String> = engine_names().iter().map(|s| s.to_string()).collect();
+        let extra = drift_variants().into_iter().filter(|v| !names.contains(v));
+        for b in names.iter().cloned().chain(extra) {
+            let b = b.as_str();
             let Some(rs) = c.results_of(b) else { continue };
             let evals: u64 = rs.iter().map(|r| r.rhs_evals).sum();
             let count: usize = rs.iter().map(|r| r.statuses.len()).sum();

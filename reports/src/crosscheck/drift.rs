@@ -7,7 +7,7 @@ pub(crate) fn drift(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> 
     let c = &runs.drift_cmp;
     let floor = 1e-12;
     let duration = runs.drift.simulation().duration;
-    let gap_series: Vec<Series> = DRIFT_VARIANTS
+    let gap_series: Vec<Series> = drift_variants()
         .iter()
         .filter_map(|v| {
             let r = condition(c.results_of(v)?, "medium")?;

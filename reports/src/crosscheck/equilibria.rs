@@ -59,6 +59,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
     let rest_deg = sc
         .simulation()
         .solver
+        .fixed
         .rest_tolerance
         .map_or(String::from("off"), |r| {
             format!("{:e}°", sig(r.to_degrees()))
@@ -96,7 +97,7 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
         results: json!({
             "scenario": "exp2",
             "runs_per_condition": sc.initial_states().len(),
-            "rest_tolerance_deg": sc.simulation().solver.rest_tolerance.map(f64::to_degrees),
+            "rest_tolerance_deg": sc.simulation().solver.fixed.rest_tolerance.map(f64::to_degrees),
             "backends": out,
             "search": {"starts": settings.starts, "seed": settings.seed, "conditions": search},
         }),

@@ -16,7 +16,7 @@ use trilimb_analysis::statics::{
     Aim, MapCell, StaticsSettings, StaticsSolver, StaticsStatus, map_axis, posture_map, verify,
 };
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{REFERENCE, engine_names};
+use trilimb_backends::{Joints, Method, REFERENCE, engine_names, engines_with};
 use trilimb_backends::{ReducedEquations, Trajectory};
 
 mod agreement;
@@ -37,22 +37,43 @@ pub(crate) use drift::drift;
 pub(crate) use equilibria::equilibria;
 pub(crate) use statics::statics;
 
-/// Exp 2 on other methods than the backends' defaults (graded in the
-/// conformance section).
-const EXP2_METHOD_VARIANTS: [&str; 3] = [
-    "reduced@method=bdf",
-    "reduced@method=rodas5p",
-    "newton-euler@method=bdf",
-];
+/// Exp 2 on the implicit methods beside the defaults, graded in the
+/// conformance section: the reference on BDF and Rodas5P, every other
+/// engine with trilimb's methods on BDF.
+fn exp2_method_variants() -> Vec<String> {
+    let mut out: Vec<String> = [Method::Bdf, Method::Rodas5P]
+        .iter()
+        .map(|m| format!("{REFERENCE}@method={m}"))
+        .collect();
+    for name in engines_with(|c| c.methods().contains(&Method::Bdf)) {
+        if name != REFERENCE {
+            out.push(format!("{name}@method={}", Method::Bdf));
+        }
+    }
+    out
+}
 
 /// The at-rest hold of Exp 2's fixed-step runs (°): their final postures
 /// stay within 1e-6° of full runs (tests/at_rest.rs), at about 60 % of the
 /// steps.
 pub(crate) const EXP2_REST_TOLERANCE_DEG: f64 = 1e-7;
 
-/// The drift pilot's variants: the paper's Newton–Euler method with and
-/// without joint-springs, and rapier's impulse joints.
-const DRIFT_VARIANTS: [&str; 3] = ["newton-euler", "newton-euler@ks=0,kd=0", "rapier-impulse"];
+/// The drift pilot's variants: every engine whose joints open, and each one
+/// held by joint-springs also without them (the paper's Newton–Euler
+/// method with and without joint-springs, rapier's impulse joints).
+fn drift_variants() -> Vec<String> {
+    let mut out = Vec::new();
+    for b in trilimb_backends::all_backends() {
+        let c = b.capabilities();
+        if c.joints == Joints::Gaps {
+            out.push(b.name().to_string());
+            if c.joint_springs {
+                out.push(format!("{}@ks=0,kd=0", b.name()));
+            }
+        }
+    }
+    out
+}
 
 /// The drift pilot's simulated time in a full report (s): 30 minutes keeps
 /// the whole report within its minute on 2 cores. The scenario's 24 h stays
@@ -109,8 +130,8 @@ impl Runs {
         // postures too, and the reference's scalar path beside its lanes.
         let specs: Vec<String> = engine_names()[1..]
             .iter()
-            .chain(&EXP2_METHOD_VARIANTS)
             .map(|s| s.to_string())
+            .chain(exp2_method_variants())
             .chain(trilimb_backends::scenario::reference_variants())
             .collect();
         let exp2_cmp = run_comparison(ctx, &exp2, &specs)?;
@@ -119,8 +140,7 @@ impl Runs {
         } else {
             DRIFT_DURATION
         })?;
-        let specs: Vec<String> = DRIFT_VARIANTS.iter().map(|s| s.to_string()).collect();
-        let drift_cmp = run_comparison(ctx, &drift, &specs)?;
+        let drift_cmp = run_comparison(ctx, &drift, &drift_variants())?;
         Ok(Self {
             exp1,
             exp1_cmp,

@@ -55,6 +55,7 @@ impl Backend for Mujoco {
             stepping: Stepping::FixedStep,
             muscle_state: false,
             joints: Joints::Exact,
+            joint_springs: false,
             settings: &SETTINGS,
             static_optimization: false,
             // A pair's torque comes from trilimb's pair, every spanning

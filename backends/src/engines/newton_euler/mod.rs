@@ -20,7 +20,7 @@
 //! ([`LinearSolve::BlockSchur`]). [`LinearSolve::DenseLu`] solves the full
 //! system by LU instead, as a check and a benchmark baseline.
 
-use super::{Capabilities, Joints, LaneEngine, Registration};
+use super::{Joints, LaneEngine, Registration};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{LaneOde, Observe, Ode, simulate_runs};
 use crate::model::BASE_ORIENTATION;
@@ -73,46 +73,32 @@ pub struct BodyState {
     pub angular_velocity: f64,
 }
 
-impl Backend for NewtonEuler {
-    fn name(&self) -> &'static str {
-        REGISTRATION.name
-    }
-
-    fn capabilities(&self) -> Capabilities {
-        super::lane_capabilities(self, true)
-    }
-
-    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
-        super::check_adaptive(model, run, method, 6)
-    }
-
-    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        self.simulate_from(model, std::slice::from_ref(run), None, true)
-            .pop()
-            .expect("one result per run")
-    }
-
-    fn simulate_batch(
-        &self,
-        model: &LimbModel,
-        runs: &[Run],
-    ) -> Vec<Result<Trajectory, BackendError>> {
-        self.simulate_from(model, runs, None, true)
-    }
-
-    fn batch_size(&self) -> usize {
-        crate::BATCH
-    }
-
-    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        super::with_lanes_setting(self, key, value)
-    }
-}
-
 impl LaneEngine for NewtonEuler {
-    fn base_capabilities(&self) -> Capabilities {
-        super::adaptive(Self::DEFAULT_METHOD, Joints::Gaps)
+    const NAME: &'static str = REGISTRATION.name;
+    const DEFAULT_METHOD: Method = Method::Dopri5;
+    const JOINTS: Joints = Joints::Gaps;
+    const STATES_PER_JOINT: usize = 6;
+
+    fn right_hand_side<'m>(
+        &self,
+        model: &'m LimbModel,
+        state: &LimbState,
+        act: &[f64],
+    ) -> Box<dyn FnMut() + 'm> {
+        let eq = NewtonEulerEquations::new(model, self.solve);
+        let bodies = Self::bodies_from_joints(model, &state.theta, &state.omega);
+        let mut z = NewtonEulerEquations::state_of(&bodies);
+        z.extend(&state.muscle_state);
+        z.resize(eq.dim(), 0.0);
+        let mut dz = vec![0.0; eq.dim()];
+        let act = act.to_vec();
+        Box::new(move || {
+            let _ = eq.derivative(
+                std::hint::black_box(&act),
+                std::hint::black_box(&z),
+                &mut dz,
+            );
+        })
     }
 
     fn simulate_runs(
@@ -126,10 +112,6 @@ impl LaneEngine for NewtonEuler {
 }
 
 impl NewtonEuler {
-    /// The method a run gets unless it names one (`docs/solvers.md` has the
-    /// measurements behind the choice).
-    pub const DEFAULT_METHOD: Method = Method::Dopri5;
-
     /// The free-body state of a limb with closed joints at joint angles
     /// `theta` and rates `omega`.
     pub fn bodies_from_joints(model: &LimbModel, theta: &[f64], omega: &[f64]) -> Vec<BodyState> {
@@ -199,7 +181,10 @@ impl NewtonEuler {
             // A muscle with more state than the lanes hold runs scalar.
             lanes && self.solve == LinearSolve::BlockSchur && model.fits_lanes(),
             &|run| self.check(model, run),
-            &|run| self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD),
+            &|run| {
+                self.method_for(&run.solver)
+                    .unwrap_or(<Self as LaneEngine>::DEFAULT_METHOD)
+            },
             &|| NewtonEulerEquations::new(model, self.solve),
             &|eq, run| {
                 let mut y = match bodies {

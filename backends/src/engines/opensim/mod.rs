@@ -168,6 +168,7 @@ impl Backend for OpenSim {
             stepping: Stepping::OwnIntegrators,
             muscle_state: false,
             joints: Joints::Exact,
+            joint_springs: false,
             settings: &SETTINGS,
             static_optimization: true,
             // One coordinate force per joint's pair, and OpenSim's own
@@ -361,7 +362,7 @@ fn simulate(
             "duration": run.duration,
             "sample_interval": run.sample_interval,
             "pieces": pieces,
-            "accuracy": engine.accuracy.unwrap_or(run.solver.rtol),
+            "accuracy": engine.accuracy.unwrap_or(run.solver.adaptive.rtol),
             "integrator": engine.integrator,
             "max_steps": run.solver.max_steps,
             "regions": regions,

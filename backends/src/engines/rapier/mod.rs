@@ -8,8 +8,8 @@
 //! model's `kf`, `kτ` damping likewise. Everything in rapier that would change
 //! the physics is off: multibody joint damping (0.1 by default), sleeping,
 //! CCD, the per-step rotation clamp of impulse bodies, and the linear
-//! velocity cap. The step is `SolverSettings::dt`, shortened so that samples
-//! and schedule breakpoints fall on step ends; `SolverSettings::substeps` is
+//! velocity cap. The step is `FixedStepSettings::dt`, shortened so that samples
+//! and schedule breakpoints fall on step ends; `FixedStepSettings::substeps` is
 //! rapier's `num_solver_iterations`.
 //!
 //! The engine is `rapier2d-f64`; the `rapier-f32` feature switches to
@@ -80,6 +80,7 @@ const fn capabilities(joints: Joints) -> Capabilities {
         stepping: Stepping::FixedStep,
         muscle_state: true,
         joints,
+        joint_springs: false,
         settings: &[],
         static_optimization: false,
         paths: &PathKind::ALL,
@@ -143,8 +144,8 @@ fn build(
     let [gx, gy] = model.gravity();
     world.gravity = v(gx, gy);
     let ip = &mut world.integration_parameters;
-    ip.dt = run.solver.dt as Real;
-    ip.num_solver_iterations = run.solver.substeps;
+    ip.dt = run.solver.fixed.dt as Real;
+    ip.num_solver_iterations = run.solver.fixed.substeps;
     // No velocity cap (it is normalised by the length unit, 1 m here).
     ip.normalized_max_linear_velocity = Real::MAX;
     let ground = world.insert_body(RigidBodyBuilder::fixed());

@@ -13,7 +13,7 @@ mod jacobian;
 
 pub use derivatives::Linearization;
 
-use super::{Capabilities, Joints, LaneEngine, Registration};
+use super::{Joints, LaneEngine, Registration};
 use crate::dynamics::MuscleDrive;
 use crate::integrate::{ClosedForm, LaneOde, Observe, Ode};
 use crate::linalg;
@@ -37,52 +37,36 @@ pub(crate) const REGISTRATION: Registration = Registration {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Reduced;
 
-impl Reduced {
-    /// The method a run gets unless it names one (`docs/solvers.md` has the
-    /// measurements behind the choice).
-    pub const DEFAULT_METHOD: Method = Method::Dopri5;
-}
-
-impl Backend for Reduced {
-    fn name(&self) -> &'static str {
-        crate::REFERENCE
-    }
-
-    fn capabilities(&self) -> Capabilities {
-        super::lane_capabilities(self, true)
-    }
-
-    fn check(&self, model: &LimbModel, run: &Run) -> Result<(), BackendError> {
-        let method = self.method_for(&run.solver).unwrap_or(Self::DEFAULT_METHOD);
-        super::check_adaptive(model, run, method, 2)
-    }
-
-    fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
-        LaneEngine::simulate_runs(self, model, std::slice::from_ref(run), true)
-            .pop()
-            .expect("one result per run")
-    }
-
-    fn simulate_batch(
-        &self,
-        model: &LimbModel,
-        runs: &[Run],
-    ) -> Vec<Result<Trajectory, BackendError>> {
-        LaneEngine::simulate_runs(self, model, runs, true)
-    }
-
-    fn batch_size(&self) -> usize {
-        crate::BATCH
-    }
-
-    fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {
-        super::with_lanes_setting(self, key, value)
-    }
-}
-
 impl LaneEngine for Reduced {
-    fn base_capabilities(&self) -> Capabilities {
-        super::adaptive(Reduced::DEFAULT_METHOD, Joints::Exact)
+    const NAME: &'static str = crate::REFERENCE;
+    const DEFAULT_METHOD: Method = Method::Dopri5;
+    const JOINTS: Joints = Joints::Exact;
+    const STATES_PER_JOINT: usize = 2;
+
+    fn right_hand_side<'m>(
+        &self,
+        model: &'m LimbModel,
+        state: &LimbState,
+        act: &[f64],
+    ) -> Box<dyn FnMut() + 'm> {
+        let eq = ReducedEquations::new(model);
+        let mut y: Vec<f64> = state
+            .theta
+            .iter()
+            .chain(&state.omega)
+            .chain(&state.muscle_state)
+            .copied()
+            .collect();
+        y.resize(eq.dim(), 0.0);
+        let mut dy = vec![0.0; eq.dim()];
+        let act = act.to_vec();
+        Box::new(move || {
+            let _ = eq.derivative(
+                std::hint::black_box(&act),
+                std::hint::black_box(&y),
+                &mut dy,
+            );
+        })
     }
 
     fn simulate_runs(
@@ -98,7 +82,7 @@ impl LaneEngine for Reduced {
             &|run| self.check(model, run),
             &|run| {
                 self.method_for(&run.solver)
-                    .unwrap_or(Reduced::DEFAULT_METHOD)
+                    .unwrap_or(<Reduced as LaneEngine>::DEFAULT_METHOD)
             },
             &|| ReducedEquations::new(model),
             &|eq, run| {
