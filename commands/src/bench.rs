@@ -133,15 +133,27 @@ const EXP2_GOALS: &[(&str, f64, f64, f64)] = &[
 /// long batches and smaller maps (for tests).
 pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
     let mut h = Vec::new();
-    let long = Timing::BestOf(if quick { 1 } else { 3 });
     let exp1 = leaked("exp1")?;
     let exp2 = leaked("exp2")?;
     let fig4 = leaked("fig4")?;
-    let fig5 = leaked("fig5")?;
     let extreme = exp2.run("extreme")?;
     let act = extreme.activation.at(0.0);
+    right_hand_sides(&mut h, exp2, &extreme);
+    parameter_changes(&mut h, leaked("fig5")?)?;
+    engine_runs(&mut h, exp1)?;
+    exp2_in_full(&mut h, exp2, quick)?;
+    equilibria(&mut h, fig4, exp2, &act);
+    statics_costs(&mut h, exp1, quick);
+    stability_costs(&mut h, exp1, quick);
+    explorer(&mut h, exp1, exp2, fig4)?;
+    basin_costs(&mut h, exp2, &act, quick)?;
+    Ok(h)
+}
 
-    // Right-hand sides (Exp 2 extreme, 3 links).
+/// The right-hand sides on Exp 2 extreme's limb (3 links), scalar and in
+/// lanes.
+fn right_hand_sides(h: &mut Vec<HotPath>, exp2: &'static Scenario, extreme: &Run) {
+    let act = extreme.activation.at(0.0);
     let omega = [0.3, -0.2, 0.1];
     let reduced = ReducedEquations::new(exp2.model());
     let mut y = extreme.initial.theta.clone();
@@ -216,8 +228,11 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             }
         },
     ));
-    // A model parameter's new value, as continuation in x0 sets it inside
-    // its residuals: the typed family against re-parsing the TOML.
+}
+
+/// A model parameter's new value, as continuation in x0 sets it inside
+/// its residuals: the typed family against re-parsing the TOML.
+fn parameter_changes(h: &mut Vec<HotPath>, fig5: &'static Scenario) -> Result<()> {
     let x0 = ["muscles.A.x0", "muscles.B.x0"];
     let family = fig5.model_family(&x0)?;
     let mut p = 2.0;
@@ -245,7 +260,11 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
-    // A fixed-step engine's step, from one simulated second.
+    Ok(())
+}
+
+/// A fixed-step engine's step, and one Exp 1 run per engine.
+fn engine_runs(h: &mut Vec<HotPath>, exp1: &'static Scenario) -> Result<()> {
     let mut second = exp1.run("extreme")?;
     second.duration = 1.0;
     for b in all_backends() {
@@ -285,9 +304,14 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             },
         ));
     }
-    // Exp 2 in full: 600 runs of 30 s on all threads, each adaptive engine
-    // with its default method and, in a full run, every other method; the
-    // fixed-step engines in a full run only.
+    Ok(())
+}
+
+/// Exp 2 in full: 600 runs of 30 s on all threads, each adaptive engine
+/// with its default method and, in a full run, every other method; the
+/// fixed-step engines in a full run only.
+fn exp2_in_full(h: &mut Vec<HotPath>, exp2: &'static Scenario, quick: bool) -> Result<()> {
+    let long = Timing::BestOf(if quick { 1 } else { 3 });
     let runs: Vec<Run> = exp2
         .conditions()
         .iter()
@@ -357,7 +381,11 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             h.push(hp);
         }
     }
-    // Equilibria and continuation.
+    Ok(())
+}
+
+/// Equilibria and continuation.
+fn equilibria(h: &mut Vec<HotPath>, fig4: &'static Scenario, exp2: &'static Scenario, act: &[f64]) {
     h.push(path(
         "joint equilibria (fig4 balanced)",
         "µs",
@@ -378,7 +406,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
-    let a = act.clone();
+    let a = act.to_vec();
     h.push(path(
         "limb equilibrium search (exp2 extreme, 256 starts)",
         "ms",
@@ -390,7 +418,10 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
-    // Inverse statics.
+}
+
+/// Inverse statics: one solve and a posture map on Exp 1's limb.
+fn statics_costs(h: &mut Vec<HotPath>, exp1: &'static Scenario, quick: bool) {
     let pi = std::f64::consts::PI;
     let target = [0.76 * pi, 1.215 * pi, 0.742 * pi];
     let mut solver = StaticsSolver::new();
@@ -436,13 +467,19 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
-    stability_costs(&mut h, exp1, quick);
-    explorer(&mut h, exp1, exp2, fig4)?;
-    // Basins of attraction (Exp 2 extreme, the reference, default settings).
+}
+
+/// Basins of attraction (Exp 2 extreme, the reference, default settings).
+fn basin_costs(
+    h: &mut Vec<HotPath>,
+    exp2: &'static Scenario,
+    act: &[f64],
+    quick: bool,
+) -> Result<()> {
     let basins: &'static Basins = Box::leak(Box::new(Basins::new(
         exp2.model(),
         &Reduced,
-        &act,
+        act,
         &BasinSettings::default(),
     )?));
     let grid = if quick { 20 } else { 200 };
@@ -470,7 +507,7 @@ pub fn hot_paths(quick: bool) -> Result<Vec<HotPath>> {
             Done::ONE
         },
     ));
-    Ok(h)
+    Ok(())
 }
 
 /// The hand's stiffness and the aims of stable statics (issue 37): one

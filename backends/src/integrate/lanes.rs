@@ -24,10 +24,8 @@ use super::dopri5::{
     A76, BETA, C2, C3, C4, C5, D1, D3, D4, D5, D6, D7, E1, E3, E4, E5, E6, E7, FAC_MAX, FAC_MIN,
     SAFETY,
 };
-use super::{
-    Observe, Ode, StepClock, StepFailure, first_guess, locate_limit, refined_step, sample_count,
-    sample_time,
-};
+use super::events::{self, Samples};
+use super::{Observe, Ode, StepClock, first_guess, locate_limit, refined_step};
 use crate::record::{Observation, Recorder};
 use crate::schedule::{Segment, Segments};
 use crate::{BackendError, Cost, Method, Run, RunStatus, Trajectory};
@@ -79,8 +77,7 @@ struct Lane<'r> {
     /// last accepted step), kept raised.
     fac_old_beta: f64,
     rec: Recorder,
-    n_samples: usize,
-    next: usize,
+    samples: Samples,
     cost: Cost,
     status: RunStatus,
     /// Right-hand sides of the current piece.
@@ -167,8 +164,7 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
                     clock: StepClock::new(0.0, 0.0, 0.0, &run.solver),
                     fac_old_beta: start_fac_beta(),
                     rec: Recorder::new(n, dynamics.has_gaps(), run),
-                    n_samples: sample_count(run),
-                    next: 1,
+                    samples: Samples::new(run),
                     cost: Cost::default(),
                     status: RunStatus::Finished,
                     piece_evals: 0,
@@ -179,7 +175,8 @@ pub(crate) fn integrate_lanes<D: LaneOde + Observe>(
                     varying: true,
                 };
                 dynamics.observe(y0, &mut sc.obs);
-                lane.rec.record(0.0, &sc.obs, lane.n_samples == 1);
+                lane.rec
+                    .record(0.0, &sc.obs, lane.samples.initial_is_last());
                 if lane.open_piece() {
                     lanes[slot] = Some(lane);
                 } else {
@@ -433,45 +430,152 @@ fn attempt<D: LaneOde + Observe>(
     lanes: &mut [Option<Lane<'_>>; LANES],
     sc: &mut LaneScratch,
 ) -> Mask {
+    let (mut ended, step) = begin_steps(dynamics, bank, lanes);
+    if !step.mask.contains(&true) {
+        return ended;
+    }
+    let accepted = try_steps(dynamics, bank, lanes, sc, &step);
+    if !accepted.contains(&true) {
+        return ended;
+    }
+    let sampling = stop_at_limits(dynamics, bank, lanes, sc, accepted, &mut ended);
+    take_samples(dynamics, bank, lanes, sc, sampling);
+    for slot in 0..LANES {
+        if !sampling[slot] {
+            continue;
+        }
+        let lane = lanes[slot].as_mut().expect("an accepted lane has a run");
+        let settled = lane.run.stop.is_some().then(|| {
+            lane_values(&bank.y, slot, &mut sc.y);
+            dynamics.joint_state(&sc.y, &mut sc.x);
+            events::settled(lane.run, &sc.x, lane.t_reached)
+        });
+        if let Some(stop) = settled.flatten() {
+            lane.status = stop;
+            lane.close_piece();
+            ended[slot] = true;
+        } else if step.last[slot] {
+            lane.close_piece();
+            if !lane.open_piece() {
+                ended[slot] = true;
+            }
+        }
+    }
+    ended
+}
+
+/// The step each lane attempts: which lanes step, from where, by how much,
+/// and whether the step would land on the piece's end.
+struct Attempt {
+    mask: Mask,
+    last: Mask,
+    h: [f64; LANES],
+    t: [f64; LANES],
+}
+
+/// Each lane's next step from its clock; a lane whose method gave up ends
+/// there, with why ([`events::stopped`]).
+fn begin_steps<D: Observe + Ode>(
+    dynamics: &D,
+    bank: &Bank,
+    lanes: &mut [Option<Lane<'_>>; LANES],
+) -> (Mask, Attempt) {
     let mut ended = [false; LANES];
-    let mut mask = [false; LANES];
-    let mut last = [false; LANES];
-    let mut hs = [0.0; LANES];
-    let mut ts = [0.0; LANES];
+    let mut step = Attempt {
+        mask: [false; LANES],
+        last: [false; LANES],
+        h: [0.0; LANES],
+        t: [0.0; LANES],
+    };
     for slot in 0..LANES {
         let Some(lane) = lanes[slot].as_mut() else {
             continue;
         };
         match lane.clock.begin() {
-            Ok((h, l)) => {
-                mask[slot] = true;
-                last[slot] = l;
-                hs[slot] = h;
-                ts[slot] = lane.clock.t;
+            Ok((h, last)) => {
+                step.mask[slot] = true;
+                step.last[slot] = last;
+                step.h[slot] = h;
+                step.t[slot] = lane.clock.t;
             }
             Err(failure) => {
-                lane.status = match failure {
-                    StepFailure::Underflow { t } => match lane.limit {
-                        Some(joint) => RunStatus::JointLimit { t, joint },
-                        None => match lane_non_finite(bank, slot).or(lane.non_finite) {
-                            Some(i) => RunStatus::NonFinite {
-                                t,
-                                variable: dynamics.variable(i),
-                            },
-                            None => RunStatus::StepSizeUnderflow { t },
-                        },
-                    },
-                    StepFailure::MaxSteps { t } => RunStatus::MaxSteps { t },
-                    StepFailure::Setup(_) => unreachable!("Dopri5 has no set-up"),
-                };
+                let non_finite = || lane_non_finite(bank, slot).or(lane.non_finite);
+                lane.status =
+                    events::stopped(failure, lane.limit, non_finite, |i| dynamics.variable(i))
+                        .unwrap_or_else(|problem| unreachable!("Dopri5 has no set-up: {problem}"));
                 lane.close_piece();
                 ended[slot] = true;
             }
         }
     }
-    if !mask.contains(&true) {
-        return ended;
+    (ended, step)
+}
+
+/// The Dopri5 step of every lane in `step.mask`, its error and dense
+/// output, and each lane's controller: returns the lanes whose step was
+/// accepted, their state, `k[0]` and dense output moved to the step's end.
+fn try_steps<D: LaneOde + Observe>(
+    dynamics: &D,
+    bank: &mut Bank,
+    lanes: &mut [Option<Lane<'_>>; LANES],
+    sc: &mut LaneScratch,
+    step: &Attempt,
+) -> Mask {
+    let (norm, fac11, beta_pow) = stages(dynamics, bank, lanes, sc, step);
+    let mut accepted = [false; LANES];
+    for slot in 0..LANES {
+        let Some(lane) = lanes[slot].as_mut().filter(|_| step.mask[slot]) else {
+            continue;
+        };
+        let e = norm.lane(slot);
+        let hl = step.h[slot];
+        if e <= 1.0 {
+            let fac =
+                (fac11.lane(slot) / lane.fac_old_beta / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+            lane.fac_old_beta = beta_pow.lane(slot);
+            lane.clock.accept(hl, step.last[slot], hl / fac);
+            accepted[slot] = true;
+        } else {
+            let fac11 = if e.is_finite() {
+                fac11.lane(slot)
+            } else {
+                f64::INFINITY
+            };
+            lane.clock.reject(hl / (1.0 / FAC_MIN).min(fac11 / SAFETY));
+        }
     }
+    if accepted.contains(&true) {
+        let Bank {
+            y,
+            k,
+            y_new,
+            cont,
+            cont_new,
+            ..
+        } = bank;
+        for i in 0..y.len() {
+            y[i] = F64x8::select(accepted, y_new[i], y[i]);
+            k[0][i] = F64x8::select(accepted, k[6][i], k[0][i]);
+            for c in 0..5 {
+                cont[c][i] = F64x8::select(accepted, cont_new[c][i], cont[c][i]);
+            }
+        }
+    }
+    accepted
+}
+
+/// The stages of every stepping lane's Dopri5 step, into `y_new`, `k`,
+/// `err` and `cont_new`; returns each lane's weighted RMS error norm
+/// ([`super::error_norm`]) and the controller's two powers of it.
+#[inline]
+fn stages<D: LaneOde + Observe>(
+    dynamics: &D,
+    bank: &mut Bank,
+    lanes: &mut [Option<Lane<'_>>; LANES],
+    sc: &mut LaneScratch,
+    step: &Attempt,
+) -> (F64x8, F64x8, F64x8) {
+    let (mask, hs, ts) = (step.mask, step.h, step.t);
     let h = F64x8(hs);
     let at = |c: f64| -> [f64; LANES] { std::array::from_fn(|s| ts[s] + c * hs[s]) };
     let Bank {
@@ -480,10 +584,9 @@ fn attempt<D: LaneOde + Observe>(
         y_new,
         stage,
         err,
-        cont,
         cont_new,
         act,
-        sample,
+        ..
     } = bank;
     let stages: [(&[(usize, f64)], f64); 5] = [
         (&[(0, A21)], C2),
@@ -567,7 +670,7 @@ fn attempt<D: LaneOde + Observe>(
     );
     // The controller's powers of the error norm, all lanes at once:
     // `e^p = exp(p ln e)` (within a few ulp of `powf`).
-    let (norm, fac11, beta_pow) = dispatch(
+    dispatch(
         #[inline(always)]
         || {
             let e = (sum / y.len() as f64).sqrt();
@@ -578,42 +681,23 @@ fn attempt<D: LaneOde + Observe>(
                 (l.max(F64x8::splat(1e-4f64.ln())) * BETA).exp(),
             )
         },
-    );
-    let mut accepted = [false; LANES];
-    for slot in 0..LANES {
-        let Some(lane) = lanes[slot].as_mut().filter(|_| mask[slot]) else {
-            continue;
-        };
-        let e = norm.lane(slot);
-        let hl = hs[slot];
-        if e <= 1.0 {
-            let fac =
-                (fac11.lane(slot) / lane.fac_old_beta / SAFETY).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
-            lane.fac_old_beta = beta_pow.lane(slot);
-            lane.clock.accept(hl, last[slot], hl / fac);
-            accepted[slot] = true;
-        } else {
-            let fac11 = if e.is_finite() {
-                fac11.lane(slot)
-            } else {
-                f64::INFINITY
-            };
-            lane.clock.reject(hl / (1.0 / FAC_MIN).min(fac11 / SAFETY));
-        }
-    }
-    if !accepted.contains(&true) {
-        return ended;
-    }
-    for i in 0..y.len() {
-        y[i] = F64x8::select(accepted, y_new[i], y[i]);
-        k[0][i] = F64x8::select(accepted, k[6][i], k[0][i]);
-        for c in 0..5 {
-            cont[c][i] = F64x8::select(accepted, cont_new[c][i], cont[c][i]);
-        }
-    }
+    )
+}
+
+/// Ends each accepted lane whose step crossed a joint limit at the
+/// crossing ([`locate_limit`] on the lane's dense output), its samples up to
+/// there taken; returns the accepted lanes that go on, whose samples are
+/// still to take.
+fn stop_at_limits<D: LaneOde + Observe>(
+    dynamics: &D,
+    bank: &mut Bank,
+    lanes: &mut [Option<Lane<'_>>; LANES],
+    sc: &mut LaneScratch,
+    accepted: Mask,
+    ended: &mut Mask,
+) -> Mask {
     let n = dynamics.n();
-    // A lane whose step crossed a joint limit ends there, its samples up to
-    // the crossing taken from its own dense output.
+    let Bank { y, cont, .. } = bank;
     let mut sampling = accepted;
     for slot in 0..LANES {
         if !accepted[slot] {
@@ -640,15 +724,11 @@ fn attempt<D: LaneOde + Observe>(
             &mut sc.x,
         );
         lane.t_reached = t;
-        while lane.next < lane.n_samples {
-            let t_sample = sample_time(lane.next, lane.run);
-            if t_sample >= t {
-                break;
-            }
-            lane.interpolate(cont, slot, t_sample, &mut sc.sample);
+        while let Some(due) = lane.samples.due(lane.run, t, true) {
+            lane.interpolate(cont, slot, due.t, &mut sc.sample);
             dynamics.observe(&sc.sample, &mut sc.obs);
-            lane.rec.record(t_sample, &sc.obs, false);
-            lane.next += 1;
+            lane.rec.record(due.t, &sc.obs, due.last);
+            lane.samples.taken();
         }
         for (i, v) in sc.at_limit.iter().enumerate() {
             y[i].set_lane(slot, *v);
@@ -657,10 +737,23 @@ fn attempt<D: LaneOde + Observe>(
         lane.close_piece();
         ended[slot] = true;
     }
-    // The other lanes' samples inside this step, in rounds: each round
-    // takes every lane's next sample, the dense output of all lanes at once
-    // (each at its own time); the one at a step's end is the accepted state
-    // itself.
+    sampling
+}
+
+/// The `sampling` lanes' samples inside their accepted step, in rounds:
+/// each round takes every lane's next sample ([`Samples::due`]), the dense
+/// output of all lanes at once (each at its own time); the one at a step's
+/// end is the accepted state itself.
+fn take_samples<D: Observe>(
+    dynamics: &D,
+    bank: &mut Bank,
+    lanes: &mut [Option<Lane<'_>>; LANES],
+    sc: &mut LaneScratch,
+    sampling: Mask,
+) {
+    let Bank {
+        y, cont, sample, ..
+    } = bank;
     loop {
         let mut due = [None; LANES];
         let mut theta = [0.0; LANES];
@@ -668,25 +761,17 @@ fn attempt<D: LaneOde + Observe>(
             let Some(lane) = lanes[slot].as_ref().filter(|_| sampling[slot]) else {
                 continue;
             };
-            if lane.next >= lane.n_samples {
-                continue;
+            if let Some(d) = lane.samples.due(lane.run, lane.t_reached, false) {
+                if !d.at_end {
+                    theta[slot] = lane.clock.fraction(d.t);
+                }
+                due[slot] = Some(d);
             }
-            let t = lane.t_reached;
-            let tol = crate::tolerance::sample_band(t);
-            let t_sample = sample_time(lane.next, lane.run);
-            if t_sample > t + tol {
-                continue;
-            }
-            let at_end = t_sample >= t - tol;
-            if !at_end {
-                theta[slot] = lane.clock.fraction(t_sample);
-            }
-            due[slot] = Some((t_sample, at_end));
         }
         if due.iter().all(Option::is_none) {
             break;
         }
-        if due.iter().any(|d| matches!(d, Some((_, false)))) {
+        if due.iter().flatten().any(|d| !d.at_end) {
             let theta = F64x8(theta);
             let theta1 = 1.0 - theta;
             dispatch(
@@ -704,42 +789,16 @@ fn attempt<D: LaneOde + Observe>(
             );
         }
         for slot in 0..LANES {
-            let Some((t_sample, at_end)) = due[slot] else {
+            let Some(d) = &due[slot] else {
                 continue;
             };
             let lane = lanes[slot].as_mut().expect("a sampling lane has a run");
-            lane_values(if at_end { y } else { sample }, slot, &mut sc.sample);
+            lane_values(if d.at_end { y } else { sample }, slot, &mut sc.sample);
             dynamics.observe(&sc.sample, &mut sc.obs);
-            let is_last = lane.next + 1 == lane.n_samples;
-            lane.rec.record(t_sample, &sc.obs, is_last);
-            lane.next += 1;
+            lane.rec.record(d.t, &sc.obs, d.last);
+            lane.samples.taken();
         }
     }
-    for slot in 0..LANES {
-        if !sampling[slot] {
-            continue;
-        }
-        let lane = lanes[slot].as_mut().expect("an accepted lane has a run");
-        let settled = lane.run.stop.as_deref().and_then(|s| {
-            lane_values(y, slot, &mut sc.y);
-            dynamics.joint_state(&sc.y, &mut sc.x);
-            s.region_containing(&sc.x)
-        });
-        if let Some(region) = settled {
-            lane.status = RunStatus::Settled {
-                t: lane.t_reached,
-                region,
-            };
-            lane.close_piece();
-            ended[slot] = true;
-        } else if last[slot] {
-            lane.close_piece();
-            if !lane.open_piece() {
-                ended[slot] = true;
-            }
-        }
-    }
-    ended
 }
 
 /// Every run of `runs` on one engine's equations, in order: the Dopri5 runs

@@ -22,6 +22,7 @@
 //! each backend's default.
 
 mod dopri5;
+mod events;
 mod implicit;
 mod jacobian;
 mod lanes;
@@ -29,6 +30,7 @@ mod rosenbrock;
 
 pub(crate) use lanes::{LaneOde, simulate_runs};
 
+use events::Samples;
 use implicit::DiffsolMethod;
 
 use crate::record::{Observation, Recorder};
@@ -38,12 +40,12 @@ use std::cell::{Cell, RefCell};
 
 /// A backend's equations in first-order form: what the methods integrate.
 pub(crate) trait Ode {
-    /// Number of joints.
     /// The variable at index `i` of the state vector, for a status that
     /// names it. The default is the joint-space layout `[θ, ω, s]`.
     fn variable(&self, i: usize) -> crate::StateVariable {
         crate::StateVariable::of_index(i, self.n())
     }
+    /// Number of joints.
     fn n(&self) -> usize;
     /// Number of muscles (the activations' length).
     fn n_muscles(&self) -> usize;
@@ -218,24 +220,6 @@ fn all_finite(v: &[f64]) -> bool {
     v.iter().fold(0.0, |acc, x| acc + x * 0.0) == 0.0
 }
 
-/// What a step-size underflow at `(t, y)` with no joint out of range
-/// means: the run diverged ([`RunStatus::NonFinite`]) if `y` is not finite,
-/// or if a right-hand side since the last accepted step was not (so that
-/// every step from `y` was rejected); else a true underflow.
-fn non_finite_or_underflow<D: Ode>(rhs: &PieceRhs<'_, D>, t: f64, y: &[f64]) -> RunStatus {
-    match y
-        .iter()
-        .position(|v| !v.is_finite())
-        .or(rhs.non_finite.get())
-    {
-        Some(i) => RunStatus::NonFinite {
-            t,
-            variable: rhs.dynamics.variable(i),
-        },
-        None => RunStatus::StepSizeUnderflow { t },
-    }
-}
-
 /// Why a method gave up on a piece.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum StepFailure {
@@ -319,19 +303,6 @@ fn with_stepper<D: Ode, R>(
     implicit::with_stepper(diffsol, rhs, t0, t1, y0, settings, body)
 }
 
-/// The `k`-th sample time: `k · dt`, the last one clamped to the duration.
-fn sample_time(k: usize, run: &Run) -> f64 {
-    (k as f64 * run.sample_interval).min(run.duration)
-}
-
-/// Number of samples of a run: every multiple of `dt` up to the duration,
-/// plus the duration itself if it is not one.
-fn sample_count(run: &Run) -> usize {
-    let whole = (run.duration / run.sample_interval * (1.0 + 1e-12)).floor() as usize;
-    let off_grid = (whole as f64 * run.sample_interval) < run.duration * (1.0 - 1e-12);
-    whole + 1 + usize::from(off_grid)
-}
-
 /// Integrates `dynamics` from `y0` with `method` as `run` asks. The caller
 /// has validated `run`; wall time is the caller's to measure. A method that
 /// refuses the problem is a [`BackendError::Solver`]; everything that
@@ -342,25 +313,11 @@ pub(crate) fn integrate<D: Ode + Observe>(
     y0: Vec<f64>,
     run: &Run,
 ) -> Result<Trajectory, BackendError> {
-    let n_samples = sample_count(run);
-    let mut rec = Recorder::new(dynamics.n(), dynamics.has_gaps(), run);
-    let mut obs = Observation::new(dynamics.n(), dynamics.has_gaps());
-    let mut sample = |rec: &mut Recorder, t: f64, y: &[f64], last: bool| {
-        dynamics.observe(y, &mut obs);
-        rec.record(t, &obs, last);
-    };
+    let mut this = ScalarRun::new(dynamics, run, &y0);
     let mut cost = Cost::default();
     let mut status = RunStatus::Finished;
     let mut y = y0;
-    let mut scratch = vec![0.0; y.len()];
     let mut start_state = vec![0.0; y.len()];
-    let mut joint = vec![0.0; 2 * dynamics.n() + dynamics.limb_state(&y).muscle_state.len()];
-    let mut at_limit = vec![0.0; y.len()];
-    let mut next = 0; // index of the next sample to take
-
-    sample(&mut rec, 0.0, &y, n_samples == 1);
-    next += 1;
-
     for segment in run.activation.segments() {
         if segment.t0 >= run.duration {
             break;
@@ -377,76 +334,13 @@ pub(crate) fn integrate<D: Ode + Observe>(
             &start_state,
             &run.solver,
             |stepper| {
-                let mut limit = None;
-                let outcome = loop {
-                    let t_start = t_reached;
-                    match stepper.step() {
-                        Err(failure) => break Err(failure),
-                        Ok(end) => {
-                            let mut t = stepper.t();
-                            rhs.limit.set(None);
-                            rhs.non_finite.set(None);
-                            dynamics.joint_state(stepper.y(), &mut joint);
-                            if dynamics.outside_range(&joint[..dynamics.n()]).is_some() {
-                                let (t_limit, j) = locate_limit(
-                                    dynamics,
-                                    dynamics.n(),
-                                    stepper.y(),
-                                    |t, out| stepper.interpolate(t, out),
-                                    (t_start, t),
-                                    &mut at_limit,
-                                    &mut joint,
-                                );
-                                limit = Some(j);
-                                t = t_limit;
-                            }
-                            t_reached = t;
-                            // Samples inside this step; the one at its end
-                            // is the accepted state itself.
-                            let tol = crate::tolerance::sample_band(t);
-                            while next < n_samples {
-                                let ts = sample_time(next, run);
-                                if ts > t + tol {
-                                    break;
-                                }
-                                let last = next + 1 == n_samples && limit.is_none();
-                                if limit.is_some() && ts >= t {
-                                    break;
-                                }
-                                if ts >= t - tol && limit.is_none() {
-                                    sample(&mut rec, ts, stepper.y(), last);
-                                } else {
-                                    stepper.interpolate(ts, &mut scratch);
-                                    sample(&mut rec, ts, &scratch, last);
-                                }
-                                next += 1;
-                            }
-                            if let Some(joint) = limit {
-                                break Ok(Some(RunStatus::JointLimit { t, joint }));
-                            }
-                            // `joint` still holds the accepted state's joint state.
-                            if let Some(region) = run
-                                .stop
-                                .as_deref()
-                                .and_then(|s| s.region_containing(&joint))
-                            {
-                                break Ok(Some(RunStatus::Settled { t, region }));
-                            }
-                            if end == StepEnd::PieceEnd {
-                                break Ok(None);
-                            }
-                        }
-                    }
-                };
+                let outcome = this.piece(stepper, &rhs, &mut t_reached);
                 let stats = stepper.stats();
                 cost.steps += stats.steps;
                 cost.rejected += stats.rejected;
                 cost.jacobians += stats.jacobians;
-                y.copy_from_slice(if limit.is_some() {
-                    &at_limit
-                } else {
-                    stepper.y()
-                });
+                let limited = matches!(outcome, Ok(Some(RunStatus::JointLimit { .. })));
+                y.copy_from_slice(if limited { &this.at_limit } else { stepper.y() });
                 outcome
             },
         )
@@ -454,32 +348,141 @@ pub(crate) fn integrate<D: Ode + Observe>(
         cost.rhs_evals += rhs.evals.get();
         match outcome {
             Ok(None) => {}
-            Ok(Some(settled)) => status = settled,
-            Err(StepFailure::Underflow { t }) => {
-                status = match rhs.limit.get() {
-                    Some(joint) => RunStatus::JointLimit { t, joint },
-                    None => non_finite_or_underflow(&rhs, t, &y),
-                }
-            }
-            Err(StepFailure::MaxSteps { t }) => status = RunStatus::MaxSteps { t },
-            Err(StepFailure::Setup(problem)) => {
-                return Err(BackendError::Solver { method, problem });
+            Ok(Some(stop)) => status = stop,
+            Err(failure) => {
+                let non_finite = || {
+                    y.iter()
+                        .position(|v| !v.is_finite())
+                        .or(rhs.non_finite.get())
+                };
+                status = events::stopped(failure, rhs.limit.get(), non_finite, |i| {
+                    dynamics.variable(i)
+                })
+                .map_err(|problem| BackendError::Solver { method, problem })?;
             }
         }
         if !status.is_finished() {
             // End the trajectory with the state where the run stopped.
-            if rec.last_time().is_some_and(|t| t < t_reached) {
-                sample(&mut rec, t_reached, &y, true);
+            if this.rec.last_time().is_some_and(|t| t < t_reached) {
+                this.record(t_reached, &y, true);
             }
             break;
         }
     }
-    let mut traj = rec.finish();
+    let mut traj = this.rec.finish();
     traj.final_state = dynamics.limb_state(&y);
     traj.status = status;
     traj.cost = cost;
     traj.method = Some(method);
     Ok(traj)
+}
+
+/// One run of the scalar driver: its record and sample schedule, and the
+/// buffers its events use.
+struct ScalarRun<'a, D> {
+    dynamics: &'a D,
+    run: &'a Run,
+    rec: Recorder,
+    obs: Observation,
+    samples: Samples,
+    /// The continuous output at a sample's time.
+    interp: Vec<f64>,
+    /// The joint-coordinate state of the last accepted step.
+    joint: Vec<f64>,
+    /// The state where a joint limit was crossed.
+    at_limit: Vec<f64>,
+}
+
+impl<'a, D: Ode + Observe> ScalarRun<'a, D> {
+    /// The run from `y0`, its initial sample taken.
+    fn new(dynamics: &'a D, run: &'a Run, y0: &[f64]) -> Self {
+        let n_joint = 2 * dynamics.n() + dynamics.limb_state(y0).muscle_state.len();
+        let mut this = Self {
+            dynamics,
+            run,
+            rec: Recorder::new(dynamics.n(), dynamics.has_gaps(), run),
+            obs: Observation::new(dynamics.n(), dynamics.has_gaps()),
+            samples: Samples::new(run),
+            interp: vec![0.0; y0.len()],
+            joint: vec![0.0; n_joint],
+            at_limit: vec![0.0; y0.len()],
+        };
+        let only = this.samples.initial_is_last();
+        this.record(0.0, y0, only);
+        this
+    }
+
+    /// Records state `y` as the sample at `t`.
+    fn record(&mut self, t: f64, y: &[f64], last: bool) {
+        self.dynamics.observe(y, &mut self.obs);
+        self.rec.record(t, &self.obs, last);
+    }
+
+    /// Steps one piece until its end, or until an event ends the run (its
+    /// status), or the method gives up. `t_reached` follows the run.
+    fn piece(
+        &mut self,
+        stepper: &mut dyn Stepper,
+        rhs: &PieceRhs<'_, D>,
+        t_reached: &mut f64,
+    ) -> Result<Option<RunStatus>, StepFailure> {
+        loop {
+            let t_start = *t_reached;
+            let end = stepper.step()?;
+            rhs.limit.set(None);
+            rhs.non_finite.set(None);
+            let (t, stop) = self.after_step(stepper, t_start);
+            *t_reached = t;
+            if stop.is_some() {
+                return Ok(stop);
+            }
+            if end == StepEnd::PieceEnd {
+                return Ok(None);
+            }
+        }
+    }
+
+    /// The accepted step `[t_start, stepper.t()]`'s events and samples: a
+    /// joint limit crossed inside it ends the run at the crossing (its state
+    /// into `at_limit`), with the samples before it; otherwise its samples
+    /// are taken, the one at its end the accepted state itself, and a
+    /// capture region entered ends the run. Returns where the run stands and
+    /// its status if it ended.
+    fn after_step(&mut self, stepper: &dyn Stepper, t_start: f64) -> (f64, Option<RunStatus>) {
+        let (dynamics, n) = (self.dynamics, self.dynamics.n());
+        let mut t = stepper.t();
+        let mut limit = None;
+        dynamics.joint_state(stepper.y(), &mut self.joint);
+        if dynamics.outside_range(&self.joint[..n]).is_some() {
+            let (t_limit, joint) = locate_limit(
+                dynamics,
+                n,
+                stepper.y(),
+                |t, out| stepper.interpolate(t, out),
+                (t_start, t),
+                &mut self.at_limit,
+                &mut self.joint,
+            );
+            limit = Some(joint);
+            t = t_limit;
+        }
+        while let Some(due) = self.samples.due(self.run, t, limit.is_some()) {
+            if due.at_end {
+                self.record(due.t, stepper.y(), due.last);
+            } else {
+                let mut interp = std::mem::take(&mut self.interp);
+                stepper.interpolate(due.t, &mut interp);
+                self.record(due.t, &interp, due.last);
+                self.interp = interp;
+            }
+            self.samples.taken();
+        }
+        match limit {
+            Some(joint) => (t, Some(RunStatus::JointLimit { t, joint })),
+            // `joint` still holds the accepted state's joint state.
+            None => (t, events::settled(self.run, &self.joint, t)),
+        }
+    }
 }
 
 /// The step bookkeeping of Hairer's codes, shared by the methods written
