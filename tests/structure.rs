@@ -1,6 +1,7 @@
 //! Rules of the code's structure that a reviewer would otherwise have to
-//! remember (docs/backends.md, "Engines as plug-ins"): consumers choose
-//! engines by what they can do, never by name.
+//! remember: consumers choose engines by what they can do, never by name
+//! (docs/backends.md, "Engines as plug-ins"), and a function holds one idea
+//! (README.md, "What is here").
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +29,26 @@ const MAY_NAME: &[(&str, Option<&str>, &str)] = &[
         "EXP2_GOALS: LSODA's measured times on that engine's equations (issue 15), data about it, not a choice of engines",
     ),
 ];
+
+/// Every crate's code, whose functions [`long_functions`] measures.
+const CRATES: &[&str] = &[
+    "muscles/src",
+    "backends/src",
+    "analysis/src",
+    "commands/src",
+    "reports/src",
+    "src",
+    "serve/src",
+    "python/src",
+];
+
+/// The most lines a function may have (its signature to its closing brace)
+/// without saying why.
+const MAX_FUNCTION_LINES: usize = 120;
+
+/// The comment, among those just above a longer function, that says why it
+/// stays whole.
+const LONG_BECAUSE: &str = "// Long because:";
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -112,6 +133,129 @@ fn named_engines(root: &Path) -> Vec<(String, usize, String)> {
         }
     }
     found
+}
+
+/// `(file, line, name, lines)` for every function in `dirs` under `root`
+/// (not in test modules) longer than [`MAX_FUNCTION_LINES`] with no
+/// [`LONG_BECAUSE`] comment among the comments and attributes just above
+/// it. A function ends at the first `}` indented as its `fn` is, as
+/// rustfmt writes it.
+fn long_functions(root: &Path, dirs: &[&str]) -> Vec<(String, usize, String, usize)> {
+    let mut files = Vec::new();
+    for dir in dirs {
+        rust_files(&root.join(dir), &mut files);
+    }
+    files.sort();
+    let mut found = Vec::new();
+    for file in files {
+        let rel = file
+            .strip_prefix(root)
+            .expect("under the root")
+            .to_string_lossy()
+            .replace('\\', "/");
+        let text = std::fs::read_to_string(&file).expect("readable source");
+        let lines: Vec<&str> = text.lines().collect();
+        let end = lines
+            .iter()
+            .position(|l| l.trim_start().starts_with("#[cfg(test)]"))
+            .unwrap_or(lines.len());
+        for k in 0..end {
+            let Some((indent, name)) = function_start(lines[k]) else {
+                continue;
+            };
+            // A declaration without a body (a trait's) ends with `;`
+            // before any `{`.
+            let Some(open) = (k..end).find(|&j| lines[j].contains('{') || lines[j].ends_with(';'))
+            else {
+                continue;
+            };
+            if !lines[open].contains('{') || lines[open].trim_end().ends_with('}') {
+                continue;
+            }
+            let close = format!("{}}}", " ".repeat(indent));
+            let Some(last) = (open + 1..end).find(|&j| lines[j].trim_end() == close) else {
+                continue;
+            };
+            let length = last - k + 1;
+            let reasoned = lines[..k]
+                .iter()
+                .rev()
+                .take_while(|l| {
+                    let l = l.trim_start();
+                    l.starts_with("//") || l.starts_with("#[")
+                })
+                .any(|l| l.contains(LONG_BECAUSE));
+            if length > MAX_FUNCTION_LINES && !reasoned {
+                found.push((rel.clone(), k + 1, name, length));
+            }
+        }
+    }
+    found
+}
+
+/// The indent and name of a line that starts a function.
+fn function_start(line: &str) -> Option<(usize, String)> {
+    let code = line.trim_start();
+    let indent = line.len() - code.len();
+    let mut rest = code;
+    for prefix in [
+        "pub(crate) ",
+        "pub(super) ",
+        "pub ",
+        "const ",
+        "async ",
+        "unsafe ",
+    ] {
+        rest = rest.strip_prefix(prefix).unwrap_or(rest);
+    }
+    let rest = rest.strip_prefix("fn ")?;
+    let name: String = rest
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    (!name.is_empty()).then_some((indent, name))
+}
+
+#[test]
+fn no_function_is_long_without_a_reason() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let found = long_functions(root, CRATES);
+    assert!(
+        found.is_empty(),
+        "functions over {MAX_FUNCTION_LINES} lines: split each into functions of one idea, or \
+         say above it why it stays whole (`{LONG_BECAUSE} …`, README.md, \"What is here\"):\n{}",
+        found
+            .iter()
+            .map(|(f, l, name, n)| format!("  {f}:{l}: {name} ({n} lines)"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+}
+
+#[test]
+fn the_length_check_finds_a_long_function() {
+    // The check itself can fail: a long function is found, the same with
+    // its reason is not, and neither is a trait's declaration, a short
+    // function or one in a test module.
+    let dir = std::env::temp_dir().join(format!("trilimb-length-{}", std::process::id()));
+    let src = dir.join("src");
+    std::fs::create_dir_all(&src).unwrap();
+    let body = "    let x = 1;\n".repeat(MAX_FUNCTION_LINES);
+    std::fs::write(
+        src.join("lib.rs"),
+        format!(
+            "trait T {{\n    fn declared(&self)\n        -> u8;\n}}\n\
+             pub fn long() {{\n{body}}}\n\
+             /// Documented.\n{LONG_BECAUSE} a table.\n#[inline]\nfn reasoned() {{\n{body}}}\n\
+             fn short() {{ }}\n\
+             #[cfg(test)]\nmod tests {{\n    fn in_test() {{\n{body}    }}\n}}\n"
+        ),
+    )
+    .unwrap();
+    let found = long_functions(&dir, &["src"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+    let names: Vec<(&str, usize)> = found.iter().map(|f| (f.2.as_str(), f.1)).collect();
+    assert_eq!(names, [("long", 5)], "{found:?}");
 }
 
 #[test]

@@ -254,7 +254,35 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
             )
         })
         .collect::<Result<Vec<_>, _>>()?;
-    // Fold curves through every fold found.
+    let (curves, cusps) = fold_curves(model, &balanced, &imbalanced)?;
+    Ok(JointReport {
+        balanced,
+        imbalanced,
+        fold_curves: curves
+            .into_iter()
+            .map(|c| {
+                c.into_iter()
+                    .map(|p| JointPoint {
+                        theta: p[0],
+                        a_a: p[1],
+                        a_b: p[2],
+                    })
+                    .collect()
+            })
+            .collect(),
+        cusps,
+    })
+}
+
+/// The fold curves in `(θ, aA, aB)` through every fold of the balanced
+/// and imbalanced paths, and the cusps found on them. A continuation that
+/// fails is an error only if no curve could be traced.
+#[allow(clippy::type_complexity)]
+fn fold_curves(
+    model: &LimbModel,
+    balanced: &PathReport,
+    imbalanced: &[PathReport],
+) -> Result<(Vec<Vec<Vec<f64>>>, Vec<JointPoint>), AnalysisError> {
     let fold = FoldCurve::new(model);
     let (lo, hi) = model.joint_range(0);
     let settings = Settings {
@@ -328,23 +356,7 @@ pub fn joint_report(scenario: &Scenario) -> Result<JointReport, AnalysisError> {
     if let (true, Some(e)) = (curves.is_empty(), first_error) {
         return Err(e.into());
     }
-    Ok(JointReport {
-        balanced,
-        imbalanced,
-        fold_curves: curves
-            .into_iter()
-            .map(|c| {
-                c.into_iter()
-                    .map(|p| JointPoint {
-                        theta: p[0],
-                        a_a: p[1],
-                        a_b: p[2],
-                    })
-                    .collect()
-            })
-            .collect(),
-        cusps,
-    })
+    Ok((curves, cusps))
 }
 
 /// A cusp point at parameter value `x0`.

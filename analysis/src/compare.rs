@@ -46,32 +46,9 @@ impl Variant {
             Some((n, s)) => (n, s),
             None => (spec, ""),
         };
-        let backend = match trilimb_backends::engines::engine(name) {
-            Some(Ok(b)) => b,
-            Some(Err(missing)) => {
-                return Err(AnalysisError::Unavailable {
-                    engine: name.to_string(),
-                    reason: missing.reason,
-                    setup: missing.setup,
-                });
-            }
-            None => {
-                return Err(AnalysisError::Backend(
-                    trilimb_backends::BackendError::Unknown {
-                        kind: "backend".into(),
-                        name: name.to_string(),
-                        known: trilimb_backends::engines::REGISTRY
-                            .iter()
-                            .map(|r| r.name)
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    },
-                ));
-            }
-        };
         let mut v = Self {
             name: spec.to_string(),
-            backend,
+            backend: engine_named(name)?,
             springs: None,
             rtol: None,
             atol: None,
@@ -98,65 +75,10 @@ impl Variant {
                 continue;
             }
             if key == "method" {
-                let trilimb_backends::Stepping::Adaptive { methods, .. } = caps.stepping else {
-                    return Err(AnalysisError::NotApplicable {
-                        analysis: "`method=`",
-                        needs: "an adaptive backend (a fixed-step one takes dt and substeps)",
-                        found: format!("{name} is fixed-step"),
-                    });
-                };
-                let method = value.parse::<Method>()?;
-                if !methods.contains(&method) {
-                    let names: Vec<&str> = methods.iter().map(|m| m.as_str()).collect();
-                    return Err(AnalysisError::out_of_range(
-                        "method",
-                        method,
-                        format!("one of {} on {name}", names.join(", ")),
-                    ));
-                }
-                v.method = Some(method);
+                v.method = Some(method_setting(&caps, name, value)?);
                 continue;
             }
-            const NUMERIC: [&str; 6] = ["rtol", "atol", "dt", "substeps", "ks", "kd"];
-            if !NUMERIC.contains(&key) {
-                let own: String = caps
-                    .settings
-                    .iter()
-                    .map(|s| format!(", {}", s.key))
-                    .collect();
-                return Err(AnalysisError::Backend(
-                    trilimb_backends::BackendError::Unknown {
-                        kind: "setting".into(),
-                        name: key.to_string(),
-                        known: format!("method, rtol, atol, dt, substeps, ks, kd{own}"),
-                    },
-                ));
-            }
-            let x: f64 = value.parse().map_err(|_| AnalysisError::Malformed {
-                text: format!("`{kv}`"),
-                problem: format!("`{value}` is not a number"),
-            })?;
-            // Joint-spring constants may be 0 (the plain method); solver
-            // settings must be positive.
-            let spring = matches!(key, "ks" | "kd");
-            if spring && !caps.joint_springs {
-                return Err(AnalysisError::NotApplicable {
-                    analysis: "`ks=`, `kd=`",
-                    needs: "an engine whose joints are held by joint-springs",
-                    found: format!(
-                        "{name} has none (engines with them: {})",
-                        trilimb_backends::engines_with(|c| c.joint_springs).join(", ")
-                    ),
-                });
-            }
-            if !(x.is_finite() && (x > 0.0 || (spring && x == 0.0))) {
-                let allowed = if spring { ">= 0" } else { "> 0" };
-                return Err(AnalysisError::out_of_range(
-                    key,
-                    value,
-                    format!("{allowed} and finite"),
-                ));
-            }
+            let x = numeric_setting(&caps, name, key, value)?;
             match key {
                 "rtol" => v.rtol = Some(x),
                 "atol" => v.atol = Some(x),
@@ -250,6 +172,104 @@ impl std::fmt::Display for Variant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.name)
     }
+}
+
+/// The engine of that name, or why it cannot run here.
+fn engine_named(name: &str) -> Result<Box<dyn Backend>, AnalysisError> {
+    match trilimb_backends::engines::engine(name) {
+        Some(Ok(b)) => Ok(b),
+        Some(Err(missing)) => Err(AnalysisError::Unavailable {
+            engine: name.to_string(),
+            reason: missing.reason,
+            setup: missing.setup,
+        }),
+        None => Err(AnalysisError::Backend(
+            trilimb_backends::BackendError::Unknown {
+                kind: "backend".into(),
+                name: name.to_string(),
+                known: trilimb_backends::engines::REGISTRY
+                    .iter()
+                    .map(|r| r.name)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            },
+        )),
+    }
+}
+
+/// `method=`: one of the methods of the adaptive engine `name`.
+fn method_setting(
+    caps: &trilimb_backends::Capabilities,
+    name: &str,
+    value: &str,
+) -> Result<Method, AnalysisError> {
+    let trilimb_backends::Stepping::Adaptive { methods, .. } = &caps.stepping else {
+        return Err(AnalysisError::NotApplicable {
+            analysis: "`method=`",
+            needs: "an adaptive backend (a fixed-step one takes dt and substeps)",
+            found: format!("{name} is fixed-step"),
+        });
+    };
+    let method = value.parse::<Method>()?;
+    if !methods.contains(&method) {
+        let names: Vec<&str> = methods.iter().map(|m| m.as_str()).collect();
+        return Err(AnalysisError::out_of_range(
+            "method",
+            method,
+            format!("one of {} on {name}", names.join(", ")),
+        ));
+    }
+    Ok(method)
+}
+
+/// A numeric setting (`rtol`, `atol`, `dt`, `substeps`, `ks`, `kd`) of the
+/// engine `name`, finite and positive, or for the joint-springs also 0 (the
+/// plain method) on an engine that has them.
+fn numeric_setting(
+    caps: &trilimb_backends::Capabilities,
+    name: &str,
+    key: &str,
+    value: &str,
+) -> Result<f64, AnalysisError> {
+    const NUMERIC: [&str; 6] = ["rtol", "atol", "dt", "substeps", "ks", "kd"];
+    if !NUMERIC.contains(&key) {
+        let own: String = caps
+            .settings
+            .iter()
+            .map(|s| format!(", {}", s.key))
+            .collect();
+        return Err(AnalysisError::Backend(
+            trilimb_backends::BackendError::Unknown {
+                kind: "setting".into(),
+                name: key.to_string(),
+                known: format!("method, rtol, atol, dt, substeps, ks, kd{own}"),
+            },
+        ));
+    }
+    let x: f64 = value.parse().map_err(|_| AnalysisError::Malformed {
+        text: format!("`{key}={value}`"),
+        problem: format!("`{value}` is not a number"),
+    })?;
+    let spring = matches!(key, "ks" | "kd");
+    if spring && !caps.joint_springs {
+        return Err(AnalysisError::NotApplicable {
+            analysis: "`ks=`, `kd=`",
+            needs: "an engine whose joints are held by joint-springs",
+            found: format!(
+                "{name} has none (engines with them: {})",
+                trilimb_backends::engines_with(|c| c.joint_springs).join(", ")
+            ),
+        });
+    }
+    if !(x.is_finite() && (x > 0.0 || (spring && x == 0.0))) {
+        let allowed = if spring { ">= 0" } else { "> 0" };
+        return Err(AnalysisError::out_of_range(
+            key,
+            value,
+            format!("{allowed} and finite"),
+        ));
+    }
+    Ok(x)
 }
 
 /// One variant under one condition, against the reference.
@@ -443,72 +463,12 @@ pub fn compare(
     let all: Vec<&Variant> = std::iter::once(&reference)
         .chain(variants.iter().filter(|v| v.name != REFERENCE))
         .collect();
-    // Every (variant, condition, posture) run, plus one passive run per variant.
-    struct Job<'a> {
-        variant: usize,
-        condition: Option<usize>,
-        run: Run,
-        model: &'a LimbModel,
-    }
     let models: Vec<LimbModel> = all
         .iter()
         .map(|v| v.model(scenario.model()))
         .collect::<Result<_, _>>()?;
-    let mut jobs = Vec::new();
-    for (vi, v) in all.iter().enumerate() {
-        for (ci, c) in conditions.iter().enumerate() {
-            for mut run in scenario.runs(c)? {
-                v.adjust(&mut run);
-                jobs.push(Job {
-                    variant: vi,
-                    condition: Some(ci),
-                    run,
-                    model: &models[vi],
-                });
-            }
-        }
-        let mut passive = scenario.run(&conditions[0])?;
-        passive.activation = ActivationSchedule::constant(vec![0.0; scenario.model().n_muscles()])?;
-        v.adjust(&mut passive);
-        jobs.push(Job {
-            variant: vi,
-            condition: None,
-            run: passive,
-            model: &models[vi],
-        });
-    }
-    // Every run checked before any starts: a bad setting or a run too long
-    // for its step budget is refused up front, naming the variant.
-    for j in &jobs {
-        all[j.variant]
-            .backend
-            .check(j.model, &j.run)
-            .map_err(|source| AnalysisError::Variant {
-                variant: all[j.variant].name.clone(),
-                problem: Box::new(source.into()),
-            })?;
-    }
-    // Every trajectory is kept to be measured against the reference.
-    trilimb_backends::check_stored_total(scenario.model().n(), jobs.iter().map(|j| &j.run))?;
-    let batch: Vec<_> = jobs
-        .iter()
-        .map(|j| (all[j.variant].backend.as_ref(), j.model, &j.run))
-        .collect();
-    let outs: Vec<Result<Trajectory, AnalysisError>> =
-        trilimb_backends::simulate_all(&batch, &|k| (0..k).for_each(|_| tick()))
-            .into_iter()
-            .zip(&jobs)
-            .map(|(r, j)| {
-                r.map_err(|source| AnalysisError::Variant {
-                    variant: all[j.variant].name.clone(),
-                    problem: Box::new(source.into()),
-                })
-            })
-            .collect();
-    let mut trajs: Vec<Trajectory> = Vec::with_capacity(outs.len());
-    for o in outs {
-        trajs.push(o?);
-    }
+    let jobs = jobs(scenario, &all, &models, &conditions)?;
+    let trajs = run_jobs(scenario, &all, &jobs, tick)?;
     let runs_of = |vi: usize, ci: usize| -> Vec<&Trajectory> {
         jobs.iter()
             .zip(&trajs)
@@ -522,65 +482,13 @@ pub fn compare(
     for (vi, v) in all.iter().enumerate() {
         let mut per_condition = Vec::new();
         for (ci, c) in conditions.iter().enumerate() {
-            let mine = runs_of(vi, ci);
-            let refs = runs_of(0, ci);
-            let finals: Vec<Vec<f64>> = mine.iter().map(|t| t.final_state.theta.clone()).collect();
-            let finished: Vec<Vec<f64>> = mine
-                .iter()
-                .filter(|t| t.status.is_finished())
-                .map(|t| t.final_state.theta.clone())
-                .collect();
-            let same = mine
-                .iter()
-                .zip(&refs)
-                .filter(|(a, b)| same_posture(&a.final_state.theta, &b.final_state.theta))
-                .count();
-            let gaps: Vec<f64> = mine.iter().filter_map(|t| t.diagnostics.max_gap).collect();
-            let fractions: Vec<f64> = mine
-                .iter()
-                .filter_map(|t| t.diagnostics.gap_fraction_below_1mm)
-                .collect();
             let passive_condition = scenario.condition(c)?.schedule.is_passive() && undamped;
-            per_condition.push(ConditionResult {
-                condition: c.clone(),
-                method: mine.first().and_then(|t| t.method),
-                statuses: mine.iter().map(|t| t.status).collect(),
-                max_dev: mine
-                    .iter()
-                    .zip(&refs)
-                    .map(|(a, b)| max_deviation(a, b))
-                    .fold(0.0, f64::max),
-                final_dev: mine
-                    .iter()
-                    .zip(&refs)
-                    .flat_map(|(a, b)| {
-                        a.final_state
-                            .theta
-                            .iter()
-                            .zip(&b.final_state.theta)
-                            .map(|(x, y)| (x - y).abs())
-                    })
-                    .fold(0.0, f64::max),
-                distinct: distinct_postures(&finished, 1f64.to_radians()),
-                same_as_reference: same as f64 / mine.len().max(1) as f64,
-                decay_rate: median(mine.iter().filter_map(|t| decay_rate(t)).collect()),
-                max_gap: (!gaps.is_empty()).then(|| gaps.iter().cloned().fold(0.0, f64::max)),
-                gap_fraction_below_1mm: (!fractions.is_empty())
-                    .then(|| fractions.iter().sum::<f64>() / fractions.len() as f64),
-                energy_drift: passive_condition.then(|| {
-                    mine.iter()
-                        .map(|t| t.diagnostics.max_energy_error)
-                        .fold(0.0, f64::max)
-                }),
-                wall_s: mine.iter().map(|t| t.cost.wall_s).sum(),
-                rhs_evals: mine.iter().map(|t| t.cost.rhs_evals).sum(),
-                held_at_rest: mine
-                    .iter()
-                    .filter(|t| t.diagnostics.at_rest.is_some())
-                    .count(),
-                example: (*mine.first().expect("a scenario has an initial posture")).clone(),
-                finals,
-            });
+            per_condition.push(condition_result(
+                c,
+                &runs_of(vi, ci),
+                &runs_of(0, ci),
+                passive_condition,
+            ));
         }
         out_variants.push((v.name.clone(), per_condition));
         let p = jobs
@@ -620,6 +528,148 @@ pub fn compare(
         passive,
         eigen_decay_rate,
     })
+}
+
+/// One run of a comparison: a variant's on a condition's posture, or its
+/// passive run (`condition: None`).
+struct Job<'a> {
+    variant: usize,
+    condition: Option<usize>,
+    run: Run,
+    model: &'a LimbModel,
+}
+
+/// Every (variant, condition, posture) run, plus one passive run per
+/// variant, each adjusted to its variant.
+fn jobs<'a>(
+    scenario: &Scenario,
+    all: &[&Variant],
+    models: &'a [LimbModel],
+    conditions: &[String],
+) -> Result<Vec<Job<'a>>, AnalysisError> {
+    let mut jobs = Vec::new();
+    for (vi, v) in all.iter().enumerate() {
+        for (ci, c) in conditions.iter().enumerate() {
+            for mut run in scenario.runs(c)? {
+                v.adjust(&mut run);
+                jobs.push(Job {
+                    variant: vi,
+                    condition: Some(ci),
+                    run,
+                    model: &models[vi],
+                });
+            }
+        }
+        let mut passive = scenario.run(&conditions[0])?;
+        passive.activation = ActivationSchedule::constant(vec![0.0; scenario.model().n_muscles()])?;
+        v.adjust(&mut passive);
+        jobs.push(Job {
+            variant: vi,
+            condition: None,
+            run: passive,
+            model: &models[vi],
+        });
+    }
+    Ok(jobs)
+}
+
+/// Every job's trajectory, in order. Every run is checked before any
+/// starts: a bad setting or a run too long for its step budget is refused
+/// up front, naming the variant.
+fn run_jobs(
+    scenario: &Scenario,
+    all: &[&Variant],
+    jobs: &[Job],
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<Trajectory>, AnalysisError> {
+    let in_variant = |j: &Job, source: trilimb_backends::BackendError| AnalysisError::Variant {
+        variant: all[j.variant].name.clone(),
+        problem: Box::new(source.into()),
+    };
+    for j in jobs {
+        all[j.variant]
+            .backend
+            .check(j.model, &j.run)
+            .map_err(|source| in_variant(j, source))?;
+    }
+    // Every trajectory is kept to be measured against the reference.
+    trilimb_backends::check_stored_total(scenario.model().n(), jobs.iter().map(|j| &j.run))?;
+    let batch: Vec<_> = jobs
+        .iter()
+        .map(|j| (all[j.variant].backend.as_ref(), j.model, &j.run))
+        .collect();
+    trilimb_backends::simulate_all(&batch, &|k| (0..k).for_each(|_| tick()))
+        .into_iter()
+        .zip(jobs)
+        .map(|(r, j)| r.map_err(|source| in_variant(j, source)))
+        .collect()
+}
+
+/// A variant's runs on condition `c` (`mine`) measured against the
+/// reference's (`refs`, posture by posture). `passive`: the condition is
+/// passive and undamped, so its energy is conserved and its drift measured.
+fn condition_result(
+    c: &str,
+    mine: &[&Trajectory],
+    refs: &[&Trajectory],
+    passive: bool,
+) -> ConditionResult {
+    let finals: Vec<Vec<f64>> = mine.iter().map(|t| t.final_state.theta.clone()).collect();
+    let finished: Vec<Vec<f64>> = mine
+        .iter()
+        .filter(|t| t.status.is_finished())
+        .map(|t| t.final_state.theta.clone())
+        .collect();
+    let same = mine
+        .iter()
+        .zip(refs)
+        .filter(|(a, b)| same_posture(&a.final_state.theta, &b.final_state.theta))
+        .count();
+    let gaps: Vec<f64> = mine.iter().filter_map(|t| t.diagnostics.max_gap).collect();
+    let fractions: Vec<f64> = mine
+        .iter()
+        .filter_map(|t| t.diagnostics.gap_fraction_below_1mm)
+        .collect();
+    ConditionResult {
+        condition: c.to_string(),
+        method: mine.first().and_then(|t| t.method),
+        statuses: mine.iter().map(|t| t.status).collect(),
+        max_dev: mine
+            .iter()
+            .zip(refs)
+            .map(|(a, b)| max_deviation(a, b))
+            .fold(0.0, f64::max),
+        final_dev: mine
+            .iter()
+            .zip(refs)
+            .flat_map(|(a, b)| {
+                a.final_state
+                    .theta
+                    .iter()
+                    .zip(&b.final_state.theta)
+                    .map(|(x, y)| (x - y).abs())
+            })
+            .fold(0.0, f64::max),
+        distinct: distinct_postures(&finished, 1f64.to_radians()),
+        same_as_reference: same as f64 / mine.len().max(1) as f64,
+        decay_rate: median(mine.iter().filter_map(|t| decay_rate(t)).collect()),
+        max_gap: (!gaps.is_empty()).then(|| gaps.iter().cloned().fold(0.0, f64::max)),
+        gap_fraction_below_1mm: (!fractions.is_empty())
+            .then(|| fractions.iter().sum::<f64>() / fractions.len() as f64),
+        energy_drift: passive.then(|| {
+            mine.iter()
+                .map(|t| t.diagnostics.max_energy_error)
+                .fold(0.0, f64::max)
+        }),
+        wall_s: mine.iter().map(|t| t.cost.wall_s).sum(),
+        rhs_evals: mine.iter().map(|t| t.cost.rhs_evals).sum(),
+        held_at_rest: mine
+            .iter()
+            .filter(|t| t.diagnostics.at_rest.is_some())
+            .count(),
+        example: (*mine.first().expect("a scenario has an initial posture")).clone(),
+        finals,
+    }
 }
 
 #[cfg(test)]

@@ -132,8 +132,18 @@ pub struct AttractorRecord {
 }
 
 impl AttractorRecord {
+    /// The records of a basin map's attractors, `E1`, `E2`, … in order.
+    pub fn all(basins: &Basins) -> Vec<Self> {
+        basins
+            .attractors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| Self::of(i, a))
+            .collect()
+    }
+
     /// The record of attractor `i` (`E{i+1}`) of a basin map.
-    pub fn of(i: usize, a: &trilimb_analysis::basins::Attractor) -> Self {
+    fn of(i: usize, a: &trilimb_analysis::basins::Attractor) -> Self {
         Self {
             label: Outcome::Attractor(i).label(),
             theta_deg: degrees(&a.equilibrium.theta),
@@ -415,12 +425,7 @@ impl Setup {
             muscle_activations: self.activations.clone(),
             settings: SettingsRecord::of(basins, settings),
             labels: Outcome::all(k).iter().map(|o| o.label()).collect(),
-            attractors: basins
-                .attractors()
-                .iter()
-                .enumerate()
-                .map(|(i, a)| AttractorRecord::of(i, a))
-                .collect(),
+            attractors: AttractorRecord::all(basins),
             unstable: basins
                 .unstable()
                 .iter()

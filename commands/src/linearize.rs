@@ -182,26 +182,24 @@ impl crate::options::Options for LinearizeOptions {
     const COMMAND: &'static str = "linearize";
 }
 
-/// The linearisation at `at`: `equilibrium` (the stable one nearest the
-/// scenario's first posture, else the nearest) or joint angles in degrees,
-/// comma-separated; under `condition` (default: the first).
-pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<LinearizeRecord> {
+/// Where to linearise: `at` is `equilibrium` (the stable one nearest the
+/// scenario's first posture, else the nearest, under `act`) or joint
+/// angles in degrees; with its kind.
+fn point(
+    sc: &Scenario,
+    cond: &trilimb_backends::scenario::Condition,
+    act: &[f64],
+    at: &str,
+) -> Result<(&'static str, Vec<f64>)> {
     let model = sc.model();
     let n = model.n();
-    let cond = match condition {
-        Some(c) => sc
-            .condition(c)
-            .map_err(|e| CommandError::input(format!("--condition: {e}")))?,
-        None => &sc.conditions()[0],
-    };
-    let act = cond.schedule.at(0.0);
     let start = sc.initial_states()[0].theta.clone();
-    let (kind, theta) = if at == "equilibrium" {
+    Ok(if at == "equilibrium" {
         // The stable equilibrium nearest the scenario's first posture.
         let all = if n == 1 {
-            joint_equilibria(model, &act)?
+            joint_equilibria(model, act)?
         } else {
-            limb_equilibria(model, &act, &SearchSettings::default())?
+            limb_equilibria(model, act, &SearchSettings::default())?
                 .all()
                 .cloned()
                 .collect()
@@ -236,7 +234,50 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
             )));
         }
         ("posture", t)
+    })
+}
+
+impl StiffnessSplit {
+    /// The torque's joint-angle Jacobian at rest at `theta`, split: the
+    /// muscles' stiffness through their moment arms, their forces through
+    /// the arms' change with posture, and gravity.
+    fn at(eq: &ReducedEquations, at_rest: &[trilimb_backends::MuscleAt], theta: &[f64]) -> Self {
+        let n = theta.len();
+        let mut muscles_part = nalgebra::DMatrix::zeros(n, n);
+        let mut geometric = nalgebra::DMatrix::zeros(n, n);
+        for m in at_rest {
+            for j in 0..n {
+                for l in 0..n {
+                    muscles_part[(j, l)] -= m.moment_arms[j] * m.stiffness * m.moment_arms[l];
+                    geometric[(j, l)] -= m.force * m.arm_partials[j][l];
+                }
+            }
+        }
+        let gravity = eq.gravity_jacobian(theta);
+        let total = &muscles_part + &geometric + &gravity;
+        Self {
+            muscles: rows(&muscles_part),
+            geometric: rows(&geometric),
+            gravity: rows(&gravity),
+            total: rows(&total),
+        }
+    }
+}
+
+/// The linearisation at `at`: `equilibrium` (the stable one nearest the
+/// scenario's first posture, else the nearest) or joint angles in degrees,
+/// comma-separated; under `condition` (default: the first).
+pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<LinearizeRecord> {
+    let model = sc.model();
+    let n = model.n();
+    let cond = match condition {
+        Some(c) => sc
+            .condition(c)
+            .map_err(|e| CommandError::input(format!("--condition: {e}")))?,
+        None => &sc.conditions()[0],
     };
+    let act = cond.schedule.at(0.0);
+    let (kind, theta) = point(sc, cond, &act, at)?;
     let eq = ReducedEquations::new(model);
     let lin = eq.linearize(&act, &theta, &vec![0.0; n])?;
     let ev = eigenvalues(&lin.a);
@@ -257,18 +298,7 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
         })
         .collect();
     let at_rest = model.muscles_at(&theta, &act);
-    let mut muscles_part = nalgebra::DMatrix::zeros(n, n);
-    let mut geometric = nalgebra::DMatrix::zeros(n, n);
-    for m in &at_rest {
-        for j in 0..n {
-            for l in 0..n {
-                muscles_part[(j, l)] -= m.moment_arms[j] * m.stiffness * m.moment_arms[l];
-                geometric[(j, l)] -= m.force * m.arm_partials[j][l];
-            }
-        }
-    }
-    let gravity = eq.gravity_jacobian(&theta);
-    let total = &muscles_part + &geometric + &gravity;
+    let torque_jacobian = StiffnessSplit::at(&eq, &at_rest, &theta);
     let rec = LinearizeRecord {
         scenario: sc.name().to_string(),
         condition: cond.name.clone(),
@@ -303,12 +333,7 @@ pub fn record(sc: &Scenario, condition: Option<&str>, at: &str) -> Result<Linear
                 moment_arms_m: at.moment_arms.clone(),
             })
             .collect(),
-        torque_jacobian: StiffnessSplit {
-            muscles: rows(&muscles_part),
-            geometric: rows(&geometric),
-            gravity: rows(&gravity),
-            total: rows(&total),
-        },
+        torque_jacobian,
         hand: if n >= 2 {
             Some(HandRecord::at(model, &act, &theta)?)
         } else {

@@ -178,7 +178,28 @@ mod with_mujoco {
     fn compute(ctx: &Context) -> Result<MujocoResults, ReportError> {
         let quick = ctx.options.quick;
         let exp1 = Scenario::builtin("exp1")?;
-        // Exp 1 at dt = 1 ms, every integrator, every condition.
+        let mut exp2 = Scenario::builtin("exp2")?;
+        if quick {
+            exp2 = exp2.with_postures(20);
+        }
+        let samples = if quick { 100 } else { 2000 };
+        Ok(MujocoResults {
+            available: true,
+            mujoco: MUJOCO_VERSION,
+            enable: ENABLE,
+            exp1_agreement: exp1_agreement(&exp1)?,
+            step_study: step_study(&exp1, quick)?,
+            exp2: exp2_groups(&exp2)?,
+            basin_samples: samples,
+            basin_shares: basin_shares(&exp2, samples)?,
+            muscle_actuator: actuator_study()?,
+            cost: cost(ctx, &exp1)?,
+        })
+    }
+
+    /// Exp 1 at dt = 1 ms, every integrator, every condition: the largest
+    /// final and running difference from the reference.
+    fn exp1_agreement(exp1: &Scenario) -> Result<Vec<Agreement>, ReportError> {
         let mut exp1_agreement = Vec::new();
         for integrator in Integrator::ALL {
             let (mut fin, mut max) = (0.0f64, 0.0f64);
@@ -198,7 +219,12 @@ mod with_mujoco {
                 max_dev_deg: max,
             });
         }
-        // The time-step study.
+        Ok(exp1_agreement)
+    }
+
+    /// The time-step study: Exp 1 strong for 2 s against a tight reference,
+    /// and a passive Fig 3 joint's energy error, per integrator and dt.
+    fn step_study(exp1: &Scenario, quick: bool) -> Result<Vec<StepStudy>, ReportError> {
         let mut strong = exp1.run("strong")?;
         strong.duration = 2.0;
         strong.solver.adaptive.rtol = 1e-12;
@@ -241,13 +267,14 @@ mod with_mujoco {
                 passive_energy_rel,
             });
         }
-        // Exp 2's postures on RK4 at the default step.
-        let mut exp2 = Scenario::builtin("exp2")?;
-        if quick {
-            exp2 = exp2.with_postures(20);
-        }
-        let cmp = compare(&exp2, &[Variant::parse("mujoco")?], &|| {})?;
-        let exp2_results = cmp
+        Ok(step_study)
+    }
+
+    /// Exp 2's postures on RK4 at the default step: the final postures'
+    /// groups per condition.
+    fn exp2_groups(exp2: &Scenario) -> Result<Vec<Exp2>, ReportError> {
+        let cmp = compare(exp2, &[Variant::parse("mujoco")?], &|| {})?;
+        let groups = cmp
             .variants
             .iter()
             .find(|(n, _)| n == "mujoco")
@@ -261,8 +288,12 @@ mod with_mujoco {
                 same_as_reference: r.same_as_reference,
             })
             .collect();
-        // Exp 2 extreme's basins, Monte Carlo on both backends.
-        let samples = if quick { 100 } else { 2000 };
+        Ok(groups)
+    }
+
+    /// Exp 2 extreme's basins, Monte Carlo on both backends: the shares of
+    /// the outcomes either reaches.
+    fn basin_shares(exp2: &Scenario, samples: usize) -> Result<Vec<BasinShare>, ReportError> {
         let act = exp2.condition("extreme")?.schedule.at(0.0);
         let settings = BasinSettings::default();
         let tick = |_: usize| {};
@@ -286,7 +317,11 @@ mod with_mujoco {
                 mujoco: b.1,
             })
             .collect();
-        // Cost: one Exp 1 run per backend and integrator.
+        Ok(basin_shares)
+    }
+
+    /// Cost: one Exp 1 run per backend and integrator.
+    fn cost(ctx: &Context, exp1: &Scenario) -> Result<Vec<CostRow>, ReportError> {
         let run = exp1.run("extreme")?;
         let mut cost = Vec::new();
         let mut backends: Vec<(String, Box<dyn Backend>)> = all_backends()
@@ -306,19 +341,7 @@ mod with_mujoco {
                 steps_per_run: t.cost.steps,
             });
         }
-        let muscle_actuator = actuator_study()?;
-        Ok(MujocoResults {
-            available: true,
-            mujoco: MUJOCO_VERSION,
-            enable: ENABLE,
-            exp1_agreement,
-            step_study,
-            exp2: exp2_results,
-            basin_samples: samples,
-            basin_shares,
-            muscle_actuator,
-            cost,
-        })
+        Ok(cost)
     }
 
     /// The muscle geometry of a one-joint scenario's pair, from its file:

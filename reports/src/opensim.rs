@@ -201,6 +201,72 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
     let accuracy = 1e-10;
     let tight = engine.with_setting("accuracy", "1e-10")?;
     let reference = backend_by_name(REFERENCE).ok_or_else(|| unknown(REFERENCE))?;
+    let exp1_rows = exp1_rows(ctx, tight.as_ref(), reference.as_ref())?;
+    let grid = if ctx.options.quick { 8 } else { 16 };
+    let mut maps = Vec::new();
+    let mut records = Vec::new();
+    for (name, title) in [
+        ("exp1", "Exp 1 limb (joint 3 at 180°)"),
+        ("exp2", "Exp 2 limb, multistable (joint 3 at 180°)"),
+    ] {
+        let sc = Scenario::builtin(name)?;
+        let (xs, ys, all) = postures(&sc, grid);
+        let t = std::time::Instant::now();
+        let c = compare_least_effort(sc.model(), engine, &all, default_margin(sc.model()))?;
+        ctx.time(format!("opensim.statics.{name}"), t.elapsed().as_secs_f64());
+        ctx.time(format!("opensim.statics.{name}.opensim"), c.engine_s);
+        ctx.time(format!("opensim.statics.{name}.qp"), c.qp_s);
+        records.push(map_record(name, grid, &c));
+        maps.push((title.to_string(), xs, ys, c));
+    }
+    let f = FigureFile::new(
+        "opensim_statics",
+        &format!(
+            "OpenSim's StaticOptimization over {grid} × {grid} targets of joints 1 and 2 (joint 3 at 180°), each cell its least-effort answer judged by trilimb's linearisation: no answer (the posture cannot be held), unstable, stable but not settling back from a 1° release, or stable with the least damping ratio ζ of its modes (colour)."
+        ),
+    );
+    save(ctx.dir, &f.name, (1300, 560), &Maps(maps))?;
+    let mut h = html::para(&format!(
+        "OpenSim 4.6 runs the same limb: pin joints, each joint's Voigt pair as one expression-based coordinate force written from the muscles' parameters, integrated by its Manager (Runge–Kutta–Merson) through a Python worker (docs/backends.md). It is in every cross-check above. Here, Exp 1 at accuracy {accuracy:e} against `{REFERENCE}` at rtol 1e-12:"
+    ));
+    h.push_str(&exp1_table(&exp1_rows));
+    h.push_str(&html::para(
+        "Static optimisation, as biomechanics does it: OpenSim's StaticOptimization (an AnalyzeTool with two CoordinateActuators per joint whose optimal force is the pair's r·Fmax·fl at the posture, exact for Voigt muscles at rest) finds the least-effort activations that hold each target. trilimb's QP with the effort aim and no stability constraint answers the same question; the table sets them side by side, and judges OpenSim's answers by trilimb's linearisation and by releasing the limb 1° off each joint.",
+    ));
+    h.push_str(&maps_table(&records));
+    h.push_str(&html::figure(&f));
+    let unstable: usize = records
+        .iter()
+        .map(|r| r.unstable + r.not_settling_back)
+        .sum();
+    h.push_str(&html::para(&if unstable == 0 {
+        "Finding: on these maps every least-effort answer is stable and the limb settles back to it, on the multistable Exp 2 limb too. Least effort activates one muscle of each pair, and the Exp 2 limb is multistable only under co-contraction (docs/model.md §5), so the stability constraint of trilimb's statics adds nothing here. What least effort gives up is damping: its least damping ratios are the table's, where Exp 1's medium, strong and extreme co-contraction hold the same posture with 0.16, 0.40 and 0.63 (`trilimb linearize exp1 --condition …`); the aims `cocontraction=` and `damping=` buy damping at the cost of activation (the statics section's examples).".to_string()
+    } else {
+        format!(
+            "Finding: {unstable} of OpenSim's least-effort answers are unstable or do not settle back; `trilimb statics --target … --compare-with opensim` shows one posture, and the QP's stability constraint the activation it costs."
+        )
+    }));
+    Ok(Section {
+        key: "opensim",
+        title: "OpenSim".into(),
+        html: h,
+        figures: vec![f],
+        results: crate::results_value(&Results {
+            available: true,
+            accuracy,
+            exp1: exp1_rows,
+            maps: records,
+        }),
+    })
+}
+
+/// Exp 1 on OpenSim at its tight accuracy (`tight`) against the reference
+/// at rtol 1e-12, per condition.
+fn exp1_rows(
+    ctx: &Context,
+    tight: &dyn Backend,
+    reference: &dyn Backend,
+) -> Result<Vec<Exp1Record>, ReportError> {
     let exp1 = Scenario::builtin("exp1")?;
     let mut exp1_rows = Vec::new();
     for c in exp1.conditions() {
@@ -229,34 +295,12 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
             rhs_evals: ours.cost.rhs_evals,
         });
     }
-    let grid = if ctx.options.quick { 8 } else { 16 };
-    let mut maps = Vec::new();
-    let mut records = Vec::new();
-    for (name, title) in [
-        ("exp1", "Exp 1 limb (joint 3 at 180°)"),
-        ("exp2", "Exp 2 limb, multistable (joint 3 at 180°)"),
-    ] {
-        let sc = Scenario::builtin(name)?;
-        let (xs, ys, all) = postures(&sc, grid);
-        let t = std::time::Instant::now();
-        let c = compare_least_effort(sc.model(), engine, &all, default_margin(sc.model()))?;
-        ctx.time(format!("opensim.statics.{name}"), t.elapsed().as_secs_f64());
-        ctx.time(format!("opensim.statics.{name}.opensim"), c.engine_s);
-        ctx.time(format!("opensim.statics.{name}.qp"), c.qp_s);
-        records.push(map_record(name, grid, &c));
-        maps.push((title.to_string(), xs, ys, c));
-    }
-    let f = FigureFile::new(
-        "opensim_statics",
-        &format!(
-            "OpenSim's StaticOptimization over {grid} × {grid} targets of joints 1 and 2 (joint 3 at 180°), each cell its least-effort answer judged by trilimb's linearisation: no answer (the posture cannot be held), unstable, stable but not settling back from a 1° release, or stable with the least damping ratio ζ of its modes (colour)."
-        ),
-    );
-    save(ctx.dir, &f.name, (1300, 560), &Maps(maps))?;
-    let mut h = html::para(&format!(
-        "OpenSim 4.6 runs the same limb: pin joints, each joint's Voigt pair as one expression-based coordinate force written from the muscles' parameters, integrated by its Manager (Runge–Kutta–Merson) through a Python worker (docs/backends.md). It is in every cross-check above. Here, Exp 1 at accuracy {accuracy:e} against `{REFERENCE}` at rtol 1e-12:"
-    ));
-    h.push_str(&html::table(
+    Ok(exp1_rows)
+}
+
+/// The table of [`exp1_rows`].
+fn exp1_table(exp1_rows: &[Exp1Record]) -> String {
+    html::table(
         &[
             "condition",
             "final posture (°)",
@@ -276,11 +320,12 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
                 ]
             })
             .collect::<Vec<_>>(),
-    ));
-    h.push_str(&html::para(
-        "Static optimisation, as biomechanics does it: OpenSim's StaticOptimization (an AnalyzeTool with two CoordinateActuators per joint whose optimal force is the pair's r·Fmax·fl at the posture, exact for Voigt muscles at rest) finds the least-effort activations that hold each target. trilimb's QP with the effort aim and no stability constraint answers the same question; the table sets them side by side, and judges OpenSim's answers by trilimb's linearisation and by releasing the limb 1° off each joint.",
-    ));
-    h.push_str(&html::table(
+    )
+}
+
+/// The table of the statics maps' records.
+fn maps_table(records: &[MapRecord]) -> String {
+    html::table(
         &[
             "limb",
             "targets",
@@ -309,29 +354,5 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
                 ]
             })
             .collect::<Vec<_>>(),
-    ));
-    h.push_str(&html::figure(&f));
-    let unstable: usize = records
-        .iter()
-        .map(|r| r.unstable + r.not_settling_back)
-        .sum();
-    h.push_str(&html::para(&if unstable == 0 {
-        "Finding: on these maps every least-effort answer is stable and the limb settles back to it, on the multistable Exp 2 limb too. Least effort activates one muscle of each pair, and the Exp 2 limb is multistable only under co-contraction (docs/model.md §5), so the stability constraint of trilimb's statics adds nothing here. What least effort gives up is damping: its least damping ratios are the table's, where Exp 1's medium, strong and extreme co-contraction hold the same posture with 0.16, 0.40 and 0.63 (`trilimb linearize exp1 --condition …`); the aims `cocontraction=` and `damping=` buy damping at the cost of activation (the statics section's examples).".to_string()
-    } else {
-        format!(
-            "Finding: {unstable} of OpenSim's least-effort answers are unstable or do not settle back; `trilimb statics --target … --compare-with opensim` shows one posture, and the QP's stability constraint the activation it costs."
-        )
-    }));
-    Ok(Section {
-        key: "opensim",
-        title: "OpenSim".into(),
-        html: h,
-        figures: vec![f],
-        results: crate::results_value(&Results {
-            available: true,
-            accuracy,
-            exp1: exp1_rows,
-            maps: records,
-        }),
-    })
+    )
 }

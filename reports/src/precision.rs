@@ -216,6 +216,60 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
         },
         ..PrecisionSettings::default()
     };
+    let studies = studies(ctx, &backends, &settings)?;
+    let (w1, w2) = (&studies[0], &studies[1]);
+    let f1 = FigureFile::new(
+        "work_precision_exp1",
+        "Work-precision on Exp 1 (3 conditions, 10 s): the largest joint-angle error over the whole transient against a rtol 1e-11 reference of the same backend, against right-hand sides (left) and the time of one run on one core (right); one line per method, points at rtol 1e-3 … 1e-9 (atol 1e-2 of it). Lower left is better.",
+    );
+    save(
+        ctx.dir,
+        &f1.name,
+        (1400, 1000),
+        &LinePanels(panels(w1, |p| p.transient_deg, "transient error")),
+    )?;
+    let f2 = FigureFile::new(
+        "work_precision_exp2",
+        "Work-precision on Exp 2 (the first postures of each condition, 30 s): the largest joint-angle error at t = 1 s (mid-transient) against the reference, against right-hand sides (left) and the time of one run on one core (right).",
+    );
+    save(
+        ctx.dir,
+        &f2.name,
+        (1400, 1000),
+        &LinePanels(panels(w2, |p| p.probe_deg, "error at t = 1 s")),
+    )?;
+    let guard = guard(&backends, w1);
+    let mut h = html::para(
+        "Each adaptive backend integrates the same scenario with every method at every tolerance, and each point is measured against a tight reference of the same backend (Dopri5 at rtol 1e-11), so that what is measured is the method's error, not the backend's. A point where a run did not finish is listed with its status and has no error; nothing is dropped. The methods: Dopri5 (explicit, written here, allocation-free), Tsit45 (explicit, diffsol), BDF (variable order, diffsol), ESDIRK34 and TR-BDF2 (singly diagonally implicit Runge–Kutta, diffsol) and Rodas5P (a Rosenbrock method with the exact Jacobian, written here). docs/solvers.md explains the defaults.",
+    );
+    h.push_str(&html::para(&format!(
+        "Accuracy guard on each backend's default method at the scenarios' rtol {GUARD_RTOL:e} (Exp 1): the whole transient within {GUARD_TRANSIENT_DEG:e}° of the reference and the end within {GUARD_FINAL_DEG:e}°."
+    )));
+    h.push_str(&guard_table(&guard));
+    h.push_str(&html::figure(&f1));
+    h.push_str(&table(w1));
+    h.push_str(&html::figure(&f2));
+    h.push_str(&table(w2));
+    Ok(Section {
+        key: "precision",
+        title: "Work-precision: every method at every tolerance".into(),
+        html: h,
+        figures: vec![f1, f2],
+        results: crate::results_value(&Results {
+            studies: studies.iter().map(record).collect(),
+            default_method_guard: guard,
+        }),
+    })
+}
+
+/// The work-precision studies of Exp 1 (every posture) and Exp 2 (its
+/// first postures).
+fn studies(
+    ctx: &Context,
+    backends: &[&dyn Backend],
+    settings: &PrecisionSettings,
+) -> Result<Vec<WorkPrecision>, ReportError> {
+    let quick = ctx.options.quick;
     let exp1 = Scenario::builtin("exp1")?;
     let exp2 = Scenario::builtin("exp2")?;
     let mut studies = Vec::new();
@@ -223,7 +277,7 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
         let t = std::time::Instant::now();
         let w = work_precision(
             sc,
-            &backends,
+            backends,
             &PrecisionSettings {
                 max_postures: postures,
                 ..settings.clone()
@@ -247,29 +301,12 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
         }
         studies.push(w);
     }
-    let (w1, w2) = (&studies[0], &studies[1]);
-    let f1 = FigureFile::new(
-        "work_precision_exp1",
-        "Work-precision on Exp 1 (3 conditions, 10 s): the largest joint-angle error over the whole transient against a rtol 1e-11 reference of the same backend, against right-hand sides (left) and the time of one run on one core (right); one line per method, points at rtol 1e-3 … 1e-9 (atol 1e-2 of it). Lower left is better.",
-    );
-    save(
-        ctx.dir,
-        &f1.name,
-        (1400, 1000),
-        &LinePanels(panels(w1, |p| p.transient_deg, "transient error")),
-    )?;
-    let f2 = FigureFile::new(
-        "work_precision_exp2",
-        "Work-precision on Exp 2 (the first postures of each condition, 30 s): the largest joint-angle error at t = 1 s (mid-transient) against the reference, against right-hand sides (left) and the time of one run on one core (right).",
-    );
-    save(
-        ctx.dir,
-        &f2.name,
-        (1400, 1000),
-        &LinePanels(panels(w2, |p| p.probe_deg, "error at t = 1 s")),
-    )?;
-    // The guard on each backend's default method.
-    let guard: Vec<GuardRecord> = backends
+    Ok(studies)
+}
+
+/// The accuracy guard on each backend's default method, from Exp 1's study.
+fn guard(backends: &[&dyn Backend], w1: &WorkPrecision) -> Vec<GuardRecord> {
+    backends
         .iter()
         .filter_map(|b| {
             let m = b.capabilities().default_method()?;
@@ -289,10 +326,11 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
                     && p.final_deg.is_some_and(|e| e <= GUARD_FINAL_DEG),
             })
         })
-        .collect();
-    let mut h = html::para(
-        "Each adaptive backend integrates the same scenario with every method at every tolerance, and each point is measured against a tight reference of the same backend (Dopri5 at rtol 1e-11), so that what is measured is the method's error, not the backend's. A point where a run did not finish is listed with its status and has no error; nothing is dropped. The methods: Dopri5 (explicit, written here, allocation-free), Tsit45 (explicit, diffsol), BDF (variable order, diffsol), ESDIRK34 and TR-BDF2 (singly diagonally implicit Runge–Kutta, diffsol) and Rodas5P (a Rosenbrock method with the exact Jacobian, written here). docs/solvers.md explains the defaults.",
-    );
+        .collect()
+}
+
+/// The guard's table.
+fn guard_table(guard: &[GuardRecord]) -> String {
     let guard_rows: Vec<Vec<String>> = guard
         .iter()
         .map(|g| {
@@ -310,10 +348,7 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
             ]
         })
         .collect();
-    h.push_str(&html::para(&format!(
-        "Accuracy guard on each backend's default method at the scenarios' rtol {GUARD_RTOL:e} (Exp 1): the whole transient within {GUARD_TRANSIENT_DEG:e}° of the reference and the end within {GUARD_FINAL_DEG:e}°."
-    )));
-    h.push_str(&html::table(
+    html::table(
         &[
             "backend",
             "default method",
@@ -322,19 +357,5 @@ pub(crate) fn precision(ctx: &Context) -> Result<Section, ReportError> {
             "guard",
         ],
         &guard_rows,
-    ));
-    h.push_str(&html::figure(&f1));
-    h.push_str(&table(w1));
-    h.push_str(&html::figure(&f2));
-    h.push_str(&table(w2));
-    Ok(Section {
-        key: "precision",
-        title: "Work-precision: every method at every tolerance".into(),
-        html: h,
-        figures: vec![f1, f2],
-        results: crate::results_value(&Results {
-            studies: studies.iter().map(record).collect(),
-            default_method_guard: guard,
-        }),
-    })
+    )
 }

@@ -83,10 +83,84 @@ impl Aim {
     /// `damping-ratio=Z`, each also written `NAME>=V`; and
     /// `hand-orientation=ANGLE` or `hand-orientation=ANGLE~TOL` (°).
     pub fn parse(spec: &str) -> Result<Self, AnalysisError> {
-        let not_number = |what: &str| AnalysisError::Malformed {
+        let w = Written::split(spec)?;
+        w.check_form()?;
+        Ok(match w.name {
+            "effort" => Aim::Effort { weight: w.weight },
+            "least-cocontraction" => Aim::LeastCoContraction { weight: w.weight },
+            "cocontraction" => Aim::CoContraction {
+                level: w.need(
+                    "in [0, 1] (the mean activation of a joint's muscles)",
+                    &|v| (0.0..=1.0).contains(&v),
+                )?,
+                weight: w.weight,
+            },
+            "stiffness" => Aim::MinStiffness {
+                min: w.need(">= 0 (N·m/rad)", &|v| v >= 0.0)?,
+            },
+            "damping" => Aim::MinDamping {
+                min: w.need(">= 0 (N·m·s/rad)", &|v| v >= 0.0)?,
+            },
+            "hand-stiffness" => Aim::HandStiffness {
+                min: w.need(">= 0 (N/m)", &|v| v >= 0.0)?,
+                direction_deg: w.second,
+            },
+            "hand-orientation" => {
+                let tolerance_deg = w.second.unwrap_or(DEFAULT_ORIENTATION_TOLERANCE_DEG);
+                if !(tolerance_deg > 0.0 && tolerance_deg < 45.0) {
+                    return Err(AnalysisError::out_of_range(
+                        format!("--aim {}: the tolerance after `~`", w.spec),
+                        tolerance_deg,
+                        "in (0, 45) (°)",
+                    ));
+                }
+                Aim::HandOrientation {
+                    angle_deg: w.need("finite (°)", &|_| true)?,
+                    tolerance_deg,
+                }
+            }
+            "damping-ratio" => Aim::DampingRatio {
+                min: w.need("in [0, 1) (a damping ratio; 1 is critical damping)", &|v| {
+                    (0.0..1.0).contains(&v)
+                })?,
+            },
+            other => {
+                return Err(AnalysisError::Backend(
+                    trilimb_backends::BackendError::Unknown {
+                        kind: "aim".into(),
+                        name: other.to_string(),
+                        known: AIM_GRAMMAR.into(),
+                    },
+                ));
+            }
+        })
+    }
+}
+
+/// An aim as written, split: `NAME[=VALUE[@SECOND|~SECOND]][:WEIGHT]`, or
+/// `NAME>=VALUE…` for a minimum.
+struct Written<'a> {
+    spec: &'a str,
+    /// The aim without its weight.
+    body: &'a str,
+    name: &'a str,
+    value: Option<f64>,
+    /// The number after `@` or `~`.
+    second: Option<f64>,
+    weight: f64,
+}
+
+impl<'a> Written<'a> {
+    fn not_number(spec: &str, what: &str) -> AnalysisError {
+        AnalysisError::Malformed {
             text: format!("--aim {spec}"),
             problem: format!("{what} is not a number"),
-        };
+        }
+    }
+
+    /// `spec` in its parts, each number parsed, the weight checked.
+    fn split(spec: &'a str) -> Result<Self, AnalysisError> {
+        let not_number = |what: &str| Self::not_number(spec, what);
         let (body, weight) = match spec.split_once(':') {
             Some((b, w)) => {
                 let w: f64 = w.parse().map_err(|_| not_number("the weight after `:`"))?;
@@ -122,6 +196,20 @@ impl Aim {
                     .map_err(|_| not_number("the value after `=`"))
             })
             .transpose()?;
+        Ok(Self {
+            spec,
+            body,
+            name,
+            value,
+            second,
+            weight,
+        })
+    }
+
+    /// `>=` only on a minimum; a second number only where one is taken,
+    /// and finite.
+    fn check_form(&self) -> Result<(), AnalysisError> {
+        let (spec, body, name) = (self.spec, self.body, self.name);
         if body.contains(">=")
             && !matches!(
                 name,
@@ -133,7 +221,7 @@ impl Aim {
                 problem: format!("{name} is not a minimum: write {name}=X"),
             });
         }
-        if let Some(x) = second {
+        if let Some(x) = self.second {
             let allowed = match name {
                 "hand-stiffness" => body.contains('@'),
                 "hand-orientation" => body.contains('~'),
@@ -153,69 +241,25 @@ impl Aim {
                 ));
             }
         }
-        let need = |range: &str, ok: &dyn Fn(f64) -> bool| -> Result<f64, AnalysisError> {
-            let v = value.ok_or_else(|| AnalysisError::Malformed {
-                text: format!("--aim {spec}"),
-                problem: format!("expected {name}=X (it needs a value)"),
-            })?;
-            if !(v.is_finite() && ok(v)) {
-                return Err(AnalysisError::out_of_range(
-                    format!("--aim {spec}: {name}"),
-                    v,
-                    range,
-                ));
-            }
-            Ok(v)
-        };
-        Ok(match name {
-            "effort" => Aim::Effort { weight },
-            "least-cocontraction" => Aim::LeastCoContraction { weight },
-            "cocontraction" => Aim::CoContraction {
-                level: need(
-                    "in [0, 1] (the mean activation of a joint's muscles)",
-                    &|v| (0.0..=1.0).contains(&v),
-                )?,
-                weight,
-            },
-            "stiffness" => Aim::MinStiffness {
-                min: need(">= 0 (N·m/rad)", &|v| v >= 0.0)?,
-            },
-            "damping" => Aim::MinDamping {
-                min: need(">= 0 (N·m·s/rad)", &|v| v >= 0.0)?,
-            },
-            "hand-stiffness" => Aim::HandStiffness {
-                min: need(">= 0 (N/m)", &|v| v >= 0.0)?,
-                direction_deg: second,
-            },
-            "hand-orientation" => {
-                let tolerance_deg = second.unwrap_or(DEFAULT_ORIENTATION_TOLERANCE_DEG);
-                if !(tolerance_deg > 0.0 && tolerance_deg < 45.0) {
-                    return Err(AnalysisError::out_of_range(
-                        format!("--aim {spec}: the tolerance after `~`"),
-                        tolerance_deg,
-                        "in (0, 45) (°)",
-                    ));
-                }
-                Aim::HandOrientation {
-                    angle_deg: need("finite (°)", &|_| true)?,
-                    tolerance_deg,
-                }
-            }
-            "damping-ratio" => Aim::DampingRatio {
-                min: need("in [0, 1) (a damping ratio; 1 is critical damping)", &|v| {
-                    (0.0..1.0).contains(&v)
-                })?,
-            },
-            other => {
-                return Err(AnalysisError::Backend(
-                    trilimb_backends::BackendError::Unknown {
-                        kind: "aim".into(),
-                        name: other.to_string(),
-                        known: AIM_GRAMMAR.into(),
-                    },
-                ));
-            }
-        })
+        Ok(())
+    }
+
+    /// The value, which the aim needs, finite and `ok` (else `range` says
+    /// what is allowed).
+    fn need(&self, range: &str, ok: &dyn Fn(f64) -> bool) -> Result<f64, AnalysisError> {
+        let (spec, name) = (self.spec, self.name);
+        let v = self.value.ok_or_else(|| AnalysisError::Malformed {
+            text: format!("--aim {spec}"),
+            problem: format!("expected {name}=X (it needs a value)"),
+        })?;
+        if !(v.is_finite() && ok(v)) {
+            return Err(AnalysisError::out_of_range(
+                format!("--aim {spec}: {name}"),
+                v,
+                range,
+            ));
+        }
+        Ok(v)
     }
 }
 

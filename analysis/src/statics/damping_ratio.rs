@@ -226,11 +226,7 @@ impl Search<'_> {
         start: (f64, StaticsSolution),
     ) -> Result<(f64, StaticsSolution), AnalysisError> {
         let (mut cost, mut best) = start;
-        let bounds = self
-            .settings
-            .bounds
-            .clone()
-            .unwrap_or_else(|| vec![[0.0, 1.0]; self.af.m]);
+        let bounds = self.settings.bounds_of(self.af.m);
         let mut trust = TRUST;
         for _ in 0..STEPS {
             if trust < TRUST_MIN {

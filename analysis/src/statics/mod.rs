@@ -92,6 +92,11 @@ pub struct StaticsSettings {
 }
 
 impl StaticsSettings {
+    /// Each of `m` activations' bounds: the stated ones, else `[0, 1]`.
+    pub(crate) fn bounds_of(&self, m: usize) -> Vec<[f64; 2]> {
+        self.bounds.clone().unwrap_or_else(|| vec![[0.0, 1.0]; m])
+    }
+
     /// The defaults with the margin scaled to the model: `10⁻³ · max_j r_j
     /// Fmax_j`, a thousandth of the largest muscle's torque scale (0.4 N·m/rad
     /// for Exp 1's limb, 1e-4 for the Fig 3–5 segment).

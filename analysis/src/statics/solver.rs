@@ -123,10 +123,7 @@ impl StaticsSolver {
         extra: &Extra,
     ) -> Result<StaticsSolution, AnalysisError> {
         let m = af.m;
-        let bounds = settings
-            .bounds
-            .clone()
-            .unwrap_or_else(|| vec![[0.0, 1.0]; m]);
+        let bounds = settings.bounds_of(m);
         // Local (per joint) infeasibility is decided exactly before any QP.
         if let Some(why) = local_infeasibility(af, aims, &bounds) {
             return Ok(self.finish(af, StaticsStatus::Infeasible(why), vec![0.0; m], 0));
@@ -145,20 +142,7 @@ impl StaticsSolver {
         if settings.method == StabilityMethod::PsdCone && !lmis.is_empty() {
             let (status, mut x) = psd_qp(af, &p, &q, &rows, &lmis)?;
             clamp_to(&mut x, &bounds);
-            let status = match status {
-                SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    let extra = !extra.is_empty();
-                    return self.blame(af, aims, settings, hand, extra, (vec![0.0; m], 0));
-                }
-                other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
-            };
-            let x = if status == StaticsStatus::Solved {
-                x
-            } else {
-                vec![0.0; m]
-            };
-            return Ok(self.finish(af, status, x, 0));
+            return self.psd_answer(af, aims, settings, hand, extra, status, x);
         }
         let mut cuts = 0;
         // The last solution that met every constraint but the matrix ones.
@@ -236,20 +220,7 @@ impl StaticsSolver {
                 return Ok(self.finish(af, StaticsStatus::Solved, x, cuts));
             }
             if cuts >= settings.max_cuts {
-                let failure = match first.family {
-                    Family::Stability => NumericalFailure::CutsExhausted {
-                        cuts,
-                        what: Family::Stability.name(),
-                        margin: settings.margin,
-                        lmin: lmin + settings.margin,
-                    },
-                    family => NumericalFailure::CutsExhausted {
-                        cuts,
-                        what: family.name(),
-                        margin: 0.0,
-                        lmin,
-                    },
-                };
+                let failure = cuts_exhausted(first.family, lmin, cuts, settings.margin);
                 return Ok(self.finish(af, StaticsStatus::NumericalError(failure), x, cuts));
             }
             for (l, _, vs) in &broken {
@@ -260,6 +231,36 @@ impl StaticsSolver {
             }
             last = x;
         }
+    }
+
+    /// The exact PSD cone's answer `x` with Clarabel's `status`: solved, or
+    /// why not.
+    #[cfg(feature = "sdp")]
+    #[allow(clippy::too_many_arguments)]
+    fn psd_answer(
+        &mut self,
+        af: &Affine,
+        aims: &[Aim],
+        settings: &StaticsSettings,
+        hand: &HandParts,
+        extra: &Extra,
+        status: SolverStatus,
+        x: Vec<f64>,
+    ) -> Result<StaticsSolution, AnalysisError> {
+        let status = match status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => StaticsStatus::Solved,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                let extra = !extra.is_empty();
+                return self.blame(af, aims, settings, hand, extra, (vec![0.0; af.m], 0));
+            }
+            other => StaticsStatus::NumericalError(NumericalFailure::Solver(other)),
+        };
+        let x = if status == StaticsStatus::Solved {
+            x
+        } else {
+            vec![0.0; af.m]
+        };
+        Ok(self.finish(af, status, x, 0))
     }
 
     /// Why a problem with the hand's aims or extra matrix constraints is
@@ -290,10 +291,7 @@ impl StaticsSolver {
         if !matches!(without.status, StaticsStatus::Solved) {
             return Ok(without);
         }
-        let bounds = settings
-            .bounds
-            .clone()
-            .unwrap_or_else(|| vec![[0.0, 1.0]; af.m]);
+        let bounds = settings.bounds_of(af.m);
         let why = hand.infeasibility(af, aims, &bounds)?;
         Ok(self.finish(af, StaticsStatus::Infeasible(why), last, cuts))
     }
@@ -378,6 +376,26 @@ impl StaticsSolver {
 }
 
 /// Each activation into its `[lo, hi]`.
+/// The cutting planes ran out with the matrix constraint of `family` still
+/// broken (its smallest eigenvalue `lmin` after `cuts` cuts); the
+/// stability constraint's is stated against its `margin`.
+fn cuts_exhausted(family: Family, lmin: f64, cuts: usize, margin: f64) -> NumericalFailure {
+    match family {
+        Family::Stability => NumericalFailure::CutsExhausted {
+            cuts,
+            what: Family::Stability.name(),
+            margin,
+            lmin: lmin + margin,
+        },
+        family => NumericalFailure::CutsExhausted {
+            cuts,
+            what: family.name(),
+            margin: 0.0,
+            lmin,
+        },
+    }
+}
+
 fn clamp_to(x: &mut [f64], bounds: &[[f64; 2]]) {
     for (v, [lo, hi]) in x.iter_mut().zip(bounds) {
         *v = v.clamp(*lo, *hi);
@@ -567,25 +585,7 @@ fn validate(
         ));
     }
     if let Some(b) = &s.bounds {
-        if b.len() != muscles {
-            return Err(AnalysisError::Backend(
-                trilimb_backends::BackendError::SizeMismatch {
-                    what: "the activation bounds".into(),
-                    got: b.len(),
-                    expected: muscles,
-                    rule: "one per muscle",
-                },
-            ));
-        }
-        for (k, [lo, hi]) in b.iter().enumerate() {
-            if !(0.0 <= *lo && lo <= hi && *hi <= 1.0) {
-                return Err(AnalysisError::out_of_range(
-                    format!("bounds[{k}]"),
-                    format!("[{lo}, {hi}]"),
-                    "0 <= lo <= hi <= 1",
-                ));
-            }
-        }
+        validate_bounds(b, muscles)?;
     }
     if aims
         .iter()
@@ -599,72 +599,100 @@ fn validate(
         });
     }
     for aim in aims {
-        let w = match aim {
-            Aim::Effort { weight }
-            | Aim::CoContraction { weight, .. }
-            | Aim::LeastCoContraction { weight } => *weight,
-            Aim::MinStiffness { min }
-            | Aim::MinDamping { min }
-            | Aim::HandStiffness { min, .. } => {
-                if !(min.is_finite() && *min >= 0.0) {
-                    return Err(AnalysisError::out_of_range(
-                        format!("{aim:?}: the minimum"),
-                        min,
-                        ">= 0 and finite",
-                    ));
-                }
-                if let Aim::HandStiffness {
-                    direction_deg: Some(d),
-                    ..
-                } = aim
-                    && !d.is_finite()
-                {
-                    return Err(AnalysisError::out_of_range(
-                        format!("{aim:?}: the direction"),
-                        d,
-                        "finite (°)",
-                    ));
-                }
-                1.0
-            }
-            Aim::HandOrientation {
-                angle_deg,
-                tolerance_deg,
-            } => {
-                if !angle_deg.is_finite() {
-                    return Err(AnalysisError::out_of_range(
-                        format!("{aim:?}: the angle"),
-                        angle_deg,
-                        "finite (°)",
-                    ));
-                }
-                if !(*tolerance_deg > 0.0 && *tolerance_deg < 45.0) {
-                    return Err(AnalysisError::out_of_range(
-                        format!("{aim:?}: the tolerance"),
-                        tolerance_deg,
-                        "in (0, 45) (°)",
-                    ));
-                }
-                1.0
-            }
-            Aim::DampingRatio { min } => {
-                if !(0.0..1.0).contains(min) {
-                    return Err(AnalysisError::out_of_range(
-                        format!("{aim:?}: the damping ratio"),
-                        min,
-                        "in [0, 1)",
-                    ));
-                }
-                1.0
-            }
-        };
-        if !(w.is_finite() && w > 0.0) {
+        validate_aim(aim)?;
+    }
+    Ok(())
+}
+
+/// One bound `[lo, hi]` per muscle, `0 <= lo <= hi <= 1`.
+fn validate_bounds(b: &[[f64; 2]], muscles: usize) -> Result<(), AnalysisError> {
+    if b.len() != muscles {
+        return Err(AnalysisError::Backend(
+            trilimb_backends::BackendError::SizeMismatch {
+                what: "the activation bounds".into(),
+                got: b.len(),
+                expected: muscles,
+                rule: "one per muscle",
+            },
+        ));
+    }
+    for (k, [lo, hi]) in b.iter().enumerate() {
+        if !(0.0 <= *lo && lo <= hi && *hi <= 1.0) {
             return Err(AnalysisError::out_of_range(
-                format!("{aim:?}: the weight"),
-                w,
-                "> 0 and finite",
+                format!("bounds[{k}]"),
+                format!("[{lo}, {hi}]"),
+                "0 <= lo <= hi <= 1",
             ));
         }
+    }
+    Ok(())
+}
+
+/// An aim's weight, minimum, angle, tolerance or damping ratio in its range.
+fn validate_aim(aim: &Aim) -> Result<(), AnalysisError> {
+    let w = match aim {
+        Aim::Effort { weight }
+        | Aim::CoContraction { weight, .. }
+        | Aim::LeastCoContraction { weight } => *weight,
+        Aim::MinStiffness { min } | Aim::MinDamping { min } | Aim::HandStiffness { min, .. } => {
+            if !(min.is_finite() && *min >= 0.0) {
+                return Err(AnalysisError::out_of_range(
+                    format!("{aim:?}: the minimum"),
+                    min,
+                    ">= 0 and finite",
+                ));
+            }
+            if let Aim::HandStiffness {
+                direction_deg: Some(d),
+                ..
+            } = aim
+                && !d.is_finite()
+            {
+                return Err(AnalysisError::out_of_range(
+                    format!("{aim:?}: the direction"),
+                    d,
+                    "finite (°)",
+                ));
+            }
+            1.0
+        }
+        Aim::HandOrientation {
+            angle_deg,
+            tolerance_deg,
+        } => {
+            if !angle_deg.is_finite() {
+                return Err(AnalysisError::out_of_range(
+                    format!("{aim:?}: the angle"),
+                    angle_deg,
+                    "finite (°)",
+                ));
+            }
+            if !(*tolerance_deg > 0.0 && *tolerance_deg < 45.0) {
+                return Err(AnalysisError::out_of_range(
+                    format!("{aim:?}: the tolerance"),
+                    tolerance_deg,
+                    "in (0, 45) (°)",
+                ));
+            }
+            1.0
+        }
+        Aim::DampingRatio { min } => {
+            if !(0.0..1.0).contains(min) {
+                return Err(AnalysisError::out_of_range(
+                    format!("{aim:?}: the damping ratio"),
+                    min,
+                    "in [0, 1)",
+                ));
+            }
+            1.0
+        }
+    };
+    if !(w.is_finite() && w > 0.0) {
+        return Err(AnalysisError::out_of_range(
+            format!("{aim:?}: the weight"),
+            w,
+            "> 0 and finite",
+        ));
     }
     Ok(())
 }

@@ -5,7 +5,8 @@
 use super::error::{Built, FieldError};
 use super::family::ModelTables;
 use super::raw::{
-    RawAnalysis, RawBase, RawCondition, RawInitial, RawInterpolation, RawScenario, RawSimulation,
+    RawAnalysis, RawBase, RawCondition, RawInitial, RawInterpolation, RawModel, RawScenario,
+    RawSimulation,
 };
 use super::rng::SplitMix64;
 use super::spanning::activations;
@@ -149,6 +150,52 @@ impl ModelTables {
     pub(super) fn build(&self) -> Built<LimbModel> {
         let n = count(self.model.links, "model.links", 1, 1000)?;
         let m = &self.model;
+        let links = m.links(n)?;
+        let gravity = m.gravity()?;
+        let damping = m.damping()?;
+        let length: Vec<f64> = links.iter().map(|l| l.length).collect();
+        let pairs = self.muscles.build(n, &length)?;
+        if pairs.is_empty() && self.spanning.is_empty() {
+            return Err(FieldError::invalid(
+                "muscle",
+                "pair = \"none\" needs at least one [[muscle]]",
+            ));
+        }
+        let limits = m.limits(n)?;
+        let base = match m.base {
+            RawBase::ProximalTip => BaseAnchor::ProximalTip,
+            RawBase::Centre => BaseAnchor::Centre,
+        };
+        let mut b = LimbModel::builder()
+            .gravity(gravity)
+            .damping(damping[0], damping[1])
+            .joint_springs(damping[2], damping[3])
+            .base(base);
+        if pairs.is_empty() {
+            for l in &links {
+                b = b.segment(*l);
+            }
+        } else {
+            for (l, pair) in links.iter().zip(pairs) {
+                b = b.link(*l, pair);
+            }
+        }
+        for (k, raw) in self.spanning.iter().enumerate() {
+            b = b.muscle(raw.build(k, &links, base, limits.as_deref())?);
+        }
+        if let Some(limits) = limits {
+            b = b.limits(limits);
+        }
+        let model = b.build().map_err(|e| FieldError::within("model", e))?;
+        super::spanning::check_paths(&model)?;
+        Ok(model)
+    }
+}
+
+impl RawModel {
+    /// The links: masses, lengths, centres of mass and inertias.
+    fn links(&self, n: usize) -> Built<Vec<Link>> {
+        let m = self;
         // Physically meaningful ranges: outside them the equations are
         // degenerate in double precision (a 1e-320 kg link has no inertia).
         let mass = per_item(m.mass.as_ref(), "model.mass", n, 1.0)?;
@@ -196,6 +243,18 @@ impl ModelTables {
             |x| (1e-12..=1e12).contains(&x),
             "in [1e-12, 1e12] kg·m² (about the centre of mass)",
         )?;
+        Ok((0..n)
+            .map(|i| Link {
+                com: com[i],
+                inertia: inertia[i],
+                ..rods[i]
+            })
+            .collect())
+    }
+
+    /// Gravity `[gx, gy]` (m/s²).
+    fn gravity(&self) -> Built<[f64; 2]> {
+        let m = self;
         let gravity = match &m.gravity {
             None => [0.0, -9.81],
             Some(Value::Array(g)) if g.len() == 2 => [
@@ -215,6 +274,12 @@ impl ModelTables {
             |g| g.abs() <= 1e6,
             "in [-1e6, 1e6] m/s²",
         )?;
+        Ok(gravity)
+    }
+
+    /// `[kf, ktau, ks, kd]`: the damping and the joint-springs.
+    fn damping(&self) -> Built<[f64; 4]> {
+        let m = self;
         let mut damping = [0.0; 4];
         for (k, (name, v, default)) in [
             ("model.kf", &m.kf, 0.0),
@@ -233,14 +298,13 @@ impl ModelTables {
                 "in [0, 1e12]",
             )?;
         }
-        let pairs = self.muscles.build(n, &length)?;
-        if pairs.is_empty() && self.spanning.is_empty() {
-            return Err(FieldError::invalid(
-                "muscle",
-                "pair = \"none\" needs at least one [[muscle]]",
-            ));
-        }
-        let limits = match (&m.joint_min, &m.joint_max) {
+        Ok(damping)
+    }
+
+    /// The joints' stated limits, if any.
+    fn limits(&self, n: usize) -> Built<Option<Vec<(f64, f64)>>> {
+        let m = self;
+        Ok(match (&m.joint_min, &m.joint_max) {
             (None, None) => None,
             (lo, hi) => {
                 let lo = per_item(lo.as_ref(), "model.joint_min", n, 0.0)?;
@@ -263,41 +327,7 @@ impl ModelTables {
                 }
                 Some(lo.into_iter().zip(hi).collect::<Vec<_>>())
             }
-        };
-        let base = match m.base {
-            RawBase::ProximalTip => BaseAnchor::ProximalTip,
-            RawBase::Centre => BaseAnchor::Centre,
-        };
-        let links: Vec<Link> = (0..n)
-            .map(|i| Link {
-                com: com[i],
-                inertia: inertia[i],
-                ..rods[i]
-            })
-            .collect();
-        let mut b = LimbModel::builder()
-            .gravity(gravity)
-            .damping(damping[0], damping[1])
-            .joint_springs(damping[2], damping[3])
-            .base(base);
-        if pairs.is_empty() {
-            for l in &links {
-                b = b.segment(*l);
-            }
-        } else {
-            for (l, pair) in links.iter().zip(pairs) {
-                b = b.link(*l, pair);
-            }
-        }
-        for (k, raw) in self.spanning.iter().enumerate() {
-            b = b.muscle(raw.build(k, &links, base, limits.as_deref())?);
-        }
-        if let Some(limits) = limits {
-            b = b.limits(limits);
-        }
-        let model = b.build().map_err(|e| FieldError::within("model", e))?;
-        super::spanning::check_paths(&model)?;
-        Ok(model)
+        })
     }
 }
 

@@ -210,79 +210,8 @@ impl RawMuscles {
                 "[[muscles.joints]] belongs to pair = \"spec\"",
             ));
         }
-        let hill = match self.model.unwrap_or_default() {
-            RawMuscleModel::Voigt => {
-                for (v, name) in [
-                    (&self.k_t, "kT"),
-                    (&self.tendon_toe, "tendon_toe"),
-                    (&self.beta, "beta"),
-                ] {
-                    if v.is_some() {
-                        return Err(FieldError::invalid(
-                            format!("muscles.{name}"),
-                            "a tendon parameter, for model = \"hill\" only (this is model = \"voigt\")",
-                        ));
-                    }
-                }
-                None
-            }
-            RawMuscleModel::Hill => {
-                let Some(k_t) = &self.k_t else {
-                    return Err(FieldError::missing(
-                        "muscles.kT",
-                        "model = \"hill\" needs the tendon stiffness kT (Fmax per rad, > 0)",
-                    ));
-                };
-                let k_t = per_item(Some(k_t), "muscles.kT", n, 0.0)?;
-                check(
-                    "muscles.kT",
-                    &k_t,
-                    |k| k > 0.0 && k <= 1e12,
-                    "in (0, 1e12] Fmax/rad",
-                )?;
-                let toe = per_item(self.tendon_toe.as_ref(), "muscles.tendon_toe", n, 0.1)?;
-                check(
-                    "muscles.tendon_toe",
-                    &toe,
-                    |k| k > 0.0 && k <= 1e6,
-                    "in (0, 1e6] Fmax",
-                )?;
-                let beta = per_item(self.beta.as_ref(), "muscles.beta", n, 0.1)?;
-                check(
-                    "muscles.beta",
-                    &beta,
-                    |k| k > 0.0 && k <= 1e6,
-                    "in (0, 1e6] Fmax·s/rad",
-                )?;
-                Some((k_t, toe, beta))
-            }
-        };
-        let activation_dynamics = match (&self.tau_act, &self.tau_deact) {
-            (None, None) => None,
-            (Some(a), Some(d)) => {
-                let a = per_item(Some(a), "muscles.tau_act", n, 0.0)?;
-                check(
-                    "muscles.tau_act",
-                    &a,
-                    |t| t > 0.0 && t <= 1e3,
-                    "in (0, 1000] s",
-                )?;
-                let d = per_item(Some(d), "muscles.tau_deact", n, 0.0)?;
-                check(
-                    "muscles.tau_deact",
-                    &d,
-                    |t| t > 0.0 && t <= 1e3,
-                    "in (0, 1000] s",
-                )?;
-                Some((a, d))
-            }
-            _ => {
-                return Err(FieldError::invalid(
-                    "muscles",
-                    "activation dynamics need both tau_act and tau_deact (s)",
-                ));
-            }
-        };
+        let hill = self.tendons(n)?;
+        let activation_dynamics = self.activation_dynamics(n)?;
         let shared = common(
             "muscles.",
             n,
@@ -293,76 +222,10 @@ impl RawMuscles {
             None,
         )?;
         // (flexor, extensor) parameters per joint, with the field prefix of each.
-        let mut params: Vec<[VoigtParams; 2]> = Vec::with_capacity(n);
-        let prefixes: [&str; 2] = match self.pair {
-            RawPair::Identical => {
-                if self.a.is_some() || self.b.is_some() {
-                    return Err(FieldError::invalid(
-                        "muscles",
-                        "pair = \"identical\" takes theta0, theta_min, theta_max; [muscles.A] and [muscles.B] belong to pair = \"per_muscle\"",
-                    ));
-                }
-                fn req<'v>(v: &'v Option<Value>, name: &str) -> Built<&'v Value> {
-                    v.as_ref().ok_or_else(|| {
-                        FieldError::missing(
-                            format!("muscles.{name}"),
-                            "pair = \"identical\" needs theta0, theta_min and theta_max (joint angles, rad)",
-                        )
-                    })
-                }
-                let t0 = per_item(Some(req(&self.theta0, "theta0")?), "muscles.theta0", n, 0.0)?;
-                let lo = per_item(
-                    Some(req(&self.theta_min, "theta_min")?),
-                    "muscles.theta_min",
-                    n,
-                    0.0,
-                )?;
-                let hi = per_item(
-                    Some(req(&self.theta_max, "theta_max")?),
-                    "muscles.theta_max",
-                    n,
-                    0.0,
-                )?;
-                for j in 0..n {
-                    let a = shared.params(j, t0[j], lo[j], hi[j]);
-                    params.push([a, a.reflected()]);
-                }
-                ["muscles.", "muscles."]
-            }
+        let (params, prefixes) = match self.pair {
+            RawPair::Identical => (self.identical(n, &shared)?, ["muscles.", "muscles."]),
             RawPair::PerMuscle | RawPair::Spec | RawPair::None => {
-                if self.theta0.is_some() || self.theta_min.is_some() || self.theta_max.is_some() {
-                    return Err(FieldError::invalid(
-                        "muscles",
-                        "pair = \"per_muscle\" takes [muscles.A] and [muscles.B] in own coordinates; theta0, theta_min, theta_max belong to pair = \"identical\"",
-                    ));
-                }
-                let (Some(ra), Some(rb)) = (&self.a, &self.b) else {
-                    return Err(FieldError::invalid(
-                        "muscles",
-                        "pair = \"per_muscle\" needs both [muscles.A] and [muscles.B]",
-                    ));
-                };
-                let one = |r: &RawMuscle, name: &str| -> Built<Vec<VoigtParams>> {
-                    let prefix = format!("muscles.{name}.");
-                    let c = common(
-                        &prefix,
-                        n,
-                        r.fmax.as_ref(),
-                        r.kpe.as_ref(),
-                        r.kv.as_ref(),
-                        r.kl.as_ref(),
-                        Some(&shared),
-                    )?;
-                    let x0 = per_item(Some(&r.x0), &format!("{prefix}x0"), n, 0.0)?;
-                    let xmin = per_item(Some(&r.xmin), &format!("{prefix}xmin"), n, 0.0)?;
-                    let xmax = per_item(Some(&r.xmax), &format!("{prefix}xmax"), n, 0.0)?;
-                    Ok((0..n)
-                        .map(|j| c.params(j, x0[j], xmin[j], xmax[j]))
-                        .collect())
-                };
-                let (pa, pb) = (one(ra, "A")?, one(rb, "B")?);
-                params.extend(pa.into_iter().zip(pb).map(|(a, b)| [a, b]));
-                ["muscles.A.", "muscles.B."]
+                (self.per_muscle(n, &shared)?, ["muscles.A.", "muscles.B."])
             }
         };
         let mut muscles = Vec::with_capacity(n);
@@ -409,7 +272,166 @@ impl RawMuscles {
         }
         Ok(muscles)
     }
+
+    /// The tendons of `model = "hill"` (kT, the toe force and the fibres'
+    /// damping, per joint); `None` for Voigt muscles, which refuse them.
+    fn tendons(&self, n: usize) -> Built<Option<Tendons>> {
+        match self.model.unwrap_or_default() {
+            RawMuscleModel::Voigt => {
+                for (v, name) in [
+                    (&self.k_t, "kT"),
+                    (&self.tendon_toe, "tendon_toe"),
+                    (&self.beta, "beta"),
+                ] {
+                    if v.is_some() {
+                        return Err(FieldError::invalid(
+                            format!("muscles.{name}"),
+                            "a tendon parameter, for model = \"hill\" only (this is model = \"voigt\")",
+                        ));
+                    }
+                }
+                Ok(None)
+            }
+            RawMuscleModel::Hill => {
+                let Some(k_t) = &self.k_t else {
+                    return Err(FieldError::missing(
+                        "muscles.kT",
+                        "model = \"hill\" needs the tendon stiffness kT (Fmax per rad, > 0)",
+                    ));
+                };
+                let k_t = per_item(Some(k_t), "muscles.kT", n, 0.0)?;
+                check(
+                    "muscles.kT",
+                    &k_t,
+                    |k| k > 0.0 && k <= 1e12,
+                    "in (0, 1e12] Fmax/rad",
+                )?;
+                let toe = per_item(self.tendon_toe.as_ref(), "muscles.tendon_toe", n, 0.1)?;
+                check(
+                    "muscles.tendon_toe",
+                    &toe,
+                    |k| k > 0.0 && k <= 1e6,
+                    "in (0, 1e6] Fmax",
+                )?;
+                let beta = per_item(self.beta.as_ref(), "muscles.beta", n, 0.1)?;
+                check(
+                    "muscles.beta",
+                    &beta,
+                    |k| k > 0.0 && k <= 1e6,
+                    "in (0, 1e6] Fmax·s/rad",
+                )?;
+                Ok(Some((k_t, toe, beta)))
+            }
+        }
+    }
+
+    /// The activation dynamics' time constants (τ_act, τ_deact per joint),
+    /// if given: both or neither.
+    fn activation_dynamics(&self, n: usize) -> Built<Option<(Vec<f64>, Vec<f64>)>> {
+        match (&self.tau_act, &self.tau_deact) {
+            (None, None) => Ok(None),
+            (Some(a), Some(d)) => {
+                let a = per_item(Some(a), "muscles.tau_act", n, 0.0)?;
+                check(
+                    "muscles.tau_act",
+                    &a,
+                    |t| t > 0.0 && t <= 1e3,
+                    "in (0, 1000] s",
+                )?;
+                let d = per_item(Some(d), "muscles.tau_deact", n, 0.0)?;
+                check(
+                    "muscles.tau_deact",
+                    &d,
+                    |t| t > 0.0 && t <= 1e3,
+                    "in (0, 1000] s",
+                )?;
+                Ok(Some((a, d)))
+            }
+            _ => Err(FieldError::invalid(
+                "muscles",
+                "activation dynamics need both tau_act and tau_deact (s)",
+            )),
+        }
+    }
+
+    /// `pair = "identical"`: each joint's flexor in joint angles, its
+    /// extensor the mirror image.
+    fn identical(&self, n: usize, shared: &Common) -> Built<Vec<[VoigtParams; 2]>> {
+        if self.a.is_some() || self.b.is_some() {
+            return Err(FieldError::invalid(
+                "muscles",
+                "pair = \"identical\" takes theta0, theta_min, theta_max; [muscles.A] and [muscles.B] belong to pair = \"per_muscle\"",
+            ));
+        }
+        fn req<'v>(v: &'v Option<Value>, name: &str) -> Built<&'v Value> {
+            v.as_ref().ok_or_else(|| {
+                FieldError::missing(
+                    format!("muscles.{name}"),
+                    "pair = \"identical\" needs theta0, theta_min and theta_max (joint angles, rad)",
+                )
+            })
+        }
+        let t0 = per_item(Some(req(&self.theta0, "theta0")?), "muscles.theta0", n, 0.0)?;
+        let lo = per_item(
+            Some(req(&self.theta_min, "theta_min")?),
+            "muscles.theta_min",
+            n,
+            0.0,
+        )?;
+        let hi = per_item(
+            Some(req(&self.theta_max, "theta_max")?),
+            "muscles.theta_max",
+            n,
+            0.0,
+        )?;
+        Ok((0..n)
+            .map(|j| {
+                let a = shared.params(j, t0[j], lo[j], hi[j]);
+                [a, a.reflected()]
+            })
+            .collect())
+    }
+
+    /// `pair = "per_muscle"`: `[muscles.A]` and `[muscles.B]` in their own
+    /// coordinates, the shared fields as their defaults.
+    fn per_muscle(&self, n: usize, shared: &Common) -> Built<Vec<[VoigtParams; 2]>> {
+        if self.theta0.is_some() || self.theta_min.is_some() || self.theta_max.is_some() {
+            return Err(FieldError::invalid(
+                "muscles",
+                "pair = \"per_muscle\" takes [muscles.A] and [muscles.B] in own coordinates; theta0, theta_min, theta_max belong to pair = \"identical\"",
+            ));
+        }
+        let (Some(ra), Some(rb)) = (&self.a, &self.b) else {
+            return Err(FieldError::invalid(
+                "muscles",
+                "pair = \"per_muscle\" needs both [muscles.A] and [muscles.B]",
+            ));
+        };
+        let one = |r: &RawMuscle, name: &str| -> Built<Vec<VoigtParams>> {
+            let prefix = format!("muscles.{name}.");
+            let c = common(
+                &prefix,
+                n,
+                r.fmax.as_ref(),
+                r.kpe.as_ref(),
+                r.kv.as_ref(),
+                r.kl.as_ref(),
+                Some(shared),
+            )?;
+            let x0 = per_item(Some(&r.x0), &format!("{prefix}x0"), n, 0.0)?;
+            let xmin = per_item(Some(&r.xmin), &format!("{prefix}xmin"), n, 0.0)?;
+            let xmax = per_item(Some(&r.xmax), &format!("{prefix}xmax"), n, 0.0)?;
+            Ok((0..n)
+                .map(|j| c.params(j, x0[j], xmin[j], xmax[j]))
+                .collect())
+        };
+        let (pa, pb) = (one(ra, "A")?, one(rb, "B")?);
+        Ok(pa.into_iter().zip(pb).map(|(a, b)| [a, b]).collect())
+    }
 }
+
+/// kT, the tendon's toe force and the fibres' damping, per joint.
+type Tendons = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// `v` with every leaf a number: a number or an expression string is
 /// evaluated (`x0 = "pi - 1"`), tables are walked, anything else is refused

@@ -26,15 +26,40 @@ impl RawSpanningMuscle {
         limits: Option<&[(f64, f64)]>,
     ) -> Built<LimbMuscle> {
         let n = links.len();
-        let field = format!("muscle[{k}]");
         if self.name.trim().is_empty() {
             return Err(FieldError::invalid(
-                format!("{field}.name"),
+                format!("muscle[{k}].name"),
                 "must not be empty",
             ));
         }
         let field = format!("muscle.{}", self.name);
-        let spec: MuscleSpec = numbers(&self.spec, &format!("{field}.spec"))?
+        let spec = self.spec(&field)?;
+        let reference = self.reference(&field, n, limits)?;
+        let path = match self.path {
+            RawPathKind::Joint => self.joint_path(&field, n)?,
+            RawPathKind::Arms => self.arms_path(&field, n, reference.as_deref(), &spec)?,
+            RawPathKind::Points => self.points_path(&field, n)?,
+        };
+        let spec = match (spec, &reference, self.path) {
+            (MuscleSpec::Exponential(p), Some(r), RawPathKind::Points) => {
+                self.in_metres(p, &field, &path, r, links, base)?
+            }
+            (s, _, _) => s,
+        };
+        let muscle = self
+            .short_range(spec, &field)?
+            .build()
+            .map_err(|e| FieldError::invalid(format!("{field}.spec"), e.to_string()))?;
+        Ok(LimbMuscle {
+            name: self.name.clone(),
+            muscle,
+            path,
+        })
+    }
+
+    /// The `spec` table as a [`MuscleSpec`].
+    fn spec(&self, field: &str) -> Built<MuscleSpec> {
+        numbers(&self.spec, &format!("{field}.spec"))?
             .try_into()
             .map_err(|e: toml::de::Error| {
                 FieldError::invalid(
@@ -44,165 +69,186 @@ impl RawSpanningMuscle {
                         e.message().trim()
                     ),
                 )
-            })?;
-        let given = |name: &str, present: bool, kinds: &str| -> Built<()> {
-            if present {
-                Err(FieldError::invalid(
-                    format!("{field}.{name}"),
-                    format!("belongs to path = {kinds}"),
-                ))
-            } else {
-                Ok(())
-            }
+            })
+    }
+
+    /// The `reference` posture, if given, each angle within its joint's
+    /// limits.
+    fn reference(
+        &self,
+        field: &str,
+        n: usize,
+        limits: Option<&[(f64, f64)]>,
+    ) -> Built<Option<Vec<f64>>> {
+        let Some(r) = &self.reference else {
+            return Ok(None);
         };
-        let path_err = |e: crate::BackendError| FieldError::invalid(&field, e.to_string());
-        let reference = self
-            .reference
-            .as_ref()
-            .map(|r| per_item(Some(r), &format!("{field}.reference"), n, 0.0))
-            .transpose()?;
-        if let Some(r) = &reference {
-            for (j, &t) in r.iter().enumerate() {
-                let (lo, hi) = limits.map_or((0.0, 2.0 * std::f64::consts::PI), |l| l[j]);
-                if !(t >= lo && t <= hi) {
-                    return Err(FieldError::out_of_range(
-                        format!("{field}.reference[{j}]"),
-                        t,
-                        format!("a joint angle within the joint's limits [{lo:.6}, {hi:.6}] rad"),
-                    ));
-                }
+        let r = per_item(Some(r), &format!("{field}.reference"), n, 0.0)?;
+        for (j, &t) in r.iter().enumerate() {
+            let (lo, hi) = limits.map_or((0.0, 2.0 * std::f64::consts::PI), |l| l[j]);
+            if !(t >= lo && t <= hi) {
+                return Err(FieldError::out_of_range(
+                    format!("{field}.reference[{j}]"),
+                    t,
+                    format!("a joint angle within the joint's limits [{lo:.6}, {hi:.6}] rad"),
+                ));
             }
         }
-        let (path, spec) = match self.path {
-            RawPathKind::Joint => {
-                for (name, present) in [
-                    ("arms", self.arms.is_some()),
-                    ("scale", self.scale.is_some()),
-                    ("at", self.at.is_some()),
-                    ("reference", self.reference.is_some()),
-                    ("origin", self.origin.is_some()),
-                    ("insertion", self.insertion.is_some()),
-                ] {
-                    given(name, present, "\"arms\" or \"points\"")?;
-                }
-                let joint = joint_index(self.joint, &format!("{field}.joint"), n)?;
-                let side = match self.side {
-                    Some(RawSide::Flexor) => Side::Flexor,
-                    Some(RawSide::Extensor) => Side::Extensor,
-                    None => {
-                        return Err(FieldError::missing(
-                            format!("{field}.side"),
-                            "\"flexor\" or \"extensor\"",
-                        ));
-                    }
-                };
-                let r = match &self.moment_arm {
-                    Some(v) => number(v, &format!("{field}.moment_arm"))?,
-                    None => {
-                        return Err(FieldError::missing(
-                            format!("{field}.moment_arm"),
-                            "the moment arm r (m), > 0",
-                        ));
-                    }
-                };
-                let path = MusclePath::joint(joint, side, r).map_err(|e| {
-                    FieldError::invalid(format!("{field}.moment_arm"), e.to_string())
-                })?;
-                (path, spec)
-            }
-            RawPathKind::Arms => {
-                for (name, present) in [
-                    ("joint", self.joint.is_some()),
-                    ("side", self.side.is_some()),
-                    ("moment_arm", self.moment_arm.is_some()),
-                    ("origin", self.origin.is_some()),
-                    ("insertion", self.insertion.is_some()),
-                ] {
-                    given(name, present, "\"joint\" or \"points\"")?;
-                }
-                let Some(arms) = &self.arms else {
-                    return Err(FieldError::missing(
-                        format!("{field}.arms"),
-                        "the moment arm at every joint (m), 0 where the muscle does not cross",
-                    ));
-                };
-                let arms = per_item(Some(arms), &format!("{field}.arms"), n, 0.0)?;
-                for (j, d) in arms.iter().enumerate() {
-                    if !d.is_finite() || d.abs() > 10.0 {
-                        return Err(FieldError::out_of_range(
-                            format!("{field}.arms[{j}]"),
-                            d,
-                            "finite, in [-10, 10] m",
-                        ));
-                    }
-                }
-                let Some(reference) = &reference else {
-                    return Err(FieldError::missing(
-                        format!("{field}.reference"),
-                        "the joint angles (rad) where the muscle's coordinate is `at`",
-                    ));
-                };
-                let scale = scale(self.scale.as_ref(), &field)?;
-                let at = match (&self.at, &spec) {
-                    (Some(v), _) => number(v, &format!("{field}.at"))?,
-                    (None, MuscleSpec::Exponential(p)) => p.l0,
-                    (None, _) => {
-                        return Err(FieldError::missing(
-                            format!("{field}.at"),
-                            "the muscle's own coordinate at `reference`",
-                        ));
-                    }
-                };
-                let arms: Vec<(usize, f64)> = arms.into_iter().enumerate().collect();
-                let path = MusclePath::arms(&arms, scale, at, reference).map_err(path_err)?;
-                (path, spec)
-            }
-            RawPathKind::Points => {
-                for (name, present) in [
-                    ("joint", self.joint.is_some()),
-                    ("side", self.side.is_some()),
-                    ("moment_arm", self.moment_arm.is_some()),
-                    ("arms", self.arms.is_some()),
-                    ("at", self.at.is_some()),
-                ] {
-                    given(name, present, "\"joint\" or \"arms\"")?;
-                }
-                let (Some(o), Some(i)) = (&self.origin, &self.insertion) else {
-                    return Err(FieldError::missing(
-                        format!("{field}.origin"),
-                        "origin and insertion, each { body = \"ground\" or a link number, point = [x, y] }",
-                    ));
-                };
-                let origin = attachment(o, &format!("{field}.origin"), n)?;
-                let insertion = attachment(i, &format!("{field}.insertion"), n)?;
-                let scale = scale(self.scale.as_ref(), &field)?;
-                let path = MusclePath::points(origin, insertion, scale).map_err(path_err)?;
-                (path, spec)
+        Ok(Some(r))
+    }
+
+    /// `path = "joint"`: one joint, one side, a constant moment arm.
+    fn joint_path(&self, field: &str, n: usize) -> Built<MusclePath> {
+        refuse_others(
+            field,
+            &[
+                ("arms", self.arms.is_some()),
+                ("scale", self.scale.is_some()),
+                ("at", self.at.is_some()),
+                ("reference", self.reference.is_some()),
+                ("origin", self.origin.is_some()),
+                ("insertion", self.insertion.is_some()),
+            ],
+            "\"arms\" or \"points\"",
+        )?;
+        let joint = joint_index(self.joint, &format!("{field}.joint"), n)?;
+        let side = match self.side {
+            Some(RawSide::Flexor) => Side::Flexor,
+            Some(RawSide::Extensor) => Side::Extensor,
+            None => {
+                return Err(FieldError::missing(
+                    format!("{field}.side"),
+                    "\"flexor\" or \"extensor\"",
+                ));
             }
         };
-        // The reference length of a muscle in metres: its length at
-        // `reference`, when a two-point path gives one (on the limb of these
-        // links, with this muscle alone).
-        let spec = match (spec, &reference, self.path) {
-            (MuscleSpec::Exponential(mut p), Some(r), RawPathKind::Points) => {
-                let draft = links
-                    .iter()
-                    .fold(LimbModel::builder().base(base), |b, l| b.segment(*l))
-                    .muscle(LimbMuscle {
-                        name: self.name.clone(),
-                        muscle: MuscleSpec::Exponential(p).build().map_err(|e| {
-                            FieldError::invalid(format!("{field}.spec"), e.to_string())
-                        })?,
-                        path: path.clone(),
-                    })
+        let r = match &self.moment_arm {
+            Some(v) => number(v, &format!("{field}.moment_arm"))?,
+            None => {
+                return Err(FieldError::missing(
+                    format!("{field}.moment_arm"),
+                    "the moment arm r (m), > 0",
+                ));
+            }
+        };
+        MusclePath::joint(joint, side, r)
+            .map_err(|e| FieldError::invalid(format!("{field}.moment_arm"), e.to_string()))
+    }
+
+    /// `path = "arms"`: a constant moment arm at every joint, the muscle's
+    /// coordinate `at` in the `reference` posture.
+    fn arms_path(
+        &self,
+        field: &str,
+        n: usize,
+        reference: Option<&[f64]>,
+        spec: &MuscleSpec,
+    ) -> Built<MusclePath> {
+        refuse_others(
+            field,
+            &[
+                ("joint", self.joint.is_some()),
+                ("side", self.side.is_some()),
+                ("moment_arm", self.moment_arm.is_some()),
+                ("origin", self.origin.is_some()),
+                ("insertion", self.insertion.is_some()),
+            ],
+            "\"joint\" or \"points\"",
+        )?;
+        let Some(arms) = &self.arms else {
+            return Err(FieldError::missing(
+                format!("{field}.arms"),
+                "the moment arm at every joint (m), 0 where the muscle does not cross",
+            ));
+        };
+        let arms = per_item(Some(arms), &format!("{field}.arms"), n, 0.0)?;
+        for (j, d) in arms.iter().enumerate() {
+            if !d.is_finite() || d.abs() > 10.0 {
+                return Err(FieldError::out_of_range(
+                    format!("{field}.arms[{j}]"),
+                    d,
+                    "finite, in [-10, 10] m",
+                ));
+            }
+        }
+        let Some(reference) = reference else {
+            return Err(FieldError::missing(
+                format!("{field}.reference"),
+                "the joint angles (rad) where the muscle's coordinate is `at`",
+            ));
+        };
+        let scale = scale(self.scale.as_ref(), field)?;
+        let at = match (&self.at, spec) {
+            (Some(v), _) => number(v, &format!("{field}.at"))?,
+            (None, MuscleSpec::Exponential(p)) => p.l0,
+            (None, _) => {
+                return Err(FieldError::missing(
+                    format!("{field}.at"),
+                    "the muscle's own coordinate at `reference`",
+                ));
+            }
+        };
+        let arms: Vec<(usize, f64)> = arms.into_iter().enumerate().collect();
+        MusclePath::arms(&arms, scale, at, reference).map_err(|e| path_error(field, e))
+    }
+
+    /// `path = "points"`: straight between an origin and an insertion.
+    fn points_path(&self, field: &str, n: usize) -> Built<MusclePath> {
+        refuse_others(
+            field,
+            &[
+                ("joint", self.joint.is_some()),
+                ("side", self.side.is_some()),
+                ("moment_arm", self.moment_arm.is_some()),
+                ("arms", self.arms.is_some()),
+                ("at", self.at.is_some()),
+            ],
+            "\"joint\" or \"arms\"",
+        )?;
+        let (Some(o), Some(i)) = (&self.origin, &self.insertion) else {
+            return Err(FieldError::missing(
+                format!("{field}.origin"),
+                "origin and insertion, each { body = \"ground\" or a link number, point = [x, y] }",
+            ));
+        };
+        let origin = attachment(o, &format!("{field}.origin"), n)?;
+        let insertion = attachment(i, &format!("{field}.insertion"), n)?;
+        let scale = scale(self.scale.as_ref(), field)?;
+        MusclePath::points(origin, insertion, scale).map_err(|e| path_error(field, e))
+    }
+
+    /// The reference length of a muscle in metres on a two-point path: its
+    /// length at `reference`, on the limb of these links with this muscle
+    /// alone.
+    fn in_metres(
+        &self,
+        mut p: trilimb_muscles::ExponentialParams,
+        field: &str,
+        path: &MusclePath,
+        reference: &[f64],
+        links: &[Link],
+        base: BaseAnchor,
+    ) -> Built<MuscleSpec> {
+        let draft = links
+            .iter()
+            .fold(LimbModel::builder().base(base), |b, l| b.segment(*l))
+            .muscle(LimbMuscle {
+                name: self.name.clone(),
+                muscle: MuscleSpec::Exponential(p)
                     .build()
-                    .map_err(path_err)?;
-                p.l0 = path.coordinate(&draft, r) * path.scale();
-                MuscleSpec::Exponential(p)
-            }
-            (s, _, _) => s,
-        };
-        let spec = match (spec, &self.short_range) {
+                    .map_err(|e| FieldError::invalid(format!("{field}.spec"), e.to_string()))?,
+                path: path.clone(),
+            })
+            .build()
+            .map_err(|e| path_error(field, e))?;
+        p.l0 = path.coordinate(&draft, reference) * path.scale();
+        Ok(MuscleSpec::Exponential(p))
+    }
+
+    /// `short_range`, a muscle in metres' short-range stiffness as a
+    /// multiple of its force per reference length.
+    fn short_range(&self, spec: MuscleSpec, field: &str) -> Built<MuscleSpec> {
+        match (spec, &self.short_range) {
             (MuscleSpec::Exponential(mut p), Some(g)) => {
                 let f = format!("{field}.short_range");
                 let g = number(g, &f)?;
@@ -210,25 +256,31 @@ impl RawSpanningMuscle {
                     return Err(FieldError::out_of_range(f, g, "in (0, 1000]"));
                 }
                 p.stiffness = g / p.l0;
-                MuscleSpec::Exponential(p)
+                Ok(MuscleSpec::Exponential(p))
             }
-            (_, Some(_)) => {
-                return Err(FieldError::invalid(
-                    format!("{field}.short_range"),
-                    "applies to a muscle in metres (spec = { exponential = … })",
-                ));
-            }
-            (s, None) => s,
-        };
-        let muscle = spec
-            .build()
-            .map_err(|e| FieldError::invalid(format!("{field}.spec"), e.to_string()))?;
-        Ok(LimbMuscle {
-            name: self.name.clone(),
-            muscle,
-            path,
-        })
+            (_, Some(_)) => Err(FieldError::invalid(
+                format!("{field}.short_range"),
+                "applies to a muscle in metres (spec = { exponential = … })",
+            )),
+            (s, None) => Ok(s),
+        }
     }
+}
+
+/// A field of another kind of path, given: refused, naming the kinds it
+/// belongs to.
+fn refuse_others(field: &str, given: &[(&str, bool)], kinds: &str) -> Built<()> {
+    match given.iter().find(|(_, present)| *present) {
+        Some((name, _)) => Err(FieldError::invalid(
+            format!("{field}.{name}"),
+            format!("belongs to path = {kinds}"),
+        )),
+        None => Ok(()),
+    }
+}
+
+fn path_error(field: &str, e: crate::BackendError) -> FieldError {
+    FieldError::invalid(field, e.to_string())
 }
 
 fn scale(v: Option<&Value>, field: &str) -> Built<f64> {

@@ -7,7 +7,10 @@ use crate::{Context, ReportError, rounded};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
-use trilimb_analysis::basins::{BasinSettings, Basins, Outcome, ShareRecord, SliceSpec, tally};
+use trilimb_analysis::basins::{
+    BasinSettings, BasinSlice, Basins, Classified, Outcome, ShareRecord, SliceSpec, tally,
+};
+use trilimb_backends::LimbModel;
 use trilimb_backends::REFERENCE;
 use trilimb_backends::Reduced;
 use trilimb_backends::scenario::Scenario;
@@ -120,88 +123,18 @@ pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), Repor
     );
     ctx.time("basins.monte_carlo", mc.cost.wall_s);
 
-    // The early stop against full 60-s runs at rtol 1e-8 from the same starts.
-    let mut full = BasinSettings {
-        early_stop: false,
-        ..settings.clone()
-    };
-    full.solver.adaptive.rtol = 1e-8;
-    full.solver.adaptive.atol = 1e-10;
-    let reference = Basins::new(model, &Reduced, &act, &full)?;
-    let starts: Vec<Vec<f64>> = (0..checked).map(|i| basins.sample_posture(77, i)).collect();
-    let t = std::time::Instant::now();
-    // In batches, so that both run in SIMD lanes.
-    let pairs: Vec<_> = starts
-        .par_chunks(trilimb_backends::BATCH)
-        .map(|c| {
-            let ours = basins.classify_batch(c)?;
-            let full = reference.classify_batch(c)?;
-            Ok(ours.into_iter().zip(full).collect::<Vec<_>>())
-        })
-        .collect::<Result<Vec<_>, trilimb_analysis::AnalysisError>>()?
-        .into_iter()
-        .flatten()
-        .collect();
-    ctx.time("basins.check", t.elapsed().as_secs_f64());
+    let pairs = early_stop_pairs(ctx, &basins, model, &act, &settings, checked)?;
     let per_run = |total: u64| total as f64 / checked as f64;
 
-    let project = |theta: &[f64]| (theta[0].to_degrees(), theta[1].to_degrees());
-    let maps = BasinMaps {
-        panels: slices
-            .iter()
-            .map(|s| BasinPanel {
-                title: format!("joint 3 at {:.0}°", s.spec.fixed[2].to_degrees()),
-                slice: s.clone(),
-            })
-            .collect(),
-        names: outcome_names(k),
-        attractors: basins
-            .attractors()
-            .iter()
-            .enumerate()
-            .map(|(i, a)| {
-                let (x, y) = project(&a.equilibrium.theta);
-                (x, y, Outcome::Attractor(i).label())
-            })
-            .collect(),
-        saddles: basins
-            .unstable()
-            .iter()
-            .map(|e| project(&e.theta))
-            .collect(),
-    };
+    let maps = maps(&basins, &slices);
     let results = BasinsResults {
         scenario: "exp2",
         condition,
         backend: REFERENCE,
         settings: SettingsRecord::of(&basins, &settings),
-        attractors: basins
-            .attractors()
-            .iter()
-            .enumerate()
-            .map(|(i, a)| AttractorRecord::of(i, a))
-            .collect(),
+        attractors: AttractorRecord::all(&basins),
         unstable_count: basins.unstable().len(),
-        slices: slices
-            .iter()
-            .map(|sl| {
-                let cells = sl.outcomes.len() as f64;
-                SliceRecord {
-                    axes: [1, 2],
-                    joint3_deg: sl.spec.fixed[2].to_degrees(),
-                    grid,
-                    shares: Outcome::all(k)
-                        .iter()
-                        .zip(tally(&sl.outcomes, k))
-                        .map(|(o, c)| SliceShare {
-                            outcome: o.label(),
-                            share: c as f64 / cells,
-                        })
-                        .collect(),
-                    rhs_per_run: sl.cost.rhs_evals as f64 / sl.cost.runs as f64,
-                }
-            })
-            .collect(),
+        slices: slices.iter().map(|sl| slice_record(sl, grid, k)).collect(),
         monte_carlo: MonteCarloRecord {
             samples,
             seed: mc.seed,
@@ -217,4 +150,87 @@ pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), Repor
         },
     };
     Ok((results, maps))
+}
+
+/// The early stop's outcomes beside full 60-s runs at rtol 1e-8 from the
+/// same `checked` starts, in batches so that both run in SIMD lanes.
+fn early_stop_pairs(
+    ctx: &Context,
+    basins: &Basins,
+    model: &LimbModel,
+    act: &[f64],
+    settings: &BasinSettings,
+    checked: usize,
+) -> Result<Vec<(Classified, Classified)>, ReportError> {
+    let mut full = BasinSettings {
+        early_stop: false,
+        ..settings.clone()
+    };
+    full.solver.adaptive.rtol = 1e-8;
+    full.solver.adaptive.atol = 1e-10;
+    let reference = Basins::new(model, &Reduced, act, &full)?;
+    let starts: Vec<Vec<f64>> = (0..checked).map(|i| basins.sample_posture(77, i)).collect();
+    let t = std::time::Instant::now();
+    let pairs: Vec<(Classified, Classified)> = starts
+        .par_chunks(trilimb_backends::BATCH)
+        .map(|c| {
+            let ours = basins.classify_batch(c)?;
+            let full = reference.classify_batch(c)?;
+            Ok(ours.into_iter().zip(full).collect::<Vec<_>>())
+        })
+        .collect::<Result<Vec<_>, trilimb_analysis::AnalysisError>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    ctx.time("basins.check", t.elapsed().as_secs_f64());
+    Ok(pairs)
+}
+
+/// The figure's data: each slice, the attractors and saddles projected on
+/// joints 1 and 2.
+fn maps(basins: &Basins, slices: &[BasinSlice]) -> BasinMaps {
+    let project = |theta: &[f64]| (theta[0].to_degrees(), theta[1].to_degrees());
+    BasinMaps {
+        panels: slices
+            .iter()
+            .map(|s| BasinPanel {
+                title: format!("joint 3 at {:.0}°", s.spec.fixed[2].to_degrees()),
+                slice: s.clone(),
+            })
+            .collect(),
+        names: outcome_names(basins.attractors().len()),
+        attractors: basins
+            .attractors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let (x, y) = project(&a.equilibrium.theta);
+                (x, y, Outcome::Attractor(i).label())
+            })
+            .collect(),
+        saddles: basins
+            .unstable()
+            .iter()
+            .map(|e| project(&e.theta))
+            .collect(),
+    }
+}
+
+/// A slice's record: its outcomes' shares and cost.
+fn slice_record(sl: &BasinSlice, grid: usize, k: usize) -> SliceRecord {
+    let cells = sl.outcomes.len() as f64;
+    SliceRecord {
+        axes: [1, 2],
+        joint3_deg: sl.spec.fixed[2].to_degrees(),
+        grid,
+        shares: Outcome::all(k)
+            .iter()
+            .zip(tally(&sl.outcomes, k))
+            .map(|(o, c)| SliceShare {
+                outcome: o.label(),
+                share: c as f64 / cells,
+            })
+            .collect(),
+        rhs_per_run: sl.cost.rhs_evals as f64 / sl.cost.runs as f64,
+    }
 }

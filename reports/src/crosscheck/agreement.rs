@@ -1,73 +1,16 @@
 //! Agreement: Exp 1's joint angles on every backend against the reference,
-//! and rapier's time-step study.
+//! and the fixed-step engines' time-step study.
 
 use super::*;
 
 /// Agreement: Exp 1's joint angles on every backend minus the reference's.
 pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
     let c = &runs.exp1_cmp;
-    let reference = c.reference_results();
-    let mut panels = Vec::new();
     let floor = 1e-12;
-    for r in reference {
-        let series = engine_names()[1..]
-            .iter()
-            .filter_map(|b| {
-                let mine = condition(c.results_of(b)?, &r.condition)?;
-                let dev = deviation(&mine.example, &r.example);
-                Some((
-                    b.to_string(),
-                    dev.iter()
-                        .map(|&(t, d)| (t, log10_floor(d, floor)))
-                        .collect(),
-                ))
-            })
-            .collect();
-        panels.push(LinePanel {
-            title: format!("Exp 1 {}: |θ − θ_reduced|", r.condition),
-            labels: ("time (s)", "max over joints (°)"),
-            series,
-            levels: vec![],
-            levels_match_series: false,
-            markers: false,
-            axes: (Axis::Linear, Axis::Log10),
-            legend_at: SeriesLabelPosition::LowerRight,
-        });
-    }
-    // The fixed-step engines' time-step study (the scenario's `@dt=`
-    // variants): max deviation against dt.
-    let default_dt = trilimb_backends::FixedStepSettings::default().dt;
-    let mut study = Vec::new();
-    let studied = engines_with(|caps| caps.stepping == trilimb_backends::Stepping::FixedStep)
-        .into_iter()
-        .filter(|e| {
-            let prefix = format!("{e}@");
-            c.variants.iter().any(|(n, _)| {
-                n.strip_prefix(&prefix)
-                    .and_then(|_| n.parse::<Variant>().ok()?.dt())
-                    .is_some()
-            })
-        });
-    for family in studied {
-        let mut pts: Vec<(f64, f64)> = c
-            .variants
-            .iter()
-            .filter(|(n, _)| n == family || n.starts_with(&format!("{family}@")))
-            .filter_map(|(n, rs)| {
-                let dt = if n == family {
-                    default_dt
-                } else {
-                    n.parse::<Variant>().ok()?.dt()?
-                };
-                let r = condition(rs, "medium")?;
-                Some((dt.log10(), log10_floor(r.max_dev.to_degrees(), floor)))
-            })
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        study.push((family.to_string(), pts));
-    }
+    let mut panels = deviation_panels(c, floor);
+    let study = dt_study(c, floor);
     panels.push(LinePanel {
-        title: "rapier, Exp 1 medium: max deviation vs dt".into(),
+        title: "fixed-step engines, Exp 1 medium: max deviation vs dt".into(),
         labels: ("time step dt (s)", "max deviation (°)"),
         series: study.clone(),
         levels: vec![],
@@ -78,7 +21,7 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
     });
     let f = FigureFile::new(
         "agreement",
-        "Agreement on Exp 1: the largest joint-angle difference from the reduced-coordinate reference over time, per condition (log scale; 1e-12 where identical), and rapier's deviation against its time step (first order: halving dt halves it).",
+        "Agreement on Exp 1: the largest joint-angle difference from the reduced-coordinate reference over time, per condition (log scale; 1e-12 where identical), and each fixed-step engine's deviation against its time step (first order: halving dt halves it).",
     );
     save(ctx.dir, &f.name, (1400, 940), &LinePanels(panels))?;
     let mut rows = Vec::new();
@@ -101,28 +44,7 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
             }));
         }
     }
-    let worst = |b: &str, f: fn(&ConditionResult) -> f64| {
-        c.results_of(b)
-            .map(|rs| rs.iter().map(f).fold(0.0, f64::max).to_degrees())
-    };
-    let mut summary = String::from(
-        "The same scenario on every backend, each measured against reduced coordinates (the reference: exact joints, adaptive Dormand–Prince at rtol 1e-6). Largest joint-angle difference over time and in the final posture, over all conditions:",
-    );
-    for b in &engine_names()[1..] {
-        if let (Some(m), Some(fin)) = (worst(b, |r| r.max_dev), worst(b, |r| r.final_dev)) {
-            summary.push_str(&format!(" {b} {m:.2e}° and {fin:.2e}°;"));
-        }
-    }
-    summary.pop();
-    summary.push('.');
-    for (n, pts) in &study {
-        if let Some(p) = slope(pts) {
-            summary.push_str(&format!(
-                " {n}'s deviation scales as dt^{p:.2} over the time-step study (1 for a first-order method)."
-            ));
-        }
-    }
-    let mut h = html::para(&summary);
+    let mut h = html::para(&summary(c, &study));
     h.push_str(&html::figure(&f));
     h.push_str(&html::table(
         &[
@@ -151,4 +73,101 @@ pub(crate) fn agreement(ctx: &Context, runs: &Runs) -> Result<Section, ReportErr
             })).collect::<Vec<_>>(),
         }),
     })
+}
+
+/// One panel per condition: each engine's largest joint-angle difference
+/// from the reference over time (log10 of degrees, `floor` where equal).
+fn deviation_panels(c: &Comparison, floor: f64) -> Vec<LinePanel> {
+    c.reference_results()
+        .iter()
+        .map(|r| {
+            let series = engine_names()[1..]
+                .iter()
+                .filter_map(|b| {
+                    let mine = condition(c.results_of(b)?, &r.condition)?;
+                    let dev = deviation(&mine.example, &r.example);
+                    Some((
+                        b.to_string(),
+                        dev.iter()
+                            .map(|&(t, d)| (t, log10_floor(d, floor)))
+                            .collect(),
+                    ))
+                })
+                .collect();
+            LinePanel {
+                title: format!("Exp 1 {}: |θ − θ_reduced|", r.condition),
+                labels: ("time (s)", "max over joints (°)"),
+                series,
+                levels: vec![],
+                levels_match_series: false,
+                markers: false,
+                axes: (Axis::Linear, Axis::Log10),
+                legend_at: SeriesLabelPosition::LowerRight,
+            }
+        })
+        .collect()
+}
+
+/// The fixed-step engines' time-step study (the scenario's `@dt=`
+/// variants): per engine, `(log10 dt, log10 max deviation °)` on the
+/// medium condition, by dt.
+fn dt_study(c: &Comparison, floor: f64) -> Vec<(String, Vec<(f64, f64)>)> {
+    let default_dt = trilimb_backends::FixedStepSettings::default().dt;
+    let studied = engines_with(|caps| caps.stepping == trilimb_backends::Stepping::FixedStep)
+        .into_iter()
+        .filter(|e| {
+            let prefix = format!("{e}@");
+            c.variants.iter().any(|(n, _)| {
+                n.strip_prefix(&prefix)
+                    .and_then(|_| n.parse::<Variant>().ok()?.dt())
+                    .is_some()
+            })
+        });
+    let mut study = Vec::new();
+    for family in studied {
+        let mut pts: Vec<(f64, f64)> = c
+            .variants
+            .iter()
+            .filter(|(n, _)| n == family || n.starts_with(&format!("{family}@")))
+            .filter_map(|(n, rs)| {
+                let dt = if n == family {
+                    default_dt
+                } else {
+                    n.parse::<Variant>().ok()?.dt()?
+                };
+                let r = condition(rs, "medium")?;
+                Some((dt.log10(), log10_floor(r.max_dev.to_degrees(), floor)))
+            })
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        study.push((family.to_string(), pts));
+    }
+    study
+}
+
+/// The section's opening paragraph: each engine's worst differences, and
+/// the time-step study's orders.
+fn summary(c: &Comparison, study: &[(String, Vec<(f64, f64)>)]) -> String {
+    let worst = |b: &str, f: fn(&ConditionResult) -> f64| {
+        c.results_of(b)
+            .map(|rs| rs.iter().map(f).fold(0.0, f64::max).to_degrees())
+    };
+    let mut summary = String::from(
+        "The same scenario on every backend, each measured against reduced coordinates (the reference: exact joints, adaptive Dormand–Prince at rtol 1e-6). Largest joint-angle difference over time and in the final posture, over all conditions:",
+    );
+    for b in &engine_names()[1..] {
+        if let (Some(m), Some(fin)) = (worst(b, |r| r.max_dev), worst(b, |r| r.final_dev)) {
+            summary.push_str(&format!(" {b} {m:.2e}° and {fin:.2e}°;"));
+        }
+    }
+    summary.pop();
+    summary.push('.');
+    for (n, pts) in study {
+        if let Some(p) = slope(pts) {
+            summary.push_str(&format!(
+                " {n}'s deviation scales as dt^{p:.2} over the time-step study (1 for a first-order method)."
+            ));
+        }
+    }
+    summary
 }

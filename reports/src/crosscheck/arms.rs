@@ -27,27 +27,7 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
     for name in ARMS {
         let sc = Scenario::builtin(name)?;
         let cmp = run_comparison(ctx, &sc, &variants_for(&sc))?;
-        let mut variants = Vec::new();
-        for (variant, conds) in &cmp.variants {
-            if variant == REFERENCE {
-                continue;
-            }
-            for r in conds {
-                rows.push(vec![
-                    esc(name),
-                    esc(&html::variant_name(variant)),
-                    esc(&r.condition),
-                    format!("{:.2e}", r.max_dev),
-                    format!("{:.2e}", r.final_dev),
-                ]);
-                variants.push(json!({
-                    "backend": variant,
-                    "condition": r.condition,
-                    "max_dev_deg": sig(r.max_dev),
-                    "final_dev_deg": sig(r.final_dev),
-                }));
-            }
-        }
+        let variants = deviations(name, &cmp, &mut rows);
         let refused: Vec<&str> = all_backends()
             .iter()
             .filter(|b| b.capabilities().check_model(sc.model()).is_err())
@@ -56,45 +36,7 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
         // Each condition's stable equilibria, and how far the reference's
         // release ends from the nearest (the scenario's 3 s run).
         let reference = cmp.results_of(REFERENCE).unwrap_or(&[]);
-        let mut equilibria = Vec::new();
-        for c in sc.conditions() {
-            let act = c.schedule.at(0.0);
-            let set = limb_equilibria(sc.model(), &act, &SearchSettings::default())?;
-            let end = condition(reference, &c.name).and_then(|r| r.finals.first());
-            let off = end.and_then(|end| {
-                set.stable
-                    .iter()
-                    .map(|e| {
-                        e.theta
-                            .iter()
-                            .zip(end)
-                            .map(|(a, b)| (a - b).abs().to_degrees())
-                            .fold(0.0, f64::max)
-                    })
-                    .min_by(f64::total_cmp)
-            });
-            let at: Vec<f64> = set.stable.first().map_or(Vec::new(), |e| {
-                e.theta.iter().map(|t| t.to_degrees()).collect()
-            });
-            eq_rows.push(vec![
-                esc(name),
-                esc(&c.name),
-                set.stable.len().to_string(),
-                set.unstable.len().to_string(),
-                at.iter()
-                    .map(|x| format!("{x:.3}"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                off.map_or("—".into(), |o| format!("{o:.2e}")),
-            ]);
-            equilibria.push(json!({
-                "condition": c.name,
-                "stable": set.stable.len(),
-                "unstable": set.unstable.len(),
-                "stable_deg": sigs(&at),
-                "release_end_off_deg": off.map(sig),
-            }));
-        }
+        let equilibria = equilibria(name, &sc, reference, &mut eq_rows)?;
         out.push(json!({
             "scenario": name,
             "refused": refused,
@@ -152,4 +94,82 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
         figures: vec![],
         results: json!({"arms": out}),
     })
+}
+
+/// Each variant's deviations from the reference on arm `name`: their rows
+/// (pushed to `rows`) and their JSON.
+fn deviations(name: &str, cmp: &Comparison, rows: &mut Vec<Vec<String>>) -> Vec<serde_json::Value> {
+    let mut variants = Vec::new();
+    for (variant, conds) in &cmp.variants {
+        if variant == REFERENCE {
+            continue;
+        }
+        for r in conds {
+            rows.push(vec![
+                esc(name),
+                esc(&html::variant_name(variant)),
+                esc(&r.condition),
+                format!("{:.2e}", r.max_dev),
+                format!("{:.2e}", r.final_dev),
+            ]);
+            variants.push(json!({
+                "backend": variant,
+                "condition": r.condition,
+                "max_dev_deg": sig(r.max_dev),
+                "final_dev_deg": sig(r.final_dev),
+            }));
+        }
+    }
+    variants
+}
+
+/// Each condition's stable equilibria on arm `name`, and how far the
+/// reference's release (`reference`, the scenario's 3 s run) ends from the
+/// nearest: their rows (pushed to `rows`) and their JSON.
+fn equilibria(
+    name: &str,
+    sc: &Scenario,
+    reference: &[ConditionResult],
+    rows: &mut Vec<Vec<String>>,
+) -> Result<Vec<serde_json::Value>, ReportError> {
+    let mut equilibria = Vec::new();
+    for c in sc.conditions() {
+        let act = c.schedule.at(0.0);
+        let set = limb_equilibria(sc.model(), &act, &SearchSettings::default())?;
+        let end = condition(reference, &c.name).and_then(|r| r.finals.first());
+        let off = end.and_then(|end| {
+            set.stable
+                .iter()
+                .map(|e| {
+                    e.theta
+                        .iter()
+                        .zip(end)
+                        .map(|(a, b)| (a - b).abs().to_degrees())
+                        .fold(0.0, f64::max)
+                })
+                .min_by(f64::total_cmp)
+        });
+        let at: Vec<f64> = set.stable.first().map_or(Vec::new(), |e| {
+            e.theta.iter().map(|t| t.to_degrees()).collect()
+        });
+        rows.push(vec![
+            esc(name),
+            esc(&c.name),
+            set.stable.len().to_string(),
+            set.unstable.len().to_string(),
+            at.iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            off.map_or("—".into(), |o| format!("{o:.2e}")),
+        ]);
+        equilibria.push(json!({
+            "condition": c.name,
+            "stable": set.stable.len(),
+            "unstable": set.unstable.len(),
+            "stable_deg": sigs(&at),
+            "release_end_off_deg": off.map(sig),
+        }));
+    }
+    Ok(equilibria)
 }

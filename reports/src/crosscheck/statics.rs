@@ -4,6 +4,7 @@
 use super::*;
 use crate::rounded;
 use serde::Serialize;
+use trilimb_analysis::statics::{StaticsSolution, Verification};
 use trilimb_backends::schedule::in_pairs;
 
 plot::drawable!(Map => draw_map);
@@ -141,31 +142,7 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
     let sc = &runs.exp1;
     let model = sc.model();
     let settings = StaticsSettings::for_model(model);
-    let examples: [(&str, [f64; 3], Vec<Aim>); 4] = [
-        (
-            "least effort",
-            [150.0, 200.0, 160.0],
-            vec![Aim::Effort { weight: 1.0 }],
-        ),
-        (
-            "co-contraction 0.5",
-            [150.0, 200.0, 160.0],
-            vec![Aim::CoContraction {
-                level: 0.5,
-                weight: 1.0,
-            }],
-        ),
-        (
-            "least effort, stiffness ≥ 30 N·m/rad",
-            [200.0, 160.0, 200.0],
-            vec![Aim::Effort { weight: 1.0 }, Aim::MinStiffness { min: 30.0 }],
-        ),
-        (
-            "least effort (out of reach)",
-            [80.0, 180.0, 180.0],
-            vec![Aim::Effort { weight: 1.0 }],
-        ),
-    ];
+    let examples = examples();
     let mut solver = StaticsSolver::new();
     let mut rows = Vec::new();
     let mut out = Vec::new();
@@ -186,72 +163,8 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
             StaticsStatus::Infeasible(why) => why.to_string(),
             StaticsStatus::NumericalError(m) => m.to_string(),
         };
-        rows.push(vec![
-            esc(label),
-            target_deg
-                .iter()
-                .map(|d| format!("{d:.0}"))
-                .collect::<Vec<_>>()
-                .join(", "),
-            esc(s.status.as_str()),
-            if solved {
-                in_pairs(&s.activation)
-                    .iter()
-                    .map(|a| format!("{:.3}/{:.3}", a[0], a[1]))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            } else {
-                esc(&reason)
-            },
-            if solved {
-                format!("{:.1}", s.stiffness_min_eig)
-            } else {
-                "—".into()
-            },
-            v.as_ref().map_or("—".into(), |v| {
-                format!(
-                    "{:.1e}",
-                    v.max_dev
-                        .iter()
-                        .map(|d| d.1.to_degrees())
-                        .fold(0.0, f64::max)
-                )
-            }),
-            v.as_ref().map_or("—".into(), |v| {
-                format!(
-                    "{} stable{}, {}",
-                    v.stable_equilibria,
-                    if v.unique { " (unique)" } else { "" },
-                    if v.returns_from_perturbation {
-                        "returns from ±5°"
-                    } else {
-                        "does not return from ±5°"
-                    }
-                )
-            }),
-        ]);
-        out.push(ExampleRecord {
-            example: label,
-            target_deg: *target_deg,
-            status: s.status.as_str(),
-            reason: (!reason.is_empty()).then_some(reason),
-            activation: in_pairs(&s.activation),
-            stiffness_min_eig: solved.then_some(s.stiffness_min_eig),
-            cuts: s.cuts,
-            verification: v.as_ref().map(|v| VerificationRecord {
-                max_dev_deg: v
-                    .max_dev
-                    .iter()
-                    .map(|(n, d)| BackendDeviation {
-                        backend: n.to_string(),
-                        max_dev_deg: d.to_degrees(),
-                    })
-                    .collect(),
-                stable_equilibria: v.stable_equilibria,
-                unique: v.unique,
-                returns_from_perturbation: v.returns_from_perturbation,
-            }),
-        });
+        rows.push(example_row(label, target_deg, &s, v.as_ref(), &reason));
+        out.push(example_record(label, target_deg, &s, v.as_ref(), reason));
     }
     let grid = if ctx.options.quick { 12 } else { 40 };
     let (xs, ys) = (map_axis(model, 0, grid), map_axis(model, 1, grid));
@@ -328,4 +241,122 @@ pub(crate) fn statics(ctx: &Context, runs: &Runs) -> Result<Section, ReportError
             },
         }),
     })
+}
+
+/// The worked examples: a label, the target (°) and the aims.
+fn examples() -> [(&'static str, [f64; 3], Vec<Aim>); 4] {
+    [
+        (
+            "least effort",
+            [150.0, 200.0, 160.0],
+            vec![Aim::Effort { weight: 1.0 }],
+        ),
+        (
+            "co-contraction 0.5",
+            [150.0, 200.0, 160.0],
+            vec![Aim::CoContraction {
+                level: 0.5,
+                weight: 1.0,
+            }],
+        ),
+        (
+            "least effort, stiffness ≥ 30 N·m/rad",
+            [200.0, 160.0, 200.0],
+            vec![Aim::Effort { weight: 1.0 }, Aim::MinStiffness { min: 30.0 }],
+        ),
+        (
+            "least effort (out of reach)",
+            [80.0, 180.0, 180.0],
+            vec![Aim::Effort { weight: 1.0 }],
+        ),
+    ]
+}
+
+/// A worked example's row of the table: its aim, target, status, answer
+/// (or why there is none), stiffness and verification.
+fn example_row(
+    label: &str,
+    target_deg: &[f64; 3],
+    s: &StaticsSolution,
+    v: Option<&Verification>,
+    reason: &str,
+) -> Vec<String> {
+    let solved = s.status == StaticsStatus::Solved;
+    vec![
+        esc(label),
+        target_deg
+            .iter()
+            .map(|d| format!("{d:.0}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        esc(s.status.as_str()),
+        if solved {
+            in_pairs(&s.activation)
+                .iter()
+                .map(|a| format!("{:.3}/{:.3}", a[0], a[1]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        } else {
+            esc(reason)
+        },
+        if solved {
+            format!("{:.1}", s.stiffness_min_eig)
+        } else {
+            "—".into()
+        },
+        v.map_or("—".into(), |v| {
+            format!(
+                "{:.1e}",
+                v.max_dev
+                    .iter()
+                    .map(|d| d.1.to_degrees())
+                    .fold(0.0, f64::max)
+            )
+        }),
+        v.map_or("—".into(), |v| {
+            format!(
+                "{} stable{}, {}",
+                v.stable_equilibria,
+                if v.unique { " (unique)" } else { "" },
+                if v.returns_from_perturbation {
+                    "returns from ±5°"
+                } else {
+                    "does not return from ±5°"
+                }
+            )
+        }),
+    ]
+}
+
+/// A worked example's record in results.json.
+fn example_record(
+    label: &'static str,
+    target_deg: &[f64; 3],
+    s: &StaticsSolution,
+    v: Option<&Verification>,
+    reason: String,
+) -> ExampleRecord {
+    let solved = s.status == StaticsStatus::Solved;
+    ExampleRecord {
+        example: label,
+        target_deg: *target_deg,
+        status: s.status.as_str(),
+        reason: (!reason.is_empty()).then_some(reason),
+        activation: in_pairs(&s.activation),
+        stiffness_min_eig: solved.then_some(s.stiffness_min_eig),
+        cuts: s.cuts,
+        verification: v.map(|v| VerificationRecord {
+            max_dev_deg: v
+                .max_dev
+                .iter()
+                .map(|(n, d)| BackendDeviation {
+                    backend: n.to_string(),
+                    max_dev_deg: d.to_degrees(),
+                })
+                .collect(),
+            stable_equilibria: v.stable_equilibria,
+            unique: v.unique,
+            returns_from_perturbation: v.returns_from_perturbation,
+        }),
+    }
 }

@@ -11,6 +11,7 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 use serde_json::json;
 use trilimb_analysis::bifurcation::{JointReport, PathReport, joint_report};
+use trilimb_analysis::equilibria::Equilibrium;
 use trilimb_backends::LimbModel;
 use trilimb_backends::scenario::Scenario;
 
@@ -225,6 +226,43 @@ pub(super) fn family(
     })
 }
 
+/// The paper's printed values beside ours: A's and D's equilibria, C's
+/// branch point `bp` and F's limit points `lps`.
+fn published_rows(
+    eq_bal: &[Equilibrium],
+    eq_imb: &[Equilibrium],
+    bp: Option<f64>,
+    lps: &[f64],
+) -> Vec<Published> {
+    let mut rows = Vec::new();
+    let printed_bal = published::FIG4_BALANCED_EQUILIBRIA_DEG;
+    for (e, printed) in eq_bal.iter().zip(printed_bal) {
+        rows.push(Published::new(
+            format!("A: equilibrium ({})", e.stability.as_str()),
+            printed,
+            e.theta[0].to_degrees(),
+        ));
+    }
+    if let Some(e) = eq_imb.first() {
+        rows.push(Published::new(
+            "D: the one equilibrium (°)",
+            published::FIG4_IMBALANCED_EQUILIBRIUM_DEG,
+            e.theta[0].to_degrees(),
+        ));
+    }
+    if let Some(a) = bp {
+        rows.push(Published::new(
+            "C: branch point a",
+            published::FIG4_BRANCH_POINT,
+            a,
+        ));
+    }
+    for (lp, printed) in lps.iter().zip(published::FIG4_LIMIT_POINTS) {
+        rows.push(Published::new("F: limit point aA", printed, *lp));
+    }
+    rows
+}
+
 /// Fig 4: bistability of the asymmetric joint.
 pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
     let sc = Scenario::builtin("fig4")?;
@@ -299,32 +337,7 @@ pub(crate) fn fig4(ctx: &Context) -> Result<Section, ReportError> {
         .first()
         .map(|p| p.activation[0]);
     let lps: Vec<f64> = imb.limit_points.iter().map(|p| p.activation[0]).collect();
-    let mut rows = Vec::new();
-    let printed_bal = published::FIG4_BALANCED_EQUILIBRIA_DEG;
-    for (e, printed) in eq_bal.iter().zip(printed_bal) {
-        rows.push(Published::new(
-            format!("A: equilibrium ({})", e.stability.as_str()),
-            printed,
-            e.theta[0].to_degrees(),
-        ));
-    }
-    if let Some(e) = eq_imb.first() {
-        rows.push(Published::new(
-            "D: the one equilibrium (°)",
-            published::FIG4_IMBALANCED_EQUILIBRIUM_DEG,
-            e.theta[0].to_degrees(),
-        ));
-    }
-    if let Some(a) = bp {
-        rows.push(Published::new(
-            "C: branch point a",
-            published::FIG4_BRANCH_POINT,
-            a,
-        ));
-    }
-    for (lp, printed) in lps.iter().zip(published::FIG4_LIMIT_POINTS) {
-        rows.push(Published::new("F: limit point aA", printed, *lp));
-    }
+    let rows = published_rows(&eq_bal, &eq_imb, bp, &lps);
     let mut h = html::para(
         "With both muscles' force-length optima shifted by 1 rad, balanced co-contraction above the branch point splits the joint's one equilibrium into two stable ones flanking an unstable one (a supercritical pitchfork); with aB held at 0.5, the bistable range of aA is bounded by two folds.",
     );

@@ -133,21 +133,9 @@ pub(super) fn crossing(curve: &[(f64, f64)], a: f64) -> Option<f64> {
     crossed.or_else(|| curve.iter().find(|p| (p.1 - a).abs() < 1e-9).map(|p| p.0))
 }
 
-/// Fig 5: the bistability map and the cusp's migration.
-pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
-    let fig4 = Scenario::builtin("fig4")?;
-    let report = joint_report(&fig4)?;
-    let sc = Scenario::builtin("fig5")?;
-    let cusp: CuspReport = match continuation_report(&sc)? {
-        ContinuationReport::Cusp { report, .. } => report,
-        _ => {
-            return Err(ReportError::Plot {
-                figure: "fig5".into(),
-                message: "the fig5 scenario is not a cusp continuation".into(),
-            });
-        }
-    };
-    let exp2 = Scenario::builtin("exp2")?;
+/// Exp 2's distinct activation pairs, each with its condition's letter
+/// (M, S, X), for the map.
+fn exp2_activations(exp2: &Scenario) -> Vec<(String, f64, f64)> {
     let mut conditions = Vec::new();
     for c in exp2.conditions() {
         let act = c.schedule.at(0.0);
@@ -168,6 +156,72 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
             }
         }
     }
+    conditions
+}
+
+/// The paper's printed values beside ours: the cusp at x0 = π − 1
+/// (`cusp_a`), and Fig 5B's points A and B read both ways.
+fn published_rows(
+    cusp_a: Option<f64>,
+    at_300: Option<f64>,
+    x_at_1: Option<f64>,
+    at_286: Option<f64>,
+    x_at_half: Option<f64>,
+) -> Vec<Published> {
+    let mut rows = Vec::new();
+    if let Some(a) = cusp_a {
+        rows.push(Published::new(
+            "A: cusp a at x0 = π − 1",
+            FIG5_CUSP_AT_PI_MINUS_1,
+            a,
+        ));
+    }
+    if let Some(a) = at_300 {
+        rows.push(Published::new(
+            "B: cusp a at x0 = 3.00 (point A)",
+            FIG5_POINT_A.1,
+            a,
+        ));
+    }
+    if let Some(x) = x_at_1 {
+        rows.push(Published::new(
+            "B: x0 where the cusp reaches a = 1",
+            FIG5_POINT_A.0,
+            x,
+        ));
+    }
+    if let Some(a) = at_286 {
+        rows.push(Published::new(
+            "B: cusp a at x0 = 2.86 (point B)",
+            FIG5_POINT_B.1,
+            a,
+        ));
+    }
+    if let Some(x) = x_at_half {
+        rows.push(Published::new(
+            "B: x0 where the cusp reaches a = 0.5",
+            FIG5_POINT_B.0,
+            x,
+        ));
+    }
+    rows
+}
+
+/// Fig 5: the bistability map and the cusp's migration.
+pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
+    let fig4 = Scenario::builtin("fig4")?;
+    let report = joint_report(&fig4)?;
+    let sc = Scenario::builtin("fig5")?;
+    let cusp: CuspReport = match continuation_report(&sc)? {
+        ContinuationReport::Cusp { report, .. } => report,
+        _ => {
+            return Err(ReportError::Plot {
+                figure: "fig5".into(),
+                message: "the fig5 scenario is not a cusp continuation".into(),
+            });
+        }
+    };
+    let conditions = exp2_activations(&Scenario::builtin("exp2")?);
     let curve: Vec<(f64, f64)> = cusp
         .curve
         .iter()
@@ -206,42 +260,7 @@ pub(crate) fn fig5(ctx: &Context) -> Result<Section, ReportError> {
         "Fig 5: A, the bistability map of the asymmetric joint: inside the fold curves the joint has two stable equilibria; CP, the cusp; M, S, X, Exp 2's medium, strong and extreme activations of its three joints. B, the cusp's co-contraction as both optima x0 move, with the paper's points A, B and CP (red crosses).",
     );
     save(ctx.dir, &f.name, (1300, 560), &d)?;
-    let mut rows = Vec::new();
-    if let Some((a, _)) = cp {
-        rows.push(Published::new(
-            "A: cusp a at x0 = π − 1",
-            FIG5_CUSP_AT_PI_MINUS_1,
-            a,
-        ));
-    }
-    if let Some(a) = at_300 {
-        rows.push(Published::new(
-            "B: cusp a at x0 = 3.00 (point A)",
-            FIG5_POINT_A.1,
-            a,
-        ));
-    }
-    if let Some(x) = x_at_1 {
-        rows.push(Published::new(
-            "B: x0 where the cusp reaches a = 1",
-            FIG5_POINT_A.0,
-            x,
-        ));
-    }
-    if let Some(a) = at_286 {
-        rows.push(Published::new(
-            "B: cusp a at x0 = 2.86 (point B)",
-            FIG5_POINT_B.1,
-            a,
-        ));
-    }
-    if let Some(x) = x_at_half {
-        rows.push(Published::new(
-            "B: x0 where the cusp reaches a = 0.5",
-            FIG5_POINT_B.0,
-            x,
-        ));
-    }
+    let rows = published_rows(cp.map(|c| c.0), at_300, x_at_1, at_286, x_at_half);
     let mut h = html::para(
         "The bistable region of the (aA, aB) plane is bounded by two fold curves that meet at a cusp on the diagonal. Moving both optima towards the muscles' mid-range (x0 → π) pushes the cusp to higher co-contraction.",
     );

@@ -59,28 +59,7 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
         .into_iter()
         .map(|name| compute::ellipses(name, ellipse_grid))
         .collect::<Result<Vec<_>, _>>()?;
-    let curves = FigureFile::new(
-        "stability_costs",
-        "The extra total activation Σa beyond least effort (the mean over the targets where both are solved) for every mode's damping ratio to reach ζ, on each limb's posture map.",
-    );
-    save(ctx.dir, &curves.name, (1000, 620), &draw::Curves(&maps))?;
-    let heat = FigureFile::new(
-        "stability_map",
-        "The extra total activation for damping ratio ≥ 0.3 over each limb's posture map (joints 1 and 2; grey: no answer).",
-    );
-    save(ctx.dir, &heat.name, (1200, 1000), &draw::Maps(&maps))?;
-    let shapes = FigureFile::new(
-        "stability_ellipses",
-        &format!(
-            "The hand's stiffness ellipses over a grid of hand positions about each arm's initial posture at least effort, with the monoarticular muscles' activations at least {COCONTRACTION}, and with the biarticular muscles' at least {COCONTRACTION} (each ellipse scaled by the panel's median major stiffness)."
-        ),
-    );
-    save(
-        ctx.dir,
-        &shapes.name,
-        (1200, 620),
-        &draw::Ellipses(&ellipses),
-    )?;
+    let [curves, heat, shapes] = figures(ctx, &maps, &ellipses)?;
     let mut h = html::para(&format!(
         "What a stable, damped posture costs in activation. On each limb's posture map (joints 1 and 2 over a {grid} × {grid} grid, the others at mid-range), inverse statics is solved for least effort, then for least effort with every mode's damping ratio ≥ ζ (docs/model.md §6a: an answer that meets it by its eigenvalues, whose cost bounds the least from above), and with the hand's stiffness ≥ {HAND_FLOOR} N/m in every direction. Where an engine has a static optimisation of its own (OpenSim's), it is set beside trilimb's least effort on each limb, with the stability of its answers in trilimb's forward model."
     ));
@@ -162,4 +141,36 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
             engine_beside: beside,
         }),
     })
+}
+
+/// The section's figures: the costs' curves, their map and the hand's
+/// ellipses.
+fn figures(
+    ctx: &Context,
+    maps: &[compute::ScenarioCosts],
+    ellipses: &[EllipseSet],
+) -> Result<[FigureFile; 3], ReportError> {
+    let curves = FigureFile::new(
+        "stability_costs",
+        "The extra total activation Σa beyond least effort (the mean over the targets where both are solved) for every mode's damping ratio to reach ζ, on each limb's posture map.",
+    );
+    save(ctx.dir, &curves.name, (1000, 620), &draw::Curves(maps))?;
+    let heat = FigureFile::new(
+        "stability_map",
+        "The extra total activation for damping ratio ≥ 0.3 over each limb's posture map (joints 1 and 2; grey: no answer).",
+    );
+    save(ctx.dir, &heat.name, (1200, 1000), &draw::Maps(maps))?;
+    let shapes = FigureFile::new(
+        "stability_ellipses",
+        &format!(
+            "The hand's stiffness ellipses over a grid of hand positions about each arm's initial posture at least effort, with the monoarticular muscles' activations at least {COCONTRACTION}, and with the biarticular muscles' at least {COCONTRACTION} (each ellipse scaled by the panel's median major stiffness)."
+        ),
+    );
+    save(
+        ctx.dir,
+        &shapes.name,
+        (1200, 620),
+        &draw::Ellipses(ellipses),
+    )?;
+    Ok([curves, heat, shapes])
 }

@@ -341,99 +341,9 @@ fn simulate(
 ) -> Result<Trajectory, BackendError> {
     let start = std::time::Instant::now();
     let n = model.n();
-    let regions: Vec<Value> = run
-        .stop
-        .iter()
-        .flat_map(|s| &s.regions)
-        .map(|r| {
-            json!({
-                "centre": r.centre(),
-                "metric": r.metric().transpose().as_slice(),
-                "level": r.level(),
-            })
-        })
-        .collect();
-    let request = json!({
-        "kind": "simulate",
-        "model": limb,
-        "run": {
-            "theta0": run.initial.theta,
-            "omega0": run.initial.omega,
-            "duration": run.duration,
-            "sample_interval": run.sample_interval,
-            "pieces": pieces,
-            "accuracy": engine.accuracy.unwrap_or(run.solver.adaptive.rtol),
-            "integrator": engine.integrator,
-            "max_steps": run.solver.max_steps,
-            "regions": regions,
-        },
-    });
-    let answer = worker::ask(&request)?;
-    let garbled = |what: &str| BackendError::Worker {
-        engine: REGISTRATION.name,
-        problem: format!("its answer has no valid `{what}`"),
-    };
-    let floats =
-        |v: &Value| -> Option<Vec<f64>> { v.as_array()?.iter().map(|x| x.as_f64()).collect() };
-    let rows = |key: &str| -> Result<Vec<Vec<f64>>, BackendError> {
-        answer[key]
-            .as_array()
-            .and_then(|a| a.iter().map(floats).collect::<Option<Vec<_>>>())
-            .filter(|r| r.iter().all(|x| x.len() == n))
-            .ok_or_else(|| garbled(key))
-    };
-    let time = floats(&answer["t"]).ok_or_else(|| garbled("t"))?;
-    let (theta, omega) = (rows("theta")?, rows("omega")?);
-    if theta.len() != time.len() || omega.len() != time.len() || time.is_empty() {
-        return Err(garbled("t"));
-    }
-    if time.windows(2).any(|w| w[1] < w[0])
-        || time
-            .iter()
-            .any(|&t| !(0.0..=run.duration * (1.0 + 1e-9)).contains(&t))
-    {
-        return Err(garbled("t"));
-    }
-    // Every field of the end is checked before it is used: an index in
-    // range, a time in the run, a reason the protocol names.
-    let end = &answer["end"];
-    let at = || {
-        end["t"]
-            .as_f64()
-            .filter(|t| (0.0..=run.duration * (1.0 + 1e-9)).contains(t))
-            .ok_or_else(|| garbled("end.t"))
-    };
-    let index = |key: &str, below: usize| {
-        end[key]
-            .as_u64()
-            .map(|i| i as usize)
-            .filter(|&i| i < below)
-            .ok_or_else(|| garbled(&format!("end.{key}")))
-    };
-    let regions = run.stop.as_deref().map_or(0, |s| s.regions.len());
-    let status = match end["status"].as_str() {
-        Some("finished") => RunStatus::Finished,
-        Some("joint_limit") => RunStatus::JointLimit {
-            t: at()?,
-            joint: index("joint", n)?,
-        },
-        Some("settled") => RunStatus::Settled {
-            t: at()?,
-            region: index("region", regions)?,
-        },
-        // Why the integration failed is a field of the protocol, never read
-        // off the message.
-        Some("failed") => match end["reason"].as_str() {
-            Some("max_steps") => RunStatus::MaxSteps { t: at()? },
-            Some("non_finite") => RunStatus::NonFinite {
-                t: at()?,
-                variable: crate::StateVariable::of_index(index("variable", 2 * n)?, n),
-            },
-            Some("integrator") => RunStatus::StepSizeUnderflow { t: at()? },
-            _ => return Err(garbled("end.reason")),
-        },
-        _ => return Err(garbled("end.status")),
-    };
+    let answer = worker::ask(&simulate_request(engine, run, limb, pieces))?;
+    let (time, theta, omega) = samples(&answer, run, n)?;
+    let status = end_status(&answer, run, n)?;
     let equations = ReducedEquations::new(model);
     let mut rec = Recorder::new(n, false, run);
     let mut obs = Observation::new(n, false);
@@ -461,6 +371,122 @@ fn simulate(
         wall_s: start.elapsed().as_secs_f64(),
     };
     Ok(traj)
+}
+
+/// worker.py's `simulate` request: the limb, the run, its pieces of
+/// activation and its capture regions.
+fn simulate_request(engine: &OpenSim, run: &Run, limb: Value, pieces: Vec<Value>) -> Value {
+    let regions: Vec<Value> = run
+        .stop
+        .iter()
+        .flat_map(|s| &s.regions)
+        .map(|r| {
+            json!({
+                "centre": r.centre(),
+                "metric": r.metric().transpose().as_slice(),
+                "level": r.level(),
+            })
+        })
+        .collect();
+    json!({
+        "kind": "simulate",
+        "model": limb,
+        "run": {
+            "theta0": run.initial.theta,
+            "omega0": run.initial.omega,
+            "duration": run.duration,
+            "sample_interval": run.sample_interval,
+            "pieces": pieces,
+            "accuracy": engine.accuracy.unwrap_or(run.solver.adaptive.rtol),
+            "integrator": engine.integrator,
+            "max_steps": run.solver.max_steps,
+            "regions": regions,
+        },
+    })
+}
+
+/// An answer's field that is missing or out of its range.
+fn garbled(what: &str) -> BackendError {
+    BackendError::Worker {
+        engine: REGISTRATION.name,
+        problem: format!("its answer has no valid `{what}`"),
+    }
+}
+
+/// The answer's samples `(t, θ, ω)`, each checked: `n` angles per sample,
+/// times in order within the run.
+#[allow(clippy::type_complexity)]
+fn samples(
+    answer: &Value,
+    run: &Run,
+    n: usize,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>), BackendError> {
+    let floats =
+        |v: &Value| -> Option<Vec<f64>> { v.as_array()?.iter().map(|x| x.as_f64()).collect() };
+    let rows = |key: &str| -> Result<Vec<Vec<f64>>, BackendError> {
+        answer[key]
+            .as_array()
+            .and_then(|a| a.iter().map(floats).collect::<Option<Vec<_>>>())
+            .filter(|r| r.iter().all(|x| x.len() == n))
+            .ok_or_else(|| garbled(key))
+    };
+    let time = floats(&answer["t"]).ok_or_else(|| garbled("t"))?;
+    let (theta, omega) = (rows("theta")?, rows("omega")?);
+    if theta.len() != time.len() || omega.len() != time.len() || time.is_empty() {
+        return Err(garbled("t"));
+    }
+    if time.windows(2).any(|w| w[1] < w[0])
+        || time
+            .iter()
+            .any(|&t| !(0.0..=run.duration * (1.0 + 1e-9)).contains(&t))
+    {
+        return Err(garbled("t"));
+    }
+    Ok((time, theta, omega))
+}
+
+/// The answer's `end` as a status. Every field of the end is checked before
+/// it is used: an index in range, a time in the run, a reason the protocol
+/// names.
+fn end_status(answer: &Value, run: &Run, n: usize) -> Result<RunStatus, BackendError> {
+    let end = &answer["end"];
+    let at = || {
+        end["t"]
+            .as_f64()
+            .filter(|t| (0.0..=run.duration * (1.0 + 1e-9)).contains(t))
+            .ok_or_else(|| garbled("end.t"))
+    };
+    let index = |key: &str, below: usize| {
+        end[key]
+            .as_u64()
+            .map(|i| i as usize)
+            .filter(|&i| i < below)
+            .ok_or_else(|| garbled(&format!("end.{key}")))
+    };
+    let regions = run.stop.as_deref().map_or(0, |s| s.regions.len());
+    Ok(match end["status"].as_str() {
+        Some("finished") => RunStatus::Finished,
+        Some("joint_limit") => RunStatus::JointLimit {
+            t: at()?,
+            joint: index("joint", n)?,
+        },
+        Some("settled") => RunStatus::Settled {
+            t: at()?,
+            region: index("region", regions)?,
+        },
+        // Why the integration failed is a field of the protocol, never read
+        // off the message.
+        Some("failed") => match end["reason"].as_str() {
+            Some("max_steps") => RunStatus::MaxSteps { t: at()? },
+            Some("non_finite") => RunStatus::NonFinite {
+                t: at()?,
+                variable: crate::StateVariable::of_index(index("variable", 2 * n)?, n),
+            },
+            Some("integrator") => RunStatus::StepSizeUnderflow { t: at()? },
+            _ => return Err(garbled("end.reason")),
+        },
+        _ => return Err(garbled("end.status")),
+    })
 }
 
 /// OpenSim's StaticOptimization at each posture (an `AnalyzeTool` with

@@ -74,7 +74,7 @@ impl ReducedEquations<'_> {
         muscle_state: &[f64],
     ) -> Result<Linearization, EvalError> {
         let n = self.n;
-        let (n_states, layout) = self.model.muscle_state_layout();
+        let (n_states, _) = self.model.muscle_state_layout();
         if muscle_state.len() != n_states {
             return Err(EvalError::Unsupported(
                 "a muscle state of the wrong length for this model",
@@ -94,108 +94,22 @@ impl ReducedEquations<'_> {
             acc += dy[n + i];
             pdd[i] = acc;
         }
-        let [gx, gy] = self.model.gravity();
-        let (kf, ktau) = (self.model.kf(), self.model.ktau());
-        // ∂R/∂ψ − (∂M/∂ψ) ψ̈ and ∂R/∂ψ̇, without the muscle torques.
-        let mut d_psi = DMatrix::zeros(n, n);
-        let mut d_psid = DMatrix::zeros(n, n);
-        for i in 0..n {
-            d_psi[(i, i)] += self.lever[i] * (-gx * psi[i].cos() - gy * psi[i].sin());
-            d_psid[(i, i)] -= ktau;
-            for k in 0..n {
-                let (sik, cik) = (psi[i] - psi[k]).sin_cos();
-                let (mu, nu) = (self.mu[i * n + k], self.nu[i * n + k]);
-                if k != i {
-                    // Mass-matrix term −(∂M/∂ψ)ψ̈.
-                    d_psi[(i, i)] += mu * sik * pdd[k];
-                    d_psi[(i, k)] -= mu * sik * pdd[k];
-                    // −∂bias/∂ψ.
-                    d_psi[(i, i)] -= mu * cik * pd[k] * pd[k];
-                    d_psi[(i, k)] += mu * cik * pd[k] * pd[k];
-                    // Translational damping.
-                    d_psi[(i, i)] += kf * nu * sik * pd[k];
-                    d_psi[(i, k)] -= kf * nu * sik * pd[k];
-                }
-                d_psid[(i, k)] -= 2.0 * mu * sik * pd[k] + kf * nu * cik;
-            }
-        }
-        // Muscle torques enter R_i as τ_i − τ_{i+1}, in joint coordinates.
-        let mut t_theta = DMatrix::zeros(n, n);
-        let mut t_omega = DMatrix::zeros(n, n);
+        let (d_psi, d_psid) = self.skeleton_partials(&psi, &pd, &pdd);
+        let MusclePartials {
+            t_theta,
+            t_omega,
+            t_act,
+            t_state,
+            rate_x,
+            rate_s,
+            rate_a,
+        } = self.muscles_linearized(&At {
+            act,
+            theta,
+            omega,
+            muscle_state,
+        });
         let n_muscles = self.model.n_muscles();
-        let mut t_act = DMatrix::zeros(n, n_muscles);
-        // The muscle states: their torque partials, and their own rows.
-        let mut t_state = DMatrix::zeros(n, n_states);
-        let mut rate_x = DMatrix::zeros(n_states, 2 * n);
-        let mut rate_s = DMatrix::zeros(n_states, n_states);
-        let mut rate_a = DMatrix::zeros(n_states, n_muscles);
-        for (j, jp) in self.model.joint_pairs().iter().enumerate() {
-            let Some(jp) = jp else { continue };
-            let (pair, [ma, mb]) = (&jp.pair, jp.muscles);
-            let (sa, sb) = (layout[ma], layout[mb]);
-            let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
-            let slices = [&muscle_state[sa..sa + da], &muscle_state[sb..sb + db]];
-            let p = pair.torque_partials(theta[j], omega[j], [act[ma], act[mb]], slices);
-            let r = pair.moment_arm();
-            let [(xa, va), (xb, vb)] =
-                trilimb_muscles::AntagonistPair::muscle_coordinates(theta[j], omega[j]);
-            // Per muscle: (first state, dim, dx/dθ = dv/dω, activation column, torque sign).
-            let muscles = [
-                (pair.flexor(), sa, da, 1.0, ma, -r, xa, va, act[ma]),
-                (pair.extensor(), sb, db, -1.0, mb, r, xb, vb, act[mb]),
-            ];
-            let mut d_tau_state = vec![0.0; n_states];
-            for (m, first, dim, dx, col, sign, x, v, a) in muscles {
-                if dim == 0 {
-                    continue;
-                }
-                let mut sp = trilimb_muscles::StatePartials::zeros(dim);
-                let input = trilimb_muscles::MuscleInput {
-                    length: x,
-                    velocity: v,
-                    activation: a,
-                    state: &muscle_state[first..first + dim],
-                };
-                m.state_partials(&input, &mut sp);
-                for l in 0..dim {
-                    d_tau_state[first + l] = sign * sp.force_d_state[l];
-                }
-                for k in 0..dim {
-                    rate_x[(first + k, j)] = dx * sp.rate_d_length[k];
-                    rate_x[(first + k, n + j)] = dx * sp.rate_d_velocity[k];
-                    rate_a[(first + k, col)] = sp.rate_d_activation[k];
-                    for l in 0..dim {
-                        rate_s[(first + k, first + l)] = sp.rate_d_state[k * dim + l];
-                    }
-                }
-            }
-            for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
-                if row < n {
-                    t_theta[(row, j)] += sign * p.d_theta;
-                    t_omega[(row, j)] += sign * p.d_omega;
-                    t_act[(row, ma)] += sign * p.d_flexor;
-                    t_act[(row, mb)] += sign * p.d_extensor;
-                    for (c, d) in d_tau_state.iter().enumerate() {
-                        t_state[(row, c)] += sign * d;
-                    }
-                }
-            }
-        }
-        for &k in self.model.spanning() {
-            let sp = spanning_partials(self.model, k, theta, omega, act[k], false);
-            let crossed = self.model.muscles()[k].path.crossed();
-            for (a, &j) in crossed.iter().enumerate() {
-                for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
-                    if row < n {
-                        for (b, &l) in crossed.iter().enumerate() {
-                            t_theta[(row, l)] += sign * sp.d_theta[a][b];
-                            t_omega[(row, l)] += sign * sp.d_omega[a][b];
-                        }
-                        t_act[(row, k)] += sign * sp.d_act[a];
-                    }
-                }
-            }
-        }
         // Chain rule: ∂/∂θ_m = Σ_{k ≥ m} ∂/∂ψ_k (likewise ω_m and ψ̇_k).
         let suffix = |m: &DMatrix<f64>| {
             let mut out = m.clone();
@@ -241,6 +155,152 @@ impl ReducedEquations<'_> {
                 .copy_from(&rate_a);
         }
         Ok(Linearization { a, b })
+    }
+
+    /// The skeleton's part of the linearisation in absolute angles:
+    /// `∂R/∂ψ − (∂M/∂ψ) ψ̈` and `∂R/∂ψ̇`, without the muscle torques.
+    fn skeleton_partials(
+        &self,
+        psi: &[f64],
+        pd: &[f64],
+        pdd: &[f64],
+    ) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = self.n;
+        let [gx, gy] = self.model.gravity();
+        let (kf, ktau) = (self.model.kf(), self.model.ktau());
+        let mut d_psi = DMatrix::zeros(n, n);
+        let mut d_psid = DMatrix::zeros(n, n);
+        for i in 0..n {
+            d_psi[(i, i)] += self.lever[i] * (-gx * psi[i].cos() - gy * psi[i].sin());
+            d_psid[(i, i)] -= ktau;
+            for k in 0..n {
+                let (sik, cik) = (psi[i] - psi[k]).sin_cos();
+                let (mu, nu) = (self.mu[i * n + k], self.nu[i * n + k]);
+                if k != i {
+                    // Mass-matrix term −(∂M/∂ψ)ψ̈.
+                    d_psi[(i, i)] += mu * sik * pdd[k];
+                    d_psi[(i, k)] -= mu * sik * pdd[k];
+                    // −∂bias/∂ψ.
+                    d_psi[(i, i)] -= mu * cik * pd[k] * pd[k];
+                    d_psi[(i, k)] += mu * cik * pd[k] * pd[k];
+                    // Translational damping.
+                    d_psi[(i, i)] += kf * nu * sik * pd[k];
+                    d_psi[(i, k)] -= kf * nu * sik * pd[k];
+                }
+                d_psid[(i, k)] -= 2.0 * mu * sik * pd[k] + kf * nu * cik;
+            }
+        }
+        (d_psi, d_psid)
+    }
+
+    /// The muscles' part of the linearisation, in joint coordinates: their
+    /// torques' partials and their internal states' rows.
+    fn muscles_linearized(&self, at: &At) -> MusclePartials {
+        let At {
+            act, theta, omega, ..
+        } = *at;
+        let n = self.n;
+        let (n_states, layout) = self.model.muscle_state_layout();
+        let n_muscles = self.model.n_muscles();
+        // Muscle torques enter R_i as τ_i − τ_{i+1}, in joint coordinates;
+        // the muscle states have their torque partials and their own rows.
+        let mut out = MusclePartials {
+            t_theta: DMatrix::zeros(n, n),
+            t_omega: DMatrix::zeros(n, n),
+            t_act: DMatrix::zeros(n, n_muscles),
+            t_state: DMatrix::zeros(n, n_states),
+            rate_x: DMatrix::zeros(n_states, 2 * n),
+            rate_s: DMatrix::zeros(n_states, n_states),
+            rate_a: DMatrix::zeros(n_states, n_muscles),
+        };
+        for (j, jp) in self.model.joint_pairs().iter().enumerate() {
+            let Some(jp) = jp else { continue };
+            self.add_pair(j, jp, at, &layout, &mut out);
+        }
+        for &k in self.model.spanning() {
+            let sp = spanning_partials(self.model, k, theta, omega, act[k], false);
+            let crossed = self.model.muscles()[k].path.crossed();
+            for (a, &j) in crossed.iter().enumerate() {
+                for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
+                    if row < n {
+                        for (b, &l) in crossed.iter().enumerate() {
+                            out.t_theta[(row, l)] += sign * sp.d_theta[a][b];
+                            out.t_omega[(row, l)] += sign * sp.d_omega[a][b];
+                        }
+                        out.t_act[(row, k)] += sign * sp.d_act[a];
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Adds joint `j`'s antagonist pair to `out`; `layout`: each muscle's
+    /// first state.
+    fn add_pair(
+        &self,
+        j: usize,
+        jp: &crate::JointPair,
+        at: &At,
+        layout: &[usize],
+        out: &mut MusclePartials,
+    ) {
+        let At {
+            act,
+            theta,
+            omega,
+            muscle_state,
+        } = *at;
+        let n = self.n;
+        let (pair, [ma, mb]) = (&jp.pair, jp.muscles);
+        let (sa, sb) = (layout[ma], layout[mb]);
+        let (da, db) = (pair.flexor().state_dim(), pair.extensor().state_dim());
+        let slices = [&muscle_state[sa..sa + da], &muscle_state[sb..sb + db]];
+        let p = pair.torque_partials(theta[j], omega[j], [act[ma], act[mb]], slices);
+        let r = pair.moment_arm();
+        let [(xa, va), (xb, vb)] =
+            trilimb_muscles::AntagonistPair::muscle_coordinates(theta[j], omega[j]);
+        // Per muscle: (first state, dim, dx/dθ = dv/dω, activation column, torque sign).
+        let muscles = [
+            (pair.flexor(), sa, da, 1.0, ma, -r, xa, va, act[ma]),
+            (pair.extensor(), sb, db, -1.0, mb, r, xb, vb, act[mb]),
+        ];
+        let mut d_tau_state = vec![0.0; muscle_state.len()];
+        for (m, first, dim, dx, col, sign, x, v, a) in muscles {
+            if dim == 0 {
+                continue;
+            }
+            let mut sp = trilimb_muscles::StatePartials::zeros(dim);
+            let input = trilimb_muscles::MuscleInput {
+                length: x,
+                velocity: v,
+                activation: a,
+                state: &muscle_state[first..first + dim],
+            };
+            m.state_partials(&input, &mut sp);
+            for l in 0..dim {
+                d_tau_state[first + l] = sign * sp.force_d_state[l];
+            }
+            for k in 0..dim {
+                out.rate_x[(first + k, j)] = dx * sp.rate_d_length[k];
+                out.rate_x[(first + k, n + j)] = dx * sp.rate_d_velocity[k];
+                out.rate_a[(first + k, col)] = sp.rate_d_activation[k];
+                for l in 0..dim {
+                    out.rate_s[(first + k, first + l)] = sp.rate_d_state[k * dim + l];
+                }
+            }
+        }
+        for (row, sign) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
+            if row < n {
+                out.t_theta[(row, j)] += sign * p.d_theta;
+                out.t_omega[(row, j)] += sign * p.d_omega;
+                out.t_act[(row, ma)] += sign * p.d_flexor;
+                out.t_act[(row, mb)] += sign * p.d_extensor;
+                for (c, d) in d_tau_state.iter().enumerate() {
+                    out.t_state[(row, c)] += sign * d;
+                }
+            }
+        }
     }
 
     /// The static torque balance at rest: `r_i(θ) = τ_i(θ_i, 0) + τ^g_i(θ)`,
@@ -376,4 +436,28 @@ impl ReducedEquations<'_> {
         let t = DMatrix::from_fn(n, n, |k, m| if k >= m { 1.0 } else { 0.0 });
         t.transpose() * m * t
     }
+}
+
+/// The point [`ReducedEquations::linearize_at`] linearises at: activations
+/// and the full state `(θ, ω, s)`.
+#[derive(Clone, Copy)]
+struct At<'a> {
+    act: &'a [f64],
+    theta: &'a [f64],
+    omega: &'a [f64],
+    muscle_state: &'a [f64],
+}
+
+/// The muscles' partials in [`ReducedEquations::linearize_at`]: torques
+/// (rows: joints) with respect to joint angles, velocities, activations and
+/// muscle states, and the muscle states' own rates (rows: states) with
+/// respect to `(θ, ω)`, the states and the activations.
+struct MusclePartials {
+    t_theta: DMatrix<f64>,
+    t_omega: DMatrix<f64>,
+    t_act: DMatrix<f64>,
+    t_state: DMatrix<f64>,
+    rate_x: DMatrix<f64>,
+    rate_s: DMatrix<f64>,
+    rate_a: DMatrix<f64>,
 }
