@@ -195,6 +195,8 @@ struct CapabilityListing {
     settings: Vec<String>,
     /// Whether it has its own static optimisation (`statics --compare-with`).
     static_optimization: bool,
+    /// Whether its joints are held by joint-springs (`@ks=`, `@kd=`).
+    joint_springs: bool,
 }
 
 #[derive(Serialize)]
@@ -229,6 +231,7 @@ impl EngineListing {
                         },
                         settings: c.settings.iter().map(|s| s.describe()).collect(),
                         static_optimization: c.static_optimization,
+                        joint_springs: c.joint_springs,
                     }),
                     missing: None,
                     found: r.found.and_then(|f| f()),
@@ -334,10 +337,15 @@ pub fn list(json: bool) -> Result<()> {
         if let Some(c) = &e.capabilities {
             let settings: String = c.settings.iter().map(|s| format!("; @{s}")).collect();
             println!(
-                "  {}: {}, joints {}, {} muscle state{}{settings}",
+                "  {}: {}, joints {}{}, {} muscle state{}{settings}",
                 e.name,
                 c.stepping,
                 c.joints,
+                if c.joint_springs {
+                    " held by joint-springs (@ks=, @kd=)"
+                } else {
+                    ""
+                },
                 if c.muscle_state {
                     "integrates"
                 } else {

@@ -197,11 +197,22 @@ fn list_names_every_scenario_condition_and_backend() {
             assert!(names.contains(&name), "{e}");
             assert!(["adaptive", "fixed-step"].contains(&e["stepping"].as_str().unwrap()));
             assert!(["exact", "gaps"].contains(&e["joints"].as_str().unwrap()));
+            // The listing says what the engine declares.
+            let declared = trilimb_backends::backend_by_name(name)
+                .unwrap()
+                .capabilities()
+                .joint_springs;
+            assert_eq!(e["joint_springs"].as_bool(), Some(declared), "{e}");
         } else {
             assert!(!names.contains(&name), "{e}");
             assert!(!e["missing"]["setup"].as_str().unwrap().is_empty(), "{e}");
         }
     }
+    // Newton–Euler's joints are held by joint-springs (docs/model.md §4a).
+    assert!(
+        engines.iter().any(|e| e["joint_springs"] == true),
+        "{engines:?}"
+    );
 }
 
 #[test]

@@ -393,17 +393,17 @@ fn start_pieces<D: LaneOde + Observe>(
     }
 }
 
-/// Lane `slot` of `v` into `out`.
 /// The first entry of lane `slot`'s state, or else of its rate there
 /// (`k[0]`, first same as last), that is not finite: with the lane's
-/// `non_finite`, why every step from it was rejected, as the scalar
-/// driver's `non_finite_or_underflow` says.
+/// `non_finite`, why every step from it was rejected, as
+/// [`events::stopped`](super::events::stopped) reports it for both drivers.
 fn lane_non_finite(bank: &Bank, slot: usize) -> Option<usize> {
     [&bank.y, &bank.k[0]]
         .into_iter()
         .find_map(|v| v.iter().position(|x| !x.lane(slot).is_finite()))
 }
 
+/// Lane `slot` of `v` into `out`.
 fn lane_values(v: &[F64x8], slot: usize, out: &mut [f64]) {
     for (o, x) in out.iter_mut().zip(v) {
         *o = x.lane(slot);

@@ -420,6 +420,10 @@ impl<'a, D: Ode + Observe> ScalarRun<'a, D> {
 
     /// Steps one piece until its end, or until an event ends the run (its
     /// status), or the method gives up. `t_reached` follows the run.
+    /// (`#[inline]`, as this and [`ScalarRun::after_step`] are the step
+    /// loop: out of line, diffsol's Tsit45 on newton-euler's Exp 2 ran 5 %
+    /// slower in `trilimb bench` for the same instructions.)
+    #[inline]
     fn piece(
         &mut self,
         stepper: &mut dyn Stepper,
@@ -448,6 +452,7 @@ impl<'a, D: Ode + Observe> ScalarRun<'a, D> {
     /// are taken, the one at its end the accepted state itself, and a
     /// capture region entered ends the run. Returns where the run stands and
     /// its status if it ended.
+    #[inline]
     fn after_step(&mut self, stepper: &dyn Stepper, t_start: f64) -> (f64, Option<RunStatus>) {
         let (dynamics, n) = (self.dynamics, self.dynamics.n());
         let mut t = stepper.t();
