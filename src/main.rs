@@ -9,6 +9,7 @@ mod analyze;
 mod basins;
 mod bench;
 mod compare;
+mod export;
 mod linearize;
 mod output;
 mod paths;
@@ -150,6 +151,23 @@ enum Command {
         /// existing directory, or an existing file to replace.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Write a scenario's limb for another tool: a URDF of its skeleton, or
+    /// an engine's own model file, by the engine that builds it.
+    Export {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: String,
+        /// The format (docs/backends.md, "Exporting the limb"); an engine of
+        /// this build must write it (`trilimb list`).
+        #[arg(long)]
+        format: trilimb_backends::ExportFormat,
+        /// Output file, written atomically: a new file in an existing
+        /// directory, or an existing file to replace.
+        #[arg(long)]
+        out: PathBuf,
+        /// Print a JSON record on stdout (schema in docs/json.md).
+        #[arg(long)]
+        json: bool,
     },
     /// Time the hot paths against their budgets, and the cost's growth with
     /// the number of links: Exp 2 on every method, the 10⁶ basin samples,
@@ -343,5 +361,11 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => sweep::sweep(&scenario, &options, &out),
         Command::Merge { files, out } => sweep::merge(&files, &out),
+        Command::Export {
+            scenario,
+            format,
+            out,
+            json,
+        } => export::export(&scenario, format, &out, json),
     }
 }

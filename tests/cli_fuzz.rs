@@ -381,6 +381,14 @@ const SUBCOMMANDS: &[Subcommand] = &[
         base: &["merge", "{shard}", "--out", "{out}"],
         slots: &[("", Kind::Input), ("--out", Kind::Output)],
     },
+    Subcommand {
+        base: &["export", "fig3", "--format", "urdf", "--out", "{out}"],
+        slots: &[
+            ("", Kind::Scenario),
+            ("--format", Kind::Name),
+            ("--out", Kind::Output),
+        ],
+    },
     // Long commands: only their failures are fuzzed (every hostile value
     // of these slots is refused before any work), and the options they do
     // not take.

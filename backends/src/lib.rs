@@ -33,6 +33,7 @@
 
 mod dynamics;
 pub mod engines;
+mod export;
 mod fixed_step;
 mod integrate;
 mod linalg;
@@ -58,6 +59,7 @@ pub use engines::{
     Capabilities, Joints, Registration, Setting, Stepping, Unavailable, all_backends, engine_names,
     engines_with,
 };
+pub use export::ExportFormat;
 pub use model::{BaseAnchor, JointPair, LimbModel, LimbMuscle, Link, MuscleAt};
 pub use path::{Attachment, Body, MusclePath, PathKind, Side};
 pub use run::{
@@ -370,6 +372,19 @@ pub trait Backend: Send + Sync {
             instead: engines::engines_with(|c| c.static_optimization).join(" or ")
                 + " (or trilimb's `statics`)",
         })
+    }
+    /// The limb `model` (called `name`) written in another tool's `format`,
+    /// where [`Capabilities::exports`] lists it: the text of the file, from
+    /// the code the engine builds the limb with (docs/backends.md,
+    /// "Exporting the limb"). The default refuses.
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        let _ = (model, name);
+        Err(export::refused(format))
     }
     /// One evaluation of the engine's own right-hand side `ẏ = f(y, a)` at
     /// `state` (its muscle states, if the model has any, zero where

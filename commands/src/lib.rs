@@ -27,6 +27,7 @@ pub mod compare;
 pub mod continuation;
 pub mod equilibria;
 pub mod explore;
+pub mod export;
 pub mod linearize;
 pub mod merge;
 pub mod options;

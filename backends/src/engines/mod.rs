@@ -15,7 +15,7 @@ pub(crate) mod rapier;
 pub(crate) mod reduced;
 
 use crate::path::PathKind;
-use crate::{Backend, BackendError, LimbModel, Method};
+use crate::{Backend, BackendError, ExportFormat, LimbModel, Method};
 
 /// Every engine trilimb knows, in the order reports list them, the
 /// reference ([`crate::REFERENCE`]) first. One line per engine.
@@ -78,6 +78,9 @@ pub struct Capabilities {
     /// [`PathKind::Arms`] takes `joint` paths only as members of a joint's
     /// antagonist pair.
     pub paths: &'static [PathKind],
+    /// The file formats it writes the limb in ([`Backend::export`]), from
+    /// the code it builds the limb with.
+    pub exports: &'static [ExportFormat],
 }
 
 impl Capabilities {
@@ -292,6 +295,7 @@ pub(crate) const fn adaptive(default: Method, joints: Joints) -> Capabilities {
         settings: &[],
         static_optimization: false,
         paths: &PathKind::ALL,
+        exports: &[],
     }
 }
 
@@ -311,6 +315,18 @@ pub(crate) trait LaneEngine: Copy + Default + Send + Sync + 'static {
     /// Its state's length per joint (θ, ω: 2; a free body's position,
     /// orientation and their rates: 6), for the implicit methods' limit.
     const STATES_PER_JOINT: usize;
+    /// The formats it writes ([`Backend::export`]); none unless it says.
+    const EXPORTS: &'static [ExportFormat] = &[];
+    /// [`Backend::export`] of a format in [`LaneEngine::EXPORTS`].
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        let _ = (model, name);
+        Err(crate::export::refused(format))
+    }
     /// Every run of `runs`, in order: the Dopri5 runs in lanes if `lanes`,
     /// the others (and all of them if not) one by one.
     fn simulate_runs(
@@ -376,6 +392,15 @@ impl<E: LaneEngine> Backend for E {
     ) -> Option<Box<dyn FnMut() + 'm>> {
         Some(LaneEngine::right_hand_side(self, model, state, act))
     }
+
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        LaneEngine::export(self, model, name, format)
+    }
 }
 
 /// `engine`'s capabilities with its `lanes` setting at `on` or `off`.
@@ -384,6 +409,7 @@ pub(crate) fn lane_capabilities<E: LaneEngine>(_engine: &E, on: bool) -> Capabil
     static OFF: [Setting; 1] = [lanes_setting("off")];
     Capabilities {
         settings: if on { &ON } else { &OFF },
+        exports: E::EXPORTS,
         ..adaptive(E::DEFAULT_METHOD, E::JOINTS)
     }
 }
@@ -447,6 +473,15 @@ impl<E: LaneEngine> Backend for ScalarPath<E> {
         act: &[f64],
     ) -> Option<Box<dyn FnMut() + 'm>> {
         Backend::right_hand_side(&self.0, model, state, act)
+    }
+
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        LaneEngine::export(&self.0, model, name, format)
     }
 }
 
@@ -529,6 +564,7 @@ mod tests {
             settings: &S,
             static_optimization: false,
             paths: &[PathKind::Joint],
+            exports: &[],
         };
         assert_eq!(c.comparison_variants("m"), ["m", "m@integrator=euler"]);
         assert_eq!(S[0].describe(), "integrator = rk4 (default), euler");

@@ -62,6 +62,7 @@ impl Backend for Mujoco {
             // muscle's from MuJoCo's own tendon (fixed or spatial), read in
             // the passive callback.
             paths: &PathKind::ALL,
+            exports: &[],
         }
     }
 

@@ -174,6 +174,7 @@ impl Backend for OpenSim {
             // One coordinate force per joint's pair, and OpenSim's own
             // point-to-point force for a two-point muscle (docs/backends.md).
             paths: &[PathKind::Joint, PathKind::Points],
+            exports: &[],
         }
     }
 

@@ -84,6 +84,7 @@ const fn capabilities(joints: Joints) -> Capabilities {
         settings: &[],
         static_optimization: false,
         paths: &PathKind::ALL,
+        exports: &[],
     }
 }
 

@@ -312,17 +312,10 @@ impl ReducedEquations<'_> {
         theta: &[f64],
         r: &mut [f64],
     ) -> Result<(), EvalError> {
-        let n = self.n;
-        let [gx, gy] = self.model.gravity();
         {
             let mut s = self.scratch.borrow_mut();
             self.model.orientations(theta, &mut s.psi);
-            let mut tail = 0.0;
-            for i in (0..n).rev() {
-                let (sn, cs) = s.psi[i].sin_cos();
-                tail += self.lever[i] * (-gx * sn + gy * cs);
-                r[i] = tail;
-            }
+            self.gravity_from(&s.psi, r);
         }
         if let Some(j) = self.model.first_joint_out_of_range(theta) {
             return Err(EvalError::OutOfRange(j));
@@ -343,6 +336,51 @@ impl ReducedEquations<'_> {
             }
         }
         Ok(())
+    }
+
+    /// The mass matrix in joint coordinates, `M(θ)` (kg·m²): the kinetic
+    /// energy is `½ ωᵀ M(θ) ω`. It is `Tᵀ M_ψ T` of the chain's matrix in
+    /// absolute angles (docs/model.md §4b), `T` the lower triangle of ones
+    /// (`ψ̇ = T ω`): entry `(a, b)` sums `M_ψ` over `i ≥ a`, `j ≥ b`.
+    pub fn mass_matrix(&self, theta: &[f64]) -> DMatrix<f64> {
+        let n = self.n;
+        let (.., mass) = self.kinematics(theta, &vec![0.0; n]);
+        let mut m = mass;
+        for i in (0..n.saturating_sub(1)).rev() {
+            let below = m.row(i + 1).clone_owned();
+            let mut r = m.row_mut(i);
+            r += below;
+        }
+        for j in (0..n.saturating_sub(1)).rev() {
+            let right = m.column(j + 1).clone_owned();
+            let mut c = m.column_mut(j);
+            c += right;
+        }
+        m
+    }
+
+    /// The generalised gravity force in joint coordinates, `τ^g(θ)` (N·m):
+    /// `−∂V/∂θ` of the links' potential energy, the gravity torque about
+    /// each joint of the links beyond it (its part of
+    /// [`static_residual`](Self::static_residual)).
+    pub fn gravity_torques(&self, theta: &[f64]) -> Vec<f64> {
+        let mut psi = vec![0.0; self.n];
+        self.model.orientations(theta, &mut psi);
+        let mut r = vec![0.0; self.n];
+        self.gravity_from(&psi, &mut r);
+        r
+    }
+
+    /// [`gravity_torques`](Self::gravity_torques) at the orientations `psi`
+    /// into `r`: summed from the distal link in, allocating nothing.
+    fn gravity_from(&self, psi: &[f64], r: &mut [f64]) {
+        let [gx, gy] = self.model.gravity();
+        let mut tail = 0.0;
+        for i in (0..self.n).rev() {
+            let (sn, cs) = psi[i].sin_cos();
+            tail += self.lever[i] * (-gx * sn + gy * cs);
+            r[i] = tail;
+        }
     }
 
     /// Gravity's part of [`static_jacobian`](Self::static_jacobian)'s

@@ -10,6 +10,7 @@
 
 mod derivatives;
 mod jacobian;
+mod urdf;
 
 pub use derivatives::Linearization;
 
@@ -19,7 +20,9 @@ use crate::integrate::{ClosedForm, LaneOde, Observe, Ode};
 use crate::linalg;
 use crate::model::BASE_ORIENTATION;
 use crate::record::Observation;
-use crate::{Backend, BackendError, EvalError, LimbModel, LimbState, Method, Run, Trajectory};
+use crate::{
+    Backend, BackendError, EvalError, ExportFormat, LimbModel, LimbState, Method, Run, Trajectory,
+};
 use std::cell::RefCell;
 use std::f64::consts::PI;
 use trilimb_muscles::lanes::{LANES, dispatch};
@@ -42,6 +45,19 @@ impl LaneEngine for Reduced {
     const DEFAULT_METHOD: Method = Method::Dopri5;
     const JOINTS: Joints = Joints::Exact;
     const STATES_PER_JOINT: usize = 2;
+    const EXPORTS: &'static [ExportFormat] = &[ExportFormat::Urdf];
+
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        match format {
+            ExportFormat::Urdf => Ok(urdf::urdf(model, name)),
+            other => Err(crate::export::refused(other)),
+        }
+    }
 
     fn right_hand_side<'m>(
         &self,
