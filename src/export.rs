@@ -8,19 +8,26 @@ use std::path::Path;
 use trilimb_backends::ExportFormat;
 
 /// `trilimb export`.
-pub fn export(scenario: &str, format: ExportFormat, out: &Path, json: bool) -> Result<()> {
+pub fn export(
+    scenario: &str,
+    condition: Option<&str>,
+    format: ExportFormat,
+    out: &Path,
+    json: bool,
+) -> Result<()> {
     // The output is checked before any work: a path it may not write is
     // refused with nothing done.
     check_file(out, "--out")?;
     let sc = crate::stamp::load(scenario)?;
-    let (text, record) = trilimb_commands::export::export(&sc, format)?;
+    let (text, record) = trilimb_commands::export::export(&sc, condition, format)?;
     write_file_atomic(out, "--out", text.as_bytes())?;
     if json {
         return print_json(&record);
     }
     println!(
-        "{}: {} ({} bytes, by {}) in {}",
+        "{} ({}): {} ({} bytes, by {}) in {}",
         record.scenario,
+        record.condition,
         record.format,
         record.bytes,
         record.engine,

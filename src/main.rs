@@ -157,6 +157,10 @@ enum Command {
     Export {
         /// Built-in scenario name or path to a scenario file.
         scenario: String,
+        /// The condition whose activations (at t = 0) the muscles hold,
+        /// where the format has muscles (default: the first).
+        #[arg(long)]
+        condition: Option<String>,
         /// The format (docs/backends.md, "Exporting the limb"); an engine of
         /// this build must write it (`trilimb list`).
         #[arg(long)]
@@ -363,9 +367,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Merge { files, out } => sweep::merge(&files, &out),
         Command::Export {
             scenario,
+            condition,
             format,
             out,
             json,
-        } => export::export(&scenario, format, &out, json),
+        } => export::export(&scenario, condition.as_deref(), format, &out, json),
     }
 }

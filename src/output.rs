@@ -197,6 +197,8 @@ struct CapabilityListing {
     static_optimization: bool,
     /// Whether its joints are held by joint-springs (`@ks=`, `@kd=`).
     joint_springs: bool,
+    /// The formats it writes the limb in (`export --format`).
+    exports: Vec<&'static str>,
 }
 
 #[derive(Serialize)]
@@ -232,6 +234,7 @@ impl EngineListing {
                         settings: c.settings.iter().map(|s| s.describe()).collect(),
                         static_optimization: c.static_optimization,
                         joint_springs: c.joint_springs,
+                        exports: c.exports.iter().map(|f| f.as_str()).collect(),
                     }),
                     missing: None,
                     found: r.found.and_then(|f| f()),
@@ -335,7 +338,10 @@ pub fn list(json: bool) -> Result<()> {
     println!("engines:");
     for e in &rec.engines {
         if let Some(c) = &e.capabilities {
-            let settings: String = c.settings.iter().map(|s| format!("; @{s}")).collect();
+            let mut settings: String = c.settings.iter().map(|s| format!("; @{s}")).collect();
+            if !c.exports.is_empty() {
+                settings.push_str(&format!("; exports {}", c.exports.join(", ")));
+            }
             println!(
                 "  {}: {}, joints {}{}, {} muscle state{}{settings}",
                 e.name,

@@ -200,9 +200,14 @@ fn list_names_every_scenario_condition_and_backend() {
             // The listing says what the engine declares.
             let declared = trilimb_backends::backend_by_name(name)
                 .unwrap()
-                .capabilities()
-                .joint_springs;
-            assert_eq!(e["joint_springs"].as_bool(), Some(declared), "{e}");
+                .capabilities();
+            assert_eq!(
+                e["joint_springs"].as_bool(),
+                Some(declared.joint_springs),
+                "{e}"
+            );
+            let exports: Vec<&str> = declared.exports.iter().map(|f| f.as_str()).collect();
+            assert_eq!(e["exports"], serde_json::json!(exports), "{e}");
         } else {
             assert!(!names.contains(&name), "{e}");
             assert!(!e["missing"]["setup"].as_str().unwrap().is_empty(), "{e}");

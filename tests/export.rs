@@ -19,11 +19,12 @@ fn scratch(test: &str) -> PathBuf {
     dir
 }
 
-/// Whether an engine of this build writes `format`.
-fn written(format: ExportFormat) -> bool {
+/// The engine of this build that writes `format`, if any: the first of
+/// the registry that declares it, as `export` picks it.
+fn writer(format: ExportFormat) -> Option<Box<dyn trilimb_backends::Backend>> {
     all_backends()
-        .iter()
-        .any(|b| b.capabilities().exports.contains(&format))
+        .into_iter()
+        .find(|b| b.capabilities().exports.contains(&format))
 }
 
 /// The values of attribute `attr` on every `<tag …>` element of `xml`.
@@ -56,7 +57,7 @@ fn every_built_in_scenario_exports_in_every_format_an_engine_writes() {
                 out_s,
                 "--json",
             ]);
-            if !written(format) {
+            let Some(engine) = writer(format) else {
                 // Refused as bad input, naming how to get a writer.
                 assert_eq!(code, 2, "{name} {format}: {stderr}");
                 assert!(
@@ -65,11 +66,20 @@ fn every_built_in_scenario_exports_in_every_format_an_engine_writes() {
                 );
                 assert!(!out.exists(), "{name} {format}: nothing is written");
                 continue;
+            };
+            if engine.capabilities().check_model(sc.model()).is_err() {
+                // A limb the writer cannot build (muscles it cannot hold).
+                assert_eq!(code, 2, "{name} {format}: {stderr}");
+                assert!(stderr.contains("not supported"), "{stderr}");
+                assert!(!out.exists(), "{name} {format}: nothing is written");
+                continue;
             }
             assert_eq!(code, 0, "{name} {format}: {stderr}");
             let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
             assert_eq!(v["scenario"], name);
             assert_eq!(v["format"], format.as_str());
+            assert_eq!(v["engine"], engine.name());
+            assert_eq!(v["condition"], sc.conditions()[0].name.as_str());
             let text = std::fs::read_to_string(&out).unwrap();
             assert_eq!(v["bytes"], text.len(), "{name} {format}");
             if format == ExportFormat::Urdf {
@@ -84,6 +94,17 @@ fn every_built_in_scenario_exports_in_every_format_an_engine_writes() {
                 let types = attributes(&text, "joint", "type");
                 assert_eq!(types, vec!["revolute"; model.n()], "{name}");
                 assert!(text.contains("URDF has no muscles"), "{name}");
+            }
+            if format == ExportFormat::Osim {
+                // One body per link; each joint's pair and each two-point
+                // muscle as the force the engine builds it as.
+                let model = sc.model();
+                assert_eq!(attributes(&text, "Body", "name").len(), model.n(), "{name}");
+                let pairs = model.joint_pairs().iter().flatten().count();
+                let forces = attributes(&text, "ExpressionBasedCoordinateForce", "name").len();
+                assert_eq!(forces, pairs, "{name}");
+                let spanning = attributes(&text, "ExpressionBasedPointToPointForce", "name").len();
+                assert_eq!(spanning, model.spanning().len(), "{name}");
             }
         }
     }

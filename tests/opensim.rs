@@ -567,3 +567,99 @@ fn opensim_s_paths_have_trilimb_s_path_geometry() {
     eprintln!("arm9 on OpenSim: worst {worst:e} m");
     assert!(worst < 1e-9, "{worst:e} m");
 }
+
+/// Runs an exported `.osim` in OpenSim as the engine's worker runs a piece
+/// of constant activation: from `theta0` at rest, one Manager (Runge–Kutta–
+/// Merson at `accuracy`) integrating to each sample time in turn. Prints
+/// the final joint angles (θ = q + π), and nothing else, on stdout.
+const RUN_OSIM: &str = r#"
+import json, math, os, sys
+# OpenSim's console log goes to stderr; the answer alone to stdout.
+answer = os.fdopen(os.dup(1), "w")
+os.dup2(2, 1)
+import opensim as osim
+req = json.load(sys.stdin)
+model = osim.Model(req["osim"])
+state = model.initSystem()
+coords = [model.getCoordinateSet().get(f"q{i}") for i in range(len(req["theta0"]))]
+state.setTime(0.0)
+for c, th in zip(coords, req["theta0"]):
+    c.setValue(state, th - math.pi, False)
+    c.setSpeedValue(state, 0.0)
+model.realizeVelocity(state)
+mgr = osim.Manager(model)
+mgr.setIntegratorMethod(osim.Manager.IntegratorMethod_RungeKuttaMerson)
+mgr.setIntegratorAccuracy(req["accuracy"])
+mgr.setIntegratorInternalStepLimit(req["max_steps"])
+mgr.initialize(state)
+t, k, end, si = 0.0, 1, req["duration"], req["sample_interval"]
+while t < end - 1e-12 * max(end, 1.0):
+    t = min(k * si, end)
+    s = mgr.integrate(t)
+    k += 1
+json.dump([c.getValue(s) + math.pi for c in coords], answer)
+answer.flush()
+"#;
+
+#[test]
+fn the_exported_osim_runs_exp1_in_opensim_to_the_engines_posture() {
+    // docs/backends.md, "Exporting the limb": the file is the model the
+    // engine integrates, so OpenSim itself, reading it, ends Exp 1 where
+    // the engine does.
+    let Some(engine) = opensim() else { return };
+    let python = std::env::var_os(engines::opensim::PYTHON_VAR)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".opensim/venv/bin/python"));
+    let dir = tempdir();
+    let sc = Scenario::builtin("exp1").unwrap();
+    for c in sc.conditions() {
+        let osim = dir.join(format!("exp1-{}.osim", c.name));
+        let (code, _, stderr) = common::trilimb(&[
+            "export",
+            "exp1",
+            "--condition",
+            &c.name,
+            "--format",
+            "osim",
+            "--out",
+            osim.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        let run = sc.run(&c.name).unwrap();
+        let ours = engine.simulate(sc.model(), &run).unwrap();
+        assert!(ours.status.is_finished(), "{:?}", ours.status);
+        let request = serde_json::json!({
+            "osim": osim,
+            "theta0": run.initial.theta,
+            "accuracy": run.solver.adaptive.rtol,
+            "max_steps": run.solver.max_steps,
+            "duration": run.duration,
+            "sample_interval": run.sample_interval,
+        });
+        let mut child = Command::new(&python)
+            .args(["-c", RUN_OSIM])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        serde_json::to_writer(child.stdin.take().unwrap(), &request).unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let theirs: Vec<f64> = serde_json::from_slice(&out.stdout).unwrap();
+        let worst = theirs
+            .iter()
+            .zip(&ours.final_state.theta)
+            .map(|(a, b)| (a - b).abs().to_degrees())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "exp1 {}: the exported .osim in OpenSim ends {worst:.1e}° from the engine",
+            c.name
+        );
+        assert!(worst <= 1e-9, "exp1 {}: {worst:e}°", c.name);
+    }
+}

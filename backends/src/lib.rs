@@ -376,14 +376,17 @@ pub trait Backend: Send + Sync {
     /// The limb `model` (called `name`) written in another tool's `format`,
     /// where [`Capabilities::exports`] lists it: the text of the file, from
     /// the code the engine builds the limb with (docs/backends.md,
-    /// "Exporting the limb"). The default refuses.
+    /// "Exporting the limb"). A format with muscles holds them at the
+    /// constant activations `activation` (one per muscle, in `[0, 1]`). The
+    /// default refuses.
     fn export(
         &self,
         model: &LimbModel,
         name: &str,
+        activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        let _ = (model, name);
+        let _ = (model, name, activation);
         Err(export::refused(format))
     }
     /// One evaluation of the engine's own right-hand side `ẏ = f(y, a)` at

@@ -15,6 +15,9 @@ use trilimb_backends::scenario::Scenario;
 pub struct ExportRecord {
     /// The scenario whose limb was written.
     pub scenario: String,
+    /// The condition whose activations a format with muscles holds (at
+    /// `t = 0`, constant).
+    pub condition: String,
     /// The format.
     pub format: ExportFormat,
     /// The engine that wrote it.
@@ -23,10 +26,22 @@ pub struct ExportRecord {
     pub bytes: usize,
 }
 
-/// The limb of `sc` in `format`: the file's text, and its record. A format
-/// no engine of this build writes is refused, naming the engines this build
-/// or machine lacks and how to set them up.
-pub fn export(sc: &Scenario, format: ExportFormat) -> Result<(String, ExportRecord)> {
+/// The limb of `sc` in `format`, its muscles (where the format has them) at
+/// `condition`'s activations at `t = 0` (default: the first condition): the
+/// file's text, and its record. A format no engine of this build writes is
+/// refused, naming the engines this build or machine lacks and how to set
+/// them up.
+pub fn export(
+    sc: &Scenario,
+    condition: Option<&str>,
+    format: ExportFormat,
+) -> Result<(String, ExportRecord)> {
+    let cond = match condition {
+        Some(c) => sc
+            .condition(c)
+            .map_err(|e| CommandError::input(format!("--condition: {e}")))?,
+        None => &sc.conditions()[0],
+    };
     let Some(engine) = trilimb_backends::all_backends()
         .into_iter()
         .find(|b| b.capabilities().exports.contains(&format))
@@ -49,9 +64,11 @@ pub fn export(sc: &Scenario, format: ExportFormat) -> Result<(String, ExportReco
         )));
     };
     engine.capabilities().check_model(sc.model())?;
-    let text = engine.export(sc.model(), sc.name(), format)?;
+    let activation = cond.schedule.at(0.0);
+    let text = engine.export(sc.model(), sc.name(), &activation, format)?;
     let record = ExportRecord {
         scenario: sc.name().to_string(),
+        condition: cond.name.clone(),
         format,
         engine: engine.name(),
         bytes: text.len(),

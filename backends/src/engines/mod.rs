@@ -322,9 +322,10 @@ pub(crate) trait LaneEngine: Copy + Default + Send + Sync + 'static {
         &self,
         model: &LimbModel,
         name: &str,
+        activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        let _ = (model, name);
+        let _ = (model, name, activation);
         Err(crate::export::refused(format))
     }
     /// Every run of `runs`, in order: the Dopri5 runs in lanes if `lanes`,
@@ -397,9 +398,10 @@ impl<E: LaneEngine> Backend for E {
         &self,
         model: &LimbModel,
         name: &str,
+        activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        LaneEngine::export(self, model, name, format)
+        LaneEngine::export(self, model, name, activation, format)
     }
 }
 
@@ -479,9 +481,10 @@ impl<E: LaneEngine> Backend for ScalarPath<E> {
         &self,
         model: &LimbModel,
         name: &str,
+        activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        LaneEngine::export(&self.0, model, name, format)
+        LaneEngine::export(&self.0, model, name, activation, format)
     }
 }
 

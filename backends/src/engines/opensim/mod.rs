@@ -31,7 +31,8 @@ use super::{Capabilities, Joints, Registration, Setting, Stepping, Unavailable};
 use crate::path::PathKind;
 use crate::record::{Observation, Recorder};
 use crate::{
-    Backend, BackendError, Cost, LimbModel, LimbState, ReducedEquations, Run, RunStatus, Trajectory,
+    Backend, BackendError, Cost, ExportFormat, LimbModel, LimbState, ReducedEquations, Run,
+    RunStatus, Trajectory,
 };
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -174,7 +175,7 @@ impl Backend for OpenSim {
             // One coordinate force per joint's pair, and OpenSim's own
             // point-to-point force for a two-point muscle (docs/backends.md).
             paths: &[PathKind::Joint, PathKind::Points],
-            exports: &[],
+            exports: &[ExportFormat::Osim],
         }
     }
 
@@ -193,6 +194,29 @@ impl Backend for OpenSim {
         postures: &[Vec<f64>],
     ) -> Result<Vec<Option<Vec<f64>>>, BackendError> {
         static_optimization(model, postures)
+    }
+
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        activation: &[f64],
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        if format != ExportFormat::Osim {
+            return Err(crate::export::refused(format));
+        }
+        self.capabilities().check_model(model)?;
+        let answer = worker::ask(&json!({
+            "kind": "export",
+            "model": model_request(model)?,
+            "activation": activation,
+            "name": name,
+        }))?;
+        answer["osim"]
+            .as_str()
+            .map(str::to_string)
+            .ok_or_else(|| garbled("osim"))
     }
 
     fn with_setting(&self, key: &str, value: &str) -> Result<Box<dyn Backend>, BackendError> {

@@ -21,6 +21,10 @@ Requests (`kind`):
               -> {"activation": [[[aA, aB], ...] or null, ...], "wall_s"}
               (null: OpenSim found no answer at that posture; a limb of
               one pair per joint)
+  export      {model, activation: [a per muscle], name}
+              -> {"osim": the model file's text}
+              (the limb as simulate builds it, its muscles at constant
+              activation: `trilimb export --format osim`)
   paths       {model, postures: [[theta...]]}
               -> {"paths": [[{"length", "moment_arms": [...]}, ...], ...]}
               (each two-point muscle's GeometryPath: its length and
@@ -583,7 +587,20 @@ def hello(_req):
     return {"opensim": osim.__version__}
 
 
-HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics, "paths": paths}
+def export(req):
+    """The limb as an .osim file, built as `simulate` builds a piece of the
+    schedule (`build`) at constant activation, named `name`."""
+    model, _ = build(req["model"], req["activation"])
+    model.setName(req["name"])
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "limb.osim")
+        if not model.printToXML(path):
+            raise RuntimeError("OpenSim could not write the model")
+        with open(path, encoding="utf-8") as f:
+            return {"osim": f.read()}
+
+
+HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics, "paths": paths, "export": export}
 
 
 def main():

@@ -51,6 +51,7 @@ impl LaneEngine for Reduced {
         &self,
         model: &LimbModel,
         name: &str,
+        _activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
         match format {
