@@ -4,21 +4,25 @@
 # and starts daemons) and no systemd or cgroups.
 #
 #   bash scripts/local-slurm.sh start    # install if missing, configure, start, wait for the node
-#   export SLURM_CONF=/tmp/trilimb-slurm/slurm.conf   # start prints this line
 #   bash scripts/local-slurm.sh status
 #   bash scripts/local-slurm.sh stop     # stops exactly the daemons start started
 #
 # Everything lives in $TRILIMB_SLURM_DIR (default /tmp/trilimb-slurm): the
 # slurm.conf written from this machine's hostname, cores and memory, the
-# daemons' pid files, logs and spool. Nothing under /etc is written (the
-# packages' own install aside); clients find the configuration through
-# SLURM_CONF. munged is started only if none is running, and stopped only if
-# this script started it.
+# daemons' pid files, logs and spool. Clients (sbatch, squeue, a new shell)
+# find it at Slurm's default path, /etc/slurm/slurm.conf, which start links
+# to it when no file is there (and stop removes that link again); where a
+# slurm.conf of someone else's is there, it is left alone and start prints
+# the `export SLURM_CONF=…` line a shell needs instead. munged is started
+# only if none is running, and stopped only if this script started it.
 set -euo pipefail
 readonly STATE=${TRILIMB_SLURM_DIR:-/tmp/trilimb-slurm}
 readonly CONF=$STATE/slurm.conf
 readonly STARTED=$STATE/started      # one "name pid" line per daemon we started
 readonly TIMEOUT=${TRILIMB_SLURM_TIMEOUT:-60}
+# Slurm's compiled-in default configuration path (Debian's packages).
+readonly DEFAULT_CONF=${TRILIMB_SLURM_DEFAULT_CONF:-/etc/slurm/slurm.conf}
+readonly LINKED=$STATE/linked          # holds DEFAULT_CONF if start linked it
 export SLURM_CONF=$CONF
 
 say() { echo "local-slurm: $*" >&2; }
@@ -137,6 +141,30 @@ wait_idle() {
     fail "the node is '${state:-not listed}' after ${TIMEOUT} s, not idle (see $STATE/slurmctld.log and slurmd.log)"
 }
 
+# Links Slurm's default configuration path to ours, so that clients in any
+# shell find the cluster without SLURM_CONF; leaves someone else's file be.
+link_default_conf() {
+    if [ -L "$DEFAULT_CONF" ] && [ "$(readlink "$DEFAULT_CONF")" = "$CONF" ]; then
+        return 0
+    fi
+    if [ -e "$DEFAULT_CONF" ] || [ -L "$DEFAULT_CONF" ]; then
+        say "$DEFAULT_CONF exists and is not ours: left alone; clients need the export line below"
+        return 1
+    fi
+    mkdir -p "$(dirname "$DEFAULT_CONF")"
+    ln -s "$CONF" "$DEFAULT_CONF"
+    echo "$DEFAULT_CONF" >"$LINKED"
+}
+
+# Removes the link start made, if it is still ours.
+unlink_default_conf() {
+    [ -f "$LINKED" ] || return 0
+    if [ -L "$DEFAULT_CONF" ] && [ "$(readlink "$DEFAULT_CONF")" = "$CONF" ]; then
+        rm -f "$DEFAULT_CONF"
+    fi
+    rm -f "$LINKED"
+}
+
 start() {
     [ "$(id -u)" -eq 0 ] || fail "start needs root (it starts munged, slurmctld and slurmd)"
     mkdir -p "$STATE"
@@ -152,7 +180,11 @@ start() {
         wait_idle
         say "one node ($(hostname -s), $(nproc) CPUs) idle"
     fi
-    echo "export SLURM_CONF=$CONF"
+    if link_default_conf; then
+        say "clients find it at $DEFAULT_CONF (-> $CONF): sbatch works in any shell"
+    else
+        echo "export SLURM_CONF=$CONF"
+    fi
 }
 
 stop() {
@@ -173,6 +205,7 @@ stop() {
         say "stopped $name ($pid)"
     done
     rm -f "$STARTED"
+    unlink_default_conf
 }
 
 status() {

@@ -23,6 +23,11 @@ skip() {
     echo "== skipping the real-Slurm test: $*"
     exit 0
 }
+fail_early() {
+    echo "slurm_cluster: FAILED: $*" >&2
+    bash scripts/local-slurm.sh stop >/dev/null 2>&1 || true
+    exit 1
+}
 [[ "$(id -u)" -eq 0 ]] || skip "it needs root to install and start Slurm"
 command -v apt-get >/dev/null || command -v slurmctld >/dev/null || skip "no apt-get to install Slurm"
 
@@ -31,7 +36,19 @@ bash scripts/local-slurm.sh status >/dev/null 2>&1 && already=1
 if ! out=$(bash scripts/local-slurm.sh start 2>&1); then
     skip "scripts/local-slurm.sh start failed: $(echo "$out" | tail -n 1)"
 fi
-eval "$(echo "$out" | grep '^export SLURM_CONF=')"
+# The clients below run as a user's new shell would: without SLURM_CONF,
+# finding the cluster at Slurm's default path (local-slurm.sh links it).
+# Only where someone else's slurm.conf holds that path does start print an
+# export line instead, and this test uses it, saying so.
+unset SLURM_CONF
+if export_line=$(echo "$out" | grep '^export SLURM_CONF='); then
+    echo "== slurm_cluster: the default slurm.conf is not ours; using: $export_line"
+    eval "$export_line"
+else
+    env -u SLURM_CONF bash -c 'sinfo -h -o %t' | grep -qx idle \
+        || fail_early "a new shell without SLURM_CONF does not find the cluster"
+    echo "== real Slurm: a new shell without SLURM_CONF finds the cluster; sbatch and slurm-sweep.sh run without it"
+fi
 work=$(mktemp -d)
 cleanup() {
     scancel --user="$(id -un)" >/dev/null 2>&1 || true
