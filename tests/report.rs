@@ -237,6 +237,31 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
             "index.html does not show {f}"
         );
     }
+    // Every table has its CSV beside the page, named in results.json and
+    // linked under the table; one of more than 20 rows is folded.
+    let tables = results["meta"]["tables"].as_array().unwrap();
+    assert!(tables.len() >= 20, "{} tables", tables.len());
+    for t in tables {
+        let file = t["file"].as_str().unwrap();
+        let text =
+            std::fs::read_to_string(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let lines: Vec<&str> = text.split_terminator("\r\n").collect();
+        let rows = t["rows"].as_u64().unwrap() as usize;
+        assert_eq!(lines.len(), rows + 1, "{file}: a header and {rows} rows");
+        assert!(
+            lines[0].contains(',') && !lines[0].contains('<'),
+            "{file}: {}",
+            lines[0]
+        );
+        assert!(
+            html.contains(&format!("href=\"{file}\"")),
+            "index.html does not link {file}"
+        );
+        let folded = html.contains(&format!(
+            "<details><summary>The table: {rows} rows (also as <a href=\"{file}\">"
+        ));
+        assert_eq!(folded, rows > 20, "{file}: {rows} rows, folded: {folded}");
+    }
     // Wall times live beside the results, not in them.
     let timings: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();

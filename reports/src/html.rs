@@ -24,8 +24,54 @@ pub(crate) fn figure(f: &FigureFile) -> String {
     )
 }
 
-/// A table; cells are HTML (escape text first with [`esc`]).
+/// Tables with more rows than this are folded (`<details>`), below their
+/// figures, so that a section reads figure first.
+pub(crate) const FOLD_ROWS: usize = 20;
+
+/// A table a section printed, kept to be written as CSV beside the page.
+pub(crate) struct TableFile {
+    /// The file's name (`precision-2.csv`).
+    pub name: String,
+    /// The column headers.
+    pub headers: Vec<String>,
+    /// The cells, as text (markup removed, entities decoded).
+    pub rows: Vec<Vec<String>>,
+}
+
+thread_local! {
+    /// The section being built (sections are built one at a time, on the
+    /// report's thread), and the tables it has printed.
+    static TABLES: std::cell::RefCell<(String, Vec<TableFile>)> =
+        const { std::cell::RefCell::new((String::new(), Vec::new())) };
+}
+
+/// Starts collecting the tables of section `key`.
+pub(crate) fn begin_tables(key: &str) {
+    TABLES.with(|t| *t.borrow_mut() = (key.to_string(), Vec::new()));
+}
+
+/// The tables printed since [`begin_tables`].
+pub(crate) fn take_tables() -> Vec<TableFile> {
+    TABLES.with(|t| std::mem::take(&mut t.borrow_mut().1))
+}
+
+/// A table; cells are HTML (escape text first with [`esc`]). Each table is
+/// also kept as a CSV file (`{section}-{k}.csv`, linked under it); one of
+/// more than [`FOLD_ROWS`] rows is folded.
 pub(crate) fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
+    let csv = TABLES.with(|t| {
+        let mut t = t.borrow_mut();
+        let name = format!("{}-{}.csv", t.0, t.1.len() + 1);
+        t.1.push(TableFile {
+            name: name.clone(),
+            headers: headers.iter().map(|h| h.to_string()).collect(),
+            rows: rows
+                .iter()
+                .map(|r| r.iter().map(|c| plain(c)).collect())
+                .collect(),
+        });
+        name
+    });
     let mut s = String::from("<table><thead><tr>");
     for h in headers {
         let _ = write!(s, "<th>{}</th>", esc(h));
@@ -43,6 +89,53 @@ pub(crate) fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
         s.push_str("</tr>\n");
     }
     s.push_str("</tbody></table>\n");
+    let link = format!("<a href=\"{0}\">{0}</a>", esc(&csv));
+    if rows.len() > FOLD_ROWS {
+        format!(
+            "<details><summary>The table: {} rows (also as {link})</summary>\n{s}</details>\n",
+            rows.len()
+        )
+    } else {
+        format!("{s}<p class=\"csv\">As CSV: {link}</p>\n")
+    }
+}
+
+/// A cell's text: its markup removed and the entities [`esc`] writes
+/// decoded.
+fn plain(cell: &str) -> String {
+    let mut out = String::with_capacity(cell.len());
+    let mut in_tag = false;
+    for ch in cell.chars() {
+        match ch {
+            '<' => in_tag = true,
+            '>' if in_tag => in_tag = false,
+            c if !in_tag => out.push(c),
+            _ => {}
+        }
+    }
+    out.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&amp;", "&")
+}
+
+/// `rows` under `headers` as CSV (RFC 4180: a field with a comma, a quote
+/// or a line break quoted, its quotes doubled).
+pub(crate) fn csv(headers: &[String], rows: &[Vec<String>]) -> String {
+    let field = |f: &str| {
+        if f.contains([',', '"', '\n', '\r']) {
+            format!("\"{}\"", f.replace('"', "\"\""))
+        } else {
+            f.to_string()
+        }
+    };
+    let line = |r: &[String]| r.iter().map(|f| field(f)).collect::<Vec<_>>().join(",");
+    let mut s = line(headers);
+    s.push_str("\r\n");
+    for r in rows {
+        s.push_str(&line(r));
+        s.push_str("\r\n");
+    }
     s
 }
 
@@ -197,6 +290,7 @@ const CSS: &str = "
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1180px;margin:0 auto;padding:0 24px 48px;color:#222;line-height:1.5}
 h1{margin-top:28px;font-size:1.8em}h2{margin-top:2.2em;border-bottom:1px solid #ddd;padding-bottom:4px}h3{margin-top:1.4em}
 nav{background:#f6f8fa;border:1px solid #e1e4e8;border-radius:6px;padding:8px 14px;margin:16px 0}
+p.csv{font-size:.85em;color:#555;margin-top:-.4em}details{margin:.6em 0}details>summary{cursor:pointer;color:#0366d6}
 nav a{margin-right:14px;white-space:nowrap}
 figure{margin:18px 0}figure img{width:100%;height:auto;border:1px solid #eee}
 figcaption{font-size:.92em;color:#555;margin-top:4px}

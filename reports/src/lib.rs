@@ -176,10 +176,22 @@ pub fn generate(
         ("tendon", |c, _| tendon::tendon(c)),
     ];
     progress.begin("figures", builders.len() as u64);
+    let mut tables = Vec::new();
     for (label, build) in builders {
         let t = Instant::now();
+        html::begin_tables(label);
         let s = build(&ctx, &runs)?;
         debug_assert_eq!(s.key, label);
+        // Every table beside the page as CSV, named in results.json (its
+        // cells may hold wall times, which results.json does not).
+        for table in html::take_tables() {
+            write(dir, &table.name, &html::csv(&table.headers, &table.rows))?;
+            tables.push(serde_json::json!({
+                "section": label,
+                "file": table.name,
+                "rows": table.rows.len(),
+            }));
+        }
         ctx.time(format!("section.{label}"), t.elapsed().as_secs_f64());
         sections.push(s);
         progress.tick();
@@ -193,6 +205,7 @@ pub fn generate(
             "stamp": options.stamp,
             "sections": sections.iter().map(|s| s.key).collect::<Vec<_>>(),
             "figures": sections.iter().flat_map(|s| &s.figures).collect::<Vec<_>>(),
+            "tables": tables,
         }),
     );
     for s in &sections {
