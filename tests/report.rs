@@ -53,7 +53,8 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
     all
 }
 
-const SECTIONS: [&str; 20] = [
+const SECTIONS: [&str; 21] = [
+    "summary",
     "fig2",
     "fig3",
     "fig4",
@@ -132,6 +133,33 @@ fn quick_report_has_every_section_and_figure_and_replaces_the_previous_one() {
             "results.json has no section {s}"
         );
     }
+    // The verdict first: every engine but the reference, graded on each
+    // scenario it ran, or said to be missing; the paper's values that
+    // differ, each linked to its section (Fig 5's cusp at π − 1 is one,
+    // docs/model.md §8).
+    let summary = &results["summary"];
+    let engines = summary["engines"].as_array().unwrap();
+    assert_eq!(engines.len(), trilimb_backends::engines::REGISTRY.len() - 1);
+    for e in engines {
+        if e["available"] == true {
+            let grades = e["grades"].as_array().unwrap();
+            assert!(!grades.is_empty(), "{e}");
+            for g in grades {
+                assert!(
+                    ["pass", "warn", "fail"].contains(&g["grade"].as_str().unwrap()),
+                    "{g}"
+                );
+            }
+        }
+    }
+    let differences = summary["paper_differences"].as_array().unwrap();
+    assert!(
+        differences
+            .iter()
+            .any(|d| d["section"] == "fig5" && d["paper"] == 0.171),
+        "{differences:?}"
+    );
+    assert!(summary["paper_agreeing"].as_u64().unwrap() > 10);
     // What stability costs: a higher damping ratio holds no more targets
     // and, on the paper's limb, costs more activation.
     for m in results["stability"]["maps"].as_array().unwrap() {

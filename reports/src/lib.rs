@@ -23,6 +23,7 @@ mod precision;
 pub mod published;
 mod rounded;
 mod stability;
+mod summary;
 mod tendon;
 
 pub use plot::FigureFile;
@@ -182,20 +183,19 @@ pub fn generate(
         html::begin_tables(label);
         let s = build(&ctx, &runs)?;
         debug_assert_eq!(s.key, label);
-        // Every table beside the page as CSV, named in results.json (its
-        // cells may hold wall times, which results.json does not).
-        for table in html::take_tables() {
-            write(dir, &table.name, &html::csv(&table.headers, &table.rows))?;
-            tables.push(serde_json::json!({
-                "section": label,
-                "file": table.name,
-                "rows": table.rows.len(),
-            }));
-        }
+        write_tables(dir, label, &mut tables)?;
         ctx.time(format!("section.{label}"), t.elapsed().as_secs_f64());
         sections.push(s);
         progress.tick();
     }
+    // The verdict first, read from the sections' results.
+    let others: Map<String, Value> = sections
+        .iter()
+        .map(|s| (s.key.to_string(), s.results.clone()))
+        .collect();
+    html::begin_tables("summary");
+    sections.insert(0, summary::summary(&others)?);
+    write_tables(dir, "summary", &mut tables)?;
     let mut results = Map::new();
     results.insert(
         "meta".into(),
@@ -226,6 +226,21 @@ pub fn generate(
         results,
         timings,
     })
+}
+
+/// Writes the tables section `label` printed as CSV beside the page, each
+/// named in `tables` (results.json's `meta.tables`; a cell may hold a wall
+/// time, which results.json itself does not).
+fn write_tables(dir: &Path, label: &str, tables: &mut Vec<Value>) -> Result<(), ReportError> {
+    for table in html::take_tables() {
+        write(dir, &table.name, &html::csv(&table.headers, &table.rows))?;
+        tables.push(serde_json::json!({
+            "section": label,
+            "file": table.name,
+            "rows": table.rows.len(),
+        }));
+    }
+    Ok(())
 }
 
 fn pretty<T: serde::Serialize>(v: &T) -> String {
