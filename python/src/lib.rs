@@ -321,6 +321,131 @@ fn file_dict<'py>(py: Python<'py>, file: &impl serde::Serialize) -> PyResult<Bou
     convert::to_py(py, &v)
 }
 
+/// One of the explorer's computations (docs/serve.md), its options the
+/// keywords of the endpoint's JSON body (`aA=0.5`, `activations={...}`),
+/// refused as the server refuses them (`ValueError`). The record is the one
+/// the endpoint answers; its stamp names that endpoint.
+fn explore<'py, O, R>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+    endpoint: &str,
+    f: fn(&trilimb_backends::scenario::Scenario, &O) -> trilimb_commands::Result<R>,
+) -> PyResult<Bound<'py, PyDict>>
+where
+    O: serde::de::DeserializeOwned + Sync,
+    R: serde::Serialize + Send,
+{
+    let (sc, source) = PyScenario::resolve(scenario)?;
+    let mut given = serde_json::Map::new();
+    if let Some(kw) = options {
+        for (key, value) in kw.iter() {
+            let key: String = key.extract()?;
+            let v = from_py(&value, &key)?;
+            given.insert(key, v);
+        }
+    }
+    let o: O = serde_json::from_value(serde_json::Value::Object(given))
+        .map_err(|e| bad_option(format!("{endpoint}: not valid options: {e}")))?;
+    let rec = py.detach(|| f(&sc, &o)).map_err(command_error)?;
+    let path = format!("POST /api/scenarios/{}/{endpoint}", sc.name());
+    record_dict(py, &rec, stamp(vec!["serve".into(), source, path], &[&sc]))
+}
+
+/// The explorer's one-joint view (`POST …/joint`): the equilibria at
+/// activations `aA`, `aB` with their stability, the ω-nullcline and the
+/// phase portrait's field; `parameters` as the page's sliders set them,
+/// `omega_max` the portrait's range (rad/s). A one-joint scenario.
+#[pyfunction]
+#[pyo3(signature = (scenario, **options))]
+fn joint_view<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    explore(
+        py,
+        scenario,
+        options,
+        "joint",
+        trilimb_commands::explore::joint::view,
+    )
+}
+
+/// A phase-plane trajectory of the one-joint view (`POST
+/// …/joint/trajectory`): `joint` (the view's options), from `theta_deg`
+/// and `omega` for `duration` seconds.
+#[pyfunction]
+#[pyo3(signature = (scenario, **options))]
+fn joint_trajectory<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    explore(
+        py,
+        scenario,
+        options,
+        "joint/trajectory",
+        trilimb_commands::explore::joint::trajectory,
+    )
+}
+
+/// The limb's equilibria at `activations` (`POST …/limb/equilibria`): every
+/// equilibrium the search finds, with its eigenvalues and stability.
+#[pyfunction]
+#[pyo3(signature = (scenario, **options))]
+fn limb_equilibria<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    explore(
+        py,
+        scenario,
+        options,
+        "limb/equilibria",
+        trilimb_commands::explore::limb::equilibria,
+    )
+}
+
+/// A release of the limb (`POST …/limb/release`): from `theta_deg` at rest
+/// under `activations`, on each of `backends`, for `duration` seconds.
+#[pyfunction]
+#[pyo3(signature = (scenario, **options))]
+fn limb_release<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    explore(
+        py,
+        scenario,
+        options,
+        "limb/release",
+        trilimb_commands::explore::limb::release,
+    )
+}
+
+/// The explorer's statics drag (`POST …/statics`): the activations that
+/// hold `target_deg`, stably, for `aims` (as `statics`' `--aim`), with the
+/// record `statics` prints.
+#[pyfunction]
+#[pyo3(signature = (scenario, **options))]
+fn statics_request<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    explore(
+        py,
+        scenario,
+        options,
+        "statics",
+        trilimb_commands::statics::record_for,
+    )
+}
+
 /// The backends this build has, by name.
 #[pyfunction]
 fn backends() -> Vec<&'static str> {
@@ -351,5 +476,10 @@ fn _trilimb(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(options, m)?)?;
+    m.add_function(wrap_pyfunction!(joint_view, m)?)?;
+    m.add_function(wrap_pyfunction!(joint_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(limb_equilibria, m)?)?;
+    m.add_function(wrap_pyfunction!(limb_release, m)?)?;
+    m.add_function(wrap_pyfunction!(statics_request, m)?)?;
     Ok(())
 }

@@ -390,3 +390,76 @@ def test_the_quickstart_example_runs_and_prints_the_branch_point(tmp_path):
     assert "branch point (continuation): a = 0.172" in out
     assert "0.16:1  0.18:3" in out  # one equilibrium, then three
     assert "Exp 2, extreme co-contraction" in out and "E6" in out
+
+
+# ---- the explorer's computations against the server's JSON -----------------
+
+# (scenario, endpoint, function, the endpoint's JSON body as keywords)
+EXPLORER_CALLS = [
+    ("fig4", "joint", "joint_view", {"aA": 0.3, "aB": 0.3, "omega_max": 2.0}),
+    (
+        "fig4",
+        "joint/trajectory",
+        "joint_trajectory",
+        {"joint": {"aA": 0.3, "aB": 0.3}, "theta_deg": 150.0, "omega": 0.0, "duration": 5.0},
+    ),
+    ("exp2", "limb/equilibria", "limb_equilibria", {"activations": [[0.9, 0.9]] * 3}),
+    (
+        "exp1",
+        "limb/release",
+        "limb_release",
+        {"theta_deg": [110.0, 220.0, 225.0], "backends": ["reduced"], "duration": 2.0},
+    ),
+    ("arm9", "limb/equilibria", "limb_equilibria", {}),
+    (
+        "exp1",
+        "statics",
+        "statics_request",
+        {"target_deg": [150.0, 200.0, 160.0], "aims": ["effort", "stiffness=30"]},
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def server():
+    """`trilimb serve --port 0` (the release binary), its URL."""
+    assert CLI.is_file(), f"{CLI} is missing: run `cargo build --release` first"
+    p = subprocess.Popen(
+        [str(CLI), "serve", "--port", "0"], stdout=subprocess.PIPE, text=True, cwd=REPO
+    )
+    try:
+        url = p.stdout.readline().strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        yield url.rstrip("/") + "/"
+    finally:
+        p.send_signal(2)  # SIGINT: the server stops with exit 0
+        p.wait(timeout=20)
+
+
+def post(url, path, body):
+    import urllib.request
+
+    request = urllib.request.Request(
+        url + path,
+        data=json.dumps(body).encode(),
+        headers={"Content-Type": "application/json"},
+        method="POST",
+    )
+    with urllib.request.urlopen(request, timeout=120) as answer:
+        return json.loads(answer.read())
+
+
+@pytest.mark.parametrize("name,endpoint,function,body", EXPLORER_CALLS)
+def test_the_explorers_computations_equal_the_servers_json(server, name, endpoint, function, body):
+    ours = dict(getattr(trilimb, function)(name, **body))
+    stamp = ours.pop("stamp")
+    assert stamp["command"] == ["serve", name, f"POST /api/scenarios/{name}/{endpoint}"]
+    theirs = post(server, f"api/scenarios/{name}/{endpoint}", body)
+    assert without_wall_times(ours) == without_wall_times(theirs)
+
+
+def test_an_explorer_option_it_does_not_take_is_a_value_error():
+    with pytest.raises(ValueError, match="unknown field"):
+        trilimb.joint_view("fig4", aX=0.1)
+    with pytest.raises(ValueError, match="out of range"):
+        trilimb.joint_view("fig4", aA=2.0)

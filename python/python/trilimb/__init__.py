@@ -28,6 +28,10 @@ from ._trilimb import (
     compare,
     continuation,
     equilibria,
+    joint_trajectory,
+    joint_view,
+    limb_equilibria,
+    limb_release,
     linearize,
     merge,
     options,
@@ -36,6 +40,7 @@ from ._trilimb import (
     simulate,
     statics,
     statics_map,
+    statics_request,
     sweep,
 )
 
@@ -49,6 +54,10 @@ __all__ = [
     "compare",
     "continuation",
     "equilibria",
+    "joint_trajectory",
+    "joint_view",
+    "limb_equilibria",
+    "limb_release",
     "linearize",
     "merge",
     "options",
@@ -57,5 +66,6 @@ __all__ = [
     "simulate",
     "statics",
     "statics_map",
+    "statics_request",
     "sweep",
 ]

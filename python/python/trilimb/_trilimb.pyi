@@ -193,3 +193,48 @@ def merge(files: Sequence[Union[str, PathLike[str]]]) -> Record:
 
 def options(command: str) -> Dict[str, Any]:
     """A command's keywords with their defaults, as its CLI flags take them."""
+
+# The explorer's computations (`trilimb serve`, docs/serve.md): keywords are
+# the endpoint's JSON body, and each returns the record the endpoint answers.
+
+def joint_view(
+    scenario: ScenarioLike,
+    *,
+    aA: float = ...,
+    aB: float = ...,
+    parameters: Dict[str, float] = ...,
+    omega_max: float = ...,
+) -> Record:
+    """The one-joint view: equilibria, nullcline and field at ``aA``, ``aB`` (``POST …/joint``)."""
+
+def joint_trajectory(
+    scenario: ScenarioLike,
+    *,
+    joint: Dict[str, Any] = ...,
+    theta_deg: float = ...,
+    omega: float = ...,
+    duration: Optional[float] = ...,
+) -> Record:
+    """A phase-plane trajectory from ``theta_deg``, ``omega`` (``POST …/joint/trajectory``)."""
+
+def limb_equilibria(scenario: ScenarioLike, *, activations: Sequence[Any] = ...) -> Record:
+    """The limb's equilibria at ``activations`` (``POST …/limb/equilibria``)."""
+
+def limb_release(
+    scenario: ScenarioLike,
+    *,
+    activations: Sequence[Any] = ...,
+    theta_deg: Sequence[float] = ...,
+    backends: Sequence[str] = ...,
+    duration: Optional[float] = ...,
+) -> Record:
+    """The limb released from ``theta_deg`` at rest on each of ``backends`` (``POST …/limb/release``)."""
+
+def statics_request(
+    scenario: ScenarioLike,
+    *,
+    target_deg: Sequence[float],
+    aims: Sequence[str] = ...,
+    margin: Optional[float] = ...,
+) -> Record:
+    """The activations that hold ``target_deg``, stably, for ``aims`` (``POST …/statics``)."""

@@ -1,0 +1,75 @@
+// The report's page in a real headless Chromium (as tests/browser/explorer.mjs
+// drives it): it opens offline with no console error, its first section is
+// the summary with its two tables, every table's CSV link names a file
+// beside the page, every image loads, and the long tables are folded. It
+// saves a screenshot of the page's top (docs/figures/report-top.png is one,
+// from the full report).
+//
+// Usage: node tests/browser/report.mjs REPORT_DIR SCREENSHOT.png
+// (scripts/setup-browser.sh installs chromium and playwright-core).
+
+import { existsSync, mkdirSync } from "node:fs";
+import { createRequire } from "node:module";
+import path from "node:path";
+
+const require = createRequire(import.meta.url);
+const root = path.resolve(path.dirname(new URL(import.meta.url).pathname), "../..");
+const { chromium } = require(path.join(root, ".browser/node_modules/playwright-core"));
+
+const [dir, shot] = process.argv.slice(2);
+if (!dir || !shot) {
+  console.error("usage: node tests/browser/report.mjs REPORT_DIR SCREENSHOT.png");
+  process.exit(2);
+}
+mkdirSync(path.dirname(path.resolve(shot)), { recursive: true });
+
+let passed = 0;
+let failed = 0;
+function check(name, ok, detail = "") {
+  if (ok) passed++;
+  else failed++;
+  console.log(`${ok ? "ok  " : "FAIL"} ${name}${detail ? `: ${detail}` : ""}`);
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+  args: [
+    "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+  ],
+  timeout: 60000,
+});
+try {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 1100 } });
+  page.setDefaultTimeout(30000);
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push(String(e)));
+  await page.goto("file://" + path.resolve(dir, "index.html"));
+  await page.waitForLoadState("load");
+
+  const first = await page.getAttribute("section >> nth=0", "id");
+  check("the first section is the summary", first === "summary", `first: ${first}`);
+  const summaryTables = await page.locator("#summary table").count();
+  check("the summary has its two tables", summaryTables === 2, `${summaryTables} tables`);
+  const grades = await page.locator("#summary .g").count();
+  check("the summary grades engines", grades > 0, `${grades} grades`);
+
+  const links = await page.$$eval("a[href$='.csv']", (as) => as.map((a) => a.getAttribute("href")));
+  const missing = links.filter((l) => !existsSync(path.join(dir, l)));
+  check("every table links its CSV beside the page", links.length > 20 && missing.length === 0,
+    `${links.length} links, missing ${missing.join(", ")}`);
+  const folded = await page.locator("details > summary").count();
+  check("the long tables are folded", folded > 0, `${folded} folded`);
+
+  const broken = await page.$$eval("img", (imgs) =>
+    imgs.filter((i) => !(i.complete && i.naturalWidth > 0)).map((i) => i.getAttribute("src")));
+  check("every figure loads", broken.length === 0, broken.join(", "));
+  check("no console error", errors.length === 0, errors.join(" | "));
+
+  await page.screenshot({ path: shot, fullPage: false });
+} finally {
+  await browser.close();
+}
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed === 0 ? 0 : 1);
