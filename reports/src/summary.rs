@@ -172,11 +172,17 @@ fn paper_differences(results: &Map<String, Value>) -> (Vec<Vec<String>>, Vec<Val
             rows.push(vec![
                 format!("<a href=\"#{0}\">{0}</a>", esc(key)),
                 esc(quantity),
-                p["paper"].to_string(),
-                p["ours"].as_f64().map_or("—".into(), |x| format!("{x:.6}")),
+                p["paper"].as_f64().map_or("—".into(), |x| format!("{x}")),
+                p["ours"].as_f64().map_or("—".into(), trimmed),
             ]);
             records.push(json!({"section": key, "quantity": quantity, "paper": p["paper"], "ours": p["ours"]}));
         }
     }
     (rows, records, agreeing)
+}
+
+/// `x` to 6 decimals, without trailing zeros (`1`, `0.172288`).
+fn trimmed(x: f64) -> String {
+    let s = format!("{x:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }

@@ -62,11 +62,15 @@ try {
   const folded = await page.locator("details > summary").count();
   check("the long tables are folded", folded > 0, `${folded} folded`);
 
+  // The figures load lazily, as a reader scrolls: load them all now.
+  await page.$$eval("img", (imgs) => imgs.forEach((i) => { i.loading = "eager"; }));
+  await page.waitForFunction(() => [...document.images].every((i) => i.complete), null, { timeout: 30000 });
   const broken = await page.$$eval("img", (imgs) =>
     imgs.filter((i) => !(i.complete && i.naturalWidth > 0)).map((i) => i.getAttribute("src")));
   check("every figure loads", broken.length === 0, broken.join(", "));
   check("no console error", errors.length === 0, errors.join(" | "));
 
+  await page.evaluate(() => window.scrollTo(0, 0));
   await page.screenshot({ path: shot, fullPage: false });
 } finally {
   await browser.close();
