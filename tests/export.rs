@@ -240,21 +240,7 @@ fn pinocchio_reads_the_references_mass_matrix_and_gravity_from_the_urdf() {
             "gravity": model.gravity(),
             "q": qs,
         });
-        let mut child = std::process::Command::new(&python)
-            .args(["-c", PINOCCHIO])
-            .stdin(std::process::Stdio::piped())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        serde_json::to_writer(child.stdin.take().unwrap(), &request).unwrap();
-        let out = child.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let answers: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+        let answers: Vec<serde_json::Value> = common::python_json(&python, PINOCCHIO, &request);
         let eq = ReducedEquations::new(model);
         let n = model.n();
         let (mut worst_m, mut worst_g) = (0.0f64, 0.0f64);

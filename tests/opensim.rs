@@ -636,21 +636,7 @@ fn the_exported_osim_runs_exp1_in_opensim_to_the_engines_posture() {
             "duration": run.duration,
             "sample_interval": run.sample_interval,
         });
-        let mut child = Command::new(&python)
-            .args(["-c", RUN_OSIM])
-            .stdin(std::process::Stdio::piped())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        serde_json::to_writer(child.stdin.take().unwrap(), &request).unwrap();
-        let out = child.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let theirs: Vec<f64> = serde_json::from_slice(&out.stdout).unwrap();
+        let theirs: Vec<f64> = common::python_json(&python, RUN_OSIM, &request);
         let worst = theirs
             .iter()
             .zip(&ours.final_state.theta)

@@ -352,99 +352,67 @@ where
     record_dict(py, &rec, stamp(vec!["serve".into(), source, path], &[&sc]))
 }
 
-/// The explorer's one-joint view (`POST …/joint`): the equilibria at
-/// activations `aA`, `aB` with their stability, the ω-nullcline and the
-/// phase portrait's field; `parameters` as the page's sliders set them,
-/// `omega_max` the portrait's range (rad/s). A one-joint scenario.
-#[pyfunction]
-#[pyo3(signature = (scenario, **options))]
-fn joint_view<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyAny>,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    explore(
-        py,
-        scenario,
-        options,
-        "joint",
-        trilimb_commands::explore::joint::view,
-    )
+/// Declares an explorer computation as a Python function: its docs, its
+/// name, its endpoint under `/api/scenarios/{name}/` and the library
+/// function the endpoint calls ([`explore`]).
+macro_rules! explorer_function {
+    ($(#[doc = $doc:expr])* $name:ident, $endpoint:literal, $compute:path) => {
+        $(#[doc = $doc])*
+        #[pyfunction]
+        #[pyo3(signature = (scenario, **options))]
+        fn $name<'py>(
+            py: Python<'py>,
+            scenario: &Bound<'py, PyAny>,
+            options: Option<&Bound<'py, PyDict>>,
+        ) -> PyResult<Bound<'py, PyDict>> {
+            explore(py, scenario, options, $endpoint, $compute)
+        }
+    };
 }
 
-/// A phase-plane trajectory of the one-joint view (`POST
-/// …/joint/trajectory`): `joint` (the view's options), from `theta_deg`
-/// and `omega` for `duration` seconds.
-#[pyfunction]
-#[pyo3(signature = (scenario, **options))]
-fn joint_trajectory<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyAny>,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    explore(
-        py,
-        scenario,
-        options,
-        "joint/trajectory",
-        trilimb_commands::explore::joint::trajectory,
-    )
-}
+explorer_function!(
+    /// The explorer's one-joint view (`POST …/joint`): the equilibria at
+    /// activations `aA`, `aB` with their stability, the ω-nullcline and the
+    /// phase portrait's field; `parameters` as the page's sliders set them,
+    /// `omega_max` the portrait's range (rad/s). A one-joint scenario.
+    joint_view,
+    "joint",
+    trilimb_commands::explore::joint::view
+);
 
-/// The limb's equilibria at `activations` (`POST …/limb/equilibria`): every
-/// equilibrium the search finds, with its eigenvalues and stability.
-#[pyfunction]
-#[pyo3(signature = (scenario, **options))]
-fn limb_equilibria<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyAny>,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    explore(
-        py,
-        scenario,
-        options,
-        "limb/equilibria",
-        trilimb_commands::explore::limb::equilibria,
-    )
-}
+explorer_function!(
+    /// A phase-plane trajectory of the one-joint view (`POST
+    /// …/joint/trajectory`): `joint` (the view's options), from `theta_deg`
+    /// and `omega` for `duration` seconds.
+    joint_trajectory,
+    "joint/trajectory",
+    trilimb_commands::explore::joint::trajectory
+);
 
-/// A release of the limb (`POST …/limb/release`): from `theta_deg` at rest
-/// under `activations`, on each of `backends`, for `duration` seconds.
-#[pyfunction]
-#[pyo3(signature = (scenario, **options))]
-fn limb_release<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyAny>,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    explore(
-        py,
-        scenario,
-        options,
-        "limb/release",
-        trilimb_commands::explore::limb::release,
-    )
-}
+explorer_function!(
+    /// The limb's equilibria at `activations` (`POST …/limb/equilibria`): every
+    /// equilibrium the search finds, with its eigenvalues and stability.
+    limb_equilibria,
+    "limb/equilibria",
+    trilimb_commands::explore::limb::equilibria
+);
 
-/// The explorer's statics drag (`POST …/statics`): the activations that
-/// hold `target_deg`, stably, for `aims` (as `statics`' `--aim`), with the
-/// record `statics` prints.
-#[pyfunction]
-#[pyo3(signature = (scenario, **options))]
-fn statics_request<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyAny>,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    explore(
-        py,
-        scenario,
-        options,
-        "statics",
-        trilimb_commands::statics::record_for,
-    )
-}
+explorer_function!(
+    /// A release of the limb (`POST …/limb/release`): from `theta_deg` at rest
+    /// under `activations`, on each of `backends`, for `duration` seconds.
+    limb_release,
+    "limb/release",
+    trilimb_commands::explore::limb::release
+);
+
+explorer_function!(
+    /// The explorer's statics drag (`POST …/statics`): the activations that
+    /// hold `target_deg`, stably, for `aims` (as `statics`' `--aim`), with the
+    /// record `statics` prints.
+    statics_request,
+    "statics",
+    trilimb_commands::statics::record_for
+);
 
 /// The backends this build has, by name.
 #[pyfunction]

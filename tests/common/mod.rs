@@ -128,6 +128,34 @@ pub fn trilimb_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
+/// Runs `script` in `python` (`python -c script`) with `request` as JSON
+/// on its stdin, and reads its stdout as JSON; fails, with its stderr,
+/// if it does not succeed. The tests that check an export in its own tool
+/// (Pinocchio, OpenSim) ask their venvs' Python this way.
+pub fn python_json<T: serde::de::DeserializeOwned>(
+    python: &std::path::Path,
+    script: &str,
+    request: &serde_json::Value,
+) -> T {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(python)
+        .args(["-c", script])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{} does not start: {e}", python.display()));
+    serde_json::to_writer(child.stdin.take().expect("piped"), request).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        python.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the script prints JSON")
+}
+
 /// Runs the `trilimb` binary: (exit code, stdout, stderr).
 pub fn trilimb(args: &[&str]) -> (i32, String, String) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
