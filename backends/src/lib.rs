@@ -303,7 +303,7 @@ impl LimbState {
 /// impl Backend for Frozen {
 ///     fn name(&self) -> &'static str { "frozen" }
 ///     fn capabilities(&self) -> Capabilities {
-///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, joint_springs: false, settings: &[], static_optimization: false, paths: &[PathKind::Joint] }
+///         Capabilities { stepping: Stepping::FixedStep, muscle_state: false, joints: Joints::Exact, joint_springs: false, settings: &[], static_optimization: false, paths: &[PathKind::Joint], exports: &[] }
 ///     }
 ///     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
 ///         run.validate(model)?;
