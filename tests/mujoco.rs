@@ -384,3 +384,107 @@ fn a_panic_inside_the_passive_callback_is_a_run_failure_not_an_abort() {
         .unwrap();
     assert!(t.status.is_finished() || matches!(t.status, RunStatus::Settled { .. }));
 }
+
+/// Loads `mjcf` in MuJoCo's Python and returns, at each joint coordinate
+/// vector of `qs` (at rest), its mass matrix (`mj_fullM`) and its bias
+/// force (`qfrc_bias`: gravity alone at rest).
+const MUJOCO_MATRICES: &str = r#"
+import json, sys
+import numpy as np
+import mujoco
+req = json.load(sys.stdin)
+model = mujoco.MjModel.from_xml_path(req["mjcf"])
+data = mujoco.MjData(model)
+out = []
+for q in req["q"]:
+    data.qpos[:] = q
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    m = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, m)
+    out.append({"mass": m.tolist(), "bias": data.qfrc_bias.tolist()})
+json.dump(out, sys.stdout)
+"#;
+
+#[test]
+fn the_exported_mjcf_gives_mujoco_the_references_mass_matrix_and_gravity() {
+    // docs/backends.md, "Exporting the limb": the file is the skeleton the
+    // engine integrates; MuJoCo itself, reading it, has the reference's
+    // M(θ) and gravity torques (q = θ − π), to 1e-12 relative.
+    let python = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".mujoco/venv/bin/python");
+    assert!(
+        python.is_file(),
+        "{}: bash scripts/setup-mujoco.sh",
+        python.display()
+    );
+    let dir = std::env::temp_dir().join(format!("trilimb-mjcf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in trilimb_backends::scenario::builtin_names() {
+        let sc = Scenario::builtin(name).unwrap();
+        let model = sc.model();
+        let mjcf = dir.join(format!("{name}.xml"));
+        let (code, _, stderr) = trilimb(&[
+            "export",
+            name,
+            "--format",
+            "mjcf",
+            "--out",
+            mjcf.to_str().unwrap(),
+        ]);
+        if Mujoco::default().capabilities().check_model(model).is_err() {
+            assert_eq!(code, 2, "{name}: a limb the engine cannot build is refused");
+            continue;
+        }
+        assert_eq!(code, 0, "{name}: {stderr}");
+        let thetas: Vec<Vec<f64>> = (0..10)
+            .map(|k| {
+                model
+                    .joint_ranges()
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &(lo, hi))| {
+                        let u = ((k * 7 + j * 3) % 10) as f64 / 10.0;
+                        lo + (hi - lo) * (0.05 + 0.9 * u)
+                    })
+                    .collect()
+            })
+            .collect();
+        let qs: Vec<Vec<f64>> = thetas
+            .iter()
+            .map(|t| t.iter().map(|x| x - std::f64::consts::PI).collect())
+            .collect();
+        let request = serde_json::json!({"mjcf": mjcf, "q": qs});
+        let answers: Vec<serde_json::Value> =
+            common::python_json(&python, MUJOCO_MATRICES, &request);
+        let eq = trilimb_backends::ReducedEquations::new(model);
+        let (mut worst_m, mut worst_g) = (0.0f64, 0.0f64);
+        for (theta, a) in thetas.iter().zip(&answers) {
+            let m = eq.mass_matrix(theta);
+            let scale = m.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+            for i in 0..model.n() {
+                for j in 0..model.n() {
+                    let p = a["mass"][i][j].as_f64().unwrap();
+                    worst_m = worst_m.max((p - m[(i, j)]).abs() / scale);
+                }
+            }
+            let tau = eq.gravity_torques(theta);
+            let [gx, gy] = model.gravity();
+            let reach: f64 = model.links().iter().map(|l| l.length).sum();
+            let weight: f64 = model.links().iter().map(|l| l.mass).sum::<f64>() * gx.hypot(gy);
+            let scale = tau
+                .iter()
+                .fold(weight * reach, |s, x| s.max(x.abs()))
+                .max(f64::MIN_POSITIVE);
+            for (i, t) in tau.iter().enumerate() {
+                let p = a["bias"][i].as_f64().unwrap();
+                worst_g = worst_g.max((-p - t).abs() / scale);
+            }
+        }
+        eprintln!(
+            "{name}: MuJoCo against the reference: mass matrix {worst_m:.1e}, gravity {worst_g:.1e} (relative)"
+        );
+        assert!(worst_m <= 1e-12, "{name}: mass matrix off by {worst_m:e}");
+        assert!(worst_g <= 1e-12, "{name}: gravity off by {worst_g:e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

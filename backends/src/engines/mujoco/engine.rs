@@ -13,7 +13,8 @@ use crate::path::PathKind;
 use crate::record::Observation;
 use crate::schedule::Segment;
 use crate::{
-    Backend, BackendError, LimbModel, LimbState, ReducedEquations, Run, StateVariable, Trajectory,
+    Backend, BackendError, ExportFormat, LimbModel, LimbState, ReducedEquations, Run,
+    StateVariable, Trajectory,
 };
 use callback::{Forces, Scope};
 use mujoco_rs::mujoco_c::{mj_deleteData, mj_makeData, mj_step, mjData, mjModel, mjtWarning};
@@ -62,8 +63,33 @@ impl Backend for Mujoco {
             // muscle's from MuJoCo's own tendon (fixed or spatial), read in
             // the passive callback.
             paths: &PathKind::ALL,
-            exports: &[],
+            exports: &[ExportFormat::Mjcf],
         }
+    }
+
+    fn export(
+        &self,
+        model: &LimbModel,
+        name: &str,
+        _activation: &[f64],
+        format: ExportFormat,
+    ) -> Result<String, BackendError> {
+        if format != ExportFormat::Mjcf {
+            return Err(crate::export::refused(format));
+        }
+        self.capabilities().check_model(model)?;
+        let dt = crate::FixedStepSettings::default().dt;
+        let xml = xml::mjcf(model, dt, self.integrator);
+        // What the file leaves out, after its opening element.
+        let (head, rest) = xml.split_once('\n').unwrap_or((&xml, ""));
+        Ok(format!(
+            "{head}\n  <!-- trilimb's limb `{}` as the mujoco engine builds it (trilimb export;\n       \
+             docs/backends.md, \"Exporting the limb\"): bodies, hinge joints (q = θ − π), and each\n       \
+             spanning muscle's tendon. The muscles' forces are not MJCF elements: the engine\n       \
+             adds them, and the links' damping, in MuJoCo's passive callback (mjcb_passive),\n       \
+             so this file alone moves under gravity only. -->\n{rest}",
+            crate::export::xml_escape(name)
+        ))
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {
