@@ -9,7 +9,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use trilimb_backends::scenario::{Scenario, builtin_names};
-use trilimb_backends::{ExportFormat, ReducedEquations, all_backends};
+use trilimb_backends::{ExportFormat, all_backends};
 
 /// A fresh scratch directory for one test.
 fn scratch(test: &str) -> PathBuf {
@@ -241,34 +241,7 @@ fn pinocchio_reads_the_references_mass_matrix_and_gravity_from_the_urdf() {
             "q": qs,
         });
         let answers: Vec<serde_json::Value> = common::python_json(&python, PINOCCHIO, &request);
-        let eq = ReducedEquations::new(model);
-        let n = model.n();
-        let (mut worst_m, mut worst_g) = (0.0f64, 0.0f64);
-        for (theta, a) in thetas.iter().zip(&answers) {
-            let m = eq.mass_matrix(theta);
-            let scale = m.iter().fold(0.0f64, |s, x| s.max(x.abs()));
-            for i in 0..n {
-                for j in 0..n {
-                    let p = a["mass"][i][j].as_f64().unwrap();
-                    worst_m = worst_m.max((p - m[(i, j)]).abs() / scale);
-                }
-            }
-            // The reference's τ^g is −g(q), gravity's generalised force.
-            // Relative to the largest torque, or to gravity's natural scale
-            // (weight × reach) where every torque vanishes.
-            let tau = eq.gravity_torques(theta);
-            let [gx, gy] = model.gravity();
-            let reach: f64 = model.links().iter().map(|l| l.length).sum();
-            let weight: f64 = model.links().iter().map(|l| l.mass).sum::<f64>() * gx.hypot(gy);
-            let scale = tau
-                .iter()
-                .fold(weight * reach, |s, x| s.max(x.abs()))
-                .max(f64::MIN_POSITIVE);
-            for (i, t) in tau.iter().enumerate() {
-                let p = a["gravity"][i].as_f64().unwrap();
-                worst_g = worst_g.max((-p - t).abs() / scale);
-            }
-        }
+        let (worst_m, worst_g) = common::worst_against_reference(model, &thetas, &answers);
         eprintln!(
             "{name}: Pinocchio against the reference: mass matrix {worst_m:.1e}, gravity {worst_g:.1e} (relative)"
         );

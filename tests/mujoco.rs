@@ -387,7 +387,7 @@ fn a_panic_inside_the_passive_callback_is_a_run_failure_not_an_abort() {
 
 /// Loads `mjcf` in MuJoCo's Python and returns, at each joint coordinate
 /// vector of `qs` (at rest), its mass matrix (`mj_fullM`) and its bias
-/// force (`qfrc_bias`: gravity alone at rest).
+/// force (`qfrc_bias`: gravity alone at rest, as `gravity`).
 const MUJOCO_MATRICES: &str = r#"
 import json, sys
 import numpy as np
@@ -402,7 +402,7 @@ for q in req["q"]:
     mujoco.mj_forward(model, data)
     m = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, m)
-    out.append({"mass": m.tolist(), "bias": data.qfrc_bias.tolist()})
+    out.append({"mass": m.tolist(), "gravity": data.qfrc_bias.tolist()})
 json.dump(out, sys.stdout)
 "#;
 
@@ -456,30 +456,7 @@ fn the_exported_mjcf_gives_mujoco_the_references_mass_matrix_and_gravity() {
         let request = serde_json::json!({"mjcf": mjcf, "q": qs});
         let answers: Vec<serde_json::Value> =
             common::python_json(&python, MUJOCO_MATRICES, &request);
-        let eq = trilimb_backends::ReducedEquations::new(model);
-        let (mut worst_m, mut worst_g) = (0.0f64, 0.0f64);
-        for (theta, a) in thetas.iter().zip(&answers) {
-            let m = eq.mass_matrix(theta);
-            let scale = m.iter().fold(0.0f64, |s, x| s.max(x.abs()));
-            for i in 0..model.n() {
-                for j in 0..model.n() {
-                    let p = a["mass"][i][j].as_f64().unwrap();
-                    worst_m = worst_m.max((p - m[(i, j)]).abs() / scale);
-                }
-            }
-            let tau = eq.gravity_torques(theta);
-            let [gx, gy] = model.gravity();
-            let reach: f64 = model.links().iter().map(|l| l.length).sum();
-            let weight: f64 = model.links().iter().map(|l| l.mass).sum::<f64>() * gx.hypot(gy);
-            let scale = tau
-                .iter()
-                .fold(weight * reach, |s, x| s.max(x.abs()))
-                .max(f64::MIN_POSITIVE);
-            for (i, t) in tau.iter().enumerate() {
-                let p = a["bias"][i].as_f64().unwrap();
-                worst_g = worst_g.max((-p - t).abs() / scale);
-            }
-        }
+        let (worst_m, worst_g) = common::worst_against_reference(model, &thetas, &answers);
         eprintln!(
             "{name}: MuJoCo against the reference: mass matrix {worst_m:.1e}, gravity {worst_g:.1e} (relative)"
         );

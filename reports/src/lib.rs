@@ -188,15 +188,16 @@ pub fn generate(
         sections.push(s);
         progress.tick();
     }
-    // The verdict first, read from the sections' results.
-    let others: Map<String, Value> = sections
+    let mut results: Map<String, Value> = sections
         .iter()
         .map(|s| (s.key.to_string(), s.results.clone()))
         .collect();
+    // The verdict first, read from the sections' results.
     html::begin_tables("summary");
-    sections.insert(0, summary::summary(&others)?);
+    let summary = summary::summary(&results)?;
     write_tables(dir, "summary", &mut tables)?;
-    let mut results = Map::new();
+    results.insert(summary.key.into(), summary.results.clone());
+    sections.insert(0, summary);
     results.insert(
         "meta".into(),
         serde_json::json!({
@@ -208,9 +209,6 @@ pub fn generate(
             "tables": tables,
         }),
     );
-    for s in &sections {
-        results.insert(s.key.into(), s.results.clone());
-    }
     let results = Value::Object(results);
     ctx.time("total", started.elapsed().as_secs_f64());
     let timings = ctx

@@ -156,6 +156,48 @@ pub fn python_json<T: serde::de::DeserializeOwned>(
     serde_json::from_slice(&out.stdout).expect("the script prints JSON")
 }
 
+/// Another library's dynamics of `model` against the reference's: at each
+/// joint-angle vector of `thetas`, its answer (`{"mass": M, "gravity": g}`,
+/// the joint-space mass matrix and the generalised gravity `g(q)` of
+/// `M q̈ + … + g = τ`, with `q = θ − π`) beside `ReducedEquations`'
+/// `mass_matrix` and `gravity_torques` (`τ^g = −g`). Returns the largest
+/// relative differences `(mass, gravity)`: the mass matrix's relative to
+/// its largest entry, gravity's to the largest torque or, where every
+/// torque vanishes, to gravity's natural scale (weight × reach).
+pub fn worst_against_reference(
+    model: &LimbModel,
+    thetas: &[Vec<f64>],
+    answers: &[serde_json::Value],
+) -> (f64, f64) {
+    let eq = trilimb_backends::ReducedEquations::new(model);
+    let n = model.n();
+    let [gx, gy] = model.gravity();
+    let reach: f64 = model.links().iter().map(|l| l.length).sum();
+    let weight: f64 = model.links().iter().map(|l| l.mass).sum::<f64>() * gx.hypot(gy);
+    let (mut worst_m, mut worst_g) = (0.0f64, 0.0f64);
+    assert_eq!(thetas.len(), answers.len(), "one answer per posture");
+    for (theta, a) in thetas.iter().zip(answers) {
+        let m = eq.mass_matrix(theta);
+        let scale = m.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+        for i in 0..n {
+            for j in 0..n {
+                let p = a["mass"][i][j].as_f64().unwrap();
+                worst_m = worst_m.max((p - m[(i, j)]).abs() / scale);
+            }
+        }
+        let tau = eq.gravity_torques(theta);
+        let scale = tau
+            .iter()
+            .fold(weight * reach, |s, x| s.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        for (i, t) in tau.iter().enumerate() {
+            let p = a["gravity"][i].as_f64().unwrap();
+            worst_g = worst_g.max((-p - t).abs() / scale);
+        }
+    }
+    (worst_m, worst_g)
+}
+
 /// Runs the `trilimb` binary: (exit code, stdout, stderr).
 pub fn trilimb(args: &[&str]) -> (i32, String, String) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_trilimb"))
