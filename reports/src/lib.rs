@@ -169,7 +169,7 @@ pub fn generate(
         ("basins", |c, _| basins::basins(c)),
         ("conformance", crosscheck::conformance),
         ("cost", crosscheck::cost),
-        (mujoco::KEY, |c, _| mujoco::mujoco(c)),
+        (mujoco::KEY, mujoco::mujoco),
         (opensim::KEY, |c, _| opensim::opensim(c)),
         ("precision", |c, _| precision::precision(c)),
         ("statics", crosscheck::statics),

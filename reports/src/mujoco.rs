@@ -4,6 +4,7 @@
 //! basins, and the cost beside the other backends. Built with the `mujoco`
 //! feature; without it the section says how to enable it.
 
+use crate::crosscheck::Runs;
 use crate::{Context, ReportError, Section};
 
 /// The section's key (its engine's name).
@@ -14,14 +15,14 @@ const ENABLE: &str =
     "bash scripts/setup-mujoco.sh && cargo run --release --features mujoco -- report";
 
 /// The section.
-pub(crate) fn mujoco(ctx: &Context) -> Result<Section, ReportError> {
+pub(crate) fn mujoco(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
     #[cfg(feature = "mujoco")]
     {
-        with_mujoco::section(ctx)
+        with_mujoco::section(ctx, runs)
     }
     #[cfg(not(feature = "mujoco"))]
     {
-        let _ = ctx;
+        let _ = (ctx, runs);
         Ok(Section {
             key: KEY,
             title: "MuJoCo".into(),
@@ -36,14 +37,14 @@ pub(crate) fn mujoco(ctx: &Context) -> Result<Section, ReportError> {
 
 #[cfg(feature = "mujoco")]
 mod with_mujoco {
-    use super::{ENABLE, KEY};
+    use super::{ENABLE, KEY, Runs};
     use crate::html::{self, esc};
     use crate::plot::{Axis, LinePanel, LinePanels, save};
     use crate::{Context, FigureFile, ReportError, Section, rounded};
     use plotters::prelude::*;
     use serde::Serialize;
     use trilimb_analysis::basins::{BasinSettings, Basins};
-    use trilimb_analysis::compare::{Variant, compare};
+    use trilimb_analysis::compare::Comparison;
     use trilimb_analysis::equilibria::joint_equilibria;
     use trilimb_backends::mujoco::{
         ActuatorJoint, Integrator, MUJOCO_VERSION, Mujoco, MuscleGeometry,
@@ -175,13 +176,10 @@ mod with_mujoco {
             .fold(0.0, f64::max)
     }
 
-    fn compute(ctx: &Context) -> Result<MujocoResults, ReportError> {
+    fn compute(ctx: &Context, runs: &Runs) -> Result<MujocoResults, ReportError> {
         let quick = ctx.options.quick;
         let exp1 = Scenario::builtin("exp1")?;
-        let mut exp2 = Scenario::builtin("exp2")?;
-        if quick {
-            exp2 = exp2.with_postures(20);
-        }
+        let exp2 = &runs.exp2;
         let samples = if quick { 100 } else { 2000 };
         Ok(MujocoResults {
             available: true,
@@ -189,9 +187,9 @@ mod with_mujoco {
             enable: ENABLE,
             exp1_agreement: exp1_agreement(&exp1)?,
             step_study: step_study(&exp1, quick)?,
-            exp2: exp2_groups(&exp2)?,
+            exp2: exp2_groups(&runs.exp2_cmp),
             basin_samples: samples,
-            basin_shares: basin_shares(&exp2, samples)?,
+            basin_shares: basin_shares(exp2, samples)?,
             muscle_actuator: actuator_study()?,
             cost: cost(ctx, &exp1)?,
         })
@@ -270,12 +268,10 @@ mod with_mujoco {
         Ok(step_study)
     }
 
-    /// Exp 2's postures on RK4 at the default step: the final postures'
-    /// groups per condition.
-    fn exp2_groups(exp2: &Scenario) -> Result<Vec<Exp2>, ReportError> {
-        let cmp = compare(exp2, &[Variant::parse("mujoco")?], &|| {})?;
-        let groups = cmp
-            .variants
+    /// Exp 2's postures on RK4 at the default step, from the cross-checks'
+    /// comparison (`cmp`): the final postures' groups per condition.
+    fn exp2_groups(cmp: &Comparison) -> Vec<Exp2> {
+        cmp.variants
             .iter()
             .find(|(n, _)| n == "mujoco")
             .map(|(_, r)| r.as_slice())
@@ -287,8 +283,7 @@ mod with_mujoco {
                 group_sizes: r.distinct.iter().map(|g| g.members.len()).collect(),
                 same_as_reference: r.same_as_reference,
             })
-            .collect();
-        Ok(groups)
+            .collect()
     }
 
     /// Exp 2 extreme's basins, Monte Carlo on both backends: the shares of
@@ -598,7 +593,7 @@ mod with_mujoco {
             .collect();
         h.push_str(&html::table(
             &[
-                "Exp 2 on MuJoCo RK4 (dt = 1/240 s)",
+                "Exp 2 on MuJoCo RK4 (dt = 1/240 s, the cross-checks' runs)",
                 "distinct postures",
                 "runs per posture",
                 "same posture as reduced",
@@ -649,8 +644,8 @@ mod with_mujoco {
         h
     }
 
-    pub(super) fn section(ctx: &Context) -> Result<Section, ReportError> {
-        let results = compute(ctx)?;
+    pub(super) fn section(ctx: &Context, runs: &Runs) -> Result<Section, ReportError> {
+        let results = compute(ctx, runs)?;
         let f = FigureFile::new(
             "mujoco",
             "MuJoCo's integrators against the reduced reference. A: the largest joint-angle error on Exp 1's strong transient (2 s) against a rtol 1e-12 reduced run, per time step; the slope is the order. B: the largest energy error of Fig 3's passive joint over the run, relative to its initial energy.",

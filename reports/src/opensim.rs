@@ -197,9 +197,16 @@ fn shade(u: f64) -> RGBColor {
     RGBColor(lerp(215.0, 20.0), lerp(230.0, 60.0), lerp(245.0, 140.0))
 }
 
+/// Ipopt's iterations per posture on the maps. Every answer that
+/// converges on them does so within 150, and is the same as with
+/// OpenSim's 1000 (docs/backends.md, "Static optimisation"); the
+/// infeasible postures stop sooner (one of Exp 1's took 26 s at 1000).
+const MAP_ITERATIONS: &str = "200";
+
 fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> {
     let accuracy = 1e-10;
     let tight = engine.with_setting("accuracy", "1e-10")?;
+    let for_maps = engine.with_setting("max-iterations", MAP_ITERATIONS)?;
     let reference = backend_by_name(REFERENCE).ok_or_else(|| unknown(REFERENCE))?;
     let exp1_rows = exp1_rows(ctx, tight.as_ref(), reference.as_ref())?;
     let grid = if ctx.options.quick { 8 } else { 16 };
@@ -212,7 +219,12 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
         let sc = Scenario::builtin(name)?;
         let (xs, ys, all) = postures(&sc, grid);
         let t = std::time::Instant::now();
-        let c = compare_least_effort(sc.model(), engine, &all, default_margin(sc.model()))?;
+        let c = compare_least_effort(
+            sc.model(),
+            for_maps.as_ref(),
+            &all,
+            default_margin(sc.model()),
+        )?;
         ctx.time(format!("opensim.statics.{name}"), t.elapsed().as_secs_f64());
         ctx.time(format!("opensim.statics.{name}.opensim"), c.engine_s);
         ctx.time(format!("opensim.statics.{name}.qp"), c.qp_s);
@@ -230,9 +242,9 @@ fn section(ctx: &Context, engine: &dyn Backend) -> Result<Section, ReportError> 
         "OpenSim 4.6 runs the same limb: pin joints, each joint's Voigt pair as one expression-based coordinate force written from the muscles' parameters, integrated by its Manager (Runge–Kutta–Merson) through a Python worker (docs/backends.md). It is in every cross-check above. Here, Exp 1 at accuracy {accuracy:e} against `{REFERENCE}` at rtol 1e-12:"
     ));
     h.push_str(&exp1_table(&exp1_rows));
-    h.push_str(&html::para(
-        "Static optimisation, as biomechanics does it: OpenSim's StaticOptimization (an AnalyzeTool with two CoordinateActuators per joint whose optimal force is the pair's r·Fmax·fl at the posture, exact for Voigt muscles at rest) finds the least-effort activations that hold each target. trilimb's QP with the effort aim and no stability constraint answers the same question; the table sets them side by side, and judges OpenSim's answers by trilimb's linearisation and by releasing the limb 1° off each joint.",
-    ));
+    h.push_str(&html::para(&format!(
+        "Static optimisation, as biomechanics does it: OpenSim's StaticOptimization (an AnalyzeTool with two CoordinateActuators per joint whose optimal force is the pair's r·Fmax·fl at the posture, exact for Voigt muscles at rest) finds the least-effort activations that hold each target, with {MAP_ITERATIONS} Ipopt iterations per target (`opensim@max-iterations`; OpenSim's 1000 give the same answers on these maps). trilimb's QP with the effort aim and no stability constraint answers the same question; the table sets them side by side, and judges OpenSim's answers by trilimb's linearisation and by releasing the limb 1° off each joint.",
+    )));
     h.push_str(&maps_table(&records));
     h.push_str(&html::figure(&f));
     let unstable: usize = records

@@ -119,7 +119,9 @@ impl Runs {
         let quick = ctx.options.quick;
         let exp1 = Scenario::builtin("exp1")?;
         let exp1_cmp = run_comparison(ctx, &exp1, &exp1.compare_variants())?;
-        // Rapier's runs held once at rest ([`EXP2_REST_TOLERANCE_DEG`]).
+        // The fixed-step runs (rapier's, MuJoCo's) held once at rest
+        // ([`EXP2_REST_TOLERANCE_DEG`]); the MuJoCo section reads its
+        // Exp 2 groups from them.
         let mut exp2 = Scenario::builtin("exp2")?
             .with_overrides(&[("simulation.rest_tolerance_deg", EXP2_REST_TOLERANCE_DEG)])?;
         if quick {

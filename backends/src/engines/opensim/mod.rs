@@ -19,7 +19,8 @@
 //!
 //! Settings: `opensim@integrator=rk-merson|rk-feldberg|rk3|cpodes|
 //! semi-explicit-euler2|verlet` (Runge–Kutta–Merson by default) and
-//! `opensim@accuracy=…` (default: the run's `rtol`). Samples are taken on
+//! `opensim@accuracy=…` (default: the run's `rtol`), and for the static
+//! optimisation `opensim@max-iterations=…` (Ipopt's, default 1000). Samples are taken on
 //! the run's grid by integrating to each sample time. A joint reaching its
 //! muscles' range, or the state entering a capture region, is located by
 //! bisection between samples (to 1e-10 s), since OpenSim reports neither.
@@ -126,7 +127,13 @@ const INTEGRATORS: [&str; 6] = [
     "verlet",
 ];
 
-static SETTINGS: [Setting; 2] = [
+/// Ipopt's iterations per posture in OpenSim's StaticOptimization, as
+/// OpenSim's own examples set it. On the report's maps every answer
+/// that converges does so within 150 (docs/backends.md, "Static
+/// optimisation"), while an infeasible posture can take all of them.
+const MAX_ITERATIONS: u32 = 1000;
+
+static SETTINGS: [Setting; 3] = [
     Setting {
         key: "integrator",
         choices: &INTEGRATORS,
@@ -139,6 +146,12 @@ static SETTINGS: [Setting; 2] = [
         default: "the run's rtol",
         range: Some((1e-14, 0.1)),
     },
+    Setting {
+        key: "max-iterations",
+        choices: &[],
+        default: "1000",
+        range: Some((1.0, 1e5)),
+    },
 ];
 
 /// The OpenSim backend with its settings.
@@ -148,6 +161,8 @@ pub struct OpenSim {
     integrator: &'static str,
     /// The Manager's accuracy; `None`: the run's `rtol`.
     accuracy: Option<f64>,
+    /// Ipopt's iterations per posture in the static optimisation.
+    max_iterations: u32,
 }
 
 impl Default for OpenSim {
@@ -155,6 +170,7 @@ impl Default for OpenSim {
         Self {
             integrator: INTEGRATORS[0],
             accuracy: None,
+            max_iterations: MAX_ITERATIONS,
         }
     }
 }
@@ -193,7 +209,7 @@ impl Backend for OpenSim {
         model: &LimbModel,
         postures: &[Vec<f64>],
     ) -> Result<Vec<Option<Vec<f64>>>, BackendError> {
-        static_optimization(model, postures)
+        static_optimization(model, postures, self.max_iterations)
     }
 
     fn export(
@@ -242,11 +258,21 @@ impl Backend for OpenSim {
                     });
                 }
             },
+            "max-iterations" => match value.parse::<u32>() {
+                Ok(n) if SETTINGS[2].admits(value) => out.max_iterations = n,
+                _ => {
+                    return Err(BackendError::InvalidParameter {
+                        field: "opensim@max-iterations".into(),
+                        value: value.parse().unwrap_or(f64::NAN),
+                        allowed: "a whole number in [1, 100000]",
+                    });
+                }
+            },
             _ => {
                 return Err(BackendError::Unknown {
                     kind: "setting of opensim".into(),
                     name: key.into(),
-                    known: "integrator, accuracy".into(),
+                    known: "integrator, accuracy, max-iterations".into(),
                 });
             }
         }
@@ -517,10 +543,12 @@ fn end_status(answer: &Value, run: &Run, n: usize) -> Result<RunStatus, BackendE
 /// OpenSim's StaticOptimization at each posture (an `AnalyzeTool` with
 /// two `CoordinateActuator`s per joint of pairs and a `PathActuator` per
 /// two-point muscle, worker.py's `statics`), in one request per worker: the
-/// postures are split between the threads. One activation per muscle.
+/// postures are split between the threads; Ipopt takes at most
+/// `max_iterations` per posture. One activation per muscle.
 fn static_optimization(
     model: &LimbModel,
     postures: &[Vec<f64>],
+    max_iterations: u32,
 ) -> Result<Vec<Option<Vec<f64>>>, BackendError> {
     let n = model.n();
     let muscles = model.n_muscles();
@@ -557,6 +585,7 @@ fn static_optimization(
                         "kind": "statics",
                         "model": request,
                         "postures": part,
+                        "max_iterations": max_iterations,
                     }))?;
                     let garbled = || BackendError::Worker {
                         engine: REGISTRATION.name,
@@ -665,4 +694,21 @@ pub fn path_geometry(
                 .collect()
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_static_optimisation_takes_a_whole_number_of_iterations() {
+        let engine = OpenSim::default();
+        assert_eq!(engine.max_iterations, MAX_ITERATIONS);
+        assert_eq!(SETTINGS[2].default, MAX_ITERATIONS.to_string());
+        assert!(engine.with_setting("max-iterations", "200").is_ok());
+        for bad in ["0", "1.5", "-3", "1e6", "many"] {
+            let e = engine.with_setting("max-iterations", bad).err().unwrap();
+            assert!(e.to_string().contains("[1, 100000]"), "{bad}: {e}");
+        }
+    }
 }

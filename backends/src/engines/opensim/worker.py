@@ -461,6 +461,7 @@ def statics(req):
       tension along its GeometryPath) of optimal force its active tension
       at its length there, control in [0, 1].
 
+    Ipopt takes at most `max_iterations` per posture.
     The answer per posture is one activation per muscle in the model's
     order, or null where OpenSim finds none."""
 
@@ -470,7 +471,7 @@ def statics(req):
     with tempfile.TemporaryDirectory(prefix="trilimb-opensim-") as tmp:
         for theta in req["postures"]:
             try:
-                out.append(static_optimization(model_req, theta, tmp))
+                out.append(static_optimization(model_req, theta, tmp, req["max_iterations"]))
             except Exception:  # OpenSim found no answer at this posture
                 out.append(None)
     return {"activation": out, "wall_s": time.perf_counter() - start}
@@ -497,7 +498,7 @@ def path_lengths(model_req, theta):
             .getGeometryPath().getLength(state) for m in model_req["spanning"]]
 
 
-def static_optimization(model_req, theta, tmp):
+def static_optimization(model_req, theta, tmp, max_iterations):
     """One posture's StaticOptimization (see `statics`): one activation per
     muscle, in the model's order."""
     lengths = path_lengths(model_req, theta) if model_req["spanning"] else []
@@ -533,7 +534,7 @@ def static_optimization(model_req, theta, tmp):
     so.setUseModelForceSet(True)
     so.setActivationExponent(2.0)
     so.setConvergenceCriterion(1e-12)
-    so.setMaxIterations(1000)
+    so.setMaxIterations(int(max_iterations))
     so.setStartTime(0.05)
     so.setEndTime(0.05)
     model.addAnalysis(so)
