@@ -1,9 +1,10 @@
 //! The fixed-step backends' at-rest hold (`simulation.rest_tolerance_deg`,
-//! docs/scenarios.md): a run held once at rest ends within 1e-6° of the
+//! docs/scenarios.md): a run held once at rest ends within the band of the
 //! same run stepped to its end, with the same sample times, and a run
 //! whose activations still change later is never held before they stop.
 //!
-//! The report holds Exp 2's rapier runs at 1e-7° (docs/results.md). The
+//! The report holds Exp 2's fixed-step runs at 1e-3° (docs/solvers.md),
+//! and states that their finals are within that of the full runs'. The
 //! default test checks the first 50 postures of each condition on both
 //! rapier backends; `cargo test --release --test at_rest -- --ignored`
 //! checks all 600 runs per backend, as the report makes them.
@@ -11,8 +12,10 @@
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, LimbModel, RapierImpulse, RapierMultibody, Run, simulate_all};
 
-/// The report's tolerance (reports' `EXP2_REST_TOLERANCE_DEG`).
-const TOLERANCE_DEG: f64 = 1e-7;
+/// The report's tolerance (reports' `EXP2_REST_TOLERANCE_DEG`), and the
+/// distance of a held run's final posture from the full run's that the
+/// report states (`EXP2_HELD_FINALS_DEG`).
+const TOLERANCE_DEG: f64 = 1e-3;
 
 fn exp2(postures: usize, rest: bool) -> Scenario {
     let sc = Scenario::builtin("exp2").unwrap().with_postures(postures);
@@ -74,20 +77,20 @@ fn check_exp2(postures: usize) {
             a.len(),
             worst
         );
-        assert!(worst < 1e-6, "{}: {worst:e}°", engine.name());
+        assert!(worst < TOLERANCE_DEG, "{}: {worst:e}°", engine.name());
         assert!(held_count > a.len() / 2, "{}", engine.name());
         assert!(ratio < 0.8, "{}: {ratio}", engine.name());
     }
 }
 
 #[test]
-fn held_exp2_runs_end_within_1e_6_degree_of_full_runs() {
+fn held_exp2_runs_end_within_the_band_of_full_runs() {
     check_exp2(50);
 }
 
 #[test]
 #[ignore = "all 600 Exp 2 runs per rapier backend, twice: about 2 core-minutes"]
-fn held_exp2_runs_end_within_1e_6_degree_of_full_runs_on_every_posture() {
+fn held_exp2_runs_end_within_the_band_of_full_runs_on_every_posture() {
     check_exp2(200);
 }
 

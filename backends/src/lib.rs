@@ -449,8 +449,13 @@ pub fn simulate_all(
             start = i;
         }
     }
+    // One batch per rayon task: rayon's own splitting leaves a thread a run
+    // of batches to work through alone, and a run of slow batches (an
+    // engine's 600 runs are adjacent) held one core idle for the last
+    // 4–7 s of the report's Exp 2 comparison.
     let done: Vec<Vec<Result<Trajectory, BackendError>>> = batches
         .par_iter()
+        .with_max_len(1)
         .map(|r| {
             let (backend, model, _) = jobs[r.start];
             let runs: Vec<Run> = jobs[r.clone()].iter().map(|j| j.2.clone()).collect();

@@ -65,9 +65,10 @@ pub(crate) fn equilibria(_ctx: &Context, runs: &Runs) -> Result<Section, ReportE
             format!("{:e}°", sig(r.to_degrees()))
         });
     let mut h = html::para(&format!(
-        "Exp 2's {} runs per condition on every backend: distinct final postures (every joint within 1°), their sizes, and the fraction of runs that end in the same posture as the reference run from the same start. The fixed-step backends hold a run at rest (tolerance {rest_deg}): once every joint angle has stayed within a band that wide over the last {} s of samples, with the activations constant from there on, the run keeps that state to its end instead of stepping on (`simulation.rest_tolerance_deg`, docs/scenarios.md); \"held\" counts those runs. Their final postures stay within 1e-6° of full 30-s runs (tested on every run, tests/at_rest.rs). The adaptive backends run to the end.",
+        "Exp 2's {} runs per condition on every backend: distinct final postures (every joint within 1°), their sizes, and the fraction of runs that end in the same posture as the reference run from the same start. The fixed-step backends hold a run at rest (tolerance {rest_deg}): once every joint angle has stayed within a band that wide over the last {} s of samples, with the activations constant from there on, the run keeps that state to its end instead of stepping on (`simulation.rest_tolerance_deg`, docs/scenarios.md); \"held\" counts those runs. Their final postures stay within {:e}° of full 30-s runs (tested on every run, tests/at_rest.rs), so their differences from the reference's finals are that size too. The adaptive backends run to the end.",
         sc.initial_states().len(),
         trilimb_backends::AT_REST_WINDOW,
+        super::EXP2_HELD_FINALS_DEG,
     ));
     h.push_str(&html::table(
         &[

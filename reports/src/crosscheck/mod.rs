@@ -53,10 +53,16 @@ fn exp2_method_variants() -> Vec<String> {
     out
 }
 
-/// The at-rest hold of Exp 2's fixed-step runs (°): their final postures
-/// stay within 1e-6° of full runs (tests/at_rest.rs), at about 60 % of the
-/// steps.
-pub(crate) const EXP2_REST_TOLERANCE_DEG: f64 = 1e-7;
+/// The at-rest hold of Exp 2's fixed-step runs (°): 1e-3°, ten times below
+/// the conformance grades' warning line (0.01° on the finals) and a
+/// thousand below the 1° that tells postures apart. Their final postures
+/// stay within [`EXP2_HELD_FINALS_DEG`] of full runs (tests/at_rest.rs on
+/// every run: 6.2e-4° at most), at about 40 % of the steps.
+pub(crate) const EXP2_REST_TOLERANCE_DEG: f64 = 1e-3;
+
+/// How far a held Exp 2 run's final posture may be from the full run's
+/// (°): the band's width, as tests/at_rest.rs checks.
+pub(crate) const EXP2_HELD_FINALS_DEG: f64 = EXP2_REST_TOLERANCE_DEG;
 
 /// The drift pilot's variants: every engine whose joints open, and each one
 /// held by joint-springs also without them (the paper's Newton–Euler
