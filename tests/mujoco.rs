@@ -242,14 +242,16 @@ fn mujoco_s_muscle_actuator_is_placed_as_the_voigt_muscle_is() {
     assert!(ActuatorJoint::new(MuscleGeometry { x0: 0.0, ..m }, m, r).is_err());
 }
 
-/// The at-rest hold (`simulation.rest_tolerance_deg`) on MuJoCo: Exp 2's
-/// first 20 postures per condition end within 1e-6° of full runs, with the
+/// The at-rest hold (`simulation.rest_tolerance_deg`) on MuJoCo, at the
+/// report's band (1e-3°, reports' `EXP2_REST_TOLERANCE_DEG`): Exp 2's first
+/// 20 postures per condition end within the band of full runs, with the
 /// same sample times and fewer steps.
 #[test]
-fn held_exp2_runs_end_within_1e_6_degree_of_full_runs() {
+fn held_exp2_runs_end_within_the_band_of_full_runs() {
+    const BAND_DEG: f64 = 1e-3;
     let full = Scenario::builtin("exp2").unwrap().with_postures(20);
     let held = full
-        .with_overrides(&[("simulation.rest_tolerance_deg", 1e-7)])
+        .with_overrides(&[("simulation.rest_tolerance_deg", BAND_DEG)])
         .unwrap();
     let engine = mujoco(Integrator::Rk4);
     let (mut worst, mut held_runs, mut steps) = (0.0f64, 0, [0u64; 2]);
@@ -279,7 +281,7 @@ fn held_exp2_runs_end_within_1e_6_degree_of_full_runs() {
         "{held_runs} of 60 held, {worst:.1e}°, {:.2} of the steps",
         steps[1] as f64 / steps[0] as f64
     );
-    assert!(worst < 1e-6, "{worst:e}°");
+    assert!(worst < BAND_DEG, "{worst:e}°");
     assert!(held_runs > 30 && steps[1] < steps[0]);
 }
 
