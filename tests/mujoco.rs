@@ -387,6 +387,33 @@ fn a_panic_inside_the_passive_callback_is_a_run_failure_not_an_abort() {
     assert!(t.status.is_finished() || matches!(t.status, RunStatus::Settled { .. }));
 }
 
+/// MuJoCo's Python, from scripts/setup-mujoco.sh.
+fn mujoco_python() -> std::path::PathBuf {
+    let python = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".mujoco/venv/bin/python");
+    assert!(
+        python.is_file(),
+        "{}: bash scripts/setup-mujoco.sh",
+        python.display()
+    );
+    python
+}
+
+/// The plugin library that gives the exported MJCF its muscles
+/// (`mujoco-plugin/`), which .ci/run builds before these tests.
+fn plugin_library() -> std::path::PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target"),
+        std::path::PathBuf::from,
+    );
+    let lib = target.join("release/libtrilimb_mujoco_plugin.so");
+    assert!(
+        lib.is_file(),
+        "{}: cargo build --release -p trilimb-mujoco-plugin --features mujoco",
+        lib.display()
+    );
+    lib
+}
+
 /// Loads `mjcf` in MuJoCo's Python and returns, at each joint coordinate
 /// vector of `qs` (at rest), its mass matrix (`mj_fullM`) and its bias
 /// force (`qfrc_bias`: gravity alone at rest, as `gravity`).
@@ -395,6 +422,7 @@ import json, sys
 import numpy as np
 import mujoco
 req = json.load(sys.stdin)
+mujoco.mj_loadPluginLibrary(req["plugin"])
 model = mujoco.MjModel.from_xml_path(req["mjcf"])
 data = mujoco.MjData(model)
 out = []
@@ -413,12 +441,7 @@ fn the_exported_mjcf_gives_mujoco_the_references_mass_matrix_and_gravity() {
     // docs/backends.md, "Exporting the limb": the file is the skeleton the
     // engine integrates; MuJoCo itself, reading it, has the reference's
     // M(θ) and gravity torques (q = θ − π), to 1e-12 relative.
-    let python = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".mujoco/venv/bin/python");
-    assert!(
-        python.is_file(),
-        "{}: bash scripts/setup-mujoco.sh",
-        python.display()
-    );
+    let python = mujoco_python();
     let dir = std::env::temp_dir().join(format!("trilimb-mjcf-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for name in trilimb_backends::scenario::builtin_names() {
@@ -455,7 +478,7 @@ fn the_exported_mjcf_gives_mujoco_the_references_mass_matrix_and_gravity() {
             .iter()
             .map(|t| t.iter().map(|x| x - std::f64::consts::PI).collect())
             .collect();
-        let request = serde_json::json!({"mjcf": mjcf, "q": qs});
+        let request = serde_json::json!({"mjcf": mjcf, "q": qs, "plugin": plugin_library()});
         let answers: Vec<serde_json::Value> =
             common::python_json(&python, MUJOCO_MATRICES, &request);
         let (worst_m, worst_g) = common::worst_against_reference(model, &thetas, &answers);
@@ -466,4 +489,148 @@ fn the_exported_mjcf_gives_mujoco_the_references_mass_matrix_and_gravity() {
         assert!(worst_g <= 1e-12, "{name}: gravity off by {worst_g:e}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Steps the exported `mjcf` in MuJoCo's Python with the plugin library
+/// loaded, from `theta0` (rad) and `omega0` at rest of the engine's
+/// choosing, `steps` times: the final joint angles θ = q + π.
+const MUJOCO_FORWARD: &str = r#"
+import json, sys
+import numpy as np
+import mujoco
+req = json.load(sys.stdin)
+mujoco.mj_loadPluginLibrary(req["plugin"])
+model = mujoco.MjModel.from_xml_path(req["mjcf"])
+data = mujoco.MjData(model)
+data.qpos[:] = np.array(req["theta0"]) - np.pi
+data.qvel[:] = req["omega0"]
+for _ in range(req["steps"]):
+    mujoco.mj_step(model, data)
+json.dump({"theta": (data.qpos + np.pi).tolist(), "nplugin": model.nplugin}, sys.stdout)
+"#;
+
+#[test]
+fn the_exported_mjcf_moves_in_mujoco_as_the_engine_moves_the_limb() {
+    // docs/backends.md, "Exporting the limb": with the plugin library
+    // loaded, MuJoCo's own Python steps the exported file to the posture
+    // the engine reaches: every condition of Exp 1 over its 10 s, and the
+    // first condition of the other limbs the engine builds over 2 s.
+    let (python, plugin) = (mujoco_python(), plugin_library());
+    let dir = std::env::temp_dir().join(format!("trilimb-mjcf-forward-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut checked = 0;
+    for name in trilimb_backends::scenario::builtin_names() {
+        let sc = Scenario::builtin(name).unwrap();
+        if Mujoco::default()
+            .capabilities()
+            .check_model(sc.model())
+            .is_err()
+        {
+            continue;
+        }
+        let conditions: Vec<String> = sc.conditions().iter().map(|c| c.name.clone()).collect();
+        let conditions = if name == "exp1" {
+            &conditions[..]
+        } else {
+            &conditions[..1]
+        };
+        for c in conditions {
+            let mjcf = dir.join(format!("{name}-{c}.xml"));
+            let out = mjcf.to_str().unwrap();
+            let (code, _, stderr) = trilimb(&[
+                "export",
+                name,
+                "--format",
+                "mjcf",
+                "--condition",
+                c,
+                "--out",
+                out,
+            ]);
+            assert_eq!(code, 0, "{name} {c}: {stderr}");
+            let mut run = sc.run(c).unwrap();
+            if name != "exp1" {
+                run.duration = run.duration.min(2.0);
+            }
+            let engine = mujoco(Integrator::Rk4).simulate(sc.model(), &run).unwrap();
+            assert!(
+                engine.status.is_finished(),
+                "{name} {c}: {:?}",
+                engine.status
+            );
+            let request = serde_json::json!({
+                "mjcf": mjcf,
+                "plugin": plugin,
+                "theta0": run.initial.theta,
+                "omega0": run.initial.omega,
+                "steps": engine.cost.steps,
+            });
+            let answer: serde_json::Value = common::python_json(&python, MUJOCO_FORWARD, &request);
+            assert_eq!(answer["nplugin"], 1, "{name} {c}");
+            let theirs: Vec<f64> = serde_json::from_value(answer["theta"].clone()).unwrap();
+            let worst = theirs
+                .iter()
+                .zip(&engine.final_state.theta)
+                .map(|(a, b)| (a - b).abs().to_degrees())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "{name} {c}: {} steps, MuJoCo's Python {worst:.1e}° from the engine",
+                engine.cost.steps
+            );
+            assert!(worst <= 1e-9, "{name} {c}: {worst:e}°");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5, "{checked} runs checked");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_plugin_refuses_a_configuration_that_is_not_the_limbs() {
+    // An exported file whose activations were cut to two does not load:
+    // MuJoCo's error names the plugin's reason.
+    let (python, plugin) = (mujoco_python(), plugin_library());
+    let dir = tempfile::tempdir().unwrap();
+    let mjcf = dir.path().join("exp1.xml");
+    let (code, _, stderr) = trilimb(&[
+        "export",
+        "exp1",
+        "--format",
+        "mjcf",
+        "--out",
+        mjcf.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&mjcf).unwrap();
+    let cut = replace_between(&text, "key=\"activation\" value=\"", "\"", "0.3 0.1");
+    std::fs::write(&mjcf, cut).unwrap();
+    let script = r#"
+import json, sys
+import mujoco
+req = json.load(sys.stdin)
+mujoco.mj_loadPluginLibrary(req["plugin"])
+try:
+    mujoco.MjModel.from_xml_path(req["mjcf"])
+    json.dump({"loaded": True}, sys.stdout)
+except ValueError as e:
+    json.dump({"loaded": False, "error": str(e)}, sys.stdout)
+"#;
+    let answer: serde_json::Value = common::python_json(
+        &python,
+        script,
+        &serde_json::json!({"mjcf": mjcf, "plugin": plugin}),
+    );
+    assert_eq!(answer["loaded"], false, "{answer}");
+    assert!(
+        answer["error"].as_str().unwrap().contains("plugin"),
+        "{answer}"
+    );
+}
+
+/// `text` with what lies between the first `start` and the next `end`
+/// after it replaced by `with`.
+fn replace_between(text: &str, start: &str, end: &str, with: &str) -> String {
+    let a = text.find(start).expect("the start") + start.len();
+    let b = a + text[a..].find(end).expect("the end");
+    format!("{}{with}{}", &text[..a], &text[b..])
 }

@@ -373,20 +373,20 @@ pub trait Backend: Send + Sync {
                 + " (or trilimb's `statics`)",
         })
     }
-    /// The limb `model` (called `name`) written in another tool's `format`,
-    /// where [`Capabilities::exports`] lists it: the text of the file, from
-    /// the code the engine builds the limb with (docs/backends.md,
-    /// "Exporting the limb"). A format with muscles holds them at the
-    /// constant activations `activation` (one per muscle, in `[0, 1]`). The
-    /// default refuses.
+    /// The limb of `scenario` (its model, named after it) written in
+    /// another tool's `format`, where [`Capabilities::exports`] lists it:
+    /// the text of the file, from the code the engine builds the limb with
+    /// (docs/backends.md, "Exporting the limb"). A format with muscles holds
+    /// them at the constant activations `activation` (one per muscle, in
+    /// `[0, 1]`); one whose muscles another program computes may carry the
+    /// scenario's text for it. The default refuses.
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
+        scenario: &scenario::Scenario,
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        let _ = (model, name, activation);
+        let _ = (scenario, activation);
         Err(export::refused(format))
     }
     /// One evaluation of the engine's own right-hand side `ẏ = f(y, a)` at

@@ -65,7 +65,7 @@ pub fn export(
     };
     engine.capabilities().check_model(sc.model())?;
     let activation = cond.schedule.at(0.0);
-    let text = engine.export(sc.model(), sc.name(), &activation, format)?;
+    let text = engine.export(sc, &activation, format)?;
     let record = ExportRecord {
         scenario: sc.name().to_string(),
         condition: cond.name.clone(),

@@ -320,12 +320,11 @@ pub(crate) trait LaneEngine: Copy + Default + Send + Sync + 'static {
     /// [`Backend::export`] of a format in [`LaneEngine::EXPORTS`].
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
+        scenario: &crate::scenario::Scenario,
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        let _ = (model, name, activation);
+        let _ = (scenario, activation);
         Err(crate::export::refused(format))
     }
     /// Every run of `runs`, in order: the Dopri5 runs in lanes if `lanes`,
@@ -396,12 +395,11 @@ impl<E: LaneEngine> Backend for E {
 
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
+        scenario: &crate::scenario::Scenario,
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        LaneEngine::export(self, model, name, activation, format)
+        LaneEngine::export(self, scenario, activation, format)
     }
 }
 
@@ -479,12 +477,11 @@ impl<E: LaneEngine> Backend for ScalarPath<E> {
 
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
+        scenario: &crate::scenario::Scenario,
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        LaneEngine::export(&self.0, model, name, activation, format)
+        LaneEngine::export(&self.0, scenario, activation, format)
     }
 }
 

@@ -2,9 +2,11 @@
 
 mod actuator;
 mod callback;
+mod plugin;
 mod xml;
 
 pub use actuator::{ActuatorJoint, MuscleGeometry};
+pub use plugin::{PLUGIN, PLUGIN_ATTRIBUTES, register_plugin};
 pub use xml::Integrator;
 
 use crate::engines::{Capabilities, Joints, Setting, Stepping};
@@ -69,27 +71,20 @@ impl Backend for Mujoco {
 
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
-        _activation: &[f64],
+        scenario: &crate::scenario::Scenario,
+        activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
         if format != ExportFormat::Mjcf {
             return Err(crate::export::refused(format));
         }
+        let model = scenario.model();
         self.capabilities().check_model(model)?;
-        let dt = crate::FixedStepSettings::default().dt;
-        let xml = xml::mjcf(model, dt, self.integrator);
-        // What the file leaves out, after its opening element.
-        let (head, rest) = xml.split_once('\n').unwrap_or((&xml, ""));
-        Ok(format!(
-            "{head}\n  <!-- trilimb's limb `{}` as the mujoco engine builds it (trilimb export;\n       \
-             docs/backends.md, \"Exporting the limb\"): bodies, hinge joints (q = θ − π), and each\n       \
-             spanning muscle's tendon. The muscles' forces are not MJCF elements: the engine\n       \
-             adds them, and the links' damping, in MuJoCo's passive callback (mjcb_passive),\n       \
-             so this file alone moves under gravity only. -->\n{rest}",
-            crate::export::xml_escape(name)
-        ))
+        // The step the engine takes on the scenario's runs (its `dt`,
+        // shortened to land on the samples).
+        let run = scenario.run(&scenario.conditions()[0].name)?;
+        let xml = xml::mjcf(model, crate::fixed_step::fixed_dt(&run), self.integrator);
+        Ok(plugin::with_plugin(&xml, scenario, activation))
     }
 
     fn simulate(&self, model: &LimbModel, run: &Run) -> Result<Trajectory, BackendError> {

@@ -214,14 +214,14 @@ impl Backend for OpenSim {
 
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
+        scenario: &crate::scenario::Scenario,
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
         if format != ExportFormat::Osim {
             return Err(crate::export::refused(format));
         }
+        let (model, name) = (scenario.model(), scenario.name());
         self.capabilities().check_model(model)?;
         let answer = worker::ask(&json!({
             "kind": "export",

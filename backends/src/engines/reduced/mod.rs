@@ -49,13 +49,12 @@ impl LaneEngine for Reduced {
 
     fn export(
         &self,
-        model: &LimbModel,
-        name: &str,
+        scenario: &crate::scenario::Scenario,
         _activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
         match format {
-            ExportFormat::Urdf => Ok(urdf::urdf(model, name)),
+            ExportFormat::Urdf => Ok(urdf::urdf(scenario.model(), scenario.name())),
             other => Err(crate::export::refused(other)),
         }
     }

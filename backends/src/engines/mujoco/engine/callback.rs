@@ -82,7 +82,7 @@ impl<'m> Forces<'m> {
     /// Adds the generalised forces at joint state `(q, q̇)` and time `t`
     /// under `seg` into `qfrc`. `Err(j)` if joint `j` is outside its
     /// muscles' range (then nothing is added).
-    fn add(
+    pub(super) fn add(
         &self,
         seg: &Segment,
         t: f64,
