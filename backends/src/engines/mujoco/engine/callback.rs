@@ -79,10 +79,34 @@ impl<'m> Forces<'m> {
         }
     }
 
+    /// Adds the generalised forces of `d`'s state and time under `seg` into
+    /// its `qfrc_passive`, as [`Forces::add`].
+    ///
+    /// # Safety
+    /// `m` and `d` belong together, `d`'s tendon quantities are computed (a
+    /// forward pass past its velocities), and the chain has `nq = nv = n`.
+    pub(super) unsafe fn add_to(
+        &self,
+        seg: &Segment,
+        m: &mjModel,
+        d: &mut mjData,
+    ) -> Result<(), usize> {
+        let n = m.nv as usize;
+        let (q, qd, qfrc) = unsafe {
+            (
+                std::slice::from_raw_parts(d.qpos, n),
+                std::slice::from_raw_parts(d.qvel, n),
+                std::slice::from_raw_parts_mut(d.qfrc_passive, n),
+            )
+        };
+        let tendons = unsafe { tendons_of(m, d) };
+        self.add(seg, d.time, q, qd, &tendons, qfrc)
+    }
+
     /// Adds the generalised forces at joint state `(q, q̇)` and time `t`
     /// under `seg` into `qfrc`. `Err(j)` if joint `j` is outside its
     /// muscles' range (then nothing is added).
-    pub(super) fn add(
+    fn add(
         &self,
         seg: &Segment,
         t: f64,
@@ -268,24 +292,13 @@ unsafe extern "C" fn passive(m: *const mjModel, d: *mut mjData) {
     // A panic must not unwind into MuJoCo's C frames: caught here, it
     // poisons the forces (NaN) and marks the run, which ends as a failure.
     let body = std::panic::AssertUnwindSafe(|| {
-        // SAFETY: MuJoCo passes a valid model and data; the chain has
+        // SAFETY: MuJoCo passes a valid model and data, whose tendons this
+        // forward pass computed before the passive forces; the chain has
         // nq = nv = n (checked when the model is built); the context
         // outlives the step that calls this.
         let (m, d) = unsafe { (&*m, &mut *d) };
-        let n = m.nv as usize;
-        let (q, qd, qfrc) = unsafe {
-            (
-                std::slice::from_raw_parts(d.qpos, n),
-                std::slice::from_raw_parts(d.qvel, n),
-                std::slice::from_raw_parts_mut(d.qfrc_passive, n),
-            )
-        };
-        // SAFETY: MuJoCo's tendon arrays hold ntendon lengths, rates and
-        // sparsity rows, and nJten Jacobian entries; this forward pass
-        // computed them before the passive forces.
-        let tendons = unsafe { tendons_of(m, d) };
         let (forces, seg) = unsafe { (&*context.forces, &context.seg) };
-        if let Err(j) = forces.add(seg, d.time, q, qd, &tendons, qfrc)
+        if let Err(j) = unsafe { forces.add_to(seg, m, d) }
             && context.out_of_range.get().is_none()
         {
             context.out_of_range.set(Some(j));

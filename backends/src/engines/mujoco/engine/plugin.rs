@@ -11,7 +11,7 @@
 //! plugin cannot, so it adds nothing there and warns once (MuJoCo's
 //! `mju_warning`).
 
-use super::callback::{Forces, tendons_of};
+use super::callback::Forces;
 use crate::LimbModel;
 use crate::scenario::Scenario;
 use crate::schedule::Segment;
@@ -174,16 +174,7 @@ unsafe extern "C" fn compute(m: *const mjModel, d: *mut mjData, instance: c_int,
         else {
             return;
         };
-        let n = m.nv as usize;
-        let (q, qd, qfrc) = unsafe {
-            (
-                std::slice::from_raw_parts(d.qpos, n),
-                std::slice::from_raw_parts(d.qvel, n),
-                std::slice::from_raw_parts_mut(d.qfrc_passive, n),
-            )
-        };
-        let tendons = unsafe { tendons_of(m, d) };
-        if let Err(j) = inst.forces.add(&inst.seg, d.time, q, qd, &tendons, qfrc)
+        if let Err(j) = unsafe { inst.forces.add_to(&inst.seg, m, d) }
             && !inst.warned.replace(true)
         {
             warn(&format!(
