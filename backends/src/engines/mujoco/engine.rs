@@ -6,7 +6,7 @@ mod plugin;
 mod xml;
 
 pub use actuator::{ActuatorJoint, MuscleGeometry};
-pub use plugin::{PLUGIN, PLUGIN_ATTRIBUTES, register_plugin};
+pub use plugin::{PLUGIN, register_plugin};
 pub use xml::Integrator;
 
 use crate::engines::{Capabilities, Joints, Setting, Stepping};

@@ -12,9 +12,9 @@
 //! `mju_warning`).
 
 use super::callback::Forces;
-use crate::LimbModel;
 use crate::scenario::Scenario;
 use crate::schedule::Segment;
+use crate::{Backend, LimbModel};
 use mujoco_rs::mujoco_c::{
     mj_getPluginConfig, mjData, mjModel, mjp_defaultPlugin, mjp_registerPlugin, mjpPlugin,
     mjtPluginCapabilityBit, mjtStage, mju_warning,
@@ -24,11 +24,10 @@ use std::ffi::{CStr, CString, c_char, c_int};
 
 /// The plugin's name in MJCF (`<plugin plugin="trilimb.muscles">`).
 pub const PLUGIN: &str = "trilimb.muscles";
-/// Its configuration: the scenario's TOML text, and one activation per
-/// muscle (numbers separated by spaces).
-pub const PLUGIN_ATTRIBUTES: [&str; 2] = ["scenario", "activation"];
 
 const NAME: &CStr = c"trilimb.muscles";
+/// Its configuration: the scenario's TOML text, and one activation per
+/// muscle (numbers separated by spaces).
 const ATTRIBUTES: [&CStr; 2] = [c"scenario", c"activation"];
 
 /// One instance's limb, its forces and its activations, for one `mjData`.
@@ -68,6 +67,12 @@ impl Instance {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let model = Box::new(sc.model().clone());
+        // A limb the engine cannot build (Hill muscles) has none of its
+        // forces either.
+        super::Mujoco::default()
+            .capabilities()
+            .check_model(&model)
+            .map_err(|e| e.to_string())?;
         if activation.len() != model.n_muscles() {
             return Err(format!(
                 "`activation` has {} numbers; the limb has {} muscles",
