@@ -11,12 +11,8 @@
 
 import { spawn } from "node:child_process";
 import { mkdirSync } from "node:fs";
-import { createRequire } from "node:module";
 import path from "node:path";
-
-const require = createRequire(import.meta.url);
-const root = path.resolve(path.dirname(new URL(import.meta.url).pathname), "../..");
-const { chromium } = require(path.join(root, ".browser/node_modules/playwright-core"));
+import { check, finish, launch, openPage } from "./common.mjs";
 
 const [binary, shots] = process.argv.slice(2);
 if (!binary || !shots) {
@@ -24,14 +20,6 @@ if (!binary || !shots) {
   process.exit(2);
 }
 mkdirSync(shots, { recursive: true });
-
-let passed = 0;
-let failed = 0;
-function check(name, ok, detail = "") {
-  if (ok) passed++;
-  else failed++;
-  console.log(`${ok ? "ok  " : "FAIL"} ${name}${detail ? `: ${detail}` : ""}`);
-}
 
 // Starts `trilimb serve --port 0` and resolves with its URL (first stdout line).
 function startServer() {
@@ -63,20 +51,9 @@ function pickerRange([lo, hi]) {
 }
 
 const { proc, url } = await startServer();
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-  args: [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-  ],
-  timeout: 60000,
-});
+const browser = await launch(["--disable-quic"]);
 try {
-  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
-  page.setDefaultTimeout(30000);
-  const errors = [];
-  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
-  page.on("pageerror", (e) => errors.push(String(e)));
+  const { page, errors } = await openPage(browser, { width: 1400, height: 1000 });
   const scenarios = await (await fetch(`${url}api/scenarios`)).json();
   const info = (name) => scenarios.find((s) => s.name === name);
 
@@ -175,5 +152,4 @@ try {
   await browser.close();
   proc.kill("SIGINT");
 }
-console.log(`${passed} passed, ${failed} failed`);
-process.exit(failed === 0 ? 0 : 1);
+finish();

@@ -9,12 +9,8 @@
 // (scripts/setup-browser.sh installs chromium and playwright-core).
 
 import { existsSync, mkdirSync } from "node:fs";
-import { createRequire } from "node:module";
 import path from "node:path";
-
-const require = createRequire(import.meta.url);
-const root = path.resolve(path.dirname(new URL(import.meta.url).pathname), "../..");
-const { chromium } = require(path.join(root, ".browser/node_modules/playwright-core"));
+import { check, finish, launch, openPage } from "./common.mjs";
 
 const [dir, shot] = process.argv.slice(2);
 if (!dir || !shot) {
@@ -23,28 +19,9 @@ if (!dir || !shot) {
 }
 mkdirSync(path.dirname(path.resolve(shot)), { recursive: true });
 
-let passed = 0;
-let failed = 0;
-function check(name, ok, detail = "") {
-  if (ok) passed++;
-  else failed++;
-  console.log(`${ok ? "ok  " : "FAIL"} ${name}${detail ? `: ${detail}` : ""}`);
-}
-
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-  args: [
-    "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-  ],
-  timeout: 60000,
-});
+const browser = await launch();
 try {
-  const page = await browser.newPage({ viewport: { width: 1280, height: 1100 } });
-  page.setDefaultTimeout(30000);
-  const errors = [];
-  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
-  page.on("pageerror", (e) => errors.push(String(e)));
+  const { page, errors } = await openPage(browser, { width: 1280, height: 1100 });
   await page.goto("file://" + path.resolve(dir, "index.html"));
   await page.waitForLoadState("load");
 
@@ -75,5 +52,4 @@ try {
 } finally {
   await browser.close();
 }
-console.log(`${passed} passed, ${failed} failed`);
-process.exit(failed === 0 ? 0 : 1);
+finish();
