@@ -98,6 +98,20 @@ pub(crate) fn refused(format: ExportFormat) -> BackendError {
     }
 }
 
+/// What an engine with capabilities `caps` checks before it writes `model`
+/// in `format`: that it writes the format ([`refused`] if not), and that it
+/// builds the limb ([`Capabilities::check_model`](crate::Capabilities::check_model)).
+pub(crate) fn check(
+    caps: &crate::Capabilities,
+    format: ExportFormat,
+    model: &crate::LimbModel,
+) -> Result<(), BackendError> {
+    if !caps.exports.contains(&format) {
+        return Err(refused(format));
+    }
+    caps.check_model(model)
+}
+
 /// `text` escaped for an XML attribute or comment's content: the five
 /// predefined entities, and `--` (which a comment may not hold) split.
 pub(crate) fn xml_escape(text: &str) -> String {

@@ -63,7 +63,6 @@ pub fn export(
             }
         )));
     };
-    engine.capabilities().check_model(sc.model())?;
     let activation = cond.schedule.at(0.0);
     let text = engine.export(sc, &activation, format)?;
     let record = ExportRecord {

@@ -75,11 +75,8 @@ impl Backend for Mujoco {
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        if format != ExportFormat::Mjcf {
-            return Err(crate::export::refused(format));
-        }
         let model = scenario.model();
-        self.capabilities().check_model(model)?;
+        crate::export::check(&self.capabilities(), format, model)?;
         // The step the engine takes on the scenario's runs (its `dt`,
         // shortened to land on the samples).
         let run = scenario.run(&scenario.conditions()[0].name)?;

@@ -218,11 +218,8 @@ impl Backend for OpenSim {
         activation: &[f64],
         format: ExportFormat,
     ) -> Result<String, BackendError> {
-        if format != ExportFormat::Osim {
-            return Err(crate::export::refused(format));
-        }
         let (model, name) = (scenario.model(), scenario.name());
-        self.capabilities().check_model(model)?;
+        crate::export::check(&self.capabilities(), format, model)?;
         let answer = worker::ask(&json!({
             "kind": "export",
             "model": model_request(model)?,
