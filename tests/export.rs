@@ -9,7 +9,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use trilimb_backends::scenario::{Scenario, builtin_names};
-use trilimb_backends::{ExportFormat, all_backends};
+use trilimb_backends::{ExportFormat, PathKind, all_backends};
 
 /// A fresh scratch directory for one test.
 fn scratch(test: &str) -> PathBuf {
@@ -96,15 +96,26 @@ fn every_built_in_scenario_exports_in_every_format_an_engine_writes() {
                 assert!(text.contains("URDF has no muscles"), "{name}");
             }
             if format == ExportFormat::Osim {
-                // One body per link; each joint's pair and each two-point
-                // muscle as the force the engine builds it as.
+                // One body per link; each joint's pair, each two-point
+                // muscle and each muscle on constant arms as the force the
+                // engine builds it as.
                 let model = sc.model();
                 assert_eq!(attributes(&text, "Body", "name").len(), model.n(), "{name}");
                 let pairs = model.joint_pairs().iter().flatten().count();
                 let forces = attributes(&text, "ExpressionBasedCoordinateForce", "name").len();
                 assert_eq!(forces, pairs, "{name}");
-                let spanning = attributes(&text, "ExpressionBasedPointToPointForce", "name").len();
-                assert_eq!(spanning, model.spanning().len(), "{name}");
+                let kinds: Vec<_> = model
+                    .spanning()
+                    .iter()
+                    .map(|&k| model.muscles()[k].path.kind())
+                    .collect();
+                let count = |kind| kinds.iter().filter(|&&k| k == kind).count();
+                let two_point = attributes(&text, "ExpressionBasedPointToPointForce", "name").len();
+                assert_eq!(two_point, count(PathKind::Points), "{name}");
+                let on_arms = attributes(&text, "ExpressionBasedPathForce", "name").len();
+                assert_eq!(on_arms, count(PathKind::Arms), "{name}");
+                let paths = attributes(&text, "FunctionBasedPath", "name").len();
+                assert_eq!(paths, count(PathKind::Arms), "{name}");
             }
         }
     }

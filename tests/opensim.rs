@@ -386,8 +386,8 @@ fn static_optimization_matches_the_effort_qp_over_the_exp1_map() {
 
 /// OpenSim's static optimisation on `arm9`'s two-point muscles (a
 /// `PathActuator` per muscle along its own `GeometryPath`) against the QP
-/// over a 5 × 5 map about mid-range; the selen-arm's constant arms are
-/// refused in one line.
+/// over a 5 × 5 map about mid-range, and the same on the selen-arm's
+/// constant arms (a `PathActuator` along a `FunctionBasedPath`).
 #[test]
 fn static_optimization_on_muscle_paths_matches_the_effort_qp() {
     use trilimb_analysis::statics::{compare_least_effort, default_margin, map_axis, map_targets};
@@ -450,16 +450,42 @@ fn static_optimization_on_muscle_paths_matches_the_effort_qp() {
     assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
     assert_eq!(c.qp_only(), 0);
     assert!(c.engine_only() <= 1, "{}", c.engine_only());
+    // The selen-arm: every muscle on constant arms, two of them across
+    // both joints (a `PathActuator` along a `FunctionBasedPath` each).
     let selen = Scenario::builtin("selen-arm").unwrap();
-    let refused = compare_least_effort(
-        selen.model(),
-        engine.as_ref(),
-        &[vec![230f64.to_radians(), 270f64.to_radians()]],
-        0.1,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(refused.contains("arms"), "{refused}");
+    let model = selen.model();
+    let mid: Vec<f64> = model
+        .joint_ranges()
+        .iter()
+        .map(|&(lo, hi)| 0.5 * (lo + hi))
+        .collect();
+    // The middle half of each joint's range (the biarticular muscles'
+    // length ranges cut the box's corners).
+    let axis = |j: usize| -> Vec<f64> {
+        let (lo, hi) = model.joint_range(j);
+        (0..5)
+            .map(|k| lo + (hi - lo) * (0.25 + 0.125 * k as f64))
+            .collect()
+    };
+    let (xs, ys) = (axis(0), axis(1));
+    let postures = map_targets(&mid, [(0, &xs), (1, &ys)]);
+    let c = compare_least_effort(model, engine.as_ref(), &postures, default_margin(model)).unwrap();
+    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+    eprintln!(
+        "selen-arm map, {} postures: both feasible {}, QP only {}, OpenSim only {}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back",
+        postures.len(),
+        c.both().count(),
+        c.qp_only(),
+        c.engine_only(),
+        c.max_difference()
+    );
+    assert!(
+        c.both().count() > postures.len() / 2,
+        "{}",
+        c.both().count()
+    );
+    assert!(c.max_difference() <= 1e-3, "{}", c.max_difference());
+    assert_eq!((c.qp_only(), c.engine_only()), (0, 0));
 }
 
 #[test]
@@ -544,28 +570,33 @@ fn link_damping_is_a_bushing_that_matches_the_reference() {
     assert!(worst < 1e-6, "{worst}°");
 }
 
-/// OpenSim's own `GeometryPath` through each of `arm9`'s two-point
-/// muscles' attachments gives the length and moment arms trilimb's path
-/// gives, to 1e-9 m, over random postures in the joints' ranges.
+/// OpenSim's own paths give the length and moment arms trilimb's paths
+/// give, to 1e-9 m, over random postures in the joints' ranges: a
+/// `GeometryPath` through each of `arm9`'s two-point muscles' attachments,
+/// and a `FunctionBasedPath` for each of `selen-arm`'s muscles on constant
+/// arms (its two biarticular ones among them).
 #[test]
 fn opensim_s_paths_have_trilimb_s_path_geometry() {
     if opensim().is_none() {
         return;
     }
-    let sc = Scenario::builtin("arm9").unwrap();
-    let model = sc.model();
-    let postures = common::postures_in_range(model, 30, 0x2545_f491_4f6c_dd1d);
-    let theirs = engines::opensim::path_geometry(model, &postures).unwrap();
-    let mut worst = 0.0_f64;
-    for (theta, row) in postures.iter().zip(&theirs) {
-        let got: Vec<(f64, &[f64])> = row
-            .iter()
-            .map(|g| (g.length, g.moment_arms.as_slice()))
-            .collect();
-        worst = worst.max(common::path_geometry_error(model, theta, &got));
+    for name in ["arm9", "selen-arm"] {
+        let sc = Scenario::builtin(name).unwrap();
+        let model = sc.model();
+        assert!(!model.spanning().is_empty(), "{name}");
+        let postures = common::postures_in_range(model, 30, 0x2545_f491_4f6c_dd1d);
+        let theirs = engines::opensim::path_geometry(model, &postures).unwrap();
+        let mut worst = 0.0_f64;
+        for (theta, row) in postures.iter().zip(&theirs) {
+            let got: Vec<(f64, &[f64])> = row
+                .iter()
+                .map(|g| (g.length, g.moment_arms.as_slice()))
+                .collect();
+            worst = worst.max(common::path_geometry_error(model, theta, &got));
+        }
+        eprintln!("{name} on OpenSim: worst {worst:e} m");
+        assert!(worst < 1e-9, "{name}: {worst:e} m");
     }
-    eprintln!("arm9 on OpenSim: worst {worst:e} m");
-    assert!(worst < 1e-9, "{worst:e} m");
 }
 
 /// Runs an exported `.osim` in OpenSim as the engine's worker runs a piece
@@ -602,50 +633,53 @@ answer.flush()
 "#;
 
 #[test]
-fn the_exported_osim_runs_exp1_in_opensim_to_the_engines_posture() {
+fn the_exported_osim_runs_in_opensim_to_the_engines_posture() {
     // docs/backends.md, "Exporting the limb": the file is the model the
-    // engine integrates, so OpenSim itself, reading it, ends Exp 1 where
-    // the engine does.
+    // engine integrates, so OpenSim itself, reading it, ends each run where
+    // the engine does: Exp 1's pairs, and the selen-arm's muscles on
+    // constant arms (two of them across both joints).
     let Some(engine) = opensim() else { return };
     let python = std::env::var_os(engines::opensim::PYTHON_VAR)
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".opensim/venv/bin/python"));
     let dir = tempdir();
-    let sc = Scenario::builtin("exp1").unwrap();
-    for c in sc.conditions() {
-        let osim = dir.join(format!("exp1-{}.osim", c.name));
-        let (code, _, stderr) = common::trilimb(&[
-            "export",
-            "exp1",
-            "--condition",
-            &c.name,
-            "--format",
-            "osim",
-            "--out",
-            osim.to_str().unwrap(),
-        ]);
-        assert_eq!(code, 0, "{stderr}");
-        let run = sc.run(&c.name).unwrap();
-        let ours = engine.simulate(sc.model(), &run).unwrap();
-        assert!(ours.status.is_finished(), "{:?}", ours.status);
-        let request = serde_json::json!({
-            "osim": osim,
-            "theta0": run.initial.theta,
-            "accuracy": run.solver.adaptive.rtol,
-            "max_steps": run.solver.max_steps,
-            "duration": run.duration,
-            "sample_interval": run.sample_interval,
-        });
-        let theirs: Vec<f64> = common::python_json(&python, RUN_OSIM, &request);
-        let worst = theirs
-            .iter()
-            .zip(&ours.final_state.theta)
-            .map(|(a, b)| (a - b).abs().to_degrees())
-            .fold(0.0, f64::max);
-        eprintln!(
-            "exp1 {}: the exported .osim in OpenSim ends {worst:.1e}° from the engine",
-            c.name
-        );
-        assert!(worst <= 1e-9, "exp1 {}: {worst:e}°", c.name);
+    for name in ["exp1", "selen-arm"] {
+        let sc = Scenario::builtin(name).unwrap();
+        for c in sc.conditions() {
+            let osim = dir.join(format!("{name}-{}.osim", c.name));
+            let (code, _, stderr) = common::trilimb(&[
+                "export",
+                name,
+                "--condition",
+                &c.name,
+                "--format",
+                "osim",
+                "--out",
+                osim.to_str().unwrap(),
+            ]);
+            assert_eq!(code, 0, "{stderr}");
+            let run = sc.run(&c.name).unwrap();
+            let ours = engine.simulate(sc.model(), &run).unwrap();
+            assert!(ours.status.is_finished(), "{:?}", ours.status);
+            let request = serde_json::json!({
+                "osim": osim,
+                "theta0": run.initial.theta,
+                "accuracy": run.solver.adaptive.rtol,
+                "max_steps": run.solver.max_steps,
+                "duration": run.duration,
+                "sample_interval": run.sample_interval,
+            });
+            let theirs: Vec<f64> = common::python_json(&python, RUN_OSIM, &request);
+            let worst = theirs
+                .iter()
+                .zip(&ours.final_state.theta)
+                .map(|(a, b)| (a - b).abs().to_degrees())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "{name} {}: the exported .osim in OpenSim ends {worst:.1e}° from the engine",
+                c.name
+            );
+            assert!(worst <= 1e-9, "{name} {}: {worst:e}°", c.name);
+        }
     }
 }

@@ -188,9 +188,11 @@ impl Backend for OpenSim {
             joint_springs: false,
             settings: &SETTINGS,
             static_optimization: true,
-            // One coordinate force per joint's pair, and OpenSim's own
-            // point-to-point force for a two-point muscle (docs/backends.md).
-            paths: &[PathKind::Joint, PathKind::Points],
+            // One coordinate force per joint's pair, OpenSim's own
+            // point-to-point force for a two-point muscle, and a path force
+            // along a function-based path for one on constant arms
+            // (docs/backends.md).
+            paths: &PathKind::ALL,
             exports: &[ExportFormat::Osim],
         }
     }
@@ -305,8 +307,10 @@ fn muscle(m: &dyn trilimb_muscles::Muscle) -> Result<Value, BackendError> {
 }
 
 /// The limb as the worker builds it: each joint's pair with its muscles'
-/// indices, and each two-point muscle with its attachments (a link's index,
-/// or -1 for the ground, and the point in that body's trilimb frame).
+/// indices, each two-point muscle with its attachments (a link's index,
+/// or -1 for the ground, and the point in that body's trilimb frame), and
+/// each muscle on constant arms with its own coordinate's offset and
+/// coefficients (`x = offset + Σ c_j θ_j`).
 pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
     let mut joints = Vec::new();
     for (j, p) in model.joint_pairs().iter().enumerate() {
@@ -331,19 +335,25 @@ pub(crate) fn model_request(model: &LimbModel) -> Result<Value, BackendError> {
     let mut spanning = Vec::new();
     for &k in model.spanning() {
         let m = &model.muscles()[k];
-        let (origin, insertion) = m.path.attachments().ok_or(BackendError::Unsupported {
-            what: "muscles on linear paths that are not a joint's pair",
-            instead: crate::engines::engines_with(Capabilities::takes_every_path).join(" or "),
-        })?;
-        spanning.push(json!({
+        let mut entry = json!({
             "muscle": k,
             "spec": muscle(m.muscle.as_ref())?,
             "scale": m.path.scale(),
-            "origin": end(origin),
-            "insertion": end(insertion),
             "range": m.muscle.length_range(),
             "first_joint": m.path.crossed()[0],
-        }));
+        });
+        match (m.path.attachments(), m.path.linear()) {
+            (Some((origin, insertion)), _) => {
+                entry["origin"] = end(origin);
+                entry["insertion"] = end(insertion);
+            }
+            (None, Some((offset, coefficients))) => {
+                entry["offset"] = json!(offset);
+                entry["coefficients"] = json!(coefficients);
+            }
+            (None, None) => unreachable!("a path is linear or between two points"),
+        }
+        spanning.push(entry);
     }
     Ok(json!({
         "links": model.links().iter().map(|l| json!({
@@ -632,7 +642,8 @@ fn static_optimization(
     Ok(out)
 }
 
-/// One two-point muscle's path as OpenSim's `GeometryPath` computes it.
+/// One spanning muscle's path as OpenSim computes it (a `GeometryPath`
+/// between two points, or a `FunctionBasedPath` on constant arms).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathGeometry {
     /// Its length `s x` (m).
@@ -642,9 +653,9 @@ pub struct PathGeometry {
     pub moment_arms: Vec<f64>,
 }
 
-/// OpenSim's own geometry of `model`'s two-point muscles (a `GeometryPath`
-/// through the same two points, in [`LimbModel::spanning`]'s order) at each
-/// of `postures` (rad), to set beside trilimb's paths.
+/// OpenSim's own geometry of `model`'s spanning muscles (in
+/// [`LimbModel::spanning`]'s order) at each of `postures` (rad), to set
+/// beside trilimb's paths.
 pub fn path_geometry(
     model: &LimbModel,
     postures: &[Vec<f64>],

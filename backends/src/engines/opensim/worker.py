@@ -27,15 +27,18 @@ Requests (`kind`):
               activation: `trilimb export --format osim`)
   paths       {model, postures: [[theta...]]}
               -> {"paths": [[{"length", "moment_arms": [...]}, ...], ...]}
-              (each two-point muscle's GeometryPath: its length and
-              OpenSim's moment arm -dL/dq at every joint)
+              (each spanning muscle's path, a GeometryPath or a
+              FunctionBasedPath: its length and OpenSim's moment arm
+              -dL/dq at every joint)
 
 model: {"links": [{"mass", "length", "com", "inertia"}], "base_offset", "gravity": [gx, gy],
         "kf", "ktau", "ranges": [[lo, hi] per joint], "muscles": M,
         "joints": [{"joint", "muscles": [iA, iB], "r", "flexor": spec,
                     "extensor": spec}],
         "spanning": [{"muscle", "spec", "scale", "origin": end,
-                      "insertion": end, "range": [lo, hi], "first_joint"}]}
+                      "insertion": end, "range": [lo, hi], "first_joint"}
+                     or {"muscle", "spec", "scale", "offset",
+                      "coefficients": [[joint, c]], "range", "first_joint"}]}
 end:   {"link": i (-1: the ground), "point": [p0, p1]} in trilimb's body
        frame (x along the link from its proximal tip; the ground's along
        psi0, down)
@@ -54,7 +57,11 @@ activation schedule (its expression holds the piece's activations as
 numbers). A muscle between two attachment points (docs/model.md
 section 9) is an ExpressionBasedPointToPointForce between them: OpenSim
 computes its length d and rate ddot, and its tension F(d/s, ddot/s, a)
-pulls the points together. Link damping kf, ktau is a BushingForce
+pulls the points together. A muscle on constant moment arms, whose own
+coordinate is x = offset + sum c_j theta_j (docs/model.md section 9), is an
+ExpressionBasedPathForce along a FunctionBasedPath: its length s x, a
+polynomial of degree 1 in the coordinates it crosses, and its tension
+F(x, xdot, a) from that length and its rate. Link damping kf, ktau is a BushingForce
 between the ground and each link's centre of mass with damping only:
 force -kf v, torque -ktau psi'.
 """
@@ -135,14 +142,50 @@ def body_of(model, end):
     return model.getGround() if end["link"] < 0 else model.getBodySet().get(f"link{end['link']}")
 
 
+def arms_path(m):
+    """A muscle on constant arms' FunctionBasedPath: the length s x =
+    s (offset + sum c_j (q_j + pi)) over the coordinates of the joints it
+    crosses; OpenSim takes its moment arms -dL/dq and its rate from the
+    polynomial's derivatives. MultivariatePolynomialFunction orders a
+    degree-1 polynomial's coefficients as the constant, then the last
+    coordinate's down to the first's."""
+    s, coefficients = m["scale"], m["coefficients"]
+    path = osim.FunctionBasedPath()
+    for j, _ in coefficients:
+        path.appendCoordinatePath(f"/jointset/joint{j}/q{j}")
+    terms = [s * (m["offset"] + sum(c * math.pi for _, c in coefficients))]
+    terms += [s * c for _, c in reversed(coefficients)]
+    values = osim.Vector(len(terms), 0.0)
+    for k, v in enumerate(terms):
+        values.set(k, v)
+    length = osim.MultivariatePolynomialFunction()
+    length.setDimension(len(coefficients))
+    length.setOrder(1)
+    length.setCoefficients(values)
+    path.setLengthFunction(length)
+    return path
+
+
+def add_path(act, model, model_req, m, tag):
+    """A spanning muscle's path on the PathActuator `act`: the straight
+    GeometryPath between its attachments, or its constant arms'
+    FunctionBasedPath."""
+    if "origin" not in m:
+        act.set_path(arms_path(m))
+        return
+    o, i = m["origin"], m["insertion"]
+    act.addNewPathPoint(f"{tag}o", body_of(model, o), site(model_req, o))
+    act.addNewPathPoint(f"{tag}i", body_of(model, i), site(model_req, i))
+
+
 def build(model_req, activation, geometry=False):
     """The limb as an OpenSim model at constant `activation` (one per
     muscle), and its coordinates. Bodies: origin at the proximal pivot,
     centre of mass `com` along the link (-y when q = 0), `inertia` about
     it; link 1's pivot is `base_offset` from its centre (-com at the tip, 0
-    at the centre). With `geometry`, each two-point muscle is a
-    PathActuator's GeometryPath instead (no force), for its length and
-    moment arms."""
+    at the centre). With `geometry`, each spanning muscle is a
+    PathActuator's path instead (no force), for its length and moment
+    arms."""
     model = osim.Model()
     gx, gy = model_req["gravity"]
     model.setGravity(osim.Vec3(gx, gy, 0.0))
@@ -190,33 +233,45 @@ def build(model_req, activation, geometry=False):
         model.addForce(force)
     for m in model_req["spanning"]:
         k, s = m["muscle"], m["scale"]
-        o, i = m["origin"], m["insertion"]
         if geometry:
             act = osim.PathActuator()
             act.setName(f"path{k}")
-            act.addNewPathPoint(f"m{k}o", body_of(model, o), site(model_req, o))
-            act.addNewPathPoint(f"m{k}i", body_of(model, i), site(model_req, i))
+            add_path(act, model, model_req, m, f"m{k}")
             model.addForce(act)
-            continue
-        expr = tension(m["spec"], f"d/{num(s)}", f"ddot/{num(s)}", activation[k])
-        force = osim.ExpressionBasedPointToPointForce(
-            body_name(o), site(model_req, o), body_name(i), site(model_req, i), expr)
-        force.setName(f"muscle{k}")
-        model.addForce(force)
+        elif "origin" in m:
+            o, i = m["origin"], m["insertion"]
+            expr = tension(m["spec"], f"d/{num(s)}", f"ddot/{num(s)}", activation[k])
+            force = osim.ExpressionBasedPointToPointForce(
+                body_name(o), site(model_req, o), body_name(i), site(model_req, i), expr)
+            force.setName(f"muscle{k}")
+            model.addForce(force)
+        else:
+            # The stretch `s` is the path's whole length (resting length
+            # 0, never clamped) and `ldot` its rate.
+            expr = tension(m["spec"], f"s/{num(s)}", f"ldot/{num(s)}", activation[k])
+            force = osim.ExpressionBasedPathForce(f"muscle{k}", 0.0, expr, False)
+            force.set_path(arms_path(m))
+            model.addForce(force)
     model.finalizeConnections()
     return model, coords
 
 
 def spanning_outside(model_req, model, state):
-    """The first joint of the first two-point muscle whose own length d/s
-    is not strictly inside its range, or None (the state realized to
+    """The first joint of the first spanning muscle whose own coordinate
+    (d/s between two points, or linear in the angles) is not strictly
+    inside its range, or None (the state realized to
     positions)."""
     for m in model_req["spanning"]:
-        pts = []
-        for end in (m["origin"], m["insertion"]):
-            p = body_of(model, end).findStationLocationInGround(state, site(model_req, end))
-            pts.append((p.get(0), p.get(1)))
-        x = math.hypot(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1]) / m["scale"]
+        if "origin" in m:
+            pts = []
+            for end in (m["origin"], m["insertion"]):
+                p = body_of(model, end).findStationLocationInGround(state, site(model_req, end))
+                pts.append((p.get(0), p.get(1)))
+            x = math.hypot(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1]) / m["scale"]
+        else:
+            coords = model.getCoordinateSet()
+            x = m["offset"] + sum(c * (coords.get(f"q{j}").getValue(state) + math.pi)
+                                  for j, c in m["coefficients"])
         lo, hi = m["range"]
         if not (lo < x < hi):
             return m["first_joint"]
@@ -298,7 +353,7 @@ class Piece:
 
     def outside(self, s, q):
         """The first joint out of its range at state `s` (angles `q`): a
-        joint's own range, then the two-point muscles' length ranges."""
+        joint's own range, then the spanning muscles' length ranges."""
         j = joint_outside(self.run_ranges, q)
         if j is None and self.model_req["spanning"]:
             self.model.realizePosition(s)
@@ -457,8 +512,8 @@ def statics(req):
       optimal force r Fmax_A fl_A(theta*) pulling q down (control in
       [-1, 0], its activation minus the control), the extensor's
       r Fmax_B fl_B(2 pi - theta*) pulling it up (control in [0, 1]);
-    * a two-point muscle, a PathActuator between its attachments (a
-      tension along its GeometryPath) of optimal force its active tension
+    * a spanning muscle, a PathActuator along its path (between its
+      attachments, or its constant arms') of optimal force its active tension
       at its length there, control in [0, 1].
 
     Ipopt takes at most `max_iterations` per posture.
@@ -488,14 +543,14 @@ def active_tension(spec, x):
 
 
 def path_lengths(model_req, theta):
-    """Each two-point muscle's path length (m) at `theta`, by OpenSim."""
+    """Each spanning muscle's path length (m) at `theta`, by OpenSim."""
     model, coords = build(model_req, [0.0] * model_req["muscles"], geometry=True)
     state = model.initSystem()
     for c, th in zip(coords, theta):
         c.setValue(state, th - math.pi, False)
     model.realizePosition(state)
     return [osim.PathActuator.safeDownCast(model.getForceSet().get(f"path{m['muscle']}"))
-            .getGeometryPath().getLength(state) for m in model_req["spanning"]]
+            .getPath().getLength(state) for m in model_req["spanning"]]
 
 
 def static_optimization(model_req, theta, tmp, max_iterations):
@@ -514,11 +569,10 @@ def static_optimization(model_req, theta, tmp, max_iterations):
             act.setMaxControl(hi)
             model.addForce(act)
     for m, length in zip(model_req["spanning"], lengths):
-        k, o, i = m["muscle"], m["origin"], m["insertion"]
+        k = m["muscle"]
         act = osim.PathActuator()
         act.setName(f"S{k}")
-        act.addNewPathPoint(f"s{k}o", body_of(model, o), site(model_req, o))
-        act.addNewPathPoint(f"s{k}i", body_of(model, i), site(model_req, i))
+        add_path(act, model, model_req, m, f"s{k}")
         act.setOptimalForce(active_tension(m["spec"], length / m["scale"]))
         act.setMinControl(0.0)
         act.setMaxControl(1.0)
@@ -563,7 +617,7 @@ def static_optimization(model_req, theta, tmp, max_iterations):
 
 
 def paths(req):
-    """Each two-point muscle's GeometryPath at each posture: its length (m)
+    """Each spanning muscle's path at each posture: its length (m)
     and OpenSim's moment arm -dL/dq (m) about every coordinate."""
     model_req = req["model"]
     model, coords = build(model_req, [0.0] * model_req["muscles"], geometry=True)
@@ -577,7 +631,7 @@ def paths(req):
         model.realizePosition(state)
         row = []
         for f in forces:
-            path = f.getGeometryPath()
+            path = f.getPath()
             row.append({"length": path.getLength(state),
                         "moment_arms": [path.computeMomentArm(state, c) for c in coords]})
         out.append(row)
