@@ -137,14 +137,6 @@ fn bad_integrators_and_steps_exit_2() {
 }
 
 #[test]
-fn muscles_with_state_are_refused_with_a_clear_error() {
-    let sc = Scenario::builtin("fig4-tendon").unwrap();
-    let run = sc.run(&sc.conditions()[0].name).unwrap();
-    let e = Mujoco::default().simulate(sc.model(), &run).unwrap_err();
-    assert!(e.to_string().contains("internal state"), "{e}");
-}
-
-#[test]
 fn the_model_s_link_damping_maps_to_the_joints_as_on_reduced() {
     // kf and kτ act on every link's centre and rotation; the callback maps
     // them through the chain's Jacobian. Exp 1 with both on, at 1 ms.
@@ -506,7 +498,8 @@ data.qpos[:] = np.array(req["theta0"]) - np.pi
 data.qvel[:] = req["omega0"]
 for _ in range(req["steps"]):
     mujoco.mj_step(model, data)
-json.dump({"theta": (data.qpos + np.pi).tolist(), "nplugin": model.nplugin}, sys.stdout)
+json.dump({"theta": (data.qpos + np.pi).tolist(), "state": data.plugin_state.tolist(),
+           "nplugin": model.nplugin}, sys.stdout)
 "#;
 
 #[test]
@@ -578,10 +571,29 @@ fn the_exported_mjcf_moves_in_mujoco_as_the_engine_moves_the_limb() {
                 engine.cost.steps
             );
             assert!(worst <= 1e-9, "{name} {c}: {worst:e}°");
+            // The muscles' internal states (the Hill fibres' lengths) are
+            // the plugin's state, stepped as the engine steps them.
+            let state: Vec<f64> = serde_json::from_value(answer["state"].clone()).unwrap();
+            assert_eq!(
+                state.len(),
+                engine.final_state.muscle_state.len(),
+                "{name} {c}"
+            );
+            let state_worst = (state.iter())
+                .zip(&engine.final_state.muscle_state)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if !state.is_empty() {
+                eprintln!(
+                    "{name} {c}: the plugin's muscle states {state_worst:.1e} from the engine's"
+                );
+            }
+            assert!(state_worst <= 1e-11, "{name} {c}: {state_worst:e}");
             checked += 1;
         }
     }
-    assert!(checked >= 5, "{checked} runs checked");
+    // Every built-in limb: Exp 1's three conditions and nine others.
+    assert_eq!(checked, 12, "{checked} runs checked");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

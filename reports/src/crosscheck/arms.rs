@@ -45,7 +45,7 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
         }));
     }
     let mut h = html::para(
-        "The two published arms of docs/model.md §9 — Selen, Franklin & Wolpert 2009 (six muscles on constant moment arms, two biarticular) and Stanev & Moustakas 2019 (nine straight two-point muscles, three biarticular) — released from their reference postures for 3 s under each condition on every engine that takes their muscle paths: the largest and the final joint-angle deviation from the reduced reference (°). MuJoCo runs the spanning muscles through its own fixed and spatial tendons, OpenSim the two-point ones through its own point-to-point force; an engine that cannot express a path is listed as refusing it.",
+        "The two published arms of docs/model.md §9 — Selen, Franklin & Wolpert 2009 (six muscles on constant moment arms, two biarticular) and Stanev & Moustakas 2019 (nine straight two-point muscles, three biarticular) — released from their reference postures for 3 s under each condition on every engine that takes their muscle paths: the largest and the final joint-angle deviation from the reduced reference (°). MuJoCo runs the spanning muscles through its own fixed and spatial tendons, OpenSim the two-point ones through its own point-to-point force and those on constant arms through a path force along a function-based path; an engine that cannot express a path is listed as refusing it.",
     );
     h.push_str(&html::table(
         &[

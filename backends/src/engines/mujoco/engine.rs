@@ -56,7 +56,9 @@ impl Backend for Mujoco {
         }];
         Capabilities {
             stepping: Stepping::FixedStep,
-            muscle_state: false,
+            // Held through each step and stepped by explicit Euler beside
+            // MuJoCo's state, as the rapier engines step them.
+            muscle_state: true,
             joints: Joints::Exact,
             joint_springs: false,
             settings: &SETTINGS,
@@ -226,6 +228,20 @@ impl Sim {
         }
     }
 
+    /// MuJoCo's joint coordinates `q = θ − π` and their rates.
+    fn coordinates(&self) -> (&[f64], &[f64]) {
+        // SAFETY: qpos and qvel hold nq = nv = n values, and live as long
+        // as the data.
+        let d = unsafe { &*self.data };
+        let n = unsafe { (*self.m()).nv } as usize;
+        unsafe {
+            (
+                std::slice::from_raw_parts(d.qpos, n),
+                std::slice::from_raw_parts(d.qvel, n),
+            )
+        }
+    }
+
     fn set_state(&mut self, theta: &[f64], omega: &[f64]) {
         // SAFETY: as in `joints`.
         let d = unsafe { &mut *self.data };
@@ -300,21 +316,25 @@ fn simulate(
     sim.set_state(&run.initial.theta, &run.initial.omega);
     let forces = Forces::new(model);
     let n = model.n();
+    let states = if forces.n_states() == 0 || !run.initial.muscle_state.is_empty() {
+        run.initial.muscle_state.clone()
+    } else {
+        forces.rest_states(&run.initial.theta, &run.activation.at(0.0))
+    };
     let mut stepper = Stepper {
         model,
         sim,
         equations: ReducedEquations::new(model),
         forces: &forces,
         scope: None,
-        inside: run
-            .initial
-            .theta
-            .iter()
+        inside: (run.initial.theta.iter())
             .chain(&run.initial.omega)
+            .chain(&states)
             .copied()
             .collect(),
         ended: false,
-        y: vec![0.0; 2 * n],
+        y: vec![0.0; 2 * n + states.len()],
+        states,
         stages: if integrator == Integrator::Rk4 { 4 } else { 1 },
     };
     crate::fixed_step::drive(model, run, &mut stepper, false)
@@ -322,38 +342,43 @@ fn simulate(
 
 /// MuJoCo's data as the fixed-step driver steps it: the torques come from
 /// the passive callback at every stage, under the piece of the schedule
-/// its [`Scope`] holds.
+/// its [`Scope`] holds, at the muscles' states stepped by explicit Euler
+/// from the step's start ([`Forces::begin_step`]).
 struct Stepper<'a> {
     model: &'a LimbModel,
     sim: Sim,
     equations: ReducedEquations<'a>,
     forces: &'a Forces<'a>,
     scope: Option<Scope<'a>>,
-    /// The last state found inside every range, `(θ, ω)`.
+    /// The last state found inside every range, `(θ, ω, s)`.
     inside: Vec<f64>,
     /// Whether the run ends on `inside`.
     ended: bool,
-    /// `(θ, ω)` of the current state.
+    /// `(θ, ω, s)` of the current state.
     y: Vec<f64>,
+    /// The muscles' internal states `s`, as stepped so far.
+    states: Vec<f64>,
     stages: u64,
 }
 
 impl Stepper<'_> {
-    /// `(θ, ω)` of the state the run is on into `y`.
+    /// `(θ, ω, s)` of the state the run is on into `y`.
     fn current(&mut self) {
         let n = self.model.n();
         if self.ended {
             self.y.copy_from_slice(&self.inside);
         } else {
-            let (theta, omega) = self.y.split_at_mut(n);
+            let (theta, rest) = self.y.split_at_mut(n);
+            let (omega, s) = rest.split_at_mut(n);
             self.sim.joints(theta, omega);
+            s.copy_from_slice(&self.states);
         }
     }
 }
 
 impl FixedStepEngine for Stepper<'_> {
     fn muscle_state(&self) -> &[f64] {
-        &[]
+        &self.states
     }
 
     fn begin_piece(&mut self, seg: &Segment) {
@@ -364,9 +389,36 @@ impl FixedStepEngine for Stepper<'_> {
 
     fn read(&mut self, x: &mut [f64]) -> Result<(), StateVariable> {
         // Checked after every step.
-        let (theta, omega) = x.split_at_mut(self.model.n());
+        let n = self.model.n();
+        let (theta, rest) = x.split_at_mut(n);
+        let (omega, s) = rest.split_at_mut(n);
         self.sim.joints(theta, omega);
+        s.copy_from_slice(&self.states);
         Ok(())
+    }
+
+    /// The muscles' state rates at the step's start (the forces of every
+    /// stage hold the states there); rates that are not finite stop the
+    /// run before MuJoCo steps.
+    fn prepare(
+        &mut self,
+        t: f64,
+        _h: f64,
+        seg: &Segment,
+        _x: &[f64],
+        _inside: &[f64],
+    ) -> Result<Option<Stop>, BackendError> {
+        if self.states.is_empty() {
+            return Ok(None);
+        }
+        // At MuJoCo's own coordinates, as its first stage (and the
+        // plugin) sees them.
+        let (q, qd) = self.sim.coordinates();
+        Ok(self
+            .forces
+            .begin_step(seg, t, q, qd, &self.states)
+            .err()
+            .map(|i| Stop::NonFinite(StateVariable::MuscleState(i))))
     }
 
     fn mark_inside(&mut self, x: &[f64]) {
@@ -389,6 +441,7 @@ impl FixedStepEngine for Stepper<'_> {
         let diverged = self.sim.divergences();
         scope.clear();
         self.sim.step();
+        self.forces.end_step(h, &mut self.states);
         if scope.panicked() {
             return Err(BackendError::Worker {
                 engine: "mujoco",
@@ -414,6 +467,10 @@ impl FixedStepEngine for Stepper<'_> {
 
     fn end_on(&mut self, inside: bool) {
         self.ended = inside;
+        if inside {
+            self.states
+                .copy_from_slice(&self.inside[2 * self.model.n()..]);
+        }
         self.scope = None;
     }
 
@@ -428,8 +485,8 @@ impl FixedStepEngine for Stepper<'_> {
         let n = self.model.n();
         LimbState {
             theta: self.y[..n].to_vec(),
-            omega: self.y[n..].to_vec(),
-            muscle_state: Vec::new(),
+            omega: self.y[n..2 * n].to_vec(),
+            muscle_state: self.y[2 * n..].to_vec(),
         }
     }
 

@@ -14,8 +14,9 @@
 //! As on every backend, a run that reaches a muscle's range ends with
 //! `joint_limit`; a state MuJoCo finds diverging (its bad-`qpos`, `qvel` or
 //! `qacc` warnings, after which it resets the state) ends the run with
-//! `step_size_underflow`, as a non-finite state does on rapier. Muscles
-//! with internal state (Hill fibres, activation dynamics) are refused.
+//! `non_finite`, as a non-finite state does on rapier. Muscles with
+//! internal state (Hill fibres, activation dynamics) step by explicit
+//! Euler beside MuJoCo's step, as on rapier (`callback.rs`).
 
 #[cfg(feature = "mujoco")]
 mod engine;

@@ -6,7 +6,11 @@
 //!
 //! * The muscles: joint `i`'s opening torque `τ_i` is the generalised force
 //!   on `q_i = θ_i − π` (docs/model.md §2). A pair's comes from trilimb's
-//!   pair; a muscle that spans joints is MuJoCo's tendon (`xml.rs`), whose
+//!   pair, at the muscles' internal states (a Hill fibre's length, an
+//!   activation): the engine and the plugin step those by explicit Euler
+//!   at the rates of the step's start, `s(t) = s_n + (t − t_n) ṡ_n`
+//!   through the step, which every stage of MuJoCo's integrator sees at
+//!   its own time ([`Forces::begin_step`]); a muscle that spans joints is MuJoCo's tendon (`xml.rs`), whose
 //!   length, rate and moment arms MuJoCo computed in this forward pass
 //!   before the passive forces: its tension `F(x, v, a)` at `x = shift +
 //!   L/s`, `v = L̇/s` adds `−F ∂L/∂q_j` at every joint.
@@ -33,7 +37,19 @@ pub(super) struct Forces<'m> {
     drive: MuscleDrive<'m>,
     /// Per spanning muscle: `x − L/s` of its tendon.
     shift: Vec<f64>,
+    /// The muscles' internal states through the step under way.
+    step: RefCell<Step>,
     scratch: RefCell<Scratch>,
+}
+
+/// The muscles' internal states (the drive's layout) through one step:
+/// `s(t) = start + (t − t0) rate`.
+struct Step {
+    t0: f64,
+    start: Vec<f64>,
+    rate: Vec<f64>,
+    /// `s(t)` at the stage being computed.
+    now: Vec<f64>,
 }
 
 /// MuJoCo's tendons in this forward pass: lengths (m), rates (m/s), and
@@ -52,6 +68,8 @@ struct Scratch {
     omega: Vec<f64>,
     act: Vec<f64>,
     tau: Vec<f64>,
+    /// The muscles' state rates (unused by the forces).
+    rate: Vec<f64>,
     psi: Vec<f64>,
     psi_dot: Vec<f64>,
     /// Per link: the centre's velocity (m/s).
@@ -61,21 +79,96 @@ struct Scratch {
 impl<'m> Forces<'m> {
     pub(super) fn new(model: &'m LimbModel) -> Self {
         let n = model.n();
+        let drive = MuscleDrive::new(model);
+        let n_states = drive.n_states();
         Self {
             model,
-            drive: MuscleDrive::new(model),
+            drive,
             shift: (model.spanning().iter())
                 .map(|&k| super::xml::tendon_shift(model, k))
                 .collect(),
+            step: RefCell::new(Step {
+                t0: 0.0,
+                start: vec![0.0; n_states],
+                rate: vec![0.0; n_states],
+                now: vec![0.0; n_states],
+            }),
             scratch: RefCell::new(Scratch {
                 theta: vec![0.0; n],
                 omega: vec![0.0; n],
                 act: vec![0.0; model.n_muscles()],
                 tau: vec![0.0; n],
+                rate: vec![0.0; n_states],
                 psi: vec![0.0; n],
                 psi_dot: vec![0.0; n],
                 vel: vec![[0.0; 2]; n],
             }),
+        }
+    }
+
+    /// How many internal states the muscles have.
+    pub(super) fn n_states(&self) -> usize {
+        self.drive.n_states()
+    }
+
+    /// The muscles' rest states at joint angles `theta` under `act` (a
+    /// run's start, as every engine begins it).
+    pub(super) fn rest_states(&self, theta: &[f64], act: &[f64]) -> Vec<f64> {
+        self.drive.initial_states(theta, act)
+    }
+
+    /// A step begins at time `t` from joint state `(q, q̇)` (MuJoCo's
+    /// coordinates) and muscle states `states`, under `seg`: the muscles'
+    /// state rates there are computed, and the forces of every stage of
+    /// the step take the states at their own time, `s(t') = states +
+    /// (t' − t) ṡ`. The index of the first rate that is not finite is an
+    /// `Err`.
+    pub(super) fn begin_step(
+        &self,
+        seg: &Segment,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        states: &[f64],
+    ) -> Result<(), usize> {
+        let s = &mut *self.scratch.borrow_mut();
+        for i in 0..q.len() {
+            s.theta[i] = PI + q[i];
+            s.omega[i] = qd[i];
+        }
+        seg.at(t, &mut s.act);
+        let step = &mut *self.step.borrow_mut();
+        step.t0 = t;
+        step.start.copy_from_slice(states);
+        self.drive.pair_torques_of(
+            &s.theta,
+            &s.omega,
+            &s.act,
+            &step.start,
+            &mut s.tau,
+            &mut step.rate,
+        );
+        match step.rate.iter().position(|r| !r.is_finite()) {
+            Some(i) => Err(i),
+            None => Ok(()),
+        }
+    }
+
+    /// Takes `other`'s step under way (a copy of MuJoCo's data).
+    pub(super) fn copy_step(&self, other: &Forces) {
+        let (to, from) = (&mut *self.step.borrow_mut(), &*other.step.borrow());
+        to.t0 = from.t0;
+        to.start.copy_from_slice(&from.start);
+        to.rate.copy_from_slice(&from.rate);
+    }
+
+    /// The muscle states at the end of the step begun by
+    /// [`begin_step`](Self::begin_step), `h` after its start, into
+    /// `states` (explicit Euler).
+    pub(super) fn end_step(&self, h: f64, states: &mut [f64]) {
+        let step = self.step.borrow();
+        for ((s, s0), r) in states.iter_mut().zip(&step.start).zip(&step.rate) {
+            *s = s0 + h * r;
         }
     }
 
@@ -122,8 +215,19 @@ impl<'m> Forces<'m> {
             s.omega[i] = qd[i];
         }
         seg.at(t, &mut s.act);
-        self.drive
-            .pair_torques_of(&s.theta, &s.omega, &s.act, &[], &mut s.tau, &mut []);
+        let step = &mut *self.step.borrow_mut();
+        let dt = t - step.t0;
+        for ((now, s0), r) in step.now.iter_mut().zip(&step.start).zip(&step.rate) {
+            *now = s0 + dt * r;
+        }
+        self.drive.pair_torques_of(
+            &s.theta,
+            &s.omega,
+            &s.act,
+            &step.now,
+            &mut s.tau,
+            &mut s.rate,
+        );
         let mut outside = self.drive.joint_outside(&s.theta);
         for (ti, &k) in self.model.spanning().iter().enumerate() {
             let m = &self.model.muscles()[k];

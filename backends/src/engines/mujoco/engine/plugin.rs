@@ -7,6 +7,14 @@
 //! moves it once the plugin library is loaded
 //! (`mujoco.mj_loadPluginLibrary`; the crate `mujoco-plugin/` builds it).
 //!
+//! The muscles' internal states (a Hill fibre's length, an activation) are
+//! the plugin's state (`plugin_state`), stepped as the engine steps them:
+//! the first forward pass after a step (or a reset) begins the next
+//! ([`Forces::begin_step`]: the rates there), and MuJoCo's `advance`
+//! after the step ends it (explicit Euler over the model's timestep). The
+//! first forward pass after a reset sets them to the muscles' rest states
+//! at the posture it finds, as a run of the engine begins.
+//!
 //! Where a joint leaves its muscles' range the engine ends the run; the
 //! plugin cannot, so it adds nothing there and warns once (MuJoCo's
 //! `mju_warning`).
@@ -20,6 +28,7 @@ use mujoco_rs::mujoco_c::{
     mjtPluginCapabilityBit, mjtStage, mju_warning,
 };
 use std::cell::Cell;
+use std::f64::consts::PI;
 use std::ffi::{CStr, CString, c_char, c_int};
 
 /// The plugin's name in MJCF (`<plugin plugin="trilimb.muscles">`).
@@ -36,39 +45,49 @@ struct Instance {
     forces: Forces<'static>,
     seg: Segment,
     warned: Cell<bool>,
+    /// Whether the muscles' states were set since the last reset.
+    started: Cell<bool>,
+    /// Whether the next forward pass begins a step.
+    fresh: Cell<bool>,
     _model: Box<LimbModel>,
+}
+
+/// The limb and the activations of instance `instance` of `m`, as its
+/// configuration holds them.
+fn configured(m: &mjModel, instance: c_int) -> Result<(LimbModel, Vec<f64>), String> {
+    let config = |key: &CStr| -> Result<String, String> {
+        // SAFETY: `m` is a compiled model and `instance` one of its
+        // plugin instances; MuJoCo returns its attribute or null.
+        let p = unsafe { mj_getPluginConfig(m, instance, key.as_ptr()) };
+        if p.is_null() {
+            return Err(format!(
+                "the attribute `{}` is missing",
+                key.to_string_lossy()
+            ));
+        }
+        Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+    };
+    let sc = Scenario::from_toml(&config(ATTRIBUTES[0])?, "the plugin's `scenario`")
+        .map_err(|e| e.to_string())?;
+    let activation = config(ATTRIBUTES[1])?
+        .split_whitespace()
+        .map(|a| {
+            a.parse::<f64>()
+                .ok()
+                .filter(|a| (0.0..=1.0).contains(a))
+                .ok_or_else(|| format!("`activation`: {a} is not a number in [0, 1]"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((sc.model().clone(), activation))
 }
 
 impl Instance {
     /// The instance `instance` of `m`: its configuration read and checked
     /// against the model MuJoCo compiled.
     fn new(m: &mjModel, instance: c_int) -> Result<Box<Self>, String> {
-        let config = |key: &CStr| -> Result<String, String> {
-            // SAFETY: `m` is a compiled model and `instance` one of its
-            // plugin instances; MuJoCo returns its attribute or null.
-            let p = unsafe { mj_getPluginConfig(m, instance, key.as_ptr()) };
-            if p.is_null() {
-                return Err(format!(
-                    "the attribute `{}` is missing",
-                    key.to_string_lossy()
-                ));
-            }
-            Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-        };
-        let sc = Scenario::from_toml(&config(ATTRIBUTES[0])?, "the plugin's `scenario`")
-            .map_err(|e| e.to_string())?;
-        let activation = config(ATTRIBUTES[1])?
-            .split_whitespace()
-            .map(|a| {
-                a.parse::<f64>()
-                    .ok()
-                    .filter(|a| (0.0..=1.0).contains(a))
-                    .ok_or_else(|| format!("`activation`: {a} is not a number in [0, 1]"))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let model = Box::new(sc.model().clone());
-        // A limb the engine cannot build (Hill muscles) has none of its
-        // forces either.
+        let (model, activation) = configured(m, instance)?;
+        let model = Box::new(model);
+        // A limb the engine cannot build has none of its forces either.
         super::Mujoco::default()
             .capabilities()
             .check_model(&model)
@@ -102,8 +121,27 @@ impl Instance {
                 slope: vec![0.0; muscles],
             },
             warned: Cell::new(false),
+            started: Cell::new(false),
+            fresh: Cell::new(true),
             _model: model,
         }))
+    }
+
+    /// The muscles' states in `d`'s `plugin_state`.
+    ///
+    /// # Safety
+    /// `m` and `d` belong together and `instance` is this instance.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn states<'d>(&self, m: &mjModel, d: &'d mjData, instance: c_int) -> &'d mut [f64] {
+        let n = self.forces.n_states();
+        if n == 0 {
+            return &mut [];
+        }
+        // SAFETY: the instance's `nstate` values start at its address.
+        unsafe {
+            let adr = *m.plugin_stateadr.add(instance as usize) as usize;
+            std::slice::from_raw_parts_mut(d.plugin_state.add(adr), n)
+        }
     }
 }
 
@@ -113,8 +151,53 @@ fn warn(message: &str) {
     unsafe { mju_warning(c"%s".as_ptr(), text.as_ptr()) };
 }
 
-unsafe extern "C" fn nstate(_m: *const mjModel, _instance: c_int) -> c_int {
-    0
+/// One state per muscle state variable of the configured limb (0 for a
+/// configuration `init` will refuse).
+unsafe extern "C" fn nstate(m: *const mjModel, instance: c_int) -> c_int {
+    std::panic::catch_unwind(|| {
+        // SAFETY: MuJoCo passes the model being compiled.
+        configured(unsafe { &*m }, instance)
+            .map_or(0, |(model, _)| model.muscle_state_layout().0 as c_int)
+    })
+    .unwrap_or(0)
+}
+
+/// The instance of slot `instance` of `d`, if `init` made one.
+///
+/// # Safety
+/// `d` is valid and `instance` one of its plugin instances.
+unsafe fn instance_of<'a>(d: *const mjData, instance: c_int) -> Option<&'a Instance> {
+    unsafe { (*(*d).plugin_data.add(instance as usize) as *const Instance).as_ref() }
+}
+
+/// A reset: the muscles' states are set again by the next forward pass.
+unsafe extern "C" fn reset(
+    _m: *const mjModel,
+    _state: *mut f64,
+    data: *mut std::ffi::c_void,
+    _instance: c_int,
+) {
+    // SAFETY: `data` is the instance's slot value, what `init` put there
+    // (or null).
+    if let Some(inst) = unsafe { (data as *const Instance).as_ref() } {
+        inst.started.set(false);
+        inst.fresh.set(true);
+    }
+}
+
+/// The end of a step: the muscles' states stepped over the model's
+/// timestep from the rates at the step's start.
+unsafe extern "C" fn advance(m: *const mjModel, d: *mut mjData, instance: c_int) {
+    // SAFETY: MuJoCo passes a valid model and data; the slot holds this
+    // data's instance.
+    let (m, d) = unsafe { (&*m, &*d) };
+    let Some(inst) = (unsafe { instance_of(d, instance) }) else {
+        return;
+    };
+    if inst.forces.n_states() > 0 && !inst.fresh.replace(true) {
+        let states = unsafe { inst.states(m, d, instance) };
+        inst.forces.end_step(m.opt.timestep, states);
+    }
 }
 
 unsafe extern "C" fn init(m: *const mjModel, d: *mut mjData, instance: c_int) -> c_int {
@@ -154,12 +237,18 @@ unsafe extern "C" fn destroy(d: *mut mjData, instance: c_int) {
 
 unsafe extern "C" fn copy(dest: *mut mjData, m: *const mjModel, src: *const mjData, i: c_int) {
     // A copy of the data gets its own instance (its scratch space is its
-    // own); the configuration is the model's, so the same.
+    // own); the configuration is the model's, so the same, and so is where
+    // the step under way stands.
     unsafe {
         let slot = (*dest).plugin_data.add(i as usize);
         if *slot == 0 || *slot == *(*src).plugin_data.add(i as usize) {
             *slot = 0;
             init(m, dest, i);
+        }
+        if let (Some(to), Some(from)) = (instance_of(dest, i), instance_of(src, i)) {
+            to.started.set(from.started.get());
+            to.fresh.set(from.fresh.get());
+            to.forces.copy_step(&from.forces);
         }
     }
 }
@@ -174,11 +263,32 @@ unsafe extern "C" fn compute(m: *const mjModel, d: *mut mjData, instance: c_int,
         // pass computed, nq = nv = n (checked in `init`), and the slot
         // holds this data's instance.
         let (m, d) = unsafe { (&*m, &mut *d) };
-        let Some(inst) =
-            (unsafe { (*d.plugin_data.add(instance as usize) as *const Instance).as_ref() })
-        else {
+        let Some(inst) = (unsafe { instance_of(d, instance) }) else {
             return;
         };
+        if inst.forces.n_states() > 0 {
+            let n = m.nv as usize;
+            let (q, qd) = unsafe {
+                (
+                    std::slice::from_raw_parts(d.qpos, n),
+                    std::slice::from_raw_parts(d.qvel, n),
+                )
+            };
+            let states = unsafe { inst.states(m, d, instance) };
+            if !inst.started.replace(true) {
+                let theta: Vec<f64> = q.iter().map(|q| PI + q).collect();
+                states.copy_from_slice(&inst.forces.rest_states(&theta, &inst.seg.a0));
+            }
+            if inst.fresh.replace(false)
+                && let Err(k) = inst.forces.begin_step(&inst.seg, d.time, q, qd, states)
+                && !inst.warned.replace(true)
+            {
+                warn(&format!(
+                    "{PLUGIN}: the muscles' state {k} has a rate that is not finite at t = {} s (trilimb ends the run there)",
+                    d.time
+                ));
+            }
+        }
         if let Err(j) = unsafe { inst.forces.add_to(&inst.seg, m, d) }
             && !inst.warned.replace(true)
         {
@@ -263,6 +373,8 @@ pub fn register_plugin() {
             p.capabilityflags = mjtPluginCapabilityBit::mjPLUGIN_PASSIVE as c_int;
             p.needstage = mjtStage::mjSTAGE_VEL as c_int;
             p.nstate = Some(nstate);
+            p.reset = Some(reset);
+            p.advance = Some(advance);
             p.init = Some(init);
             p.destroy = Some(destroy);
             p.copy = Some(copy);
