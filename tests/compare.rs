@@ -133,3 +133,32 @@ fn bad_variants_are_input_errors() {
         assert!(err.contains("--backends"), "{list}: {err}");
     }
 }
+
+/// `[compare] not_run` (docs/scenarios.md): the selen-arm names the one
+/// variant the report's all-variant sections leave out, with its reason;
+/// an entry without a reason, or with a field the schema does not have, is
+/// refused naming the field.
+#[test]
+fn a_scenario_names_the_variants_not_to_run_with_their_reason() {
+    let sc = trilimb_backends::scenario::Scenario::builtin("selen-arm").unwrap();
+    let not_run = sc.not_run();
+    assert_eq!(not_run.len(), 1);
+    assert_eq!(not_run[0].backend, "opensim@integrator=verlet");
+    assert!(not_run[0].why.contains("stalls"), "{}", not_run[0].why);
+    let text = sc.text().to_string();
+    let with = |entry: &str| {
+        let t = text.replace(
+            "not_run = [\n    { backend = \"opensim@integrator=verlet\", why",
+            &format!("not_run = [\n    {entry}, {{ backend = \"x\", why"),
+        );
+        assert_ne!(t, text, "the entry was placed");
+        trilimb_backends::scenario::Scenario::from_toml(&t, "selen-arm.toml")
+            .map(|_| ())
+            .unwrap_err()
+            .to_string()
+    };
+    let e = with("{ backend = \"rapier-impulse\" }");
+    assert!(e.contains("why"), "{e}");
+    let e = with("{ backend = \"rapier-impulse\", why = \"w\", when = 1 }");
+    assert!(e.contains("when"), "{e}");
+}

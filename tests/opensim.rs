@@ -683,3 +683,65 @@ fn the_exported_osim_runs_in_opensim_to_the_engines_posture() {
         }
     }
 }
+
+/// The at-rest hold on OpenSim (`simulation.rest_tolerance_deg`, as the
+/// report holds Exp 2's runs at 1e-3°): the worker stops a run whose joint
+/// angles stayed within the band over a second of samples, and trilimb
+/// repeats that state to the end. Over the first 30 postures of each Exp 2
+/// condition, a held run has the full run's sample times and ends within
+/// the band of its final posture, on fewer steps. Only the schedule's last
+/// piece can end at rest (`RestWatch` in worker.py).
+#[test]
+fn held_exp2_runs_end_within_the_band_of_full_runs() {
+    let Some(engine) = opensim() else { return };
+    const TOLERANCE_DEG: f64 = 1e-3;
+    let full = Scenario::builtin("exp2").unwrap().with_postures(30);
+    let held = full
+        .with_overrides(&[("simulation.rest_tolerance_deg", TOLERANCE_DEG)])
+        .unwrap();
+    let runs = |sc: &Scenario| -> Vec<trilimb_backends::Run> {
+        sc.conditions()
+            .iter()
+            .flat_map(|c| sc.runs(&c.name).unwrap())
+            .collect()
+    };
+    let simulate = |sc: &Scenario| {
+        let runs = runs(sc);
+        let jobs: Vec<_> = runs
+            .iter()
+            .map(|r| (engine.as_ref(), sc.model(), r))
+            .collect();
+        trilimb_backends::simulate_all(&jobs, &|_| {})
+            .into_iter()
+            .map(Result::unwrap)
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = (simulate(&full), simulate(&held));
+    let (mut worst, mut held_count, mut steps) = (0.0f64, 0, [0u64; 2]);
+    for (f, h) in a.iter().zip(&b) {
+        assert!(
+            f.status.is_finished() && h.status.is_finished(),
+            "{} {}",
+            f.status,
+            h.status
+        );
+        assert!(f.diagnostics.at_rest.is_none());
+        assert_eq!(f.time, h.time, "the same sample times");
+        let dev = (f.final_state.theta.iter())
+            .zip(&h.final_state.theta)
+            .map(|(x, y)| (x - y).abs().to_degrees())
+            .fold(0.0, f64::max);
+        worst = worst.max(dev);
+        held_count += usize::from(h.diagnostics.at_rest.is_some());
+        steps[0] += f.cost.steps;
+        steps[1] += h.cost.steps;
+    }
+    let ratio = steps[1] as f64 / steps[0] as f64;
+    eprintln!(
+        "opensim: {held_count} of {} runs held at rest, {worst:.1e}° at most from the full runs' finals, {ratio:.2} of their steps",
+        a.len()
+    );
+    assert!(worst < TOLERANCE_DEG, "{worst:e}°");
+    assert!(held_count > a.len() / 2, "{held_count}");
+    assert!(ratio < 0.8, "{ratio}");
+}

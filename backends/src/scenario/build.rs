@@ -64,6 +64,13 @@ impl RawScenario {
             simulation,
             conditions,
             continuation,
+            not_run: (self.compare.iter())
+                .flat_map(|c| &c.not_run)
+                .map(|n| super::NotRun {
+                    backend: n.backend.clone(),
+                    why: n.why.clone(),
+                })
+                .collect(),
             compare: self.compare.map(|c| c.backends).unwrap_or_default(),
             tables: Arc::new(tables),
             edits: super::Edits::default(),

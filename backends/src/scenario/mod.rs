@@ -112,6 +112,16 @@ pub enum ContinuationSpec {
     },
 }
 
+/// A backend variant the report's sections that run every variant do not
+/// run on a scenario (`[compare] not_run`), and the measured reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NotRun {
+    /// The variant, as `--backends` names it.
+    pub backend: String,
+    /// Why, in a sentence.
+    pub why: String,
+}
+
 /// A loaded, validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -126,6 +136,7 @@ pub struct Scenario {
     conditions: Vec<Condition>,
     continuation: ContinuationSpec,
     compare: Vec<String>,
+    not_run: Vec<NotRun>,
     /// The raw `[model]` and `[muscles]` tables, for [`Self::model_family`].
     tables: Arc<family::ModelTables>,
     /// What the `with_*` methods changed since the file was read, so that
@@ -274,6 +285,12 @@ impl Scenario {
     /// empty for every backend at the scenario's settings.
     pub fn compare_backends(&self) -> &[String] {
         &self.compare
+    }
+
+    /// The variants the report's sections that run every variant leave out
+    /// on this scenario (`[compare] not_run`), each with why.
+    pub fn not_run(&self) -> &[NotRun] {
+        &self.not_run
     }
 
     /// The scenario's own `[compare]` list, followed by every other engine

@@ -30,7 +30,17 @@ pub(super) struct RawScenario {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawCompare {
+    #[serde(default)]
     pub(super) backends: Vec<String>,
+    #[serde(default)]
+    pub(super) not_run: Vec<RawNotRun>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawNotRun {
+    pub(super) backend: String,
+    pub(super) why: String,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]

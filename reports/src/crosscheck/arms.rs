@@ -10,13 +10,15 @@ use trilimb_backends::all_backends;
 const ARMS: [&str; 2] = ["selen-arm", "arm9"];
 
 /// The engines that take `sc`'s limb, at their default comparison
-/// variants, and the reference's own other variants.
+/// variants, and the reference's own other variants, but those the
+/// scenario says not to run (`[compare] not_run`).
 fn variants_for(sc: &Scenario) -> Vec<String> {
     all_backends()
         .iter()
         .filter(|b| b.capabilities().check_model(sc.model()).is_ok())
         .flat_map(|b| b.capabilities().comparison_variants(b.name()))
         .chain(trilimb_backends::scenario::reference_variants())
+        .filter(|v| !sc.not_run().iter().any(|n| &n.backend == v))
         .collect()
 }
 
@@ -37,9 +39,20 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
         // release ends from the nearest (the scenario's 3 s run).
         let reference = cmp.results_of(REFERENCE).unwrap_or(&[]);
         let equilibria = equilibria(name, &sc, reference, &mut eq_rows)?;
+        // Those this build would have run.
+        let not_run: Vec<_> = (sc.not_run().iter())
+            .filter(|n| {
+                all_backends().iter().any(|b| {
+                    let variants = b.capabilities().comparison_variants(b.name());
+                    variants.iter().any(|v| *v == n.backend)
+                })
+            })
+            .map(|n| json!({"backend": n.backend, "why": n.why}))
+            .collect();
         out.push(json!({
             "scenario": name,
             "refused": refused,
+            "not_run": not_run,
             "variants": variants,
             "equilibria": equilibria,
         }));
@@ -70,6 +83,14 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
                     .filter_map(|v| v.as_str())
                     .collect::<Vec<_>>()
                     .join(", ")
+            )));
+        }
+        for n in arm["not_run"].as_array().into_iter().flatten() {
+            h.push_str(&html::para(&format!(
+                "{}: {} is not run. {}.",
+                esc(arm["scenario"].as_str().unwrap_or("")),
+                esc(n["backend"].as_str().unwrap_or("")),
+                esc(n["why"].as_str().unwrap_or(""))
             )));
         }
     }

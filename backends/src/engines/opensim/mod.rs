@@ -407,13 +407,23 @@ fn simulate(
     let mut obs = Observation::new(n, false);
     let mut y = vec![0.0; 2 * n];
     let last = time.len() - 1;
+    // Held at rest from its last sample: that state again at every sample
+    // to the end, as the fixed-step driver holds a run.
+    let at_rest = at_rest(&answer, run, &status, time[last])?;
+    let held: Vec<f64> = at_rest.map_or_else(Vec::new, |t| {
+        crate::record::held_samples(run, time.len() as u64, t).collect()
+    });
     for (k, &t) in time.iter().enumerate() {
         y[..n].copy_from_slice(&theta[k]);
         y[n..].copy_from_slice(&omega[k]);
         crate::integrate::Observe::observe(&equations, &y, &mut obs);
-        rec.record(t, &obs, k == last);
+        rec.record(t, &obs, k == last && held.is_empty());
+    }
+    for (i, &t) in held.iter().enumerate() {
+        rec.record(t, &obs, i + 1 == held.len());
     }
     let mut traj = rec.finish();
+    traj.diagnostics.at_rest = at_rest;
     traj.final_state = LimbState {
         theta: theta[last].clone(),
         omega: omega[last].clone(),
@@ -459,8 +469,36 @@ fn simulate_request(engine: &OpenSim, run: &Run, limb: Value, pieces: Vec<Value>
             "integrator": engine.integrator,
             "max_steps": run.solver.max_steps,
             "regions": regions,
+            "rest": run.solver.fixed.rest_tolerance.map(|tolerance| json!({
+                "tolerance": tolerance,
+                "window": crate::AT_REST_WINDOW.max(run.sample_interval),
+            })),
         },
     })
+}
+
+/// The answer's `at_rest`: the time of its last sample, where the run asked
+/// for the at-rest hold and finished there before its end; `None` where it
+/// ran to its end.
+fn at_rest(
+    answer: &Value,
+    run: &Run,
+    status: &RunStatus,
+    last: f64,
+) -> Result<Option<f64>, BackendError> {
+    match &answer["at_rest"] {
+        Value::Null => Ok(None),
+        v => v
+            .as_f64()
+            .filter(|&t| {
+                t == last
+                    && t < run.duration
+                    && run.solver.fixed.rest_tolerance.is_some()
+                    && status.is_finished()
+            })
+            .map(Some)
+            .ok_or_else(|| garbled("at_rest")),
+    }
 }
 
 /// An answer's field that is missing or out of its range.

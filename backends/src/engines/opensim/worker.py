@@ -46,7 +46,13 @@ spec:  {"voigt": {"fmax", "x0", "xmin", "xmax", "kl", "kpe", "kv"}} or
        {"exponential": {"fmax", "l0", "stiffness", "damping", "lmin", "lmax"}}
 run:   {"theta0", "omega0", "duration", "sample_interval",
         "pieces": [{"t0", "t1", "a": [a per muscle]}], "accuracy",
-        "integrator", "max_steps", "regions": [{"centre", "metric", "level"}]}
+        "integrator", "max_steps", "regions": [{"centre", "metric", "level"}],
+        "rest": {"tolerance", "window"} or null}
+       With "rest", a run whose last piece holds every joint angle within a
+       band `tolerance` (rad) wide over `window` (s) of samples stops there
+       (the at-rest hold of trilimb's fixed-step driver, backends/src/record.rs
+       `RestWatch`): the answer's "at_rest" is that sample's time, and
+       trilimb repeats its state at the remaining samples.
 
 Conventions (docs/model.md sections 2 and 4): OpenSim's coordinate of
 joint i is q = theta - pi, so that q = 0 hangs straight; the flexor A's own
@@ -426,6 +432,8 @@ def simulate(req):
         if p["t0"] >= end:
             break
         t1 = min(p["t1"], end)
+        # Only the last piece can end at rest (every piece is constant).
+        rest = RestWatch(run["rest"]) if run.get("rest") and p["t1"] >= end else None
         piece = Piece(model_req, run, p["a"])
         counts.next_manager()
         mgr = piece.manager(t, q, u)
@@ -488,12 +496,34 @@ def simulate(req):
                 thetas.append([x + math.pi for x in q])
                 omegas.append(list(u))
                 k += 1
+                if rest is not None and t < end and rest.at_rest(t, thetas[-1]):
+                    return answer(ts, thetas, omegas, outcome, counts.total(), start, at_rest=t)
     return answer(ts, thetas, omegas, outcome, counts.total(), start)
 
 
-def answer(ts, thetas, omegas, outcome, cost, start):
+def answer(ts, thetas, omegas, outcome, cost, start, at_rest=None):
     return {"t": ts, "theta": thetas, "omega": omegas, "end": outcome, "cost": cost,
-            "wall_s": time.perf_counter() - start}
+            "at_rest": at_rest, "wall_s": time.perf_counter() - start}
+
+
+class RestWatch:
+    """The at-rest hold (the run's "rest"), as trilimb's RestWatch: the
+    run is at rest once every joint angle has stayed within a band
+    `tolerance` wide since an anchor sample at least `window` earlier; the
+    anchor moves to the current sample when a band grows too wide."""
+
+    def __init__(self, rest):
+        self.tolerance, self.window = rest["tolerance"], rest["window"]
+        self.anchor, self.low, self.high = None, [], []
+
+    def at_rest(self, t, x):
+        if self.anchor is not None:
+            self.low = [min(lo, v) for lo, v in zip(self.low, x)]
+            self.high = [max(hi, v) for hi, v in zip(self.high, x)]
+            if all(hi - lo <= self.tolerance for lo, hi in zip(self.low, self.high)):
+                return t - self.anchor >= self.window * (1.0 - 1e-9)
+        self.anchor, self.low, self.high = t, list(x), list(x)
+        return False
 
 
 def fl(spec, x):
