@@ -9,6 +9,8 @@
 //! rapier backends; `cargo test --release --test at_rest -- --ignored`
 //! checks all 600 runs per backend, as the report makes them.
 
+mod common;
+
 use trilimb_backends::scenario::Scenario;
 use trilimb_backends::{Backend, LimbModel, RapierImpulse, RapierMultibody, Run, simulate_all};
 
@@ -52,24 +54,7 @@ fn check_exp2(postures: usize) {
         };
         let a = run_all(&jobs(&full, &full_runs));
         let b = run_all(&jobs(&held, &held_runs));
-        let (mut worst, mut held_count, mut steps) = (0.0f64, 0, [0u64; 2]);
-        for (f, h) in a.iter().zip(&b) {
-            assert!(f.status.is_finished() && h.status.is_finished());
-            assert!(f.diagnostics.at_rest.is_none());
-            assert_eq!(f.time, h.time, "the same sample times");
-            let dev = f
-                .final_state
-                .theta
-                .iter()
-                .zip(&h.final_state.theta)
-                .map(|(x, y)| (x - y).abs().to_degrees())
-                .fold(0.0, f64::max);
-            worst = worst.max(dev);
-            held_count += usize::from(h.diagnostics.at_rest.is_some());
-            steps[0] += f.cost.steps;
-            steps[1] += h.cost.steps;
-        }
-        let ratio = steps[1] as f64 / steps[0] as f64;
+        let (worst, held_count, ratio) = common::held_against_full(&a, &b);
         println!(
             "{}: {} of {} runs held at rest, {:.1e}° at most from the full runs' finals, {ratio:.2} of their steps",
             engine.name(),

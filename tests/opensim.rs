@@ -717,26 +717,7 @@ fn held_exp2_runs_end_within_the_band_of_full_runs() {
             .collect::<Vec<_>>()
     };
     let (a, b) = (simulate(&full), simulate(&held));
-    let (mut worst, mut held_count, mut steps) = (0.0f64, 0, [0u64; 2]);
-    for (f, h) in a.iter().zip(&b) {
-        assert!(
-            f.status.is_finished() && h.status.is_finished(),
-            "{} {}",
-            f.status,
-            h.status
-        );
-        assert!(f.diagnostics.at_rest.is_none());
-        assert_eq!(f.time, h.time, "the same sample times");
-        let dev = (f.final_state.theta.iter())
-            .zip(&h.final_state.theta)
-            .map(|(x, y)| (x - y).abs().to_degrees())
-            .fold(0.0, f64::max);
-        worst = worst.max(dev);
-        held_count += usize::from(h.diagnostics.at_rest.is_some());
-        steps[0] += f.cost.steps;
-        steps[1] += h.cost.steps;
-    }
-    let ratio = steps[1] as f64 / steps[0] as f64;
+    let (worst, held_count, ratio) = common::held_against_full(&a, &b);
     eprintln!(
         "opensim: {held_count} of {} runs held at rest, {worst:.1e}° at most from the full runs' finals, {ratio:.2} of their steps",
         a.len()

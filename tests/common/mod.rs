@@ -293,3 +293,32 @@ pub fn path_geometry_error(model: &LimbModel, theta: &[f64], theirs: &[(f64, &[f
     }
     worst
 }
+
+/// Runs held at rest against the same runs stepped to their end
+/// (`simulation.rest_tolerance_deg`): each pair finished, with the same
+/// sample times, and the full run never held. Returns the largest
+/// difference of their final joint angles (°), how many runs were held,
+/// and the held runs' share of the full runs' steps.
+pub fn held_against_full(full: &[Trajectory], held: &[Trajectory]) -> (f64, usize, f64) {
+    assert_eq!(full.len(), held.len());
+    let (mut worst, mut held_count, mut steps) = (0.0f64, 0, [0u64; 2]);
+    for (f, h) in full.iter().zip(held) {
+        assert!(
+            f.status.is_finished() && h.status.is_finished(),
+            "{} {}",
+            f.status,
+            h.status
+        );
+        assert!(f.diagnostics.at_rest.is_none());
+        assert_eq!(f.time, h.time, "the same sample times");
+        let dev = (f.final_state.theta.iter())
+            .zip(&h.final_state.theta)
+            .map(|(x, y)| (x - y).abs().to_degrees())
+            .fold(0.0, f64::max);
+        worst = worst.max(dev);
+        held_count += usize::from(h.diagnostics.at_rest.is_some());
+        steps[0] += f.cost.steps;
+        steps[1] += h.cost.steps;
+    }
+    (worst, held_count, steps[1] as f64 / steps[0] as f64)
+}

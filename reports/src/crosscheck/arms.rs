@@ -44,7 +44,7 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
             .filter(|n| {
                 all_backends().iter().any(|b| {
                     let variants = b.capabilities().comparison_variants(b.name());
-                    variants.iter().any(|v| *v == n.backend)
+                    variants.contains(&n.backend)
                 })
             })
             .map(|n| json!({"backend": n.backend, "why": n.why}))
