@@ -609,6 +609,8 @@ import json, math, os, sys
 answer = os.fdopen(os.dup(1), "w")
 os.dup2(2, 1)
 import opensim as osim
+# No opensim.log in the directory the test runs in.
+osim.Logger.removeFileSink()
 req = json.load(sys.stdin)
 model = osim.Model(req["osim"])
 state = model.initSystem()
