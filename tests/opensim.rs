@@ -384,6 +384,25 @@ fn static_optimization_matches_the_effort_qp_over_the_exp1_map() {
     assert_eq!((unstable, unsettled), (0, 0));
 }
 
+/// The middle of every joint's range (rad).
+fn mid_range(model: &trilimb_backends::LimbModel) -> Vec<f64> {
+    (model.joint_ranges().iter())
+        .map(|&(lo, hi)| 0.5 * (lo + hi))
+        .collect()
+}
+
+/// One map's comparison, in a line.
+fn print_map(name: &str, postures: usize, c: &trilimb_analysis::statics::LeastEffortComparison) {
+    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
+    eprintln!(
+        "{name} map, {postures} postures: both feasible {}, QP only {}, OpenSim only {}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back",
+        c.both().count(),
+        c.qp_only(),
+        c.engine_only(),
+        c.max_difference()
+    );
+}
+
 /// OpenSim's static optimisation on `arm9`'s two-point muscles (a
 /// `PathActuator` per muscle along its own `GeometryPath`) against the QP
 /// over a 5 × 5 map about mid-range, and the same on the selen-arm's
@@ -394,23 +413,10 @@ fn static_optimization_on_muscle_paths_matches_the_effort_qp() {
     let Some(engine) = opensim() else { return };
     let sc = Scenario::builtin("arm9").unwrap();
     let model = sc.model();
-    let mid: Vec<f64> = model
-        .joint_ranges()
-        .iter()
-        .map(|&(lo, hi)| 0.5 * (lo + hi))
-        .collect();
     let (xs, ys) = (map_axis(model, 0, 5), map_axis(model, 1, 5));
-    let postures = map_targets(&mid, [(0, &xs), (1, &ys)]);
+    let postures = map_targets(&mid_range(model), [(0, &xs), (1, &ys)]);
     let c = compare_least_effort(model, engine.as_ref(), &postures, default_margin(model)).unwrap();
-    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
-    eprintln!(
-        "arm9 map, {} postures: both feasible {}, QP only {}, OpenSim only {}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back",
-        postures.len(),
-        c.both().count(),
-        c.qp_only(),
-        c.engine_only(),
-        c.max_difference()
-    );
+    print_map("arm9", postures.len(), &c);
     for r in c
         .rows
         .iter()
@@ -454,11 +460,6 @@ fn static_optimization_on_muscle_paths_matches_the_effort_qp() {
     // both joints (a `PathActuator` along a `FunctionBasedPath` each).
     let selen = Scenario::builtin("selen-arm").unwrap();
     let model = selen.model();
-    let mid: Vec<f64> = model
-        .joint_ranges()
-        .iter()
-        .map(|&(lo, hi)| 0.5 * (lo + hi))
-        .collect();
     // The middle half of each joint's range (the biarticular muscles'
     // length ranges cut the box's corners).
     let axis = |j: usize| -> Vec<f64> {
@@ -468,17 +469,9 @@ fn static_optimization_on_muscle_paths_matches_the_effort_qp() {
             .collect()
     };
     let (xs, ys) = (axis(0), axis(1));
-    let postures = map_targets(&mid, [(0, &xs), (1, &ys)]);
+    let postures = map_targets(&mid_range(model), [(0, &xs), (1, &ys)]);
     let c = compare_least_effort(model, engine.as_ref(), &postures, default_margin(model)).unwrap();
-    let (answered, unstable, unsettled) = c.unstable_and_unsettled();
-    eprintln!(
-        "selen-arm map, {} postures: both feasible {}, QP only {}, OpenSim only {}; largest difference {:.2e}; OpenSim's {answered} answers: {unstable} unstable, {unsettled} do not settle back",
-        postures.len(),
-        c.both().count(),
-        c.qp_only(),
-        c.engine_only(),
-        c.max_difference()
-    );
+    print_map("selen-arm", postures.len(), &c);
     assert!(
         c.both().count() > postures.len() / 2,
         "{}",

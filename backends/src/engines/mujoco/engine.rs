@@ -56,8 +56,8 @@ impl Backend for Mujoco {
         }];
         Capabilities {
             stepping: Stepping::FixedStep,
-            // Held through each step and stepped by explicit Euler beside
-            // MuJoCo's state, as the rapier engines step them.
+            // Stepped by explicit Euler beside MuJoCo's state, as the
+            // rapier engines step them (`callback.rs`).
             muscle_state: true,
             joints: Joints::Exact,
             joint_springs: false,
@@ -220,26 +220,19 @@ impl Sim {
 
     /// The joint angles and rates into `theta`, `omega`.
     fn joints(&self, theta: &mut [f64], omega: &mut [f64]) {
-        // SAFETY: qpos and qvel hold nq = nv = n values.
-        let d = unsafe { &*self.data };
+        let (q, qd) = self.coordinates();
         for i in 0..theta.len() {
-            theta[i] = PI + unsafe { *d.qpos.add(i) };
-            omega[i] = unsafe { *d.qvel.add(i) };
+            theta[i] = PI + q[i];
+            omega[i] = qd[i];
         }
     }
 
     /// MuJoCo's joint coordinates `q = θ − π` and their rates.
     fn coordinates(&self) -> (&[f64], &[f64]) {
-        // SAFETY: qpos and qvel hold nq = nv = n values, and live as long
-        // as the data.
-        let d = unsafe { &*self.data };
-        let n = unsafe { (*self.m()).nv } as usize;
-        unsafe {
-            (
-                std::slice::from_raw_parts(d.qpos, n),
-                std::slice::from_raw_parts(d.qvel, n),
-            )
-        }
+        // SAFETY: the data is made from, and used with, this model, whose
+        // chain has nq = nv = n (checked in `new`); the slices live as
+        // long as `self`.
+        unsafe { callback::coordinates(&*self.m(), &*self.data) }
     }
 
     fn set_state(&mut self, theta: &[f64], omega: &[f64]) {
@@ -316,11 +309,7 @@ fn simulate(
     sim.set_state(&run.initial.theta, &run.initial.omega);
     let forces = Forces::new(model);
     let n = model.n();
-    let states = if forces.n_states() == 0 || !run.initial.muscle_state.is_empty() {
-        run.initial.muscle_state.clone()
-    } else {
-        forces.rest_states(&run.initial.theta, &run.activation.at(0.0))
-    };
+    let states = forces.initial_state(run);
     let mut stepper = Stepper {
         model,
         sim,
@@ -397,9 +386,10 @@ impl FixedStepEngine for Stepper<'_> {
         Ok(())
     }
 
-    /// The muscles' state rates at the step's start (the forces of every
-    /// stage hold the states there); rates that are not finite stop the
-    /// run before MuJoCo steps.
+    /// The muscles' state rates at the step's start, from which every
+    /// stage's forces take the states at its own time
+    /// ([`Forces::begin_step`]); rates that are not finite stop the run
+    /// before MuJoCo steps.
     fn prepare(
         &mut self,
         t: f64,

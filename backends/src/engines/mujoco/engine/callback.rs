@@ -76,6 +76,18 @@ struct Scratch {
     vel: Vec<[f64; 2]>,
 }
 
+impl Scratch {
+    /// The joint state `(θ, ω)` of MuJoCo's `(q, q̇)`, and the activations
+    /// at `t` under `seg`.
+    fn load(&mut self, seg: &Segment, t: f64, q: &[f64], qd: &[f64]) {
+        for i in 0..q.len() {
+            self.theta[i] = PI + q[i];
+            self.omega[i] = qd[i];
+        }
+        seg.at(t, &mut self.act);
+    }
+}
+
 impl<'m> Forces<'m> {
     pub(super) fn new(model: &'m LimbModel) -> Self {
         let n = model.n();
@@ -111,8 +123,13 @@ impl<'m> Forces<'m> {
         self.drive.n_states()
     }
 
-    /// The muscles' rest states at joint angles `theta` under `act` (a
-    /// run's start, as every engine begins it).
+    /// The muscles' states a run begins with: its own, or their rest
+    /// states at its start, as every engine begins it.
+    pub(super) fn initial_state(&self, run: &crate::Run) -> Vec<f64> {
+        self.drive.initial_state(run)
+    }
+
+    /// The muscles' rest states at joint angles `theta` under `act`.
     pub(super) fn rest_states(&self, theta: &[f64], act: &[f64]) -> Vec<f64> {
         self.drive.initial_states(theta, act)
     }
@@ -132,11 +149,7 @@ impl<'m> Forces<'m> {
         states: &[f64],
     ) -> Result<(), usize> {
         let s = &mut *self.scratch.borrow_mut();
-        for i in 0..q.len() {
-            s.theta[i] = PI + q[i];
-            s.omega[i] = qd[i];
-        }
-        seg.at(t, &mut s.act);
+        s.load(seg, t, q, qd);
         let step = &mut *self.step.borrow_mut();
         step.t0 = t;
         step.start.copy_from_slice(states);
@@ -184,14 +197,8 @@ impl<'m> Forces<'m> {
         m: &mjModel,
         d: &mut mjData,
     ) -> Result<(), usize> {
-        let n = m.nv as usize;
-        let (q, qd, qfrc) = unsafe {
-            (
-                std::slice::from_raw_parts(d.qpos, n),
-                std::slice::from_raw_parts(d.qvel, n),
-                std::slice::from_raw_parts_mut(d.qfrc_passive, n),
-            )
-        };
+        let (q, qd) = unsafe { coordinates(m, d) };
+        let qfrc = unsafe { std::slice::from_raw_parts_mut(d.qfrc_passive, m.nv as usize) };
         let tendons = unsafe { tendons_of(m, d) };
         self.add(seg, d.time, q, qd, &tendons, qfrc)
     }
@@ -210,11 +217,7 @@ impl<'m> Forces<'m> {
     ) -> Result<(), usize> {
         let s = &mut *self.scratch.borrow_mut();
         let n = q.len();
-        for i in 0..n {
-            s.theta[i] = PI + q[i];
-            s.omega[i] = qd[i];
-        }
-        seg.at(t, &mut s.act);
+        s.load(seg, t, q, qd);
         let step = &mut *self.step.borrow_mut();
         let dt = t - step.t0;
         for ((now, s0), r) in step.now.iter_mut().zip(&step.start).zip(&step.rate) {
@@ -414,6 +417,20 @@ unsafe extern "C" fn passive(m: *const mjModel, d: *mut mjData) {
         let (m, d) = unsafe { (&*m, &mut *d) };
         let qfrc = unsafe { std::slice::from_raw_parts_mut(d.qfrc_passive, m.nv as usize) };
         qfrc.fill(f64::NAN);
+    }
+}
+
+/// MuJoCo's joint coordinates `q = θ − π` of `d` and their rates.
+///
+/// # Safety
+/// `m` and `d` belong together, and the chain has `nq = nv`.
+pub(super) unsafe fn coordinates<'d>(m: &mjModel, d: &mjData) -> (&'d [f64], &'d [f64]) {
+    let n = m.nv as usize;
+    unsafe {
+        (
+            std::slice::from_raw_parts(d.qpos, n),
+            std::slice::from_raw_parts(d.qvel, n),
+        )
     }
 }
 

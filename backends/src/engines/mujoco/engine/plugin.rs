@@ -267,13 +267,7 @@ unsafe extern "C" fn compute(m: *const mjModel, d: *mut mjData, instance: c_int,
             return;
         };
         if inst.forces.n_states() > 0 {
-            let n = m.nv as usize;
-            let (q, qd) = unsafe {
-                (
-                    std::slice::from_raw_parts(d.qpos, n),
-                    std::slice::from_raw_parts(d.qvel, n),
-                )
-            };
+            let (q, qd) = unsafe { super::callback::coordinates(m, d) };
             let states = unsafe { inst.states(m, d, instance) };
             if !inst.started.replace(true) {
                 let theta: Vec<f64> = q.iter().map(|q| PI + q).collect();
