@@ -721,3 +721,79 @@ fn held_exp2_runs_end_within_the_band_of_full_runs() {
     assert!(held_count > a.len() / 2, "{held_count}");
     assert!(ratio < 0.8, "{ratio}");
 }
+
+/// The parent's pid and the state letter of process `pid`, from
+/// /proc/PID/stat; `None` once it is gone.
+fn parent_and_state(pid: u32) -> Option<(u32, char)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // pid (comm) state ppid …: comm may hold spaces and parentheses.
+    let mut rest = stat[stat.rfind(')')? + 1..].split_whitespace();
+    let state = rest.next()?.chars().next()?;
+    Some((rest.next()?.parse().ok()?, state))
+}
+
+/// The children of `parent` now.
+fn children_of(parent: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+        .filter(|&pid| parent_and_state(pid).is_some_and(|(p, _)| p == parent))
+        .collect()
+}
+
+/// A worker inside a long request (OpenSim holds Python's lock, so it reads
+/// no stdin until the request ends) ends within seconds of a trilimb that
+/// is killed meanwhile, instead of integrating on, orphaned, until the
+/// request is done: its watcher (`watch_trilimb` in worker.py) sees the
+/// pipe from trilimb hang up.
+#[test]
+fn a_worker_ends_soon_after_trilimb_is_killed_inside_a_request() {
+    let Some(_) = opensim() else { return };
+    // About 40 s of OpenSim's integration in each of two requests (one
+    // per condition) on this machine.
+    let mut trilimb = Command::new(env!("CARGO_BIN_EXE_trilimb"))
+        .args([
+            "simulate",
+            "fig4",
+            "--backend",
+            "opensim",
+            "--duration",
+            "40000",
+            "--json",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    let worker = loop {
+        if let Some(&w) = children_of(trilimb.id()).first() {
+            break w;
+        }
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "no worker started within 60 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    // Past the greeting and into the run.
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    assert!(
+        trilimb.try_wait().unwrap().is_none(),
+        "trilimb ended before it was killed: the request is too short for this test"
+    );
+    trilimb.kill().unwrap();
+    trilimb.wait().unwrap();
+    let killed = std::time::Instant::now();
+    while parent_and_state(worker).is_some_and(|(_, state)| state != 'Z') {
+        assert!(
+            killed.elapsed().as_secs() < 5,
+            "the worker {worker} still runs 5 s after trilimb was killed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    eprintln!(
+        "the worker ended {:.2} s after trilimb was killed",
+        killed.elapsed().as_secs_f64()
+    );
+}

@@ -75,6 +75,8 @@ force -kf v, torque -ktau psi'.
 import json
 import math
 import os
+import select
+import signal
 import sys
 import tempfile
 import time
@@ -688,8 +690,38 @@ def export(req):
 HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics, "paths": paths, "export": export}
 
 
+def watch_trilimb():
+    """Forks a watcher that ends this worker once trilimb is gone.
+
+    A request can keep the worker inside OpenSim for minutes, holding
+    Python's lock, so the worker itself reads stdin only between requests
+    and would outlive a trilimb killed meanwhile. The watcher keeps a copy
+    of stdin and waits for its hang-up: the kernel closes the pipe's other
+    end when trilimb exits, however it exits. It then kills the worker,
+    unless the worker has ended first (the watcher's parent is no longer
+    the worker). It holds no stdout or stderr, so trilimb still reads the
+    worker's to their end.
+    """
+    worker = os.getpid()
+    if os.fork() != 0:
+        return
+    stdin = os.dup(0)
+    quiet = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(quiet, fd)
+    hangup = select.poll()
+    hangup.register(stdin, 0)  # POLLHUP and POLLERR only, never a request
+    while os.getppid() == worker:
+        if hangup.poll(1000):
+            if os.getppid() == worker:
+                os.kill(worker, signal.SIGKILL)
+            break
+    os._exit(0)
+
+
 def main():
     global LOG
+    watch_trilimb()
     # Answers go to the stdout trilimb reads; whatever else is printed
     # there (OpenSim's console log) goes to stderr.
     protocol = os.fdopen(os.dup(1), "w")
