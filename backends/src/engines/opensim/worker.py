@@ -4,7 +4,9 @@ of a posture. trilimb starts one worker per thread and keeps it for the
 command; each request is one JSON line on stdin, each answer one JSON line
 on stdout (an answer of the form {"error": "..."} is a refusal of that
 request; the worker goes on). Nothing else reaches that stdout: OpenSim's
-own console log is sent to stderr.
+own console log, several lines for every Manager.integrate and so millions
+in a report, is sent nowhere (the cost counts read it from a string sink),
+and Python's messages go to stderr.
 
 Requests (`kind`):
 
@@ -723,9 +725,9 @@ def main():
     global LOG
     watch_trilimb()
     # Answers go to the stdout trilimb reads; whatever else is printed
-    # there (OpenSim's console log) goes to stderr.
+    # there (OpenSim's console log) goes nowhere.
     protocol = os.fdopen(os.dup(1), "w")
-    os.dup2(2, 1)
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
     sys.stdout = sys.stderr
     osim.Logger.removeFileSink()
     LOG = osim.StringLogSink()
