@@ -745,7 +745,7 @@ fn children_of(parent: u32) -> Vec<u32> {
 /// no stdin until the request ends) ends within seconds of a trilimb that
 /// is killed meanwhile, instead of integrating on, orphaned, until the
 /// request is done: its watcher (`watch_trilimb` in worker.py) sees the
-/// pipe from trilimb hang up.
+/// worker's parent change and kills it.
 #[test]
 fn a_worker_ends_soon_after_trilimb_is_killed_inside_a_request() {
     let Some(_) = opensim() else { return };

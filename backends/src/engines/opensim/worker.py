@@ -77,7 +77,6 @@ force -kf v, torque -ktau psi'.
 import json
 import math
 import os
-import select
 import signal
 import sys
 import tempfile
@@ -693,32 +692,47 @@ HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics, "paths": p
 
 
 def watch_trilimb():
-    """Forks a watcher that ends this worker once trilimb is gone.
+    """Forks a watcher that ends this worker once trilimb has exited.
 
     A request can keep the worker inside OpenSim for minutes, holding
     Python's lock, so the worker itself reads stdin only between requests
-    and would outlive a trilimb killed meanwhile. The watcher keeps a copy
-    of stdin and waits for its hang-up: the kernel closes the pipe's other
-    end when trilimb exits, however it exits. It then kills the worker,
-    unless the worker has ended first (the watcher's parent is no longer
-    the worker). It holds no stdout or stderr, so trilimb still reads the
-    worker's to their end.
+    and would outlive a trilimb killed meanwhile, integrating on. The
+    watcher checks twice a second whether the worker's parent is still
+    the trilimb that started it, and kills the worker once it is not. It
+    ends when the worker does (its own parent is then no longer the
+    worker). It holds no stdin, stdout or stderr, so trilimb still reads
+    the worker's to their end.
     """
-    worker = os.getpid()
+    worker, trilimb = os.getpid(), os.getppid()
     if os.fork() != 0:
         return
-    stdin = os.dup(0)
     quiet = os.open(os.devnull, os.O_RDWR)
     for fd in (0, 1, 2):
         os.dup2(quiet, fd)
-    hangup = select.poll()
-    hangup.register(stdin, 0)  # POLLHUP and POLLERR only, never a request
     while os.getppid() == worker:
-        if hangup.poll(1000):
-            if os.getppid() == worker:
-                os.kill(worker, signal.SIGKILL)
+        if not parent_is(worker, trilimb):
+            os.kill(worker, signal.SIGKILL)
             break
+        time.sleep(0.5)
     os._exit(0)
+
+
+def parent_is(pid, parent):
+    """Whether process `pid`'s parent is still `parent`: read from
+    /proc/PID/stat where there is one (a process takes a new parent the
+    moment its own exits), else whether `parent` still exists."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return int(f.read().rsplit(")", 1)[1].split()[1]) == parent
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        os.kill(parent, 0)
+        return True
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # the number is someone else's process now
+        return False
 
 
 def main():
