@@ -11,8 +11,11 @@
 
 mod common;
 
+use trilimb_analysis::compare::{decay_floor, decay_rate};
 use trilimb_backends::scenario::Scenario;
-use trilimb_backends::{Backend, LimbModel, RapierImpulse, RapierMultibody, Run, simulate_all};
+use trilimb_backends::{
+    Backend, LimbModel, RapierImpulse, RapierMultibody, Run, Trajectory, simulate_all,
+};
 
 /// The report's tolerance (reports' `EXP2_REST_TOLERANCE_DEG`), and the
 /// distance of a held run's final posture from the full run's that the
@@ -65,7 +68,50 @@ fn check_exp2(postures: usize) {
         assert!(worst < TOLERANCE_DEG, "{}: {worst:e}°", engine.name());
         assert!(held_count > a.len() / 2, "{}", engine.name());
         assert!(ratio < 0.8, "{}: {ratio}", engine.name());
+        // The decay rate the conformance grades compare (each condition's
+        // median over its runs): fitted above the floor, the held runs'
+        // is the full runs'.
+        let floor = decay_floor(held.model().n(), Some(TOLERANCE_DEG.to_radians()));
+        for (name, f) in [
+            ("above the floor", floor),
+            ("down to 1e-5 of the peak", 0.0),
+        ] {
+            let (run, condition) = decay_difference(&a, &b, postures, f);
+            println!(
+                "{}: decay rates of held runs against full runs fitted {name}: {run:.1e} relative at most per run, {condition:.1e} per condition",
+                engine.name()
+            );
+        }
+        let (_, condition) = decay_difference(&a, &b, postures, floor);
+        assert!(condition < 1e-3, "{}: {condition:e}", engine.name());
     }
+}
+
+/// The largest relative differences between the decay rates fitted above
+/// `floor` to the full runs `a` and the held runs `b`: per run, and per
+/// condition (the median over its `postures` runs, as the comparison
+/// takes it).
+fn decay_difference(a: &[Trajectory], b: &[Trajectory], postures: usize, floor: f64) -> (f64, f64) {
+    let rates =
+        |t: &[Trajectory]| -> Vec<Option<f64>> { t.iter().map(|t| decay_rate(t, floor)).collect() };
+    let (ra, rb) = (rates(a), rates(b));
+    let rel = |f: f64, h: f64| (h - f).abs() / f.abs();
+    let run = ra
+        .iter()
+        .zip(&rb)
+        .filter_map(|(f, h)| Some(rel((*f)?, (*h)?)))
+        .fold(0.0, f64::max);
+    let median = |r: &[Option<f64>]| {
+        let mut v: Vec<f64> = r.iter().flatten().copied().collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let condition = ra
+        .chunks(postures)
+        .zip(rb.chunks(postures))
+        .map(|(f, h)| rel(median(f), median(h)))
+        .fold(0.0, f64::max);
+    (run, condition)
 }
 
 #[test]

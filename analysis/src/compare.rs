@@ -366,10 +366,16 @@ impl Comparison {
 
 /// Decay rate of a settling motion: `−slope` of `ln E(t)`, where `E` is the
 /// upper envelope (a running maximum from the end) of the distance in joint
-/// angles to the final posture, fitted where `E` lies between 10⁻¹ and 10⁻⁵
-/// of its largest value. `None` if fewer than 10 samples fall there (the
-/// motion did not settle, or settled within a sample).
-pub fn decay_rate(t: &Trajectory) -> Option<f64> {
+/// angles to the final posture, fitted where `E` lies between 10⁻¹ of its
+/// largest value and the larger of 10⁻⁵ of it and `floor` (rad). `None` if
+/// fewer than 10 samples fall there (the motion did not settle, or settled
+/// within a sample).
+///
+/// `floor` is where the final posture stops resolving the distance: a run
+/// held at rest ends within its band of where it would have gone on to, so
+/// distances near the band measure the hold, not the decay
+/// ([`decay_floor`]).
+pub fn decay_rate(t: &Trajectory, floor: f64) -> Option<f64> {
     let k = t.len();
     if k < 10 {
         return None;
@@ -393,8 +399,9 @@ pub fn decay_rate(t: &Trajectory) -> Option<f64> {
     if top <= 0.0 {
         return None;
     }
+    let low = floor.max(1e-5 * top);
     let pts: Vec<(f64, f64)> = (0..k)
-        .filter(|&i| env[i] < 0.1 * top && env[i] > 1e-5 * top)
+        .filter(|&i| env[i] < 0.1 * top && env[i] > low)
         .map(|i| (t.time[i], env[i].ln()))
         .collect();
     if pts.len() < 10 {
@@ -407,6 +414,17 @@ pub fn decay_rate(t: &Trajectory) -> Option<f64> {
         (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
     });
     (sxx > 0.0).then(|| -sxy / sxx)
+}
+
+/// The smallest distance to the final posture (rad) that [`decay_rate`]
+/// fits on a limb of `n` joints whose fixed-step runs are held at rest
+/// within `band` (rad) per joint, if they are: 100 × √n × band. A held
+/// final posture is off by up to √n × band in that distance, so each
+/// fitted point's `ln E` is then within 1 % of the full run's. Every
+/// variant of a comparison and its reference are fitted above the same
+/// floor, so their rates are measured on the same stretch of the motion.
+pub fn decay_floor(n: usize, band: Option<f64>) -> f64 {
+    band.map_or(0.0, |b| 100.0 * (n as f64).sqrt() * b)
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -477,6 +495,10 @@ pub fn compare(
             .collect()
     };
     let undamped = scenario.model().kf() == 0.0 && scenario.model().ktau() == 0.0;
+    let floor = decay_floor(
+        scenario.model().n(),
+        scenario.simulation().solver.fixed.rest_tolerance,
+    );
     let mut out_variants = Vec::new();
     let mut passive = Vec::new();
     for (vi, v) in all.iter().enumerate() {
@@ -488,6 +510,7 @@ pub fn compare(
                 &runs_of(vi, ci),
                 &runs_of(0, ci),
                 passive_condition,
+                floor,
             ));
         }
         out_variants.push((v.name.clone(), per_condition));
@@ -608,11 +631,13 @@ fn run_jobs(
 /// A variant's runs on condition `c` (`mine`) measured against the
 /// reference's (`refs`, posture by posture). `passive`: the condition is
 /// passive and undamped, so its energy is conserved and its drift measured.
+/// `floor`: [`decay_rate`]'s.
 fn condition_result(
     c: &str,
     mine: &[&Trajectory],
     refs: &[&Trajectory],
     passive: bool,
+    floor: f64,
 ) -> ConditionResult {
     let finals: Vec<Vec<f64>> = mine.iter().map(|t| t.final_state.theta.clone()).collect();
     let finished: Vec<Vec<f64>> = mine
@@ -652,7 +677,7 @@ fn condition_result(
             .fold(0.0, f64::max),
         distinct: distinct_postures(&finished, 1f64.to_radians()),
         same_as_reference: same as f64 / mine.len().max(1) as f64,
-        decay_rate: median(mine.iter().filter_map(|t| decay_rate(t)).collect()),
+        decay_rate: median(mine.iter().filter_map(|t| decay_rate(t, floor)).collect()),
         max_gap: (!gaps.is_empty()).then(|| gaps.iter().cloned().fold(0.0, f64::max)),
         gap_fraction_below_1mm: (!fractions.is_empty())
             .then(|| fractions.iter().sum::<f64>() / fractions.len() as f64),
