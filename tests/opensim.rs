@@ -724,6 +724,7 @@ fn held_exp2_runs_end_within_the_band_of_full_runs() {
 
 /// The parent's pid and the state letter of process `pid`, from
 /// /proc/PID/stat; `None` once it is gone.
+#[cfg(target_os = "linux")]
 fn parent_and_state(pid: u32) -> Option<(u32, char)> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     // pid (comm) state ppid …: comm may hold spaces and parentheses.
@@ -733,6 +734,7 @@ fn parent_and_state(pid: u32) -> Option<(u32, char)> {
 }
 
 /// The children of `parent` now.
+#[cfg(target_os = "linux")]
 fn children_of(parent: u32) -> Vec<u32> {
     std::fs::read_dir("/proc")
         .unwrap()
@@ -745,7 +747,9 @@ fn children_of(parent: u32) -> Vec<u32> {
 /// no stdin until the request ends) ends within seconds of a trilimb that
 /// is killed meanwhile, instead of integrating on, orphaned, until the
 /// request is done: its watcher (`watch_trilimb` in worker.py) sees the
-/// worker's parent change and kills it.
+/// worker's parent change and kills it. (The test reads /proc; the watcher
+/// needs none.)
+#[cfg(target_os = "linux")]
 #[test]
 fn a_worker_ends_soon_after_trilimb_is_killed_inside_a_request() {
     let Some(_) = opensim() else { return };
