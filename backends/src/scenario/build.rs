@@ -53,6 +53,7 @@ impl RawScenario {
             conditions.push(c.build(&field, &model)?);
         }
         let continuation = self.build_continuation(n, &conditions)?;
+        let compare = self.compare.unwrap_or_default();
         Ok(Scenario {
             name: self.name,
             title: self.title,
@@ -64,14 +65,8 @@ impl RawScenario {
             simulation,
             conditions,
             continuation,
-            not_run: (self.compare.iter())
-                .flat_map(|c| &c.not_run)
-                .map(|n| super::NotRun {
-                    backend: n.backend.clone(),
-                    why: n.why.clone(),
-                })
-                .collect(),
-            compare: self.compare.map(|c| c.backends).unwrap_or_default(),
+            not_run: compare.not_run,
+            compare: compare.backends,
             tables: Arc::new(tables),
             edits: super::Edits::default(),
         })

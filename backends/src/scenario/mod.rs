@@ -114,7 +114,8 @@ pub enum ContinuationSpec {
 
 /// A backend variant the report's sections that run every variant do not
 /// run on a scenario (`[compare] not_run`), and the measured reason.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NotRun {
     /// The variant, as `--backends` names it.
     pub backend: String,

@@ -27,20 +27,13 @@ pub(super) struct RawScenario {
     pub(super) compare: Option<RawCompare>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawCompare {
     #[serde(default)]
     pub(super) backends: Vec<String>,
     #[serde(default)]
-    pub(super) not_run: Vec<RawNotRun>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(super) struct RawNotRun {
-    pub(super) backend: String,
-    pub(super) why: String,
+    pub(super) not_run: Vec<super::NotRun>,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]

@@ -5,21 +5,29 @@
 
 use super::*;
 use trilimb_backends::all_backends;
+use trilimb_backends::scenario::NotRun;
 
 /// The built-in arms this section crosses.
 const ARMS: [&str; 2] = ["selen-arm", "arm9"];
 
 /// The engines that take `sc`'s limb, at their default comparison
-/// variants, and the reference's own other variants, but those the
-/// scenario says not to run (`[compare] not_run`).
-fn variants_for(sc: &Scenario) -> Vec<String> {
-    all_backends()
+/// variants, and the reference's own other variants: those to run, and
+/// the scenario's `[compare] not_run` entries among them.
+fn variants_for(sc: &Scenario) -> (Vec<String>, Vec<&NotRun>) {
+    let all: Vec<String> = all_backends()
         .iter()
         .filter(|b| b.capabilities().check_model(sc.model()).is_ok())
         .flat_map(|b| b.capabilities().comparison_variants(b.name()))
         .chain(trilimb_backends::scenario::reference_variants())
-        .filter(|v| !sc.not_run().iter().any(|n| &n.backend == v))
-        .collect()
+        .collect();
+    let skipped: Vec<&NotRun> = (sc.not_run().iter())
+        .filter(|n| all.contains(&n.backend))
+        .collect();
+    let run = all
+        .into_iter()
+        .filter(|v| !skipped.iter().any(|n| &n.backend == v))
+        .collect();
+    (run, skipped)
 }
 
 pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
@@ -28,7 +36,8 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
     let mut out = Vec::new();
     for name in ARMS {
         let sc = Scenario::builtin(name)?;
-        let cmp = run_comparison(ctx, &sc, &variants_for(&sc))?;
+        let (to_run, not_run) = variants_for(&sc);
+        let cmp = run_comparison(ctx, &sc, &to_run)?;
         let variants = deviations(name, &cmp, &mut rows);
         let refused: Vec<&str> = all_backends()
             .iter()
@@ -39,14 +48,7 @@ pub(crate) fn arms(ctx: &Context) -> Result<Section, ReportError> {
         // release ends from the nearest (the scenario's 3 s run).
         let reference = cmp.results_of(REFERENCE).unwrap_or(&[]);
         let equilibria = equilibria(name, &sc, reference, &mut eq_rows)?;
-        // Those this build would have run.
-        let not_run: Vec<_> = (sc.not_run().iter())
-            .filter(|n| {
-                all_backends().iter().any(|b| {
-                    let variants = b.capabilities().comparison_variants(b.name());
-                    variants.contains(&n.backend)
-                })
-            })
+        let not_run: Vec<_> = (not_run.iter())
             .map(|n| json!({"backend": n.backend, "why": n.why}))
             .collect();
         out.push(json!({
