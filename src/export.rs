@@ -2,7 +2,7 @@
 //! "export"), into one file, atomically.
 
 use crate::output::print_json;
-use crate::paths::{check_file, write_file_atomic};
+use crate::paths::{EXPORTED_FILE, check_file, write_file_atomic};
 use anyhow::Result;
 use std::path::Path;
 use trilimb_backends::ExportFormat;
@@ -17,10 +17,10 @@ pub fn export(
 ) -> Result<()> {
     // The output is checked before any work: a path it may not write is
     // refused with nothing done.
-    check_file(out, "--out")?;
+    check_file(out, "--out", EXPORTED_FILE)?;
     let sc = crate::stamp::load(scenario)?;
     let (text, record) = trilimb_commands::export::export(&sc, condition, format)?;
-    write_file_atomic(out, "--out", text.as_bytes())?;
+    write_file_atomic(out, "--out", EXPORTED_FILE, text.as_bytes())?;
     if json {
         return print_json(&record);
     }

@@ -138,7 +138,8 @@ enum Command {
         #[command(flatten)]
         options: trilimb_commands::sweep::SweepOptions,
         /// Output file (JSON, written atomically): a new file in an
-        /// existing directory, or an existing file to replace.
+        /// existing directory, or a sweep or basins file to replace
+        /// (docs/cli.md, "Where commands write").
         #[arg(long)]
         out: PathBuf,
     },
@@ -148,7 +149,8 @@ enum Command {
         /// Shard files.
         files: Vec<PathBuf>,
         /// Output file (JSON, written atomically): a new file in an
-        /// existing directory, or an existing file to replace.
+        /// existing directory, or a sweep or basins file to replace
+        /// (docs/cli.md, "Where commands write").
         #[arg(long)]
         out: PathBuf,
     },
@@ -166,7 +168,8 @@ enum Command {
         #[arg(long)]
         format: trilimb_backends::ExportFormat,
         /// Output file, written atomically: a new file in an existing
-        /// directory, or an existing file to replace.
+        /// directory, or an earlier export to replace (docs/cli.md,
+        /// "Where commands write").
         #[arg(long)]
         out: PathBuf,
         /// Print a JSON record on stdout (schema in docs/json.md).

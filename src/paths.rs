@@ -3,12 +3,14 @@
 //! only the paths it was given, never deletes or overwrites a file it did
 //! not write, and leaves no partial output under a final name.
 //!
-//! - An output **file** (`sweep --out`, `merge --out`) may be a new path in
-//!   an existing directory or an existing regular file (replaced whole); it
-//!   is written to a temporary file beside it and renamed
-//!   ([`write_file_atomic`]). A directory, a symbolic link, a special file
-//!   or a missing directory is refused before any work starts
-//!   ([`check_file`]).
+//! - An output **file** (`sweep`, `basins`, `merge` and `export --out`) may
+//!   be a new path in an existing directory, or an existing regular file of
+//!   the kind the command writes ([`FileKind`]: one whose first 4 KiB carry
+//!   that kind's mark), which is replaced whole. It is written to a
+//!   temporary file beside it and renamed ([`write_file_atomic`]), with the
+//!   replaced file's permissions or, for a new one, the umask's. Any other
+//!   existing file, a directory, a symbolic link, a special file or a
+//!   missing directory is refused before any work starts ([`check_file`]).
 //! - An output **directory** (`report --out`) may be a path that does not
 //!   exist, an empty directory, or a directory an earlier `trilimb report`
 //!   wrote, recognised by its marker file `.trilimb-report` listing every
@@ -65,9 +67,51 @@ fn named(out: &Path, flag: &str) -> Result<(), InputError> {
     Ok(())
 }
 
-/// Checks that `out` may be written as one file: a new name in an existing
-/// directory, or an existing regular file. Call it before the work.
-pub fn check_file(out: &Path, flag: &str) -> Result<(), InputError> {
+/// The kind of file a command writes, by which an earlier one is known:
+/// `mark` appears in its first [`MARK_WINDOW`] bytes.
+#[derive(Debug, Clone, Copy)]
+pub struct FileKind {
+    /// What the kind is called in an error.
+    pub what: &'static str,
+    /// The text every file of the kind carries near its start.
+    pub mark: &'static str,
+}
+
+/// `sweep`'s, `basins --out`'s and `merge`'s JSON files: their `format` is
+/// `trilimb-sweep-…` or `trilimb-basins-…`.
+pub const SHARD_FILE: FileKind = FileKind {
+    what: "a sweep or basins file",
+    mark: "\"format\": \"trilimb-",
+};
+
+/// `export`'s files: each opens with a comment naming `trilimb export`.
+pub const EXPORTED_FILE: FileKind = FileKind {
+    what: "a file `trilimb export` wrote",
+    mark: "trilimb export",
+};
+
+/// How far into an existing file its kind's mark is looked for.
+pub const MARK_WINDOW: usize = 4096;
+
+/// Whether the regular file at `path` carries `kind`'s mark.
+fn is_of_kind(path: &Path, kind: FileKind) -> bool {
+    let Ok(f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let mut head = Vec::with_capacity(MARK_WINDOW);
+    if std::io::Read::read_to_end(&mut std::io::Read::take(f, MARK_WINDOW as u64), &mut head)
+        .is_err()
+    {
+        return false;
+    }
+    head.windows(kind.mark.len())
+        .any(|w| w == kind.mark.as_bytes())
+}
+
+/// Checks that `out` may be written as one file of `kind`: a new name in
+/// an existing directory, or an existing regular file of that kind. Call it
+/// before the work.
+pub fn check_file(out: &Path, flag: &str, kind: FileKind) -> Result<(), InputError> {
     named(out, flag)?;
     if out.as_os_str().as_encoded_bytes().ends_with(b"/") {
         return Err(InputError(format!(
@@ -76,7 +120,16 @@ pub fn check_file(out: &Path, flag: &str) -> Result<(), InputError> {
         )));
     }
     match std::fs::symlink_metadata(out) {
-        Ok(m) if m.is_file() => {}
+        Ok(m) if m.is_file() => {
+            if !is_of_kind(out, kind) {
+                return Err(InputError(format!(
+                    "{flag} {}: exists and is not {} (its first {MARK_WINDOW} bytes do not say `{}`); refusing to replace it (give a new name, or remove the file first)",
+                    out.display(),
+                    kind.what,
+                    kind.mark
+                )));
+            }
+        }
         Ok(m) => {
             let what = if m.is_dir() {
                 "a directory"
@@ -104,15 +157,29 @@ pub fn check_file(out: &Path, flag: &str) -> Result<(), InputError> {
     Ok(())
 }
 
-/// Writes `bytes` to `out` through a temporary file in the same directory
-/// and a rename: a killed job leaves no partial file under the final name.
-pub fn write_file_atomic(out: &Path, flag: &str, bytes: &[u8]) -> Result<()> {
-    check_file(out, flag)?;
+/// Writes `bytes` to `out` (checked again as [`check_file`] does) through a
+/// temporary file in the same directory and a rename: a killed job leaves no
+/// partial file under the final name. The file gets the permissions of the
+/// one it replaces, or a new file's (`0666` less the umask), not the
+/// temporary file's owner-only ones.
+pub fn write_file_atomic(out: &Path, flag: &str, kind: FileKind, bytes: &[u8]) -> Result<()> {
+    check_file(out, flag, kind)?;
     let dir = parent_of(out);
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".trilimb-")
+    let replaced = std::fs::metadata(out).ok().map(|m| m.permissions());
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".trilimb-");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        // Created with this mode, less the umask, as `File::create` does.
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder
         .tempfile_in(dir)
         .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+    if let Some(p) = replaced {
+        tmp.as_file().set_permissions(p)?;
+    }
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     tmp.persist(out)
@@ -478,14 +545,68 @@ mod tests {
     fn an_output_file_must_be_a_file_in_an_existing_directory() {
         let tmp = tempfile::tempdir().unwrap();
         let f = tmp.path().join("s.json");
-        write_file_atomic(&f, "--out", b"1").unwrap();
-        write_file_atomic(&f, "--out", b"2").unwrap();
-        assert_eq!(std::fs::read(&f).unwrap(), b"2");
-        assert!(check_file(tmp.path(), "--out").is_err());
-        assert!(check_file(&tmp.path().join("no/s.json"), "--out").is_err());
-        assert!(check_file(&f.join("x"), "--out").is_err());
-        assert!(check_file(Path::new("."), "--out").is_err());
-        assert!(check_file(&tmp.path().join("new.json/"), "--out").is_err());
+        let (one, two) = (
+            b"{\"format\": \"trilimb-1\"}",
+            b"{\"format\": \"trilimb-2\"}",
+        );
+        write_file_atomic(&f, "--out", SHARD_FILE, one).unwrap();
+        write_file_atomic(&f, "--out", SHARD_FILE, two).unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), two);
+        let check = |p: &Path| check_file(p, "--out", SHARD_FILE);
+        assert!(check(tmp.path()).is_err());
+        assert!(check(&tmp.path().join("no/s.json")).is_err());
+        assert!(check(&f.join("x")).is_err());
+        assert!(check(Path::new(".")).is_err());
+        assert!(check(&tmp.path().join("new.json/")).is_err());
         assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn an_existing_file_is_replaced_only_if_it_is_of_the_kind_written() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mine = tmp.path().join("notes.txt");
+        std::fs::write(&mine, "my notes").unwrap();
+        let e = write_file_atomic(&mine, "--out", EXPORTED_FILE, b"x").unwrap_err();
+        assert!(e.to_string().contains("refusing to replace"), "{e}");
+        assert_eq!(std::fs::read_to_string(&mine).unwrap(), "my notes");
+        // A mark beyond the window does not count.
+        let late = tmp.path().join("late.urdf");
+        let text = format!("{}trilimb export", " ".repeat(MARK_WINDOW));
+        std::fs::write(&late, &text).unwrap();
+        assert!(check_file(&late, "--out", EXPORTED_FILE).is_err());
+        // A sweep file is not an export, nor the other way round.
+        let shard = tmp.path().join("shard.json");
+        std::fs::write(&shard, "{\n  \"format\": \"trilimb-sweep-2\"\n}").unwrap();
+        assert!(check_file(&shard, "--out", EXPORTED_FILE).is_err());
+        assert!(check_file(&shard, "--out", SHARD_FILE).is_ok());
+        let urdf = tmp.path().join("limb.urdf");
+        std::fs::write(&urdf, "<!-- written by `trilimb export` -->").unwrap();
+        assert!(check_file(&urdf, "--out", SHARD_FILE).is_err());
+        write_file_atomic(
+            &urdf,
+            "--out",
+            EXPORTED_FILE,
+            b"<!-- trilimb export, again -->",
+        )
+        .unwrap();
+        // Nothing is left beside them.
+        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 4);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_output_file_has_a_new_files_permissions_or_the_replaced_ones() {
+        use std::os::unix::fs::PermissionsExt;
+        let tmp = tempfile::tempdir().unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o7777;
+        // What the umask leaves of 0666, as any program's new file has.
+        let plain = tmp.path().join("plain");
+        std::fs::File::create(&plain).unwrap();
+        let new = tmp.path().join("new.urdf");
+        write_file_atomic(&new, "--out", EXPORTED_FILE, b"trilimb export").unwrap();
+        assert_eq!(mode(&new), mode(&plain));
+        std::fs::set_permissions(&new, std::fs::Permissions::from_mode(0o640)).unwrap();
+        write_file_atomic(&new, "--out", EXPORTED_FILE, b"trilimb export 2").unwrap();
+        assert_eq!(mode(&new), 0o640);
     }
 }

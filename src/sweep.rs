@@ -17,12 +17,12 @@ use trilimb_commands::{basins_file, merge, sweep};
 fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     let mut text = serde_json::to_vec_pretty(value)?;
     text.push(b'\n');
-    crate::paths::write_file_atomic(path, "--out", &text)
+    crate::paths::write_file_atomic(path, "--out", crate::paths::SHARD_FILE, &text)
 }
 
 /// `trilimb sweep`.
 pub fn sweep(scenario: &str, options: &SweepOptions, out: &Path) -> Result<()> {
-    crate::paths::check_file(out, "--out")?;
+    crate::paths::check_file(out, "--out", crate::paths::SHARD_FILE)?;
     let sc = crate::stamp::load(scenario)?;
     let (sc, params, shard) = options.plan(&sc)?;
     if options.method.is_some() {
@@ -50,7 +50,7 @@ pub fn basins(
     shard: Option<&str>,
     out: &Path,
 ) -> Result<()> {
-    crate::paths::check_file(out, "--out")?;
+    crate::paths::check_file(out, "--out", crate::paths::SHARD_FILE)?;
     let shard = shard.map(parse_shard).transpose()?;
     let size = shard.map_or(o.samples, |s| s.size(o.samples));
     let bar = progress(size as u64, "samples");
@@ -67,7 +67,7 @@ pub fn basins(
 
 /// `trilimb merge`.
 pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
-    crate::paths::check_file(out, "--out")?;
+    crate::paths::check_file(out, "--out", crate::paths::SHARD_FILE)?;
     let merged = merge::merge(files)?;
     write_json(out, &merged)?;
     eprintln!(

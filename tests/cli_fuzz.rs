@@ -176,9 +176,14 @@ const INPUTS: &[&str] = &[
     "/proc/nonexistent/x",
 ];
 
-/// Paths to write one file to: none is an existing regular file, which a
-/// command may rightly replace.
+/// Paths to write one file to. The existing regular files among them are
+/// foreign (none is an output of the command's kind, which it may rightly
+/// replace), so they must be refused and left as they were.
 const OUTPUTS: &[&str] = &[
+    "README.md",
+    "empty.toml",
+    "binary.toml",
+    "foreign/thesis.tex",
     "",
     ".",
     "..",
@@ -670,9 +675,10 @@ fn generated_argument_vectors_end_cleanly_and_touch_no_foreign_file() {
         failures.len(),
         failures.join("\n")
     );
-    // The generator reaches both outcomes.
+    // The generator reaches both outcomes (about 1 in 20 succeeds: most
+    // vectors hold a hostile value, and every foreign output is refused).
     assert!(
-        codes.get(&0).copied().unwrap_or(0) > VECTORS / 20,
+        codes.get(&0).copied().unwrap_or(0) > VECTORS / 25,
         "{codes:?}"
     );
     assert!(

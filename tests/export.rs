@@ -82,6 +82,12 @@ fn every_built_in_scenario_exports_in_every_format_an_engine_writes() {
             assert_eq!(v["condition"], sc.conditions()[0].name.as_str());
             let text = std::fs::read_to_string(&out).unwrap();
             assert_eq!(v["bytes"], text.len(), "{name} {format}");
+            // The mark by which a later export may replace it.
+            let head = &text.as_bytes()[..text.len().min(4096)];
+            assert!(
+                String::from_utf8_lossy(head).contains("trilimb export"),
+                "{name} {format}: no `trilimb export` in its first 4 KiB"
+            );
             if format == ExportFormat::Urdf {
                 // One link and one revolute joint per link, with its mass.
                 let model = sc.model();
@@ -123,7 +129,7 @@ fn every_built_in_scenario_exports_in_every_format_an_engine_writes() {
 }
 
 #[test]
-fn export_refuses_a_path_it_may_not_write_and_replaces_a_file_whole() {
+fn export_refuses_a_path_it_may_not_write_and_replaces_only_an_earlier_export() {
     let dir = scratch("paths");
     let d = dir.to_str().unwrap();
     // A directory, and a file in a directory that does not exist.
@@ -145,19 +151,32 @@ fn export_refuses_a_path_it_may_not_write_and_replaces_a_file_whole() {
     ]);
     assert_eq!(code, 2);
     assert!(!out.exists());
-    // An existing file is replaced whole, with no temporary file left.
+    // An existing file that an export did not write is refused, untouched.
     let out = dir.join("exp1.urdf");
-    std::fs::write(&out, "old").unwrap();
-    let (code, _, stderr) = common::trilimb(&[
-        "export",
-        "exp1",
-        "--format",
-        "urdf",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let export_to = |out: &Path| {
+        common::trilimb(&[
+            "export",
+            "exp1",
+            "--format",
+            "urdf",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    std::fs::write(&out, "my own robot").unwrap();
+    let (code, _, stderr) = export_to(&out);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("refusing to replace it"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "my own robot");
+    // An earlier export is replaced whole, with no temporary file left.
+    std::fs::remove_file(&out).unwrap();
+    let (code, _, stderr) = export_to(&out);
     assert_eq!(code, 0, "{stderr}");
-    assert!(std::fs::read_to_string(&out).unwrap().starts_with("<?xml"));
+    let first = std::fs::read_to_string(&out).unwrap();
+    std::fs::write(&out, first.replace("<robot", "<!-- edited -->\n<robot")).unwrap();
+    let (code, _, stderr) = export_to(&out);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), first);
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
     assert_eq!(left.len(), 1, "{left:?}");
     std::fs::remove_dir_all(&dir).unwrap();

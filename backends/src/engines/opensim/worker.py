@@ -685,7 +685,15 @@ def export(req):
         if not model.printToXML(path):
             raise RuntimeError("OpenSim could not write the model")
         with open(path, encoding="utf-8") as f:
-            return {"osim": f.read()}
+            text = f.read()
+    # A comment after the XML declaration says what wrote the file (trilimb
+    # replaces an existing file only if it carries this mark).
+    head, sep, rest = text.partition("\n")
+    if not head.startswith("<?xml"):
+        head, sep, rest = "", "", text
+    note = (f"<!-- trilimb's limb `{req['name']}` as the opensim engine builds it (trilimb export;\n"
+            f"     docs/backends.md, \"Exporting the limb\"). -->\n")
+    return {"osim": head + sep + note + rest}
 
 
 HANDLERS = {"hello": hello, "simulate": simulate, "statics": statics, "paths": paths, "export": export}
