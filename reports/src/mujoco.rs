@@ -42,6 +42,7 @@ mod with_mujoco {
     use crate::plot::{Axis, LinePanel, LinePanels, save};
     use crate::{Context, FigureFile, ReportError, Section, rounded};
     use plotters::prelude::*;
+    use rayon::prelude::*;
     use serde::Serialize;
     use trilimb_analysis::basins::{BasinSettings, Basins};
     use trilimb_analysis::compare::Comparison;
@@ -181,47 +182,57 @@ mod with_mujoco {
         let exp1 = Scenario::builtin("exp1")?;
         let exp2 = &runs.exp2;
         let samples = if quick { 100 } else { 2000 };
+        // Each part's wall time in timings.json (`mujoco.<part>`).
+        fn timed<T>(ctx: &Context, part: &str, f: impl FnOnce() -> T) -> T {
+            let t = std::time::Instant::now();
+            let out = f();
+            ctx.time(format!("mujoco.{part}"), t.elapsed().as_secs_f64());
+            out
+        }
         Ok(MujocoResults {
             available: true,
             mujoco: MUJOCO_VERSION,
             enable: ENABLE,
-            exp1_agreement: exp1_agreement(&exp1)?,
-            step_study: step_study(&exp1, quick)?,
+            exp1_agreement: timed(ctx, "exp1_agreement", || exp1_agreement(&exp1))?,
+            step_study: timed(ctx, "step_study", || step_study(&exp1, quick))?,
             exp2: exp2_groups(&runs.exp2_cmp),
             basin_samples: samples,
-            basin_shares: basin_shares(exp2, samples)?,
-            muscle_actuator: actuator_study()?,
-            cost: cost(ctx, &exp1)?,
+            basin_shares: timed(ctx, "basin_shares", || basin_shares(exp2, samples))?,
+            muscle_actuator: timed(ctx, "muscle_actuator", actuator_study)?,
+            cost: timed(ctx, "cost", || cost(ctx, &exp1))?,
         })
     }
 
     /// Exp 1 at dt = 1 ms, every integrator, every condition: the largest
-    /// final and running difference from the reference.
+    /// final and running difference from the reference. The integrators
+    /// run in parallel.
     fn exp1_agreement(exp1: &Scenario) -> Result<Vec<Agreement>, ReportError> {
-        let mut exp1_agreement = Vec::new();
-        for integrator in Integrator::ALL {
-            let (mut fin, mut max) = (0.0f64, 0.0f64);
-            for c in exp1.conditions() {
-                let mut run = exp1.run(&c.name)?;
-                run.solver.fixed.dt = 1e-3;
-                let r = Reduced.simulate(exp1.model(), &run)?;
-                let m = mj(integrator).simulate(exp1.model(), &run)?;
-                for (x, y) in m.final_state.theta.iter().zip(&r.final_state.theta) {
-                    fin = fin.max((x - y).abs().to_degrees());
+        Integrator::ALL
+            .par_iter()
+            .map(|&integrator| {
+                let (mut fin, mut max) = (0.0f64, 0.0f64);
+                for c in exp1.conditions() {
+                    let mut run = exp1.run(&c.name)?;
+                    run.solver.fixed.dt = 1e-3;
+                    let r = Reduced.simulate(exp1.model(), &run)?;
+                    let m = mj(integrator).simulate(exp1.model(), &run)?;
+                    for (x, y) in m.final_state.theta.iter().zip(&r.final_state.theta) {
+                        fin = fin.max((x - y).abs().to_degrees());
+                    }
+                    max = max.max(max_dev(&m, &r));
                 }
-                max = max.max(max_dev(&m, &r));
-            }
-            exp1_agreement.push(Agreement {
-                integrator,
-                final_dev_deg: fin,
-                max_dev_deg: max,
-            });
-        }
-        Ok(exp1_agreement)
+                Ok(Agreement {
+                    integrator,
+                    final_dev_deg: fin,
+                    max_dev_deg: max,
+                })
+            })
+            .collect()
     }
 
     /// The time-step study: Exp 1 strong for 2 s against a tight reference,
-    /// and a passive Fig 3 joint's energy error, per integrator and dt.
+    /// and a passive Fig 3 joint's energy error, per integrator and dt. The
+    /// integrators run in parallel.
     fn step_study(exp1: &Scenario, quick: bool) -> Result<Vec<StepStudy>, ReportError> {
         let mut strong = exp1.run("strong")?;
         strong.duration = 2.0;
@@ -233,39 +244,40 @@ mod with_mujoco {
         passive.duration = if quick { 20.0 } else { 100.0 };
         passive.initial.theta = vec![2.2];
         let dts: &[f64] = if quick { &STUDY_DT[..3] } else { &STUDY_DT };
-        let mut step_study = Vec::new();
-        for integrator in Integrator::ALL {
-            let mut error_deg = Vec::new();
-            let mut passive_energy_rel = Vec::new();
-            for &dt in dts {
-                let mut r = strong.clone();
-                r.solver.fixed.dt = dt;
-                let t = mj(integrator).simulate(exp1.model(), &r)?;
-                error_deg.push(t.status.is_finished().then(|| max_dev(&t, &reference)));
-                let mut p = passive.clone();
-                p.solver.fixed.dt = dt;
-                let t = mj(integrator).simulate(fig3.model(), &p)?;
-                let d = &t.diagnostics;
-                passive_energy_rel.push(
-                    t.status
-                        .is_finished()
-                        .then(|| d.max_energy_error / d.initial_energy.abs()),
-                );
-            }
-            let points: Vec<(f64, f64)> = dts
-                .iter()
-                .zip(&error_deg)
-                .filter_map(|(dt, e)| e.filter(|e| *e > 0.0).map(|e| (dt.log10(), e.log10())))
-                .collect();
-            step_study.push(StepStudy {
-                integrator,
-                dt: dts.to_vec(),
-                error_deg,
-                order: crate::crosscheck::slope(&points),
-                passive_energy_rel,
-            });
-        }
-        Ok(step_study)
+        Integrator::ALL
+            .par_iter()
+            .map(|&integrator| {
+                let mut error_deg = Vec::new();
+                let mut passive_energy_rel = Vec::new();
+                for &dt in dts {
+                    let mut r = strong.clone();
+                    r.solver.fixed.dt = dt;
+                    let t = mj(integrator).simulate(exp1.model(), &r)?;
+                    error_deg.push(t.status.is_finished().then(|| max_dev(&t, &reference)));
+                    let mut p = passive.clone();
+                    p.solver.fixed.dt = dt;
+                    let t = mj(integrator).simulate(fig3.model(), &p)?;
+                    let d = &t.diagnostics;
+                    passive_energy_rel.push(
+                        t.status
+                            .is_finished()
+                            .then(|| d.max_energy_error / d.initial_energy.abs()),
+                    );
+                }
+                let points: Vec<(f64, f64)> = dts
+                    .iter()
+                    .zip(&error_deg)
+                    .filter_map(|(dt, e)| e.filter(|e| *e > 0.0).map(|e| (dt.log10(), e.log10())))
+                    .collect();
+                Ok(StepStudy {
+                    integrator,
+                    dt: dts.to_vec(),
+                    error_deg,
+                    order: crate::crosscheck::slope(&points),
+                    passive_energy_rel,
+                })
+            })
+            .collect()
     }
 
     /// Exp 2's postures on RK4 at the default step, from the cross-checks'
