@@ -93,19 +93,25 @@ pub const EXPORTED_FILE: FileKind = FileKind {
 /// How far into an existing file its kind's mark is looked for.
 pub const MARK_WINDOW: usize = 4096;
 
-/// Whether the regular file at `path` carries `kind`'s mark.
-fn is_of_kind(path: &Path, kind: FileKind) -> bool {
-    let Ok(f) = std::fs::File::open(path) else {
-        return false;
-    };
-    let mut head = Vec::with_capacity(MARK_WINDOW);
-    if std::io::Read::read_to_end(&mut std::io::Read::take(f, MARK_WINDOW as u64), &mut head)
-        .is_err()
+/// Whether the regular file at `path` carries `kind`'s mark. It is opened
+/// without blocking and without following a link, in case it was swapped
+/// for a FIFO or a link since it was inspected.
+fn is_of_kind(path: &Path, kind: FileKind) -> std::io::Result<bool> {
+    let mut open = std::fs::OpenOptions::new();
+    open.read(true);
+    #[cfg(unix)]
     {
-        return false;
+        use std::os::unix::fs::OpenOptionsExt;
+        open.custom_flags(libc::O_NONBLOCK | libc::O_NOFOLLOW);
     }
-    head.windows(kind.mark.len())
-        .any(|w| w == kind.mark.as_bytes())
+    let mut head = Vec::with_capacity(MARK_WINDOW);
+    std::io::Read::read_to_end(
+        &mut std::io::Read::take(open.open(path)?, MARK_WINDOW as u64),
+        &mut head,
+    )?;
+    Ok(head
+        .windows(kind.mark.len())
+        .any(|w| w == kind.mark.as_bytes()))
 }
 
 /// Checks that `out` may be written as one file of `kind`: a new name in
@@ -121,7 +127,13 @@ pub fn check_file(out: &Path, flag: &str, kind: FileKind) -> Result<(), InputErr
     }
     match std::fs::symlink_metadata(out) {
         Ok(m) if m.is_file() => {
-            if !is_of_kind(out, kind) {
+            let ours = is_of_kind(out, kind).map_err(|e| {
+                InputError(format!(
+                    "{flag} {}: exists and cannot be read ({e}); refusing to replace it",
+                    out.display()
+                ))
+            })?;
+            if !ours {
                 return Err(InputError(format!(
                     "{flag} {}: exists and is not {} (its first {MARK_WINDOW} bytes do not say `{}`); refusing to replace it (give a new name, or remove the file first)",
                     out.display(),
