@@ -207,19 +207,28 @@ mod with_mujoco {
     /// final and running difference from the reference. The integrators
     /// run in parallel.
     fn exp1_agreement(exp1: &Scenario) -> Result<Vec<Agreement>, ReportError> {
+        // Each condition's run and the reference's trajectory, once for
+        // every integrator.
+        let references = exp1
+            .conditions()
+            .iter()
+            .map(|c| {
+                let mut run = exp1.run(&c.name)?;
+                run.solver.fixed.dt = 1e-3;
+                let r = Reduced.simulate(exp1.model(), &run)?;
+                Ok((run, r))
+            })
+            .collect::<Result<Vec<_>, ReportError>>()?;
         Integrator::ALL
             .par_iter()
             .map(|&integrator| {
                 let (mut fin, mut max) = (0.0f64, 0.0f64);
-                for c in exp1.conditions() {
-                    let mut run = exp1.run(&c.name)?;
-                    run.solver.fixed.dt = 1e-3;
-                    let r = Reduced.simulate(exp1.model(), &run)?;
-                    let m = mj(integrator).simulate(exp1.model(), &run)?;
+                for (run, r) in &references {
+                    let m = mj(integrator).simulate(exp1.model(), run)?;
                     for (x, y) in m.final_state.theta.iter().zip(&r.final_state.theta) {
                         fin = fin.max((x - y).abs().to_degrees());
                     }
-                    max = max.max(max_dev(&m, &r));
+                    max = max.max(max_dev(&m, r));
                 }
                 Ok(Agreement {
                     integrator,
