@@ -136,6 +136,14 @@ impl Context<'_> {
             .expect("no panic while holding the lock")
             .insert(key.into(), seconds);
     }
+
+    /// Runs `f` and records its wall time under `key`.
+    pub(crate) fn timed<T>(&self, key: impl Into<String>, f: impl FnOnce() -> T) -> T {
+        let t = Instant::now();
+        let out = f();
+        self.time(key, t.elapsed().as_secs_f64());
+        out
+    }
 }
 
 /// Runs every analysis and writes the report into `dir` (which must exist).

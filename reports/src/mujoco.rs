@@ -182,24 +182,17 @@ mod with_mujoco {
         let exp1 = Scenario::builtin("exp1")?;
         let exp2 = &runs.exp2;
         let samples = if quick { 100 } else { 2000 };
-        // Each part's wall time in timings.json (`mujoco.<part>`).
-        fn timed<T>(ctx: &Context, part: &str, f: impl FnOnce() -> T) -> T {
-            let t = std::time::Instant::now();
-            let out = f();
-            ctx.time(format!("mujoco.{part}"), t.elapsed().as_secs_f64());
-            out
-        }
         Ok(MujocoResults {
             available: true,
             mujoco: MUJOCO_VERSION,
             enable: ENABLE,
-            exp1_agreement: timed(ctx, "exp1_agreement", || exp1_agreement(&exp1))?,
-            step_study: timed(ctx, "step_study", || step_study(&exp1, quick))?,
+            exp1_agreement: ctx.timed("mujoco.exp1_agreement", || exp1_agreement(&exp1))?,
+            step_study: ctx.timed("mujoco.step_study", || step_study(&exp1, quick))?,
             exp2: exp2_groups(&runs.exp2_cmp),
             basin_samples: samples,
-            basin_shares: timed(ctx, "basin_shares", || basin_shares(exp2, samples))?,
-            muscle_actuator: timed(ctx, "muscle_actuator", actuator_study)?,
-            cost: timed(ctx, "cost", || cost(ctx, &exp1))?,
+            basin_shares: ctx.timed("mujoco.basin_shares", || basin_shares(exp2, samples))?,
+            muscle_actuator: ctx.timed("mujoco.muscle_actuator", actuator_study)?,
+            cost: ctx.timed("mujoco.cost", || cost(ctx, &exp1))?,
         })
     }
 

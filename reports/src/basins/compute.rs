@@ -97,9 +97,9 @@ pub(crate) fn compute(ctx: &Context) -> Result<(BasinsResults, BasinMaps), Repor
     let condition = "extreme";
     let act = sc.condition(condition)?.schedule.at(0.0);
     let settings = BasinSettings::default();
-    let t = std::time::Instant::now();
-    let basins = Basins::new(model, &Reduced, &act, &settings)?;
-    ctx.time("basins.setup", t.elapsed().as_secs_f64());
+    let basins = ctx.timed("basins.setup", || {
+        Basins::new(model, &Reduced, &act, &settings)
+    })?;
     let k = basins.attractors().len();
     // The page's progress bar counts sections: these runs are not ticked.
     let tick = |_: usize| {};

@@ -110,9 +110,9 @@ fn run_comparison(
     let per_variant = sc.conditions().len() * sc.initial_states().len() + 1;
     ctx.progress
         .begin(sc.name(), ((others + 1) * per_variant) as u64);
-    let t = Instant::now();
-    let c = compare(sc, &variants, &|| ctx.progress.tick())?;
-    ctx.time(format!("compare.{}", sc.name()), t.elapsed().as_secs_f64());
+    let c = ctx.timed(format!("compare.{}", sc.name()), || {
+        compare(sc, &variants, &|| ctx.progress.tick())
+    })?;
     for (name, conds) in &c.variants {
         let wall: f64 = conds.iter().map(|r| r.wall_s).sum();
         ctx.time(format!("cost.{}.{name}", sc.name()), wall);

@@ -40,19 +40,14 @@ pub(crate) fn stability(ctx: &Context) -> Result<Section, ReportError> {
     let grid = if ctx.options.quick { 5 } else { 10 };
     let mut maps = Vec::new();
     for name in SCENARIOS {
-        let t = std::time::Instant::now();
-        maps.push(compute::costs(name, grid)?);
-        ctx.time(format!("stability.{name}"), t.elapsed().as_secs_f64());
+        maps.push(ctx.timed(format!("stability.{name}"), || compute::costs(name, grid))?);
     }
     let beside_grid = if ctx.options.quick { 4 } else { 6 };
     let mut beside = Vec::new();
     for name in SCENARIOS {
-        let t = std::time::Instant::now();
-        beside.push(compute::engine_beside(name, beside_grid)?);
-        ctx.time(
-            format!("stability.{name}.engine"),
-            t.elapsed().as_secs_f64(),
-        );
+        beside.push(ctx.timed(format!("stability.{name}.engine"), || {
+            compute::engine_beside(name, beside_grid)
+        })?);
     }
     let ellipse_grid = if ctx.options.quick { 3 } else { 4 };
     let ellipses = ["selen-arm", "arm9"]
