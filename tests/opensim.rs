@@ -138,7 +138,7 @@ fn a_worker_that_dies_hangs_or_prints_garbage_is_a_clear_error() {
         ),
     ];
     for (name, body, says) in cases {
-        let python = stand_in(&dir, name, &body);
+        let python = stand_in(dir.path(), name, &body);
         let (code, stdout, stderr, secs) = simulate_with(&python);
         let all = format!("{stdout}{stderr}");
         assert!(
@@ -174,7 +174,7 @@ fn a_worker_s_non_finite_end_is_the_non_finite_status() {
             r#"{"status": "failed", "t": 0.0, "reason": "non_finite", "variable": 4, "problem": "step limit"}"#
         )
     );
-    let python = stand_in(&dir, "non-finite", &body);
+    let python = stand_in(dir.path(), "non-finite", &body);
     let out = Command::new(env!("CARGO_BIN_EXE_trilimb"))
         .args([
             "simulate",
@@ -336,10 +336,14 @@ fn exp2_extreme_finds_the_six_postures_with_the_reference_groups() {
     assert!(worst < 1e-3 * PI / 180.0, "{worst} rad");
 }
 
-fn tempdir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("trilimb-opensim-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh directory for one test, removed when it ends. (A directory
+/// named by the process id could be an earlier run's, its files from an
+/// older build: an `.osim` without the export mark was refused.)
+fn tempdir() -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix("trilimb-opensim-")
+        .tempdir()
+        .unwrap()
 }
 
 /// The grid of `statics-map` over joints 1–2 (the others at π): `k` × `k`
@@ -641,7 +645,7 @@ fn the_exported_osim_runs_in_opensim_to_the_engines_posture() {
     for name in ["exp1", "selen-arm"] {
         let sc = Scenario::builtin(name).unwrap();
         for c in sc.conditions() {
-            let osim = dir.join(format!("{name}-{}.osim", c.name));
+            let osim = dir.path().join(format!("{name}-{}.osim", c.name));
             let (code, _, stderr) = common::trilimb(&[
                 "export",
                 name,
